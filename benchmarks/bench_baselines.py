@@ -1,6 +1,6 @@
 """Benchmark the five iterative baselines on the paper's four-link workspace (Table 5).
 
-Runs :func:`snakeik.experiments.baselines.run_workspace` for each method with the
+Runs :func:`snakeik.paper.experiments.baselines.run_workspace` for each method with the
 paper's profile (gain 1, damping 1, at most 500 iterations, start at q = 0,
 tolerance ``ITERATIVE_TOL_MM``) and writes
 
@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-import snakeik.tolerances
-from snakeik.experiments.baselines import run_workspace
-from snakeik.workspace import QUICK_SEED
+import snakeik.model.tolerances
+from snakeik.paper.experiments.baselines import run_workspace
+from snakeik.paper.workspace import QUICK_SEED
 
 METHODS = ("svd-dls", "dls", "jacobian-transpose", "ccd", "fabrik")
 LABELS = {"svd-dls": "Jacobian SVD-DLS", "dls": "Jacobian DLS", "jacobian-transpose": "Jacobian transpose",
@@ -190,7 +190,7 @@ def main(argv=None) -> int:
         "command": "python benchmarks/bench_baselines.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "machine": f"{platform.machine()} {platform.processor() or platform.system()}",
         "cpus": os.cpu_count(), "seed": args.seed, "version": snakeik.__version__, "numpy": np.__version__,
-        "python": platform.python_version(), "tolerance_mm": snakeik.tolerances.ITERATIVE_TOL_MM,
+        "python": platform.python_version(), "tolerance_mm": snakeik.model.tolerances.ITERATIVE_TOL_MM,
         "total_s": time.perf_counter() - t_all,
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.workspace import paper_workspace, subsample_indices
+from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 OUT = Path(__file__).resolve().parent / "results"
 TOL_MM = 1e-6

@@ -1,6 +1,6 @@
 """Follow-the-lead figures: how closely the whole snake's body follows the tip.
 
-1. The demo (:func:`snakeik.follow.demo_experiment`): a 12-joint snake (6 paper
+1. The demo (:func:`snakeik.motion.follow.demo_experiment`): a 12-joint snake (6 paper
    modules) enters the ``lumen_demo`` scene's curved lumen along X, at module-length
    steps and at finer steps with each interpolation scheme.
 2. Step-size sweep: stage step L/1, L/2, L/4, L/8, L/16 for each interpolation
@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.follow import demo_experiment, follow_metrics, load_follow_scene, module_length, plan_follow
+from snakeik.motion.follow import demo_experiment, follow_metrics, load_follow_scene, module_length, plan_follow
 
 OUT = Path(__file__).resolve().parent / "results"
 KEYS = ("module_steps", "samples", "tip_error_max_mm", "deviation_max_mm", "deviation_max_pct",

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.workspace import QUICK_SEED, paper_workspace, subsample_indices
+from snakeik.paper.workspace import QUICK_SEED, paper_workspace, subsample_indices
 
 OUT = Path(__file__).parent / "results"
 

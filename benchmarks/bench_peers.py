@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.workspace import paper_workspace, subsample_indices
+from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 OUT = Path(__file__).resolve().parent / "results"
 THRESHOLDS_MM = (1e-6, 1e-3, 1.0)

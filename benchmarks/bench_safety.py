@@ -7,7 +7,7 @@
    false-positive rate (Eq. 16 flags a pair the exact test finds clear) and the
    false-negative rate (Eq. 16 misses a real contact), per link-organ pair and per
    configuration.
-2. Fig. 9.  :func:`snakeik.path.paper_fig9_experiment` with each detector: per run,
+2. Fig. 9.  :func:`snakeik.motion.path.paper_fig9_experiment` with each detector: per run,
    colliding via-points and transitions, minimum clearance, largest joint step,
    via-points not reached.
 
@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.collision import detector_confusion
-from snakeik.path import follow_scene, paper_fig9_experiment
-from snakeik.scene import builtin_scene
-from snakeik.workspace import QUICK_SEED
+from snakeik.safety.collision import detector_confusion
+from snakeik.motion.path import follow_scene, paper_fig9_experiment
+from snakeik.safety.scene import builtin_scene
+from snakeik.paper.workspace import QUICK_SEED
 
 OUT = Path(__file__).resolve().parent / "results"
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.workspace import paper_workspace, subsample_indices
+from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import independent_vpik as vpik  # noqa: E402

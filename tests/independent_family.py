@@ -1,9 +1,9 @@
 """Independent closed form of the 4-link self-motion family (a second formulation for tests).
 
 Written from the DH model alone, without the exact solver's code
-(:mod:`snakeik.solvers._exact_family`, :mod:`snakeik.solvers._exact_batch`); it was
+(:mod:`snakeik.ik.exact.family`, :mod:`snakeik.ik.exact.batch`); it was
 the avoidance module's fallback before the exact solver existed.  Used by
-``tests/test_path.py`` to check :func:`snakeik.solvers.exact.self_motion`.
+``tests/test_path.py`` to check :func:`snakeik.ik.exact.solver.self_motion`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 import snakeik
-from snakeik.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM
+from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM
 
 
 def _check_family_robot(robot) -> None:

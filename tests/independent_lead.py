@@ -1,6 +1,6 @@
 """Independent closed form of a 1-module (2-link) lead's IK (a second formulation for tests).
 
-It was ``snakeik.follow``'s ``method="analytic"`` before the planner used the exact solver
+It was ``snakeik.motion.follow``'s ``method="analytic"`` before the planner used the exact solver
 only; ``tests/test_follow.py`` checks the planner's lead angles against it.
 """
 
@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 import snakeik
-from snakeik.tolerances import LENGTH_EPS_MM
+from snakeik.model.tolerances import LENGTH_EPS_MM
 
 
 def analytic_lead(module, T_base, target) -> np.ndarray:

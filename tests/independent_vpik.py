@@ -1,6 +1,6 @@
 """Independent re-implementation of the paper's four-link virtual-point IK (Eqs. 4, 8-9, 5-7, 11-15).
 
-Written from the paper by a reviewer without reading snakeik.solvers.paper; used only by
+Written from the paper by a reviewer without reading snakeik.ik.virtual_points.solver; used only by
 tests/test_paper_independent.py and benchmarks/paper_theta2_bound.py as a second formulation.
 """
 import numpy as np

@@ -10,10 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import snakeik
-from snakeik import Status, paper_data
-from snakeik.experiments.baselines import run_workspace
-from snakeik.solvers._iterative import Chain, chain_frames, wrap_angles
-from snakeik.solvers.jacobian import position_jacobian
+from snakeik import Status
+from snakeik.paper import printed_tables as paper_data
+from snakeik.paper.experiments.baselines import run_workspace
+from snakeik.ik.iterative.driver import Chain, chain_frames, wrap_angles
+from snakeik.ik.iterative.jacobian import position_jacobian
 
 METHODS = ("jacobian-transpose", "dls", "svd-dls", "ccd", "fabrik")
 #: Methods that converge to 1e-3 mm from a nearby start on every robot.

@@ -145,7 +145,7 @@ def test_csv_with_utf8_bom_is_accepted(tmp_path, capsys):
 
 
 def test_obstacles_from_a_builtin_scene(capsys):
-    from snakeik.scene import builtin_scene
+    from snakeik.safety.scene import builtin_scene
     scene = builtin_scene("paper_fig9")
     target = scene.via_points()[0]
     assert main(["ik", *map(repr, target.tolist()), "--obstacles", "paper_fig9", "-O", "criterion=clearance",

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import snakeik
-from snakeik.collision import (CollisionReport, check_collisions, detector_confusion, link_clearance,
+from snakeik.safety.collision import (CollisionReport, check_collisions, detector_confusion, link_clearance,
                                paper_circles, paper_poc)
-from snakeik.obstacles import Spheres
+from snakeik.safety.obstacles import Spheres
 
 ROBOT = snakeik.preset("paper-4link")
 STRAIGHT = np.zeros(4)  # joints on the x axis at 0, 11, 64.12, 75.12, 128.24 mm

@@ -13,9 +13,9 @@ from hypothesis import given, settings, strategies as st
 
 import snakeik
 from snakeik import Status
-from snakeik.redundancy import wrap_angle
-from snakeik.solvers.exact import solve_exact
-from snakeik.workspace import paper_workspace, subsample_indices
+from snakeik.ik.redundancy import wrap_angle
+from snakeik.ik.exact.solver import solve_exact
+from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 TOL_MM = 1e-6
 ROBOTS = ("paper-2link", "paper-4link")
@@ -280,7 +280,7 @@ def test_bad_options_raise(options, exc, msg, n_targets):
 
 
 def test_chunked_batches_equal_one_call(monkeypatch):
-    from snakeik.solvers import exact
+    from snakeik.ik.exact import solver as exact
     rng = np.random.default_rng(21)
     targets = np.concatenate([snakeik.fk(P4, rng.uniform(-3, 3, (40, 4))), [[300.0, 0, 0]]])
     ref = rng.uniform(-1, 1, (41, 4))

@@ -15,8 +15,8 @@ import pytest
 
 import snakeik
 from snakeik import Status
-from snakeik.redundancy import limit_violation
-from snakeik.solvers.exact import solve_exact
+from snakeik.ik.redundancy import limit_violation
+from snakeik.ik.exact.solver import solve_exact
 
 
 def _wrap(x):

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.redundancy import wrap_angle
-from snakeik.solvers import _exact_batch as xb
-from snakeik.solvers.exact import feasible_theta1_intervals, self_motion
-from snakeik.solvers._exact_model import exact_model
+from snakeik.ik.redundancy import wrap_angle
+from snakeik.ik.exact import batch as xb
+from snakeik.ik.exact.solver import feasible_theta1_intervals, self_motion
+from snakeik.ik.exact.model import exact_model
 
 P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.obstacles import Spheres
-from snakeik.redundancy import (fit_into_limits, joint_distance, limit_violation, limits_cost,
+from snakeik.safety.obstacles import Spheres
+from snakeik.ik.redundancy import (fit_into_limits, joint_distance, limit_violation, limits_cost,
                                 min_clearance, wrap_angle)
 
 P2 = snakeik.preset("paper-2link")

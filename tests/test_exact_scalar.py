@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.redundancy import joint_distance, wrap_angle
-from snakeik.solvers.exact import solve_exact
+from snakeik.ik.redundancy import joint_distance, wrap_angle
+from snakeik.ik.exact.solver import solve_exact
 
 P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")

@@ -5,7 +5,7 @@ import pytest
 
 import snakeik
 from snakeik import Status
-from snakeik.workspace import paper_workspace
+from snakeik.paper.workspace import paper_workspace
 
 
 @pytest.mark.slow

@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik.cli import main
-from snakeik.curves import arc_length, catmull_rom, point_at, polyline_distance, resample
-from snakeik.follow import (FollowPlan, follow_metrics, interpolate_states, load_follow_scene,
+from snakeik.motion.curves import arc_length, catmull_rom, point_at, polyline_distance, resample
+from snakeik.motion.follow import (FollowPlan, follow_metrics, interpolate_states, load_follow_scene,
                             module_length, plan_follow, shift_modules)
-from snakeik.obstacles import Spheres
+from snakeik.safety.obstacles import Spheres
 
 sys.path.insert(0, str(Path(__file__).parent))
 from independent_lead import analytic_lead, lead_error_mm  # noqa: E402  (independent second formulation)
@@ -394,7 +394,7 @@ def test_cli_follow_bad_input(capsys, argv, match):
 
 
 def test_demo_experiment_quick():
-    out = snakeik.follow.demo_experiment(quick=True)
+    out = snakeik.motion.follow.demo_experiment(quick=True)
     names = [r["name"] for r in out["runs"]]
     assert len(names) == len(set(names)) >= 3
     by = {r["interpolation"] + ("/key" if r["step_mm"] == pytest.approx(L) else ""): r["summary"] for r in out["runs"]}

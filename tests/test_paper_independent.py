@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.paper_data import table3
-from snakeik.workspace import paper_workspace, subsample_indices
+from snakeik.paper.printed_tables import table3
+from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 sys.path.insert(0, str(Path(__file__).parent))
 import independent_vpik as vpik  # noqa: E402

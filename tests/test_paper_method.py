@@ -1,7 +1,7 @@
 """The paper's virtual-point IK (method="paper") against the paper's Tables 2 and 3.
 
 Reference values come from the paper's printed tables (tests/data/*.csv, read here
-with the csv module, independently of snakeik.paper_data) and from forward
+with the csv module, independently of snakeik.paper.printed_tables) and from forward
 kinematics.  Tolerances are in mm and rad and stated per test; the printed tables
 have 3 decimals (+-0.0005 from rounding alone).
 """
@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik import Status, fk, fk_joints, solve
-from snakeik.experiments import paper_tables
+from snakeik.paper.experiments import paper_tables
 
 DATA = Path(__file__).parent / "data"
 R2 = snakeik.preset("paper-2link")

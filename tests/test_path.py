@@ -12,15 +12,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import snakeik
-from snakeik.avoidance import avoid_exact, avoid_paper, exact_candidates
+from snakeik.safety.avoidance import avoid_exact, avoid_paper, exact_candidates
 from snakeik.cli import main
-from snakeik.collision import check_collisions
-from snakeik.obstacles import Spheres
-from snakeik.path import (PathResult, check_transition, follow_path, follow_scene, paper_fig9_experiment,
+from snakeik.safety.collision import check_collisions
+from snakeik.safety.obstacles import Spheres
+from snakeik.motion.path import (PathResult, check_transition, follow_path, follow_scene, paper_fig9_experiment,
                           transition_steps)
-from snakeik.result import Status
-from snakeik.scene import builtin_scene
-from snakeik.solvers.exact import self_motion
+from snakeik.ik.result import Status
+from snakeik.safety.scene import builtin_scene
+from snakeik.ik.exact.solver import self_motion
 
 sys.path.insert(0, str(Path(__file__).parent))
 from independent_family import exact_family  # noqa: E402  (independent second formulation)

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik import paper_data
+from snakeik.paper import printed_tables as paper_data
 from snakeik.cli import main
-from snakeik.reproduce import EXPERIMENTS, Table, reproduce
-from snakeik.reproduce.sweep import bin_counts, convergence_curve
-from snakeik.reproduce.tables import fmt, to_csv, to_markdown
+from snakeik.paper.reproduce import EXPERIMENTS, Table, reproduce
+from snakeik.paper.reproduce.sweep import bin_counts, convergence_curve
+from snakeik.paper.reproduce.tables import fmt, to_csv, to_markdown
 
 #: Workspace targets and timed calls of the test run (smaller than --quick's defaults).
 N_TARGETS = 150
@@ -59,7 +59,7 @@ def test_every_experiment_ran_and_wrote_its_files(run):
                 assert f"({p.name})" in readme
     summary = json.loads((out / "summary.json").read_text())
     assert summary["settings"] == {"quick": True, "targets": N_TARGETS, "timing_samples": N_TIMED,
-                                   "seed": snakeik.workspace.QUICK_SEED}
+                                   "seed": snakeik.paper.workspace.QUICK_SEED}
     assert [e["name"] for e in summary["experiments"]] == list(EXPERIMENTS)
 
 
@@ -148,7 +148,7 @@ def test_non_timing_cells_are_deterministic(tmp_path):
 
 
 def test_failing_experiment_is_reported_and_others_still_run(tmp_path, monkeypatch):
-    import snakeik.reproduce.exp_workspace as exp
+    import snakeik.paper.reproduce.exp_workspace as exp
 
     def boom(settings):
         raise RuntimeError("deliberate failure")
@@ -163,7 +163,7 @@ def test_failing_experiment_is_reported_and_others_still_run(tmp_path, monkeypat
 
 
 def test_cli_exits_1_when_an_experiment_fails(tmp_path, monkeypatch, capsys):
-    import snakeik.reproduce.exp_workspace as exp
+    import snakeik.paper.reproduce.exp_workspace as exp
 
     def boom(settings):
         raise RuntimeError("deliberate failure")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from snakeik.scene import PathSpec, Scene, builtin_scene, builtin_scenes, load_scene
+from snakeik.safety.scene import PathSpec, Scene, builtin_scene, builtin_scenes, load_scene
 
 GOOD = {
     "name": "t",
@@ -46,7 +46,7 @@ def test_paper_fig9_scene():
 
 def test_load_scene_accepts_a_builtin_name_and_a_scene_is_obstacles():
     sc = load_scene("paper_fig9")
-    from snakeik.obstacles import Spheres
+    from snakeik.safety.obstacles import Spheres
     s = Spheres.coerce(sc)
     np.testing.assert_array_equal(s.centers, sc.organs.centers)
     assert s.names == ("A", "B", "C")

@@ -5,7 +5,7 @@ import pytest
 
 import snakeik
 from snakeik import IKResult, Status, solve
-from snakeik.solve import register_method, resolve_method
+from snakeik.ik.registry import register_method, resolve_method
 
 
 def _fake(robot, targets, *, scale=1.0):

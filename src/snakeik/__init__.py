@@ -8,20 +8,44 @@ Start with::
     res = snakeik.solve(robot, tip, method="exact")        # IKResult
 
 Units: millimetres and radians throughout.
+
+The library is laid out by what each part holds (see ``docs/architecture.md``):
+:mod:`snakeik.model` (robot, presets, kinematics), :mod:`snakeik.ik` (registry,
+results, one subpackage per method family), :mod:`snakeik.safety` (organs,
+collisions, avoidance), :mod:`snakeik.motion` (paths, follow-the-lead) and
+:mod:`snakeik.paper` (the reproduction of Omisore et al. 2017, which the library
+never imports).  Every subpackage is an attribute of ``snakeik``, imported on
+first access.
 """
 
-from .obstacles import Spheres
-from .kinematics import fk, fk_frames, fk_joints, jacobian, link_transforms
-from .presets import preset, presets
-from .result import IKResult, Status
-from .robot import Robot
-from .solve import methods, register_method, solve
-
-__version__ = "0.1.0"
+from snakeik._lazy import lazy_submodules
+from snakeik._version import __version__
+from snakeik.ik.registry import methods, register_method, solve
+from snakeik.ik.result import IKResult, Status
+from snakeik.model.kinematics import fk, fk_frames, fk_joints, jacobian, link_transforms
+from snakeik.model.presets import preset, presets
+from snakeik.model.robot import Robot
+from snakeik.safety.obstacles import Spheres
 
 __all__ = [
-    "Robot", "preset", "presets",
-    "fk", "fk_joints", "fk_frames", "jacobian", "link_transforms",
-    "solve", "methods", "register_method", "IKResult", "Status", "Spheres",
+    "IKResult",
+    "Robot",
+    "Spheres",
+    "Status",
     "__version__",
+    "fk",
+    "fk_frames",
+    "fk_joints",
+    "jacobian",
+    "link_transforms",
+    "methods",
+    "preset",
+    "presets",
+    "register_method",
+    "solve",
 ]
+
+#: Subpackages reachable as ``snakeik.<name>`` without an explicit import.
+SUBPACKAGES = ("model", "ik", "safety", "motion", "paper", "cli", "plotting")
+
+__getattr__, __dir__ = lazy_submodules(__name__, SUBPACKAGES)

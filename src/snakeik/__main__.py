@@ -1,5 +1,5 @@
 """``python -m snakeik`` is the ``snakeik`` command."""
 
-from .cli import main
+from snakeik.cli import main
 
 raise SystemExit(main())

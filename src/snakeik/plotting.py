@@ -34,7 +34,7 @@ def new_3d_axes(title: str = "", figsize=(6, 5)):
 
 def draw_robot(ax, robot, q, *, color="C0", label=None, alpha=1.0, lw=2.5):
     """Draw the chain for one configuration ``q (n,)`` as links and joint dots."""
-    from .kinematics import fk_joints
+    from snakeik.model.kinematics import fk_joints
     pts = fk_joints(robot, q)
     ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-", color=color, lw=lw, alpha=alpha, label=label)
     ax.scatter(pts[:-1, 0], pts[:-1, 1], pts[:-1, 2], color="k", s=8, alpha=alpha)
@@ -85,7 +85,7 @@ def _clip_kw():
 
 
 def draw_follow(ax, plan, samples=None, *, obstacles=None, cmap="viridis", trace_until=None):
-    """Draw a :class:`snakeik.follow.FollowPlan`: the path, the tip's trace, and the
+    """Draw a :class:`snakeik.motion.follow.FollowPlan`: the path, the tip's trace, and the
     whole snake at ``samples`` (default: every module step), coloured by time.
     Module boundaries are dots; the part of the body behind the view is clipped."""
     plt = _plt()
@@ -152,10 +152,10 @@ def animate_follow(plan, path, *, obstacles=None, fps: int = 8, title="follow-th
     plt.close(fig)
 
 
-# --------------------------------------------------------------------------- via-point paths (snakeik.path)
+# --------------------------------------------------------------------------- via-point paths (snakeik.motion.path)
 def draw_path_result(ax, robot, result, *, organs=None, path_points=None, color="C0",
                      collide_color="tab:red", label=None):
-    """Draw a :class:`snakeik.path.PathResult`: every via-point posture (colliding ones
+    """Draw a :class:`snakeik.motion.path.PathResult`: every via-point posture (colliding ones
     in ``collide_color``), the via-points, the dense path ``path_points (k, 3)`` and the organs."""
     if organs is not None and len(organs):
         draw_spheres(ax, organs.centers, organs.radii, names=organs.names)
@@ -180,7 +180,7 @@ def draw_path_result(ax, robot, result, *, organs=None, path_points=None, color=
 
 def plot_path_result(robot, result, path, *, organs=None, path_points=None, title="") -> None:
     """Save a 3-D figure of one path run (postures, path, organs), like the paper's Fig. 9a/9b."""
-    from .kinematics import fk_joints
+    from snakeik.model.kinematics import fk_joints
     fig, ax = new_3d_axes(title, figsize=(7, 6))
     pts = draw_path_result(ax, robot, result, organs=organs, path_points=path_points)
     set_equal_3d(ax, np.vstack([pts, fk_joints(robot, result.q).reshape(-1, 3)]))
@@ -190,7 +190,7 @@ def plot_path_result(robot, result, path, *, organs=None, path_points=None, titl
 def plot_path_pair(robot, plain, avoided, path, *, organs=None, path_points=None,
                    titles=("ordinary IK", "IK with collision avoidance")) -> None:
     """Save two 3-D panels side by side (the paper's Fig. 9a and 9b)."""
-    from .kinematics import fk_joints
+    from snakeik.model.kinematics import fk_joints
     plt = _plt()
     fig = plt.figure(figsize=(12, 5.5))
     allpts, axes = [], []

@@ -12,7 +12,7 @@ import argparse
 import importlib
 import sys
 
-from .. import __version__
+from snakeik import __version__
 
 #: Subcommand modules, in the order ``snakeik --help`` lists them.
 COMMANDS = ("robots", "fk", "ik", "path", "follow", "reproduce")

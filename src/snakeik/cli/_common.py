@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..presets import preset
-from ..robot import Robot
+from snakeik.model.presets import preset
+from snakeik.model.robot import Robot
 
 
 def add_robot_argument(parser, default: str = "paper-4link") -> None:

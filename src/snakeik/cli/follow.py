@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import dump_json, fmt_vec
+from snakeik.cli._common import dump_json, fmt_vec
 
 
 def add_parser(sub):
@@ -28,8 +28,8 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from ..follow import follow_metrics, load_follow_scene, plan_follow
-    from ..presets import preset
+    from snakeik.motion.follow import follow_metrics, load_follow_scene, plan_follow
+    from snakeik.model.presets import preset
 
     fs = load_follow_scene(args.scene)
     if args.modules is None:
@@ -44,11 +44,11 @@ def run(args) -> int:
     met = follow_metrics(plan, obstacles=fs.organs, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius)
     summary = met.summary()
     if args.plot:
-        from ..plotting import plot_follow
+        from snakeik.plotting import plot_follow
         plot_follow(plan, args.plot, obstacles=fs.organs,
                     title=f"follow-the-lead: {robot.name} in {fs.scene.name or args.scene}")
     if args.animate:
-        from ..plotting import animate_follow
+        from snakeik.plotting import animate_follow
         animate_follow(plan, args.animate, obstacles=fs.organs, title=f"{robot.name} in {fs.scene.name or args.scene}")
     if args.json:
         print(dump_json({

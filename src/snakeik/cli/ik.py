@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..result import Status
-from ..solve import methods, resolve_method, solve
-from ._common import add_robot_argument, dump_json, fmt_vec, load_robot
+from snakeik.ik.result import Status
+from snakeik.ik.registry import methods, resolve_method, solve
+from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
 
 #: Rows solved per call in batch mode (one progress-bar step each).
 CHUNK_ROWS = 10_000
@@ -105,7 +105,7 @@ def read_targets(path) -> np.ndarray:
 
 
 def _solve_file(robot, method, targets, options, show):
-    from ..progress import progress
+    from snakeik._progress import progress
     n = targets.shape[0]
     q = np.empty((n, robot.n))
     err = np.empty(n)
@@ -133,7 +133,7 @@ def run(args) -> int:
     method = resolve_method(args.method)
     options = parse_options(args.option)
     if args.obstacles:
-        from ..scene import load_scene
+        from snakeik.safety.scene import load_scene
         if "obstacles" in options:
             raise ValueError("give obstacles either with --obstacles or with --option, not both")
         options["obstacles"] = load_scene(args.obstacles)

@@ -6,8 +6,8 @@ import argparse
 
 import numpy as np
 
-from ..result import Status
-from ._common import dump_json, fmt_vec
+from snakeik.ik.result import Status
+from snakeik.cli._common import dump_json, fmt_vec
 
 
 def add_parser(sub):
@@ -40,8 +40,8 @@ def _pairs(flags, names) -> str:
 
 
 def run(args) -> int:
-    from ..path import follow_scene
-    from ..scene import load_scene
+    from snakeik.motion.path import follow_scene
+    from snakeik.safety.scene import load_scene
     scene = load_scene(args.scene)
     robot = scene.make_robot()
     opts = {}
@@ -50,7 +50,7 @@ def run(args) -> int:
     res = follow_scene(scene, method=args.method, avoid=args.avoid, detector=args.detector,
                        margin_mm=args.margin, on_unreachable=args.on_unreachable, **opts)
     if args.plot:
-        from ..plotting import plot_path_result
+        from snakeik.plotting import plot_path_result
         plot_path_result(robot, res, args.plot, organs=scene.organs, path_points=scene.path.dense(),
                          title=f"{scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}")
     if args.json:

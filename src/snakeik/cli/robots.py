@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..presets import preset, preset_descriptions, presets
-from ._common import dump_json
+from snakeik.model.presets import preset, preset_descriptions, presets
+from snakeik.cli._common import dump_json
 
 
 def add_parser(sub):
@@ -19,8 +19,8 @@ def check_table3() -> list[dict]:
     """Per Table 3 row: distance (mm) from FK of the printed angles to the printed actual tip."""
     import numpy as np
 
-    from ..kinematics import fk
-    from ..paper_data import table3
+    from snakeik.model.kinematics import fk
+    from snakeik.paper.printed_tables import table3
 
     t = table3()
     rows = []

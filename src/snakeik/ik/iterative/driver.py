@@ -1,0 +1,345 @@
+"""The batched iteration driver shared by the five iterative baselines.
+
+Every baseline (Jacobian transpose, DLS, SVD-DLS, CCD, FABRIK) is one *step*
+``q_k -> q_{k+1}`` applied to all unconverged targets at once.  :func:`iterate`
+owns everything else, so the five methods differ only in their step:
+
+* the active set: only targets that have not finished are stepped, so the work
+  per iteration shrinks as targets converge;
+* convergence is checked BEFORE each step (a solver started at the answer returns
+  it with 0 iterations; RTB issue #664);
+* the stop reason per target: ``Status.CONVERGED`` (tip error <= ``tol_mm``),
+  ``Status.STALLED`` (the best error improved by less than ``stall_tol_mm`` in the
+  last ``stall_iterations`` iterations; off by default, as in the paper), or
+  ``Status.MAX_ITERATIONS``;
+* the iteration count (number of steps taken) and an amortized per-target time;
+* targets are processed in blocks of :data:`BLOCK` (cache-sized work arrays).
+
+It also holds a lean forward-kinematics recurrence (:func:`chain_frames`) that
+returns every joint frame's origin and axes as component-major ``(n+1, 3, m)``
+arrays (batch on the last axis, contiguous for the hot loop), the form the steps
+need; it is the paper's Eq. 14 written column by column and agrees with
+:func:`snakeik.fk_frames` to rounding.
+
+The defaults are the paper's settings ("paper profile", Comparison section):
+gain alpha = 1, damping lambda = 1, at most 500 iterations, starting from the
+default pose q = 0.  The paper gives no stopping tolerance; we use
+``tolerances.ITERATIVE_TOL_MM`` (see ``docs/baselines.md``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from snakeik.model.validate import as_float_array, check_finite, check_int, check_positive
+from snakeik.model.kinematics import fk
+from snakeik.ik.result import IKResult, Status
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import LENGTH_EPS_MM
+
+__all__ = ["PAPER_PROFILE", "Frames", "Chain", "chain_frames", "next_frame", "IterationOptions",
+           "check_flag", "check_options", "iterate"]
+
+#: The paper's settings for the iterative baselines (Comparison section, p. 12):
+#: "a unique value of 1 for both alpha and lambda", "500 as the maximum number of
+#: iterations", start from the default (all-zero) pose.
+PAPER_PROFILE = {"gain": 1.0, "damping": 1.0, "max_iterations": 500, "q0": 0.0}
+
+_TWO_PI = 2.0 * math.pi
+#: Targets processed together by the iteration loop (cache-sized work arrays).
+BLOCK = 8192
+
+
+@dataclass(frozen=True)
+class Frames:
+    """Joint frames of a batch of m configurations (world frame, mm), component-major.
+
+    The batch sits on the LAST axis so that every vector operation in the hot loop
+    runs over contiguous memory (several times faster than ``(m, n+1, 3)`` here).
+
+    Attributes
+    ----------
+    o, x, y, z : ndarray, shape (n + 1, 3, m)
+        Origin and unit axes of frame ``i`` (``i = 0`` is the base, ``i = n`` the
+        tip).  Joint ``i + 1`` rotates about ``z[i]`` through ``o[i]``.
+    """
+
+    o: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+
+    @property
+    def tip(self) -> np.ndarray:
+        """Tip positions, shape (3, m)."""
+        return self.o[-1]
+
+    def take(self, keep: np.ndarray) -> "Frames":
+        """Frames of the batch entries selected by the boolean mask ``keep`` (m,)."""
+        return Frames(self.o[..., keep], self.x[..., keep], self.y[..., keep], self.z[..., keep])
+
+
+class Chain:
+    """DH columns of a robot, cached as plain numbers for the hot loop."""
+
+    def __init__(self, robot: Robot):
+        self.n = robot.n
+        self.a = robot.a.tolist()
+        self.d = robot.d.tolist()
+        self.ca = np.cos(robot.alpha).tolist()
+        self.sa = np.sin(robot.alpha).tolist()
+        self.offset = np.asarray(robot.theta_offset)[:, None]
+        base = robot.base_pose
+        self.R0 = base[:3, :3]
+        self.p0 = base[:3, 3]
+
+
+def next_frame(chain: Chain, i: int, o, x, y, z, th):
+    """Frame ``i + 1`` from frame ``i`` (each (3, m)) and joint angle ``th`` (m,), Eq. 14.
+
+    ``T = Rz(th) Tz(d) Tx(a) Rx(alpha)`` applied to the columns of frame ``i``:
+    ``x' = x cos(th) + y sin(th)``, ``y' = y cos(th) - x sin(th)``,
+    ``o' = o + d z + a x'``, ``y'' = y' cos(alpha) + z sin(alpha)``,
+    ``z' = z cos(alpha) - y' sin(alpha)``.
+    """
+    c, s = np.cos(th), np.sin(th)
+    xn = x * c + y * s
+    yp = y * c - x * s
+    on = o + chain.a[i] * xn
+    if chain.d[i]:
+        on = on + chain.d[i] * z
+    return on, xn, yp * chain.ca[i] + z * chain.sa[i], z * chain.ca[i] - yp * chain.sa[i]
+
+
+def chain_frames(chain: Chain, q: np.ndarray) -> Frames:
+    """Frames of every joint for joint angles ``q`` of shape (n, m) (rad), Eq. 14."""
+    m = q.shape[1]
+    n = chain.n
+    th = q + chain.offset
+    O = np.empty((n + 1, 3, m))
+    X = np.empty_like(O)
+    Y = np.empty_like(O)
+    Z = np.empty_like(O)
+    O[0] = chain.p0[:, None]
+    X[0] = chain.R0[:, 0, None]
+    Y[0] = chain.R0[:, 1, None]
+    Z[0] = chain.R0[:, 2, None]
+    for i in range(n):
+        O[i + 1], X[i + 1], Y[i + 1], Z[i + 1] = next_frame(chain, i, O[i], X[i], Y[i], Z[i], th[i])
+    return Frames(O, X, Y, Z)
+
+
+def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Cross product along axis -2 of component-major vectors (..., 3, m)."""
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    out[..., 0, :] = u[..., 1, :] * v[..., 2, :] - u[..., 2, :] * v[..., 1, :]
+    out[..., 1, :] = u[..., 2, :] * v[..., 0, :] - u[..., 0, :] * v[..., 2, :]
+    out[..., 2, :] = u[..., 0, :] * v[..., 1, :] - u[..., 1, :] * v[..., 0, :]
+    return out
+
+
+def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Dot product along axis -2 of component-major vectors (..., 3, m) -> (..., m)."""
+    return u[..., 0, :] * v[..., 0, :] + u[..., 1, :] * v[..., 1, :] + u[..., 2, :] * v[..., 2, :]
+
+
+def wrap_angles(q: np.ndarray) -> np.ndarray:
+    """Angles wrapped into [-pi, pi) (FK is unchanged for revolute joints)."""
+    return q - _TWO_PI * np.floor((q + math.pi) / _TWO_PI)
+
+
+@dataclass(frozen=True)
+class IterationOptions:
+    """Validated options common to every iterative baseline (see :func:`check_options`)."""
+
+    q0: np.ndarray
+    max_iterations: int
+    tol_mm: float
+    stall_iterations: int | None
+    stall_tol_mm: float
+    clamp_limits: bool
+
+
+def check_flag(value, name: str) -> bool:
+    """``value`` as a bool; ``TypeError`` naming ``name`` unless it is True or False (numpy bools too)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _as_q0(q0, robot: Robot, n_targets: int) -> np.ndarray:
+    n = robot.n
+    if q0 is None:
+        return np.zeros((n_targets, n))
+    arr = as_float_array(q0, "q0")
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape[-1] != n:
+        raise ValueError(f"q0 must have shape (..., {n}) ({n} joint angles in rad) or be a scalar, got shape {arr.shape}")
+    check_finite(arr, "q0")
+    flat = arr.reshape(-1, n)
+    if flat.shape[0] not in (1, n_targets):
+        raise ValueError(
+            f"q0 must hold one configuration or one per target ({n_targets} targets), "
+            f"got shape {arr.shape}")
+    return np.array(np.broadcast_to(flat, (n_targets, n)), dtype=np.float64)
+
+
+def check_options(robot: Robot, n_targets: int, *, q0, max_iterations, tol_mm, stall_iterations,
+                  stall_tol_mm, clamp_limits) -> IterationOptions:
+    """Validate the options shared by every iterative baseline.
+
+    Parameters
+    ----------
+    robot : Robot
+    n_targets : int
+        Number of targets N.
+    q0 : None, float or array_like, shape (..., n)
+        Initial configuration(s), rad: one for all targets or one per target
+        (leading size N); ``None`` or a scalar fills every joint.
+    max_iterations : int
+        Steps allowed per target (>= 0).
+    tol_mm : float
+        Convergence tolerance on the tip error, mm (> 0).
+    stall_iterations : int or None
+        Declare ``STALLED`` after this many iterations without the best error
+        improving by ``stall_tol_mm``; ``None`` disables stall detection.
+    stall_tol_mm : float
+        Minimum improvement (mm, >= 0) that resets the stall counter.
+    clamp_limits : bool
+        Clip every iterate to ``robot.limits`` (otherwise angles are only wrapped
+        into [-pi, pi)).
+    """
+    max_iterations = check_int(max_iterations, "max_iterations", minimum=0)
+    tol_mm = check_positive(tol_mm, "tol_mm")
+    if stall_iterations is not None:
+        stall_iterations = check_int(stall_iterations, "stall_iterations", minimum=1)
+    stall_tol_mm = check_positive(stall_tol_mm, "stall_tol_mm", allow_zero=True)
+    clamp_limits = check_flag(clamp_limits, "clamp_limits")
+    q = _as_q0(q0, robot, n_targets)
+    if clamp_limits:
+        q = np.clip(q, robot.limits[:, 0], robot.limits[:, 1])
+    return IterationOptions(q, max_iterations, tol_mm, stall_iterations, stall_tol_mm, clamp_limits)
+
+
+def _iterate_block(chain, robot, targets, step, options, q_out, iterations, status, time_s, finished_s,
+                   start):
+    """The loop of :func:`iterate` for one block; writes into the given views."""
+    N = targets.shape[0]
+    lo, hi = robot.limits[:, 0, None], robot.limits[:, 1, None]
+    idx = np.arange(N)
+    qa = q_out.copy()
+    ta = np.ascontiguousarray(targets.T)             # (3, m)
+    stall = options.stall_iterations
+    best = np.full(N, np.inf)
+    since = np.zeros(N, dtype=np.int64)
+    frames = None
+    for k in range(options.max_iterations + 1):
+        t0 = time.perf_counter()
+        charged = idx
+        if frames is None:
+            frames = chain_frames(chain, qa)
+        diff = frames.tip - ta
+        err = np.sqrt(dot(diff, diff))
+        done = err <= options.tol_mm                 # checked BEFORE the step
+        finish = done.copy()
+        code = np.where(done, int(Status.CONVERGED), int(Status.MAX_ITERATIONS)).astype(np.int8)
+        if stall is not None:
+            improved = err < best - options.stall_tol_mm
+            best = np.minimum(best, err)
+            since = np.where(improved, 0, since + 1)
+            stalled = ~done & (since >= stall)
+            code[stalled] = int(Status.STALLED)
+            finish |= stalled
+        if k == options.max_iterations:
+            finish[:] = True
+        if finish.any():
+            gi = idx[finish]
+            q_out[:, gi] = qa[:, finish]
+            iterations[gi] = k
+            status[gi] = code[finish]
+            finished_s[gi] = time.perf_counter() - start
+            keep = ~finish
+            idx, qa, ta = idx[keep], qa[:, keep], ta[:, keep]
+            best, since = best[keep], since[keep]
+            if idx.size:
+                frames = frames.take(keep)
+        if idx.size:
+            out = step(chain, frames, qa, ta)
+            qa, frames = out if isinstance(out, tuple) else (out, None)
+            if options.clamp_limits:
+                qa = np.clip(qa, lo, hi)
+                frames = None                        # the step's frames are of the unclipped angles
+            else:
+                qa = wrap_angles(qa)                 # FK unchanged: the step's frames stay valid
+        time_s[charged] += (time.perf_counter() - t0) / charged.size
+        if not idx.size:
+            break
+
+
+def iterate(robot: Robot, targets: np.ndarray, step, options: IterationOptions, *, method: str,
+            extras=None) -> IKResult:
+    """Run ``step`` on every target until it converges, stalls or runs out of iterations.
+
+    Parameters
+    ----------
+    robot : Robot
+    targets : ndarray, shape (N, 3)
+        Finite targets in mm (the robot's own frame).
+    step : callable
+        ``step(chain, frames, q, targets) -> q_new``: one iteration of the method for
+        the m active targets, component-major: ``frames`` is :class:`Frames` of
+        ``q`` (n, m), ``targets`` is (3, m); returns (n, m), or ``(q_new, frames_new)``
+        when the step has computed the frames of ``q_new`` anyway (saves one FK pass).
+    options : IterationOptions
+    method : str
+        Canonical method name stored in the result.
+    extras : dict, optional
+        Extra per-target arrays (leading shape (N,)) to store in the result.
+
+    Returns
+    -------
+    IKResult
+        ``q`` is the last iterate (the configuration at which the target stopped);
+        ``iterations`` the number of steps taken; ``extras["time_s"]`` (N,) the
+        amortized wall time per target: each iteration's wall time (check plus
+        step) divided equally among the targets active in it; ``extras["finished_s"]``
+        (N,) the batch's elapsed wall time when the target stopped.
+    """
+    chain = Chain(robot)
+    N = targets.shape[0]
+    q_out = options.q0.T.copy()                      # (n, N)
+    iterations = np.zeros(N, dtype=np.int64)
+    status = np.full(N, int(Status.MAX_ITERATIONS), dtype=np.int8)
+    time_s = np.zeros(N)
+    finished_s = np.zeros(N)
+    start = time.perf_counter()
+    # Blocks of BLOCK targets keep the (3, m) work arrays cache-sized (about 2x faster
+    # than one block of 194,481 here); targets are independent, so results do not change.
+    for b0 in range(0, N, BLOCK):
+        sl = slice(b0, min(b0 + BLOCK, N))
+        _iterate_block(chain, robot, targets[sl], step, options, q_out[:, sl], iterations[sl], status[sl],
+                       time_s[sl], finished_s[sl], start)
+    q_out = np.ascontiguousarray(q_out.T)
+    tip = fk(robot, q_out)
+    error = np.linalg.norm(tip - targets, axis=-1)
+    success = error <= options.tol_mm
+    # The final tip comes from snakeik.fk; reconcile the (rounding-level) edge cases.
+    status[success] = int(Status.CONVERGED)
+    status[~success & (status == int(Status.CONVERGED))] = int(Status.MAX_ITERATIONS)
+    out = {"time_s": time_s, "finished_s": finished_s}
+    out.update(extras or {})
+    return IKResult(q=q_out, tip=tip, error_mm=error, success=success, status=status,
+                    iterations=iterations, method=method, tolerance_mm=options.tol_mm,
+                    extras=out)
+
+
+def normalize(v: np.ndarray, eps: float = LENGTH_EPS_MM):
+    """``(v / |v|, |v|)`` for component-major vectors (..., 3, m); rows with |v| <= eps give 0."""
+    norm = np.sqrt(dot(v, v))
+    safe = np.where(norm > eps, norm, np.inf)
+    return v / safe[..., None, :], norm

@@ -1,0 +1,217 @@
+"""Jacobian baselines: transpose, damped least squares (DLS) and DLS via the SVD.
+
+All three follow Buss, "Introduction to inverse kinematics with Jacobian
+transpose, pseudoinverse and damped least squares methods" (2004/2009), the
+paper's ref. 24.  With the tip error ``e = t - p(q)`` (mm) and the position
+Jacobian ``J`` (3, n) (mm/rad), each iteration is ``q <- q + alpha * dq`` with
+
+* transpose (Buss Sec. 4):   ``dq = J^T e``;
+* DLS (Buss Sec. 6):         ``dq = J^T (J J^T + lambda^2 I)^-1 e``;
+* SVD-DLS (Buss Sec. 7):     ``dq = sum_i sigma_i / (sigma_i^2 + lambda^2) v_i u_i^T e``
+  with ``J = sum_i sigma_i u_i v_i^T``: each singular value is damped separately.
+
+In exact arithmetic DLS and SVD-DLS give the same step (Buss Sec. 7); they differ
+in how it is computed (a 3x3 solve versus a batched SVD) and so in rounding.
+
+The paper's settings are the defaults: alpha = 1, lambda = 1 (mm), at most 500
+iterations, start at q = 0.  With lengths in mm a unit transpose gain is far too
+large (J^T e is of order 10^3 rad per mm of error), which is why the paper finds the
+transpose method "very unstable"; ``gain="buss"`` picks Buss's step
+``alpha = <e, J J^T e> / <J J^T e, J J^T e>`` instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from snakeik.model.validate import check_positive
+from snakeik.ik.result import IKResult
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
+from snakeik.ik.iterative.driver import PAPER_PROFILE, Frames, check_options, cross, dot, iterate
+
+__all__ = ["solve_jacobian_transpose", "solve_dls", "solve_svd_dls", "position_jacobian"]
+
+
+def position_jacobian(frames: Frames) -> np.ndarray:
+    """Tip Jacobian from joint frames: column ``i`` is ``z_i x (tip - o_i)``.
+
+    Parameters
+    ----------
+    frames : Frames
+        Component-major frames, arrays of shape (n + 1, 3, m).
+
+    Returns
+    -------
+    J : ndarray, shape (n, 3, m)
+        Column-major per target (``J[i, :, j]`` is column ``i`` of target ``j``'s
+        Jacobian), mm/rad; the same numbers as :func:`snakeik.jacobian`.
+    """
+    return cross(frames.z[:-1], frames.tip[None] - frames.o[:-1])
+
+
+def _jacobian_and_error(frames: Frames, t: np.ndarray):
+    """``(J (n, 3, m), e = t - tip (3, m))``: what every Jacobian step starts from (mm/rad, mm)."""
+    return position_jacobian(frames), t - frames.tip
+
+
+def _gain(gain, *, allow_buss: bool):
+    if allow_buss and isinstance(gain, str):
+        if gain != "buss":
+            raise ValueError(f"gain must be a number > 0 or 'buss', got {gain!r}")
+        return "buss"
+    return check_positive(gain, "gain")
+
+
+def solve_jacobian_transpose(robot: Robot, targets, *, gain=PAPER_PROFILE["gain"],
+                             max_iterations: int = PAPER_PROFILE["max_iterations"],
+                             tol_mm: float = ITERATIVE_TOL_MM, q0=None,
+                             stall_iterations: int | None = None,
+                             stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+                             clamp_limits: bool = False) -> IKResult:
+    """Jacobian-transpose IK, ``q <- q + alpha J^T e`` (Buss Sec. 4).
+
+    Parameters
+    ----------
+    robot : Robot
+    targets : ndarray, shape (N, 3)
+        Tip targets in mm (robot base frame).
+    gain : float or "buss"
+        Step gain alpha in rad/mm^2 (paper: 1), or ``"buss"`` for Buss's
+        per-iteration optimal ``alpha = <e, J J^T e> / |J J^T e|^2``.
+    max_iterations : int
+        Steps allowed per target (paper: 500).
+    tol_mm : float
+        Convergence tolerance on the tip error, mm.
+    q0 : None, float or array_like, shape (..., n)
+        Start configuration(s), rad (paper: all zeros, the default).
+    stall_iterations : int or None
+        Stop as ``STALLED`` after this many iterations without the best error
+        improving by ``stall_tol_mm`` (default: off, as in the paper).
+    stall_tol_mm : float
+        See ``stall_iterations``, mm.
+    clamp_limits : bool
+        Clip iterates to ``robot.limits`` (default: wrap into [-pi, pi) only).
+
+    Returns
+    -------
+    IKResult
+        ``extras["time_s"]``: amortized wall time per target, s.
+
+    References
+    ----------
+    Buss (2004), Sec. 4; the paper's Comparison section and Table 5.
+    """
+    alpha = _gain(gain, allow_buss=True)
+    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
+                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
+                         clamp_limits=clamp_limits)
+
+    def step(chain, frames, q, t):
+        J, e = _jacobian_and_error(frames, t)
+        dq = dot(J, e)                                # J^T e, (n, m)
+        if alpha == "buss":
+            w = np.einsum("ikm,im->km", J, dq)        # J J^T e
+            ww = dot(w, w)
+            a = dot(e, w) / np.where(ww > LENGTH_EPS_MM, ww, 1.0)
+            return q + a * dq
+        return q + alpha * dq
+
+    return iterate(robot, targets, step, opts, method="jacobian-transpose")
+
+
+def solve_dls(robot: Robot, targets, *, gain: float = PAPER_PROFILE["gain"],
+              damping: float = PAPER_PROFILE["damping"],
+              max_iterations: int = PAPER_PROFILE["max_iterations"],
+              tol_mm: float = ITERATIVE_TOL_MM, q0=None,
+              stall_iterations: int | None = None,
+              stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+              clamp_limits: bool = False) -> IKResult:
+    """Damped-least-squares IK, ``dq = J^T (J J^T + lambda^2 I)^-1 e`` (Buss Sec. 6).
+
+    Parameters
+    ----------
+    robot : Robot
+    targets : ndarray, shape (N, 3)
+        Tip targets in mm (robot base frame).
+    gain : float
+        Step gain alpha (paper: 1).
+    damping : float
+        Damping lambda in mm (paper: 1); must be > 0 (``svd-dls`` accepts 0, the
+        pseudoinverse).
+    max_iterations, tol_mm, q0, stall_iterations, stall_tol_mm, clamp_limits
+        As in :func:`solve_jacobian_transpose`.
+
+    Returns
+    -------
+    IKResult
+        ``extras["time_s"]``: amortized wall time per target, s.
+
+    References
+    ----------
+    Buss (2004), Sec. 6, Eq. (11); the paper's Comparison section and Table 5.
+    """
+    alpha = _gain(gain, allow_buss=False)
+    lam2 = check_positive(damping, "damping") ** 2
+    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
+                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
+                         clamp_limits=clamp_limits)
+    eye = lam2 * np.eye(3)
+
+    def step(chain, frames, q, t):
+        J, e = _jacobian_and_error(frames, t)
+        A = np.einsum("ikm,ilm->mkl", J, J) + eye     # J J^T + lambda^2 I, (m, 3, 3), SPD
+        f = np.linalg.solve(A, e.T[..., None])[..., 0].T
+        return q + alpha * dot(J, f)                  # J^T f
+
+    return iterate(robot, targets, step, opts, method="dls")
+
+
+def solve_svd_dls(robot: Robot, targets, *, gain: float = PAPER_PROFILE["gain"],
+                  damping: float = PAPER_PROFILE["damping"],
+                  max_iterations: int = PAPER_PROFILE["max_iterations"],
+                  tol_mm: float = ITERATIVE_TOL_MM, q0=None,
+                  stall_iterations: int | None = None,
+                  stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+                  clamp_limits: bool = False) -> IKResult:
+    """DLS through the SVD, ``dq = sum_i sigma_i/(sigma_i^2 + lambda^2) v_i u_i^T e`` (Buss Sec. 7).
+
+    Parameters
+    ----------
+    robot : Robot
+    targets : ndarray, shape (N, 3)
+        Tip targets in mm (robot base frame).
+    gain : float
+        Step gain alpha (paper: 1).
+    damping : float
+        Damping lambda in mm (paper: 1); 0 gives the pseudoinverse, with
+        singular values whose ``sigma^2 + lambda^2 <= LENGTH_EPS_MM`` dropped.
+    max_iterations, tol_mm, q0, stall_iterations, stall_tol_mm, clamp_limits
+        As in :func:`solve_jacobian_transpose`.
+
+    Returns
+    -------
+    IKResult
+        ``extras["time_s"]``: amortized wall time per target, s.
+
+    References
+    ----------
+    Buss (2004), Sec. 7, Eq. (13); the paper's Comparison section and Table 5.
+    """
+    alpha = _gain(gain, allow_buss=False)
+    lam2 = check_positive(damping, "damping", allow_zero=True) ** 2
+    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
+                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
+                         clamp_limits=clamp_limits)
+
+    def step(chain, frames, q, t):
+        J, e = _jacobian_and_error(frames, t)
+        J = np.transpose(J, (2, 1, 0))                            # (m, 3, n)
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)         # (m,3,k), (m,k), (m,k,n)
+        denom = s * s + lam2
+        ok = denom > LENGTH_EPS_MM
+        gain_i = np.where(ok, s / np.where(ok, denom, 1.0), 0.0)  # sigma_i / (sigma_i^2 + lambda^2)
+        ue = np.einsum("mki,km->mi", U, e)                        # u_i^T e
+        return q + alpha * np.einsum("mi,min->nm", gain_i * ue, Vt)
+
+    return iterate(robot, targets, step, opts, method="svd-dls")

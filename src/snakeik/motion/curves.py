@@ -1,0 +1,161 @@
+"""Path utilities for follow-the-lead: polylines, arc length, smooth centre-lines.
+
+A path is a polyline ``points (k, 3)`` in mm.  Smooth curves (a lumen's
+centre-line) are sampled densely into such a polyline by :func:`catmull_rom`;
+everything else works on the polyline by arc length.  numpy only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from snakeik.model.validate import as_points, check_int, check_positive
+from snakeik.model.geometry import segment_point_distance
+from snakeik.model.tolerances import LENGTH_EPS_MM
+
+__all__ = ["arc_length", "point_at", "resample", "catmull_rom", "polyline_distance"]
+
+
+def _polyline(points, name: str = "points", minimum: int = 2) -> np.ndarray:
+    pts = as_points(points, name)
+    if pts.ndim != 2 or pts.shape[0] < minimum:
+        raise ValueError(f"{name} must have shape (k, 3) with k >= {minimum} (a polyline in mm), got shape {pts.shape}")
+    return pts
+
+
+def arc_length(points) -> np.ndarray:
+    """Cumulative arc length along a polyline.
+
+    Parameters
+    ----------
+    points : array_like, shape (k, 3)
+        Polyline vertices, mm.
+
+    Returns
+    -------
+    s : ndarray, shape (k,)
+        ``s[0] = 0``, ``s[i]`` the length (mm) from vertex 0 to vertex ``i``.
+    """
+    pts = _polyline(points, minimum=1)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def point_at(points, s) -> np.ndarray:
+    """Points at arc lengths ``s`` along a polyline (clamped to its ends).
+
+    Parameters
+    ----------
+    points : array_like, shape (k, 3)
+        Polyline vertices, mm.
+    s : array_like, shape (...)
+        Arc lengths, mm.
+
+    Returns
+    -------
+    p : ndarray, shape (..., 3)
+    """
+    pts = _polyline(points)
+    cum = arc_length(pts)
+    s = np.clip(np.asarray(s, dtype=float), 0.0, cum[-1])
+    return np.stack([np.interp(s, cum, pts[:, i]) for i in range(3)], axis=-1)
+
+
+def resample(points, spacing: float) -> np.ndarray:
+    """Resample a polyline at (nearly) uniform arc-length spacing.
+
+    Parameters
+    ----------
+    points : array_like, shape (k, 3)
+        Polyline vertices, mm.
+    spacing : float
+        Wanted spacing, mm (> 0).  The actual spacing is ``length / ceil(length / spacing)``
+        so both ends are kept.
+
+    Returns
+    -------
+    out : ndarray, shape (m, 3)
+    """
+    pts = _polyline(points)
+    spacing = check_positive(spacing, "spacing")
+    total = arc_length(pts)[-1]
+    m = max(int(np.ceil(total / spacing - 1e-9)), 1)
+    return point_at(pts, np.linspace(0.0, total, m + 1))
+
+
+def catmull_rom(control, samples_per_segment: int = 24, *, start_tangent=None) -> np.ndarray:
+    """Sample a centripetal Catmull-Rom spline through control points.
+
+    The curve passes through every control point and is C1.  Centripetal
+    parameterisation (knot spacing ``|P_{i+1} - P_i|^0.5``) avoids cusps and
+    self-intersections (Yuksel et al., 2011).
+
+    Parameters
+    ----------
+    control : array_like, shape (k, 3)
+        Control points, mm, k >= 2; consecutive points must differ.
+    samples_per_segment : int
+        Samples per span between two control points (>= 1).
+    start_tangent : array_like, shape (3,), optional
+        Direction of the curve at the first point (e.g. the insertion axis
+        ``[1, 0, 0]``).  Default: towards the second point.
+
+    Returns
+    -------
+    points : ndarray, shape ((k - 1) * samples_per_segment + 1, 3)
+    """
+    P = _polyline(control, "control")
+    m = check_int(samples_per_segment, "samples_per_segment", minimum=1)
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    if (seg <= LENGTH_EPS_MM).any():
+        i = int(np.argmax(seg <= LENGTH_EPS_MM))
+        raise ValueError(f"control points {i} and {i + 1} coincide; consecutive control points must differ")
+    if start_tangent is None:
+        first = 2 * P[0] - P[1]
+    else:
+        t = as_points(start_tangent, "start_tangent")
+        if t.shape != (3,) or np.linalg.norm(t) <= LENGTH_EPS_MM:
+            raise ValueError(f"start_tangent must be a non-zero vector of shape (3,), got {t.tolist()}")
+        first = P[0] - seg[0] * t / np.linalg.norm(t)
+    ext = np.vstack([first, P, 2 * P[-1] - P[-2]])
+    out = [P[:1]]
+    u = np.linspace(0.0, 1.0, m + 1)[1:]
+    for i in range(len(P) - 1):
+        p0, p1, p2, p3 = ext[i:i + 4]
+        t0 = 0.0
+        t1 = t0 + np.linalg.norm(p1 - p0) ** 0.5
+        t2 = t1 + np.linalg.norm(p2 - p1) ** 0.5
+        t3 = t2 + np.linalg.norm(p3 - p2) ** 0.5
+        t = (t1 + u * (t2 - t1))[:, None]
+        a1 = (t1 - t) / (t1 - t0) * p0 + (t - t0) / (t1 - t0) * p1
+        a2 = (t2 - t) / (t2 - t1) * p1 + (t - t1) / (t2 - t1) * p2
+        a3 = (t3 - t) / (t3 - t2) * p2 + (t - t2) / (t3 - t2) * p3
+        b1 = (t2 - t) / (t2 - t0) * a1 + (t - t0) / (t2 - t0) * a2
+        b2 = (t3 - t) / (t3 - t1) * a2 + (t - t1) / (t3 - t1) * a3
+        out.append((t2 - t) / (t2 - t1) * b1 + (t - t1) / (t2 - t1) * b2)
+    return np.vstack(out)
+
+
+def polyline_distance(points, polyline) -> np.ndarray:
+    """Distance from points to the nearest point of a polyline.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 3)
+        Query points, mm.
+    polyline : array_like, shape (k, 3)
+        Polyline vertices, mm (k >= 1; one vertex is a point).
+
+    Returns
+    -------
+    dist : ndarray, shape (...)
+        mm.
+    """
+    p = as_points(points, "points")
+    line = _polyline(polyline, "polyline", minimum=1)
+    if line.shape[0] == 1:
+        return np.linalg.norm(p - line[0], axis=-1)
+    a, b = line[:-1], line[1:]
+    flat = p.reshape(-1, 1, 3)
+    d = segment_point_distance(a[None], b[None], flat).min(axis=1)
+    return d.reshape(p.shape[:-1])

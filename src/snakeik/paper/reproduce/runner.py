@@ -1,0 +1,264 @@
+"""The experiment registry and :func:`reproduce`, which runs them and writes ``README.md``.
+
+Each experiment is a module of this package with ``NAME``, ``TITLE`` and
+``run(settings) -> Report``.  The runner writes each report's tables (Markdown +
+CSV), collects its figures, and writes a summary ``README.md`` (with the machine,
+versions, date and scope) and ``summary.json`` into the output folder.  An
+experiment that raises is recorded as failed (with its traceback) and the others
+still run.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import platform
+import time
+import traceback
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from snakeik.paper.reproduce.context import (FULL_TIMING_SAMPLES, QUICK_TARGETS, QUICK_TIMING_SAMPLES, Report, Settings,
+                      WORKSPACE_SIZE)
+from snakeik.paper.reproduce.tables import write_table
+
+__all__ = ["EXPERIMENTS", "Outcome", "reproduce", "machine_info", "parse_only"]
+
+#: Experiment name -> module of this package, in run order.
+EXPERIMENTS: dict[str, str] = {
+    "table3": "exp_table3",
+    "workspace": "exp_workspace",
+    "comparison": "exp_comparison",
+    "path": "exp_path",
+    "follow": "exp_follow",
+}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One experiment's files and headline, as listed in ``README.md``.
+
+    Attributes
+    ----------
+    name, title : str
+    tables : tuple of Path
+        Markdown and CSV files written.
+    figures : tuple of Path
+    summary : tuple of str
+    seconds : float
+        Wall time of the experiment (timing).
+    error : str or None
+        Traceback when the experiment raised.
+    """
+
+    name: str
+    title: str
+    tables: tuple
+    figures: tuple
+    summary: tuple
+    seconds: float
+    error: str | None = None
+
+
+def parse_only(only) -> list[str]:
+    """Experiment names from ``"a,b"`` or a sequence; ``None`` means all.  Unknown names raise."""
+    if only is None:
+        return list(EXPERIMENTS)
+    names = [s.strip() for s in (only.split(",") if isinstance(only, str) else only)]
+    names = [s for s in names if s]
+    if not names:
+        raise ValueError(f"only: no experiment named in {only!r}; known: {', '.join(EXPERIMENTS)}")
+    unknown = [s for s in names if s not in EXPERIMENTS]
+    if unknown:
+        raise ValueError(f"only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
+    return [s for s in EXPERIMENTS if s in names]
+
+
+def machine_info() -> dict:
+    """Machine, versions and date of this run (for ``README.md``)."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:
+        usable = os.cpu_count()
+    import numpy
+    from snakeik import __version__
+    info = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "cpu": cpu, "cores": os.cpu_count(), "usable_cores": usable,
+            "platform": platform.platform(), "python": platform.python_version(),
+            "numpy": numpy.__version__, "snakeik": __version__}
+    try:
+        import matplotlib
+        info["matplotlib"] = matplotlib.__version__
+    except ModuleNotFoundError:
+        info["matplotlib"] = "not installed (no figures)"
+    info["source"] = _git_revision()
+    return info
+
+
+def _git_revision() -> str:
+    """The snakeik source's git commit (and whether ``src/snakeik`` had local changes), if it is a checkout."""
+    import subprocess
+    here = Path(__file__).resolve().parent
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
+                             text=True, timeout=5)
+        if rev.returncode != 0:
+            return "installed package (no git checkout)"
+        # only the package's own source counts (the results folder may sit in the same checkout)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "../.."], cwd=here,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "installed package (no git checkout)"
+    return f"git {rev.stdout.strip()}" + (" with uncommitted changes" if dirty else "")
+
+
+def reproduce(out="results", *, quick: bool = False, only=None, targets: int | None = None,
+              timing_samples: int | None = None, seed: int | None = None, figures: bool = True,
+              show_progress: bool | None = None, log=None) -> list[Outcome]:
+    """Run the paper's experiments and write tables, figures and ``README.md`` into ``out``.
+
+    Parameters
+    ----------
+    out : path-like
+        Output folder (created).
+    quick : bool
+        Seeded subsample of the workspaces (``QUICK_TARGETS`` targets) and few timed calls.
+    only : str or sequence of str, optional
+        Experiments to run (names of :data:`EXPERIMENTS`, comma-separated); default all.
+    targets : int, optional
+        Workspace targets per experiment (overrides the quick/full default; full = 194,481).
+    timing_samples : int, optional
+        Targets per method timed one call at a time.
+    seed : int, optional
+        Seed of the subsamples (default ``snakeik.paper.workspace.QUICK_SEED``).
+    figures : bool
+        Write PNG figures (needs matplotlib).
+    show_progress : bool, optional
+        Progress bars; default only on a terminal.
+    log : callable, optional
+        Called with one line per finished experiment (e.g. ``print``).
+
+    Returns
+    -------
+    list of Outcome
+    """
+    from snakeik.paper.workspace import QUICK_SEED
+    names = parse_only(only)
+    if targets is None:
+        targets = QUICK_TARGETS if quick else None
+    elif int(targets) < 1:
+        raise ValueError(f"targets must be a positive integer, got {targets}")
+    if timing_samples is None:
+        timing_samples = QUICK_TIMING_SAMPLES if quick else FULL_TIMING_SAMPLES
+    elif int(timing_samples) < 1:
+        raise ValueError(f"timing_samples must be a positive integer, got {timing_samples}")
+    if figures:
+        from snakeik.plotting import _plt
+        _plt()  # fail early with the install hint when matplotlib is missing
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = Settings(out=out, quick=bool(quick), targets=None if targets is None else int(targets),
+                        timing_samples=int(timing_samples), seed=QUICK_SEED if seed is None else int(seed),
+                        figures=bool(figures), show_progress=show_progress)
+    outcomes = []
+    t_all = time.perf_counter()
+    for name in names:
+        module = importlib.import_module(f"{__package__}.{EXPERIMENTS[name]}")
+        t0 = time.perf_counter()
+        try:
+            report: Report = module.run(settings)
+            error = None
+        except Exception:  # noqa: BLE001 - one failed experiment must not lose the others
+            report, error = Report(), traceback.format_exc()
+        paths = []
+        for table in report.tables:
+            paths += list(write_table(table, out))
+        outcome = Outcome(name=name, title=module.TITLE, tables=tuple(paths),
+                          figures=tuple(Path(p) for p in report.figures), summary=tuple(report.summary),
+                          seconds=time.perf_counter() - t0, error=error)
+        outcomes.append(outcome)
+        if log is not None:
+            state = "FAILED" if error else "ok"
+            log(f"{name}: {state} in {outcome.seconds:.1f} s")
+            if error:
+                log(error.rstrip().splitlines()[-1])
+    _write_readme(out, settings, outcomes, time.perf_counter() - t_all)
+    return outcomes
+
+
+def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> None:
+    info = machine_info()
+    lines = ["# snakeik reproduction of Omisore et al. (2017)", "",
+             f"Scope: **{settings.scope}**; {settings.timing_samples:,} single-call timings per method.",
+             f"Command: `{_command(settings, outcomes)}`", "",
+             "| | |", "|---|---|"]
+    for key in ("date", "cpu", "cores", "usable_cores", "platform", "python", "numpy", "matplotlib", "snakeik",
+                "source"):
+        lines.append(f"| {key} | {info[key]} |")
+    lines.append(f"| total wall time | {total_s:.1f} s |")
+    lines += ["", "Every number except the timing columns is deterministic (seeded subsamples, "
+              "non-random solvers). Timings are wall-clock on the machine above and vary between runs; "
+              "the paper's times were Matlab R2014a on a 2013 Core i3-3420 desktop, so compare their "
+              "shape, not their size. The paper's numbers come from `snakeik.paper.printed_tables` (its Tables 2–5, "
+              "copied into the package as CSV).", ""]
+    for o in outcomes:
+        state = "FAILED" if o.error else "ok"
+        lines += [f"## {o.title}", "", f"`{o.name}` — {state}, {o.seconds:.1f} s.", ""]
+        lines += list(o.summary)
+        if o.summary:
+            lines.append("")
+        md = [p for p in o.tables if p.suffix == ".md"]
+        if md:
+            lines.append("Tables: " + ", ".join(f"[{p.stem}]({p.name}) ([csv]({p.with_suffix('.csv').name}))"
+                                               for p in md))
+        if o.figures:
+            lines.append("")
+            lines += [f"![{p.stem}]({p.name})" for p in o.figures]
+        for p in md:  # the tables themselves, so a reader sees paper and ours without clicking
+            lines += ["", p.read_text().rstrip()]
+        if o.error:
+            lines += ["", "```", o.error.rstrip(), "```"]
+        lines.append("")
+    (out / "README.md").write_text("\n".join(lines))
+    summary = {"settings": {"quick": settings.quick, "targets": settings.targets or WORKSPACE_SIZE,
+                            "timing_samples": settings.timing_samples, "seed": settings.seed},
+               "machine": info, "total_s": total_s,
+               "experiments": [{"name": o.name, "title": o.title, "ok": o.error is None,
+                                "seconds": o.seconds,
+                                "tables": [p.name for p in o.tables], "figures": [p.name for p in o.figures],
+                                "error": o.error} for o in outcomes]}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def _command(settings: Settings, outcomes) -> str:
+    """The CLI command that reproduces this run."""
+    parts = ["snakeik reproduce"]
+    if settings.quick:
+        parts.append("--quick")
+    default_targets = QUICK_TARGETS if settings.quick else None
+    if settings.targets != default_targets:
+        parts.append(f"--targets {settings.targets}")
+    default_timing = QUICK_TIMING_SAMPLES if settings.quick else FULL_TIMING_SAMPLES
+    if settings.timing_samples != default_timing:
+        parts.append(f"--timing-samples {settings.timing_samples}")
+    from snakeik.paper.workspace import QUICK_SEED
+    if settings.seed != QUICK_SEED:
+        parts.append(f"--seed {settings.seed}")
+    if not settings.figures:
+        parts.append("--no-figures")
+    names = [o.name for o in outcomes]
+    if names != list(EXPERIMENTS):
+        parts.append("--only " + ",".join(names))
+    parts.append(f"--out {settings.out}")
+    return " ".join(parts)

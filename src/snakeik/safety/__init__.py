@@ -1,0 +1,13 @@
+"""Safety: spherical organs, scenes, collision detection (capsules and the paper's Eq. 16), avoidance.
+
+Submodules: :mod:`~snakeik.safety.obstacles` (:class:`Spheres`),
+:mod:`~snakeik.safety.scene` (scene files), :mod:`~snakeik.safety.collision`,
+:mod:`~snakeik.safety.avoidance`.
+"""
+
+from snakeik._lazy import lazy_submodules
+from snakeik.safety.obstacles import Spheres
+
+__all__ = ["Spheres"]
+
+__getattr__, __dir__ = lazy_submodules(__name__, ("obstacles", "scene", "collision", "avoidance"))
