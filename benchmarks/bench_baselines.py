@@ -40,8 +40,13 @@ from snakeik.paper.experiments.baselines import run_workspace
 from snakeik.paper.workspace import QUICK_SEED
 
 METHODS = ("svd-dls", "dls", "jacobian-transpose", "ccd", "fabrik")
-LABELS = {"svd-dls": "Jacobian SVD-DLS", "dls": "Jacobian DLS", "jacobian-transpose": "Jacobian transpose",
-          "ccd": "CCD", "fabrik": "FABRIK (hinge)"}
+LABELS = {
+    "svd-dls": "Jacobian SVD-DLS",
+    "dls": "Jacobian DLS",
+    "jacobian-transpose": "Jacobian transpose",
+    "ccd": "CCD",
+    "fabrik": "FABRIK (hinge)",
+}
 TOTAL = 194_481
 
 
@@ -58,7 +63,8 @@ def markdown(results: dict, meta: dict) -> str:
         "",
         f"Command: `{meta['command']}`  ",
         f"Machine: {meta['machine']} ({meta['cpus']} CPUs, shared with other jobs: timings are noisy).  ",
-        f"Targets: {n:,} of {TOTAL:,}" + ("" if n == TOTAL else f" (seeded subsample, seed {meta['seed']})")
+        f"Targets: {n:,} of {TOTAL:,}"
+        + ("" if n == TOTAL else f" (seeded subsample, seed {meta['seed']})")
         + f"; paper profile (gain 1, damping 1, max 500 iterations, q0 = 0), tolerance "
         f"{meta['tolerance_mm']:g} mm.  snakeik {meta['version']}, numpy {meta['numpy']}.",
         "",
@@ -77,7 +83,8 @@ def markdown(results: dict, meta: dict) -> str:
             f"| {_pct(p['e_gt_3mm'], TOTAL):.2f} | {_pct(b['gt_3mm'], n):.2f} "
             f"| {_pct(p['e_le_1mm'] + p['e_1_to_3mm'], TOTAL):.2f} | {100 * r['success_3mm']:.2f} "
             f"| {p['mean_iterations']:g} ± {p['iterations_sd']:g} "
-            f"| {r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f} | {100 * r['converged']:.2f} % |")
+            f"| {r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f} | {100 * r['converged']:.2f} % |"
+        )
     lines += [
         "",
         "## Counts (ours scaled to 194,481 when a subsample was run)" if n != TOTAL else "## Counts",
@@ -87,9 +94,11 @@ def markdown(results: dict, meta: dict) -> str:
     ]
     for m, r in rows.items():
         p, b = r["paper"], r["error_bins"]
-        lines.append(f"| {LABELS.get(m, m)} | {p['e_le_1mm']:,} | {round(b['le_1mm'] * scale):,} "
-                     f"| {p['e_1_to_3mm']:,} | {round(b['1_to_3mm'] * scale):,} "
-                     f"| {p['e_gt_3mm']:,} | {round(b['gt_3mm'] * scale):,} |")
+        lines.append(
+            f"| {LABELS.get(m, m)} | {p['e_le_1mm']:,} | {round(b['le_1mm'] * scale):,} "
+            f"| {p['e_1_to_3mm']:,} | {round(b['1_to_3mm'] * scale):,} "
+            f"| {p['e_gt_3mm']:,} | {round(b['gt_3mm'] * scale):,} |"
+        )
     lines += [
         "",
         "## Time",
@@ -115,18 +124,29 @@ def markdown(results: dict, meta: dict) -> str:
             f"| {1e3 * mean:.2f} | {1e3 * t0:.2f} | {1e6 * per:.1f} "
             f"| {_pct(p['t_le_0.1s'], TOTAL):.2f} | {_pct(sb['le_0.1s'], n):.2f} "
             f"| {_pct(p['t_0.1_to_1s'], TOTAL):.2f} | {_pct(sb['0.1_to_1s'], n):.2f} "
-            f"| {_pct(p['t_gt_1s'], TOTAL):.2f} | {_pct(sb['gt_1s'], n):.2f} |")
-    lines += ["", "## Status counts (ours)", "", "| method | CONVERGED | MAX_ITERATIONS | STALLED |", "|---|---|---|---|"]
+            f"| {_pct(p['t_gt_1s'], TOTAL):.2f} | {_pct(sb['gt_1s'], n):.2f} |"
+        )
+    lines += [
+        "",
+        "## Status counts (ours)",
+        "",
+        "| method | CONVERGED | MAX_ITERATIONS | STALLED |",
+        "|---|---|---|---|",
+    ]
     for m, r in rows.items():
         c = r["status_counts"]
-        lines.append(f"| {LABELS.get(m, m)} | {c['REACHED']:,} | {c['MAX_ITERATIONS']:,} | {c['STALLED']:,} |")
+        lines.append(
+            f"| {LABELS.get(m, m)} | {c['REACHED']:,} | {c['MAX_ITERATIONS']:,} | {c['STALLED']:,} |"
+        )
     return "\n".join(lines) + "\n"
 
 
-SWEEP = (("jacobian-transpose", "gain", (1.0, 1e-4, 1e-5, 1e-6, "buss")),
-         ("dls", "damping", (1.0, 10.0, 100.0, 1000.0)),
-         ("svd-dls", "damping", (1.0, 10.0)),
-         ("fabrik", "match_axes", (True, False)))
+SWEEP = (
+    ("jacobian-transpose", "gain", (1.0, 1e-4, 1e-5, 1e-6, "buss")),
+    ("dls", "damping", (1.0, 10.0, 100.0, 1000.0)),
+    ("svd-dls", "damping", (1.0, 10.0)),
+    ("fabrik", "match_axes", (True, False)),
+)
 
 
 def sweep(args, argv) -> int:
@@ -135,26 +155,45 @@ def sweep(args, argv) -> int:
         for v in values:
             r = run_workspace(method, 4, args.subsample, args.seed, timing_sample=0, **{option: v})
             b, n = r["error_bins"], r["n_targets"]
-            rows.append({"method": method, "option": option, "value": v, "n_targets": n, **b,
-                         "iterations_mean": r["iterations_mean"], "iterations_sd": r["iterations_sd"],
-                         "converged": r["converged"], "batch_wall_s": r["batch_wall_s"]})
-            print(f"{method:>20} {option}={v!s:>6}: <=1 mm {_pct(b['le_1mm'], n):6.2f}%, 1-3 mm "
-                  f"{_pct(b['1_to_3mm'], n):5.2f}%, >3 mm {_pct(b['gt_3mm'], n):6.2f}%, iterations "
-                  f"{r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f}", flush=True)
+            rows.append(
+                {
+                    "method": method,
+                    "option": option,
+                    "value": v,
+                    "n_targets": n,
+                    **b,
+                    "iterations_mean": r["iterations_mean"],
+                    "iterations_sd": r["iterations_sd"],
+                    "converged": r["converged"],
+                    "batch_wall_s": r["batch_wall_s"],
+                }
+            )
+            print(
+                f"{method:>20} {option}={v!s:>6}: <=1 mm {_pct(b['le_1mm'], n):6.2f}%, 1-3 mm "
+                f"{_pct(b['1_to_3mm'], n):5.2f}%, >3 mm {_pct(b['gt_3mm'], n):6.2f}%, iterations "
+                f"{r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f}",
+                flush=True,
+            )
     n = rows[0]["n_targets"]
     cmd = "python benchmarks/bench_baselines.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    md = ["# Option sweep of the baselines (four-link workspace)", "",
-          f"Command: `{cmd}`; {n:,} targets"
-          + ("" if n == TOTAL else f" (seeded subsample, seed {args.seed})")
-          + "; otherwise the paper profile. Paper (Table 5, gain = damping = 1, unit not stated): "
-          "transpose 4.17 / 5.33 / 90.71 %, 500 ± 0 iterations; DLS 98.92 / 0.59 / 0.49 %, 20.58 ± 67.8; "
-          "SVD-DLS 99.50 / 0.11 / 0.39 %, 12.61 ± 23.7; FABRIK 9.66 / 11.58 / 78.76 %, 327.12 ± 217.5.", "",
-          "| method | option | e ≤ 1 mm (%) | 1–3 mm (%) | > 3 mm (%) | iterations | converged (%) |",
-          "|---|---|---|---|---|---|---|"]
+    md = [
+        "# Option sweep of the baselines (four-link workspace)",
+        "",
+        f"Command: `{cmd}`; {n:,} targets"
+        + ("" if n == TOTAL else f" (seeded subsample, seed {args.seed})")
+        + "; otherwise the paper profile. Paper (Table 5, gain = damping = 1, unit not stated): "
+        "transpose 4.17 / 5.33 / 90.71 %, 500 ± 0 iterations; DLS 98.92 / 0.59 / 0.49 %, 20.58 ± 67.8; "
+        "SVD-DLS 99.50 / 0.11 / 0.39 %, 12.61 ± 23.7; FABRIK 9.66 / 11.58 / 78.76 %, 327.12 ± 217.5.",
+        "",
+        "| method | option | e ≤ 1 mm (%) | 1–3 mm (%) | > 3 mm (%) | iterations | converged (%) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        md.append(f"| {r['method']} | {r['option']} = {r['value']} | {_pct(r['le_1mm'], n):.2f} "
-                  f"| {_pct(r['1_to_3mm'], n):.2f} | {_pct(r['gt_3mm'], n):.2f} "
-                  f"| {r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f} | {100 * r['converged']:.2f} |")
+        md.append(
+            f"| {r['method']} | {r['option']} = {r['value']} | {_pct(r['le_1mm'], n):.2f} "
+            f"| {_pct(r['1_to_3mm'], n):.2f} | {_pct(r['gt_3mm'], n):.2f} "
+            f"| {r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f} | {100 * r['converged']:.2f} |"
+        )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"{args.name}_sweep.json").write_text(json.dumps({"command": cmd, "rows": rows}, indent=1))
     (args.out / f"{args.name}_sweep.md").write_text("\n".join(md) + "\n")
@@ -165,7 +204,9 @@ def sweep(args, argv) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
-    ap.add_argument("--subsample", type=int, default=None, help="seeded subsample size (default: all 194,481)")
+    ap.add_argument(
+        "--subsample", type=int, default=None, help="seeded subsample size (default: all 194,481)"
+    )
     ap.add_argument("--seed", type=int, default=QUICK_SEED)
     ap.add_argument("--timing-sample", type=int, default=50, help="targets timed one call at a time")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
@@ -183,14 +224,22 @@ def main(argv=None) -> int:
         r["run_s"] = time.perf_counter() - t0
         results["methods"][m] = r
         b = r["error_bins"]
-        print(f"{m:>20}: {r['n_targets']} targets, <=1 mm {100 * r['success_1mm']:.2f}%, <=3 mm "
-              f"{100 * r['success_3mm']:.2f}%, iterations {r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f}, "
-              f"batch {r['batch_wall_s']:.1f} s, run {r['run_s']:.1f} s, bins {b}", flush=True)
+        print(
+            f"{m:>20}: {r['n_targets']} targets, <=1 mm {100 * r['success_1mm']:.2f}%, <=3 mm "
+            f"{100 * r['success_3mm']:.2f}%, iterations {r['iterations_mean']:.2f} ± {r['iterations_sd']:.1f}, "
+            f"batch {r['batch_wall_s']:.1f} s, run {r['run_s']:.1f} s, bins {b}",
+            flush=True,
+        )
     meta = {
-        "command": "python benchmarks/bench_baselines.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "command": "python benchmarks/bench_baselines.py "
+        + " ".join(argv if argv is not None else sys.argv[1:]),
         "machine": f"{platform.machine()} {platform.processor() or platform.system()}",
-        "cpus": os.cpu_count(), "seed": args.seed, "version": snakeik.__version__, "numpy": np.__version__,
-        "python": platform.python_version(), "tolerance_mm": snakeik.model.tolerances.ITERATIVE_TOL_MM,
+        "cpus": os.cpu_count(),
+        "seed": args.seed,
+        "version": snakeik.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "tolerance_mm": snakeik.model.tolerances.ITERATIVE_TOL_MM,
         "total_s": time.perf_counter() - t_all,
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }

@@ -31,12 +31,29 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.motion.follow import demo_experiment, follow_metrics, load_follow_scene, module_length, plan_follow
+from snakeik.motion.follow import (
+    demo_experiment,
+    follow_metrics,
+    load_follow_scene,
+    module_length,
+    plan_follow,
+)
 
 OUT = Path(__file__).resolve().parent / "results"
-KEYS = ("module_steps", "samples", "tip_error_max_mm", "deviation_max_mm", "deviation_max_pct",
-        "deviation_mean_mm", "deviation_mean_pct", "joint_deviation_max_mm", "exact_steps",
-        "wall_clearance_min_mm", "min_clearance_mm", "collisions")
+KEYS = (
+    "module_steps",
+    "samples",
+    "tip_error_max_mm",
+    "deviation_max_mm",
+    "deviation_max_pct",
+    "deviation_mean_mm",
+    "deviation_mean_pct",
+    "joint_deviation_max_mm",
+    "exact_steps",
+    "wall_clearance_min_mm",
+    "min_clearance_mm",
+    "collisions",
+)
 
 
 def _row(name, s):
@@ -73,38 +90,63 @@ def main(argv=None) -> int:
         return follow_metrics(plan, obstacles=organs, link_radius=rho, lumen_radius=lumen).summary()
 
     demo = demo_experiment(quick=False)
-    sections["demo"] = [_row(r["name"] + f" (step {r['step_mm']:.2f} mm)", r["summary"]) for r in demo["runs"]]
+    sections["demo"] = [
+        _row(r["name"] + f" (step {r['step_mm']:.2f} mm)", r["summary"]) for r in demo["runs"]
+    ]
 
     sweep = []
     for interp in ("replay", "track", "joint"):
         for div in (1, 2, 4, 8, 16):
-            plan = plan_follow(robot, fs.centreline, step_mm=L / div, interpolation=interp,
-                               obstacles=organs, link_radius=rho)
+            plan = plan_follow(
+                robot, fs.centreline, step_mm=L / div, interpolation=interp, obstacles=organs, link_radius=rho
+            )
             sweep.append(_row(f"{interp}, step L/{div} = {L / div:.2f} mm", summary(plan)))
     sections["step sweep (6 modules)"] = sweep
 
     beyond = []
     for n_mod in (6, 5, 4):
-        plan = plan_follow(snakeik.preset(f"snake-{n_mod}module"), fs.centreline, step_mm=L / 4,
-                           obstacles=organs, link_radius=rho)
+        plan = plan_follow(
+            snakeik.preset(f"snake-{n_mod}module"),
+            fs.centreline,
+            step_mm=L / 4,
+            obstacles=organs,
+            link_radius=rho,
+        )
         beyond.append(_row(f"{n_mod} modules ({n_mod * L:.1f} mm), replay, step L/4", summary(plan)))
     sections["beyond the snake's length"] = beyond
 
     lead2 = []
     for crit in ("closest", "clearance"):
-        plan = plan_follow(robot, fs.centreline, lead_modules=2, criterion=crit, step_mm=L / 2,
-                           obstacles=organs, link_radius=rho)
+        plan = plan_follow(
+            robot,
+            fs.centreline,
+            lead_modules=2,
+            criterion=crit,
+            step_mm=L / 2,
+            obstacles=organs,
+            link_radius=rho,
+        )
         lead2.append(_row(f"2-module lead, criterion {crit}, replay, step L/2", summary(plan)))
     sections["redundant 2-module lead"] = lead2
 
-    meta = {"machine": f"{platform.machine()}, {platform.system()} (2 shared cores)",
-            "python": sys.version.split()[0], "numpy": np.__version__, "snakeik": snakeik.__version__,
-            "lead_ik": demo["method"], "scene": "lumen_demo", "module_length_mm": L}
+    meta = {
+        "machine": f"{platform.machine()}, {platform.system()} (2 shared cores)",
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "snakeik": snakeik.__version__,
+        "lead_ik": demo["method"],
+        "scene": "lumen_demo",
+        "module_length_mm": L,
+    }
     (OUT / "follow.json").write_text(json.dumps({"meta": meta, "sections": sections}, indent=2) + "\n")
-    md = ["# Follow-the-lead (benchmarks/bench_follow.py)", "",
-          f"Scene `lumen_demo`, lead IK `{demo['method']}`, module length {L:.2f} mm; "
-          "deviation = distance of the module boundaries P_0..P_{N-1} from the tip's trace; "
-          "joint deviation includes the connecting joints.  Deterministic.", ""]
+    md = [
+        "# Follow-the-lead (benchmarks/bench_follow.py)",
+        "",
+        f"Scene `lumen_demo`, lead IK `{demo['method']}`, module length {L:.2f} mm; "
+        "deviation = distance of the module boundaries P_0..P_{N-1} from the tip's trace; "
+        "joint deviation includes the connecting joints.  Deterministic.",
+        "",
+    ]
     for name, rows in sections.items():
         md += [f"## {name}", "", _md(rows), ""]
     (OUT / "follow.md").write_text("\n".join(md))
@@ -112,9 +154,14 @@ def main(argv=None) -> int:
 
     if not args.no_plot:
         from snakeik.plotting import animate_follow, plot_follow
+
         plan = demo["runs"][0]["plan"]
-        plot_follow(plan, OUT / "follow_demo.png", obstacles=organs,
-                    title="follow-the-lead: 12-joint snake in lumen_demo (module steps)")
+        plot_follow(
+            plan,
+            OUT / "follow_demo.png",
+            obstacles=organs,
+            title="follow-the-lead: 12-joint snake in lumen_demo (module steps)",
+        )
         if args.gif:
             animate_follow(demo["runs"][1]["plan"], OUT / "follow_demo.gif", obstacles=organs)
     return 0

@@ -41,7 +41,7 @@ def bench(robot_name: str, subsample: int | None, repeat: int, singles: int) -> 
     _, targets = paper_workspace(robot)
     if subsample:
         targets = targets[subsample_indices(len(targets), subsample, QUICK_SEED)]
-    snakeik.solve(robot, targets[:10], method="paper")        # warm-up (imports, caches)
+    snakeik.solve(robot, targets[:10], method="paper")  # warm-up (imports, caches)
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -56,31 +56,50 @@ def bench(robot_name: str, subsample: int | None, repeat: int, singles: int) -> 
         single.append(time.perf_counter() - t0)
     single = np.array(single)
     return {
-        "robot": robot_name, "n_targets": int(len(targets)),
-        "batch": {"repeat": repeat, "seconds_best": best, "seconds_all": times,
-                  "us_per_target": 1e6 * best / len(targets)},
-        "single": {"calls": int(len(single)), "median_us": 1e6 * float(np.median(single)),
-                   "p95_us": 1e6 * float(np.percentile(single, 95)), "max_us": 1e6 * float(single.max())},
+        "robot": robot_name,
+        "n_targets": len(targets),
+        "batch": {
+            "repeat": repeat,
+            "seconds_best": best,
+            "seconds_all": times,
+            "us_per_target": 1e6 * best / len(targets),
+        },
+        "single": {
+            "calls": len(single),
+            "median_us": 1e6 * float(np.median(single)),
+            "p95_us": 1e6 * float(np.percentile(single, 95)),
+            "max_us": 1e6 * float(single.max()),
+        },
         "reach_percent_1mm": float(100.0 * np.mean(res.error_mm <= 1.0)),
         "reach_percent_3mm": float(100.0 * np.mean(res.error_mm <= 3.0)),
     }
 
 
 def markdown(results: list[dict], meta: dict) -> str:
-    lines = ["# Paper method (virtual points): timing", "",
-             f"Machine: {meta['machine']} ({meta['cpus']} CPUs, shared and noisy; 1-min load average "
-             f"{meta['load_average_1min']} at the end of the run); Python {meta['python']}, "
-             f"numpy {meta['numpy']}.  Command: `{meta['command']}`.", "",
-             "| module | targets | batch total (s) | batch us/target | single call median (us) | p95 (us) | max (us) | reach 1 mm | reach 3 mm |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Paper method (virtual points): timing",
+        "",
+        f"Machine: {meta['machine']} ({meta['cpus']} CPUs, shared and noisy; 1-min load average "
+        f"{meta['load_average_1min']} at the end of the run); Python {meta['python']}, "
+        f"numpy {meta['numpy']}.  Command: `{meta['command']}`.",
+        "",
+        "| module | targets | batch total (s) | batch us/target | single call median (us) | p95 (us) | max (us) | reach 1 mm | reach 3 mm |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in results:
         b, s = r["batch"], r["single"]
-        lines.append(f"| {r['robot']} | {r['n_targets']} | {b['seconds_best']:.3f} | {b['us_per_target']:.2f} | "
-                     f"{s['median_us']:.0f} | {s['p95_us']:.0f} | {s['max_us']:.0f} | "
-                     f"{r['reach_percent_1mm']:.2f}% | {r['reach_percent_3mm']:.2f}% |")
-    lines += ["", "The paper (Matlab R2014a, Core i3-3420) reports a maximum of 0.009 s = 9000 us per target "
-              "for single calls.  Batch = one vectorized call, best of the repeats; single = separate "
-              "one-target `snakeik.solve` calls (dispatcher and validation included).", ""]
+        lines.append(
+            f"| {r['robot']} | {r['n_targets']} | {b['seconds_best']:.3f} | {b['us_per_target']:.2f} | "
+            f"{s['median_us']:.0f} | {s['p95_us']:.0f} | {s['max_us']:.0f} | "
+            f"{r['reach_percent_1mm']:.2f}% | {r['reach_percent_3mm']:.2f}% |"
+        )
+    lines += [
+        "",
+        "The paper (Matlab R2014a, Core i3-3420) reports a maximum of 0.009 s = 9000 us per target "
+        "for single calls.  Batch = one vectorized call, best of the repeats; single = separate "
+        "one-target `snakeik.solve` calls (dispatcher and validation included).",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -91,12 +110,22 @@ def main(argv=None) -> int:
     ap.add_argument("--singles", type=int, default=500, help="one-target calls timed (default 500)")
     ap.add_argument("--out", type=Path, default=OUT, help="output folder (default benchmarks/results)")
     args = ap.parse_args(argv)
-    results = [bench(name, args.subsample, args.repeat, args.singles) for name in ("paper-2link", "paper-4link")]
-    meta = {"machine": platform.machine() + " " + platform.processor(), "cpus": os.cpu_count(),
-            "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
-            "python": platform.python_version(), "numpy": np.__version__,
-            "command": "python benchmarks/bench_paper.py" + ("" if argv is None and len(sys.argv) == 1 else
-                                                             " " + " ".join(argv if argv is not None else sys.argv[1:]))}
+    results = [
+        bench(name, args.subsample, args.repeat, args.singles) for name in ("paper-2link", "paper-4link")
+    ]
+    meta = {
+        "machine": platform.machine() + " " + platform.processor(),
+        "cpus": os.cpu_count(),
+        "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "command": "python benchmarks/bench_paper.py"
+        + (
+            ""
+            if argv is None and len(sys.argv) == 1
+            else " " + " ".join(argv if argv is not None else sys.argv[1:])
+        ),
+    }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "paper.json").write_text(json.dumps({"meta": meta, "results": results}, indent=2) + "\n")
     md = markdown(results, meta)

@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.safety.collision import detector_confusion
 from snakeik.motion.path import follow_scene, paper_fig9_experiment
-from snakeik.safety.scene import builtin_scene
 from snakeik.paper.workspace import QUICK_SEED
+from snakeik.safety.collision import detector_confusion
+from snakeik.safety.scene import builtin_scene
 
 OUT = Path(__file__).resolve().parent / "results"
 
@@ -50,14 +50,18 @@ def detector_table(robot, organs, q, radii=(0.0, 3.0, 5.0)) -> list[dict]:
 
 
 def _fmt_rows(rows, key):
-    out = ["| Eq. 16 centre | link radius (mm) | exact flags | Eq. 16 flags | false-positive rate | false-negative rate |",
-           "|---|---|---|---|---|---|"]
+    out = [
+        "| Eq. 16 centre | link radius (mm) | exact flags | Eq. 16 flags | false-positive rate | false-negative rate |",
+        "|---|---|---|---|---|---|",
+    ]
     for c in rows:
         d = c[key]
-        out.append(f"| {c['centre']} | {c['link_radius_mm']:g} | {100 * d['exact_flag_rate']:.2f}% | "
-                   f"{100 * d['paper_flag_rate']:.2f}% | {100 * d['false_positive_rate']:.2f}% "
-                   f"({d['fp']:,}/{d['fp'] + d['tn']:,}) | {100 * d['false_negative_rate']:.2f}% "
-                   f"({d['fn']:,}/{d['fn'] + d['tp']:,}) |")
+        out.append(
+            f"| {c['centre']} | {c['link_radius_mm']:g} | {100 * d['exact_flag_rate']:.2f}% | "
+            f"{100 * d['paper_flag_rate']:.2f}% | {100 * d['false_positive_rate']:.2f}% "
+            f"({d['fp']:,}/{d['fp'] + d['tn']:,}) | {100 * d['false_negative_rate']:.2f}% "
+            f"({d['fn']:,}/{d['fn'] + d['tp']:,}) |"
+        )
     return out
 
 
@@ -83,56 +87,104 @@ def main(argv=None) -> int:
     det_fig9 = detector_table(robot, scene.organs, q_fig9)
     t_det = time.perf_counter() - t0
 
-    runs = {det: {k: {kk: vv for kk, vv in v.items() if kk != "result"} for k, v in out["runs"].items()}
-            for det, out in fig9.items()}
+    runs = {
+        det: {k: {kk: vv for kk, vv in v.items() if kk != "result"} for k, v in out["runs"].items()}
+        for det, out in fig9.items()
+    }
     # the exact method with a 5 mm safety margin (closest collision-free continuation)
-    runs["capsule"]["exact_avoid_margin5"] = follow_scene(scene, method="exact", avoid=True, margin_mm=5.0).to_dict()
-    meta = {"command": "python benchmarks/bench_safety.py" + (f" --configs {args.configs}" if args.configs != 20_000 else ""),
-            "machine": f"{platform.machine()} {platform.system()}, 2 shared cores (noisy)",
-            "python": sys.version.split()[0], "numpy": np.__version__, "snakeik": snakeik.__version__,
-            "seed": QUICK_SEED, "configs": args.configs, "fig9_seconds": t_fig9, "detector_seconds": t_det}
-    data = {"meta": meta, "detectors_random": det_random, "detectors_fig9_postures": det_fig9,
-            "fig9": runs, "scene": scene.to_dict()}
+    runs["capsule"]["exact_avoid_margin5"] = follow_scene(
+        scene, method="exact", avoid=True, margin_mm=5.0
+    ).to_dict()
+    meta = {
+        "command": "python benchmarks/bench_safety.py"
+        + (f" --configs {args.configs}" if args.configs != 20_000 else ""),
+        "machine": f"{platform.machine()} {platform.system()}, 2 shared cores (noisy)",
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "snakeik": snakeik.__version__,
+        "seed": QUICK_SEED,
+        "configs": args.configs,
+        "fig9_seconds": t_fig9,
+        "detector_seconds": t_det,
+    }
+    data = {
+        "meta": meta,
+        "detectors_random": det_random,
+        "detectors_fig9_postures": det_fig9,
+        "fig9": runs,
+        "scene": scene.to_dict(),
+    }
     (OUT / "safety.json").write_text(json.dumps(data, indent=2, default=float))
 
-    md = ["# Safety: Eq. 16 vs the exact capsule test, and the Fig. 9 path experiment", "",
-          f"Command: `{meta['command']}`  ",
-          f"Machine: {meta['machine']}; numpy {meta['numpy']}, snakeik {meta['snakeik']}.  ",
-          f"Scene: `paper_fig9` ({len(scene.organs)} organs), robot `{robot.name}`.", "",
-          f"## Eq. 16 against the capsule test: {args.configs:,} random configurations (seed {QUICK_SEED})", "",
-          "Per link-organ pair:", ""]
+    md = [
+        "# Safety: Eq. 16 vs the exact capsule test, and the Fig. 9 path experiment",
+        "",
+        f"Command: `{meta['command']}`  ",
+        f"Machine: {meta['machine']}; numpy {meta['numpy']}, snakeik {meta['snakeik']}.  ",
+        f"Scene: `paper_fig9` ({len(scene.organs)} organs), robot `{robot.name}`.",
+        "",
+        f"## Eq. 16 against the capsule test: {args.configs:,} random configurations (seed {QUICK_SEED})",
+        "",
+        "Per link-organ pair:",
+        "",
+    ]
     md += _fmt_rows(det_random, "pairs")
     md += ["", "Per configuration (any pair flagged):", ""]
     md += _fmt_rows(det_random, "configurations")
-    md += ["", f"## The same on the {len(q_fig9)} via-point postures of the four Fig. 9 runs (capsule detector)", "",
-           "Per link-organ pair:", ""]
+    md += [
+        "",
+        f"## The same on the {len(q_fig9)} via-point postures of the four Fig. 9 runs (capsule detector)",
+        "",
+        "Per link-organ pair:",
+        "",
+    ]
     md += _fmt_rows(det_fig9, "pairs")
-    md += ["", "## Fig. 9 runs", "",
-           "| detector | run | colliding via-points | colliding transitions | min clearance (mm) | "
-           "max joint step (rad) | via-points not within tolerance | options used |",
-           "|---|---|---|---|---|---|---|---|"]
+    md += [
+        "",
+        "## Fig. 9 runs",
+        "",
+        "| detector | run | colliding via-points | colliding transitions | min clearance (mm) | "
+        "max joint step (rad) | via-points not within tolerance | options used |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for det, rr in runs.items():
         for k, d in rr.items():
             opts = sorted(set(d["option"]))
-            md.append(f"| {det} | {k} | {d['n_via_collisions']} | {d['n_transition_collisions']} | "
-                      f"{min(d['min_clearance_mm']):.2f} | {max(d['max_joint_step_rad']):.3f} | "
-                      f"{len(d['unreachable'])} of {len(d['q'])} | {', '.join(opts[:4])}{' ...' if len(opts) > 4 else ''} |")
+            md.append(
+                f"| {det} | {k} | {d['n_via_collisions']} | {d['n_transition_collisions']} | "
+                f"{min(d['min_clearance_mm']):.2f} | {max(d['max_joint_step_rad']):.3f} | "
+                f"{len(d['unreachable'])} of {len(d['q'])} | {', '.join(opts[:4])}{' ...' if len(opts) > 4 else ''} |"
+            )
     md += ["", "Colliding pairs (capsule detector), `P<i>` = via-point, `P<i>-P<j>` = transition:", ""]
     for k, d in runs["capsule"].items():
-        md.append(f"- {k}: " + ("none" if not d["collisions"] else
-                                "; ".join(f"{w}: " + ", ".join(f"link {l}/{o}" for l, o in v)
-                                          for w, v in d["collisions"].items())))
+        md.append(
+            f"- {k}: "
+            + (
+                "none"
+                if not d["collisions"]
+                else "; ".join(
+                    f"{w}: " + ", ".join(f"link {l}/{o}" for l, o in v) for w, v in d["collisions"].items()
+                )
+            )
+        )
     md += ["", f"Fig. 9 runs took {t_fig9:.1f} s, the detector tables {t_det:.1f} s (noisy, shared machine)."]
     (OUT / "safety.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
     if not args.no_plot:
         from snakeik.plotting import plot_path_pair
+
         out = fig9["capsule"]
         for m in ("paper", "exact"):
-            plot_path_pair(robot, out["runs"][f"{m}_plain"]["result"], out["runs"][f"{m}_avoid"]["result"],
-                           OUT / f"fig9_{m}.png", organs=scene.organs, path_points=scene.path.dense(),
-                           titles=(f"{m} method, ordinary IK", f"{m} method, with collision avoidance"))
+            plot_path_pair(
+                robot,
+                out["runs"][f"{m}_plain"]["result"],
+                out["runs"][f"{m}_avoid"]["result"],
+                OUT / f"fig9_{m}.png",
+                organs=scene.organs,
+                path_points=scene.path.dense(),
+                titles=(f"{m} method, ordinary IK", f"{m} method, with collision avoidance"),
+            )
         print(f"figures: {OUT / 'fig9_paper.png'}, {OUT / 'fig9_exact.png'}")
     return 0
 

@@ -17,12 +17,18 @@ from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM
 
 
 def _check_family_robot(robot) -> None:
-    ok = (robot.n == 4 and np.all(np.abs(robot.d) <= LENGTH_EPS_MM)
-          and np.all(np.abs(np.cos(robot.alpha[:3])) <= 1e3 * ANGLE_EPS_RAD) and robot.a[1] > LENGTH_EPS_MM
-          and abs(robot.a[1] - robot.a[2]) > 1e-9 * (robot.a[1] + robot.a[2]))
+    ok = (
+        robot.n == 4
+        and np.all(np.abs(robot.d) <= LENGTH_EPS_MM)
+        and np.all(np.abs(np.cos(robot.alpha[:3])) <= 1e3 * ANGLE_EPS_RAD)
+        and robot.a[1] > LENGTH_EPS_MM
+        and abs(robot.a[1] - robot.a[2]) > 1e-9 * (robot.a[1] + robot.a[2])
+    )
     if not ok:
-        raise ValueError("the exact self-motion family needs a 4-link chain with d = 0 and twists "
-                         f"alpha_1..3 = +-pi/2 and a_2 != a_3 (the paper's lead module); robot {robot.name!r} is not one")
+        raise ValueError(
+            "the exact self-motion family needs a 4-link chain with d = 0 and twists "
+            f"alpha_1..3 = +-pi/2 and a_2 != a_3 (the paper's lead module); robot {robot.name!r} is not one"
+        )
 
 
 def exact_family(robot, target, theta1) -> tuple[np.ndarray, np.ndarray]:
@@ -68,13 +74,13 @@ def exact_family(robot, target, theta1) -> tuple[np.ndarray, np.ndarray]:
     yv = -s1 * dx + c1 * dy
     y = yv * ca + dz * sa
     z = -yv * sa + dz * ca
-    zz = e2 * z                                      # A s3
+    zz = e2 * z  # A s3
     K = (x * x + y * y + z * z - a[1] ** 2 - a[2] ** 2 - a[3] ** 2) / (2.0 * a[1])
-    kk = a[2] * a[3] / a[1]                          # A c3 = K - kk c4
+    kk = a[2] * a[3] / a[1]  # A c3 = K - kk c4
     # (a3 + a4 c4)^2 = (K - kk c4)^2 + zz^2  ->  qa c4^2 + qb c4 + qc = 0
-    qa = a[3] ** 2 - kk ** 2
+    qa = a[3] ** 2 - kk**2
     qb = 2.0 * a[2] * a[3] + 2.0 * K * kk
-    qc = a[2] ** 2 - K ** 2 - zz ** 2
+    qc = a[2] ** 2 - K**2 - zz**2
     disc = qb * qb - 4.0 * qa * qc
     root = np.sqrt(np.maximum(disc, 0.0))
     qs, idx = [], []
@@ -99,6 +105,7 @@ def exact_family(robot, target, theta1) -> tuple[np.ndarray, np.ndarray]:
         err = np.linalg.norm(snakeik.fk(robot, q) - world, axis=-1)
         lim = robot.limits
         keep = (err <= max(EXACT_TOL_MM, 1e-9 * float(np.sum(a)))) & np.all(
-            (q >= lim[:, 0] - ANGLE_EPS_RAD) & (q <= lim[:, 1] + ANGLE_EPS_RAD), axis=-1)
+            (q >= lim[:, 0] - ANGLE_EPS_RAD) & (q <= lim[:, 1] + ANGLE_EPS_RAD), axis=-1
+        )
         q, index = q[keep], index[keep]
     return q, index

@@ -11,15 +11,15 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik import Status
-from snakeik.paper import printed_tables as paper_data
-from snakeik.paper.experiments.baselines import run_workspace
 from snakeik.ik.iterative.driver import Chain, chain_frames, wrap_angles
 from snakeik.ik.iterative.jacobian import position_jacobian
+from snakeik.paper import printed_tables as paper_data
+from snakeik.paper.experiments.baselines import run_workspace
 
 METHODS = ("jacobian-transpose", "dls", "svd-dls", "ccd", "fabrik")
 #: Methods that converge to 1e-3 mm from a nearby start on every robot.
 LOCAL = {"dls": {}, "svd-dls": {}}
-ROBOTS = ("paper-2link", "paper-4link", "snake-3module")   # 2, 4 and 6 links
+ROBOTS = ("paper-2link", "paper-4link", "snake-3module")  # 2, 4 and 6 links
 TOL_MM = 1e-3
 
 
@@ -31,11 +31,16 @@ def _easy(robot, k=20, seed=0):
 
 
 def _random_robot(rng, n):
-    return snakeik.Robot(a=rng.uniform(5, 40, n), alpha=rng.choice([-math.pi / 2, math.pi / 2, 0.3], n),
-                         d=rng.uniform(-5, 5, n), theta_offset=rng.uniform(-1, 1, n))
+    return snakeik.Robot(
+        a=rng.uniform(5, 40, n),
+        alpha=rng.choice([-math.pi / 2, math.pi / 2, 0.3], n),
+        d=rng.uniform(-5, 5, n),
+        theta_offset=rng.uniform(-1, 1, n),
+    )
 
 
 # ---------------------------------------------------------------- kinematics used by the loop
+
 
 @pytest.mark.parametrize("n", [1, 3, 6])
 def test_chain_frames_match_fk_frames(n):
@@ -43,11 +48,12 @@ def test_chain_frames_match_fk_frames(n):
     robot = _random_robot(rng, n)
     q = rng.uniform(-3, 3, (7, n))
     F = chain_frames(Chain(robot), q.T)
-    ref = snakeik.fk_frames(robot, q)                       # (7, n+1, 4, 4)
+    ref = snakeik.fk_frames(robot, q)  # (7, n+1, 4, 4)
     for got, col in ((F.o, 3), (F.x, 0), (F.y, 1), (F.z, 2)):
         np.testing.assert_allclose(np.transpose(got, (2, 0, 1)), ref[..., :3, col], atol=1e-12)
-    np.testing.assert_allclose(np.transpose(position_jacobian(F), (2, 1, 0)), snakeik.jacobian(robot, q),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        np.transpose(position_jacobian(F), (2, 1, 0)), snakeik.jacobian(robot, q), atol=1e-12
+    )
 
 
 def test_wrap_angles_keeps_fk():
@@ -59,6 +65,7 @@ def test_wrap_angles_keeps_fk():
 
 
 # ---------------------------------------------------------------- convergence
+
 
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("method", sorted(LOCAL))
@@ -84,8 +91,9 @@ def test_dls_converges_from_zero_pose(method, name):
     assert res.iterations.max() < 50
 
 
-@pytest.mark.parametrize("method, options", [("ccd", {}), ("jacobian-transpose", {"gain": "buss"}),
-                                             ("fabrik", {})])
+@pytest.mark.parametrize(
+    "method, options", [("ccd", {}), ("jacobian-transpose", {"gain": "buss"}), ("fabrik", {})]
+)
 def test_first_order_methods_converge_on_easy_targets(method, options):
     """CCD, FABRIK and the (Buss-gain) transpose converge on the 2-link module; on 4 and
     6 links they converge linearly (zig-zag along the redundant solution set), so most
@@ -156,7 +164,7 @@ def test_dls_step_matches_formula():
     J = snakeik.jacobian(robot, q0)
     e = t - snakeik.fk(robot, q0)
     lam, alpha = 2.0, 0.5
-    expected = q0 + alpha * J.T @ np.linalg.solve(J @ J.T + lam ** 2 * np.eye(3), e)
+    expected = q0 + alpha * J.T @ np.linalg.solve(J @ J.T + lam**2 * np.eye(3), e)
     res = snakeik.solve(robot, t, method="dls", q0=q0, max_iterations=1, damping=lam, gain=alpha)
     np.testing.assert_allclose(res.q, wrap_angles(expected), atol=1e-12)
     res = snakeik.solve(robot, t, method="jacobian-transpose", q0=q0, max_iterations=1, gain=1e-4)
@@ -175,16 +183,19 @@ def test_ccd_single_joint_step_is_optimal():
 
 # ---------------------------------------------------------------- result contract
 
+
 @pytest.mark.parametrize("method", METHODS)
 def test_error_is_fk_distance_and_q_finite(method):
     robot = snakeik.preset("paper-4link")
     rng = np.random.default_rng(4)
     t = snakeik.fk(robot, rng.uniform(-3, 3, (40, 4)))
-    t[0] = [500.0, 0.0, 0.0]                                 # unreachable
+    t[0] = [500.0, 0.0, 0.0]  # unreachable
     res = snakeik.solve(robot, t, method=method, max_iterations=60)
     assert np.isfinite(res.q).all()
     np.testing.assert_allclose(res.tip, snakeik.fk(robot, res.q), atol=1e-12)
-    np.testing.assert_allclose(res.error_mm, np.linalg.norm(snakeik.fk(robot, res.q) - t, axis=-1), atol=1e-12)
+    np.testing.assert_allclose(
+        res.error_mm, np.linalg.norm(snakeik.fk(robot, res.q) - t, axis=-1), atol=1e-12
+    )
     np.testing.assert_array_equal(res.success, res.error_mm <= res.tolerance_mm)
     np.testing.assert_array_equal(res.success, res.status == Status.CONVERGED)
     assert res.method == method
@@ -255,14 +266,15 @@ def test_fabrik_returns_true_joint_angles():
     assert np.all((res.q >= -math.pi) & (res.q < math.pi))
     np.testing.assert_allclose(res.tip, snakeik.fk(robot, res.q), atol=1e-12)
     pts = snakeik.fk_joints(robot, res.q)
-    np.testing.assert_allclose(np.linalg.norm(np.diff(pts, axis=-2), axis=-1),
-                               np.broadcast_to(robot.a, (25, robot.n)), atol=1e-9)
+    np.testing.assert_allclose(
+        np.linalg.norm(np.diff(pts, axis=-2), axis=-1), np.broadcast_to(robot.a, (25, robot.n)), atol=1e-9
+    )
 
 
 def test_clamp_limits_keeps_iterates_inside():
     limits = np.array([[-0.2, 0.2], [-0.5, 0.1], [-0.2, 0.2], [-0.3, 0.3]])
     robot = snakeik.Robot(a=[11.0, 53.12, 11.0, 53.12], alpha=[-math.pi / 2, math.pi / 2] * 2, limits=limits)
-    t = snakeik.fk(robot, [1.0, 1.0, 1.0, 1.0])              # outside the limits
+    t = snakeik.fk(robot, [1.0, 1.0, 1.0, 1.0])  # outside the limits
     for method in METHODS:
         res = snakeik.solve(robot, t, method=method, clamp_limits=True, max_iterations=50)
         assert np.all(res.q >= limits[:, 0] - 1e-15) and np.all(res.q <= limits[:, 1] + 1e-15), method
@@ -274,7 +286,7 @@ def test_stall_detection():
     t = np.array([[400.0, 10.0, 5.0], [40.0, 30.0, 20.0]])
     res = snakeik.solve(robot, t, method="dls", stall_iterations=10, stall_tol_mm=1e-6)
     assert res.status[0] == Status.STALLED and res.iterations[0] < 500
-    assert res.error_mm[0] >= np.linalg.norm(t[0]) - robot.reach - 1e-9     # no pose does better
+    assert res.error_mm[0] >= np.linalg.norm(t[0]) - robot.reach - 1e-9  # no pose does better
     assert res.status[1] == Status.CONVERGED
 
 
@@ -290,27 +302,31 @@ def test_property_dls_fk_of_solution(q):
 
 # ---------------------------------------------------------------- bad options
 
-@pytest.mark.parametrize("method, options, exc, words", [
-    ("dls", {"gain": -1.0}, ValueError, "gain"),
-    ("dls", {"gain": "buss"}, TypeError, "gain"),
-    ("jacobian-transpose", {"gain": "fast"}, ValueError, "gain"),
-    ("dls", {"damping": 0.0}, ValueError, "damping"),
-    ("svd-dls", {"damping": -1.0}, ValueError, "damping"),
-    ("dls", {"damping": "x"}, TypeError, "damping"),
-    ("ccd", {"max_iterations": 2.5}, TypeError, "max_iterations"),
-    ("ccd", {"max_iterations": -1}, ValueError, "max_iterations"),
-    ("fabrik", {"tol_mm": 0.0}, ValueError, "tol_mm"),
-    ("fabrik", {"tol_mm": float("nan")}, ValueError, "tol_mm"),
-    ("dls", {"q0": [0.0, 0.0]}, ValueError, "q0"),
-    ("dls", {"q0": np.zeros((3, 4))}, ValueError, "q0"),
-    ("dls", {"q0": [0.0, np.nan, 0.0, 0.0]}, ValueError, "q0"),
-    ("ccd", {"stall_iterations": 0}, ValueError, "stall_iterations"),
-    ("ccd", {"stall_tol_mm": -1.0}, ValueError, "stall_tol_mm"),
-    ("fabrik", {"clamp_limits": "yes"}, TypeError, "clamp_limits"),
-    ("fabrik", {"match_axes": 1}, TypeError, "match_axes"),
-    ("ccd", {"gain": 1.0}, TypeError, "gain"),                  # CCD has no gain
-    ("dls", {"max_iter": 5}, TypeError, "max_iter"),
-])
+
+@pytest.mark.parametrize(
+    "method, options, exc, words",
+    [
+        ("dls", {"gain": -1.0}, ValueError, "gain"),
+        ("dls", {"gain": "buss"}, TypeError, "gain"),
+        ("jacobian-transpose", {"gain": "fast"}, ValueError, "gain"),
+        ("dls", {"damping": 0.0}, ValueError, "damping"),
+        ("svd-dls", {"damping": -1.0}, ValueError, "damping"),
+        ("dls", {"damping": "x"}, TypeError, "damping"),
+        ("ccd", {"max_iterations": 2.5}, TypeError, "max_iterations"),
+        ("ccd", {"max_iterations": -1}, ValueError, "max_iterations"),
+        ("fabrik", {"tol_mm": 0.0}, ValueError, "tol_mm"),
+        ("fabrik", {"tol_mm": float("nan")}, ValueError, "tol_mm"),
+        ("dls", {"q0": [0.0, 0.0]}, ValueError, "q0"),
+        ("dls", {"q0": np.zeros((3, 4))}, ValueError, "q0"),
+        ("dls", {"q0": [0.0, np.nan, 0.0, 0.0]}, ValueError, "q0"),
+        ("ccd", {"stall_iterations": 0}, ValueError, "stall_iterations"),
+        ("ccd", {"stall_tol_mm": -1.0}, ValueError, "stall_tol_mm"),
+        ("fabrik", {"clamp_limits": "yes"}, TypeError, "clamp_limits"),
+        ("fabrik", {"match_axes": 1}, TypeError, "match_axes"),
+        ("ccd", {"gain": 1.0}, TypeError, "gain"),  # CCD has no gain
+        ("dls", {"max_iter": 5}, TypeError, "max_iter"),
+    ],
+)
 def test_bad_options_raise_clear_errors(method, options, exc, words):
     robot = snakeik.preset("paper-4link")
     with pytest.raises(exc, match=words):
@@ -319,13 +335,16 @@ def test_bad_options_raise_clear_errors(method, options, exc, words):
 
 # ---------------------------------------------------------------- Table 5 experiment
 
+
 def test_run_workspace_figures_are_consistent():
     out = run_workspace("dls", subsample=300, timing_sample=3, max_iterations=100)
     n = out["n_targets"]
     assert n == 300 and sum(out["error_bins"].values()) == n
     assert out["success_1mm"] == pytest.approx(out["error_bins"]["le_1mm"] / n)
-    assert out["success_3mm"] == pytest.approx((out["error_bins"]["le_1mm"] + out["error_bins"]["1_to_3mm"]) / n)
-    assert out["success_1mm"] > 0.9                           # the paper: 98.9 % for DLS
+    assert out["success_3mm"] == pytest.approx(
+        (out["error_bins"]["le_1mm"] + out["error_bins"]["1_to_3mm"]) / n
+    )
+    assert out["success_1mm"] > 0.9  # the paper: 98.9 % for DLS
     assert sum(out["status_counts"].values()) == n
     assert out["iterations_max"] <= 100 and out["options"] == {"max_iterations": 100}
     frac = out["curve"]["fraction_converged"]
@@ -353,14 +372,17 @@ def test_singular_starts_and_targets_stay_finite(method):
     import warnings
 
     robot = snakeik.preset("paper-4link")
-    t = np.array([[100.0, 0.0, 0.0], [0.0, 0.0, 0.0], [robot.reach, 0.0, 0.0], [0.0, 0.0, 40.0],
-                  [-60.0, 0.0, 0.0]])
+    t = np.array(
+        [[100.0, 0.0, 0.0], [0.0, 0.0, 0.0], [robot.reach, 0.0, 0.0], [0.0, 0.0, 40.0], [-60.0, 0.0, 0.0]]
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         res = snakeik.solve(robot, t, method=method, max_iterations=100)
     assert np.isfinite(res.q).all()
-    np.testing.assert_allclose(res.error_mm, np.linalg.norm(snakeik.fk(robot, res.q) - t, axis=-1), atol=1e-12)
-    assert res.status[2] == Status.CONVERGED and res.iterations[2] == 0    # q0 = 0 is the answer
+    np.testing.assert_allclose(
+        res.error_mm, np.linalg.norm(snakeik.fk(robot, res.q) - t, axis=-1), atol=1e-12
+    )
+    assert res.status[2] == Status.CONVERGED and res.iterations[2] == 0  # q0 = 0 is the answer
 
 
 @pytest.mark.slow

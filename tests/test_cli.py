@@ -43,6 +43,10 @@ def test_fk_robot_file(tmp_path, capsys):
 
 
 def test_python_dash_m():
-    out = subprocess.run([sys.executable, "-m", "snakeik", "fk", "--robot", "paper-2link", "0", "0", "--json"],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "snakeik", "fk", "--robot", "paper-2link", "0", "0", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert json.loads(out)["tip"] == [64.12, 0.0, 0.0]

@@ -38,8 +38,22 @@ def test_negative_coordinates_and_unreachable(capsys):
 def test_options_pass_through(capsys):
     q = [0.3, -0.2, 0.5, 0.1]
     t = snakeik.fk(P4, q)
-    assert main(["ik", *map(repr, t.tolist()), "--json", "-O", "reference=0.3,-0.2,0.5,0.1",
-                 "--option", "criterion=closest", "-O", "tol_mm=1e-6"]) == 0
+    assert (
+        main(
+            [
+                "ik",
+                *map(repr, t.tolist()),
+                "--json",
+                "-O",
+                "reference=0.3,-0.2,0.5,0.1",
+                "--option",
+                "criterion=closest",
+                "-O",
+                "tol_mm=1e-6",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert np.allclose(data["q"], q, atol=1e-7)
 
@@ -71,8 +85,23 @@ def test_batch_csv(tmp_path, capsys, header):
     _write_targets(tmp_path / "t.csv", targets[:, cols], header)
     out = tmp_path / "s.csv"
     # exit status 1: one target (row 7) is not reached
-    assert main(["ik", "--robot", "paper-4link", "--method", "exact", "--input", str(tmp_path / "t.csv"),
-                 "--output", str(out), "--no-progress"]) == 1
+    assert (
+        main(
+            [
+                "ik",
+                "--robot",
+                "paper-4link",
+                "--method",
+                "exact",
+                "--input",
+                str(tmp_path / "t.csv"),
+                "--output",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 1
+    )
     assert "49/50 reached" in capsys.readouterr().out
     with open(out) as fh:
         rows = list(csv.DictReader(fh))
@@ -90,7 +119,9 @@ def test_batch_csv_to_stdout_and_json_summary(tmp_path, capsys):
     assert main(["ik", "--input", str(tmp_path / "t.csv")]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].startswith("q1,q2,q3,q4,error_mm") and len(lines) == 4
-    assert main(["ik", "--input", str(tmp_path / "t.csv"), "--output", str(tmp_path / "s.csv"), "--json"]) == 0
+    assert (
+        main(["ik", "--input", str(tmp_path / "t.csv"), "--output", str(tmp_path / "s.csv"), "--json"]) == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     assert summary["reached"] == 3 and summary["status"] == {"REACHED": 3}
 
@@ -101,15 +132,18 @@ def test_other_methods_through_the_registry(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["method"] == "dls"
 
 
-@pytest.mark.parametrize("argv, msg", [
-    (["ik", "1", "2"], "give one target as X Y Z"),
-    (["ik", "1", "2", "3", "-O", "bogus=1"], "unknown option"),
-    (["ik", "1", "2", "3", "-O", "criterion=best"], "criterion must be one of"),
-    (["ik", "1", "2", "3", "--method", "magic"], "unknown method"),
-    (["ik", "--input", "/nonexistent.csv"], "not found"),
-    (["ik", "1", "2", "3", "--output", "x.csv"], "--output needs --input"),
-    (["ik", "--robot", "snake-3module", "1", "2", "3"], "supports the paper's lead modules"),
-])
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["ik", "1", "2"], "give one target as X Y Z"),
+        (["ik", "1", "2", "3", "-O", "bogus=1"], "unknown option"),
+        (["ik", "1", "2", "3", "-O", "criterion=best"], "criterion must be one of"),
+        (["ik", "1", "2", "3", "--method", "magic"], "unknown method"),
+        (["ik", "--input", "/nonexistent.csv"], "not found"),
+        (["ik", "1", "2", "3", "--output", "x.csv"], "--output needs --input"),
+        (["ik", "--robot", "snake-3module", "1", "2", "3"], "supports the paper's lead modules"),
+    ],
+)
 def test_errors(capsys, argv, msg):
     assert main(argv) == 2
     assert msg in capsys.readouterr().err
@@ -124,9 +158,15 @@ def test_bad_csv(tmp_path, capsys):
     assert "data row 1" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("text, msg", [("", "no targets (empty file)"), ("\n\n", "no targets (empty file)"),
-                                       ("x,y,z\n", "no targets (only the header"),
-                                       ("\ufeffx,y,z\n", "no targets (only the header")])
+@pytest.mark.parametrize(
+    "text, msg",
+    [
+        ("", "no targets (empty file)"),
+        ("\n\n", "no targets (empty file)"),
+        ("x,y,z\n", "no targets (only the header"),
+        ("\ufeffx,y,z\n", "no targets (only the header"),
+    ],
+)
 def test_csv_without_targets_is_a_clear_error(tmp_path, capsys, text, msg):
     (tmp_path / "t.csv").write_text(text, encoding="utf-8")
     assert main(["ik", "--input", str(tmp_path / "t.csv")]) == 2
@@ -135,7 +175,9 @@ def test_csv_without_targets_is_a_clear_error(tmp_path, capsys, text, msg):
 
 def test_csv_with_utf8_bom_is_accepted(tmp_path, capsys):
     t = snakeik.fk(snakeik.preset("paper-4link"), [0.3, -0.2, 0.5, 0.1])
-    (tmp_path / "t.csv").write_text("\ufeffx,y,z\n" + ",".join(map(repr, t.tolist())) + "\n", encoding="utf-8")
+    (tmp_path / "t.csv").write_text(
+        "\ufeffx,y,z\n" + ",".join(map(repr, t.tolist())) + "\n", encoding="utf-8"
+    )
     out = tmp_path / "s.csv"
     assert main(["ik", "--input", str(tmp_path / "t.csv"), "--output", str(out)]) == 0
     rows = list(csv.reader(out.read_text().splitlines()))
@@ -146,10 +188,25 @@ def test_csv_with_utf8_bom_is_accepted(tmp_path, capsys):
 
 def test_obstacles_from_a_builtin_scene(capsys):
     from snakeik.safety.scene import builtin_scene
+
     scene = builtin_scene("paper_fig9")
     target = scene.via_points()[0]
-    assert main(["ik", *map(repr, target.tolist()), "--obstacles", "paper_fig9", "-O", "criterion=clearance",
-                 "-O", "link_radius=1.0", "--json"]) == 0
+    assert (
+        main(
+            [
+                "ik",
+                *map(repr, target.tolist()),
+                "--obstacles",
+                "paper_fig9",
+                "-O",
+                "criterion=clearance",
+                "-O",
+                "link_radius=1.0",
+                "--json",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert data["success"] is True
     direct = snakeik.solve(P4, target, criterion="clearance", obstacles=scene, link_radius=1.0)

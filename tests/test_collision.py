@@ -8,8 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import snakeik
-from snakeik.safety.collision import (CollisionReport, check_collisions, detector_confusion, link_clearance,
-                               paper_circles, paper_poc)
+from snakeik.safety.collision import (
+    CollisionReport,
+    check_collisions,
+    detector_confusion,
+    link_clearance,
+    paper_circles,
+    paper_poc,
+)
 from snakeik.safety.obstacles import Spheres
 
 ROBOT = snakeik.preset("paper-4link")
@@ -69,7 +75,7 @@ def test_paper_eq16_on_the_straight_chain():
     margin = np.array(d) - np.array([11.0, 53.12, 11.0, 53.12]) - 5.0
     rep = check_collisions(ROBOT, STRAIGHT, organs, detector="paper")
     np.testing.assert_allclose(rep.clearance[:, 0], margin, atol=1e-12)
-    assert rep.collides[:, 0].tolist() == [False, True, False, True]   # the exact test says clear
+    assert rep.collides[:, 0].tolist() == [False, True, False, True]  # the exact test says clear
     assert paper_poc(ROBOT, STRAIGHT, organs).tolist() == rep.collides.tolist()
 
 
@@ -119,8 +125,11 @@ def test_batch_equals_loop(shape, detector):
 
 
 @settings(max_examples=40, deadline=None)
-@given(q=st.lists(st.floats(-math.pi, math.pi), min_size=4, max_size=4),
-       c=st.lists(st.floats(-130, 130), min_size=3, max_size=3), r=st.floats(0.5, 30))
+@given(
+    q=st.lists(st.floats(-math.pi, math.pi), min_size=4, max_size=4),
+    c=st.lists(st.floats(-130, 130), min_size=3, max_size=3),
+    r=st.floats(0.5, 30),
+)
 def test_capsule_clearance_matches_dense_sampling(q, c, r):
     # independent formulation: sample 2001 points per link and take the nearest
     pts = snakeik.fk_joints(ROBOT, q)
@@ -133,8 +142,11 @@ def test_capsule_clearance_matches_dense_sampling(q, c, r):
 
 
 @settings(max_examples=40, deadline=None)
-@given(q=st.lists(st.floats(-math.pi, math.pi), min_size=4, max_size=4),
-       c=st.lists(st.floats(-130, 130), min_size=3, max_size=3), r=st.floats(0.5, 30))
+@given(
+    q=st.lists(st.floats(-math.pi, math.pi), min_size=4, max_size=4),
+    c=st.lists(st.floats(-130, 130), min_size=3, max_size=3),
+    r=st.floats(0.5, 30),
+)
 def test_eq16_never_misses_a_zero_radius_link(q, c, r):
     # a ball of radius |link| centred on its joint contains the whole segment
     exact = check_collisions(ROBOT, q, ([c], [r]), link_radius=0.0).collides

@@ -9,12 +9,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import snakeik
 from snakeik import Status
-from snakeik.ik.redundancy import wrap_angle
 from snakeik.ik.exact.solver import solve_exact
+from snakeik.ik.redundancy import wrap_angle
 from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 TOL_MM = 1e-6
@@ -58,9 +59,9 @@ def test_edge_of_reach_and_special_configurations(name):
     rng = np.random.default_rng(11)
     special = np.array([0.0, math.pi / 2, -math.pi / 2, math.pi, -math.pi])
     q = rng.choice(special, (2000, robot.n))
-    q[:500, 1:] = 0.0                       # straight snake: |p| = reach, in the xy-plane
+    q[:500, 1:] = 0.0  # straight snake: |p| = reach, in the xy-plane
     q[:500, 0] = rng.uniform(-math.pi, math.pi, 500)
-    q[500:1000] += rng.normal(0, 1e-9, (500, robot.n))   # a hair off the singularities
+    q[500:1000] += rng.normal(0, 1e-9, (500, robot.n))  # a hair off the singularities
     targets = snakeik.fk(robot, q)
     assert np.allclose(np.linalg.norm(targets[:500], axis=-1), robot.reach)
     _check_round_trip(robot, targets, snakeik.solve(robot, targets))
@@ -94,8 +95,10 @@ _NEAR_SINGULAR = st.sampled_from([0.0, math.pi / 2, -math.pi / 2, math.pi, -math
 
 
 @settings(max_examples=80, deadline=None)
-@given(st.lists(_NEAR_SINGULAR, min_size=4, max_size=4),
-       st.lists(st.sampled_from([0.0, 1e-12, -1e-9, 1e-6, -1e-4]), min_size=4, max_size=4))
+@given(
+    st.lists(_NEAR_SINGULAR, min_size=4, max_size=4),
+    st.lists(st.sampled_from([0.0, 1e-12, -1e-9, 1e-6, -1e-4]), min_size=4, max_size=4),
+)
 def test_property_near_singular_4link(base, delta):
     q = np.add(base, delta)
     target = snakeik.fk(P4, q)
@@ -207,7 +210,9 @@ def test_batch_shapes(name, shape):
 def test_batch_equals_loop(name):
     robot = snakeik.preset(name)
     rng = np.random.default_rng(2)
-    targets = np.concatenate([snakeik.fk(robot, rng.uniform(-3, 3, (40, robot.n))), rng.uniform(-150, 150, (10, 3))])
+    targets = np.concatenate(
+        [snakeik.fk(robot, rng.uniform(-3, 3, (40, robot.n))), rng.uniform(-150, 150, (10, 3))]
+    )
     batch = solve_exact(robot, targets)
     for i, t in enumerate(targets):
         one = solve_exact(robot, t[None])
@@ -246,32 +251,38 @@ def test_mirrored_twists_supported():
 
 
 # ----------------------------------------------------------------------------- errors
-@pytest.mark.parametrize("robot, what", [
-    (snakeik.preset("snake-3module"), "6 links"),
-    (snakeik.Robot(a=[11, 53.12], alpha=[0.3, 0.0]), "twists"),
-    (snakeik.Robot(a=[11, 53.12], alpha=[-math.pi / 2, math.pi / 2], d=[1.0, 0.0]), "d ="),
-    (snakeik.Robot(a=[11, 20, 20, 5], alpha=[-math.pi / 2, math.pi / 2] * 2), "a_2 == a_3"),
-])
+@pytest.mark.parametrize(
+    "robot, what",
+    [
+        (snakeik.preset("snake-3module"), "6 links"),
+        (snakeik.Robot(a=[11, 53.12], alpha=[0.3, 0.0]), "twists"),
+        (snakeik.Robot(a=[11, 53.12], alpha=[-math.pi / 2, math.pi / 2], d=[1.0, 0.0]), "d ="),
+        (snakeik.Robot(a=[11, 20, 20, 5], alpha=[-math.pi / 2, math.pi / 2] * 2), "a_2 == a_3"),
+    ],
+)
 def test_unsupported_robot_raises(robot, what):
     with pytest.raises(ValueError, match="supports the paper's lead modules") as info:
         snakeik.solve(robot, [10.0, 0.0, 0.0])
     assert what in str(info.value)
 
 
-@pytest.mark.parametrize("options, exc, msg", [
-    ({"criterion": "fastest"}, ValueError, "criterion must be one of"),
-    ({"samples": -1}, ValueError, "samples must be >= 0"),
-    ({"samples": 2.5}, TypeError, "samples must be an integer"),
-    ({"tol_mm": 0.0}, ValueError, "tol_mm must be finite and > 0"),
-    ({"tol_mm": "small"}, TypeError, "tol_mm must be a number"),
-    ({"reference": [0.0, 1.0]}, ValueError, r"reference must have shape \(\.\.\., 4\)"),
-    ({"reference": np.zeros((3, 4))}, ValueError, "one row per target"),
-    ({"reference": [0.0, np.nan, 0.0, 0.0]}, ValueError, "reference must be finite"),
-    ({"criterion": "clearance"}, ValueError, "needs obstacles"),
-    ({"obstacles": "organs"}, TypeError, "obstacles must be snakeik.Spheres"),
-    ({"link_radius": -1.0}, ValueError, "link_radius must be finite and >= 0"),
-    ({"bogus": 1}, TypeError, "unknown option"),
-])
+@pytest.mark.parametrize(
+    "options, exc, msg",
+    [
+        ({"criterion": "fastest"}, ValueError, "criterion must be one of"),
+        ({"samples": -1}, ValueError, "samples must be >= 0"),
+        ({"samples": 2.5}, TypeError, "samples must be an integer"),
+        ({"tol_mm": 0.0}, ValueError, "tol_mm must be finite and > 0"),
+        ({"tol_mm": "small"}, TypeError, "tol_mm must be a number"),
+        ({"reference": [0.0, 1.0]}, ValueError, r"reference must have shape \(\.\.\., 4\)"),
+        ({"reference": np.zeros((3, 4))}, ValueError, "one row per target"),
+        ({"reference": [0.0, np.nan, 0.0, 0.0]}, ValueError, "reference must be finite"),
+        ({"criterion": "clearance"}, ValueError, "needs obstacles"),
+        ({"obstacles": "organs"}, TypeError, "obstacles must be snakeik.Spheres"),
+        ({"link_radius": -1.0}, ValueError, "link_radius must be finite and >= 0"),
+        ({"bogus": 1}, TypeError, "unknown option"),
+    ],
+)
 @pytest.mark.parametrize("n_targets", [1, 5])
 def test_bad_options_raise(options, exc, msg, n_targets):
     targets = snakeik.fk(P4, np.zeros((n_targets, 4)))
@@ -281,6 +292,7 @@ def test_bad_options_raise(options, exc, msg, n_targets):
 
 def test_chunked_batches_equal_one_call(monkeypatch):
     from snakeik.ik.exact import solver as exact
+
     rng = np.random.default_rng(21)
     targets = np.concatenate([snakeik.fk(P4, rng.uniform(-3, 3, (40, 4))), [[300.0, 0, 0]]])
     ref = rng.uniform(-1, 1, (41, 4))
@@ -300,8 +312,9 @@ def test_other_link_lengths_twist_signs_and_offsets(seed):
         if abs(a[1] - a[2]) > 1.0:
             break
     n = 2 if seed % 3 == 0 else 4
-    robot = snakeik.Robot(a=a[:n], alpha=rng.choice([-1, 1], n) * math.pi / 2,
-                          theta_offset=rng.uniform(-1, 1, n))
+    robot = snakeik.Robot(
+        a=a[:n], alpha=rng.choice([-1, 1], n) * math.pi / 2, theta_offset=rng.uniform(-1, 1, n)
+    )
     q = rng.uniform(-math.pi, math.pi, (300, n))
     targets = snakeik.fk(robot, q)
     _check_round_trip(robot, targets, snakeik.solve(robot, targets))

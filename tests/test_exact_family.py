@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.ik.redundancy import wrap_angle
 from snakeik.ik.exact import batch as xb
-from snakeik.ik.exact.solver import feasible_theta1_intervals, self_motion
 from snakeik.ik.exact.model import exact_model
+from snakeik.ik.exact.solver import feasible_theta1_intervals, self_motion
+from snakeik.ik.redundancy import wrap_angle
 
 P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")
@@ -29,7 +29,7 @@ def _inside(t, iv, margin=0.0):
 
 
 @pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize("name", ["paper-4link", "table1-2module"])   # a2 > a3 and a2 < a3
+@pytest.mark.parametrize("name", ["paper-4link", "table1-2module"])  # a2 > a3 and a2 < a3
 def test_intervals_are_exactly_the_feasible_set(seed, name):
     robot = snakeik.preset(name)
     rng = np.random.default_rng(seed)
@@ -38,13 +38,13 @@ def test_intervals_are_exactly_the_feasible_set(seed, name):
     iv = feasible_theta1_intervals(robot, target)
     assert iv.ndim == 2 and iv.shape[1] == 2 and np.all(iv[:, 0] <= iv[:, 1])
     assert np.all(iv >= -math.pi) and np.all(iv <= math.pi)
-    assert _inside(np.array([q[0]]), iv, 1e-12)[0]           # the generating theta1 is feasible
+    assert _inside(np.array([q[0]]), iv, 1e-12)[0]  # the generating theta1 is feasible
     grid = np.linspace(-math.pi, math.pi, 4001)
     err = _best_error_at(robot, target, grid)
     inside = _inside(grid, iv)
     outside = ~_inside(grid, iv, 1e-3)
-    assert np.all(err[inside] <= TOL_MM)                       # every theta1 inside reaches
-    assert np.all(err[outside] > TOL_MM)                       # none clearly outside does
+    assert np.all(err[inside] <= TOL_MM)  # every theta1 inside reaches
+    assert np.all(err[outside] > TOL_MM)  # none clearly outside does
 
 
 def test_stretched_target_has_a_single_point():
@@ -69,8 +69,8 @@ def test_self_motion_branches_satisfy_fk():
     err = np.linalg.norm(snakeik.fk(P4, sm.q) - target, axis=-1)
     assert np.allclose(err, sm.error_mm, atol=1e-12)
     assert np.all(err[sm.valid] <= TOL_MM)
-    assert sm.valid.any(axis=1).all()             # every sample inside the intervals has a branch
-    assert np.abs(wrap_angle(sm.q[..., 0] - sm.theta1[:, None])).max() < 1e-12   # q wrapped into [-pi, pi)
+    assert sm.valid.any(axis=1).all()  # every sample inside the intervals has a branch
+    assert np.abs(wrap_angle(sm.q[..., 0] - sm.theta1[:, None])).max() < 1e-12  # q wrapped into [-pi, pi)
     # end points of every interval are among the samples
     for lo, hi in sm.intervals:
         assert np.isclose(sm.theta1, lo).any() and np.isclose(sm.theta1, hi).any()
@@ -81,7 +81,7 @@ def test_self_motion_2link_and_base_axis():
     sm = self_motion(P2, snakeik.fk(P2, q))
     assert sm.q.shape[1:] == (1, 2) and sm.valid.all()
     assert np.isclose(sm.theta1, 0.5).any()
-    z = math.sqrt(53.12 ** 2 - 11.0 ** 2)          # the 2-link surface crosses the z axis here
+    z = math.sqrt(53.12**2 - 11.0**2)  # the 2-link surface crosses the z axis here
     axis = feasible_theta1_intervals(P2, [0.0, 0.0, z])
     assert np.allclose(axis, [[-math.pi, math.pi]])
     sm = self_motion(P2, [0.0, 0.0, z], samples=50)

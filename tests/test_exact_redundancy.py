@@ -6,9 +6,15 @@ import numpy as np
 import pytest
 
 import snakeik
+from snakeik.ik.redundancy import (
+    fit_into_limits,
+    joint_distance,
+    limit_violation,
+    limits_cost,
+    min_clearance,
+    wrap_angle,
+)
 from snakeik.safety.obstacles import Spheres
-from snakeik.ik.redundancy import (fit_into_limits, joint_distance, limit_violation, limits_cost,
-                                min_clearance, wrap_angle)
 
 P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")
@@ -78,7 +84,7 @@ def test_limits_prefers_the_middle_of_the_ranges():
     q = np.random.default_rng(4).uniform([-3, -1, -2, 0], [1, 3, 2, 3], (300, 4))
     t = snakeik.fk(robot, q)
     lim = snakeik.solve(robot, t, criterion="limits")
-    near = snakeik.solve(robot, t, criterion="closest", reference=q)   # returns q itself
+    near = snakeik.solve(robot, t, criterion="closest", reference=q)  # returns q itself
     assert lim.success.all() and limit_violation(lim.q, robot.limits).max() <= 1e-12
     # theta1 is optimised on a grid (64 samples, then two 4x finer zooms): near-optimal, not exact
     assert np.all(limits_cost(lim.q, robot.limits) <= limits_cost(near.q, robot.limits) + 1e-2)
@@ -108,10 +114,11 @@ def test_clearance_increases_clearance_over_closest():
     closest = snakeik.solve(P4, target, reference=q0, obstacles=organ, link_radius=2.0)
     clear = snakeik.solve(P4, target, criterion="clearance", obstacles=organ, link_radius=2.0, reference=q0)
     assert closest.success and clear.success
-    assert closest.extras["min_clearance_mm"] < 0          # the reference cuts through the organ
+    assert closest.extras["min_clearance_mm"] < 0  # the reference cuts through the organ
     assert clear.extras["min_clearance_mm"] > 5.0
-    assert np.isclose(clear.extras["min_clearance_mm"],
-                      min_clearance(P4, clear.q, organ.centers, organ.radii, 2.0))
+    assert np.isclose(
+        clear.extras["min_clearance_mm"], min_clearance(P4, clear.q, organ.centers, organ.radii, 2.0)
+    )
 
 
 def test_clearance_accepts_pairs_and_world_frame_obstacles():
@@ -119,8 +126,13 @@ def test_clearance_accepts_pairs_and_world_frame_obstacles():
     T = np.eye(4)
     T[:3, 3] = [10.0, 20.0, -5.0]
     moved = P4.with_base(T)
-    res = snakeik.solve(moved, target + T[:3, 3], criterion="clearance",
-                        obstacles=(organ.centers + T[:3, 3], organ.radii), link_radius=2.0)
+    res = snakeik.solve(
+        moved,
+        target + T[:3, 3],
+        criterion="clearance",
+        obstacles=(organ.centers + T[:3, 3], organ.radii),
+        link_radius=2.0,
+    )
     local = snakeik.solve(P4, target, criterion="clearance", obstacles=organ, link_radius=2.0)
     assert res.success
     assert np.isclose(res.extras["min_clearance_mm"], local.extras["min_clearance_mm"], atol=1e-9)

@@ -6,14 +6,16 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.ik.redundancy import joint_distance, wrap_angle
 from snakeik.ik.exact.solver import solve_exact
+from snakeik.ik.redundancy import joint_distance, wrap_angle
 
 P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")
 
 
-@pytest.mark.parametrize("robot", [P2, P4, snakeik.preset("table1-2module")], ids=["2link", "4link", "table1"])
+@pytest.mark.parametrize(
+    "robot", [P2, P4, snakeik.preset("table1-2module")], ids=["2link", "4link", "table1"]
+)
 def test_scalar_equals_batch(robot):
     rng = np.random.default_rng(12)
     q = rng.uniform(-math.pi, math.pi, (400, robot.n))
@@ -21,7 +23,7 @@ def test_scalar_equals_batch(robot):
     ref = rng.uniform(-1, 1, robot.n)
     batch = solve_exact(robot, targets, reference=ref)
     for i, t in enumerate(targets):
-        one = snakeik.solve(robot, t, reference=ref)          # 0-d path
+        one = snakeik.solve(robot, t, reference=ref)  # 0-d path
         assert one.q.shape == (robot.n,) and one.error_mm.shape == ()
         assert bool(one.success) == bool(batch.success[i]) and int(one.status) == int(batch.status[i])
         # same configuration; at a fold of the family (theta1 projected onto an interval end)
@@ -35,7 +37,7 @@ def test_scalar_equals_batch_to_rounding_when_theta1_of_reference_is_feasible():
     rng = np.random.default_rng(13)
     q = rng.uniform(-math.pi, math.pi, (300, 4))
     ref = q + rng.normal(0, 0.05, q.shape)
-    ref[:, 0] = q[:, 0]                     # theta1 of the reference reaches the target
+    ref[:, 0] = q[:, 0]  # theta1 of the reference reaches the target
     targets = snakeik.fk(P4, q)
     batch = solve_exact(P4, targets, reference=ref)
     for i, t in enumerate(targets):
@@ -43,9 +45,17 @@ def test_scalar_equals_batch_to_rounding_when_theta1_of_reference_is_feasible():
         assert np.abs(wrap_angle(one.q - batch.q[i])).max() < 1e-9
 
 
-@pytest.mark.parametrize("options", [{}, {"criterion": "limits", "samples": 8}, {"tol_mm": 1e-3},
-                                     {"reference": [0.1, 0.2, 0.3, 0.4]}, {"reference": (0, 1, 0, 1)},
-                                     {"reference": np.array([0.1, 0.2, 0.3, 0.4])}])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"criterion": "limits", "samples": 8},
+        {"tol_mm": 1e-3},
+        {"reference": [0.1, 0.2, 0.3, 0.4]},
+        {"reference": (0, 1, 0, 1)},
+        {"reference": np.array([0.1, 0.2, 0.3, 0.4])},
+    ],
+)
 def test_single_target_result_fields(options):
     t = snakeik.fk(P4, [0.3, -0.2, 0.5, 0.1])
     res = snakeik.solve(P4, t, **options)

@@ -15,15 +15,22 @@ from hypothesis import strategies as st
 import snakeik
 from snakeik.cli import main
 from snakeik.motion.curves import arc_length, catmull_rom, point_at, polyline_distance, resample
-from snakeik.motion.follow import (FollowPlan, follow_metrics, interpolate_states, load_follow_scene,
-                            module_length, plan_follow, shift_modules)
+from snakeik.motion.follow import (
+    FollowPlan,
+    follow_metrics,
+    interpolate_states,
+    load_follow_scene,
+    module_length,
+    plan_follow,
+    shift_modules,
+)
 from snakeik.safety.obstacles import Spheres
 
 sys.path.insert(0, str(Path(__file__).parent))
-from independent_lead import analytic_lead, lead_error_mm  # noqa: E402  (independent second formulation)
+from independent_lead import analytic_lead, lead_error_mm
 
-L = 11.0 + 53.12   # paper module length along X when straight, mm
-TOL_MM = 1e-6      # "exact" reproduction, mm
+L = 11.0 + 53.12  # paper module length along X when straight, mm
+TOL_MM = 1e-6  # "exact" reproduction, mm
 
 
 def constructed_case(robot, lead_angles, base_x=0.0):
@@ -37,9 +44,9 @@ def constructed_case(robot, lead_angles, base_x=0.0):
     for t in range(T + 1):
         q = np.zeros(robot.n)
         for j in range(1, N + 1):
-            idx = t - N + j          # 1-based lead step held by module j
+            idx = t - N + j  # 1-based lead step held by module j
             if idx >= 1:
-                q[2 * (j - 1):2 * j] = lead_angles[idx - 1]
+                q[2 * (j - 1) : 2 * j] = lead_angles[idx - 1]
         qs.append(q)
         ss.append(s0 + t * L)
     tips = np.array([snakeik.fk(robot.with_insertion(s), q) for s, q in zip(ss, qs)])
@@ -57,25 +64,30 @@ def test_module_length_is_11_plus_53_12():
     assert module_length(robot) == pytest.approx(64.12, abs=1e-12)
     # the straight module is a pure translation Tx(64.12): rotation identity
     T = snakeik.fk_frames(robot.sub_chain(0, 2), [0.0, 0.0])[-1]
-    np.testing.assert_allclose(T, np.array([[1, 0, 0, 64.12], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), atol=1e-12)
+    np.testing.assert_allclose(
+        T, np.array([[1, 0, 0, 64.12], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), atol=1e-12
+    )
 
 
 def test_shift_modules_hand_example_and_batch():
     q = np.arange(1.0, 7.0)
     assert shift_modules(q, 1).tolist() == [3, 4, 5, 6, 5, 6]
-    assert shift_modules(q, 2).tolist() == [5, 6, 3, 4, 5, 6]   # the lead keeps its old angles
+    assert shift_modules(q, 2).tolist() == [5, 6, 3, 4, 5, 6]  # the lead keeps its old angles
     assert shift_modules(q, 0).tolist() == q.tolist()
     batch = np.random.default_rng(0).normal(size=(4, 5, 6))
     loop = np.array([[shift_modules(b, 1) for b in row] for row in batch])
     np.testing.assert_array_equal(shift_modules(batch, 1), loop)
 
 
-@pytest.mark.parametrize("bad, match", [
-    (dict(q=np.zeros(5), shift=1), "multiple of 2"),
-    (dict(q=np.zeros(6), shift=4), "shift must be <= the module count 3"),
-    (dict(q=np.zeros(6), shift=-1), "shift must be >= 0"),
-    (dict(q=[0, 0, np.nan, 0], shift=1), "q must be finite"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (dict(q=np.zeros(5), shift=1), "multiple of 2"),
+        (dict(q=np.zeros(6), shift=4), "shift must be <= the module count 3"),
+        (dict(q=np.zeros(6), shift=-1), "shift must be >= 0"),
+        (dict(q=[0, 0, np.nan, 0], shift=1), "q must be finite"),
+    ],
+)
 def test_shift_modules_bad_input(bad, match):
     with pytest.raises(ValueError, match=match):
         shift_modules(bad["q"], bad["shift"])
@@ -84,7 +96,7 @@ def test_shift_modules_bad_input(bad, match):
 def test_interpolate_states_takes_the_short_way_round():
     q = interpolate_states([3.0, 0.0], [-3.0, 1.0], [0.0, 0.5, 1.0])
     np.testing.assert_allclose(q[:, 1], [0.0, 0.5, 1.0])
-    assert abs(q[1, 0]) > 3.0                      # through +-pi, not through 0
+    assert abs(q[1, 0]) > 3.0  # through +-pi, not through 0
     assert math.isclose(math.cos(q[2, 0]), math.cos(-3.0), abs_tol=1e-12)
 
 
@@ -112,11 +124,12 @@ def test_catmull_rom_interpolates_and_respects_start_tangent():
 @pytest.mark.parametrize("interpolation", ["replay", "track", "joint"])
 def test_straight_path_keeps_the_snake_straight(interpolation):
     robot = snakeik.preset("snake-3module")
-    plan = plan_follow(robot, [[0.0, 0, 0], [3.5 * L, 0, 0]], method="exact",
-                       step_mm=L / 4, interpolation=interpolation)
+    plan = plan_follow(
+        robot, [[0.0, 0, 0], [3.5 * L, 0, 0]], method="exact", step_mm=L / 4, interpolation=interpolation
+    )
     assert plan.n_steps == 3
     np.testing.assert_allclose(plan.q, 0.0, atol=1e-12)
-    np.testing.assert_allclose(plan.joints[..., 1:], 0.0, atol=1e-12)     # every joint on the X axis
+    np.testing.assert_allclose(plan.joints[..., 1:], 0.0, atol=1e-12)  # every joint on the X axis
     np.testing.assert_allclose(np.diff(plan.insertion), L / 4, atol=1e-12)
     np.testing.assert_allclose(plan.tip[plan.is_key, 0], [0, L, 2 * L, 3 * L], atol=1e-9)
     met = follow_metrics(plan)
@@ -141,13 +154,13 @@ def test_module_steps_body_lies_on_the_traced_path(demo):
     assert plan.n_steps == 6 and plan.stop_reason == "path end"
     keys = np.flatnonzero(plan.is_key)
     tips = plan.tip[keys]
-    P = plan.module_points()[keys]                      # (K, N + 1, 3)
+    P = plan.module_points()[keys]  # (K, N + 1, 3)
     for t in range(len(keys)):
         for j in range(N):
-            back = t - (N - j)                          # step whose tip P_j should sit on
+            back = t - (N - j)  # step whose tip P_j should sit on
             if back >= 0:
                 assert np.linalg.norm(P[t, j] - tips[back]) < TOL_MM
-            else:                                       # still on the stage axis, behind the entry
+            else:  # still on the stage axis, behind the entry
                 np.testing.assert_allclose(P[t, j], [back * L, 0, 0], atol=TOL_MM)
     met = follow_metrics(plan)
     assert met.deviation_mm.max() < TOL_MM
@@ -160,8 +173,9 @@ def test_module_steps_body_lies_on_the_traced_path(demo):
 def _lead_bases(plan):
     """World pose (4, 4) of the lead's base frame at every sample (set by the followers)."""
     lb = plan.robot.n - plan.lead_modules * plan.robot.links_per_module
-    return np.array([snakeik.fk_frames(plan.robot.with_insertion(s), q)[lb]
-                     for s, q in zip(plan.insertion, plan.q)])
+    return np.array(
+        [snakeik.fk_frames(plan.robot.with_insertion(s), q)[lb] for s, q in zip(plan.insertion, plan.q)]
+    )
 
 
 def test_exact_lead_agrees_with_the_independent_closed_form(demo):
@@ -185,7 +199,7 @@ def test_constructed_lead_angles_are_recovered(lead):
     lead = np.array(lead)
     robot = snakeik.preset("snake-4module")
     q_ref, s_ref, tips = constructed_case(robot, lead)
-    path = np.vstack([tips, tips[-1] + 1e-3 * (tips[-1] - tips[-2])])   # a whisker past the end
+    path = np.vstack([tips, tips[-1] + 1e-3 * (tips[-1] - tips[-2])])  # a whisker past the end
     plan = plan_follow(robot, path, method="exact")
     keys = plan.is_key
     assert plan.n_steps == len(lead)
@@ -208,8 +222,10 @@ def test_constructed_case_with_exact_solver_on_rotated_base():
     base = np.array([[c, 0, s, 3], [0, 1, 0, 7], [-s, 0, c, -1], [0, 0, 0, 1.0]])
     robot = snakeik.preset("snake-3module").with_base(base)
     N = 3
-    qs = [np.concatenate([lead[t - N + j - 1] if t - N + j >= 1 else np.zeros(2) for j in range(1, N + 1)])
-          for t in range(len(lead) + 1)]
+    qs = [
+        np.concatenate([lead[t - N + j - 1] if t - N + j >= 1 else np.zeros(2) for j in range(1, N + 1)])
+        for t in range(len(lead) + 1)
+    ]
     ss = [-N * L + t * L for t in range(len(lead) + 1)]
     tips = np.array([snakeik.fk(robot.with_insertion(si), q) for si, q in zip(ss, qs)])
     path = np.vstack([tips, tips[-1] + 1e-3 * (tips[-1] - tips[-2])])
@@ -226,9 +242,9 @@ def test_replay_and_joint_interpolation_are_exact_on_the_tip_trace(demo):
         assert plan.n_samples == 6 * 4 + 1
         assert met.deviation_mm.max() < TOL_MM, interp
     replay = follow_metrics(plan_follow(robot, demo.centreline, step_mm=L / 4, interpolation="replay"))
-    assert replay.tip_error_mm.max() < TOL_MM         # and the tip stays on the path
+    assert replay.tip_error_mm.max() < TOL_MM  # and the tip stays on the path
     joint = follow_metrics(plan)
-    assert joint.tip_error_mm.max() > 0.5              # joint interpolation lets the tip cut corners
+    assert joint.tip_error_mm.max() > 0.5  # joint interpolation lets the tip cut corners
 
 
 def test_track_interpolation_strays_by_a_bounded_amount(demo):
@@ -242,17 +258,17 @@ def test_track_interpolation_strays_by_a_bounded_amount(demo):
     np.testing.assert_allclose(track.module_points()[:, :-1], joint.module_points()[:, :-1], atol=1e-9)
     assert mt.tip_error_mm.max() < TOL_MM
     sub = ~track.is_key
-    assert mt.deviation_mm[sub].max() > 0.1            # it does stray between module steps
+    assert mt.deviation_mm[sub].max() > 0.1  # it does stray between module steps
     assert mt.deviation_mm[track.is_key].max() < TOL_MM
     start = track.joints[0, 0]
     bound = np.zeros(track.n_samples)
     for i in range(track.n_samples):
-        tr = np.vstack([start, track.tip[:i + 1]])
-        jt = np.vstack([start, joint.tip[:i + 1]])
+        tr = np.vstack([start, track.tip[: i + 1]])
+        jt = np.vstack([start, joint.tip[: i + 1]])
         half = 0.5 * np.linalg.norm(np.diff(jt, axis=0), axis=1).max()
         bound[i] = polyline_distance(jt, tr).max() + half
     assert (mt.deviation_mm <= bound + 1e-9).all()
-    assert mt.deviation_mm.max() < 0.05 * track.robot_length_mm    # under 5 % of the length
+    assert mt.deviation_mm.max() < 0.05 * track.robot_length_mm  # under 5 % of the length
 
 
 def test_beyond_the_snake_length_the_body_leaves_the_path():
@@ -313,18 +329,21 @@ def test_redundant_two_module_lead_uses_the_criterion(demo):
 
 
 # ----------------------------------------------------------------------------- bad input
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(path=[[0, 5, 0], [100, 5, 0]]), "stage axis"),
-    (dict(step_mm=100.0), "step_mm must be <= the lead length"),
-    (dict(step_mm=0.0), "step_mm must be finite and > 0"),
-    (dict(lead_modules=0), "lead_modules must be >= 1"),
-    (dict(lead_modules=4), "lead_modules must be <= the module count 3"),
-    (dict(interpolation="spline"), "interpolation must be one of"),
-    (dict(method="fabrik"), "method must be one of"),
-    (dict(method="analytic"), "method must be one of"),
-    (dict(path=[[0, 0, 0]]), "path must have shape"),
-    (dict(path=[[0, 0, 0], [np.nan, 0, 0]]), "path must be finite"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(path=[[0, 5, 0], [100, 5, 0]]), "stage axis"),
+        (dict(step_mm=100.0), "step_mm must be <= the lead length"),
+        (dict(step_mm=0.0), "step_mm must be finite and > 0"),
+        (dict(lead_modules=0), "lead_modules must be >= 1"),
+        (dict(lead_modules=4), "lead_modules must be <= the module count 3"),
+        (dict(interpolation="spline"), "interpolation must be one of"),
+        (dict(method="fabrik"), "method must be one of"),
+        (dict(method="analytic"), "method must be one of"),
+        (dict(path=[[0, 0, 0]]), "path must have shape"),
+        (dict(path=[[0, 0, 0], [np.nan, 0, 0]]), "path must be finite"),
+    ],
+)
 def test_plan_follow_bad_input(kwargs, match):
     args = dict(path=[[0, 0, 0], [200, 0, 0]])
     args.update(kwargs)
@@ -345,12 +364,16 @@ def test_robots_unsuited_to_follow_the_lead():
 
 def test_scene_loader_bad_lumen(tmp_path):
     f = tmp_path / "s.toml"
-    f.write_text('robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0],[90,20,0]]\n'
-                 '[lumen]\nradius = 8.0\ncolour = "red"\n')
+    f.write_text(
+        'robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0],[90,20,0]]\n'
+        '[lumen]\nradius = 8.0\ncolour = "red"\n'
+    )
     with pytest.raises(ValueError, match=r"lumen: unknown key\(s\) \['colour'\]"):
         load_follow_scene(f)
-    f.write_text('robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0]]\n'
-                 '[lumen]\nradius = -1.0\n')
+    f.write_text(
+        'robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0]]\n'
+        "[lumen]\nradius = -1.0\n"
+    )
     with pytest.raises(ValueError, match="lumen.radius must be finite and > 0"):
         load_follow_scene(f)
     f.write_text('robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0]]\n')
@@ -358,7 +381,9 @@ def test_scene_loader_bad_lumen(tmp_path):
         load_follow_scene(f)
     with pytest.raises(FileNotFoundError):
         load_follow_scene(tmp_path / "missing.toml")
-    f.write_text('robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0],[90,20,0]]\n')
+    f.write_text(
+        'robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0],[90,20,0]]\n'
+    )
     fs = load_follow_scene(f)
     assert fs.lumen_radius is None and fs.centreline.shape == (3, 3)
 
@@ -366,7 +391,9 @@ def test_scene_loader_bad_lumen(tmp_path):
 # ----------------------------------------------------------------------------- CLI and demo
 def test_cli_follow_demo_json(capsys, tmp_path):
     png, gif = tmp_path / "f.png", tmp_path / "f.gif"
-    rc = main(["follow", "lumen_demo", "--step", str(L / 2), "--json", "--plot", str(png), "--animate", str(gif)])
+    rc = main(
+        ["follow", "lumen_demo", "--step", str(L / 2), "--json", "--plot", str(png), "--animate", str(gif)]
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     s = out["summary"]
@@ -383,11 +410,14 @@ def test_cli_follow_text_and_modules(capsys):
     assert "snake-3module (3 modules, 6 joints" in out and "body deviation" in out
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["follow", "no_such_scene.toml"], "scene file not found"),
-    (["follow", "lumen_demo", "--modules", "0"], "--modules must be >= 1"),
-    (["follow", "lumen_demo", "--step", "-3"], "step_mm must be finite and > 0"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["follow", "no_such_scene.toml"], "scene file not found"),
+        (["follow", "lumen_demo", "--modules", "0"], "--modules must be >= 1"),
+        (["follow", "lumen_demo", "--step", "-3"], "step_mm must be finite and > 0"),
+    ],
+)
 def test_cli_follow_bad_input(capsys, argv, match):
     assert main(argv) == 2
     assert match in capsys.readouterr().err
@@ -397,7 +427,10 @@ def test_demo_experiment_quick():
     out = snakeik.motion.follow.demo_experiment(quick=True)
     names = [r["name"] for r in out["runs"]]
     assert len(names) == len(set(names)) >= 3
-    by = {r["interpolation"] + ("/key" if r["step_mm"] == pytest.approx(L) else ""): r["summary"] for r in out["runs"]}
+    by = {
+        r["interpolation"] + ("/key" if r["step_mm"] == pytest.approx(L) else ""): r["summary"]
+        for r in out["runs"]
+    }
     assert by["replay/key"]["deviation_max_mm"] < TOL_MM
     assert by["replay"]["deviation_max_mm"] < TOL_MM and by["track"]["deviation_max_mm"] > 0.1
     assert all(isinstance(r["plan"], FollowPlan) for r in out["runs"])

@@ -85,9 +85,11 @@ def test_fk_matches_product_of_exponentials(q):
 
 
 @settings(max_examples=30, deadline=None)
-@given(q=arrays(np.float64, 6, elements=st.floats(-math.pi, math.pi)),
-       d=arrays(np.float64, 6, elements=st.floats(-20, 20)),
-       off=arrays(np.float64, 6, elements=st.floats(-1, 1)))
+@given(
+    q=arrays(np.float64, 6, elements=st.floats(-math.pi, math.pi)),
+    d=arrays(np.float64, 6, elements=st.floats(-20, 20)),
+    off=arrays(np.float64, 6, elements=st.floats(-1, 1)),
+)
 def test_fk_matches_poe_with_offsets(q, d, off):
     robot = snakeik.Robot.from_modules(3, d=d, theta_offset=off)
     assert np.allclose(fk(robot, q), _poe_fk(robot, q), atol=1e-9, rtol=0)
@@ -132,8 +134,9 @@ def test_jacobian_matches_central_differences(q):
 
 
 def test_jacobian_with_base_pose():
-    robot = snakeik.preset("paper-4link").with_base(np.block([[_rot([1, 1, 0], 0.7), np.ones((3, 1))],
-                                                              [np.zeros((1, 3)), np.ones((1, 1))]]))
+    robot = snakeik.preset("paper-4link").with_base(
+        np.block([[_rot([1, 1, 0], 0.7), np.ones((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
+    )
     q = np.array([0.1, 0.9, -0.4, 1.3])
     h = 1e-6
     fd = np.stack([(fk(robot, q + h * e) - fk(robot, q - h * e)) / (2 * h) for e in np.eye(4)], axis=-1)
@@ -178,14 +181,20 @@ def test_bad_input_messages():
 
 
 @settings(max_examples=40, deadline=None)
-@given(q=arrays(np.float64, 4, elements=st.floats(-math.pi, math.pi)),
-       ins=st.floats(-50, 50), yaw=st.floats(-math.pi, math.pi))
+@given(
+    q=arrays(np.float64, 4, elements=st.floats(-math.pi, math.pi)),
+    ins=st.floats(-50, 50),
+    yaw=st.floats(-math.pi, math.pi),
+)
 def test_scalar_tip_path_equals_vectorized(q, ins, yaw):
     """fk() on one configuration takes a plain-float path; it must equal the batch path."""
     T = np.eye(4)
     T[:3, :3] = _rot([0.3, -0.5, 1.0], yaw)
     T[:3, 3] = [4, -2, 9]
-    for robot in (snakeik.preset("paper-4link"), snakeik.preset("paper-4link").with_base(T).with_insertion(ins)):
+    for robot in (
+        snakeik.preset("paper-4link"),
+        snakeik.preset("paper-4link").with_base(T).with_insertion(ins),
+    ):
         single = fk(robot, q)
         batch = fk(robot, q[None, :])[0]
         assert single.shape == (3,)

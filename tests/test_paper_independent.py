@@ -11,7 +11,7 @@ from snakeik.paper.printed_tables import table3
 from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 sys.path.insert(0, str(Path(__file__).parent))
-import independent_vpik as vpik  # noqa: E402
+import independent_vpik as vpik
 
 
 @pytest.fixture(scope="module")

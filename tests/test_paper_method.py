@@ -86,9 +86,11 @@ def test_table2_rows_9_and_12_belong_to_other_targets():
     for target, rid, tol in ((t9, 12, 0.003), (t9 + [0.0, 8.0, 0.0], 9, 0.002)):
         res = _solve1(R4, target)
         for ours, paper in (("vp_c1", "vpc1"), ("vp_m", "vpm"), ("vp_c2", "vpc2")):
-            np.testing.assert_allclose(res.extras[ours], _vec(T2[rid], paper), atol=tol, err_msg=f"{rid} {ours}")
+            np.testing.assert_allclose(
+                res.extras[ours], _vec(T2[rid], paper), atol=tol, err_msg=f"{rid} {ours}"
+            )
         other = _solve1(R4, _vec(T2[rid], "target"))
-        assert np.abs(other.extras["vp_m"] - _vec(T2[rid], "vpm")).max() > 5.0    # its own target does not
+        assert np.abs(other.extras["vp_m"] - _vec(T2[rid], "vpm")).max() > 5.0  # its own target does not
 
 
 # --------------------------------------------------------------------------- Table 3
@@ -104,9 +106,15 @@ def test_table3_two_link(rid):
 
 # (row, vp_m, tip and error tolerances mm): the construction that reproduces each four-link
 # row.  Row 8's theta4 is 0.0011 rad off the printed value: its tip moves 0.03 mm, its error 0.005 mm.
-REPRODUCED = [(6, "eq8-9", 0.015, 0.005), (7, "eq8-9", 0.015, 0.005), (9, "eq8-9", 0.015, 0.005),
-              (12, "eq8-9", 0.015, 0.005), (8, "eq5-7", 0.035, 0.006), (10, "eq5-7", 0.015, 0.005),
-              (13, "eq5-7", 0.015, 0.005)]
+REPRODUCED = [
+    (6, "eq8-9", 0.015, 0.005),
+    (7, "eq8-9", 0.015, 0.005),
+    (9, "eq8-9", 0.015, 0.005),
+    (12, "eq8-9", 0.015, 0.005),
+    (8, "eq5-7", 0.035, 0.006),
+    (10, "eq5-7", 0.015, 0.005),
+    (13, "eq5-7", 0.015, 0.005),
+]
 
 
 @pytest.mark.parametrize("rid, vp_m, tip_tol, err_tol", REPRODUCED)
@@ -120,7 +128,7 @@ def test_table3_four_link_rows(rid, vp_m, tip_tol, err_tol):
 def test_table3_row15_theta4_off_by_0p0026():
     res = _solve1(R4, _target(15), vp_m="eq5-7")
     np.testing.assert_allclose(res.q[:3], _theta(15)[:3], atol=0.0015)
-    assert 0.002 < abs(res.q[3] - _theta(15)[3]) < 0.003     # documented, unexplained
+    assert 0.002 < abs(res.q[3] - _theta(15)[3]) < 0.003  # documented, unexplained
 
 
 def test_table3_row14_mixes_two_runs():
@@ -139,10 +147,10 @@ def test_table3_row14_mixes_two_runs():
 def test_table3_row11_paper_applied_a_worsening_correction():
     res = _solve1(R4, _target(11))
     np.testing.assert_allclose(res.q[1:], _theta(11)[1:], atol=0.0015)
-    assert float(res.extras["gamma"]) == 0.0           # the text's rule: +-gamma would not help
+    assert float(res.extras["gamma"]) == 0.0  # the text's rule: +-gamma would not help
     lc = np.linalg.norm(_target(11))
     gamma = math.asin(float(res.error_mm) / lc)
-    assert abs(res.q[0] + gamma - _theta(11)[0]) <= 0.0015   # the paper's theta1 = theta1 + gamma
+    assert abs(res.q[0] + gamma - _theta(11)[0]) <= 0.0015  # the paper's theta1 = theta1 + gamma
     worse = np.linalg.norm(fk(R4, res.q + [gamma, 0, 0, 0]) - _target(11))
     assert worse > float(res.error_mm)
 
@@ -161,7 +169,7 @@ def test_comparison_functions_agree_with_the_pins():
 
 def test_alternative_readings_miss_the_tables():
     checks = {c["reading"]: c for c in paper_tables.reading_checks(reach_subsample=1000)}
-    eq1 = checks["eq1"]     # literal acos costs ~0.3 mm on rows 3-5; the printed errors are < 1 um
+    eq1 = checks["eq1"]  # literal acos costs ~0.3 mm on rows 3-5; the printed errors are < 1 um
     assert max(eq1["chosen_value"]) < 1e-3 and min(eq1["alternative_value"][2:]) > 0.25
     for key in ("eq9", "lv"):
         assert max(checks[key]["chosen_value"]) <= 0.002 and max(checks[key]["alternative_value"]) > 0.05
@@ -175,18 +183,23 @@ joint = st.floats(-3.0, 3.0, allow_nan=False)
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(joint, joint, joint, joint), min_size=1, max_size=6),
-       st.sampled_from(["eq8-9", "eq5-7"]), st.sampled_from(["eq4", "eq17"]))
+@given(
+    st.lists(st.tuples(joint, joint, joint, joint), min_size=1, max_size=6),
+    st.sampled_from(["eq8-9", "eq5-7"]),
+    st.sampled_from(["eq4", "eq17"]),
+)
 def test_four_link_extras_match_fk(qs, vp_m, base_angle):
     targets = fk(R4, np.array(qs))
     res = solve(R4, targets, method="paper", vp_m=vp_m, base_angle=base_angle)
     q0 = res.extras["q_uncorrected"]
     pts = fk_joints(R4, q0)
-    np.testing.assert_allclose(res.extras["vp_c1"], pts[:, 1], atol=1e-9)     # joint 1 tip
-    np.testing.assert_allclose(res.extras["vp_m"], pts[:, 2], atol=1e-9)      # Eq. 14
-    np.testing.assert_allclose(res.extras["vp_c1"][:, 2], 0.0, atol=1e-12)    # at BP's height
+    np.testing.assert_allclose(res.extras["vp_c1"], pts[:, 1], atol=1e-9)  # joint 1 tip
+    np.testing.assert_allclose(res.extras["vp_m"], pts[:, 2], atol=1e-9)  # Eq. 14
+    np.testing.assert_allclose(res.extras["vp_c1"][:, 2], 0.0, atol=1e-12)  # at BP's height
     np.testing.assert_allclose(res.extras["vp_c2"][:, 2], res.extras["vp_m"][:, 2], atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(res.extras["vp_c2"] - res.extras["vp_m"], axis=1), 11.0, atol=1e-9)
+    np.testing.assert_allclose(
+        np.linalg.norm(res.extras["vp_c2"] - res.extras["vp_m"], axis=1), 11.0, atol=1e-9
+    )
     dq = np.angle(np.exp(1j * (res.q[:, 0] - q0[:, 0] - res.extras["gamma"])))
     np.testing.assert_allclose(dq, 0.0, atol=1e-12)
     np.testing.assert_allclose(res.q[:, 1:], q0[:, 1:], atol=0)
@@ -199,7 +212,9 @@ def test_four_link_extras_match_fk(qs, vp_m, base_angle):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi)), min_size=1, max_size=6))
+@given(
+    st.lists(st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi)), min_size=1, max_size=6)
+)
 def test_two_link_exact_on_its_workspace(qs):
     targets = fk(R2, np.array(qs))
     res = solve(R2, targets, method="paper")
@@ -245,23 +260,43 @@ def test_base_pose_moves_virtual_points_to_world():
 
 
 # --------------------------------------------------------------------------- degenerate targets
-DEGENERATE = [[0, 0, 0], [0, 0, 50], [0, 0, -130], [1e-13, 0, 0], [50, 0, 0], [128.24, 0, 0],
-              [500, 0, 0], [0, 0, 1e6], [1e5, -1e5, 3e4], [11, 0, 0], [0, 64.12, 0]]
+DEGENERATE = [
+    [0, 0, 0],
+    [0, 0, 50],
+    [0, 0, -130],
+    [1e-13, 0, 0],
+    [50, 0, 0],
+    [128.24, 0, 0],
+    [500, 0, 0],
+    [0, 0, 1e6],
+    [1e5, -1e5, 3e4],
+    [11, 0, 0],
+    [0, 64.12, 0],
+]
 
 
 @pytest.mark.parametrize("robot", [R2, R4], ids=["2link", "4link"])
 def test_degenerate_targets_never_nan(robot):
     targets = np.array(DEGENERATE, dtype=float)
-    variants = [{}] if robot.n == 2 else [
-        {"vp_m": v, "base_angle": b, "correction": c, **h}
-        for v in ("eq8-9", "eq5-7") for b in ("eq4", "eq17") for c in (True, False)
-        for h in ({}, {"bisector_height": 0.0}, {"bisector_height": 200.0})]
+    variants = (
+        [{}]
+        if robot.n == 2
+        else [
+            {"vp_m": v, "base_angle": b, "correction": c, **h}
+            for v in ("eq8-9", "eq5-7")
+            for b in ("eq4", "eq17")
+            for c in (True, False)
+            for h in ({}, {"bisector_height": 0.0}, {"bisector_height": 200.0})
+        ]
+    )
     for kw in variants:
         res = solve(robot, targets, method="paper", **kw)
         assert np.all(np.isfinite(res.q)), kw
         for k, v in res.extras.items():
             assert np.all(np.isfinite(v)), (k, kw)
-        np.testing.assert_allclose(res.error_mm, np.linalg.norm(fk(robot, res.q) - targets, axis=1), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(
+            res.error_mm, np.linalg.norm(fk(robot, res.q) - targets, axis=1), rtol=1e-12, atol=1e-9
+        )
         assert np.all(res.status[res.error_mm > res.tolerance_mm] == Status.APPROXIMATE)
         assert np.all(res.status[res.error_mm <= res.tolerance_mm] == Status.REACHED)
         far = np.linalg.norm(targets, axis=1) > robot.reach + 1
@@ -286,15 +321,15 @@ def test_default_lv_is_l1_plus_l2():
 def test_bisector_height_maps_to_lv(vp_m):
     t = _target(9)
     lc = np.linalg.norm(t)
-    h_default = math.sqrt(64.12 ** 2 - lc ** 2 / 4)                  # Eq. 7
+    h_default = math.sqrt(64.12**2 - lc**2 / 4)  # Eq. 7
     a = solve(R4, t, method="paper", vp_m=vp_m)
     b = solve(R4, t, method="paper", vp_m=vp_m, bisector_height=h_default)
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
     h = 20.0
     c = solve(R4, t, method="paper", vp_m=vp_m, bisector_height=h)
-    d = solve(R4, t, method="paper", vp_m=vp_m, lv=math.sqrt(h ** 2 + lc ** 2 / 4))
+    d = solve(R4, t, method="paper", vp_m=vp_m, lv=math.sqrt(h**2 + lc**2 / 4))
     np.testing.assert_allclose(c.q, d.q, atol=1e-12)
-    if vp_m == "eq5-7":     # VP_M sits h above the chord's midpoint (Eqs. 5-6)
+    if vp_m == "eq5-7":  # VP_M sits h above the chord's midpoint (Eqs. 5-6)
         assert abs(np.linalg.norm(c.extras["vp_m_geometric"] - t / 2) - h) <= 1e-9
 
 
@@ -308,28 +343,31 @@ def test_eq17_mirrors_the_base_angle():
     db = math.atan2(b.extras["vp_m_geometric"][1], b.extras["vp_m_geometric"][0]) - az
     assert abs(np.angle(np.exp(1j * (da + db)))) <= 1e-12
     assert abs(a.extras["vp_m_geometric"][2] - b.extras["vp_m_geometric"][2]) <= 1e-12
-    assert np.linalg.norm(a.extras["vp_m"] - b.extras["vp_m"]) > 10.0     # a different posture
+    assert np.linalg.norm(a.extras["vp_m"] - b.extras["vp_m"]) > 10.0  # a different posture
 
 
 def test_tolerance_sets_success():
-    t = _target(12)     # error ~0.751 mm
+    t = _target(12)  # error ~0.751 mm
     assert not solve(R4, t, method="paper", tol_mm=0.5).success
     res = solve(R4, t, method="paper", tol_mm=0.8)
     assert res.success and res.statuses is Status.REACHED and res.tolerance_mm == 0.8
     assert solve(R4, t, method="virtual-points").tolerance_mm == 1.0
 
 
-@pytest.mark.parametrize("kw, exc, msg", [
-    ({"vp_m": "eq9"}, ValueError, r"vp_m must be one of \['eq5-7', 'eq8-9'\], got 'eq9'"),
-    ({"base_angle": "eq18"}, ValueError, r"base_angle must be one of \['eq17', 'eq4'\], got 'eq18'"),
-    ({"lv": 0.0}, ValueError, r"lv must be finite and > 0, got 0.0"),
-    ({"lv": "abc"}, TypeError, r"lv must be a number, got 'abc'"),
-    ({"bisector_height": -1.0}, ValueError, r"bisector_height must be finite and >= 0, got -1.0"),
-    ({"correction": "yes"}, TypeError, r"correction must be True or False, got 'yes'"),
-    ({"tol_mm": -1}, ValueError, r"tol_mm must be finite and >= 0, got -1"),
-    ({"tol_mm": float("nan")}, ValueError, r"tol_mm must be finite"),
-    ({"l_v": 60}, TypeError, r"unknown option\(s\) \['l_v'\] for method 'paper'"),
-])
+@pytest.mark.parametrize(
+    "kw, exc, msg",
+    [
+        ({"vp_m": "eq9"}, ValueError, r"vp_m must be one of \['eq5-7', 'eq8-9'\], got 'eq9'"),
+        ({"base_angle": "eq18"}, ValueError, r"base_angle must be one of \['eq17', 'eq4'\], got 'eq18'"),
+        ({"lv": 0.0}, ValueError, r"lv must be finite and > 0, got 0.0"),
+        ({"lv": "abc"}, TypeError, r"lv must be a number, got 'abc'"),
+        ({"bisector_height": -1.0}, ValueError, r"bisector_height must be finite and >= 0, got -1.0"),
+        ({"correction": "yes"}, TypeError, r"correction must be True or False, got 'yes'"),
+        ({"tol_mm": -1}, ValueError, r"tol_mm must be finite and >= 0, got -1"),
+        ({"tol_mm": float("nan")}, ValueError, r"tol_mm must be finite"),
+        ({"l_v": 60}, TypeError, r"unknown option\(s\) \['l_v'\] for method 'paper'"),
+    ],
+)
 def test_bad_options(kw, exc, msg):
     with pytest.raises(exc, match=msg):
         solve(R4, [50.0, 20.0, 5.0], method="paper", **kw)
@@ -342,12 +380,18 @@ def test_four_link_options_rejected_for_two_link():
     assert solve(R2, fk(R2, [0.3, 0.2]), method="paper", correction=False, tol_mm=0.1).success
 
 
-@pytest.mark.parametrize("robot, msg", [
-    (snakeik.preset("snake-3module"), r"2-link and 4-link modules; robot 'snake-3module' has 6 links"),
-    (snakeik.Robot(a=[11, 53.12], alpha=[0.0, 0.0]), r"twists alternating \+-pi/2"),
-    (snakeik.Robot(a=[11, 53.12], alpha=[-math.pi / 2, math.pi / 2], d=[1.0, 0.0]), r"zero link offsets"),
-    (snakeik.Robot(a=[11, 53.12, 12, 53.12], alpha=[-math.pi / 2, math.pi / 2] * 2), r"two identical modules"),
-])
+@pytest.mark.parametrize(
+    "robot, msg",
+    [
+        (snakeik.preset("snake-3module"), r"2-link and 4-link modules; robot 'snake-3module' has 6 links"),
+        (snakeik.Robot(a=[11, 53.12], alpha=[0.0, 0.0]), r"twists alternating \+-pi/2"),
+        (snakeik.Robot(a=[11, 53.12], alpha=[-math.pi / 2, math.pi / 2], d=[1.0, 0.0]), r"zero link offsets"),
+        (
+            snakeik.Robot(a=[11, 53.12, 12, 53.12], alpha=[-math.pi / 2, math.pi / 2] * 2),
+            r"two identical modules",
+        ),
+    ],
+)
 def test_robots_outside_the_method(robot, msg):
     with pytest.raises(ValueError, match=msg):
         solve(robot, [50.0, 20.0, 5.0], method="paper")
@@ -359,7 +403,9 @@ def test_table1_robot_runs():
     targets = fk(robot, np.random.default_rng(3).uniform(-3, 3, (50, 4)))
     res = solve(robot, targets, method="paper")
     assert np.all(np.isfinite(res.q))
-    np.testing.assert_allclose(res.extras["vp_c1"], fk_joints(robot, res.extras["q_uncorrected"])[:, 1], atol=1e-9)
+    np.testing.assert_allclose(
+        res.extras["vp_c1"], fk_joints(robot, res.extras["q_uncorrected"])[:, 1], atol=1e-9
+    )
 
 
 # --------------------------------------------------------------------------- reach (Table 4)

@@ -12,18 +12,24 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import snakeik
-from snakeik.safety.avoidance import avoid_exact, avoid_paper, exact_candidates
 from snakeik.cli import main
+from snakeik.ik.exact.solver import self_motion
+from snakeik.ik.result import Status
+from snakeik.motion.path import (
+    PathResult,
+    check_transition,
+    follow_path,
+    follow_scene,
+    paper_fig9_experiment,
+    transition_steps,
+)
+from snakeik.safety.avoidance import avoid_exact, avoid_paper, exact_candidates
 from snakeik.safety.collision import check_collisions
 from snakeik.safety.obstacles import Spheres
-from snakeik.motion.path import (PathResult, check_transition, follow_path, follow_scene, paper_fig9_experiment,
-                          transition_steps)
-from snakeik.ik.result import Status
 from snakeik.safety.scene import builtin_scene
-from snakeik.ik.exact.solver import self_motion
 
 sys.path.insert(0, str(Path(__file__).parent))
-from independent_family import exact_family  # noqa: E402  (independent second formulation)
+from independent_family import exact_family
 
 ROBOT = snakeik.preset("paper-4link")
 SCENE = builtin_scene("paper_fig9")
@@ -40,12 +46,17 @@ def test_transition_steps_hand_case():
     # only joint 1 moves by 0.5 rad: V = 0.5 * 128.24 mm; K = ceil(V / (2 * 0.25))
     assert transition_steps(ROBOT, np.zeros(4), [0.5, 0, 0, 0]) == math.ceil(0.5 * 128.24 / 0.5)
     # only joint 4 moves: R_4 = 53.12
-    assert transition_steps(ROBOT, np.zeros(4), [0, 0, 0, 0.1], sweep_tol_mm=1.0) == math.ceil(0.1 * 53.12 / 2)
+    assert transition_steps(ROBOT, np.zeros(4), [0, 0, 0, 0.1], sweep_tol_mm=1.0) == math.ceil(
+        0.1 * 53.12 / 2
+    )
     assert transition_steps(ROBOT, np.zeros(4), np.zeros(4)) == 1
 
 
 @settings(max_examples=25, deadline=None)
-@given(qa=st.lists(st.floats(-3, 3), min_size=4, max_size=4), qb=st.lists(st.floats(-3, 3), min_size=4, max_size=4))
+@given(
+    qa=st.lists(st.floats(-3, 3), min_size=4, max_size=4),
+    qb=st.lists(st.floats(-3, 3), min_size=4, max_size=4),
+)
 def test_samples_are_dense_enough(qa, qb):
     # no joint point moves more than 2 * sweep_tol between samples (checked on a 10x finer grid)
     tol = 0.5
@@ -63,7 +74,7 @@ def test_transition_catches_a_sweep_through_an_organ():
     for q in (qa, qb):
         assert not check_collisions(ROBOT, q, organ).any
     hits, mc, K = check_transition(ROBOT, qa, qb, organ)
-    assert hits[3, 0] and not hits[:3, 0].any()   # only link 4 (x from 75.12 to 128.24 mm) reaches it
+    assert hits[3, 0] and not hits[:3, 0].any()  # only link 4 (x from 75.12 to 128.24 mm) reaches it
     assert mc < 0 and K >= 128
 
 
@@ -80,7 +91,7 @@ def _wrapped_gap(a, b):
     return np.abs(np.angle(np.exp(1j * (a - b)))).max(axis=-1)
 
 
-@pytest.mark.parametrize("name", ["paper-4link", "table1-2module"])   # a2 > a3 and a2 < a3
+@pytest.mark.parametrize("name", ["paper-4link", "table1-2module"])  # a2 > a3 and a2 < a3
 @pytest.mark.parametrize("rotated", [False, True])
 def test_self_motion_matches_the_independent_family(name, rotated):
     """At every sampled theta1 inside the feasible intervals, the exact solver's valid
@@ -122,10 +133,10 @@ def test_fig9_via_points_are_inside_reach():
 
 def test_fig9_plain_paper_ik_collides_as_in_the_paper(fig9):
     plain = fig9["paper_plain"]["result"]
-    assert not plain.collisions[0].any()                      # P1 clear
-    assert plain.transition_collisions[0][3, A]               # link 4 on P1-P2
-    assert not plain.transition_collisions[0][1].any()        # link 2 not yet
-    assert plain.transition_collisions[1][1, B]               # link 2 on P2-P3
+    assert not plain.collisions[0].any()  # P1 clear
+    assert plain.transition_collisions[0][3, A]  # link 4 on P1-P2
+    assert not plain.transition_collisions[0][1].any()  # link 2 not yet
+    assert plain.transition_collisions[1][1, B]  # link 2 on P2-P3
     assert not plain.collision_free
 
 
@@ -135,7 +146,7 @@ def test_fig9_avoidance_clears_every_collision(fig9):
         assert plain.n_via_collisions + plain.n_transition_collisions > 0
         assert avoided.collision_free, avoided.collision_pairs()
         assert np.all(avoided.min_clearance > 0) and np.all(avoided.transition_min_clearance > 0)
-    assert fig9["paper_avoid"]["result"].option[1] == "eq17"   # Eq. 17 is what clears P2
+    assert fig9["paper_avoid"]["result"].option[1] == "eq17"  # Eq. 17 is what clears P2
     assert np.all(fig9["exact_avoid"]["result"].status == Status.REACHED)
 
 
@@ -146,7 +157,7 @@ def test_fig9_exact_path_is_continuous(fig9):
         assert res.max_joint_step.max() < 0.25
         np.testing.assert_allclose(res.max_joint_step, np.abs(np.diff(res.q, axis=0)).max(axis=1))
     assert margin.collision_free and margin.min_clearance.min() > 5.0
-    assert margin.transition_min_clearance.min() > 5.0   # the margin applies to transition samples too
+    assert margin.transition_min_clearance.min() > 5.0  # the margin applies to transition samples too
 
 
 def test_fig9_paper_method_misses_the_path_by_millimetres(fig9):
@@ -239,8 +250,14 @@ def test_cli_path_json_and_plot(capsys, tmp_path):
 
 def test_cli_path_bad_scene(capsys, tmp_path):
     f = tmp_path / "s.json"
-    f.write_text(json.dumps({"path": {"type": "points", "points": [[1, 2, 3]]},
-                             "organs": [{"name": "kidney", "center": [0, 0, 0], "radius": -2}]}))
+    f.write_text(
+        json.dumps(
+            {
+                "path": {"type": "points", "points": [[1, 2, 3]]},
+                "organs": [{"name": "kidney", "center": [0, 0, 0], "radius": -2}],
+            }
+        )
+    )
     assert main(["path", str(f)]) == 2
     err = capsys.readouterr().err
     assert "s.json: organs[0] ('kidney'): radius must be >= 0 mm, got -2" in err
@@ -250,7 +267,7 @@ def test_paper_avoidance_switches_to_eq17_then_runs_out():
     # Table 3 row 7: a target the paper method reaches (0.118 mm)
     t = np.array([95.978, 20.201, -7.583])
     J = snakeik.fk_joints(ROBOT, snakeik.solve(ROBOT, t, method="paper").q)
-    on_link4 = Spheres([0.5 * (J[3] + J[4])], [2.0])     # the ordinary posture's link 4 runs through it
+    on_link4 = Spheres([0.5 * (J[3] + J[4])], [2.0])  # the ordinary posture's link 4 runs through it
     res = avoid_paper(ROBOT, t, on_link4)
     assert res.statuses == Status.REACHED and str(res.extras["avoid_option"]) == "eq17"
     assert float(res.error_mm) < 1.0 and float(res.extras["min_clearance_mm"]) > 0

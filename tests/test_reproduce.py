@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.paper import printed_tables as paper_data
 from snakeik.cli import main
+from snakeik.paper import printed_tables as paper_data
 from snakeik.paper.reproduce import EXPERIMENTS, Table, reproduce
 from snakeik.paper.reproduce.sweep import bin_counts, convergence_curve
 from snakeik.paper.reproduce.tables import fmt, to_csv, to_markdown
@@ -58,8 +58,12 @@ def test_every_experiment_ran_and_wrote_its_files(run):
             if p.suffix == ".md":
                 assert f"({p.name})" in readme
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["settings"] == {"quick": True, "targets": N_TARGETS, "timing_samples": N_TIMED,
-                                   "seed": snakeik.paper.workspace.QUICK_SEED}
+    assert summary["settings"] == {
+        "quick": True,
+        "targets": N_TARGETS,
+        "timing_samples": N_TIMED,
+        "seed": snakeik.paper.workspace.QUICK_SEED,
+    }
     assert [e["name"] for e in summary["experiments"]] == list(EXPERIMENTS)
 
 
@@ -78,12 +82,18 @@ def test_table3_paper_columns_are_the_papers_and_ours_satisfy_fk(run):
         assert float(rt["e paper"]) == t3["err_mm"][i]
         # the paper's printed angles land within 1.3 mm of its targets (its own worst row: 1.264 mm)
         assert float(rt["e of FK(θ paper)"]) <= 1.3
-        for label, method in (("paper method", "paper"), ("exact", "exact"), ("exact nearest θ paper", "exact")):
+        for label, method in (
+            ("paper method", "paper"),
+            ("exact", "exact"),
+            ("exact nearest θ paper", "exact"),
+        ):
             q = _vec(ra, f"θ ours: {label}", n)
             tip = snakeik.fk(robots[n], q)  # an independent recomputation from the written angles
             if f"tip ours: {label}[1]" in rt:
                 np.testing.assert_allclose(_vec(rt, f"tip ours: {label}", 3), tip, atol=1e-9)
-            assert float(rt[f"e ours: {label}"]) == pytest.approx(np.linalg.norm(tip - t3["target"][i]), abs=1e-9)
+            assert float(rt[f"e ours: {label}"]) == pytest.approx(
+                np.linalg.norm(tip - t3["target"][i]), abs=1e-9
+            )
             if method == "exact" and n == 4:  # the 4-link targets are interior points: reached exactly
                 assert float(rt[f"e ours: {label}"]) <= 1e-6
             elif method == "exact":
@@ -96,7 +106,11 @@ def test_table4_counts_are_consistent_and_paper_columns_match(run):
     out, _ = run
     rows = _csv(out / "table4_workspace.csv")
     assert [(r["module"], float(r["threshold (mm)"])) for r in rows] == [
-        ("2-link", 1.0), ("2-link", 3.0), ("4-link", 1.0), ("4-link", 3.0)]
+        ("2-link", 1.0),
+        ("2-link", 3.0),
+        ("4-link", 1.0),
+        ("4-link", 3.0),
+    ]
     printed = {(r["configuration"][:3], float(r["error_threshold_mm"])): r for r in paper_data.table4()}
     for r in rows:
         assert int(r["targets: ours"]) == N_TARGETS
@@ -123,7 +137,10 @@ def test_table5_bins_sum_to_the_targets_and_paper_columns_match(run):
     printed = paper_data.table5()
     assert len(acc) == 7
     by_label = {r["method"]: r for r in acc}
-    assert by_label["Jacobian DLS"]["e ≤ 1 mm: paper"] == [p for p in printed if p["method"] == "jacobian_dls"][0]["e_le_1mm"]
+    assert (
+        by_label["Jacobian DLS"]["e ≤ 1 mm: paper"]
+        == [p for p in printed if p["method"] == "jacobian_dls"][0]["e_le_1mm"]
+    )
     assert by_label["paper method (geometric)"]["e > 3 mm: paper"] == "974"
     assert by_label["exact (snakeik)"]["e ≤ 1 mm: paper"] == ""  # the paper had no exact solver
     for r in acc:
@@ -131,8 +148,9 @@ def test_table5_bins_sum_to_the_targets_and_paper_columns_match(run):
         assert sum(counts) == N_TARGETS
         assert float(r["% ≤ 1 mm: ours"]) == pytest.approx(100.0 * counts[0] / N_TARGETS)
     for r in _csv(out / "table5_time_paper_bins.csv"):
-        assert sum(float(r[c]) for c in ("t ≤ 0.1 s: ours", "0.1 < t ≤ 1 s: ours", "t > 1 s: ours")) \
-            == pytest.approx(100.0)
+        assert sum(
+            float(r[c]) for c in ("t ≤ 0.1 s: ours", "0.1 < t ≤ 1 s: ours", "t > 1 s: ours")
+        ) == pytest.approx(100.0)
     for r in _csv(out / "table5_time_fine_bins.csv"):
         assert int(r["timed calls"]) == N_TIMED
         assert float(r["median (µs)"]) <= float(r["max (µs)"])
@@ -141,8 +159,15 @@ def test_table5_bins_sum_to_the_targets_and_paper_columns_match(run):
 def test_non_timing_cells_are_deterministic(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     for out in (a, b):
-        reproduce(out, quick=True, only="table3,workspace", targets=60, timing_samples=2,
-                  figures=False, show_progress=False)
+        reproduce(
+            out,
+            quick=True,
+            only="table3,workspace",
+            targets=60,
+            timing_samples=2,
+            figures=False,
+            show_progress=False,
+        )
     for name in ("table3_angles", "table3_tips", "table4_workspace"):
         assert (a / f"{name}.csv").read_text() == (b / f"{name}.csv").read_text()
 
@@ -176,17 +201,37 @@ def test_cli_exits_1_when_an_experiment_fails(tmp_path, monkeypatch, capsys):
 
 
 def test_cli_quick_only(tmp_path, capsys):
-    rc = main(["reproduce", "--quick", "--targets", "30", "--only", "table3", "--no-figures",
-               "--no-progress", "--out", str(tmp_path)])
+    rc = main(
+        [
+            "reproduce",
+            "--quick",
+            "--targets",
+            "30",
+            "--only",
+            "table3",
+            "--no-figures",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert rc == 0
     assert f"results: {tmp_path / 'README.md'}" in capsys.readouterr().out
     assert (tmp_path / "table3_tips.md").is_file()
     assert not list(tmp_path.glob("*.png"))
-    assert "`snakeik reproduce --quick --targets 30 --no-figures --only table3 --out" in (tmp_path / "README.md").read_text()
+    assert (
+        "`snakeik reproduce --quick --targets 30 --no-figures --only table3 --out"
+        in (tmp_path / "README.md").read_text()
+    )
 
 
-@pytest.mark.parametrize("only, message", [("table9", "only: unknown experiment(s) ['table9']; known: table3,"),
-                                           (",", "only: no experiment named in ','; known: table3,")])
+@pytest.mark.parametrize(
+    "only, message",
+    [
+        ("table9", "only: unknown experiment(s) ['table9']; known: table3,"),
+        (",", "only: no experiment named in ','; known: table3,"),
+    ],
+)
 def test_bad_only_names_raise(tmp_path, only, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         reproduce(tmp_path, only=only)
@@ -197,8 +242,13 @@ def test_cli_bad_only_exits_2(tmp_path, capsys):
     assert "snakeik reproduce: error: only: unknown experiment(s) ['nope']" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("kw, message", [({"targets": 0}, "targets must be a positive integer, got 0"),
-                                         ({"timing_samples": -1}, "timing_samples must be a positive integer")])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        ({"targets": 0}, "targets must be a positive integer, got 0"),
+        ({"timing_samples": -1}, "timing_samples must be a positive integer"),
+    ],
+)
 def test_bad_sizes_raise(tmp_path, kw, message):
     with pytest.raises(ValueError, match=message):
         reproduce(tmp_path, **kw)
@@ -213,14 +263,21 @@ def test_bin_counts_are_right_closed_like_the_papers_bins():
 def test_convergence_curve_hand_case():
     secs = [0.1, 0.2, 0.3, 0.4]
     err = [0.5, 2.0, 0.9, 0.1]  # the 0.2 s call did not converge
-    np.testing.assert_allclose(convergence_curve(secs, err, 1.0, [0.05, 0.1, 0.25, 0.3, 1.0]),
-                               [0.0, 25.0, 25.0, 50.0, 75.0])
+    np.testing.assert_allclose(
+        convergence_curve(secs, err, 1.0, [0.05, 0.1, 0.25, 0.3, 1.0]), [0.0, 25.0, 25.0, 50.0, 75.0]
+    )
 
 
 def test_table_writers_spread_sequences_and_keep_blanks():
     # a blank (None) in a sequence column fills all its CSV cells, e.g. Table 2's VP_M of a two-link row
-    t = Table(name="t", title="T", columns=("id", "q", "e"),
-              rows=[(1, (0.5, -0.25), 1e-4), (2, None, None)], digits={"q": ".2f"}, timing={"e"})
+    t = Table(
+        name="t",
+        title="T",
+        columns=("id", "q", "e"),
+        rows=[(1, (0.5, -0.25), 1e-4), (2, None, None)],
+        digits={"q": ".2f"},
+        timing={"e"},
+    )
     assert to_csv(t).splitlines() == ["id,q[1],q[2],e", "1,0.5,-0.25,0.0001", "2,,,"]
     md = to_markdown(t)
     assert "| 1 | 0.50, -0.25 | 1.000e-04 |" in md
@@ -233,14 +290,27 @@ def test_table_rejects_ragged_rows():
         Table(name="x", title="X", columns=("a", "b"), rows=[(1, 2), (3,)])
 
 
-@pytest.mark.parametrize("value, text", [(172338, "172,338"), (974, "974"), (0.0, "0"), (88.6121, "88.61"),
-                                         (6.71e-4, "6.710e-04"), (np.nan, ""), (None, ""), ("x", "x")])
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (172338, "172,338"),
+        (974, "974"),
+        (0.0, "0"),
+        (88.6121, "88.61"),
+        (6.71e-4, "6.710e-04"),
+        (np.nan, ""),
+        (None, ""),
+        ("x", "x"),
+    ],
+)
 def test_fmt(value, text):
     assert fmt(value) == text
 
 
-@pytest.mark.parametrize("value, spec, text", [(-0.0001, ".3f", "0.000"), (-0.0, ".3f", "0.000"),
-                                               (-0.002, ".3f", "-0.002"), (1.0, "g", "1")])
+@pytest.mark.parametrize(
+    "value, spec, text",
+    [(-0.0001, ".3f", "0.000"), (-0.0, ".3f", "0.000"), (-0.002, ".3f", "-0.002"), (1.0, "g", "1")],
+)
 def test_fmt_spec_has_no_negative_zero(value, spec, text):
     assert fmt(value, spec) == text
 
@@ -254,8 +324,9 @@ def test_path_table_states_the_papers_outcome_next_to_ours(run):
         reached, total = map(int, r["via-points reached"].split("/"))
         assert total == 10 and 0 <= reached <= total  # the paper's 10 via-points
         assert 0 <= int(r["colliding via-points"]) <= 10 and 0 <= int(r["colliding transitions"]) <= 9
-        assert (r["ours: collisions (via-point or transition: link × organ)"] == "none") == \
-            (int(r["colliding via-points"]) + int(r["colliding transitions"]) == 0)
+        assert (r["ours: collisions (via-point or transition: link × organ)"] == "none") == (
+            int(r["colliding via-points"]) + int(r["colliding transitions"]) == 0
+        )
     via = _csv(out / "fig9_via_points.csv")
     assert [r["via-point"] for r in via] == [f"P{i}" for i in range(1, 11)]
     # Eq. 18's path: every via-point on the sphere |p - (30, 25, 55)|^2 = 33
@@ -271,7 +342,9 @@ def test_follow_table_has_one_column_per_run(run):
     assert len(ours) >= 2
     steps = [float(rows[0][c]) for c in ours]
     assert steps[0] > steps[1] > 0  # module steps first, then the finer steps
-    repeat = {c: float(next(r for r in rows if r["metric"].startswith("follower vs predecessor"))[c]) for c in ours}
+    repeat = {
+        c: float(next(r for r in rows if r["metric"].startswith("follower vs predecessor"))[c]) for c in ours
+    }
     assert repeat[ours[0]] <= 1e-6  # at module-length steps each follower repeats its predecessor's pose
 
 
@@ -287,4 +360,6 @@ def test_table2_paper_columns_are_the_papers(run):
             np.testing.assert_array_equal(_vec(r, "VP_C2 paper", 3), t2["vpc2"][i])
             # VP_C1 is the tip of link 1 (11 mm) in the base plane z = 0 (Table 2 prints z = 0)
             vp = _vec(r, "VP_C1 ours", 3)
-            assert np.linalg.norm(vp) == pytest.approx(11.0, abs=1e-9) and vp[2] == pytest.approx(0.0, abs=1e-9)
+            assert np.linalg.norm(vp) == pytest.approx(11.0, abs=1e-9) and vp[2] == pytest.approx(
+                0.0, abs=1e-9
+            )

@@ -22,8 +22,8 @@ def test_presets_listed_and_built():
     t1 = preset("table1-3module")
     assert t1.n == 6 and t1.a[:2].tolist() == [53.12, 11]
     assert np.allclose(t1.alpha[:2], [math.pi / 2, -math.pi / 2])
-    assert preset("snake-3module").n == 6          # n modules -> 2n links
-    assert preset("snake-6module").n == 12         # the authors' earlier 12-DOF robot
+    assert preset("snake-3module").n == 6  # n modules -> 2n links
+    assert preset("snake-6module").n == 12  # the authors' earlier 12-DOF robot
 
 
 def test_unknown_preset():
@@ -42,15 +42,18 @@ def test_from_modules_and_arrays_are_readonly():
         r.name = "x"
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(a=[1, 2], alpha=[0]), r"alpha must have shape \(2,\)"),
-    (dict(a=[], alpha=[]), "at least one link"),
-    (dict(a=[1, np.nan], alpha=[0, 0]), "a must be finite"),
-    (dict(a=[1, 2], alpha=[0, 0], limits=[[1, 0], [0, 1]]), r"limits\[0\] has lower > upper"),
-    (dict(a=[1], alpha=[0], base=np.ones((3, 3))), r"base must be a \(4, 4\)"),
-    (dict(a=[1], alpha=[0], base=2 * np.eye(4)), "rigid"),
-    (dict(a=[1], alpha=[0], insertion=5, insertion_limits=[0, 1]), "outside insertion_limits"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(a=[1, 2], alpha=[0]), r"alpha must have shape \(2,\)"),
+        (dict(a=[], alpha=[]), "at least one link"),
+        (dict(a=[1, np.nan], alpha=[0, 0]), "a must be finite"),
+        (dict(a=[1, 2], alpha=[0, 0], limits=[[1, 0], [0, 1]]), r"limits\[0\] has lower > upper"),
+        (dict(a=[1], alpha=[0], base=np.ones((3, 3))), r"base must be a \(4, 4\)"),
+        (dict(a=[1], alpha=[0], base=2 * np.eye(4)), "rigid"),
+        (dict(a=[1], alpha=[0], insertion=5, insertion_limits=[0, 1]), "outside insertion_limits"),
+    ],
+)
 def test_validation_messages(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Robot(**kwargs)
@@ -58,8 +61,9 @@ def test_validation_messages(kwargs, message):
 
 @pytest.mark.parametrize("suffix", [".json", ".toml"])
 def test_save_load_round_trip(tmp_path, suffix):
-    r = Robot.from_modules(2, (10, 40), (-1.2, 1.2), name="mine",
-                           limits=[[-1, 1], [-2, 2], [-1, 1], [-2, 2]]).with_insertion(12.5)
+    r = Robot.from_modules(
+        2, (10, 40), (-1.2, 1.2), name="mine", limits=[[-1, 1], [-2, 2], [-1, 1], [-2, 2]]
+    ).with_insertion(12.5)
     path = r.save(tmp_path / f"robot{suffix}")
     back = Robot.load(path)
     assert back.name == "mine" and back.insertion == 12.5

@@ -12,10 +12,17 @@ GOOD = {
     "name": "t",
     "robot": "paper-4link",
     "link_radius_mm": 2.0,
-    "path": {"type": "sphere_circle", "center": [30.0, 25.0, 55.0], "radius_squared": 33.0,
-             "samples": 100, "via_points": 10},
-    "organs": [{"name": "A", "center": [0.0, 40.0, 50.0], "radius": 10.0},
-               {"name": "B", "center": [-20.0, 25.0, 12.0], "radius": 8.0}],
+    "path": {
+        "type": "sphere_circle",
+        "center": [30.0, 25.0, 55.0],
+        "radius_squared": 33.0,
+        "samples": 100,
+        "via_points": 10,
+    },
+    "organs": [
+        {"name": "A", "center": [0.0, 40.0, 50.0], "radius": 10.0},
+        {"name": "B", "center": [-20.0, 25.0, 12.0], "radius": 8.0},
+    ],
 }
 
 
@@ -47,6 +54,7 @@ def test_paper_fig9_scene():
 def test_load_scene_accepts_a_builtin_name_and_a_scene_is_obstacles():
     sc = load_scene("paper_fig9")
     from snakeik.safety.obstacles import Spheres
+
     s = Spheres.coerce(sc)
     np.testing.assert_array_equal(s.centers, sc.organs.centers)
     assert s.names == ("A", "B", "C")
@@ -60,6 +68,7 @@ def test_round_trip(tmp_path, suffix):
         f.write_text(json.dumps(sc.to_dict()))
     else:
         import tomli_w
+
         f.write_text(tomli_w.dumps(sc.to_dict()))
     back = load_scene(f)
     np.testing.assert_allclose(back.via_points(), sc.via_points(), atol=1e-12)
@@ -69,38 +78,74 @@ def test_round_trip(tmp_path, suffix):
 
 
 def test_points_path_and_circle_parameterisation():
-    sc = Scene.from_dict(_bad(lambda d: d.__setitem__("path", {"type": "points", "points": [[1, 2, 3], [4, 5, 6]]})))
+    sc = Scene.from_dict(
+        _bad(lambda d: d.__setitem__("path", {"type": "points", "points": [[1, 2, 3], [4, 5, 6]]}))
+    )
     np.testing.assert_array_equal(sc.via_points(), [[1, 2, 3], [4, 5, 6]])
-    ps = PathSpec.from_dict({"center": [0, 0, 0], "radius": 2.0, "normal": [0, 0, 1], "start": [1, 0, 0],
-                             "samples": 4, "via_points": 2})
+    ps = PathSpec.from_dict(
+        {
+            "center": [0, 0, 0],
+            "radius": 2.0,
+            "normal": [0, 0, 1],
+            "start": [1, 0, 0],
+            "samples": 4,
+            "via_points": 2,
+        }
+    )
     np.testing.assert_allclose(ps.dense(), [[2, 0, 0], [0, 2, 0], [-2, 0, 0], [0, -2, 0]], atol=1e-12)
     np.testing.assert_array_equal(ps.via_indices(), [0, 2])
 
 
-@pytest.mark.parametrize("mutate, message", [
-    (lambda d: d["organs"][1].__setitem__("radius", -3.0), r"organs\[1\] \('B'\): radius must be >= 0 mm, got -3.0"),
-    (lambda d: d["organs"][0].pop("radius"), r"organs\[0\] \('A'\): missing field 'radius'"),
-    (lambda d: d["organs"][0].pop("center"), r"organs\[0\] \('A'\): missing field 'center'"),
-    (lambda d: d["organs"][1].__setitem__("center", [1.0, float("nan"), 2.0]),
-     r"organs\[1\] \('B'\): center\[1\] must be finite \(no NaN or inf\)"),
-    (lambda d: d["organs"][0].__setitem__("radius", float("inf")), r"organs\[0\] \('A'\): radius must be finite"),
-    (lambda d: d["organs"][0].__setitem__("center", [1.0, 2.0]), r"organs\[0\] \('A'\): center must be 3 numbers"),
-    (lambda d: d["organs"][0].__setitem__("radius", "big"), r"organs\[0\] \('A'\): radius must be a number"),
-    (lambda d: d["organs"][0].__setitem__("radious", 3.0), r"organs\[0\] \('A'\): unknown key\(s\) \['radious'\]"),
-    (lambda d: d["organs"][1].__setitem__("name", "A"), r"organ names must be unique, repeated: \['A'\]"),
-    (lambda d: d.__setitem__("colour", "red"), r"unknown key\(s\) \['colour'\]"),
-    (lambda d: d.pop("organs"), r"missing field 'organs'"),
-    (lambda d: d.pop("path"), r"missing field 'path'"),
-    (lambda d: d.__setitem__("link_radius_mm", -1.0), r"link_radius_mm must be >= 0 mm"),
-    (lambda d: d["path"].__setitem__("type", "ellipse"), r"path: type must be one of"),
-    (lambda d: d["path"].__setitem__("radius", 5.0), r"path: give exactly one of 'radius'"),
-    (lambda d: d["path"].__setitem__("via_points", 200), r"path: via_points \(200\) must be <= samples \(100\)"),
-    (lambda d: d["path"].__setitem__("samples", 1.5), r"path: samples must be an integer"),
-    (lambda d: d["path"].__setitem__("normal", [0, 0, 0]), r"path: normal must be a non-zero vector"),
-    (lambda d: d["path"].__setitem__("start", [0, 0, 2]), r"path: start .* must not be parallel to normal"),
-    (lambda d: d["path"].__setitem__("spin", 1), r"path: unknown key\(s\) \['spin'\]"),
-    (lambda d: d["path"].__setitem__("radius_squared", -33.0), r"path: radius_squared must be > 0"),
-])
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (
+            lambda d: d["organs"][1].__setitem__("radius", -3.0),
+            r"organs\[1\] \('B'\): radius must be >= 0 mm, got -3.0",
+        ),
+        (lambda d: d["organs"][0].pop("radius"), r"organs\[0\] \('A'\): missing field 'radius'"),
+        (lambda d: d["organs"][0].pop("center"), r"organs\[0\] \('A'\): missing field 'center'"),
+        (
+            lambda d: d["organs"][1].__setitem__("center", [1.0, float("nan"), 2.0]),
+            r"organs\[1\] \('B'\): center\[1\] must be finite \(no NaN or inf\)",
+        ),
+        (
+            lambda d: d["organs"][0].__setitem__("radius", float("inf")),
+            r"organs\[0\] \('A'\): radius must be finite",
+        ),
+        (
+            lambda d: d["organs"][0].__setitem__("center", [1.0, 2.0]),
+            r"organs\[0\] \('A'\): center must be 3 numbers",
+        ),
+        (
+            lambda d: d["organs"][0].__setitem__("radius", "big"),
+            r"organs\[0\] \('A'\): radius must be a number",
+        ),
+        (
+            lambda d: d["organs"][0].__setitem__("radious", 3.0),
+            r"organs\[0\] \('A'\): unknown key\(s\) \['radious'\]",
+        ),
+        (lambda d: d["organs"][1].__setitem__("name", "A"), r"organ names must be unique, repeated: \['A'\]"),
+        (lambda d: d.__setitem__("colour", "red"), r"unknown key\(s\) \['colour'\]"),
+        (lambda d: d.pop("organs"), r"missing field 'organs'"),
+        (lambda d: d.pop("path"), r"missing field 'path'"),
+        (lambda d: d.__setitem__("link_radius_mm", -1.0), r"link_radius_mm must be >= 0 mm"),
+        (lambda d: d["path"].__setitem__("type", "ellipse"), r"path: type must be one of"),
+        (lambda d: d["path"].__setitem__("radius", 5.0), r"path: give exactly one of 'radius'"),
+        (
+            lambda d: d["path"].__setitem__("via_points", 200),
+            r"path: via_points \(200\) must be <= samples \(100\)",
+        ),
+        (lambda d: d["path"].__setitem__("samples", 1.5), r"path: samples must be an integer"),
+        (lambda d: d["path"].__setitem__("normal", [0, 0, 0]), r"path: normal must be a non-zero vector"),
+        (
+            lambda d: d["path"].__setitem__("start", [0, 0, 2]),
+            r"path: start .* must not be parallel to normal",
+        ),
+        (lambda d: d["path"].__setitem__("spin", 1), r"path: unknown key\(s\) \['spin'\]"),
+        (lambda d: d["path"].__setitem__("radius_squared", -33.0), r"path: radius_squared must be > 0"),
+    ],
+)
 def test_bad_scene_messages(mutate, message):
     with pytest.raises(ValueError, match=message):
         Scene.from_dict(_bad(mutate), source="bad.toml")
@@ -108,8 +153,10 @@ def test_bad_scene_messages(mutate, message):
 
 def test_bad_scene_message_names_the_file(tmp_path):
     f = tmp_path / "organs.toml"
-    f.write_text('robot = "paper-4link"\n[path]\ntype = "points"\npoints = [[1.0, 2.0, 3.0]]\n'
-                 '[[organs]]\nname = "liver"\ncenter = [0.0, 0.0, nan]\nradius = 4.0\n')
+    f.write_text(
+        'robot = "paper-4link"\n[path]\ntype = "points"\npoints = [[1.0, 2.0, 3.0]]\n'
+        '[[organs]]\nname = "liver"\ncenter = [0.0, 0.0, nan]\nradius = 4.0\n'
+    )
     with pytest.raises(ValueError, match=r"organs.toml: organs\[0\] \('liver'\): center\[2\] must be finite"):
         load_scene(f)
     f.write_text("robot = \n")

@@ -14,10 +14,17 @@ def _fake(robot, targets, *, scale=1.0):
     q = np.zeros((n, robot.n))
     tip = snakeik.fk(robot, q)
     err = np.linalg.norm(tip - targets, axis=-1) * scale
-    return IKResult(q=q, tip=tip, error_mm=err, success=err <= 1e-6,
-                    status=np.where(err <= 1e-6, Status.REACHED, Status.APPROXIMATE).astype(np.int8),
-                    iterations=np.ones(n, int), method="fake", tolerance_mm=1e-6,
-                    extras={"vp_x": targets.copy(), "raw": targets.copy()})
+    return IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=err <= 1e-6,
+        status=np.where(err <= 1e-6, Status.REACHED, Status.APPROXIMATE).astype(np.int8),
+        iterations=np.ones(n, int),
+        method="fake",
+        tolerance_mm=1e-6,
+        extras={"vp_x": targets.copy(), "raw": targets.copy()},
+    )
 
 
 register_method("fake-test", _fake, aliases=["fake-alias"])
@@ -31,7 +38,9 @@ def test_unknown_method_and_alias():
 
 
 def test_unknown_option():
-    with pytest.raises(TypeError, match=r"unknown option\(s\) \['sclae'\] for method 'fake-test'; valid options: \['scale'\]"):
+    with pytest.raises(
+        TypeError, match=r"unknown option\(s\) \['sclae'\] for method 'fake-test'; valid options: \['scale'\]"
+    ):
         solve(snakeik.preset("paper-2link"), [1, 2, 3], method="fake-test", sclae=2)
 
 
@@ -63,8 +72,8 @@ def test_world_frame_round_trip():
     res = solve(robot, target, method="fake-test")
     assert np.allclose(res.tip, snakeik.fk(robot, res.q), atol=1e-12)
     assert res.error_mm == pytest.approx(np.linalg.norm(res.tip - target))
-    assert np.allclose(res.extras["vp_x"], target, atol=1e-12)      # mapped back to world
-    assert not np.allclose(res.extras["raw"], target)                # left in the base frame
+    assert np.allclose(res.extras["vp_x"], target, atol=1e-12)  # mapped back to world
+    assert not np.allclose(res.extras["raw"], target)  # left in the base frame
 
 
 def test_statuses_enum():
@@ -88,6 +97,6 @@ def test_per_target_joint_options_follow_a_2d_batch(method, key):
     targets = snakeik.fk(robot, q)
     res = solve(robot, targets, method=method, **{key: q})
     assert res.q.shape == (2, 3, 4)
-    assert np.allclose(res.q, q, atol=1e-9)       # started at / closest to its own answer
+    assert np.allclose(res.q, q, atol=1e-9)  # started at / closest to its own answer
     loop = np.stack([solve(robot, targets[i], method=method, **{key: q[i]}).q for i in range(2)])
     assert np.allclose(res.q, loop, atol=1e-12)

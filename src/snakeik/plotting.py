@@ -12,6 +12,7 @@ import numpy as np
 def _plt():
     try:
         import matplotlib
+
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
     except ModuleNotFoundError:
@@ -35,6 +36,7 @@ def new_3d_axes(title: str = "", figsize=(6, 5)):
 def draw_robot(ax, robot, q, *, color="C0", label=None, alpha=1.0, lw=2.5):
     """Draw the chain for one configuration ``q (n,)`` as links and joint dots."""
     from snakeik.model.kinematics import fk_joints
+
     pts = fk_joints(robot, q)
     ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-", color=color, lw=lw, alpha=alpha, label=label)
     ax.scatter(pts[:-1, 0], pts[:-1, 1], pts[:-1, 2], color="k", s=8, alpha=alpha)
@@ -44,10 +46,16 @@ def draw_robot(ax, robot, q, *, color="C0", label=None, alpha=1.0, lw=2.5):
 
 def draw_spheres(ax, centers, radii, *, color="tab:red", alpha=0.25, names=None):
     """Draw spheres (mm) as translucent surfaces."""
-    u, v = np.mgrid[0:2 * np.pi:24j, 0:np.pi:12j]
+    u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
     for i, (c, r) in enumerate(zip(np.asarray(centers, float), np.asarray(radii, float))):
-        ax.plot_surface(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),
-                        c[2] + r * np.cos(v), color=color, alpha=alpha, linewidth=0)
+        ax.plot_surface(
+            c[0] + r * np.cos(u) * np.sin(v),
+            c[1] + r * np.sin(u) * np.sin(v),
+            c[2] + r * np.cos(v),
+            color=color,
+            alpha=alpha,
+            linewidth=0,
+        )
         if names is not None:
             ax.text(*c, str(names[i]), fontsize=7)
 
@@ -80,6 +88,7 @@ def _follow_view(ax, plan, obstacles, behind_mm: float = 60.0):
 
 def _clip_kw():
     import matplotlib
+
     major, minor = (int(x) for x in matplotlib.__version__.split(".")[:2])
     return {"axlim_clip": True} if (major, minor) >= (3, 10) else {}
 
@@ -98,8 +107,16 @@ def draw_follow(ax, plan, samples=None, *, obstacles=None, cmap="viridis", trace
     lpm = plan.robot.links_per_module
     for c, i in zip(colors, idx):
         J = plan.joints[i]
-        ax.plot(*J.T, "-", color=c, lw=2.2, label=f"step {plan.step[i]}, stage {plan.insertion[i]:.1f} mm"
-                if plan.is_key[i] else f"stage {plan.insertion[i]:.1f} mm", **clip)
+        ax.plot(
+            *J.T,
+            "-",
+            color=c,
+            lw=2.2,
+            label=f"step {plan.step[i]}, stage {plan.insertion[i]:.1f} mm"
+            if plan.is_key[i]
+            else f"stage {plan.insertion[i]:.1f} mm",
+            **clip,
+        )
         ax.scatter(*J[::lpm].T, color=c, s=10, **clip)
     if obstacles is not None and len(obstacles):
         draw_spheres(ax, obstacles.centers, obstacles.radii, names=getattr(obstacles, "names", None))
@@ -107,7 +124,9 @@ def draw_follow(ax, plan, samples=None, *, obstacles=None, cmap="viridis", trace
     return ax
 
 
-def plot_follow(plan, path, *, obstacles=None, samples=None, title="follow-the-lead", max_panels: int = 6) -> None:
+def plot_follow(
+    plan, path, *, obstacles=None, samples=None, title="follow-the-lead", max_panels: int = 6
+) -> None:
     """Save a figure of the snake at several module steps, one 3-D panel per step."""
     plt = _plt()
     keys = np.flatnonzero(plan.is_key) if samples is None else np.atleast_1d(np.asarray(samples, int))
@@ -129,6 +148,7 @@ def animate_follow(plan, path, *, obstacles=None, fps: int = 8, title="follow-th
     """Save an animated GIF of the whole motion (matplotlib.animation + PillowWriter)."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
+
     clip = _clip_kw()
     fig, ax = new_3d_axes(title, figsize=(6, 5))
     ax.plot(*plan.path.T, "--", color="0.5", lw=1, **clip)
@@ -153,8 +173,9 @@ def animate_follow(plan, path, *, obstacles=None, fps: int = 8, title="follow-th
 
 
 # --------------------------------------------------------------------------- via-point paths (snakeik.motion.path)
-def draw_path_result(ax, robot, result, *, organs=None, path_points=None, color="C0",
-                     collide_color="tab:red", label=None):
+def draw_path_result(
+    ax, robot, result, *, organs=None, path_points=None, color="C0", collide_color="tab:red", label=None
+):
     """Draw a :class:`snakeik.motion.path.PathResult`: every via-point posture (colliding ones
     in ``collide_color``), the via-points, the dense path ``path_points (k, 3)`` and the organs."""
     if organs is not None and len(organs):
@@ -169,8 +190,15 @@ def draw_path_result(ax, robot, result, *, organs=None, path_points=None, color=
         ax.text(*t, f"P{i + 1}", fontsize=6)
     hit = result.collisions.any(axis=(-2, -1))
     for i, q in enumerate(result.q):
-        draw_robot(ax, robot, q, color=collide_color if hit[i] else color, lw=1.5, alpha=0.8,
-                   label=label if i == 0 else None)
+        draw_robot(
+            ax,
+            robot,
+            q,
+            color=collide_color if hit[i] else color,
+            lw=1.5,
+            alpha=0.8,
+            label=label if i == 0 else None,
+        )
     pts = [tg, np.asarray(robot.base_pose[:3, 3])[None]]
     if organs is not None and len(organs):
         pts.append(organs.centers + organs.radii[:, None])
@@ -181,16 +209,26 @@ def draw_path_result(ax, robot, result, *, organs=None, path_points=None, color=
 def plot_path_result(robot, result, path, *, organs=None, path_points=None, title="") -> None:
     """Save a 3-D figure of one path run (postures, path, organs), like the paper's Fig. 9a/9b."""
     from snakeik.model.kinematics import fk_joints
+
     fig, ax = new_3d_axes(title, figsize=(7, 6))
     pts = draw_path_result(ax, robot, result, organs=organs, path_points=path_points)
     set_equal_3d(ax, np.vstack([pts, fk_joints(robot, result.q).reshape(-1, 3)]))
     save(fig, path)
 
 
-def plot_path_pair(robot, plain, avoided, path, *, organs=None, path_points=None,
-                   titles=("ordinary IK", "IK with collision avoidance")) -> None:
+def plot_path_pair(
+    robot,
+    plain,
+    avoided,
+    path,
+    *,
+    organs=None,
+    path_points=None,
+    titles=("ordinary IK", "IK with collision avoidance"),
+) -> None:
     """Save two 3-D panels side by side (the paper's Fig. 9a and 9b)."""
     from snakeik.model.kinematics import fk_joints
+
     plt = _plt()
     fig = plt.figure(figsize=(12, 5.5))
     allpts, axes = [], []

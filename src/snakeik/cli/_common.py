@@ -12,8 +12,11 @@ from snakeik.model.robot import Robot
 
 
 def add_robot_argument(parser, default: str = "paper-4link") -> None:
-    parser.add_argument("--robot", default=default,
-                        help=f"preset name (see `snakeik robots`) or a robot .json/.toml file (default {default})")
+    parser.add_argument(
+        "--robot",
+        default=default,
+        help=f"preset name (see `snakeik robots`) or a robot .json/.toml file (default {default})",
+    )
 
 
 def load_robot(spec: str) -> Robot:
@@ -34,4 +37,5 @@ def dump_json(obj) -> str:
         if isinstance(o, (np.floating, np.integer, np.bool_)):
             return o.item()
         raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
     return json.dumps(obj, indent=2, default=default)

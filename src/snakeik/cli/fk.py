@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from snakeik.model.kinematics import fk_joints
 from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
+from snakeik.model.kinematics import fk_joints
 
 
 def add_parser(sub):

@@ -6,20 +6,39 @@ from snakeik.cli._common import dump_json, fmt_vec
 
 
 def add_parser(sub):
-    p = sub.add_parser("follow", help="follow-the-lead: advance a whole N-module snake along a scene's path (mm)")
-    p.add_argument("scene", metavar="SCENE_FILE",
-                   help="scene .toml/.json with [[organs]], [path] (type = \"points\") and optional [lumen], "
-                        "or a built-in name such as lumen_demo")
-    p.add_argument("--modules", type=int, default=None,
-                   help="number of modules N (2N links; default: the scene's robot)")
-    p.add_argument("--step", type=float, default=None, metavar="MM",
-                   help="stage advance per sample in mm (default one module length, 64.12 mm)")
-    p.add_argument("--interpolation", default="replay", choices=("replay", "track", "joint"),
-                   help="motion between module steps (default replay; see docs/follow_the_lead.md)")
+    p = sub.add_parser(
+        "follow", help="follow-the-lead: advance a whole N-module snake along a scene's path (mm)"
+    )
+    p.add_argument(
+        "scene",
+        metavar="SCENE_FILE",
+        help='scene .toml/.json with [[organs]], [path] (type = "points") and optional [lumen], '
+        "or a built-in name such as lumen_demo",
+    )
+    p.add_argument(
+        "--modules", type=int, default=None, help="number of modules N (2N links; default: the scene's robot)"
+    )
+    p.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="stage advance per sample in mm (default one module length, 64.12 mm)",
+    )
+    p.add_argument(
+        "--interpolation",
+        default="replay",
+        choices=("replay", "track", "joint"),
+        help="motion between module steps (default replay; see docs/follow_the_lead.md)",
+    )
     p.add_argument("--lead-modules", type=int, default=1, help="modules in the lead (default 1)")
     p.add_argument("--method", default="exact", choices=("exact",), help="lead IK (the exact solver)")
-    p.add_argument("--criterion", default="closest", choices=("closest", "limits", "clearance"),
-                   help="exact solver's redundancy criterion (lead of >= 2 modules)")
+    p.add_argument(
+        "--criterion",
+        default="closest",
+        choices=("closest", "limits", "clearance"),
+        help="exact solver's redundancy criterion (lead of >= 2 modules)",
+    )
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D plot of the body at every module step")
     p.add_argument("--animate", metavar="OUT.gif", help="save an animation of the motion (Pillow)")
     p.add_argument("--json", action="store_true", help="print the metrics and per-sample data as JSON")
@@ -28,8 +47,8 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from snakeik.motion.follow import follow_metrics, load_follow_scene, plan_follow
     from snakeik.model.presets import preset
+    from snakeik.motion.follow import follow_metrics, load_follow_scene, plan_follow
 
     fs = load_follow_scene(args.scene)
     if args.modules is None:
@@ -38,58 +57,106 @@ def run(args) -> int:
         if args.modules < 1:
             raise ValueError(f"--modules must be >= 1, got {args.modules}")
         robot = preset(f"snake-{args.modules}module")
-    plan = plan_follow(robot, fs.centreline, lead_modules=args.lead_modules, step_mm=args.step,
-                       interpolation=args.interpolation, method=args.method, criterion=args.criterion,
-                       obstacles=fs.organs, link_radius=fs.link_radius)
+    plan = plan_follow(
+        robot,
+        fs.centreline,
+        lead_modules=args.lead_modules,
+        step_mm=args.step,
+        interpolation=args.interpolation,
+        method=args.method,
+        criterion=args.criterion,
+        obstacles=fs.organs,
+        link_radius=fs.link_radius,
+    )
     met = follow_metrics(plan, obstacles=fs.organs, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius)
     summary = met.summary()
     if args.plot:
         from snakeik.plotting import plot_follow
-        plot_follow(plan, args.plot, obstacles=fs.organs,
-                    title=f"follow-the-lead: {robot.name} in {fs.scene.name or args.scene}")
+
+        plot_follow(
+            plan,
+            args.plot,
+            obstacles=fs.organs,
+            title=f"follow-the-lead: {robot.name} in {fs.scene.name or args.scene}",
+        )
     if args.animate:
         from snakeik.plotting import animate_follow
-        animate_follow(plan, args.animate, obstacles=fs.organs, title=f"{robot.name} in {fs.scene.name or args.scene}")
+
+        animate_follow(
+            plan, args.animate, obstacles=fs.organs, title=f"{robot.name} in {fs.scene.name or args.scene}"
+        )
     if args.json:
-        print(dump_json({
-            "scene": fs.scene.name, "robot": robot.name, "modules": plan.n_modules,
-            "module_length_mm": plan.module_length_mm, "lead_modules": plan.lead_modules,
-            "interpolation": plan.interpolation, "method": plan.method, "stop_reason": plan.stop_reason,
-            "summary": summary,
-            "samples": {"step": plan.step, "fraction": plan.fraction, "is_key": plan.is_key,
-                        "insertion_mm": plan.insertion, "q": plan.q, "tip": plan.tip,
-                        "tip_error_mm": met.tip_error_mm, "deviation_mm": met.deviation_mm,
-                        "deviation_mean_mm": met.deviation_mean_mm, "min_clearance_mm": met.min_clearance_mm,
-                        "ik_status": plan.status},
-            "pose_repeat_error_mm": met.pose_repeat_error_mm,
-            "collisions": [vars(c) for c in met.collisions],
-            "plot": args.plot, "animation": args.animate,
-        }))
+        print(
+            dump_json(
+                {
+                    "scene": fs.scene.name,
+                    "robot": robot.name,
+                    "modules": plan.n_modules,
+                    "module_length_mm": plan.module_length_mm,
+                    "lead_modules": plan.lead_modules,
+                    "interpolation": plan.interpolation,
+                    "method": plan.method,
+                    "stop_reason": plan.stop_reason,
+                    "summary": summary,
+                    "samples": {
+                        "step": plan.step,
+                        "fraction": plan.fraction,
+                        "is_key": plan.is_key,
+                        "insertion_mm": plan.insertion,
+                        "q": plan.q,
+                        "tip": plan.tip,
+                        "tip_error_mm": met.tip_error_mm,
+                        "deviation_mm": met.deviation_mm,
+                        "deviation_mean_mm": met.deviation_mean_mm,
+                        "min_clearance_mm": met.min_clearance_mm,
+                        "ik_status": plan.status,
+                    },
+                    "pose_repeat_error_mm": met.pose_repeat_error_mm,
+                    "collisions": [vars(c) for c in met.collisions],
+                    "plot": args.plot,
+                    "animation": args.animate,
+                }
+            )
+        )
         return 0
     L = plan.robot_length_mm
-    print(f"follow-the-lead: {robot.name} ({plan.n_modules} modules, {robot.n} joints, "
-          f"module {plan.module_length_mm:.2f} mm, length {L:.2f} mm) in scene {fs.scene.name or args.scene}")
-    print(f"  lead = last {plan.lead_modules} module(s); stage step {plan.module_length_mm * plan.lead_modules:.2f} mm"
-          f" per module step, {plan.n_samples - 1} samples; interpolation {plan.interpolation}; "
-          f"lead IK {plan.method}; stopped at {plan.stop_reason}")
+    print(
+        f"follow-the-lead: {robot.name} ({plan.n_modules} modules, {robot.n} joints, "
+        f"module {plan.module_length_mm:.2f} mm, length {L:.2f} mm) in scene {fs.scene.name or args.scene}"
+    )
+    print(
+        f"  lead = last {plan.lead_modules} module(s); stage step {plan.module_length_mm * plan.lead_modules:.2f} mm"
+        f" per module step, {plan.n_samples - 1} samples; interpolation {plan.interpolation}; "
+        f"lead IK {plan.method}; stopped at {plan.stop_reason}"
+    )
     print(f"  {'step':>4}  {'stage (mm)':>10}  {'tip':>28}  {'tip err':>9}  {'dev max':>8}  {'min clr':>8}")
     for i in range(plan.n_samples):
         if not plan.is_key[i]:
             continue
-        print(f"  {plan.step[i]:>4}  {plan.insertion[i]:>10.2f}  {fmt_vec(plan.tip[i], 2):>28}  "
-              f"{met.tip_error_mm[i]:>9.2e}  {met.deviation_mm[i]:>8.3f}  {met.min_clearance_mm[i]:>8.2f}")
+        print(
+            f"  {plan.step[i]:>4}  {plan.insertion[i]:>10.2f}  {fmt_vec(plan.tip[i], 2):>28}  "
+            f"{met.tip_error_mm[i]:>9.2e}  {met.deviation_mm[i]:>8.3f}  {met.min_clearance_mm[i]:>8.2f}"
+        )
     s = summary
     print(f"  tip error max {s['tip_error_max_mm']:.3g} mm")
-    print(f"  body deviation from the tip's trace: max {s['deviation_max_mm']:.4g} mm ({s['deviation_max_pct']:.3g} % "
-          f"of length), mean {s['deviation_mean_mm']:.4g} mm ({s['deviation_mean_pct']:.3g} %); "
-          f"at module steps {s['deviation_max_at_steps_mm']:.3g} mm, between {s['deviation_max_between_steps_mm']:.4g} mm")
-    print(f"  exact module steps {s['exact_steps']} of {s['module_steps']} (pose repeat error max "
-          f"{s['pose_repeat_error_max_mm']:.3g} mm)")
+    print(
+        f"  body deviation from the tip's trace: max {s['deviation_max_mm']:.4g} mm ({s['deviation_max_pct']:.3g} % "
+        f"of length), mean {s['deviation_mean_mm']:.4g} mm ({s['deviation_mean_pct']:.3g} %); "
+        f"at module steps {s['deviation_max_at_steps_mm']:.3g} mm, between {s['deviation_max_between_steps_mm']:.4g} mm"
+    )
+    print(
+        f"  exact module steps {s['exact_steps']} of {s['module_steps']} (pose repeat error max "
+        f"{s['pose_repeat_error_max_mm']:.3g} mm)"
+    )
     if "wall_clearance_min_mm" in s:
-        print(f"  lumen wall clearance min {s['wall_clearance_min_mm']:.3f} mm (radius {fs.lumen_radius} mm, "
-              f"link radius {fs.link_radius} mm)")
-    print(f"  organ clearance min {s['min_clearance_mm']:.3f} mm; collisions: {s['collisions']}"
-          + (f" (links {s['colliding_links']}, organs {s['colliding_organs']})" if s["collisions"] else ""))
+        print(
+            f"  lumen wall clearance min {s['wall_clearance_min_mm']:.3f} mm (radius {fs.lumen_radius} mm, "
+            f"link radius {fs.link_radius} mm)"
+        )
+    print(
+        f"  organ clearance min {s['min_clearance_mm']:.3f} mm; collisions: {s['collisions']}"
+        + (f" (links {s['colliding_links']}, organs {s['colliding_organs']})" if s["collisions"] else "")
+    )
     for path, what in ((args.plot, "plot"), (args.animate, "animation")):
         if path:
             print(f"  {what}: {path}")

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from snakeik.ik.result import Status
-from snakeik.ik.registry import methods, resolve_method, solve
 from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
+from snakeik.ik.registry import methods, resolve_method, solve
+from snakeik.ik.result import Status
 
 #: Rows solved per call in batch mode (one progress-bar step each).
 CHUNK_ROWS = 10_000
@@ -19,23 +19,38 @@ CHUNK_ROWS = 10_000
 
 def add_parser(sub):
     p = sub.add_parser(
-        "ik", help="inverse kinematics: joint angles (rad) for tip targets (mm)",
+        "ik",
+        help="inverse kinematics: joint angles (rad) for tip targets (mm)",
         description="Solve position IK for one target (X Y Z) or for a CSV file of targets "
-                    "(--input, columns x,y,z; writes q1..qn,error_mm,success,status). "
-                    "Exit status: 0 when every target is reached, 1 when any is not, 2 on bad input.")
+        "(--input, columns x,y,z; writes q1..qn,error_mm,success,status). "
+        "Exit status: 0 when every target is reached, 1 when any is not, 2 on bad input.",
+    )
     add_robot_argument(p)
-    p.add_argument("--method", default="exact", help=f"IK method (default exact); one of {', '.join(methods())}")
+    p.add_argument(
+        "--method", default="exact", help=f"IK method (default exact); one of {', '.join(methods())}"
+    )
     p.add_argument("xyz", nargs="*", type=float, metavar="X Y Z", help="one target in mm (world frame)")
     p.add_argument("--input", metavar="CSV", help="targets file with columns x,y,z (mm); header optional")
     p.add_argument("--output", metavar="CSV", help="solutions file (default: standard output)")
-    p.add_argument("--option", "-O", action="append", default=[], metavar="KEY=VALUE",
-                   help="method option, repeatable (e.g. -O criterion=limits -O samples=32 "
-                        "-O reference=0,0.1,0,0); values parse as bool, int, float, "
-                        "comma-separated floats, else str")
-    p.add_argument("--obstacles", metavar="SCENE",
-                   help="spherical organs from a scene .toml/.json or a built-in scene name, passed as the "
-                        "method's obstacles option (e.g. with -O criterion=clearance)")
-    p.add_argument("--json", action="store_true", help="print the result (one target) or a summary (file) as JSON")
+    p.add_argument(
+        "--option",
+        "-O",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="method option, repeatable (e.g. -O criterion=limits -O samples=32 "
+        "-O reference=0,0.1,0,0); values parse as bool, int, float, "
+        "comma-separated floats, else str",
+    )
+    p.add_argument(
+        "--obstacles",
+        metavar="SCENE",
+        help="spherical organs from a scene .toml/.json or a built-in scene name, passed as the "
+        "method's obstacles option (e.g. with -O criterion=clearance)",
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print the result (one target) or a summary (file) as JSON"
+    )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar in batch mode")
     p.set_defaults(run=run)
     return p
@@ -80,7 +95,11 @@ def read_targets(path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"--input file not found: {path}")
-    rows = [r for r in csv.reader(io.StringIO(path.read_text(encoding="utf-8-sig"))) if r and any(c.strip() for c in r)]
+    rows = [
+        r
+        for r in csv.reader(io.StringIO(path.read_text(encoding="utf-8-sig")))
+        if r and any(c.strip() for c in r)
+    ]
     if not rows:
         raise ValueError(f"--input {path} has no targets (empty file)")
     head = [c.strip().lower() for c in rows[0]]
@@ -106,6 +125,7 @@ def read_targets(path) -> np.ndarray:
 
 def _solve_file(robot, method, targets, options, show):
     from snakeik._progress import progress
+
     n = targets.shape[0]
     q = np.empty((n, robot.n))
     err = np.empty(n)
@@ -134,6 +154,7 @@ def run(args) -> int:
     options = parse_options(args.option)
     if args.obstacles:
         from snakeik.safety.scene import load_scene
+
         if "obstacles" in options:
             raise ValueError("give obstacles either with --obstacles or with --option, not both")
         options["obstacles"] = load_scene(args.obstacles)
@@ -147,17 +168,26 @@ def run(args) -> int:
                 _write_csv(fh, q, err, ok, status)
         else:
             _write_csv(sys.stdout, q, err, ok, status)
-        summary = {"robot": robot.name, "method": method, "targets": int(targets.shape[0]),
-                   "reached": int(ok.sum()),
-                   "status": {s.name: int((status == s).sum()) for s in Status
-                              if s.name != "CONVERGED" and (status == s).any()},
-                   "max_error_mm": float(err.max()) if err.size else 0.0}
+        summary = {
+            "robot": robot.name,
+            "method": method,
+            "targets": int(targets.shape[0]),
+            "reached": int(ok.sum()),
+            "status": {
+                s.name: int((status == s).sum())
+                for s in Status
+                if s.name != "CONVERGED" and (status == s).any()
+            },
+            "max_error_mm": float(err.max()) if err.size else 0.0,
+        }
         if args.output:
             if args.json:
                 print(dump_json(summary))
             else:
-                print(f"{summary['reached']}/{summary['targets']} reached ({method}, robot {robot.name}); "
-                      f"max error {summary['max_error_mm']:.3g} mm; wrote {args.output}")
+                print(
+                    f"{summary['reached']}/{summary['targets']} reached ({method}, robot {robot.name}); "
+                    f"max error {summary['max_error_mm']:.3g} mm; wrote {args.output}"
+                )
         return 0 if bool(ok.all()) else 1
     if args.output:
         raise ValueError("--output needs --input (a CSV of targets)")
@@ -166,10 +196,21 @@ def run(args) -> int:
     res = solve(robot, np.array(args.xyz, dtype=float), method=method, **options)
     status = Status(int(res.status))
     if args.json:
-        print(dump_json({"robot": robot.name, "method": method, "target": list(args.xyz), "q": res.q,
-                         "tip": res.tip, "error_mm": res.error_mm, "success": res.success,
-                         "status": status.name,
-                         "extras": {k: v for k, v in res.extras.items()}}))
+        print(
+            dump_json(
+                {
+                    "robot": robot.name,
+                    "method": method,
+                    "target": list(args.xyz),
+                    "q": res.q,
+                    "tip": res.tip,
+                    "error_mm": res.error_mm,
+                    "success": res.success,
+                    "status": status.name,
+                    "extras": {k: v for k, v in res.extras.items()},
+                }
+            )
+        )
         return 0 if bool(res.success) else 1
     print(f"robot {robot.name}, method {method}, target {fmt_vec(args.xyz)} mm")
     print(f"  q      = {fmt_vec(res.q, 6)} rad")

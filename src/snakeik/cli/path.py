@@ -6,28 +6,49 @@ import argparse
 
 import numpy as np
 
-from snakeik.ik.result import Status
 from snakeik.cli._common import dump_json, fmt_vec
+from snakeik.ik.result import Status
 
 
 def add_parser(sub):
     p = sub.add_parser(
-        "path", help="follow a scene's via-points (organs as spheres) with collision checks and avoidance",
+        "path",
+        help="follow a scene's via-points (organs as spheres) with collision checks and avoidance",
         description="Solve every via-point of a scene file (TOML/JSON, or a built-in scene name such as "
-                    "paper_fig9), check each via-point and each joint-space transition against the organs, "
-                    "and print per via-point joint angles, tip error, minimum clearance and collisions. "
-                    "Exit status 0 when the path is collision-free and every via-point reached, 1 otherwise.")
+        "paper_fig9), check each via-point and each joint-space transition against the organs, "
+        "and print per via-point joint angles, tip error, minimum clearance and collisions. "
+        "Exit status 0 when the path is collision-free and every via-point reached, 1 otherwise.",
+    )
     p.add_argument("scene", metavar="SCENE_FILE", help="scene .toml/.json file, or a built-in scene name")
     p.add_argument("--method", choices=("exact", "paper"), default="exact", help="IK method (default exact)")
-    p.add_argument("--avoid", action=argparse.BooleanOptionalAction, default=True,
-                   help="search collision-free alternative solutions (default on)")
-    p.add_argument("--detector", choices=("capsule", "paper"), default="capsule",
-                   help="collision test: exact capsules (default) or the paper's Eq. 16")
-    p.add_argument("--link-radius", type=float, default=None, metavar="MM",
-                   help="capsule radius of every link, mm (default: the scene's)")
-    p.add_argument("--margin", type=float, default=0.0, metavar="MM", help="required clearance, mm (default 0)")
-    p.add_argument("--on-unreachable", choices=("continue", "stop"), default="continue",
-                   help="at a via-point not reached: go on from the nearest configuration, or stop (default continue)")
+    p.add_argument(
+        "--avoid",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="search collision-free alternative solutions (default on)",
+    )
+    p.add_argument(
+        "--detector",
+        choices=("capsule", "paper"),
+        default="capsule",
+        help="collision test: exact capsules (default) or the paper's Eq. 16",
+    )
+    p.add_argument(
+        "--link-radius",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="capsule radius of every link, mm (default: the scene's)",
+    )
+    p.add_argument(
+        "--margin", type=float, default=0.0, metavar="MM", help="required clearance, mm (default 0)"
+    )
+    p.add_argument(
+        "--on-unreachable",
+        choices=("continue", "stop"),
+        default="continue",
+        help="at a via-point not reached: go on from the nearest configuration, or stop (default continue)",
+    )
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D figure of postures, path and organs")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(run=run)
@@ -42,42 +63,69 @@ def _pairs(flags, names) -> str:
 def run(args) -> int:
     from snakeik.motion.path import follow_scene
     from snakeik.safety.scene import load_scene
+
     scene = load_scene(args.scene)
     robot = scene.make_robot()
     opts = {}
     if args.link_radius is not None:
         opts["link_radius"] = args.link_radius
-    res = follow_scene(scene, method=args.method, avoid=args.avoid, detector=args.detector,
-                       margin_mm=args.margin, on_unreachable=args.on_unreachable, **opts)
+    res = follow_scene(
+        scene,
+        method=args.method,
+        avoid=args.avoid,
+        detector=args.detector,
+        margin_mm=args.margin,
+        on_unreachable=args.on_unreachable,
+        **opts,
+    )
     if args.plot:
         from snakeik.plotting import plot_path_result
-        plot_path_result(robot, res, args.plot, organs=scene.organs, path_points=scene.path.dense(),
-                         title=f"{scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}")
+
+        plot_path_result(
+            robot,
+            res,
+            args.plot,
+            organs=scene.organs,
+            path_points=scene.path.dense(),
+            title=f"{scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}",
+        )
     if args.json:
         d = res.to_dict()
         d.update(scene=scene.name, robot=robot.name)
         print(dump_json(d))
     else:
         names = res.organ_names
-        print(f"scene {scene.name} ({len(scene.organs)} organs), robot {robot.name}, method {args.method}, "
-              f"{'avoidance on' if args.avoid else 'no avoidance'}, detector {res.detector}, "
-              f"link radius {res.link_radius:g} mm, tolerance {res.tolerance_mm:g} mm")
-        print(f"{'P':>4} {'target (mm)':>26}  {'q (rad)':>34} {'err mm':>8} {'clear mm':>9}  "
-              f"{'status':<11} {'option':<16} collisions")
+        print(
+            f"scene {scene.name} ({len(scene.organs)} organs), robot {robot.name}, method {args.method}, "
+            f"{'avoidance on' if args.avoid else 'no avoidance'}, detector {res.detector}, "
+            f"link radius {res.link_radius:g} mm, tolerance {res.tolerance_mm:g} mm"
+        )
+        print(
+            f"{'P':>4} {'target (mm)':>26}  {'q (rad)':>34} {'err mm':>8} {'clear mm':>9}  "
+            f"{'status':<11} {'option':<16} collisions"
+        )
         for i in range(len(res.q)):
-            print(f"{'P' + str(i + 1):>4} {fmt_vec(res.targets[i], 2):>26}  {fmt_vec(res.q[i], 4):>34} "
-                  f"{res.error_mm[i]:8.3g} {res.min_clearance[i]:9.2f}  {Status(int(res.status[i])).name:<11} "
-                  f"{res.option[i]:<16} {_pairs(res.collisions[i], names)}")
+            print(
+                f"{'P' + str(i + 1):>4} {fmt_vec(res.targets[i], 2):>26}  {fmt_vec(res.q[i], 4):>34} "
+                f"{res.error_mm[i]:8.3g} {res.min_clearance[i]:9.2f}  {Status(int(res.status[i])).name:<11} "
+                f"{res.option[i]:<16} {_pairs(res.collisions[i], names)}"
+            )
         print("transitions (joint-space straight lines):")
         for i in range(len(res.max_joint_step)):
-            print(f"  P{i + 1}-P{i + 2}: max joint step {res.max_joint_step[i]:.3f} rad, "
-                  f"{int(res.transition_steps[i]) + 1} samples, min clearance "
-                  f"{res.transition_min_clearance[i]:.2f} mm, collisions {_pairs(res.transition_collisions[i], names)}")
+            print(
+                f"  P{i + 1}-P{i + 2}: max joint step {res.max_joint_step[i]:.3f} rad, "
+                f"{int(res.transition_steps[i]) + 1} samples, min clearance "
+                f"{res.transition_min_clearance[i]:.2f} mm, collisions {_pairs(res.transition_collisions[i], names)}"
+            )
         if res.unreachable:
-            print(f"unreachable via-points (not within {res.tolerance_mm:g} mm): "
-                  + ", ".join(f"P{i + 1}" for i in res.unreachable))
+            print(
+                f"unreachable via-points (not within {res.tolerance_mm:g} mm): "
+                + ", ".join(f"P{i + 1}" for i in res.unreachable)
+            )
         if res.stopped_at is not None:
-            print(f"stopped at P{res.stopped_at + 1} (--on-unreachable stop); "
-                  f"{len(res.targets) - len(res.q)} via-points not attempted")
+            print(
+                f"stopped at P{res.stopped_at + 1} (--on-unreachable stop); "
+                f"{len(res.targets) - len(res.q)} via-points not attempted"
+            )
         print(res.summary())
     return 0 if (res.collision_free and not res.unreachable) else 1

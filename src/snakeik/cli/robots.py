@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
-from snakeik.model.presets import preset, preset_descriptions, presets
 from snakeik.cli._common import dump_json
+from snakeik.model.presets import preset, preset_descriptions, presets
 
 
 def add_parser(sub):
     p = sub.add_parser("robots", help="list robot presets with their DH tables")
     p.add_argument("--json", action="store_true", help="print the presets as JSON")
-    p.add_argument("--check-table3", action="store_true",
-                   help="FK of Table 3's printed angles on paper-* and table1-* robots vs its printed tips")
+    p.add_argument(
+        "--check-table3",
+        action="store_true",
+        help="FK of Table 3's printed angles on paper-* and table1-* robots vs its printed tips",
+    )
     p.set_defaults(run=run)
     return p
 
@@ -43,8 +46,10 @@ def run(args) -> int:
         print(f"{'row':>3} {'links':>5} {'paper-*':>9} {'table1-*':>9}")
         for r in rows:
             print(f"{r['id']:>3} {r['links']:>5} {r['paper']:>9.4f} {r['table1']:>9.3f}")
-        print(f"max: paper-* {max(r['paper'] for r in rows):.4f} mm, "
-              f"table1-* min {min(r['table1'] for r in rows):.3f} mm")
+        print(
+            f"max: paper-* {max(r['paper'] for r in rows):.4f} mm, "
+            f"table1-* min {min(r['table1'] for r in rows):.3f} mm"
+        )
         return 0
     names = [n for n in presets() if "<n>" not in n]
     if args.json:

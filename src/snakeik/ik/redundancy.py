@@ -26,8 +26,16 @@ from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot
 
-__all__ = ["CRITERIA", "wrap_angle", "joint_distance", "limits_cost", "limit_violation",
-           "fit_into_limits", "min_clearance", "criterion_cost"]
+__all__ = [
+    "CRITERIA",
+    "criterion_cost",
+    "fit_into_limits",
+    "joint_distance",
+    "limit_violation",
+    "limits_cost",
+    "min_clearance",
+    "wrap_angle",
+]
 
 #: Criterion names accepted by the exact solver.
 CRITERIA = ("closest", "limits", "clearance")

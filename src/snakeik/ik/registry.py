@@ -16,12 +16,12 @@ import weakref
 
 import numpy as np
 
-from snakeik.model.validate import as_points
-from snakeik.model.kinematics import _check_robot
 from snakeik.ik.result import IKResult
+from snakeik.model.kinematics import _check_robot
 from snakeik.model.robot import Robot
+from snakeik.model.validate import as_points
 
-__all__ = ["solve", "methods", "register_method", "resolve_method"]
+__all__ = ["methods", "register_method", "resolve_method", "solve"]
 
 # canonical name -> "module:function"
 _REGISTRY: dict[str, str] = {
@@ -88,7 +88,9 @@ def _load(name: str):
         try:
             func = getattr(importlib.import_module(module), attr)
         except (ImportError, AttributeError) as exc:
-            raise NotImplementedError(f"method {name!r} is registered as {_REGISTRY[name]} but could not be loaded: {exc}") from exc
+            raise NotImplementedError(
+                f"method {name!r} is registered as {_REGISTRY[name]} but could not be loaded: {exc}"
+            ) from exc
         hit = _LOADED[name] = (func, _option_names(func))
     return hit
 
@@ -155,11 +157,17 @@ def solve(robot: Robot, targets, method: str = "exact", **options) -> IKResult:
             result = single(_at_origin(robot), local[0], **options)
         else:
             result = func(_at_origin(robot), local, **options)
-        result = IKResult(q=result.q, tip=result.tip @ T[:3, :3].T + T[:3, 3],
-                          error_mm=result.error_mm, success=result.success, status=result.status,
-                          iterations=result.iterations, method=result.method,
-                          tolerance_mm=result.tolerance_mm,
-                          extras=_extras_to_world(result.extras, T))
+        result = IKResult(
+            q=result.q,
+            tip=result.tip @ T[:3, :3].T + T[:3, 3],
+            error_mm=result.error_mm,
+            success=result.success,
+            status=result.status,
+            iterations=result.iterations,
+            method=result.method,
+            tolerance_mm=result.tolerance_mm,
+            extras=_extras_to_world(result.extras, T),
+        )
     if result.shape != shape:
         result = result.reshape(shape)
     return result
@@ -182,7 +190,7 @@ def _flatten_per_target(options: dict, shape: tuple) -> dict:
     return out
 
 
-_ORIGIN: "weakref.WeakKeyDictionary[Robot, Robot]" = weakref.WeakKeyDictionary()
+_ORIGIN: weakref.WeakKeyDictionary[Robot, Robot] = weakref.WeakKeyDictionary()
 
 
 def _at_origin(robot: Robot) -> Robot:
@@ -196,6 +204,7 @@ def _at_origin(robot: Robot) -> Robot:
 def _obstacles_to_base(obstacles, T):
     """World-frame spheres in the robot's base frame: an ``obstacles`` option follows the base pose."""
     from snakeik.safety.obstacles import Spheres
+
     sp = Spheres.coerce(obstacles, "obstacles")
     return Spheres((sp.centers - T[:3, 3]) @ T[:3, :3], sp.radii, sp.names)
 

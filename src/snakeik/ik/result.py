@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
-__all__ = ["Status", "IKResult"]
+__all__ = ["IKResult", "Status"]
 
 
 class Status(IntEnum):
@@ -92,7 +92,7 @@ class IKResult:
             return Status(int(self.status))
         return np.vectorize(lambda s: Status(int(s)), otypes=[object])(self.status).tolist()
 
-    def reshape(self, shape: tuple[int, ...]) -> "IKResult":
+    def reshape(self, shape: tuple[int, ...]) -> IKResult:
         """Same result with batch shape ``shape`` (used by the dispatcher)."""
         shape = tuple(shape)
 
@@ -100,18 +100,27 @@ class IKResult:
             return np.reshape(arr, shape + tail)
 
         return IKResult(
-            q=r(self.q, self.q.shape[-1:]), tip=r(self.tip, (3,)),
-            error_mm=r(self.error_mm, ()), success=r(self.success, ()),
-            status=r(self.status, ()), iterations=r(self.iterations, ()),
-            method=self.method, tolerance_mm=self.tolerance_mm,
+            q=r(self.q, self.q.shape[-1:]),
+            tip=r(self.tip, (3,)),
+            error_mm=r(self.error_mm, ()),
+            success=r(self.success, ()),
+            status=r(self.status, ()),
+            iterations=r(self.iterations, ()),
+            method=self.method,
+            tolerance_mm=self.tolerance_mm,
             extras={k: np.reshape(v, shape + np.shape(v)[1:]) for k, v in self.extras.items()},
         )
 
     def summary(self) -> str:
         """One-paragraph text summary (counts per status, error statistics)."""
         n = self.error_mm.size
-        counts = {s.name: int(np.count_nonzero(self.status == s)) for s in Status
-                  if s.name != "CONVERGED" and np.any(self.status == s)}
+        counts = {
+            s.name: int(np.count_nonzero(self.status == s))
+            for s in Status
+            if s.name != "CONVERGED" and np.any(self.status == s)
+        }
         err = self.error_mm.ravel()
-        return (f"{self.method}: {int(np.count_nonzero(self.success))}/{n} within {self.tolerance_mm:g} mm; "
-                f"status {counts}; error mm max {err.max():.3g}, median {np.median(err):.3g}")
+        return (
+            f"{self.method}: {int(np.count_nonzero(self.success))}/{n} within {self.tolerance_mm:g} mm; "
+            f"status {counts}; error mm max {err.max():.3g}, median {np.median(err):.3g}"
+        )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["segment_point_distance", "capsule_sphere_clearance"]
+__all__ = ["capsule_sphere_clearance", "segment_point_distance"]
 
 
 def segment_point_distance(a, b, p) -> np.ndarray:

@@ -11,15 +11,17 @@ import math
 
 import numpy as np
 
-from snakeik.model.validate import as_joints
 from snakeik.model.robot import Robot
+from snakeik.model.validate import as_joints
 
-__all__ = ["fk", "fk_joints", "fk_frames", "link_transforms", "jacobian"]
+__all__ = ["fk", "fk_frames", "fk_joints", "jacobian", "link_transforms"]
 
 
 def _check_robot(robot) -> Robot:
     if not isinstance(robot, Robot):
-        raise TypeError(f"robot must be a snakeik.Robot (e.g. snakeik.preset('paper-4link')), got {type(robot).__name__}")
+        raise TypeError(
+            f"robot must be a snakeik.Robot (e.g. snakeik.preset('paper-4link')), got {type(robot).__name__}"
+        )
     return robot
 
 
@@ -87,10 +89,10 @@ def _chain(robot: Robot, q, *, frames: bool):
     for i in range(robot.n):
         ca, sa = float(np.cos(robot.alpha[i])), float(np.sin(robot.alpha[i]))
         c, s = ct[..., i, :], st[..., i, :]
-        x = c * c0 + s * c1               # Rz(th) moves x and y
+        x = c * c0 + s * c1  # Rz(th) moves x and y
         y = c * c1 - s * c0
         p = p + robot.a[i] * x + robot.d[i] * c2
-        c0, c1, c2 = x, ca * y + sa * c2, ca * c2 - sa * y   # then Rx(alpha)
+        c0, c1, c2 = x, ca * y + sa * c2, ca * c2 - sa * y  # then Rx(alpha)
         points[..., i + 1, :] = p
         if frames:
             rots[..., i + 1, :, 0] = c0
@@ -175,7 +177,11 @@ def _tip_scalar(robot: Robot, q: list) -> tuple:
         x = [c * u + s * v for u, v in zip(c0, c1)]
         y = [c * v - s * u for u, v in zip(c0, c1)]
         p = [pk + ai * xk + di * zk for pk, xk, zk in zip(p, x, c2)]
-        c0, c1, c2 = x, [ca * yk + sa * zk for yk, zk in zip(y, c2)], [ca * zk - sa * yk for yk, zk in zip(y, c2)]
+        c0, c1, c2 = (
+            x,
+            [ca * yk + sa * zk for yk, zk in zip(y, c2)],
+            [ca * zk - sa * yk for yk, zk in zip(y, c2)],
+        )
     return tuple(p)
 
 
@@ -190,8 +196,8 @@ def jacobian(robot: Robot, q) -> np.ndarray:
     J : ndarray, shape (..., 3, n)
     """
     points, rots = _chain(robot, q, frames=True)
-    z = rots[..., :-1, :, 2]        # (..., n, 3) joint axes
-    o = points[..., :-1, :]         # (..., n, 3) joint origins
-    tip = points[..., -1:, :]       # (..., 1, 3)
-    cols = np.cross(z, tip - o)     # (..., n, 3)
+    z = rots[..., :-1, :, 2]  # (..., n, 3) joint axes
+    o = points[..., :-1, :]  # (..., n, 3) joint origins
+    tip = points[..., -1:, :]  # (..., 1, 3)
+    cols = np.cross(z, tip - o)  # (..., n, 3)
     return np.swapaxes(cols, -1, -2)

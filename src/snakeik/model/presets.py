@@ -14,7 +14,7 @@ import re
 
 from snakeik.model.robot import Robot
 
-__all__ = ["preset", "presets", "PROPER_MM", "CONNECTING_MM"]
+__all__ = ["CONNECTING_MM", "PROPER_MM", "preset", "presets"]
 
 #: Proper (long) link length, mm.
 PROPER_MM = 53.12
@@ -44,8 +44,15 @@ _DESCRIPTIONS = {
 
 def presets() -> list[str]:
     """Names accepted by :func:`preset` (patterns shown with ``<n>``)."""
-    return ["paper-2link", "paper-4link", "table1-1module", "table1-2module",
-            "table1-<n>module", "snake-3module", "snake-<n>module"]
+    return [
+        "paper-2link",
+        "paper-4link",
+        "table1-1module",
+        "table1-2module",
+        "table1-<n>module",
+        "snake-3module",
+        "snake-<n>module",
+    ]
 
 
 def preset_descriptions() -> dict[str, str]:

@@ -20,8 +20,18 @@ from snakeik.model.validate import as_float_array, check_finite, check_int
 
 __all__ = ["Robot"]
 
-_FILE_KEYS = {"name", "a", "alpha", "d", "theta_offset", "limits", "base",
-              "insertion", "insertion_limits", "links_per_module"}
+_FILE_KEYS = {
+    "name",
+    "a",
+    "alpha",
+    "d",
+    "theta_offset",
+    "limits",
+    "base",
+    "insertion",
+    "insertion_limits",
+    "links_per_module",
+}
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -103,7 +113,9 @@ class Robot:
         else:
             lim = as_float_array(self.limits, "limits")
             if lim.shape != (n, 2):
-                raise ValueError(f"limits must have shape ({n}, 2) (lower, upper in rad per joint), got shape {lim.shape}")
+                raise ValueError(
+                    f"limits must have shape ({n}, 2) (lower, upper in rad per joint), got shape {lim.shape}"
+                )
             if np.isnan(lim).any():
                 raise ValueError("limits must not contain NaN")
             bad = lim[:, 0] > lim[:, 1]
@@ -119,9 +131,13 @@ class Robot:
             check_finite(base, "base", last_axis=False)
             rot = base[:3, :3]
             # max-abs checks: np.allclose costs more than the rest of the validation
-            if (float(np.abs(rot @ rot.T - np.eye(3)).max()) > 1e-9
-                    or float(np.abs(base[3] - (0.0, 0.0, 0.0, 1.0)).max()) > 1e-9):
-                raise ValueError("base must be a rigid homogeneous transform (orthonormal rotation, last row 0 0 0 1)")
+            if (
+                float(np.abs(rot @ rot.T - np.eye(3)).max()) > 1e-9
+                or float(np.abs(base[3] - (0.0, 0.0, 0.0, 1.0)).max()) > 1e-9
+            ):
+                raise ValueError(
+                    "base must be a rigid homogeneous transform (orthonormal rotation, last row 0 0 0 1)"
+                )
         ins = float(self.insertion)
         if not math.isfinite(ins):
             raise ValueError(f"insertion must be finite (mm), got {self.insertion!r}")
@@ -130,30 +146,50 @@ class Robot:
         else:
             ilim = as_float_array(self.insertion_limits, "insertion_limits")
             if ilim.shape != (2,) or np.isnan(ilim).any() or ilim[0] > ilim[1]:
-                raise ValueError(f"insertion_limits must be (lower, upper) in mm, got {self.insertion_limits!r}")
+                raise ValueError(
+                    f"insertion_limits must be (lower, upper) in mm, got {self.insertion_limits!r}"
+                )
         if not (ilim[0] <= ins <= ilim[1]):
             raise ValueError(f"insertion {ins} mm is outside insertion_limits {ilim.tolist()}")
         lpm = check_int(self.links_per_module, "links_per_module", minimum=1)
-        for key, val in (("a", a), ("alpha", alpha), ("d", d), ("theta_offset", off),
-                         ("limits", lim), ("base", base), ("insertion_limits", ilim)):
+        for key, val in (
+            ("a", a),
+            ("alpha", alpha),
+            ("d", d),
+            ("theta_offset", off),
+            ("limits", lim),
+            ("base", base),
+            ("insertion_limits", ilim),
+        ):
             object.__setattr__(self, key, _readonly(val))
         object.__setattr__(self, "insertion", ins)
         object.__setattr__(self, "links_per_module", lpm)
         object.__setattr__(self, "name", str(self.name))
-        object.__setattr__(self, "_base_is_identity",
-                           bool(ins == 0.0 and np.array_equal(base, np.eye(4))))
+        object.__setattr__(self, "_base_is_identity", bool(ins == 0.0 and np.array_equal(base, np.eye(4))))
         pose = np.array(base)
         pose[:3, 3] += ins * pose[:3, 0]
         object.__setattr__(self, "_pose", _readonly(pose))
         # per-link (a, d, cos alpha, sin alpha, offset) as floats for scalar code paths
-        object.__setattr__(self, "_scalar_rows", tuple(
-            (float(a[i]), float(d[i]), math.cos(alpha[i]), math.sin(alpha[i]), float(off[i]))
-            for i in range(n)))
+        object.__setattr__(
+            self,
+            "_scalar_rows",
+            tuple(
+                (float(a[i]), float(d[i]), math.cos(alpha[i]), math.sin(alpha[i]), float(off[i]))
+                for i in range(n)
+            ),
+        )
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_modules(cls, n_modules: int, link_lengths=(11.0, 53.12),
-                     twists=(-math.pi / 2, math.pi / 2), *, name: str | None = None, **kwargs) -> "Robot":
+    def from_modules(
+        cls,
+        n_modules: int,
+        link_lengths=(11.0, 53.12),
+        twists=(-math.pi / 2, math.pi / 2),
+        *,
+        name: str | None = None,
+        **kwargs,
+    ) -> Robot:
         """Build a chain of ``n_modules`` identical modules.
 
         Parameters
@@ -172,13 +208,19 @@ class Robot:
         ll = as_float_array(link_lengths, "link_lengths").ravel()
         tw = as_float_array(twists, "twists").ravel()
         if ll.size == 0 or ll.shape != tw.shape:
-            raise ValueError(f"link_lengths and twists must have the same non-zero length, got {ll.size} and {tw.size}")
-        return cls(a=np.tile(ll, n_modules), alpha=np.tile(tw, n_modules),
-                   links_per_module=ll.size,
-                   name=name or f"{n_modules}-module", **kwargs)
+            raise ValueError(
+                f"link_lengths and twists must have the same non-zero length, got {ll.size} and {tw.size}"
+            )
+        return cls(
+            a=np.tile(ll, n_modules),
+            alpha=np.tile(tw, n_modules),
+            links_per_module=ll.size,
+            name=name or f"{n_modules}-module",
+            **kwargs,
+        )
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Robot":
+    def from_dict(cls, data: dict) -> Robot:
         """Build a robot from a mapping (the file format of :meth:`load`).
 
         Either DH columns (``a``, ``alpha``, optional ``d``, ``theta_offset``, ``limits``)
@@ -195,7 +237,9 @@ class Robot:
             tw = data.pop("twists", (-math.pi / 2, math.pi / 2))
             unknown = set(data) - _FILE_KEYS
             if unknown:
-                raise ValueError(f"unknown robot keys {sorted(unknown)}; allowed: {sorted(_FILE_KEYS | {'modules', 'link_lengths', 'twists'})}")
+                raise ValueError(
+                    f"unknown robot keys {sorted(unknown)}; allowed: {sorted(_FILE_KEYS | {'modules', 'link_lengths', 'twists'})}"
+                )
             return cls.from_modules(n, ll, tw, **data)
         unknown = set(data) - _FILE_KEYS
         if unknown:
@@ -207,9 +251,15 @@ class Robot:
 
     def to_dict(self) -> dict:
         """Plain-Python description that :meth:`from_dict` reads back exactly."""
-        out = {"name": self.name, "a": self.a.tolist(), "alpha": self.alpha.tolist(),
-               "d": self.d.tolist(), "theta_offset": self.theta_offset.tolist(),
-               "limits": self.limits.tolist(), "links_per_module": self.links_per_module}
+        out = {
+            "name": self.name,
+            "a": self.a.tolist(),
+            "alpha": self.alpha.tolist(),
+            "d": self.d.tolist(),
+            "theta_offset": self.theta_offset.tolist(),
+            "limits": self.limits.tolist(),
+            "links_per_module": self.links_per_module,
+        }
         if not np.array_equal(self.base, np.eye(4)):
             out["base"] = self.base.tolist()
         if self.insertion != 0.0:
@@ -219,9 +269,10 @@ class Robot:
         return out
 
     @classmethod
-    def load(cls, path) -> "Robot":
+    def load(cls, path) -> Robot:
         """Read a robot from a ``.json`` or ``.toml`` file (see :meth:`from_dict`)."""
         from snakeik.model.files import read_mapping
+
         data = read_mapping(path, "robot")
         return cls.from_dict(data)
 
@@ -230,8 +281,10 @@ class Robot:
         path = Path(path)
         data = self.to_dict()
         # JSON and TOML cannot hold inf: drop unbounded limits.
-        data["limits"] = [[lo if math.isfinite(lo) else None, hi if math.isfinite(hi) else None]
-                          for lo, hi in data["limits"]]
+        data["limits"] = [
+            [lo if math.isfinite(lo) else None, hi if math.isfinite(hi) else None]
+            for lo, hi in data["limits"]
+        ]
         if any(v is None for row in data["limits"] for v in row):
             raise ValueError("cannot save infinite joint limits; use finite bounds")
         suffix = path.suffix.lower()
@@ -268,38 +321,49 @@ class Robot:
         """World pose of joint 1's frame: ``base @ Tx(insertion)``, shape (4, 4), read-only."""
         return self._pose
 
-    def with_insertion(self, insertion: float) -> "Robot":
+    def with_insertion(self, insertion: float) -> Robot:
         """Same robot with the stage at ``insertion`` mm along base X."""
         return replace(self, insertion=insertion)
 
-    def with_base(self, base) -> "Robot":
+    def with_base(self, base) -> Robot:
         """Same robot on another base pose (4, 4)."""
         return replace(self, base=base)
 
-    def at_origin(self) -> "Robot":
+    def at_origin(self) -> Robot:
         """Same chain with identity base and zero insertion (its own base frame)."""
         if self._base_is_identity:
             return self
         return replace(self, base=None, insertion=0.0, insertion_limits=None)
 
-    def sub_chain(self, start: int, stop: int, *, name: str | None = None) -> "Robot":
+    def sub_chain(self, start: int, stop: int, *, name: str | None = None) -> Robot:
         """Links ``start:stop`` as a robot of their own (at the origin)."""
         sl = slice(start, stop)
         if len(range(self.n)[sl]) == 0:
             raise ValueError(f"sub_chain({start}, {stop}) is empty for a {self.n}-link robot")
-        return Robot(a=self.a[sl], alpha=self.alpha[sl], d=self.d[sl],
-                     theta_offset=self.theta_offset[sl], limits=self.limits[sl],
-                     links_per_module=self.links_per_module,
-                     name=name or f"{self.name}[{start}:{stop}]")
+        return Robot(
+            a=self.a[sl],
+            alpha=self.alpha[sl],
+            d=self.d[sl],
+            theta_offset=self.theta_offset[sl],
+            limits=self.limits[sl],
+            links_per_module=self.links_per_module,
+            name=name or f"{self.name}[{start}:{stop}]",
+        )
 
     def dh_table(self) -> str:
         """The DH table as aligned text (mm, rad)."""
-        rows = [f"{'link':>4}  {'a (mm)':>8}  {'alpha (rad)':>11}  {'d (mm)':>7}  {'offset':>7}  {'limits (rad)':>17}"]
+        rows = [
+            f"{'link':>4}  {'a (mm)':>8}  {'alpha (rad)':>11}  {'d (mm)':>7}  {'offset':>7}  {'limits (rad)':>17}"
+        ]
         for i in range(self.n):
-            rows.append(f"{i + 1:>4}  {self.a[i]:>8.3f}  {self.alpha[i]:>+11.4f}  {self.d[i]:>7.3f}  "
-                        f"{self.theta_offset[i]:>7.3f}  [{self.limits[i, 0]:+.3f}, {self.limits[i, 1]:+.3f}]")
+            rows.append(
+                f"{i + 1:>4}  {self.a[i]:>8.3f}  {self.alpha[i]:>+11.4f}  {self.d[i]:>7.3f}  "
+                f"{self.theta_offset[i]:>7.3f}  [{self.limits[i, 0]:+.3f}, {self.limits[i, 1]:+.3f}]"
+            )
         return "\n".join(rows)
 
     def __repr__(self) -> str:
-        return (f"Robot(name={self.name!r}, n={self.n}, a={self.a.tolist()}, "
-                f"alpha={np.round(self.alpha, 4).tolist()})")
+        return (
+            f"Robot(name={self.name!r}, n={self.n}, a={self.a.tolist()}, "
+            f"alpha={np.round(self.alpha, 4).tolist()})"
+        )

@@ -61,9 +61,7 @@ def as_vectors(value, size: int, name: str, what: str) -> np.ndarray:
     """
     arr = as_float_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != size:
-        raise ValueError(
-            f"{name} must have shape (..., {size}) ({what}), got shape {arr.shape}"
-        )
+        raise ValueError(f"{name} must have shape (..., {size}) ({what}), got shape {arr.shape}")
     check_finite(arr, name)
     return arr
 

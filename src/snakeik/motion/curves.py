@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from snakeik.model.validate import as_points, check_int, check_positive
 from snakeik.model.geometry import segment_point_distance
 from snakeik.model.tolerances import LENGTH_EPS_MM
+from snakeik.model.validate import as_points, check_int, check_positive
 
-__all__ = ["arc_length", "point_at", "resample", "catmull_rom", "polyline_distance"]
+__all__ = ["arc_length", "catmull_rom", "point_at", "polyline_distance", "resample"]
 
 
 def _polyline(points, name: str = "points", minimum: int = 2) -> np.ndarray:
     pts = as_points(points, name)
     if pts.ndim != 2 or pts.shape[0] < minimum:
-        raise ValueError(f"{name} must have shape (k, 3) with k >= {minimum} (a polyline in mm), got shape {pts.shape}")
+        raise ValueError(
+            f"{name} must have shape (k, 3) with k >= {minimum} (a polyline in mm), got shape {pts.shape}"
+        )
     return pts
 
 
@@ -121,7 +123,7 @@ def catmull_rom(control, samples_per_segment: int = 24, *, start_tangent=None) -
     out = [P[:1]]
     u = np.linspace(0.0, 1.0, m + 1)[1:]
     for i in range(len(P) - 1):
-        p0, p1, p2, p3 = ext[i:i + 4]
+        p0, p1, p2, p3 = ext[i : i + 4]
         t0 = 0.0
         t1 = t0 + np.linalg.norm(p1 - p0) ** 0.5
         t2 = t1 + np.linalg.norm(p2 - p1) ** 0.5

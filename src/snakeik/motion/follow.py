@@ -34,21 +34,31 @@ from pathlib import Path
 
 import numpy as np
 
-from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
-from snakeik.motion.curves import arc_length, catmull_rom, point_at, polyline_distance
+from snakeik.ik.registry import _obstacles_to_base, solve
+from snakeik.ik.result import Status
 from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import _check_robot, fk_frames, fk_joints
-from snakeik.safety.obstacles import Spheres
-from snakeik.ik.result import Status
 from snakeik.model.robot import Robot
-from snakeik.ik.registry import _obstacles_to_base, solve
 from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM
+from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
+from snakeik.motion.curves import arc_length, catmull_rom, point_at, polyline_distance
+from snakeik.safety.obstacles import Spheres
 
 __all__ = [
-    "INTERPOLATIONS", "LEAD_METHODS", "LEAD_CHORD_FRACTION",
-    "FollowPlan", "FollowMetrics", "CollisionEvent", "FollowScene",
-    "module_length", "shift_modules", "interpolate_states", "plan_follow", "follow_metrics",
-    "load_follow_scene", "demo_experiment",
+    "INTERPOLATIONS",
+    "LEAD_CHORD_FRACTION",
+    "LEAD_METHODS",
+    "CollisionEvent",
+    "FollowMetrics",
+    "FollowPlan",
+    "FollowScene",
+    "demo_experiment",
+    "follow_metrics",
+    "interpolate_states",
+    "load_follow_scene",
+    "module_length",
+    "plan_follow",
+    "shift_modules",
 ]
 
 #: Motion between module steps (``docs/follow_the_lead.md``): ``"replay"`` -- the lead
@@ -83,15 +93,23 @@ def module_length(robot: Robot) -> float:
     lpm = robot.links_per_module
     if robot.n % lpm:
         raise ValueError(f"robot has {robot.n} links, not a whole number of {lpm}-link modules")
-    cols = np.stack([robot.a, robot.alpha, robot.d, robot.theta_offset,
-                     robot.limits[:, 0], robot.limits[:, 1]]).reshape(6, -1, lpm)
+    cols = np.stack(
+        [robot.a, robot.alpha, robot.d, robot.theta_offset, robot.limits[:, 0], robot.limits[:, 1]]
+    ).reshape(6, -1, lpm)
     if not np.all(cols == cols[:, :1]):
-        raise ValueError("follow-the-lead needs identical modules (same DH columns and limits in every module)")
+        raise ValueError(
+            "follow-the-lead needs identical modules (same DH columns and limits in every module)"
+        )
     T = fk_frames(robot.sub_chain(0, lpm), np.zeros(lpm))[-1]
-    if not (np.allclose(T[:3, :3], np.eye(3), atol=1e-9) and np.allclose(T[1:3, 3], 0.0, atol=1e-9)
-            and T[0, 3] > LENGTH_EPS_MM):
-        raise ValueError("follow-the-lead needs modules that are straight along +X at zero joint angles "
-                         f"(module transform at q = 0 must be Tx(L)); got translation {T[:3, 3].round(6).tolist()}")
+    if not (
+        np.allclose(T[:3, :3], np.eye(3), atol=1e-9)
+        and np.allclose(T[1:3, 3], 0.0, atol=1e-9)
+        and T[0, 3] > LENGTH_EPS_MM
+    ):
+        raise ValueError(
+            "follow-the-lead needs modules that are straight along +X at zero joint angles "
+            f"(module transform at q = 0 must be Tx(L)); got translation {T[:3, 3].round(6).tolist()}"
+        )
     return float(T[0, 3])
 
 
@@ -168,12 +186,15 @@ def _torus_gap(module: Robot):
     """
     a1, a2 = float(module.a[0]), float(module.a[1])
     if module.n != 2 or np.any(module.d != 0.0) or abs(math.cos(module.alpha[0])) > 1e-12:
-        raise ValueError("the 1-module lead needs a 2-link module with d = 0 and a first twist of +-pi/2 "
-                         "(the paper's module); use lead_modules >= 2 for other modules")
+        raise ValueError(
+            "the 1-module lead needs a 2-link module with d = 0 and a first twist of +-pi/2 "
+            "(the paper's module); use lead_modules >= 2 for other modules"
+        )
 
     def gap(local):
         rho = np.hypot(local[..., 0], local[..., 1])
         return np.hypot(rho - a1, local[..., 2]) - a2
+
     return gap
 
 
@@ -189,7 +210,7 @@ def _first_crossing(path, cum, u_start, gap_world):
     j = int(hits[0])
     lo, hi = 0.0, 1.0
     a, b = pts[j], pts[j + 1]
-    for _ in range(_BISECT_ITERS):   # g is continuous along the segment
+    for _ in range(_BISECT_ITERS):  # g is continuous along the segment
         mid = 0.5 * (lo + hi)
         if gap_world((a + mid * (b - a))[None])[0] < 0.0:
             lo = mid
@@ -283,7 +304,7 @@ class FollowPlan:
 
     def module_points(self) -> np.ndarray:
         """Module boundary points ``P_0 .. P_N`` (stage point .. tip), shape (T, N + 1, 3), mm."""
-        return self.joints[:, ::self.robot.links_per_module]
+        return self.joints[:, :: self.robot.links_per_module]
 
 
 @dataclass(frozen=True)
@@ -292,8 +313,8 @@ class CollisionEvent:
 
     sample: int
     step: int
-    link: int        # 1-based link index along the whole snake
-    module: int      # 1-based module index (1 = proximal, N = lead)
+    link: int  # 1-based link index along the whole snake
+    module: int  # 1-based module index (1 = proximal, N = lead)
     organ: str
     clearance_mm: float
 
@@ -351,10 +372,13 @@ class FollowMetrics:
         """Scalar metrics (plain Python), mm and % of the robot length."""
         L = self.robot_length_mm
         key, sub = self.is_key, ~self.is_key
+
         def mx(a, m):
             return float(a[m].max()) if m.any() else 0.0
+
         def mean(a, m):
             return float(a[m].mean()) if m.any() else 0.0
+
         out = {
             "samples": int(self.tip_error_mm.size),
             "module_steps": int(key.sum()) - 1,
@@ -368,7 +392,9 @@ class FollowMetrics:
             "deviation_max_between_steps_mm": mx(self.deviation_mm, sub),
             "deviation_mean_between_steps_mm": mean(self.deviation_mean_mm, sub),
             "joint_deviation_max_mm": float(self.joint_deviation_mm.max()),
-            "pose_repeat_error_max_mm": float(self.pose_repeat_error_mm.max()) if self.pose_repeat_error_mm.size else 0.0,
+            "pose_repeat_error_max_mm": float(self.pose_repeat_error_mm.max())
+            if self.pose_repeat_error_mm.size
+            else 0.0,
             "exact_steps": int(np.cumprod(self.exact_transition).sum()) if self.exact_transition.size else 0,
             "min_clearance_mm": float(self.min_clearance_mm.min()),
             "collisions": len(self.collisions),
@@ -395,15 +421,30 @@ def _solve_lead(lead: Robot, T_base, target, reference, *, criterion, obstacles,
     opts = {}
     if criterion == "clearance" and obstacles is not None and len(obstacles):
         opts.update(obstacles=_obstacles_to_base(obstacles, T_base), link_radius=link_radius)
-    res = solve(lead, (target - o) @ R, method="exact", criterion=criterion,
-                reference=np.asarray(reference, float), **opts)
+    res = solve(
+        lead,
+        (target - o) @ R,
+        method="exact",
+        criterion=criterion,
+        reference=np.asarray(reference, float),
+        **opts,
+    )
     return np.asarray(res.q, float).reshape(-1), float(res.error_mm), int(res.status)
 
 
-def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | None = None,
-                interpolation: str = "replay", method: str = "exact", criterion: str = "closest",
-                obstacles=None, link_radius: float = LINK_RADIUS_MM,
-                max_steps: int | None = None) -> FollowPlan:
+def plan_follow(
+    robot: Robot,
+    path,
+    *,
+    lead_modules: int = 1,
+    step_mm: float | None = None,
+    interpolation: str = "replay",
+    method: str = "exact",
+    criterion: str = "closest",
+    obstacles=None,
+    link_radius: float = LINK_RADIUS_MM,
+    max_steps: int | None = None,
+) -> FollowPlan:
     """Plan follow-the-lead motion of the whole snake along a tip path.
 
     The snake starts straight along the stage axis with its tip at ``path[0]``
@@ -486,8 +527,10 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
     else:
         step_mm = check_positive(step_mm, "step_mm")
         if step_mm > advance * (1 + 1e-12):
-            raise ValueError(f"step_mm must be <= the lead length {advance:.4f} mm "
-                             f"({k} module(s) x {L:.4f} mm), got {step_mm}")
+            raise ValueError(
+                f"step_mm must be <= the lead length {advance:.4f} mm "
+                f"({k} module(s) x {L:.4f} mm), got {step_mm}"
+            )
         m = int(math.ceil(advance / step_mm - 1e-9))
     if max_steps is not None:
         max_steps = check_int(max_steps, "max_steps", minimum=1)
@@ -498,11 +541,13 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
     x0 = float(rel @ B[:3, 0])
     off = float(np.linalg.norm(rel - x0 * B[:3, 0]))
     if off > EXACT_TOL_MM:
-        raise ValueError(f"path[0] must lie on the stage axis (base X) so the straight snake's tip can start there; "
-                         f"it is {off:.6g} mm off the axis")
+        raise ValueError(
+            f"path[0] must lie on the stage axis (base X) so the straight snake's tip can start there; "
+            f"it is {off:.6g} mm off the axis"
+        )
     s0 = x0 - N * L
     lead = robot.sub_chain(n - k * lpm, n)
-    lb = n - k * lpm            # frame index of the lead's base
+    lb = n - k * lpm  # frame index of the lead's base
     if k == 1:
         surf = _torus_gap(lead)
     else:
@@ -510,6 +555,7 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
 
         def surf(local):
             return np.linalg.norm(local, axis=-1) - radius
+
     ilim = robot.insertion_limits
 
     def gap_in(T):
@@ -517,10 +563,11 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
         return lambda p: surf((p - o) @ R)
 
     def lead_ik(T, target, ref):
-        return _solve_lead(lead, T, target, ref, criterion=criterion, obstacles=obstacles,
-                           link_radius=link_radius)
+        return _solve_lead(
+            lead, T, target, ref, criterion=criterion, obstacles=obstacles, link_radius=link_radius
+        )
 
-    rows = []   # (s, q, step, fraction, key, target, arc, err, status)
+    rows = []  # (s, q, step, fraction, key, target, arc, err, status)
     q = np.zeros(n)
     s, u = s0, 0.0
     rows.append((s, q, 0, 0.0, True, pts[0].copy(), 0.0, 0.0, int(Status.REACHED)))
@@ -542,22 +589,22 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
         if hit is None:
             break
         target, u_new = hit
-        q_lead, err, status = lead_ik(T_lb, target, q[n - k * lpm:])
-        q_new[n - k * lpm:] = q_lead
+        q_lead, err, status = lead_ik(T_lb, target, q[n - k * lpm :])
+        q_new[n - k * lpm :] = q_lead
         t += 1
         # sub-steps between (s, q) and (s_new, q_new)
         step_q = []
         if m > 1:
             fr = np.arange(1, m) / m
             Q = interpolate_states(q, q_new, fr)
-            u_sub, ref = u, q[n - k * lpm:]
+            u_sub, ref = u, q[n - k * lpm :]
             for i, (f, qi) in enumerate(zip(fr, Q)):
                 si = s + f * advance
                 if interpolation == "replay":
                     # fractional shift: every follower takes the angles the module
                     # ahead had one step (lead_modules * L of insertion) earlier
                     qi = shift_modules(history[i], k, lpm)
-                    qi[n - k * lpm:] = Q[i, n - k * lpm:]
+                    qi[n - k * lpm :] = Q[i, n - k * lpm :]
                 if interpolation == "joint":
                     tip = fk_frames(robot.with_insertion(si), qi)[-1, :3, 3]
                     rows.append((si, qi, t, f, False, tip, np.nan, 0.0, int(Status.REACHED)))
@@ -565,7 +612,7 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
                     continue
                 T_i = fk_frames(robot.with_insertion(si), qi)[lb]
                 hit_i = _first_crossing(pts, cum, u_sub, gap_in(T_i))
-                if hit_i is None:   # path ends inside the lead's reach: keep the interpolated lead
+                if hit_i is None:  # path ends inside the lead's reach: keep the interpolated lead
                     tip = fk_frames(robot.with_insertion(si), qi)[-1, :3, 3]
                     rows.append((si, qi, t, f, False, tip, np.nan, 0.0, int(Status.REACHED)))
                     step_q.append(qi)
@@ -573,7 +620,7 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
                 tgt_i, u_sub = hit_i
                 ql, e_i, st_i = lead_ik(T_i, tgt_i, ref)
                 qi = qi.copy()
-                qi[n - k * lpm:] = ql
+                qi[n - k * lpm :] = ql
                 ref = ql
                 rows.append((si, qi, t, f, False, tgt_i, u_sub, e_i, st_i))
                 step_q.append(qi)
@@ -586,7 +633,11 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
     Q = np.array([r[1] for r in rows])
     joints = np.array([fk_joints(robot.with_insertion(si), qi) for si, qi in zip(S, Q)])
     return FollowPlan(
-        robot=robot, path=pts, q=Q, insertion=S, joints=joints,
+        robot=robot,
+        path=pts,
+        q=Q,
+        insertion=S,
+        joints=joints,
         step=np.array([r[2] for r in rows], dtype=int),
         fraction=np.array([r[3] for r in rows]),
         is_key=np.array([r[4] for r in rows], dtype=bool),
@@ -594,8 +645,12 @@ def plan_follow(robot: Robot, path, *, lead_modules: int = 1, step_mm: float | N
         target_arc=np.array([r[6] for r in rows]),
         ik_error_mm=np.array([r[7] for r in rows]),
         status=np.array([r[8] for r in rows], dtype=np.int8),
-        module_length_mm=L, lead_modules=k, interpolation=interpolation, method=method,
-        stop_reason=stop)
+        module_length_mm=L,
+        lead_modules=k,
+        interpolation=interpolation,
+        method=method,
+        stop_reason=stop,
+    )
 
 
 # ----------------------------------------------------------------------------- metrics
@@ -608,8 +663,13 @@ def _link_samples(joints, per_link: int = 4) -> np.ndarray:
     return np.concatenate([pts, joints[..., -1:, :]], axis=-2)
 
 
-def follow_metrics(plan: FollowPlan, *, obstacles=None, link_radius: float = LINK_RADIUS_MM,
-                   lumen_radius: float | None = None) -> FollowMetrics:
+def follow_metrics(
+    plan: FollowPlan,
+    *,
+    obstacles=None,
+    link_radius: float = LINK_RADIUS_MM,
+    lumen_radius: float | None = None,
+) -> FollowMetrics:
     """Tip error, body deviation from the traced path, pose repeat error and collisions.
 
     Parameters
@@ -640,8 +700,8 @@ def follow_metrics(plan: FollowPlan, *, obstacles=None, link_radius: float = LIN
     dev_mean = np.zeros(T)
     jdev = np.zeros(T)
     for i in range(T):
-        trace = np.vstack([start[None], tip[:i + 1]])
-        d_mod = polyline_distance(J[i, 0:-1:lpm], trace)      # P_0 .. P_{N-1}
+        trace = np.vstack([start[None], tip[: i + 1]])
+        d_mod = polyline_distance(J[i, 0:-1:lpm], trace)  # P_0 .. P_{N-1}
         d_all = polyline_distance(J[i, :-1], trace)
         dev[i], dev_mean[i], jdev[i] = d_mod.max(), d_mod.mean(), d_all.max()
     keys = np.flatnonzero(plan.is_key)
@@ -649,11 +709,11 @@ def follow_metrics(plan: FollowPlan, *, obstacles=None, link_radius: float = LIN
     for a, b in zip(keys[:-1], keys[1:]):
         worst = 0.0
         for j in range(N - k):
-            now = J[b, j * lpm:(j + 1) * lpm + 1]
-            before = J[a, (j + k) * lpm:(j + k + 1) * lpm + 1]
+            now = J[b, j * lpm : (j + 1) * lpm + 1]
+            before = J[a, (j + k) * lpm : (j + k + 1) * lpm + 1]
             worst = max(worst, float(np.linalg.norm(now - before, axis=-1).max()))
         rep.append(worst)
-        exact.append(bool(np.all(np.abs(_wrap(plan.q[a, :k * lpm])) <= ANGLE_EPS_RAD)))
+        exact.append(bool(np.all(np.abs(_wrap(plan.q[a, : k * lpm])) <= ANGLE_EPS_RAD)))
     names: tuple = ()
     if obstacles is not None:
         obstacles = Spheres.coerce(obstacles)
@@ -662,21 +722,36 @@ def follow_metrics(plan: FollowPlan, *, obstacles=None, link_radius: float = LIN
     else:
         clr = np.zeros((T, plan.robot.n, 0))
     events = tuple(
-        CollisionEvent(sample=int(i), step=int(plan.step[i]), link=int(l) + 1, module=int(l) // lpm + 1,
-                       organ=names[o], clearance_mm=float(clr[i, l, o]))
-        for i, l, o in zip(*np.nonzero(clr < 0.0)))
+        CollisionEvent(
+            sample=int(i),
+            step=int(plan.step[i]),
+            link=int(l) + 1,
+            module=int(l) // lpm + 1,
+            organ=names[o],
+            clearance_mm=float(clr[i, l, o]),
+        )
+        for i, l, o in zip(*np.nonzero(clr < 0.0))
+    )
     wall = None
     if lumen_radius is not None:
         lumen_radius = check_positive(lumen_radius, "lumen_radius")
-        centre = np.vstack([start[None], plan.path])   # the straight start along the stage axis
+        centre = np.vstack([start[None], plan.path])  # the straight start along the stage axis
         body = _link_samples(J)
         wall = lumen_radius - link_radius - polyline_distance(body, centre).max(axis=-1)
-    return FollowMetrics(tip_error_mm=tip_err, deviation_mm=dev, deviation_mean_mm=dev_mean,
-                         joint_deviation_mm=jdev, pose_repeat_error_mm=np.array(rep),
-                         exact_transition=np.array(exact, dtype=bool), clearance_mm=clr,
-                         collisions=events, wall_clearance_mm=wall,
-                         robot_length_mm=plan.robot_length_mm, is_key=plan.is_key.copy(),
-                         organ_names=names)
+    return FollowMetrics(
+        tip_error_mm=tip_err,
+        deviation_mm=dev,
+        deviation_mean_mm=dev_mean,
+        joint_deviation_mm=jdev,
+        pose_repeat_error_mm=np.array(rep),
+        exact_transition=np.array(exact, dtype=bool),
+        clearance_mm=clr,
+        collisions=events,
+        wall_clearance_mm=wall,
+        robot_length_mm=plan.robot_length_mm,
+        is_key=plan.is_key.copy(),
+        organ_names=names,
+    )
 
 
 # ----------------------------------------------------------------------------- scenes
@@ -752,6 +827,7 @@ def load_follow_scene(path) -> FollowScene:
     """
     from snakeik.model.files import read_mapping
     from snakeik.safety.scene import Scene
+
     p = Path(path)
     if not p.is_file():
         builtin = _SCENES_DIR / f"{path}.toml"
@@ -765,7 +841,9 @@ def load_follow_scene(path) -> FollowScene:
     scene = Scene.from_dict(data, source=p.name, base_dir=str(p.resolve().parent))
     control = scene.path.dense()
     if control.shape[0] < 2:
-        raise ValueError(f"{p.name}: path needs at least 2 points for follow-the-lead, got {control.shape[0]}")
+        raise ValueError(
+            f"{p.name}: path needs at least 2 points for follow-the-lead, got {control.shape[0]}"
+        )
     centre, radius = _lumen_from(lumen, p.name, control)
     return FollowScene(scene=scene, centreline=centre, lumen_radius=radius)
 
@@ -797,16 +875,33 @@ def demo_experiment(quick: bool = True, *, method: str = "exact") -> dict:
     L = module_length(robot)
     runs = []
     div = 4 if quick else 16
-    for name, d, interp in (("module steps", 1, "replay"),
-                            ("finer steps, replay", div, "replay"),
-                            ("finer steps, track", div, "track"),
-                            ("finer steps, joint", div, "joint")):
+    for name, d, interp in (
+        ("module steps", 1, "replay"),
+        ("finer steps, replay", div, "replay"),
+        ("finer steps, track", div, "track"),
+        ("finer steps, joint", div, "joint"),
+    ):
         step = L / d
-        plan = plan_follow(robot, fs.centreline, step_mm=step, interpolation=interp, method=method,
-                           obstacles=fs.organs, link_radius=fs.link_radius)
-        met = follow_metrics(plan, obstacles=fs.organs, link_radius=fs.link_radius,
-                             lumen_radius=fs.lumen_radius)
-        runs.append({"name": name, "step_mm": step, "interpolation": interp, "plan": plan,
-                     "metrics": met, "summary": met.summary()})
+        plan = plan_follow(
+            robot,
+            fs.centreline,
+            step_mm=step,
+            interpolation=interp,
+            method=method,
+            obstacles=fs.organs,
+            link_radius=fs.link_radius,
+        )
+        met = follow_metrics(
+            plan, obstacles=fs.organs, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius
+        )
+        runs.append(
+            {
+                "name": name,
+                "step_mm": step,
+                "interpolation": interp,
+                "plan": plan,
+                "metrics": met,
+                "summary": met.summary(),
+            }
+        )
     return {"scene": fs, "runs": runs, "method": method, "robot": robot.name}
-

@@ -25,18 +25,32 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
-from snakeik.safety.avoidance import (BISECTOR_FRACTIONS, FAMILY_SAMPLES, Candidates, exact_candidates, paper_admissible,
-                        paper_candidates)
-from snakeik.safety.collision import DETECTORS, check_collisions
-from snakeik.model.kinematics import _check_robot, fk
-from snakeik.safety.obstacles import Spheres
 from snakeik.ik.result import Status
+from snakeik.model.kinematics import _check_robot, fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM, PAPER_TOL_MM, SWEEP_TOL_MM
+from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
+from snakeik.safety.avoidance import (
+    BISECTOR_FRACTIONS,
+    FAMILY_SAMPLES,
+    Candidates,
+    exact_candidates,
+    paper_admissible,
+    paper_candidates,
+)
+from snakeik.safety.collision import DETECTORS, check_collisions
+from snakeik.safety.obstacles import Spheres
 
-__all__ = ["PathResult", "follow_path", "transition_steps", "check_transition", "follow_scene",
-           "paper_fig9_experiment", "PATH_METHODS", "SELECTIONS"]
+__all__ = [
+    "PATH_METHODS",
+    "SELECTIONS",
+    "PathResult",
+    "check_transition",
+    "follow_path",
+    "follow_scene",
+    "paper_fig9_experiment",
+    "transition_steps",
+]
 
 #: IK methods :func:`follow_path` supports.
 PATH_METHODS = ("exact", "paper")
@@ -72,9 +86,17 @@ def transition_steps(robot: Robot, q_a, q_b, *, sweep_tol_mm: float = SWEEP_TOL_
     return max(1, int(math.ceil(speed / (2.0 * tol))))
 
 
-def check_transition(robot: Robot, q_a, q_b, obstacles, *, detector: str = "capsule",
-                     link_radius: float = LINK_RADIUS_MM, margin_mm: float = 0.0,
-                     sweep_tol_mm: float = SWEEP_TOL_MM) -> tuple[np.ndarray, float, int]:
+def check_transition(
+    robot: Robot,
+    q_a,
+    q_b,
+    obstacles,
+    *,
+    detector: str = "capsule",
+    link_radius: float = LINK_RADIUS_MM,
+    margin_mm: float = 0.0,
+    sweep_tol_mm: float = SWEEP_TOL_MM,
+) -> tuple[np.ndarray, float, int]:
     """Collisions along the straight joint-space move from ``q_a`` to ``q_b``.
 
     Returns
@@ -92,7 +114,9 @@ def check_transition(robot: Robot, q_a, q_b, obstacles, *, detector: str = "caps
     qa, qb = np.asarray(q_a, float), np.asarray(q_b, float)
     s = np.linspace(0.0, 1.0, K + 1)[:, None]
     qs = qa + s * (qb - qa)
-    cap = check_collisions(robot, qs, organs, detector="capsule", link_radius=link_radius, margin_mm=margin_mm)
+    cap = check_collisions(
+        robot, qs, organs, detector="capsule", link_radius=link_radius, margin_mm=margin_mm
+    )
     if detector == "capsule":
         hits = cap.collides
     else:
@@ -203,18 +227,26 @@ class PathResult:
     def to_dict(self) -> dict:
         """Plain-Python summary (lists), e.g. for JSON."""
         return {
-            "method": self.method, "avoid": self.avoid, "detector": self.detector,
-            "selection": self.selection, "link_radius_mm": self.link_radius,
-            "tolerance_mm": self.tolerance_mm, "sweep_tol_mm": self.sweep_tol_mm,
-            "targets": self.targets.tolist(), "q": self.q.tolist(), "tip": self.tip.tolist(),
+            "method": self.method,
+            "avoid": self.avoid,
+            "detector": self.detector,
+            "selection": self.selection,
+            "link_radius_mm": self.link_radius,
+            "tolerance_mm": self.tolerance_mm,
+            "sweep_tol_mm": self.sweep_tol_mm,
+            "targets": self.targets.tolist(),
+            "q": self.q.tolist(),
+            "tip": self.tip.tolist(),
             "error_mm": self.error_mm.tolist(),
             "status": [Status(int(s)).name for s in self.status],
             "min_clearance_mm": self.min_clearance.tolist(),
             "transition_min_clearance_mm": self.transition_min_clearance.tolist(),
             "max_joint_step_rad": self.max_joint_step.tolist(),
             "transition_steps": self.transition_steps.tolist(),
-            "option": list(self.option), "unreachable": list(self.unreachable),
-            "stopped_at": self.stopped_at, "collision_free": self.collision_free,
+            "option": list(self.option),
+            "unreachable": list(self.unreachable),
+            "stopped_at": self.stopped_at,
+            "collision_free": self.collision_free,
             "n_via_collisions": self.n_via_collisions,
             "n_transition_collisions": self.n_transition_collisions,
             "collisions": {k: [[l, o] for l, o in v] for k, v in self.collision_pairs().items()},
@@ -224,15 +256,18 @@ class PathResult:
         """One line: method, collisions, worst clearance, largest joint step."""
         step = float(self.max_joint_step.max()) if self.max_joint_step.size else 0.0
         worst = float(np.min(self.min_clearance)) if self.min_clearance.size else math.inf
-        return (f"{self.method} ({'avoid' if self.avoid else 'plain'}, {self.detector}): "
-                f"{len(self.q)}/{len(self.targets)} via-points, {self.n_via_collisions} colliding via-points, "
-                f"{self.n_transition_collisions} colliding transitions, min clearance {worst:.2f} mm, "
-                f"max joint step {step:.3f} rad, unreachable {list(self.unreachable)}")
+        return (
+            f"{self.method} ({'avoid' if self.avoid else 'plain'}, {self.detector}): "
+            f"{len(self.q)}/{len(self.targets)} via-points, {self.n_via_collisions} colliding via-points, "
+            f"{self.n_transition_collisions} colliding transitions, min clearance {worst:.2f} mm, "
+            f"max joint step {step:.3f} rad, unreachable {list(self.unreachable)}"
+        )
 
 
 # --------------------------------------------------------------------------- candidates
 def _plain_candidate(robot, target, method, q_prev, tol_mm, samples):
     from snakeik.ik.registry import solve
+
     if method == "paper":
         res = solve(robot, target, method="paper", tol_mm=tol_mm)
     else:
@@ -240,12 +275,20 @@ def _plain_candidate(robot, target, method, q_prev, tol_mm, samples):
         c = exact_candidates(robot, target, samples=samples)
         if len(c):
             i = int(_order(c, np.zeros(len(c)), q_prev, "closest")[0])
-            return Candidates(q=c.q[i:i + 1], error_mm=c.error_mm[i:i + 1], labels=("plain",),
-                              tolerance_mm=c.tolerance_mm)
+            return Candidates(
+                q=c.q[i : i + 1],
+                error_mm=c.error_mm[i : i + 1],
+                labels=("plain",),
+                tolerance_mm=c.tolerance_mm,
+            )
         res = solve(robot, target, method="exact")
     q = np.asarray(res.q, float).reshape(1, -1)
-    return Candidates(q=q, error_mm=np.atleast_1d(np.asarray(res.error_mm, float)), labels=("plain",),
-                      tolerance_mm=float(res.tolerance_mm))
+    return Candidates(
+        q=q,
+        error_mm=np.atleast_1d(np.asarray(res.error_mm, float)),
+        labels=("plain",),
+        tolerance_mm=float(res.tolerance_mm),
+    )
 
 
 def _avoid_candidates(robot, target, method, tol_mm, fractions, samples):
@@ -255,10 +298,14 @@ def _avoid_candidates(robot, target, method, tol_mm, fractions, samples):
     if len(c):
         return c
     from snakeik.ik.registry import solve  # family empty on the grid: let the exact solver decide
+
     res = solve(robot, target, method="exact")
-    return Candidates(q=np.asarray(res.q, float).reshape(1, -1),
-                      error_mm=np.atleast_1d(np.asarray(res.error_mm, float)),
-                      labels=("exact-solver",), tolerance_mm=EXACT_TOL_MM)
+    return Candidates(
+        q=np.asarray(res.q, float).reshape(1, -1),
+        error_mm=np.atleast_1d(np.asarray(res.error_mm, float)),
+        labels=("exact-solver",),
+        tolerance_mm=EXACT_TOL_MM,
+    )
 
 
 def _order(cands, clearance, q_prev, selection):
@@ -273,11 +320,24 @@ def _order(cands, clearance, q_prev, selection):
 
 
 # --------------------------------------------------------------------------- follow
-def follow_path(robot: Robot, via_points, obstacles=None, *, method: str = "exact", avoid: bool = True,
-                detector: str = "capsule", link_radius: float = LINK_RADIUS_MM, margin_mm: float = 0.0,
-                selection: str = None, on_unreachable: str = "continue", q_start=None,
-                sweep_tol_mm: float = SWEEP_TOL_MM, tol_mm: float = None,
-                fractions=BISECTOR_FRACTIONS, samples: int = FAMILY_SAMPLES) -> PathResult:
+def follow_path(
+    robot: Robot,
+    via_points,
+    obstacles=None,
+    *,
+    method: str = "exact",
+    avoid: bool = True,
+    detector: str = "capsule",
+    link_radius: float = LINK_RADIUS_MM,
+    margin_mm: float = 0.0,
+    selection: str = None,
+    on_unreachable: str = "continue",
+    q_start=None,
+    sweep_tol_mm: float = SWEEP_TOL_MM,
+    tol_mm: float = None,
+    fractions=BISECTOR_FRACTIONS,
+    samples: int = FAMILY_SAMPLES,
+) -> PathResult:
     """Solve a path of via-points one after the other, with collision checks.
 
     Parameters
@@ -337,8 +397,9 @@ def follow_path(robot: Robot, via_points, obstacles=None, *, method: str = "exac
     check_positive(margin_mm, "margin_mm", allow_zero=True)
     check_positive(sweep_tol_mm, "sweep_tol_mm")
     check_int(samples, "samples", minimum=1)
-    tol = check_positive(tol_mm if tol_mm is not None else (PAPER_TOL_MM if method == "paper" else EXACT_TOL_MM),
-                         "tol_mm")
+    tol = check_positive(
+        tol_mm if tol_mm is not None else (PAPER_TOL_MM if method == "paper" else EXACT_TOL_MM), "tol_mm"
+    )
     pts = as_points(via_points, "via_points")
     if pts.ndim != 2 or pts.shape[0] == 0:
         raise ValueError(f"via_points must have shape (k, 3) with k >= 1, got shape {pts.shape}")
@@ -355,8 +416,11 @@ def follow_path(robot: Robot, via_points, obstacles=None, *, method: str = "exac
         else:
             cands = _plain_candidate(robot, p, method, q_prev, tol, samples)
         cap = check_collisions(robot, cands.q, organs, detector="capsule", **kw)
-        hit = cap.any if detector == "capsule" else check_collisions(robot, cands.q, organs, detector="paper",
-                                                                   margin_mm=margin_mm).any
+        hit = (
+            cap.any
+            if detector == "capsule"
+            else check_collisions(robot, cands.q, organs, detector="paper", margin_mm=margin_mm).any
+        )
         clr = cap.min_clearance
         reached = cands.reached
         # admissible: reaches within tol; for the paper method, which misses some
@@ -372,8 +436,9 @@ def follow_path(robot: Robot, via_points, obstacles=None, *, method: str = "exac
             pick = clean[0]
             if i > 0:  # prefer a candidate whose transition is collision-free too
                 for j in clean[:_TRANSITION_TRIES]:
-                    t = check_transition(robot, q_prev, cands.q[j], organs, detector=detector,
-                                         sweep_tol_mm=sweep_tol_mm, **kw)
+                    t = check_transition(
+                        robot, q_prev, cands.q[j], organs, detector=detector, sweep_tol_mm=sweep_tol_mm, **kw
+                    )
                     if not t[0].any():
                         pick = j
                         break
@@ -390,8 +455,9 @@ def follow_path(robot: Robot, via_points, obstacles=None, *, method: str = "exac
             unreachable.append(i)
         q = cands.q[pick]
         if i > 0:
-            trans.append(check_transition(robot, q_prev, q, organs, detector=detector,
-                                          sweep_tol_mm=sweep_tol_mm, **kw))
+            trans.append(
+                check_transition(robot, q_prev, q, organs, detector=detector, sweep_tol_mm=sweep_tol_mm, **kw)
+            )
         qs.append(q)
         status.append(int(st))
         options.append(cands.labels[pick] if avoid else "plain")
@@ -404,28 +470,47 @@ def follow_path(robot: Robot, via_points, obstacles=None, *, method: str = "exac
     tip = fk(robot, q)
     err = np.linalg.norm(tip - pts[: len(q)], axis=-1)
     cap = check_collisions(robot, q, organs, detector="capsule", **kw)
-    flags = cap.collides if detector == "capsule" else check_collisions(
-        robot, q, organs, detector="paper", margin_mm=margin_mm).collides
+    flags = (
+        cap.collides
+        if detector == "capsule"
+        else check_collisions(robot, q, organs, detector="paper", margin_mm=margin_mm).collides
+    )
     status = np.array(status, dtype=np.int8)
     status[(status == Status.REACHED) & flags.any(axis=(-2, -1))] = Status.COLLISION
     n, m = robot.n, len(organs)
     tc = np.array([t[0] for t in trans], bool).reshape(-1, n, m)
     return PathResult(
-        targets=_ro(pts), q=_ro(q), tip=_ro(tip), error_mm=_ro(err), status=_ro(status),
-        min_clearance=_ro(cap.min_clearance), collisions=_ro(flags), transition_collisions=_ro(tc),
+        targets=_ro(pts),
+        q=_ro(q),
+        tip=_ro(tip),
+        error_mm=_ro(err),
+        status=_ro(status),
+        min_clearance=_ro(cap.min_clearance),
+        collisions=_ro(flags),
+        transition_collisions=_ro(tc),
         transition_min_clearance=_ro(np.array([t[1] for t in trans], float)),
         max_joint_step=_ro(np.abs(np.diff(q, axis=0)).max(axis=-1) if len(q) > 1 else np.zeros(0)),
         transition_steps=_ro(np.array([t[2] for t in trans], int)),
-        option=tuple(options), unreachable=tuple(unreachable), stopped_at=stopped, method=method,
-        detector=detector, selection=selection, avoid=bool(avoid), link_radius=float(link_radius),
-        tolerance_mm=float(tol), sweep_tol_mm=float(sweep_tol_mm), organ_names=organs.names)
+        option=tuple(options),
+        unreachable=tuple(unreachable),
+        stopped_at=stopped,
+        method=method,
+        detector=detector,
+        selection=selection,
+        avoid=bool(avoid),
+        link_radius=float(link_radius),
+        tolerance_mm=float(tol),
+        sweep_tol_mm=float(sweep_tol_mm),
+        organ_names=organs.names,
+    )
 
 
 def follow_scene(scene, *, method: str = "exact", avoid: bool = True, **options) -> PathResult:
     """:func:`follow_path` on a :class:`snakeik.safety.scene.Scene` (its robot, via-points, organs, link radius)."""
     options.setdefault("link_radius", scene.link_radius)
-    return follow_path(scene.make_robot(), scene.via_points(), scene.organs, method=method, avoid=avoid,
-                       **options)
+    return follow_path(
+        scene.make_robot(), scene.via_points(), scene.organs, method=method, avoid=avoid, **options
+    )
 
 
 def paper_fig9_experiment(*, detector: str = "capsule", scene=None) -> dict:
@@ -447,6 +532,7 @@ def paper_fig9_experiment(*, detector: str = "capsule", scene=None) -> dict:
         :class:`PathResult` itself under ``"result"``.
     """
     from snakeik.safety.scene import builtin_scene
+
     scene = builtin_scene("paper_fig9") if scene is None else scene
     runs = {}
     for method in ("paper", "exact"):
@@ -455,5 +541,9 @@ def paper_fig9_experiment(*, detector: str = "capsule", scene=None) -> dict:
             d = res.to_dict()
             d["result"] = res
             runs[f"{method}_{'avoid' if avoid else 'plain'}"] = d
-    return {"scene": scene.to_dict(), "path": scene.path.dense().tolist(),
-            "via_indices": scene.path.via_indices().tolist(), "runs": runs}
+    return {
+        "scene": scene.to_dict(),
+        "path": scene.path.dense().tolist(),
+        "via_indices": scene.path.via_indices().tolist(),
+        "runs": runs,
+    }

@@ -12,8 +12,12 @@ __all__ = ["load_table", "table2", "table3", "table4", "table5"]
 
 def load_table(name: str) -> list[dict[str, str]]:
     """Rows of ``data/<name>.csv`` as dictionaries of strings."""
-    files = {"table2": "table2_virtual_points.csv", "table3": "table3_arbitrary_points.csv",
-             "table4": "table4_workspace.csv", "table5": "table5_comparison.csv"}
+    files = {
+        "table2": "table2_virtual_points.csv",
+        "table3": "table3_arbitrary_points.csv",
+        "table4": "table4_workspace.csv",
+        "table5": "table5_comparison.csv",
+    }
     if name not in files:
         raise ValueError(f"unknown paper table {name!r}; known: {sorted(files)}")
     text = resources.files("snakeik").joinpath("paper", "data", files[name]).read_text()
@@ -31,8 +35,10 @@ def _columns(rows, keys) -> np.ndarray:
 def table2() -> dict[str, np.ndarray]:
     """Table 2: targets and virtual points (NaN where the 2-link rows have none), mm."""
     rows = load_table("table2")
-    out = {"id": np.array([int(r["id"]) for r in rows]),
-           "module_links": np.array([int(r["module_links"]) for r in rows])}
+    out = {
+        "id": np.array([int(r["id"]) for r in rows]),
+        "module_links": np.array([int(r["module_links"]) for r in rows]),
+    }
     for p in ("target", "vpc1", "vpm", "vpc2"):
         out[p] = _columns(rows, [f"{p}_{c}" for c in "xyz"])
     return out
@@ -41,13 +47,15 @@ def table2() -> dict[str, np.ndarray]:
 def table3() -> dict[str, np.ndarray]:
     """Table 3: targets, actual tips, joint angles (NaN for absent theta3/4), errors."""
     rows = load_table("table3")
-    return {"id": np.array([int(r["id"]) for r in rows]),
-            "module_links": np.array([int(r["module_links"]) for r in rows]),
-            "target": _columns(rows, ["target_x", "target_y", "target_z"]),
-            "actual": _columns(rows, ["actual_x", "actual_y", "actual_z"]),
-            "theta": _columns(rows, ["theta1", "theta2", "theta3", "theta4"]),
-            "err": _columns(rows, ["err_x", "err_y", "err_z"]),
-            "err_mm": np.array([_num(r["err_mm"]) for r in rows])}
+    return {
+        "id": np.array([int(r["id"]) for r in rows]),
+        "module_links": np.array([int(r["module_links"]) for r in rows]),
+        "target": _columns(rows, ["target_x", "target_y", "target_z"]),
+        "actual": _columns(rows, ["actual_x", "actual_y", "actual_z"]),
+        "theta": _columns(rows, ["theta1", "theta2", "theta3", "theta4"]),
+        "err": _columns(rows, ["err_x", "err_y", "err_z"]),
+        "err_mm": np.array([_num(r["err_mm"]) for r in rows]),
+    }
 
 
 def table4() -> list[dict[str, str]]:

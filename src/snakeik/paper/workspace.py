@@ -17,7 +17,7 @@ import numpy as np
 from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
 
-__all__ = ["paper_grid_values", "paper_workspace_joints", "paper_workspace", "subsample_indices"]
+__all__ = ["paper_grid_values", "paper_workspace", "paper_workspace_joints", "subsample_indices"]
 
 #: Seed of the fixed subsample used by quick runs and CI.
 QUICK_SEED = 20170101

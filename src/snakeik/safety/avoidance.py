@@ -29,17 +29,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from snakeik.ik.exact.solver import self_motion
+from snakeik.ik.result import IKResult, Status
+from snakeik.model.kinematics import _check_robot, fk
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM, PAPER_TOL_MM
 from snakeik.model.validate import as_points, check_choice, check_int, check_positive
 from snakeik.safety.collision import DETECTORS, check_collisions
-from snakeik.model.kinematics import _check_robot, fk
 from snakeik.safety.obstacles import Spheres
-from snakeik.ik.result import IKResult, Status
-from snakeik.model.robot import Robot
-from snakeik.ik.exact.solver import self_motion
-from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM, PAPER_TOL_MM
 
-__all__ = ["Candidates", "BISECTOR_FRACTIONS", "FAMILY_SAMPLES", "exact_candidates", "paper_candidates",
-           "paper_admissible", "avoid_exact", "avoid_paper"]
+__all__ = [
+    "BISECTOR_FRACTIONS",
+    "FAMILY_SAMPLES",
+    "Candidates",
+    "avoid_exact",
+    "avoid_paper",
+    "exact_candidates",
+    "paper_admissible",
+    "paper_candidates",
+]
 
 #: Fractions of the default bisector height (Eq. 7 with L_V = a1 + a2 = 64.12 mm, the paper method's default)
 #: tried, after Eq. 17, by the paper-method avoidance; each with Eq. 4 and Eq. 17.
@@ -119,11 +127,12 @@ def _to_base(robot: Robot, target: np.ndarray) -> np.ndarray:
 
 def _paper_default_height(robot: Robot, target: np.ndarray, lv: float) -> float:
     lc = float(np.linalg.norm(_to_base(robot, target)))
-    return math.sqrt(max((2.0 * lv) ** 2 - lc ** 2, 0.0) / 4.0)  # Eq. 7
+    return math.sqrt(max((2.0 * lv) ** 2 - lc**2, 0.0) / 4.0)  # Eq. 7
 
 
-def paper_candidates(robot: Robot, target, *, fractions=BISECTOR_FRACTIONS,
-                     tol_mm: float = PAPER_TOL_MM, lv: float = None) -> Candidates:
+def paper_candidates(
+    robot: Robot, target, *, fractions=BISECTOR_FRACTIONS, tol_mm: float = PAPER_TOL_MM, lv: float = None
+) -> Candidates:
     """The paper method's alternative solutions of one target, in the paper's order.
 
     Order: Eq. 4 (the default), Eq. 17 (alternative base angle), then for each
@@ -148,6 +157,7 @@ def paper_candidates(robot: Robot, target, *, fractions=BISECTOR_FRACTIONS,
     Candidates
     """
     from snakeik.ik.registry import solve
+
     tgt = as_points(target, "target").reshape(3)
     fr = [check_positive(f, "fractions") for f in fractions]
     tol = check_positive(tol_mm, "tol_mm")
@@ -192,10 +202,20 @@ def _per_target(robot, targets, obstacles, detector, pick, method, tol) -> IKRes
     tip = fk(robot, q)
     err = np.linalg.norm(tip - pts, axis=-1)
     status = np.array([r[1] for r in rows], dtype=np.int8)
-    out = IKResult(q=q, tip=tip, error_mm=err, success=status == Status.REACHED, status=status,
-                   iterations=np.ones(len(rows), int), method=method, tolerance_mm=float(tol),
-                   extras={"min_clearance_mm": np.array([r[2] for r in rows], float),
-                           "avoid_option": np.array([r[3] for r in rows], dtype=object)})
+    out = IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=status == Status.REACHED,
+        status=status,
+        iterations=np.ones(len(rows), int),
+        method=method,
+        tolerance_mm=float(tol),
+        extras={
+            "min_clearance_mm": np.array([r[2] for r in rows], float),
+            "avoid_option": np.array([r[3] for r in rows], dtype=object),
+        },
+    )
     return out.reshape(()) if single else out
 
 
@@ -228,9 +248,16 @@ def _choose(robot, cands, organs, detector, link_radius, margin_mm, prefer, admi
     return cands.q[i], st, clr[i], cands.labels[i]
 
 
-def avoid_exact(robot: Robot, targets, obstacles, *, link_radius: float = LINK_RADIUS_MM,
-                detector: str = "capsule", margin_mm: float = 0.0,
-                samples: int = FAMILY_SAMPLES) -> IKResult:
+def avoid_exact(
+    robot: Robot,
+    targets,
+    obstacles,
+    *,
+    link_radius: float = LINK_RADIUS_MM,
+    detector: str = "capsule",
+    margin_mm: float = 0.0,
+    samples: int = FAMILY_SAMPLES,
+) -> IKResult:
     """Exact IK that maximises the minimum link-organ clearance over the self-motion family.
 
     Parameters
@@ -258,11 +285,13 @@ def avoid_exact(robot: Robot, targets, obstacles, *, link_radius: float = LINK_R
         solver's nearest configuration is returned).  ``extras["min_clearance_mm"]``
         (capsule clearance, mm) and ``extras["avoid_option"]`` (theta1 label).
     """
+
     def pick(robot, p, organs):
         c = exact_candidates(robot, p, samples=samples)
         chosen = _choose(robot, c, organs, detector, link_radius, margin_mm, "safest", c.reached)
         if chosen is None:
             from snakeik.ik.registry import solve
+
             res = solve(robot, p, method="exact")
             q = np.asarray(res.q, float)
             clr, hit = _score(robot, q[None], organs, detector, link_radius, margin_mm)
@@ -275,9 +304,17 @@ def avoid_exact(robot: Robot, targets, obstacles, *, link_radius: float = LINK_R
     return _per_target(robot, targets, obstacles, detector, pick, "exact", EXACT_TOL_MM)
 
 
-def avoid_paper(robot: Robot, targets, obstacles, *, link_radius: float = LINK_RADIUS_MM,
-                detector: str = "capsule", margin_mm: float = 0.0, fractions=BISECTOR_FRACTIONS,
-                tol_mm: float = PAPER_TOL_MM) -> IKResult:
+def avoid_paper(
+    robot: Robot,
+    targets,
+    obstacles,
+    *,
+    link_radius: float = LINK_RADIUS_MM,
+    detector: str = "capsule",
+    margin_mm: float = 0.0,
+    fractions=BISECTOR_FRACTIONS,
+    tol_mm: float = PAPER_TOL_MM,
+) -> IKResult:
     """The paper's avoidance: Eq. 4, then Eq. 17, then bisector heights, first collision-free wins.
 
     Parameters
@@ -305,6 +342,7 @@ def avoid_paper(robot: Robot, targets, obstacles, *, link_radius: float = LINK_R
         admissible candidate) or APPROXIMATE (the chosen candidate misses the target
         by more than ``tol_mm``; see :func:`paper_admissible`).
     """
+
     def pick(robot, p, organs):
         c = paper_candidates(robot, p, fractions=fractions, tol_mm=tol_mm)
         chosen = _choose(robot, c, organs, detector, link_radius, margin_mm, "first", paper_admissible(c))

@@ -34,15 +34,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snakeik.model.validate import as_joints, check_choice, check_positive
 from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import _check_robot, fk_joints
-from snakeik.safety.obstacles import Spheres
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
+from snakeik.model.validate import as_joints, check_choice, check_positive
+from snakeik.safety.obstacles import Spheres
 
-__all__ = ["DETECTORS", "PAPER_CENTRES", "CollisionReport", "link_clearance", "paper_circles",
-           "paper_poc", "check_collisions", "detector_confusion"]
+__all__ = [
+    "DETECTORS",
+    "PAPER_CENTRES",
+    "CollisionReport",
+    "check_collisions",
+    "detector_confusion",
+    "link_clearance",
+    "paper_circles",
+    "paper_poc",
+]
 
 #: Detector names accepted by :func:`check_collisions`.
 DETECTORS = ("capsule", "paper")
@@ -183,9 +191,16 @@ class CollisionReport:
         return [(int(i) + 1, self.names[int(k)]) for i, k in zip(*np.nonzero(flags))]
 
 
-def check_collisions(robot: Robot, q, obstacles, *, detector: str = "capsule",
-                     link_radius: float = LINK_RADIUS_MM, centre: str = "joint",
-                     margin_mm: float = 0.0) -> CollisionReport:
+def check_collisions(
+    robot: Robot,
+    q,
+    obstacles,
+    *,
+    detector: str = "capsule",
+    link_radius: float = LINK_RADIUS_MM,
+    centre: str = "joint",
+    margin_mm: float = 0.0,
+) -> CollisionReport:
     """Test configurations against organs with the chosen detector.
 
     Parameters
@@ -224,12 +239,14 @@ def check_collisions(robot: Robot, q, obstacles, *, detector: str = "capsule",
     else:
         clr = _paper_margin(robot, q, organs, centre)
         rho = 0.0
-    return CollisionReport(clearance=clr, collides=clr <= margin, detector=detector,
-                           link_radius=rho, names=organs.names)
+    return CollisionReport(
+        clearance=clr, collides=clr <= margin, detector=detector, link_radius=rho, names=organs.names
+    )
 
 
-def detector_confusion(robot: Robot, q, obstacles, *, link_radius: float = LINK_RADIUS_MM,
-                       centre: str = "joint") -> dict:
+def detector_confusion(
+    robot: Robot, q, obstacles, *, link_radius: float = LINK_RADIUS_MM, centre: str = "joint"
+) -> dict:
     """How Eq. 16 disagrees with the exact capsule test on the same configurations.
 
     Parameters
@@ -256,15 +273,21 @@ def detector_confusion(robot: Robot, q, obstacles, *, link_radius: float = LINK_
     exact = check_collisions(robot, q, obstacles, detector="capsule", link_radius=link_radius)
     paper = check_collisions(robot, q, obstacles, detector="paper", centre=centre)
     out = {"link_radius_mm": float(link_radius), "centre": centre}
-    for key, truth, flag in (("pairs", exact.collides, paper.collides),
-                             ("configurations", exact.any, paper.any)):
+    for key, truth, flag in (
+        ("pairs", exact.collides, paper.collides),
+        ("configurations", exact.any, paper.any),
+    ):
         truth, flag = np.asarray(truth).ravel(), np.asarray(flag).ravel()
         tp = int(np.count_nonzero(truth & flag))
         fp = int(np.count_nonzero(~truth & flag))
         fn = int(np.count_nonzero(truth & ~flag))
         tn = int(np.count_nonzero(~truth & ~flag))
         out[key] = {
-            "total": int(truth.size), "tp": tp, "fp": fp, "fn": fn, "tn": tn,
+            "total": int(truth.size),
+            "tp": tp,
+            "fp": fp,
+            "fn": fn,
+            "tn": tn,
             "false_positive_rate": fp / (fp + tn) if fp + tn else float("nan"),
             "false_negative_rate": fn / (fn + tp) if fn + tp else float("nan"),
             "exact_flag_rate": (tp + fn) / truth.size if truth.size else float("nan"),

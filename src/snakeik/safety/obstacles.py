@@ -56,7 +56,7 @@ class Spheres:
         return int(self.radii.size)
 
     @classmethod
-    def coerce(cls, value, name: str = "obstacles") -> "Spheres":
+    def coerce(cls, value, name: str = "obstacles") -> Spheres:
         """Accept a :class:`Spheres`, a ``(centers, radii)`` pair, or an object with
         ``.centers`` and ``.radii`` (e.g. a scene)."""
         if isinstance(value, cls):
@@ -65,4 +65,6 @@ class Spheres:
             return cls(value.centers, value.radii, getattr(value, "names", None))
         if isinstance(value, (tuple, list)) and len(value) == 2:
             return cls(*value)
-        raise TypeError(f"{name} must be snakeik.Spheres or (centers (m, 3), radii (m,)), got {type(value).__name__}")
+        raise TypeError(
+            f"{name} must be snakeik.Spheres or (centers (m, 3), radii (m,)), got {type(value).__name__}"
+        )

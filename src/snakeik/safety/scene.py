@@ -42,19 +42,35 @@ from pathlib import Path
 import numpy as np
 
 from snakeik.model.files import read_mapping
-from snakeik.safety.obstacles import Spheres
 from snakeik.model.tolerances import LENGTH_EPS_MM, LINK_RADIUS_MM
+from snakeik.safety.obstacles import Spheres
 
-__all__ = ["Scene", "PathSpec", "load_scene", "builtin_scene", "builtin_scenes", "PATH_TYPES"]
+__all__ = ["PATH_TYPES", "PathSpec", "Scene", "builtin_scene", "builtin_scenes", "load_scene"]
 
 #: Path kinds a scene may define.
 PATH_TYPES = ("sphere_circle", "points")
 
-_SCENE_KEYS = {"name", "description", "robot", "link_radius_mm", "path", "organs",
-               "lumen"}  # [lumen] (centre-line spline, radius) is read by snakeik.motion.follow.load_follow_scene
+_SCENE_KEYS = {
+    "name",
+    "description",
+    "robot",
+    "link_radius_mm",
+    "path",
+    "organs",
+    "lumen",
+}  # [lumen] (centre-line spline, radius) is read by snakeik.motion.follow.load_follow_scene
 _ORGAN_KEYS = {"name", "center", "radius"}
 _PATH_KEYS = {
-    "sphere_circle": {"type", "center", "radius", "radius_squared", "normal", "start", "samples", "via_points"},
+    "sphere_circle": {
+        "type",
+        "center",
+        "radius",
+        "radius_squared",
+        "normal",
+        "start",
+        "samples",
+        "via_points",
+    },
     "points": {"type", "points"},
 }
 _DATA_DIR = Path(__file__).resolve().parent.parent / "data" / "scenes"
@@ -164,12 +180,18 @@ class PathSpec:
     def to_dict(self) -> dict:
         if self.kind == "points":
             return {"type": "points", "points": self.points.tolist()}
-        return {"type": self.kind, "center": self.center.tolist(), "radius": self.radius,
-                "normal": self.normal.tolist(), "start": self.start.tolist(),
-                "samples": self.samples, "via_points": self.via_count}
+        return {
+            "type": self.kind,
+            "center": self.center.tolist(),
+            "radius": self.radius,
+            "normal": self.normal.tolist(),
+            "start": self.start.tolist(),
+            "samples": self.samples,
+            "via_points": self.via_count,
+        }
 
     @classmethod
-    def from_dict(cls, data, where: str = "path") -> "PathSpec":
+    def from_dict(cls, data, where: str = "path") -> PathSpec:
         if not isinstance(data, dict):
             _fail(where, f"expected a table/object, got {type(data).__name__}")
         kind = data.get("type", "sphere_circle")
@@ -201,8 +223,15 @@ class PathSpec:
         via = _int(data.get("via_points", 10), where, "via_points", 1)
         if via > samples:
             _fail(where, f"via_points ({via}) must be <= samples ({samples})")
-        spec = cls(kind=kind, center=center, radius=radius, normal=normal, start=start,
-                   samples=samples, via_count=via)
+        spec = cls(
+            kind=kind,
+            center=center,
+            radius=radius,
+            normal=normal,
+            start=start,
+            samples=samples,
+            via_count=via,
+        )
         try:
             spec._basis()
         except SceneError:
@@ -253,8 +282,9 @@ class Scene:
 
     def make_robot(self):
         """The scene's :class:`snakeik.Robot` (preset, or robot file)."""
-        from snakeik.model.robot import Robot
         from snakeik.model.presets import preset
+        from snakeik.model.robot import Robot
+
         spec = self.robot
         if spec.endswith((".json", ".toml")):
             p = Path(spec)
@@ -268,13 +298,20 @@ class Scene:
         return self.path.via_points()
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "description": self.description, "robot": self.robot,
-                "link_radius_mm": self.link_radius, "path": self.path.to_dict(),
-                "organs": [{"name": n, "center": c.tolist(), "radius": float(r)}
-                           for n, c, r in zip(self.organs.names, self.organs.centers, self.organs.radii)]}
+        return {
+            "name": self.name,
+            "description": self.description,
+            "robot": self.robot,
+            "link_radius_mm": self.link_radius,
+            "path": self.path.to_dict(),
+            "organs": [
+                {"name": n, "center": c.tolist(), "radius": float(r)}
+                for n, c, r in zip(self.organs.names, self.organs.centers, self.organs.radii)
+            ],
+        }
 
     @classmethod
-    def from_dict(cls, data, *, source: str = "scene", base_dir: str = "") -> "Scene":
+    def from_dict(cls, data, *, source: str = "scene", base_dir: str = "") -> Scene:
         """Build a scene from a parsed file; errors are prefixed with ``source``."""
         _check_keys(data, _SCENE_KEYS, source, required=("path", "organs"))
         name = data.get("name", Path(source).stem if source != "scene" else "")
@@ -308,11 +345,18 @@ class Scene:
         if dup:
             _fail(source, f"organ names must be unique, repeated: {dup}")
         organs = Spheres(np.reshape(centers, (-1, 3)), np.asarray(radii, float), tuple(names))
-        return cls(organs=organs, path=path, robot=robot, link_radius=rho, name=name,
-                   description=desc, base_dir=base_dir)
+        return cls(
+            organs=organs,
+            path=path,
+            robot=robot,
+            link_radius=rho,
+            name=name,
+            description=desc,
+            base_dir=base_dir,
+        )
 
     @classmethod
-    def load(cls, path) -> "Scene":
+    def load(cls, path) -> Scene:
         """Read a scene from a ``.toml`` or ``.json`` file."""
         return load_scene(path)
 
@@ -336,7 +380,9 @@ def load_scene(path) -> Scene:
     if not p.is_file():
         if str(path) in builtin_scenes():
             return builtin_scene(str(path))
-        raise FileNotFoundError(f"scene file not found: {str(path)!r} (built-in scenes: {', '.join(builtin_scenes())})")
+        raise FileNotFoundError(
+            f"scene file not found: {str(path)!r} (built-in scenes: {', '.join(builtin_scenes())})"
+        )
     data = read_mapping(p, "scene", error=SceneError)
     return Scene.from_dict(data, source=p.name, base_dir=str(p.resolve().parent))
 

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from snakeik.ik.redundancy import fit_into_limits
 from snakeik.ik.exact.model import ExactModel
+from snakeik.ik.redundancy import fit_into_limits
 
 TWO_PI = 2.0 * math.pi
 #: Branch signs of sin(theta4) for the four 4-link branches (two roots u x two signs).
@@ -105,8 +105,8 @@ def branches4(m: ExactModel, t1, x, y, z, t3_ref=None):
     viol = np.maximum(np.maximum(m.umin - u, u - m.umax), 0.0) + miss[..., None]
     c4 = np.clip((u - a3) / a4, -1.0, 1.0)
     s4 = _S4 * np.sqrt(1.0 - c4 * c4)
-    uc3 = (K[..., None] - 2.0 * a3 * u) / (2.0 * a2)        # u cos(theta3)
-    us3 = e2 * qz[..., None]                                 # u sin(theta3)
+    uc3 = (K[..., None] - 2.0 * a3 * u) / (2.0 * a2)  # u cos(theta3)
+    us3 = e2 * qz[..., None]  # u sin(theta3)
     su = np.where(u < 0.0, -1.0, 1.0)
     t3 = np.arctan2(su * us3, su * uc3)
     if t3_ref is not None:
@@ -275,7 +275,9 @@ def _quad_roots_in(a, b, c):
     ok = quad & (disc >= -1e-12)
     sq = np.sqrt(np.maximum(disc, 0.0))
     qq = -0.5 * (b + np.copysign(sq, b))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # overflow: a root far outside [-1, 1]
+    with np.errstate(
+        divide="ignore", invalid="ignore", over="ignore"
+    ):  # overflow: a root far outside [-1, 1]
         r1 = np.where(ok, qq / np.where(quad, a, 1.0), np.nan)
         r2 = np.where(ok & (qq != 0), c / np.where(qq != 0, qq, 1.0), r1)
         rl = np.where(lin, -c / np.where(lin, b, 1.0), np.nan)
@@ -338,10 +340,17 @@ def _torus_distance(m: ExactModel, t1, x, y, z):
     qx, qy, qz = frame1(m, t1, x, y, z)
     R = np.hypot(qx, qy)
     a2 = m.a[1]
-    d_plus = np.hypot(R - a2, qz)          # b = +1
-    d_minus = np.hypot(R + a2, qz)         # b = -1
-    cands = np.stack([np.abs(d_plus - abs(m.umax)), np.abs(d_minus - abs(m.umax)),
-                      np.abs(d_plus - abs(m.umin)), np.abs(d_minus - abs(m.umin))], axis=-1)
+    d_plus = np.hypot(R - a2, qz)  # b = +1
+    d_minus = np.hypot(R + a2, qz)  # b = -1
+    cands = np.stack(
+        [
+            np.abs(d_plus - abs(m.umax)),
+            np.abs(d_minus - abs(m.umax)),
+            np.abs(d_plus - abs(m.umin)),
+            np.abs(d_minus - abs(m.umin)),
+        ],
+        axis=-1,
+    )
     k = np.argmin(cands, axis=-1)
     return np.take_along_axis(cands, k[..., None], axis=-1)[..., 0], k
 

@@ -11,15 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snakeik.model.validate import as_points, check_int, check_positive
-from snakeik.model.kinematics import _check_robot
-from snakeik.ik.redundancy import limit_violation
-from snakeik.model.robot import Robot
-from snakeik.model.tolerances import EXACT_TOL_MM
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact.model import ExactModel, exact_model
+from snakeik.ik.redundancy import limit_violation
+from snakeik.model.kinematics import _check_robot
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import EXACT_TOL_MM
+from snakeik.model.validate import as_points, check_int, check_positive
 
-__all__ = ["SelfMotion", "self_motion", "feasible_theta1_intervals"]
+__all__ = ["SelfMotion", "feasible_theta1_intervals", "self_motion"]
 
 _LIMIT_SLACK_RAD = xb.LIMIT_SLACK_RAD
 
@@ -213,5 +213,12 @@ def self_motion(robot: Robot, target, *, samples: int = 181, tol_mm: float = EXA
     valid = err <= tol_mm
     if not m.full_turn and q.size:
         valid &= limit_violation(q, m.limits) <= _LIMIT_SLACK_RAD
-    return SelfMotion(target=np.array(target, dtype=float), intervals=intervals, theta1=t1, q=q,
-                      valid=valid, error_mm=err, reachable=bool(valid.any()))
+    return SelfMotion(
+        target=np.array(target, dtype=float),
+        intervals=intervals,
+        theta1=t1,
+        q=q,
+        valid=valid,
+        error_mm=err,
+        reachable=bool(valid.any()),
+    )

@@ -34,10 +34,10 @@ import math
 
 import numpy as np
 
-from snakeik.model.kinematics import jacobian
-from snakeik.model.robot import Robot
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact.model import ExactModel
+from snakeik.model.kinematics import jacobian
+from snakeik.model.robot import Robot
 
 TWO_PI = 2.0 * math.pi
 #: Bisection steps for a theta2-limit crossing (bracket ~0.1 rad -> ~1e-10 rad).
@@ -115,17 +115,19 @@ def theta2_crossings(m: ExactModel, t1, x, y, z, t3_ref, tol_mm: float):
     if not lims or N == 0:
         return np.empty((N, 0))
     t1 = np.sort(t1, axis=1)
-    t1 = np.concatenate([t1, t1[:, :1] + TWO_PI], axis=1)   # close the circle
+    t1 = np.concatenate([t1, t1[:, :1] + TWO_PI], axis=1)  # close the circle
     rows = np.arange(N)[:, None]
     out = []
-    for side, t2l in zip((1.0, -1.0), lims):    # lower limit: inside where gap >= 0; upper: gap <= 0
+    for side, t2l in zip((1.0, -1.0), lims):  # lower limit: inside where gap >= 0; upper: gap <= 0
         g, viol = _theta2_gap(m, t1, x, y, z, t2l, t3_ref)
         ok = viol <= tol_mm
         small = np.abs(g) < 0.5 * math.pi
         inside = side * g >= 0.0
-        br = ok[:, :-1] & ok[:, 1:] & small[:, :-1] & small[:, 1:] & (inside[:, :-1] != inside[:, 1:])  # (N, S, 4)
+        br = (
+            ok[:, :-1] & ok[:, 1:] & small[:, :-1] & small[:, 1:] & (inside[:, :-1] != inside[:, 1:])
+        )  # (N, S, 4)
         # up to THETA2_CROSSINGS brackets per branch, all branches bisected together: (N, 4 C)
-        order = np.argsort(~br, axis=1, kind="stable")[:, :THETA2_CROSSINGS, :]       # (N, C, 4)
+        order = np.argsort(~br, axis=1, kind="stable")[:, :THETA2_CROSSINGS, :]  # (N, C, 4)
         have = np.take_along_axis(br, order, axis=1)
         bcol = np.broadcast_to(np.arange(4), order.shape)
         lo_t = t1[rows[..., None], order]
@@ -133,7 +135,9 @@ def theta2_crossings(m: ExactModel, t1, x, y, z, t3_ref, tol_mm: float):
         lo_in = inside[rows[..., None], order, bcol]
         for _ in range(THETA2_BISECTIONS):
             mid = 0.5 * (lo_t + hi_t)
-            gm = xb.wrap(xb.theta2_sorted(m, mid, x[:, None, None], y[:, None, None], z[:, None, None], bcol) - t2l)
+            gm = xb.wrap(
+                xb.theta2_sorted(m, mid, x[:, None, None], y[:, None, None], z[:, None, None], bcol) - t2l
+            )
             same = (side * gm >= 0.0) == lo_in
             lo_t = np.where(same, mid, lo_t)
             hi_t = np.where(same, hi_t, mid)
@@ -150,7 +154,7 @@ def limited_theta1(m: ExactModel, x, y, z, base, t3_ref, tol_mm: float):
     t = np.concatenate([base, cr], axis=1)
     t = np.where(np.isfinite(t), t, base[:, :1])
     phi0 = base[:, :1]
-    t = phi0 + np.mod(t - phi0, TWO_PI)                     # one turn starting at base[:, 0]
+    t = phi0 + np.mod(t - phi0, TWO_PI)  # one turn starting at base[:, 0]
     c2 = theta2_crossings(m, t, x, y, z, t3_ref, tol_mm)
     t = np.concatenate([t, np.where(np.isfinite(c2), phi0 + np.mod(c2 - phi0, TWO_PI), phi0)], axis=1)
     t = np.sort(t, axis=1)
@@ -206,10 +210,10 @@ def nearest_in_limits(m: ExactModel, robot: Robot, targets, starts):
         sl = slice(start, min(N, start + 256))
         p = targets[sl]
         k = p.shape[0]
-        tip = xb.fk_theta(m, grid + off)                                     # (G, 3)
-        dg = np.linalg.norm(tip[None] - p[:, None], axis=-1)                 # (k, G)
+        tip = xb.fk_theta(m, grid + off)  # (G, 3)
+        dg = np.linalg.norm(tip[None] - p[:, None], axis=-1)  # (k, G)
         best = np.argsort(dg, axis=1)[:, :LM_STARTS]
-        q0 = np.concatenate([grid[best], np.clip(starts[sl], clo, chi)], axis=1)   # (k, S', n)
+        q0 = np.concatenate([grid[best], np.clip(starts[sl], clo, chi)], axis=1)  # (k, S', n)
         S = q0.shape[1]
         q = q0.reshape(-1, n)
         pp = np.repeat(p, S, axis=0)
@@ -219,6 +223,7 @@ def nearest_in_limits(m: ExactModel, robot: Robot, targets, starts):
         q_out[sl] = q.reshape(k, S, n)[np.arange(k), j]
         d_out[sl] = d[np.arange(k), j]
     from snakeik.ik.redundancy import fit_into_limits
+
     return fit_into_limits(q_out, m.limits), d_out
 
 
@@ -231,7 +236,7 @@ def _projected_lm(m: ExactModel, robot: Robot, q, p, lo, hi):
     f = np.einsum("mi,mi->m", r, r)
     lam = np.full(q.shape[0], 1e-3)
     for _ in range(LM_STEPS):
-        J = jacobian(robot, q)                                  # (M, 3, n)
+        J = jacobian(robot, q)  # (M, 3, n)
         g = np.einsum("mki,mk->mi", J, r)
         active = ((q <= lo) & (g > 0.0)) | ((q >= hi) & (g < 0.0))
         Jf = J * ~active[:, None, :]

@@ -24,7 +24,7 @@ GAIN_MAX = 1000.0
 #: ... unless the choice is already this near to the reference (squared joint distance, rad^2).
 REFINE_MIN_SQ = 1e-12
 #: theta1 offsets (rad) and Gauss-Newton steps of the refinement (exact._FOLD_OFFSETS, _FOLD_STEPS).
-_OFFS = [0.2 * 4.0 ** -k for k in range(12)]
+_OFFS = [0.2 * 4.0**-k for k in range(12)]
 FOLD_OFFSETS = tuple([-v for v in _OFFS] + _OFFS[::-1])
 FOLD_STEPS = 3
 
@@ -88,17 +88,20 @@ def _c_points(m: ExactModel, x, y, z):
     a22 = 4.0 * a2 * a2
     bp = [-1.0, 1.0]
     for ue in (m.umin, m.umax):
-        roots = _quad_roots(-k1 * k1 + a22 * r2, 4.0 * a3 * ue * k1 - 2.0 * K0 * k1,
-                            L * ue * ue + 4.0 * a3 * ue * K0 - K0 * K0 - a22 * r2)
+        roots = _quad_roots(
+            -k1 * k1 + a22 * r2,
+            4.0 * a3 * ue * k1 - 2.0 * K0 * k1,
+            L * ue * ue + 4.0 * a3 * ue * K0 - K0 * K0 - a22 * r2,
+        )
         for v in roots:
             bp.append(v if abs(v) <= 1.0 else -1.0)
         if len(roots) < 2:
-            bp.extend((-1.0, -1.0)[len(roots):])
+            bp.extend((-1.0, -1.0)[len(roots) :])
     roots = _quad_roots(k1 * k1 - L * r2, 2.0 * K0 * k1, K0 * K0 + L * r2)
     for v in roots:
         bp.append(v if abs(v) <= 1.0 else -1.0)
     if len(roots) < 2:
-        bp.extend((-1.0, -1.0)[len(roots):])
+        bp.extend((-1.0, -1.0)[len(roots) :])
     bp.sort()
     cs = bp + [0.5 * (bp[k] + bp[k + 1]) for k in range(7)]
     return cs, r, r2, K0
@@ -248,10 +251,10 @@ def _branches4(m: ExactModel, x, y, z, t1, ref, exact_mm, tol_mm, want_step=Fals
     best = None
     best_cost = math.inf
     j_exact, d2_exact = 0, math.inf
-    near_cost = math.inf        # nearest branch that does not exist here (u clamped into its range)
+    near_cost = math.inf  # nearest branch that does not exist here (u clamped into its range)
     k4 = -e2 * e3 * a4
     j = -1
-    for u in (u1, u2):          # branches 0, 1 (u1, s4 >= 0, s4 <= 0) and 2, 3 (u2): shared u, c4, theta3
+    for u in (u1, u2):  # branches 0, 1 (u1, s4 >= 0, s4 <= 0) and 2, 3 (u2): shared u, c4, theta3
         viol = max(umin - u, u - umax, 0.0) + miss
         c4 = (u - a3) / a4
         if c4 > 1.0:
@@ -261,7 +264,7 @@ def _branches4(m: ExactModel, x, y, z, t1, ref, exact_mm, tol_mm, want_step=Fals
         s4p = math.sqrt(1.0 - c4 * c4)
         uc3 = (K - 2.0 * a3 * u) / (2.0 * a2)
         if -U_FREE_MM <= u <= U_FREE_MM:
-            q3 = r3                 # theta3 free (tip on joint 3's axis): the reference's
+            q3 = r3  # theta3 free (tip on joint 3's axis): the reference's
         elif u < 0.0:
             q3 = atan2(-us3, -uc3) - o3
         else:
@@ -336,7 +339,7 @@ def _best_exact4(m: ExactModel, x, y, z, t1, ref, exact_mm, bound):
     k4 = -e2 * e3 * a4
     found = None
     j = -1
-    for u in (u1, u2):          # branches 0, 1 (u1) and 2, 3 (u2), as in _branches4
+    for u in (u1, u2):  # branches 0, 1 (u1) and 2, 3 (u2), as in _branches4
         viol = max(umin - u, u - umax, 0.0) + miss
         if viol > exact_mm:
             j += 2
@@ -459,7 +462,7 @@ def _branch_one(m: ExactModel, x, y, z, t1, j, ref):
     uc3 = (K - 2.0 * a3 * u) / (2.0 * a2)
     us3 = e2 * qz
     if -U_FREE_MM <= u <= U_FREE_MM:
-        t3 = ref[2] + off[2]        # theta3 free: the reference's
+        t3 = ref[2] + off[2]  # theta3 free: the reference's
     else:
         t3 = math.atan2(-us3, -uc3) if u < 0.0 else math.atan2(us3, uc3)
     t2 = math.atan2(qy, qx) - math.atan2(-e2 * e3 * a4 * s4, a2 + uc3)
@@ -499,7 +502,7 @@ def _end_points(m: ExactModel, x, y, z, ref, exact_mm, tol_mm, best, cost):
     for a branch that ends just past theta1 of the reference): ``(q, cost)``."""
     cs = _c_points(m, x, y, z)[0]
     phi = math.atan2(y, x)
-    psi = [math.acos(c) for c in dict.fromkeys(cs)]     # a repeated c gives the same candidates
+    psi = [math.acos(c) for c in dict.fromkeys(cs)]  # a repeated c gives the same candidates
     for t1e in [phi + v for v in psi] + [phi - v for v in psi]:
         bq, bc, _, _, _, _, _ = _branches4(m, x, y, z, t1e, ref, exact_mm, tol_mm)
         if bc < cost:
@@ -515,7 +518,7 @@ def _fold_refine(m: ExactModel, x, y, z, ref, exact_mm, tol_mm, best, cost):
     t_best, j_best, moved = t1c, 0, False
     for dt in FOLD_OFFSETS:
         hit = _best_exact4(m, x, y, z, t1c + dt, ref, exact_mm, cost)
-        if hit is not None:     # (cost < 1e24 here, so only an exact branch can beat it)
+        if hit is not None:  # (cost < 1e24 here, so only an exact branch can beat it)
             best, cost, j_best = hit
             t_best, moved = t1c + dt, True
     if not moved:
@@ -528,7 +531,7 @@ def _fold_refine(m: ExactModel, x, y, z, ref, exact_mm, tol_mm, best, cost):
         if viol2 > exact_mm:
             cost2 += 1e24
         if not cost2 < cost:
-            break               # the next step would be the same one
+            break  # the next step would be the same one
         best, cost, t_best = q2, cost2, t_best + step
     return best
 
@@ -541,7 +544,7 @@ def _finish(m: ExactModel, x, y, z, q, tol_mm):
     tip = _tip4(m, q[0] + off[0], q[1] + off[1], q[2] + off[2], q[3] + off[3])
     err = math.sqrt((tip[0] - x) ** 2 + (tip[1] - y) ** 2 + (tip[2] - z) ** 2)
     if err > tol_mm:
-        return None         # the batch path rechecks with true tip errors
+        return None  # the batch path rechecks with true tip errors
     return q, tip, err
 
 
@@ -569,7 +572,7 @@ def solve_one(m: ExactModel, x: float, y: float, z: float, ref, exact_mm: float,
     if m.n == 4:
         t1 = ref[0] + m.offset[0]
         best, cost, j, D0, delta, near, gain = _branches4(m, x, y, z, t1, ref, exact_mm, tol_mm, True)
-        if D0 == math.inf:      # no exact branch at theta1_ref: projection onto the feasible set
+        if math.inf == D0:  # no exact branch at theta1_ref: projection onto the feasible set
             return _finish(m, x, y, z, _project(m, x, y, z, t1, ref, exact_mm, tol_mm, best, cost), tol_mm)
         # one Gauss-Newton step along theta1 for the best exact branch j (as exact._stage1_closest)
         if delta != 0.0:

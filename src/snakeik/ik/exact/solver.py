@@ -20,20 +20,32 @@ from types import MappingProxyType
 
 import numpy as np
 
-from snakeik.model.validate import as_joints, check_choice, check_int, check_positive
-from snakeik.safety.obstacles import Spheres
+from snakeik.ik.exact import batch as xb
+from snakeik.ik.exact import limits as xl
+from snakeik.ik.exact.family import SelfMotion, feasible_theta1_intervals, self_motion
+from snakeik.ik.exact.model import ExactModel, exact_model
+from snakeik.ik.exact.scalar import (
+    FOLD_OFFSETS,
+    FOLD_STEPS,
+    GAIN_MAX,
+    REFINE_MAX_RAD,
+    REFINE_MIN_SQ,
+    solve_one,
+)
 from snakeik.ik.redundancy import CRITERIA, criterion_cost, fit_into_limits, limit_violation, min_clearance
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.ik.exact import batch as xb
-from snakeik.ik.exact import limits as xl
-from snakeik.ik.exact.scalar import FOLD_OFFSETS, FOLD_STEPS, GAIN_MAX, REFINE_MAX_RAD, REFINE_MIN_SQ, solve_one
-from snakeik.ik.exact.model import ExactModel, exact_model
-from snakeik.ik.exact.family import SelfMotion, feasible_theta1_intervals, self_motion  # noqa: F401 (public API)
+from snakeik.model.validate import as_joints, check_choice, check_int, check_positive
+from snakeik.safety.obstacles import Spheres
 
-__all__ = ["solve_exact", "self_motion", "feasible_theta1_intervals", "SelfMotion",
-           "DEFAULT_SAMPLES"]
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "SelfMotion",
+    "feasible_theta1_intervals",
+    "self_motion",
+    "solve_exact",
+]
 
 #: theta1 samples used by the "limits" and "clearance" criteria when ``samples`` is not given.
 DEFAULT_SAMPLES = 64
@@ -58,16 +70,18 @@ FAR_REACHES = 1e6
 @dataclass(frozen=True)
 class _Options:
     criterion: str
-    reference: np.ndarray   # (N, n) joint space
+    reference: np.ndarray  # (N, n) joint space
     samples: int
-    centers: np.ndarray     # (m, 3)
-    radii: np.ndarray       # (m,)
+    centers: np.ndarray  # (m, 3)
+    radii: np.ndarray  # (m,)
     link_radius: float
     tol_mm: float
     has_obstacles: bool
 
 
-def _parse_options(m: ExactModel, N: int, criterion, reference, samples, obstacles, link_radius, tol_mm) -> _Options:
+def _parse_options(
+    m: ExactModel, N: int, criterion, reference, samples, obstacles, link_radius, tol_mm
+) -> _Options:
     check_choice(criterion, CRITERIA, "criterion")
     tol = check_positive(tol_mm, "tol_mm")
     if reference is None:
@@ -78,15 +92,19 @@ def _parse_options(m: ExactModel, N: int, criterion, reference, samples, obstacl
         if ref.shape[0] == 1:
             ref = np.broadcast_to(ref, (N, m.n))
         elif ref.shape[0] != N:
-            raise ValueError(f"reference must have shape ({m.n},) or one row per target ({N}, {m.n}), "
-                             f"got shape {np.shape(reference)}")
+            raise ValueError(
+                f"reference must have shape ({m.n},) or one row per target ({N}, {m.n}), "
+                f"got shape {np.shape(reference)}"
+            )
     if samples is None:
         samples = 0 if criterion == "closest" else DEFAULT_SAMPLES
     samples = check_int(samples, "samples", minimum=0)
     rho = check_positive(link_radius, "link_radius", allow_zero=True)
     if obstacles is None:
         if criterion == "clearance":
-            raise ValueError("criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))")
+            raise ValueError(
+                "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
+            )
         centers, radii, has = _EMPTY, np.empty(0), False
     else:
         sp = Spheres.coerce(obstacles, "obstacles")
@@ -94,8 +112,17 @@ def _parse_options(m: ExactModel, N: int, criterion, reference, samples, obstacl
     return _Options(criterion, ref, samples, centers, radii, rho, tol, has)
 
 
-def solve_exact(robot: Robot, targets, *, criterion: str = "closest", reference=None, samples: int | None = None,
-                obstacles=None, link_radius: float = LINK_RADIUS_MM, tol_mm: float = EXACT_TOL_MM) -> IKResult:
+def solve_exact(
+    robot: Robot,
+    targets,
+    *,
+    criterion: str = "closest",
+    reference=None,
+    samples: int | None = None,
+    obstacles=None,
+    link_radius: float = LINK_RADIUS_MM,
+    tol_mm: float = EXACT_TOL_MM,
+) -> IKResult:
     """Exact position IK for the paper's 2- and 4-link lead modules.
 
     Parameters
@@ -164,7 +191,7 @@ def solve_exact(robot: Robot, targets, *, criterion: str = "closest", reference=
         q = np.empty((0, m.n))
     elif N <= _BATCH_ROWS:
         q, _ = _solve_batch(m, targets, opts, robot)
-    else:   # bounded memory for huge batches
+    else:  # bounded memory for huge batches
         q = np.empty((N, m.n))
         for start in range(0, N, _BATCH_ROWS):
             sl = slice(start, start + _BATCH_ROWS)
@@ -196,9 +223,17 @@ def _result(m: ExactModel, robot: Robot, targets, q, opts: _Options) -> IKResult
     extras = {"nearest_point": tip}
     if opts.has_obstacles:
         extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
-    return IKResult(q=q, tip=tip, error_mm=err, success=success, status=status,
-                    iterations=np.ones(q.shape[0], dtype=np.int64), method="exact",
-                    tolerance_mm=opts.tol_mm, extras=extras)
+    return IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=success,
+        status=status,
+        iterations=np.ones(q.shape[0], dtype=np.int64),
+        method="exact",
+        tolerance_mm=opts.tol_mm,
+        extras=extras,
+    )
 
 
 # ----------------------------------------------------------------------------- single-target path
@@ -215,14 +250,30 @@ _ONE = _const(1, np.int64)
 
 def _squeeze(res: IKResult) -> IKResult:
     """A one-target (1,) result as 0-d arrays."""
-    return IKResult(q=res.q[0], tip=res.tip[0], error_mm=res.error_mm.reshape(()),
-                    success=res.success.reshape(()), status=res.status.reshape(()),
-                    iterations=res.iterations.reshape(()), method=res.method,
-                    tolerance_mm=res.tolerance_mm, extras={k: v.reshape(v.shape[1:]) for k, v in res.extras.items()})
+    return IKResult(
+        q=res.q[0],
+        tip=res.tip[0],
+        error_mm=res.error_mm.reshape(()),
+        success=res.success.reshape(()),
+        status=res.status.reshape(()),
+        iterations=res.iterations.reshape(()),
+        method=res.method,
+        tolerance_mm=res.tolerance_mm,
+        extras={k: v.reshape(v.shape[1:]) for k, v in res.extras.items()},
+    )
 
 
-def _single_target(robot: Robot, target, *, criterion: str = "closest", reference=None, samples: int | None = None,
-                   obstacles=None, link_radius: float = LINK_RADIUS_MM, tol_mm: float = EXACT_TOL_MM) -> IKResult:
+def _single_target(
+    robot: Robot,
+    target,
+    *,
+    criterion: str = "closest",
+    reference=None,
+    samples: int | None = None,
+    obstacles=None,
+    link_radius: float = LINK_RADIUS_MM,
+    tol_mm: float = EXACT_TOL_MM,
+) -> IKResult:
     """:func:`solve_exact` for one target (3,), returning 0-d arrays.
 
     Called by :func:`snakeik.solve` for a single target (moved into the robot's
@@ -232,18 +283,29 @@ def _single_target(robot: Robot, target, *, criterion: str = "closest", referenc
     goes through the batch path.
     """
     m = exact_model(robot)
-    fast = (criterion == "closest" and not samples and obstacles is None and m.full_turn and not m.wide
-            and type(tol_mm) is float and tol_mm > 0.0 and math.isfinite(tol_mm)
-            and (link_radius is LINK_RADIUS_MM or (type(link_radius) in (float, int) and link_radius >= 0))
-            and (samples is None or (type(samples) is int and samples == 0)))
+    fast = (
+        criterion == "closest"
+        and not samples
+        and obstacles is None
+        and m.full_turn
+        and not m.wide
+        and type(tol_mm) is float
+        and tol_mm > 0.0
+        and math.isfinite(tol_mm)
+        and (link_radius is LINK_RADIUS_MM or (type(link_radius) in (float, int) and link_radius >= 0))
+        and (samples is None or (type(samples) is int and samples == 0))
+    )
     if fast:
         if reference is None:
             ref = _ZEROS[m.n]
         elif type(reference) is np.ndarray and reference.shape == (m.n,) and reference.dtype == np.float64:
             ref = reference.tolist()
             fast = math.isfinite(sum(ref))
-        elif type(reference) in (list, tuple) and len(reference) == m.n and \
-                all(type(v) in (float, int) for v in reference):
+        elif (
+            type(reference) in (list, tuple)
+            and len(reference) == m.n
+            and all(type(v) in (float, int) for v in reference)
+        ):
             ref = [float(v) for v in reference]
             fast = math.isfinite(sum(ref))
         else:
@@ -260,12 +322,30 @@ def _single_target(robot: Robot, target, *, criterion: str = "closest", referenc
             ok = err <= tol_mm
             # the fields IKResult.__init__ would set (its frozen-dataclass __init__ costs more than the solve)
             res = object.__new__(IKResult)
-            res.__dict__.update(q=np.array(q), tip=tip, error_mm=np.array(err), success=_TRUE if ok else _FALSE,
-                                status=_REACHED if ok else _UNREACHABLE, iterations=_ONE, method="exact",
-                                tolerance_mm=tol_mm, extras=MappingProxyType({"nearest_point": tip}))
+            res.__dict__.update(
+                q=np.array(q),
+                tip=tip,
+                error_mm=np.array(err),
+                success=_TRUE if ok else _FALSE,
+                status=_REACHED if ok else _UNREACHABLE,
+                iterations=_ONE,
+                method="exact",
+                tolerance_mm=tol_mm,
+                extras=MappingProxyType({"nearest_point": tip}),
+            )
             return res
-    return _squeeze(solve_exact(robot, target.reshape(1, 3), criterion=criterion, reference=reference,
-                                samples=samples, obstacles=obstacles, link_radius=link_radius, tol_mm=tol_mm))
+    return _squeeze(
+        solve_exact(
+            robot,
+            target.reshape(1, 3),
+            criterion=criterion,
+            reference=reference,
+            samples=samples,
+            obstacles=obstacles,
+            link_radius=link_radius,
+            tol_mm=tol_mm,
+        )
+    )
 
 
 _ZEROS = {2: (0.0, 0.0), 4: (0.0, 0.0, 0.0, 0.0)}
@@ -309,12 +389,24 @@ def _branches_with_error(m: ExactModel, t1, x, y, z, fk_errors: bool = False, t3
 def _fk_error(m: ExactModel, th, x, y, z):
     """|fk(th) - target| (mm) for candidates ``th (N, K, 4)`` and targets (N,)."""
     tip = xb.fk_theta(m, th)
-    return np.sqrt((tip[..., 0] - x[:, None]) ** 2 + (tip[..., 1] - y[:, None]) ** 2
-                   + (tip[..., 2] - z[:, None]) ** 2)
+    return np.sqrt(
+        (tip[..., 0] - x[:, None]) ** 2 + (tip[..., 1] - y[:, None]) ** 2 + (tip[..., 2] - z[:, None]) ** 2
+    )
 
 
-def _candidate_theta(m: ExactModel, x, y, z, t1_ref, samples: int, extended: bool, nearest_only: bool = False,
-                     thr: float = 0.0, fk_errors: bool = False, t3_ref=None):
+def _candidate_theta(
+    m: ExactModel,
+    x,
+    y,
+    z,
+    t1_ref,
+    samples: int,
+    extended: bool,
+    nearest_only: bool = False,
+    thr: float = 0.0,
+    fk_errors: bool = False,
+    t3_ref=None,
+):
     """DH candidates (N, K, n) and their error measures (N, K), mm (see _branches_with_error).
 
     Stage 1 (``extended=False``): theta1 = the reference's.  Extended: also both
@@ -338,7 +430,9 @@ def _candidate_theta(m: ExactModel, x, y, z, t1_ref, samples: int, extended: boo
         psi_ref = xb.wrap(t1_ref - phi)
         gap = np.abs(psi - np.abs(psi_ref)[:, None])
         # exact points first (a point merely within thr only when there is no exact one)
-        gap = np.where(viol_c <= min(EXACT_CANDIDATE_MM, thr), gap, np.where(viol_c <= thr, gap + 10.0, np.inf))
+        gap = np.where(
+            viol_c <= min(EXACT_CANDIDATE_MM, thr), gap, np.where(viol_c <= thr, gap + 10.0, np.inf)
+        )
         k = np.argmin(gap, axis=1)
         best = psi[np.arange(x.size), k]
         cols = [(phi + np.where(psi_ref < 0, -best, best))[:, None]]
@@ -421,7 +515,7 @@ def _stage1_closest(m: ExactModel, robot: Robot, x, y, z, t1_ref, ref, opts: _Op
     D0 = d2[rows, j]
     delta, gain = xb.gn_step(m, t1_ref, x, y, z, j, shift, with_gain=True)
     delta = np.clip(delta, -_REFINE_MAX_RAD, _REFINE_MAX_RAD)
-    delta = np.where(np.isfinite(D0), delta, 0.0)   # no exact branch at theta1_ref: projection instead
+    delta = np.where(np.isfinite(D0), delta, 0.0)  # no exact branch at theta1_ref: projection instead
     th1, e1 = xb.branch4_one(m, t1_ref + delta, x, y, z, j, viol=True, t3_ref=t3_ref)
     th1, e1 = th1[:, None, :], e1[:, None]
     if fk_errors:
@@ -433,7 +527,7 @@ def _stage1_closest(m: ExactModel, robot: Robot, x, y, z, t1_ref, ref, opts: _Op
     if not m.full_turn:
         j, ok, _, _ = _select(m, robot, th, err, ref, opts)
     else:
-        cost = np.where(err <= exact_mm, D, D + 1e24)      # exact candidates first (as _select)
+        cost = np.where(err <= exact_mm, D, D + 1e24)  # exact candidates first (as _select)
         cost = np.where(err <= opts.tol_mm, cost, np.inf)
         j = np.argmin(cost, axis=1)
         ok = np.isfinite(cost[rows, j])
@@ -453,7 +547,9 @@ _FOLD_OFFSETS = np.array(FOLD_OFFSETS)
 _FOLD_STEPS = FOLD_STEPS
 
 
-def _fold_refine(m: ExactModel, robot: Robot, x, y, z, th_best, err_best, ref, opts: _Options, fk_errors: bool):
+def _fold_refine(
+    m: ExactModel, robot: Robot, x, y, z, th_best, err_best, ref, opts: _Options, fk_errors: bool
+):
     """Improve a "closest" choice where one Gauss-Newton step is not trusted (fixed work).
 
     Either the branch that the reference follows ends at a fold of the family
@@ -473,7 +569,7 @@ def _fold_refine(m: ExactModel, robot: Robot, x, y, z, th_best, err_best, ref, o
     err = np.concatenate([err_best[:, None], ec], axis=1)
     j, _, _, _ = _select(m, robot, th, err, ref, opts)
     cur_th, cur_err = th[r, j], err[r, j]
-    bj = np.maximum(j - 1, 0) % 4            # branch of the choice (column 0, the given choice: no step)
+    bj = np.maximum(j - 1, 0) % 4  # branch of the choice (column 0, the given choice: no step)
     for _ in range(_FOLD_STEPS):
         delta = np.clip(xb.gn_step(m, cur_th[:, 0], x, y, z, bj, shift), -_REFINE_MAX_RAD, _REFINE_MAX_RAD)
         thn, en = xb.branch4_one(m, cur_th[:, 0] + delta, x, y, z, bj, viol=True, t3_ref=t3)
@@ -507,8 +603,9 @@ def _aimed(m: ExactModel, x, y, z):
     return _to_joint(m, th)
 
 
-def _solve_batch(m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors: bool = False,
-                 nearest: bool = True):
+def _solve_batch(
+    m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors: bool = False, nearest: bool = True
+):
     """Joint solutions (N, n) and a flag (N,) telling whether an exact candidate was found.
 
     Candidates are ranked by their violation measure; targets whose final
@@ -530,8 +627,9 @@ def _solve_batch(m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors
             q_out[far_out] = np.clip(q_out[far_out], m.limits[:, 0], m.limits[:, 1])
         near = np.flatnonzero(~far_out)
         if near.size:
-            q2, f2 = _solve_batch(m, targets[near], replace(opts, reference=opts.reference[near]), robot,
-                                  fk_errors, nearest)
+            q2, f2 = _solve_batch(
+                m, targets[near], replace(opts, reference=opts.reference[near]), robot, fk_errors, nearest
+            )
             q_out[near], found[near] = q2, f2
         return q_out, found
     x, y, z = targets[:, 0], targets[:, 1], targets[:, 2]
@@ -551,8 +649,9 @@ def _solve_batch(m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors
         found = f_plain & (err1_best <= exact_mm)
         todo = rows
     elif stage1:
-        th1_best, err1_best, ok, near_end, at_end = _stage1_closest(m, robot, x, y, z, t1_ref, ref, opts,
-                                                                    fk_errors)
+        th1_best, err1_best, ok, near_end, at_end = _stage1_closest(
+            m, robot, x, y, z, t1_ref, ref, opts, fk_errors
+        )
         found = ok & (err1_best <= exact_mm)
         near_end &= found
         q_out[found] = _to_joint(m, th1_best[found])
@@ -561,14 +660,26 @@ def _solve_batch(m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors
         if ne.size and opts.samples == 0 and not m.binding:
             # the one step is not to be trusted here: every exact end point of the feasible set
             # (a fold next to the reference), then a local search (_fold_refine)
-            th_e, err_e = _candidate_theta(m, x[ne], y[ne], z[ne], t1_ref[ne], 0, True, thr=opts.tol_mm,
-                                           fk_errors=fk_errors, t3_ref=t3_ref[ne])
-            err_e = np.where(at_end[ne, None], err_e, np.inf)       # end points only for a branch past its end
+            th_e, err_e = _candidate_theta(
+                m,
+                x[ne],
+                y[ne],
+                z[ne],
+                t1_ref[ne],
+                0,
+                True,
+                thr=opts.tol_mm,
+                fk_errors=fk_errors,
+                t3_ref=t3_ref[ne],
+            )
+            err_e = np.where(at_end[ne, None], err_e, np.inf)  # end points only for a branch past its end
             th_e = np.concatenate([th1_best[ne, None], th_e], axis=1)
             err_e = np.concatenate([err1_best[ne, None], err_e], axis=1)
             j, _, _, _ = _select(m, robot, th_e, err_e, ref[ne], opts)
             r = np.arange(ne.size)
-            th_n, _ = _fold_refine(m, robot, x[ne], y[ne], z[ne], th_e[r, j], err_e[r, j], ref[ne], opts, fk_errors)
+            th_n, _ = _fold_refine(
+                m, robot, x[ne], y[ne], z[ne], th_e[r, j], err_e[r, j], ref[ne], opts, fk_errors
+            )
             q_out[ne] = _to_joint(m, th_n)
     else:
         todo = rows
@@ -577,13 +688,23 @@ def _solve_batch(m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors
     chunk = _CHUNK if not m.binding else _CHUNK // 8
     kin_any = np.zeros(N, dtype=bool)
     for start in range(0, todo.size, chunk):
-        idx = todo[start:start + chunk]
+        idx = todo[start : start + chunk]
         xi, yi, zi, ri = x[idx], y[idx], z[idx], ref[idx]
         t3i = None if t3_ref is None else t3_ref[idx]
-        th, err = _candidate_theta(m, xi, yi, zi, t1_ref[idx], samples, True,
-                                   nearest_only=stage1 and samples == 0 and not m.binding, thr=opts.tol_mm,
-                                   fk_errors=fk_errors, t3_ref=t3i)
-        if stage1:   # the stage-1 choice stays a candidate
+        th, err = _candidate_theta(
+            m,
+            xi,
+            yi,
+            zi,
+            t1_ref[idx],
+            samples,
+            True,
+            nearest_only=stage1 and samples == 0 and not m.binding,
+            thr=opts.tol_mm,
+            fk_errors=fk_errors,
+            t3_ref=t3i,
+        )
+        if stage1:  # the stage-1 choice stays a candidate
             th = np.concatenate([th1_best[idx, None], th], axis=1)
             err = np.concatenate([err1_best[idx, None], err], axis=1)
         r = np.arange(idx.size)
@@ -592,7 +713,7 @@ def _solve_batch(m: ExactModel, targets, opts: _Options, robot: Robot, fk_errors
         th_kin = th
         for level in range(_ZOOM_LEVELS if samples > 0 and m.n == 4 else 0):
             # zoom: a 4x finer theta1 grid, one spacing either side of the best candidate
-            t1z = th[r, j, 0][:, None] + (2 * math.pi / (samples + 1)) * _ZOOM / 4 ** level
+            t1z = th[r, j, 0][:, None] + (2 * math.pi / (samples + 1)) * _ZOOM / 4**level
             thz, errz = _branches_with_error(m, t1z, xi, yi, zi, fk_errors, t3i)
             th = np.concatenate([th[r, j][:, None], thz], axis=1)
             err = np.concatenate([err[r, j][:, None], errz], axis=1)

@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from snakeik.ik.iterative.driver import PAPER_PROFILE, check_options, cross, dot, iterate
 from snakeik.ik.result import IKResult
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
-from snakeik.ik.iterative.driver import PAPER_PROFILE, check_options, cross, dot, iterate
 
-__all__ = ["solve_ccd", "ccd_sweep"]
+__all__ = ["ccd_sweep", "solve_ccd"]
 
 
 def ccd_sweep(chain, frames, q, t):
@@ -57,7 +57,7 @@ def ccd_sweep(chain, frames, q, t):
         v_p = v - dot(v, z) * z
         sin_part = dot(z, cross(u_p, v_p))
         cos_part = dot(u_p, v_p)
-        ok = (dot(u_p, u_p) > LENGTH_EPS_MM ** 2) & (dot(v_p, v_p) > LENGTH_EPS_MM ** 2)
+        ok = (dot(u_p, u_p) > LENGTH_EPS_MM**2) & (dot(v_p, v_p) > LENGTH_EPS_MM**2)
         dth = np.where(ok, np.arctan2(sin_part, cos_part), 0.0)
         q[i] += dth
         # Rodrigues: rotate u about z by dth.
@@ -66,9 +66,17 @@ def ccd_sweep(chain, frames, q, t):
     return q
 
 
-def solve_ccd(robot: Robot, targets, *, max_iterations: int = PAPER_PROFILE["max_iterations"],
-              tol_mm: float = ITERATIVE_TOL_MM, q0=None, stall_iterations: int | None = None,
-              stall_tol_mm: float = ITERATIVE_STALL_TOL_MM, clamp_limits: bool = False) -> IKResult:
+def solve_ccd(
+    robot: Robot,
+    targets,
+    *,
+    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    tol_mm: float = ITERATIVE_TOL_MM,
+    q0=None,
+    stall_iterations: int | None = None,
+    stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+    clamp_limits: bool = False,
+) -> IKResult:
     """Cyclic-coordinate-descent IK (Wang & Chen 1991; the paper's ref. 27).
 
     Parameters
@@ -101,7 +109,14 @@ def solve_ccd(robot: Robot, targets, *, max_iterations: int = PAPER_PROFILE["max
     inverse kinematics problems of mechanical manipulators", IEEE T-RA 7(4), 1991;
     the paper's Comparison section and Table 5.
     """
-    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
-                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
-                         clamp_limits=clamp_limits)
+    opts = check_options(
+        robot,
+        targets.shape[0],
+        q0=q0,
+        max_iterations=max_iterations,
+        tol_mm=tol_mm,
+        stall_iterations=stall_iterations,
+        stall_tol_mm=stall_tol_mm,
+        clamp_limits=clamp_limits,
+    )
     return iterate(robot, targets, ccd_sweep, opts, method="ccd")

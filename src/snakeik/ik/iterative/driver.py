@@ -35,14 +35,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snakeik.model.validate import as_float_array, check_finite, check_int, check_positive
-from snakeik.model.kinematics import fk
 from snakeik.ik.result import IKResult, Status
+from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LENGTH_EPS_MM
+from snakeik.model.validate import as_float_array, check_finite, check_int, check_positive
 
-__all__ = ["PAPER_PROFILE", "Frames", "Chain", "chain_frames", "next_frame", "IterationOptions",
-           "check_flag", "check_options", "iterate"]
+__all__ = [
+    "PAPER_PROFILE",
+    "Chain",
+    "Frames",
+    "IterationOptions",
+    "chain_frames",
+    "check_flag",
+    "check_options",
+    "iterate",
+    "next_frame",
+]
 
 #: The paper's settings for the iterative baselines (Comparison section, p. 12):
 #: "a unique value of 1 for both alpha and lambda", "500 as the maximum number of
@@ -78,7 +87,7 @@ class Frames:
         """Tip positions, shape (3, m)."""
         return self.o[-1]
 
-    def take(self, keep: np.ndarray) -> "Frames":
+    def take(self, keep: np.ndarray) -> Frames:
         """Frames of the batch entries selected by the boolean mask ``keep`` (m,)."""
         return Frames(self.o[..., keep], self.x[..., keep], self.y[..., keep], self.z[..., keep])
 
@@ -179,18 +188,21 @@ def _as_q0(q0, robot: Robot, n_targets: int) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape[-1] != n:
-        raise ValueError(f"q0 must have shape (..., {n}) ({n} joint angles in rad) or be a scalar, got shape {arr.shape}")
+        raise ValueError(
+            f"q0 must have shape (..., {n}) ({n} joint angles in rad) or be a scalar, got shape {arr.shape}"
+        )
     check_finite(arr, "q0")
     flat = arr.reshape(-1, n)
     if flat.shape[0] not in (1, n_targets):
         raise ValueError(
-            f"q0 must hold one configuration or one per target ({n_targets} targets), "
-            f"got shape {arr.shape}")
+            f"q0 must hold one configuration or one per target ({n_targets} targets), got shape {arr.shape}"
+        )
     return np.array(np.broadcast_to(flat, (n_targets, n)), dtype=np.float64)
 
 
-def check_options(robot: Robot, n_targets: int, *, q0, max_iterations, tol_mm, stall_iterations,
-                  stall_tol_mm, clamp_limits) -> IterationOptions:
+def check_options(
+    robot: Robot, n_targets: int, *, q0, max_iterations, tol_mm, stall_iterations, stall_tol_mm, clamp_limits
+) -> IterationOptions:
     """Validate the options shared by every iterative baseline.
 
     Parameters
@@ -226,14 +238,15 @@ def check_options(robot: Robot, n_targets: int, *, q0, max_iterations, tol_mm, s
     return IterationOptions(q, max_iterations, tol_mm, stall_iterations, stall_tol_mm, clamp_limits)
 
 
-def _iterate_block(chain, robot, targets, step, options, q_out, iterations, status, time_s, finished_s,
-                   start):
+def _iterate_block(
+    chain, robot, targets, step, options, q_out, iterations, status, time_s, finished_s, start
+):
     """The loop of :func:`iterate` for one block; writes into the given views."""
     N = targets.shape[0]
     lo, hi = robot.limits[:, 0, None], robot.limits[:, 1, None]
     idx = np.arange(N)
     qa = q_out.copy()
-    ta = np.ascontiguousarray(targets.T)             # (3, m)
+    ta = np.ascontiguousarray(targets.T)  # (3, m)
     stall = options.stall_iterations
     best = np.full(N, np.inf)
     since = np.zeros(N, dtype=np.int64)
@@ -245,7 +258,7 @@ def _iterate_block(chain, robot, targets, step, options, q_out, iterations, stat
             frames = chain_frames(chain, qa)
         diff = frames.tip - ta
         err = np.sqrt(dot(diff, diff))
-        done = err <= options.tol_mm                 # checked BEFORE the step
+        done = err <= options.tol_mm  # checked BEFORE the step
         finish = done.copy()
         code = np.where(done, int(Status.CONVERGED), int(Status.MAX_ITERATIONS)).astype(np.int8)
         if stall is not None:
@@ -273,16 +286,17 @@ def _iterate_block(chain, robot, targets, step, options, q_out, iterations, stat
             qa, frames = out if isinstance(out, tuple) else (out, None)
             if options.clamp_limits:
                 qa = np.clip(qa, lo, hi)
-                frames = None                        # the step's frames are of the unclipped angles
+                frames = None  # the step's frames are of the unclipped angles
             else:
-                qa = wrap_angles(qa)                 # FK unchanged: the step's frames stay valid
+                qa = wrap_angles(qa)  # FK unchanged: the step's frames stay valid
         time_s[charged] += (time.perf_counter() - t0) / charged.size
         if not idx.size:
             break
 
 
-def iterate(robot: Robot, targets: np.ndarray, step, options: IterationOptions, *, method: str,
-            extras=None) -> IKResult:
+def iterate(
+    robot: Robot, targets: np.ndarray, step, options: IterationOptions, *, method: str, extras=None
+) -> IKResult:
     """Run ``step`` on every target until it converges, stalls or runs out of iterations.
 
     Parameters
@@ -312,7 +326,7 @@ def iterate(robot: Robot, targets: np.ndarray, step, options: IterationOptions, 
     """
     chain = Chain(robot)
     N = targets.shape[0]
-    q_out = options.q0.T.copy()                      # (n, N)
+    q_out = options.q0.T.copy()  # (n, N)
     iterations = np.zeros(N, dtype=np.int64)
     status = np.full(N, int(Status.MAX_ITERATIONS), dtype=np.int8)
     time_s = np.zeros(N)
@@ -322,8 +336,19 @@ def iterate(robot: Robot, targets: np.ndarray, step, options: IterationOptions, 
     # than one block of 194,481 here); targets are independent, so results do not change.
     for b0 in range(0, N, BLOCK):
         sl = slice(b0, min(b0 + BLOCK, N))
-        _iterate_block(chain, robot, targets[sl], step, options, q_out[:, sl], iterations[sl], status[sl],
-                       time_s[sl], finished_s[sl], start)
+        _iterate_block(
+            chain,
+            robot,
+            targets[sl],
+            step,
+            options,
+            q_out[:, sl],
+            iterations[sl],
+            status[sl],
+            time_s[sl],
+            finished_s[sl],
+            start,
+        )
     q_out = np.ascontiguousarray(q_out.T)
     tip = fk(robot, q_out)
     error = np.linalg.norm(tip - targets, axis=-1)
@@ -333,9 +358,17 @@ def iterate(robot: Robot, targets: np.ndarray, step, options: IterationOptions, 
     status[~success & (status == int(Status.CONVERGED))] = int(Status.MAX_ITERATIONS)
     out = {"time_s": time_s, "finished_s": finished_s}
     out.update(extras or {})
-    return IKResult(q=q_out, tip=tip, error_mm=error, success=success, status=status,
-                    iterations=iterations, method=method, tolerance_mm=options.tol_mm,
-                    extras=out)
+    return IKResult(
+        q=q_out,
+        tip=tip,
+        error_mm=error,
+        success=success,
+        status=status,
+        iterations=iterations,
+        method=method,
+        tolerance_mm=options.tol_mm,
+        extras=out,
+    )
 
 
 def normalize(v: np.ndarray, eps: float = LENGTH_EPS_MM):

@@ -40,12 +40,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from snakeik.ik.iterative.driver import (
+    PAPER_PROFILE,
+    Frames,
+    check_flag,
+    check_options,
+    cross,
+    dot,
+    iterate,
+    next_frame,
+    normalize,
+)
 from snakeik.ik.result import IKResult
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
-from snakeik.ik.iterative.driver import PAPER_PROFILE, Frames, check_flag, check_options, cross, dot, iterate, next_frame, normalize
 
-__all__ = ["solve_fabrik", "fabrik_hinge_step"]
+__all__ = ["fabrik_hinge_step", "solve_fabrik"]
 
 
 def _rotate_min(v, a, b):
@@ -57,7 +67,7 @@ def _rotate_min(v, a, b):
     k = cross(a, b)
     c = dot(a, b)
     s2 = dot(k, k)
-    ok = s2 > LENGTH_EPS_MM ** 2
+    ok = s2 > LENGTH_EPS_MM**2
     f = np.where(ok, (1.0 - c) / np.where(ok, s2, 1.0), 0.0)
     return np.where(ok, v * c + cross(k, v) + k * (dot(k, v) * f), v)
 
@@ -81,18 +91,18 @@ def _forward_reaching(chain, frames, t):
     r_old = frames.o[n - 1] - frames.o[n]
     u_old, length = normalize(r_old)
     u_new, dist = normalize(frames.o[n - 1] - t)
-    u_new = np.where(dist > LENGTH_EPS_MM, u_new, u_old)     # joint on the target: keep direction
-    desired[n - 1] = t + length * u_new                        # plain FABRIK
+    u_new = np.where(dist > LENGTH_EPS_MM, u_new, u_old)  # joint on the target: keep direction
+    desired[n - 1] = t + length * u_new  # plain FABRIK
     hz = _rotate_min(frames.z[n - 1], u_old, u_new)
     axes[n - 1] = hz
-    for i in range(n - 1, 1, -1):                     # body i spans o_{i-1} .. o_i
+    for i in range(n - 1, 1, -1):  # body i spans o_{i-1} .. o_i
         a, d = chain.a[i - 1], chain.d[i - 1]
         ca, sa = chain.ca[i - 1], chain.sa[i - 1]
         # r = o_{i-1} - o_i = -(a x_i + d sa y_i) - d ca z_i with z_i = hz.
         w = frames.o[i - 1] - desired[i]
         w_p = w - dot(w, hz) * hz
         fallback = frames.x[i] - dot(frames.x[i], hz) * hz
-        ok = dot(w_p, w_p) > LENGTH_EPS_MM ** 2
+        ok = dot(w_p, w_p) > LENGTH_EPS_MM**2
         w_u, _ = normalize(np.where(ok, w_p, -fallback))
         rho = float(np.hypot(a, d * sa))
         cb, sb = (a / rho, d * sa / rho) if rho > LENGTH_EPS_MM else (1.0, 0.0)
@@ -150,10 +160,18 @@ def fabrik_hinge_step(chain, frames, q, t, match_axes: bool = True):
     return q, Frames(O, X, Y, Z)
 
 
-def solve_fabrik(robot: Robot, targets, *, max_iterations: int = PAPER_PROFILE["max_iterations"],
-                 tol_mm: float = ITERATIVE_TOL_MM, q0=None, stall_iterations: int | None = None,
-                 stall_tol_mm: float = ITERATIVE_STALL_TOL_MM, clamp_limits: bool = False,
-                 match_axes: bool = True) -> IKResult:
+def solve_fabrik(
+    robot: Robot,
+    targets,
+    *,
+    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    tol_mm: float = ITERATIVE_TOL_MM,
+    q0=None,
+    stall_iterations: int | None = None,
+    stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+    clamp_limits: bool = False,
+    match_axes: bool = True,
+) -> IKResult:
     """FABRIK IK with hinge-constrained reaching passes (see the module docstring).
 
     Parameters
@@ -191,9 +209,16 @@ def solve_fabrik(robot: Robot, targets, *, max_iterations: int = PAPER_PROFILE["
     Kinematics problem", Graphical Models 73(5), 2011, Sec. 3 (Algorithm 1); the
     paper's Comparison section and Table 5.
     """
-    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
-                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
-                         clamp_limits=clamp_limits)
+    opts = check_options(
+        robot,
+        targets.shape[0],
+        q0=q0,
+        max_iterations=max_iterations,
+        tol_mm=tol_mm,
+        stall_iterations=stall_iterations,
+        stall_tol_mm=stall_tol_mm,
+        clamp_limits=clamp_limits,
+    )
     match_axes = check_flag(match_axes, "match_axes")
 
     def step(chain, frames, q, t):

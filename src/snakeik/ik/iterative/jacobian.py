@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from snakeik.model.validate import check_positive
+from snakeik.ik.iterative.driver import PAPER_PROFILE, Frames, check_options, cross, dot, iterate
 from snakeik.ik.result import IKResult
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
-from snakeik.ik.iterative.driver import PAPER_PROFILE, Frames, check_options, cross, dot, iterate
+from snakeik.model.validate import check_positive
 
-__all__ = ["solve_jacobian_transpose", "solve_dls", "solve_svd_dls", "position_jacobian"]
+__all__ = ["position_jacobian", "solve_dls", "solve_jacobian_transpose", "solve_svd_dls"]
 
 
 def position_jacobian(frames: Frames) -> np.ndarray:
@@ -63,12 +63,18 @@ def _gain(gain, *, allow_buss: bool):
     return check_positive(gain, "gain")
 
 
-def solve_jacobian_transpose(robot: Robot, targets, *, gain=PAPER_PROFILE["gain"],
-                             max_iterations: int = PAPER_PROFILE["max_iterations"],
-                             tol_mm: float = ITERATIVE_TOL_MM, q0=None,
-                             stall_iterations: int | None = None,
-                             stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
-                             clamp_limits: bool = False) -> IKResult:
+def solve_jacobian_transpose(
+    robot: Robot,
+    targets,
+    *,
+    gain=PAPER_PROFILE["gain"],
+    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    tol_mm: float = ITERATIVE_TOL_MM,
+    q0=None,
+    stall_iterations: int | None = None,
+    stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+    clamp_limits: bool = False,
+) -> IKResult:
     """Jacobian-transpose IK, ``q <- q + alpha J^T e`` (Buss Sec. 4).
 
     Parameters
@@ -103,15 +109,22 @@ def solve_jacobian_transpose(robot: Robot, targets, *, gain=PAPER_PROFILE["gain"
     Buss (2004), Sec. 4; the paper's Comparison section and Table 5.
     """
     alpha = _gain(gain, allow_buss=True)
-    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
-                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
-                         clamp_limits=clamp_limits)
+    opts = check_options(
+        robot,
+        targets.shape[0],
+        q0=q0,
+        max_iterations=max_iterations,
+        tol_mm=tol_mm,
+        stall_iterations=stall_iterations,
+        stall_tol_mm=stall_tol_mm,
+        clamp_limits=clamp_limits,
+    )
 
     def step(chain, frames, q, t):
         J, e = _jacobian_and_error(frames, t)
-        dq = dot(J, e)                                # J^T e, (n, m)
+        dq = dot(J, e)  # J^T e, (n, m)
         if alpha == "buss":
-            w = np.einsum("ikm,im->km", J, dq)        # J J^T e
+            w = np.einsum("ikm,im->km", J, dq)  # J J^T e
             ww = dot(w, w)
             a = dot(e, w) / np.where(ww > LENGTH_EPS_MM, ww, 1.0)
             return q + a * dq
@@ -120,13 +133,19 @@ def solve_jacobian_transpose(robot: Robot, targets, *, gain=PAPER_PROFILE["gain"
     return iterate(robot, targets, step, opts, method="jacobian-transpose")
 
 
-def solve_dls(robot: Robot, targets, *, gain: float = PAPER_PROFILE["gain"],
-              damping: float = PAPER_PROFILE["damping"],
-              max_iterations: int = PAPER_PROFILE["max_iterations"],
-              tol_mm: float = ITERATIVE_TOL_MM, q0=None,
-              stall_iterations: int | None = None,
-              stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
-              clamp_limits: bool = False) -> IKResult:
+def solve_dls(
+    robot: Robot,
+    targets,
+    *,
+    gain: float = PAPER_PROFILE["gain"],
+    damping: float = PAPER_PROFILE["damping"],
+    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    tol_mm: float = ITERATIVE_TOL_MM,
+    q0=None,
+    stall_iterations: int | None = None,
+    stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+    clamp_limits: bool = False,
+) -> IKResult:
     """Damped-least-squares IK, ``dq = J^T (J J^T + lambda^2 I)^-1 e`` (Buss Sec. 6).
 
     Parameters
@@ -153,27 +172,40 @@ def solve_dls(robot: Robot, targets, *, gain: float = PAPER_PROFILE["gain"],
     """
     alpha = _gain(gain, allow_buss=False)
     lam2 = check_positive(damping, "damping") ** 2
-    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
-                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
-                         clamp_limits=clamp_limits)
+    opts = check_options(
+        robot,
+        targets.shape[0],
+        q0=q0,
+        max_iterations=max_iterations,
+        tol_mm=tol_mm,
+        stall_iterations=stall_iterations,
+        stall_tol_mm=stall_tol_mm,
+        clamp_limits=clamp_limits,
+    )
     eye = lam2 * np.eye(3)
 
     def step(chain, frames, q, t):
         J, e = _jacobian_and_error(frames, t)
-        A = np.einsum("ikm,ilm->mkl", J, J) + eye     # J J^T + lambda^2 I, (m, 3, 3), SPD
+        A = np.einsum("ikm,ilm->mkl", J, J) + eye  # J J^T + lambda^2 I, (m, 3, 3), SPD
         f = np.linalg.solve(A, e.T[..., None])[..., 0].T
-        return q + alpha * dot(J, f)                  # J^T f
+        return q + alpha * dot(J, f)  # J^T f
 
     return iterate(robot, targets, step, opts, method="dls")
 
 
-def solve_svd_dls(robot: Robot, targets, *, gain: float = PAPER_PROFILE["gain"],
-                  damping: float = PAPER_PROFILE["damping"],
-                  max_iterations: int = PAPER_PROFILE["max_iterations"],
-                  tol_mm: float = ITERATIVE_TOL_MM, q0=None,
-                  stall_iterations: int | None = None,
-                  stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
-                  clamp_limits: bool = False) -> IKResult:
+def solve_svd_dls(
+    robot: Robot,
+    targets,
+    *,
+    gain: float = PAPER_PROFILE["gain"],
+    damping: float = PAPER_PROFILE["damping"],
+    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    tol_mm: float = ITERATIVE_TOL_MM,
+    q0=None,
+    stall_iterations: int | None = None,
+    stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
+    clamp_limits: bool = False,
+) -> IKResult:
     """DLS through the SVD, ``dq = sum_i sigma_i/(sigma_i^2 + lambda^2) v_i u_i^T e`` (Buss Sec. 7).
 
     Parameters
@@ -200,18 +232,25 @@ def solve_svd_dls(robot: Robot, targets, *, gain: float = PAPER_PROFILE["gain"],
     """
     alpha = _gain(gain, allow_buss=False)
     lam2 = check_positive(damping, "damping", allow_zero=True) ** 2
-    opts = check_options(robot, targets.shape[0], q0=q0, max_iterations=max_iterations, tol_mm=tol_mm,
-                         stall_iterations=stall_iterations, stall_tol_mm=stall_tol_mm,
-                         clamp_limits=clamp_limits)
+    opts = check_options(
+        robot,
+        targets.shape[0],
+        q0=q0,
+        max_iterations=max_iterations,
+        tol_mm=tol_mm,
+        stall_iterations=stall_iterations,
+        stall_tol_mm=stall_tol_mm,
+        clamp_limits=clamp_limits,
+    )
 
     def step(chain, frames, q, t):
         J, e = _jacobian_and_error(frames, t)
-        J = np.transpose(J, (2, 1, 0))                            # (m, 3, n)
-        U, s, Vt = np.linalg.svd(J, full_matrices=False)         # (m,3,k), (m,k), (m,k,n)
+        J = np.transpose(J, (2, 1, 0))  # (m, 3, n)
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)  # (m,3,k), (m,k), (m,k,n)
         denom = s * s + lam2
         ok = denom > LENGTH_EPS_MM
         gain_i = np.where(ok, s / np.where(ok, denom, 1.0), 0.0)  # sigma_i / (sigma_i^2 + lambda^2)
-        ue = np.einsum("mki,km->mi", U, e)                        # u_i^T e
+        ue = np.einsum("mki,km->mi", U, e)  # u_i^T e
         return q + alpha * np.einsum("mi,min->nm", gain_i * ue, Vt)
 
     return iterate(robot, targets, step, opts, method="svd-dls")

@@ -71,7 +71,7 @@ def two_link_base_angle(tp: np.ndarray, l1: float, l2: float, snap: bool = True)
     gives the literal ``acos(clip(c))`` (kept to document the difference).
     """
     r = norm(tp[:, :2])
-    num = l1 ** 2 + norm(tp) ** 2 - l2 ** 2
+    num = l1**2 + norm(tp) ** 2 - l2**2
     ok = r > LENGTH_EPS_MM
     if not snap:
         return np.where(ok, clipped_arccos(num / (2.0 * l1 * np.where(ok, r, 1.0))), 0.0)
@@ -98,7 +98,7 @@ def four_link_base_angle(lc: np.ndarray, lv: np.ndarray) -> np.ndarray:
 
 def bisector_height(lc: np.ndarray, lv: np.ndarray) -> np.ndarray:
     """Height of VP_M above the chord BP-TP, Eq. 7: ``sqrt(((2 L_V)^2 - L_c^2) / 4)``, mm (0 where negative)."""
-    return np.sqrt(np.maximum((2.0 * lv) ** 2 - lc ** 2, 0.0) / 4.0)
+    return np.sqrt(np.maximum((2.0 * lv) ** 2 - lc**2, 0.0) / 4.0)
 
 
 def lv_for_height(lc: np.ndarray, h: float) -> np.ndarray:
@@ -106,7 +106,7 @@ def lv_for_height(lc: np.ndarray, h: float) -> np.ndarray:
 
     Inverse of Eq. 7: ``L_V = sqrt(h^2 + (L_c / 2)^2)``.
     """
-    return np.sqrt(h ** 2 + (lc / 2.0) ** 2)
+    return np.sqrt(h**2 + (lc / 2.0) ** 2)
 
 
 def vp_mid_eq8_9(tp: np.ndarray, alpha: np.ndarray, lv: np.ndarray) -> np.ndarray:
@@ -151,7 +151,7 @@ def connecting_sigma(lv: np.ndarray, l_first: float, l_second: float) -> np.ndar
     lv = np.asarray(lv, dtype=np.float64)
     ok = lv > LENGTH_EPS_MM
     safe = np.where(ok, lv, 1.0)
-    return clipped_arccos(np.where(ok, (safe ** 2 + l_first ** 2 - l_second ** 2) / (2.0 * safe * l_first), -1.0))
+    return clipped_arccos(np.where(ok, (safe**2 + l_first**2 - l_second**2) / (2.0 * safe * l_first), -1.0))
 
 
 def connecting_vp(base: np.ndarray, toward: np.ndarray, sigma: np.ndarray, length: float) -> np.ndarray:

@@ -22,14 +22,14 @@ import math
 
 import numpy as np
 
-from snakeik.model.validate import check_choice, check_positive
-from snakeik.model.kinematics import fk
 from snakeik.ik.result import IKResult, Status
+from snakeik.ik.virtual_points import construction as vp
+from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LENGTH_EPS_MM, PAPER_TOL_MM
-from snakeik.ik.virtual_points import construction as vp
+from snakeik.model.validate import check_choice, check_positive
 
-__all__ = ["solve_paper", "check_paper_robot", "VP_M_CHOICES", "BASE_ANGLE_CHOICES"]
+__all__ = ["BASE_ANGLE_CHOICES", "VP_M_CHOICES", "check_paper_robot", "solve_paper"]
 
 #: Constructions of the mid virtual point VP_M.
 VP_M_CHOICES = ("eq8-9", "eq5-7")
@@ -51,23 +51,34 @@ def check_paper_robot(robot: Robot) -> None:
     """
     n = robot.n
     if n not in (2, 4):
-        raise ValueError(f"method 'paper' is defined for the paper's 2-link and 4-link modules; "
-                         f"robot {robot.name!r} has {n} links")
+        raise ValueError(
+            f"method 'paper' is defined for the paper's 2-link and 4-link modules; "
+            f"robot {robot.name!r} has {n} links"
+        )
     tw = np.asarray(robot.alpha)
     half = math.pi / 2
-    ok_tw = bool(np.all(np.abs(np.abs(tw) - half) < _TWIST_TOL)
-                 and np.all(np.sign(tw[1:]) == -np.sign(tw[:-1])))
+    ok_tw = bool(
+        np.all(np.abs(np.abs(tw) - half) < _TWIST_TOL) and np.all(np.sign(tw[1:]) == -np.sign(tw[:-1]))
+    )
     if not ok_tw:
-        raise ValueError(f"method 'paper' needs twists alternating +-pi/2 (the paper's modules); "
-                         f"robot {robot.name!r} has alpha={np.round(tw, 4).tolist()}")
+        raise ValueError(
+            f"method 'paper' needs twists alternating +-pi/2 (the paper's modules); "
+            f"robot {robot.name!r} has alpha={np.round(tw, 4).tolist()}"
+        )
     if np.any(np.abs(robot.d) > 0) or np.any(np.abs(robot.theta_offset) > 0):
-        raise ValueError(f"method 'paper' needs zero link offsets d and joint offsets; robot {robot.name!r} "
-                         f"has d={robot.d.tolist()}, theta_offset={robot.theta_offset.tolist()}")
+        raise ValueError(
+            f"method 'paper' needs zero link offsets d and joint offsets; robot {robot.name!r} "
+            f"has d={robot.d.tolist()}, theta_offset={robot.theta_offset.tolist()}"
+        )
     if np.any(np.asarray(robot.a) <= 0):
-        raise ValueError(f"method 'paper' needs positive link lengths a; robot {robot.name!r} has a={robot.a.tolist()}")
+        raise ValueError(
+            f"method 'paper' needs positive link lengths a; robot {robot.name!r} has a={robot.a.tolist()}"
+        )
     if n == 4 and not (robot.a[0] == robot.a[2] and robot.a[1] == robot.a[3]):
-        raise ValueError(f"method 'paper' needs two identical modules for 4 links (a[0]==a[2], a[1]==a[3]); "
-                         f"robot {robot.name!r} has a={robot.a.tolist()}")
+        raise ValueError(
+            f"method 'paper' needs two identical modules for 4 links (a[0]==a[2], a[1]==a[3]); "
+            f"robot {robot.name!r} has a={robot.a.tolist()}"
+        )
 
 
 # --------------------------------------------------------------------------- chain helpers
@@ -84,7 +95,9 @@ def _link(R: np.ndarray, o: np.ndarray, theta: np.ndarray, a: float, alpha: floa
     return R @ local, o_new
 
 
-def _signed_angle(initial: np.ndarray, final: np.ndarray, axis: np.ndarray, projected: bool = False) -> np.ndarray:
+def _signed_angle(
+    initial: np.ndarray, final: np.ndarray, axis: np.ndarray, projected: bool = False
+) -> np.ndarray:
     """Eq. 13: ``atan2(|L x L'|, L . L')``, signed by ``(L x L') . axis``, rad, shape (N,).
 
     The magnitude is the full 3-D angle between the link's initial (default) and
@@ -108,55 +121,65 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 def _solve_two_link(robot: Robot, tp: np.ndarray, *, _snap: bool = True):
     l1, l2 = float(robot.a[0]), float(robot.a[1])
     N = tp.shape[0]
-    alpha = vp.two_link_base_angle(tp, l1, l2, snap=_snap)     # Eq. 1
-    vp1 = vp.two_link_vp1(tp, alpha, l1)                        # Eq. 2
+    alpha = vp.two_link_base_angle(tp, l1, l2, snap=_snap)  # Eq. 1
+    vp1 = vp.two_link_vp1(tp, alpha, l1)  # Eq. 2
     R0, o0 = np.broadcast_to(np.eye(3), (N, 3, 3)), np.zeros((N, 3))
-    ep = np.broadcast_to(np.array([l1, 0.0, 0.0]), (N, 3))     # EP: default tip of link 1
-    th1 = _signed_angle(ep, vp1, R0[:, :, 2])                   # Eq. 3, first line
+    ep = np.broadcast_to(np.array([l1, 0.0, 0.0]), (N, 3))  # EP: default tip of link 1
+    th1 = _signed_angle(ep, vp1, R0[:, :, 2])  # Eq. 3, first line
     R1, o1 = _link(R0, o0, th1, l1, float(robot.alpha[0]))
-    th2 = _signed_angle(R1[:, :, 0], tp - o1, R1[:, :, 2])      # Eq. 3, second line
+    th2 = _signed_angle(R1[:, :, 0], tp - o1, R1[:, :, 2])  # Eq. 3, second line
     q = np.stack([th1, th2], axis=-1)
     return q, {"vp_1": vp1, "base_angle": alpha}
 
 
-def _solve_four_link(robot: Robot, tp: np.ndarray, *, lv, vp_m, base_angle, bisector_height, correction,
-                     _projected: bool = False, _normalise_eq9: bool = False):
+def _solve_four_link(
+    robot: Robot,
+    tp: np.ndarray,
+    *,
+    lv,
+    vp_m,
+    base_angle,
+    bisector_height,
+    correction,
+    _projected: bool = False,
+    _normalise_eq9: bool = False,
+):
     # The underscored switches are alternative readings, used only by
     # snakeik.paper.experiments.paper_tables.reading_checks to show they miss the tables.
     a = [float(x) for x in robot.a]
     tw = [float(x) for x in robot.alpha]
     N = tp.shape[0]
-    lc = vp.norm(tp)                                            # |TP - BP|, BP = origin
+    lc = vp.norm(tp)  # |TP - BP|, BP = origin
     if bisector_height is None:
         lv_eff = np.full(N, lv)
-        h = vp.bisector_height(lc, lv_eff)                      # Eq. 7
+        h = vp.bisector_height(lc, lv_eff)  # Eq. 7
     else:
         h = np.full(N, bisector_height)
-        lv_eff = vp.lv_for_height(lc, bisector_height)          # inverse of Eq. 7
-    alpha = vp.four_link_base_angle(lc, lv_eff)                 # Eq. 4
+        lv_eff = vp.lv_for_height(lc, bisector_height)  # inverse of Eq. 7
+    alpha = vp.four_link_base_angle(lc, lv_eff)  # Eq. 4
     if base_angle == "eq17":
-        alpha = -alpha                                          # Eq. 17
+        alpha = -alpha  # Eq. 17
     if vp_m == "eq8-9":
-        vpm_geo = vp.vp_mid_eq8_9(tp, alpha, lv_eff)            # Eqs. 8-9
+        vpm_geo = vp.vp_mid_eq8_9(tp, alpha, lv_eff)  # Eqs. 8-9
         if _normalise_eq9:
             vpm_geo = np.reshape(lv_eff, (-1, 1)) * vp.unit(vpm_geo, vp._X)
     else:
-        vpm_geo = vp.vp_mid_eq5_7(tp, alpha, h)                 # Eqs. 5-7
+        vpm_geo = vp.vp_mid_eq5_7(tp, alpha, h)  # Eqs. 5-7
     origin = np.zeros((N, 3))
-    sigma1 = vp.connecting_sigma(lv_eff, a[0], a[1])            # Eq. 10a
-    sigma2 = vp.connecting_sigma(lv_eff, a[2], a[3])            # Eq. 10b
-    vpc1 = vp.connecting_vp(origin, vpm_geo, sigma1, a[0])      # Eq. 11
+    sigma1 = vp.connecting_sigma(lv_eff, a[0], a[1])  # Eq. 10a
+    sigma2 = vp.connecting_sigma(lv_eff, a[2], a[3])  # Eq. 10b
+    vpc1 = vp.connecting_vp(origin, vpm_geo, sigma1, a[0])  # Eq. 11
 
     R0 = np.broadcast_to(np.eye(3), (N, 3, 3))
-    ep = np.broadcast_to(np.array([a[0], 0.0, 0.0]), (N, 3))   # EP: default tip of link 1
-    th1 = _signed_angle(ep, vpc1, R0[:, :, 2])                  # Eq. 13, k = 1
-    R1, o1 = _link(R0, origin, th1, a[0], tw[0])                # o1 == VP_C1
+    ep = np.broadcast_to(np.array([a[0], 0.0, 0.0]), (N, 3))  # EP: default tip of link 1
+    th1 = _signed_angle(ep, vpc1, R0[:, :, 2])  # Eq. 13, k = 1
+    R1, o1 = _link(R0, origin, th1, a[0], tw[0])  # o1 == VP_C1
     th2 = _signed_angle(R1[:, :, 0], vpm_geo - o1, R1[:, :, 2])  # Eq. 13, k = 2
-    R2, vpm = _link(R1, o1, th2, a[1], tw[1])                   # Eq. 14: VP_M recomputed by FK
-    vpc2 = vp.connecting_vp(vpm, tp, sigma2, a[2])              # Eq. 12, from the recomputed VP_M
-    th3 = _signed_angle(R2[:, :, 0], vpc2 - vpm, R2[:, :, 2], _projected)   # Eq. 13, k = 3
+    R2, vpm = _link(R1, o1, th2, a[1], tw[1])  # Eq. 14: VP_M recomputed by FK
+    vpc2 = vp.connecting_vp(vpm, tp, sigma2, a[2])  # Eq. 12, from the recomputed VP_M
+    th3 = _signed_angle(R2[:, :, 0], vpc2 - vpm, R2[:, :, 2], _projected)  # Eq. 13, k = 3
     R3, o3 = _link(R2, vpm, th3, a[2], tw[2])
-    th4 = _signed_angle(R3[:, :, 0], tp - o3, R3[:, :, 2], _projected)      # Eq. 13, k = 4
+    th4 = _signed_angle(R3[:, :, 0], tp - o3, R3[:, :, 2], _projected)  # Eq. 13, k = 4
     q0 = np.stack([th1, th2, th3, th4], axis=-1)
 
     gamma = np.zeros(N)
@@ -174,15 +197,30 @@ def _solve_four_link(robot: Robot, tp: np.ndarray, *, lv, vp_m, base_angle, bise
         gamma = np.where(np.minimum(e_plus, e_minus) < e0, best, 0.0)
     q = q0.copy()
     q[:, 0] = _wrap(q0[:, 0] + gamma)
-    extras = {"vp_c1": vpc1, "vp_m": vpm, "vp_c2": vpc2, "vp_m_geometric": vpm_geo,
-              "base_angle": alpha, "gamma": gamma, "q_uncorrected": q0}
+    extras = {
+        "vp_c1": vpc1,
+        "vp_m": vpm,
+        "vp_c2": vpc2,
+        "vp_m_geometric": vpm_geo,
+        "base_angle": alpha,
+        "gamma": gamma,
+        "q_uncorrected": q0,
+    }
     return q, extras
 
 
 # --------------------------------------------------------------------------- public entry
-def solve_paper(robot: Robot, targets: np.ndarray, *, lv: float | None = None, vp_m: str = "eq8-9",
-                base_angle: str = "eq4", bisector_height: float | None = None,
-                correction: bool = True, tol_mm: float = PAPER_TOL_MM) -> IKResult:
+def solve_paper(
+    robot: Robot,
+    targets: np.ndarray,
+    *,
+    lv: float | None = None,
+    vp_m: str = "eq8-9",
+    base_angle: str = "eq4",
+    bisector_height: float | None = None,
+    correction: bool = True,
+    tol_mm: float = PAPER_TOL_MM,
+) -> IKResult:
     """The paper's non-iterative virtual-point IK for a 2- or 4-link module.
 
     Parameters
@@ -262,20 +300,44 @@ def solve_paper(robot: Robot, targets: np.ndarray, *, lv: float | None = None, v
     N = tp.shape[0]
 
     if robot.n == 2:
-        given = {k: v for k, v in (("lv", lv_given), ("vp_m", vp_m != "eq8-9"),
-                                   ("base_angle", base_angle != "eq4"),
-                                   ("bisector_height", bisector_height is not None)) if v}
+        given = {
+            k: v
+            for k, v in (
+                ("lv", lv_given),
+                ("vp_m", vp_m != "eq8-9"),
+                ("base_angle", base_angle != "eq4"),
+                ("bisector_height", bisector_height is not None),
+            )
+            if v
+        }
         if given:
-            raise ValueError(f"option(s) {sorted(given)} apply to the four-link module only: the two-link "
-                             f"module has a single VP_1 for each target (paper, 'Collision avoidance')")
+            raise ValueError(
+                f"option(s) {sorted(given)} apply to the four-link module only: the two-link "
+                f"module has a single VP_1 for each target (paper, 'Collision avoidance')"
+            )
         q, extras = _solve_two_link(robot, tp)
     else:
-        q, extras = _solve_four_link(robot, tp, lv=lv, vp_m=vp_m, base_angle=base_angle,
-                                     bisector_height=bisector_height, correction=bool(correction))
+        q, extras = _solve_four_link(
+            robot,
+            tp,
+            lv=lv,
+            vp_m=vp_m,
+            base_angle=base_angle,
+            bisector_height=bisector_height,
+            correction=bool(correction),
+        )
     tip = fk(robot, q)
     err = vp.norm(tip - tp)
     success = err <= tol_mm
     status = np.where(success, Status.REACHED, Status.APPROXIMATE).astype(np.int8)
-    return IKResult(q=q, tip=tip, error_mm=err, success=success, status=status,
-                    iterations=np.ones(N, dtype=np.int64), method="paper", tolerance_mm=tol_mm,
-                    extras=extras)
+    return IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=success,
+        status=status,
+        iterations=np.ones(N, dtype=np.int64),
+        method="paper",
+        tolerance_mm=tol_mm,
+        extras=extras,
+    )

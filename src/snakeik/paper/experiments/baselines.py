@@ -30,17 +30,23 @@ import time
 
 import numpy as np
 
-from snakeik.paper import printed_tables as paper_data
-from snakeik.model.presets import preset
-from snakeik.ik.result import Status
 from snakeik.ik.registry import resolve_method, solve
+from snakeik.ik.result import Status
+from snakeik.model.presets import preset
+from snakeik.paper import printed_tables as paper_data
 from snakeik.paper.workspace import QUICK_SEED, paper_workspace, subsample_indices
 
-__all__ = ["run_workspace", "PAPER_ROW", "ERROR_EDGES_MM", "TIME_EDGES_S"]
+__all__ = ["ERROR_EDGES_MM", "PAPER_ROW", "TIME_EDGES_S", "run_workspace"]
 
 #: Our method name -> the paper's Table 5 row key (``paper_data.table5()``).
-PAPER_ROW = {"paper": "proposed_geometric", "svd-dls": "jacobian_svd_dls", "dls": "jacobian_dls",
-             "jacobian-transpose": "jacobian_transpose", "ccd": "ccd", "fabrik": "fabrik"}
+PAPER_ROW = {
+    "paper": "proposed_geometric",
+    "svd-dls": "jacobian_svd_dls",
+    "dls": "jacobian_dls",
+    "jacobian-transpose": "jacobian_transpose",
+    "ccd": "ccd",
+    "fabrik": "fabrik",
+}
 #: Table 5 error-bin edges, mm.
 ERROR_EDGES_MM = (1.0, 3.0)
 #: Table 5 time-bin edges, s.
@@ -49,9 +55,11 @@ TIME_EDGES_S = (0.1, 1.0)
 
 def _bins(values: np.ndarray, edges, labels) -> dict:
     lo, hi = edges
-    return {labels[0]: int(np.count_nonzero(values <= lo)),
-            labels[1]: int(np.count_nonzero((values > lo) & (values <= hi))),
-            labels[2]: int(np.count_nonzero(values > hi))}
+    return {
+        labels[0]: int(np.count_nonzero(values <= lo)),
+        labels[1]: int(np.count_nonzero((values > lo) & (values <= hi))),
+        labels[2]: int(np.count_nonzero(values > hi)),
+    }
 
 
 def _error_bins(err):
@@ -76,11 +84,16 @@ def _paper_row(method: str, n_links: int):
         return None
     for row in paper_data.table5():
         if row["method"] == key:
-            return {"e_le_1mm": int(row["e_le_1mm"]), "e_1_to_3mm": int(row["e_1_to_3mm"]),
-                    "e_gt_3mm": int(row["e_gt_3mm"]), "t_le_0.1s": int(row["t_le_0.1s"]),
-                    "t_0.1_to_1s": int(row["t_0.1_to_1s"]), "t_gt_1s": int(row["t_gt_1s"]),
-                    "mean_iterations": float(row["mean_iterations"]),
-                    "iterations_sd": float(row["iterations_sd"])}
+            return {
+                "e_le_1mm": int(row["e_le_1mm"]),
+                "e_1_to_3mm": int(row["e_1_to_3mm"]),
+                "e_gt_3mm": int(row["e_gt_3mm"]),
+                "t_le_0.1s": int(row["t_le_0.1s"]),
+                "t_0.1_to_1s": int(row["t_0.1_to_1s"]),
+                "t_gt_1s": int(row["t_gt_1s"]),
+                "mean_iterations": float(row["mean_iterations"]),
+                "iterations_sd": float(row["iterations_sd"]),
+            }
     return None
 
 
@@ -99,8 +112,15 @@ def _single_timing(robot, targets, method, options, sample_idx):
     return np.array(seconds), np.array(iters)
 
 
-def run_workspace(method: str, n_links: int = 4, subsample: int | None = None, seed: int = QUICK_SEED,
-                  *, timing_sample: int = 50, **options) -> dict:
+def run_workspace(
+    method: str,
+    n_links: int = 4,
+    subsample: int | None = None,
+    seed: int = QUICK_SEED,
+    *,
+    timing_sample: int = 50,
+    **options,
+) -> dict:
     """Solve the paper's workspace with ``method`` and return the Table 5 figures.
 
     Parameters
@@ -155,7 +175,11 @@ def run_workspace(method: str, n_links: int = 4, subsample: int | None = None, s
         if isinstance(subsample, bool) or not isinstance(subsample, (int, np.integer)) or subsample < 1:
             raise ValueError(f"subsample must be a positive integer or None, got {subsample!r}")
         targets = targets[subsample_indices(len(targets), int(subsample), seed)]
-    if isinstance(timing_sample, bool) or not isinstance(timing_sample, (int, np.integer)) or timing_sample < 0:
+    if (
+        isinstance(timing_sample, bool)
+        or not isinstance(timing_sample, (int, np.integer))
+        or timing_sample < 0
+    ):
         raise ValueError(f"timing_sample must be an integer >= 0, got {timing_sample!r}")
     N = len(targets)
 
@@ -171,6 +195,7 @@ def run_workspace(method: str, n_links: int = 4, subsample: int | None = None, s
     max_it = int(it.max()) if N else 0
     ks = np.unique(np.concatenate([[0], np.round(np.geomspace(1, max_it + 1, 60)) - 1, [max_it]]).astype(int))
     frac_k = [float(np.count_nonzero(conv & (it <= k)) / N) for k in ks]
+
     def by_time(t):
         grid = np.geomspace(max(float(t.min()), 1e-9) / 2, max(float(t.max()), 1e-9), 60)
         return grid.tolist(), [float(np.count_nonzero(conv & (t <= g)) / N) for g in grid]
@@ -189,30 +214,54 @@ def run_workspace(method: str, n_links: int = 4, subsample: int | None = None, s
         else:
             icpt, slope = 0.0, float(sec.mean() / max(int(sit[0]), 1))
         est = icpt + slope * it
-        single = {"n": int(len(sec)), "mean_s": float(sec.mean()), "median_s": float(np.median(sec)),
-                  "max_s": float(sec.max()), "fit_t0_s": float(icpt), "fit_per_iteration_s": float(slope),
-                  "time_bins": _time_bins(sec), "estimated_mean_s": float(est.mean()),
-                  "estimated_time_bins": _time_bins(est)}
+        single = {
+            "n": len(sec),
+            "mean_s": float(sec.mean()),
+            "median_s": float(np.median(sec)),
+            "max_s": float(sec.max()),
+            "fit_t0_s": float(icpt),
+            "fit_per_iteration_s": float(slope),
+            "time_bins": _time_bins(sec),
+            "estimated_mean_s": float(est.mean()),
+            "estimated_time_bins": _time_bins(est),
+        }
         sgrid, frac_s = by_time(est)
 
-    status_counts = {s.name: int(np.count_nonzero(res.status == s)) for s in Status
-                     if s.name != "CONVERGED"}
+    status_counts = {s.name: int(np.count_nonzero(res.status == s)) for s in Status if s.name != "CONVERGED"}
     return {
-        "method": name, "n_links": n_links, "n_targets": N, "subsample": subsample, "seed": seed,
-        "options": {k: _jsonable(v) for k, v in options.items()}, "tolerance_mm": float(res.tolerance_mm),
+        "method": name,
+        "n_links": n_links,
+        "n_targets": N,
+        "subsample": subsample,
+        "seed": seed,
+        "options": {k: _jsonable(v) for k, v in options.items()},
+        "tolerance_mm": float(res.tolerance_mm),
         "error_bins": _error_bins(err),
         "success_1mm": float(np.count_nonzero(err <= 1.0) / N),
         "success_3mm": float(np.count_nonzero(err <= 3.0) / N),
         "converged": float(np.count_nonzero(conv) / N),
         "status_counts": status_counts,
-        "iterations_mean": float(it.mean()), "iterations_sd": float(it.std()), "iterations_max": max_it,
+        "iterations_mean": float(it.mean()),
+        "iterations_sd": float(it.std()),
+        "iterations_max": max_it,
         "error_mm": {"max": float(err.max()), "median": float(np.median(err)), "mean": float(err.mean())},
-        "batch_wall_s": wall, "time_per_target_s": wall / N,
-        "amortized": {"mean_s": float(amort.mean()), "max_s": float(amort.max()), "time_bins": _time_bins(amort)},
+        "batch_wall_s": wall,
+        "time_per_target_s": wall / N,
+        "amortized": {
+            "mean_s": float(amort.mean()),
+            "max_s": float(amort.max()),
+            "time_bins": _time_bins(amort),
+        },
         "single": single,
-        "curve": {"iterations": ks.tolist(), "fraction_converged": frac_k,
-                  "batch_elapsed_s": bgrid, "fraction_converged_by_batch_time": frac_b,
-                  "amortized_s": agrid, "fraction_converged_by_amortized_time": frac_a,
-                  "single_time_s": sgrid, "fraction_converged_by_single_time": frac_s},
+        "curve": {
+            "iterations": ks.tolist(),
+            "fraction_converged": frac_k,
+            "batch_elapsed_s": bgrid,
+            "fraction_converged_by_batch_time": frac_b,
+            "amortized_s": agrid,
+            "fraction_converged_by_amortized_time": frac_a,
+            "single_time_s": sgrid,
+            "fraction_converged_by_single_time": frac_s,
+        },
         "paper": _paper_row(name, n_links),
     }

@@ -18,15 +18,25 @@ import time
 
 import numpy as np
 
-from snakeik.paper import printed_tables as paper_data
+from snakeik.ik.registry import solve
 from snakeik.model.kinematics import fk, fk_frames
 from snakeik.model.presets import preset
-from snakeik.ik.registry import solve
 from snakeik.model.tolerances import LENGTH_EPS_MM
+from snakeik.paper import printed_tables as paper_data
 from snakeik.paper.workspace import paper_workspace, subsample_indices
 
-__all__ = ["table2_comparison", "table3_comparison", "workspace_reach", "reading_checks", "PAPER_REACH_PERCENT",
-           "TABLE_TOL_MM", "THETA_TOL_RAD", "TABLE2_NOTES", "TABLE3_NOTES", "main"]
+__all__ = [
+    "PAPER_REACH_PERCENT",
+    "TABLE2_NOTES",
+    "TABLE3_NOTES",
+    "TABLE_TOL_MM",
+    "THETA_TOL_RAD",
+    "main",
+    "reading_checks",
+    "table2_comparison",
+    "table3_comparison",
+    "workspace_reach",
+]
 
 #: Table 4: the paper's reach (%) by (links, threshold mm).
 PAPER_REACH_PERCENT = {(2, 1.0): 99.21, (4, 1.0): 88.61, (4, 3.0): 99.49}
@@ -39,21 +49,24 @@ THETA_TOL_RAD = 0.0015
 TABLE2_NOTES = {
     1: "VP y printed 8.477; 11 * unit(target_xy) gives 8.7477: the print dropped a digit (8.[7]477)",
     9: "these VPs are those of target (-40.512, 29.263, -13.329) (y 29.263, not 21.263): "
-       "a digit typo in the printed target or in the VPs' input; Table 3 row 9's angles are for y = 21.263",
+    "a digit typo in the printed target or in the VPs' input; Table 3 row 9's angles are for y = 21.263",
     12: "these VPs are row 9's (target y = 21.263), copied into row 12; Table 3 row 12's "
-        "angles are for row 12's own target",
+    "angles are for row 12's own target",
 }
 #: What we found about Table 3 rows (which construction reproduces them, and the exceptions).
 TABLE3_NOTES = {
-    6: "Eqs. 8-9", 7: "Eqs. 8-9", 9: "Eqs. 8-9", 12: "Eqs. 8-9",
+    6: "Eqs. 8-9",
+    7: "Eqs. 8-9",
+    9: "Eqs. 8-9",
+    12: "Eqs. 8-9",
     8: "Eqs. 5-7 (Eqs. 8-9 give other angles)",
     10: "Eqs. 5-7 (Eqs. 8-9 give the mirrored posture, VP_M across the chord: theta3 -1.264 vs 1.262)",
     11: "Eqs. 8-9, but the paper applied Eq. 15's +gamma (theta1 2.754) although it moves the tip "
-        "0.004 mm further away (0.433 -> 0.437 mm); the text's rule keeps theta1 = 2.740",
+    "0.004 mm further away (0.433 -> 0.437 mm); the text's rule keeps theta1 = 2.740",
     13: "Eqs. 5-7 (Eqs. 8-9 would give 0.974 mm, below 1 mm)",
     14: "angles = Eqs. 8-9 WITHOUT Eq. 15 (correction=False); the printed tip and error are those of "
-        "Eqs. 5-7 with Eq. 15 (tip within 0.011 mm, error 0.267 vs 0.266): the row mixes two runs, "
-        "which is why FK of its printed angles misses its printed tip by 0.76 mm",
+    "Eqs. 5-7 with Eq. 15 (tip within 0.011 mm, error 0.267 vs 0.266): the row mixes two runs, "
+    "which is why FK of its printed angles misses its printed tip by 0.76 mm",
     15: "Eqs. 5-7; theta4 0.4974 vs printed 0.500 (unexplained 0.0026 rad), other angles match",
 }
 
@@ -126,7 +139,9 @@ def table2_comparison(*, vp_m: str = "eq8-9") -> list[dict]:
             target = _TABLE2_EXPLAINED[int(rid)]
             other = solve(_robot(4), target, method="paper")
             row["explained_by_target"] = list(target)
-            row["explained_max_diff_mm"] = max(float(np.abs(other.extras[k] - t2[pk][i]).max()) for k, pk in _VP_KEYS)
+            row["explained_max_diff_mm"] = max(
+                float(np.abs(other.extras[k] - t2[pk][i]).max()) for k, pk in _VP_KEYS
+            )
         rows.append(row)
     return rows
 
@@ -168,21 +183,37 @@ def table3_comparison(*, vp_m: str = "eq8-9", correction: bool = True) -> list[d
             q0 = res.extras["q_uncorrected"][k]
             e0 = float(np.linalg.norm(fk(_robot(4), q0) - t3["target"][i]))
             g = float(np.arcsin(min(e0 / np.linalg.norm(t3["target"][i]), 1.0)))
-            alt = {"err_uncorrected_mm": e0, "gamma_rad": g,
-                   "err_plus_gamma_mm": float(np.linalg.norm(fk(_robot(4), q0 + [g, 0, 0, 0]) - t3["target"][i])),
-                   "err_minus_gamma_mm": float(np.linalg.norm(fk(_robot(4), q0 - [g, 0, 0, 0]) - t3["target"][i]))}
-        rows.append({
-            "id": int(rid), "module_links": n, "target": t3["target"][i].tolist(),
-            "paper_theta": paper_theta.tolist(), "theta": theta.tolist(),
-            "theta_diff_rad": float(np.abs(theta - paper_theta).max()),
-            "paper_tip": paper_tip.tolist(), "tip": res.tip[k].tolist(),
-            "tip_diff_mm": float(np.linalg.norm(res.tip[k] - paper_tip)),
-            "paper_err_mm": float(t3["err_mm"][i]), "err_mm": float(res.error_mm[k]),
-            "fk_gap_mm": float(np.linalg.norm(fk(_robot(n), paper_theta) - paper_tip)),
-            "reproduced": bool(np.abs(theta - paper_theta).max() <= THETA_TOL_RAD),
-            "note": TABLE3_NOTES.get(int(rid), "Eq. 1 with base angle 0 or pi, Eqs. 2-3" if n == 2 else ""),
-            **alt,
-        })
+            alt = {
+                "err_uncorrected_mm": e0,
+                "gamma_rad": g,
+                "err_plus_gamma_mm": float(
+                    np.linalg.norm(fk(_robot(4), q0 + [g, 0, 0, 0]) - t3["target"][i])
+                ),
+                "err_minus_gamma_mm": float(
+                    np.linalg.norm(fk(_robot(4), q0 - [g, 0, 0, 0]) - t3["target"][i])
+                ),
+            }
+        rows.append(
+            {
+                "id": int(rid),
+                "module_links": n,
+                "target": t3["target"][i].tolist(),
+                "paper_theta": paper_theta.tolist(),
+                "theta": theta.tolist(),
+                "theta_diff_rad": float(np.abs(theta - paper_theta).max()),
+                "paper_tip": paper_tip.tolist(),
+                "tip": res.tip[k].tolist(),
+                "tip_diff_mm": float(np.linalg.norm(res.tip[k] - paper_tip)),
+                "paper_err_mm": float(t3["err_mm"][i]),
+                "err_mm": float(res.error_mm[k]),
+                "fk_gap_mm": float(np.linalg.norm(fk(_robot(n), paper_theta) - paper_tip)),
+                "reproduced": bool(np.abs(theta - paper_theta).max() <= THETA_TOL_RAD),
+                "note": TABLE3_NOTES.get(
+                    int(rid), "Eq. 1 with base angle 0 or pi, Eqs. 2-3" if n == 2 else ""
+                ),
+                **alt,
+            }
+        )
     return rows
 
 
@@ -197,9 +228,16 @@ def _bins(values: np.ndarray, err: np.ndarray, edges, thresholds, unit: str = "m
     return out
 
 
-def workspace_reach(n_links: int, thresholds=(1.0, 3.0), subsample: int | None = None, *,
-                    z_step_mm: float = 10.0, p_step_mm: float = 10.0, seed: int | None = None,
-                    **options) -> dict:
+def workspace_reach(
+    n_links: int,
+    thresholds=(1.0, 3.0),
+    subsample: int | None = None,
+    *,
+    z_step_mm: float = 10.0,
+    p_step_mm: float = 10.0,
+    seed: int | None = None,
+    **options,
+) -> dict:
     """Reach of the paper's method on a Table 4 workspace.
 
     Parameters
@@ -238,6 +276,7 @@ def workspace_reach(n_links: int, thresholds=(1.0, 3.0), subsample: int | None =
     total = int(q.shape[0])
     if subsample is not None:
         from snakeik.paper.workspace import QUICK_SEED
+
         idx = subsample_indices(total, int(subsample), QUICK_SEED if seed is None else seed)
         q, targets = q[idx], targets[idx]
     thresholds = tuple(float(t) for t in thresholds)
@@ -255,8 +294,15 @@ def workspace_reach(n_links: int, thresholds=(1.0, 3.0), subsample: int | None =
     if n_links == 4:
         grid = np.unique(q[:, 0])
         for j in range(n_links):
-            by_joint.append([{"value_rad": float(v), "percent": float(100.0 * np.mean(err[np.isclose(q[:, j], v)] <= thresholds[0]))}
-                             for v in grid])
+            by_joint.append(
+                [
+                    {
+                        "value_rad": float(v),
+                        "percent": float(100.0 * np.mean(err[np.isclose(q[:, j], v)] <= thresholds[0])),
+                    }
+                    for v in grid
+                ]
+            )
         # Why links 3-4 miss: Eq. 12 puts VP_C2 at VP_M's height, but link 3 can only sweep the
         # plane normal to joint 3's axis z_2, which tilts with theta_2.  The angle by which the
         # direction VP_M -> VP_C2 leaves that plane is what the second module cannot follow.
@@ -264,22 +310,44 @@ def workspace_reach(n_links: int, thresholds=(1.0, 3.0), subsample: int | None =
         d = res.extras["vp_c2"] - res.extras["vp_m"]
         d = d / np.linalg.norm(d, axis=1)[:, None]
         miss = np.degrees(np.arcsin(np.clip(np.abs(np.einsum("ni,ni->n", d, frames[:, 2, :3, 2])), 0.0, 1.0)))
-        for label, (i, j) in (("q2=q4=0 (horizontal plane)", (1, 3)), ("q1=q3=0 (vertical x-z plane)", (0, 2))):
+        for label, (i, j) in (
+            ("q2=q4=0 (horizontal plane)", (1, 3)),
+            ("q1=q3=0 (vertical x-z plane)", (0, 2)),
+        ):
             m = np.isclose(q[:, i], 0.0) & np.isclose(q[:, j], 0.0)
-            planar.append({"subset": label, "n": int(m.sum()),
-                           "percent": float(100.0 * np.mean(err[m] <= thresholds[0])) if m.any() else float("nan")})
+            planar.append(
+                {
+                    "subset": label,
+                    "n": int(m.sum()),
+                    "percent": float(100.0 * np.mean(err[m] <= thresholds[0])) if m.any() else float("nan"),
+                }
+            )
         by_miss = _bins(miss, err, np.array([0.0, 2, 5, 10, 20, 30, 45, 90.001]), thresholds, unit="deg")
     return {
-        "n_links": n_links, "total": total, "evaluated": int(err.size), "seconds": seconds,
+        "n_links": n_links,
+        "total": total,
+        "evaluated": int(err.size),
+        "seconds": seconds,
         "options": dict(options) if n_links == 4 else {},
-        "reach": [{"threshold_mm": t, "reached": int(np.count_nonzero(err <= t)),
-                   "percent": float(100.0 * np.mean(err <= t)),
-                   "paper_percent": PAPER_REACH_PERCENT.get((n_links, t))} for t in thresholds],
-        "error_mm": {"median": float(np.median(err)), "p90": float(np.percentile(err, 90)),
-                     "max": float(err.max())},
+        "reach": [
+            {
+                "threshold_mm": t,
+                "reached": int(np.count_nonzero(err <= t)),
+                "percent": float(100.0 * np.mean(err <= t)),
+                "paper_percent": PAPER_REACH_PERCENT.get((n_links, t)),
+            }
+            for t in thresholds
+        ],
+        "error_mm": {
+            "median": float(np.median(err)),
+            "p90": float(np.percentile(err, 90)),
+            "max": float(err.max()),
+        },
         "by_z": _bins(z, err, z_edges, thresholds),
         "by_p": _bins(p, err, p_edges, thresholds),
-        "by_elevation": _bins(np.abs(elevation), err, np.append(np.arange(0.0, 90.0, 10.0), 90.001), thresholds, unit="deg"),
+        "by_elevation": _bins(
+            np.abs(elevation), err, np.append(np.arange(0.0, 90.0, 10.0), 90.001), thresholds, unit="deg"
+        ),
         "by_joint": by_joint,
         "by_link3_miss": by_miss,
         "planar": planar,
@@ -314,42 +382,87 @@ def reading_checks(*, reach_subsample: int | None = None) -> list[dict]:
     for snap in (True, False):
         q, _ = _paper._solve_two_link(r2, tp, _snap=snap)
         vals.append(np.linalg.norm(fk(r2, q) - tp, axis=1).tolist())
-    out.append({"reading": "eq1", "chosen": "base angle exactly 0 or pi (sign of Eq. 1's argument)",
-                "alternative": "acos(clip(Eq. 1's argument))", "rows": rows2, "unit": "mm",
-                "paper_value": t3["err_mm"][:5].tolist(), "chosen_value": vals[0], "alternative_value": vals[1]})
+    out.append(
+        {
+            "reading": "eq1",
+            "chosen": "base angle exactly 0 or pi (sign of Eq. 1's argument)",
+            "alternative": "acos(clip(Eq. 1's argument))",
+            "rows": rows2,
+            "unit": "mm",
+            "paper_value": t3["err_mm"][:5].tolist(),
+            "chosen_value": vals[0],
+            "alternative_value": vals[1],
+        }
+    )
 
     def four(tp, **kw):
-        base = {"lv": 64.12, "vp_m": "eq8-9", "base_angle": "eq4", "bisector_height": None, "correction": True}
+        base = {
+            "lv": 64.12,
+            "vp_m": "eq8-9",
+            "base_angle": "eq4",
+            "bisector_height": None,
+            "correction": True,
+        }
         base.update(kw)
         return _paper._solve_four_link(r4, tp, **base)
 
-    rows4 = [6, 7, 8, 10, 11, 13, 14, 15]      # Table 2 rows our Eqs. 8-9 reproduce
+    rows4 = [6, 7, 8, 10, 11, 13, 14, 15]  # Table 2 rows our Eqs. 8-9 reproduce
     idx = [i - 1 for i in rows4]
     tp2 = t2["target"][idx]
 
     def vp_diff(extras):
         return np.max([np.abs(extras[k] - t2[p][idx]).max(axis=1) for k, p in _VP_KEYS], axis=0).tolist()
 
-    out.append({"reading": "eq9", "chosen": "Eq. 9 as printed (not re-normalised)",
-                "alternative": "Eq. 9 re-normalised to a unit vector", "rows": rows4, "unit": "mm",
-                "chosen_value": vp_diff(four(tp2)[1]), "alternative_value": vp_diff(four(tp2, _normalise_eq9=True)[1])})
-    out.append({"reading": "lv", "chosen": "L_V = L1 + L2 = 64.12 mm (Eq. 10's sigma = 0)",
-                "alternative": f"L_V = 64 mm as the text says (Eq. 10's sigma = "
-                               f"{float(_paper.vp.connecting_sigma(np.array(64.0), 11.0, 53.12)):.3f} rad)",
-                "rows": rows4, "unit": "mm",
-                "chosen_value": vp_diff(four(tp2)[1]), "alternative_value": vp_diff(four(tp2, lv=64.0)[1])})
+    out.append(
+        {
+            "reading": "eq9",
+            "chosen": "Eq. 9 as printed (not re-normalised)",
+            "alternative": "Eq. 9 re-normalised to a unit vector",
+            "rows": rows4,
+            "unit": "mm",
+            "chosen_value": vp_diff(four(tp2)[1]),
+            "alternative_value": vp_diff(four(tp2, _normalise_eq9=True)[1]),
+        }
+    )
+    out.append(
+        {
+            "reading": "lv",
+            "chosen": "L_V = L1 + L2 = 64.12 mm (Eq. 10's sigma = 0)",
+            "alternative": f"L_V = 64 mm as the text says (Eq. 10's sigma = "
+            f"{float(_paper.vp.connecting_sigma(np.array(64.0), 11.0, 53.12)):.3f} rad)",
+            "rows": rows4,
+            "unit": "mm",
+            "chosen_value": vp_diff(four(tp2)[1]),
+            "alternative_value": vp_diff(four(tp2, lv=64.0)[1]),
+        }
+    )
 
-    rows13 = [(6, "eq8-9"), (7, "eq8-9"), (9, "eq8-9"), (12, "eq8-9"), (8, "eq5-7"), (10, "eq5-7"), (13, "eq5-7")]
+    rows13 = [
+        (6, "eq8-9"),
+        (7, "eq8-9"),
+        (9, "eq8-9"),
+        (12, "eq8-9"),
+        (8, "eq5-7"),
+        (10, "eq5-7"),
+        (13, "eq5-7"),
+    ]
     vals = {False: [], True: []}
     for rid, vm in rows13:
-        tp1 = t3["target"][rid - 1:rid]
+        tp1 = t3["target"][rid - 1 : rid]
         for proj in (False, True):
             q, _ = four(tp1, vp_m=vm, _projected=proj)
             vals[proj].append(float(np.abs(q[0] - t3["theta"][rid - 1]).max()))
-    out.append({"reading": "eq13", "chosen": "3-D angle signed about the joint axis",
-                "alternative": "angle after projection onto the joint's plane",
-                "rows": [r for r, _ in rows13], "unit": "rad",
-                "chosen_value": vals[False], "alternative_value": vals[True]})
+    out.append(
+        {
+            "reading": "eq13",
+            "chosen": "3-D angle signed about the joint axis",
+            "alternative": "angle after projection onto the joint's plane",
+            "rows": [r for r, _ in rows13],
+            "unit": "rad",
+            "chosen_value": vals[False],
+            "alternative_value": vals[True],
+        }
+    )
 
     _, targets = paper_workspace(r4)
     if reach_subsample is not None:
@@ -360,11 +473,18 @@ def reading_checks(*, reach_subsample: int | None = None) -> list[dict]:
             errs[(vm, ba)] = solve(r4, targets, method="paper", vp_m=vm, base_angle=ba).error_mm
     best = np.minimum.reduce(list(errs.values()))
     default = errs[("eq8-9", "eq4")]
-    out.append({"reading": "variants", "chosen": "Eqs. 8-9 with Eq. 4 for every target",
-                "alternative": "best per target of Eqs. 8-9 / 5-7 x Eq. 4 / 17", "rows": ["1 mm", "3 mm"],
-                "unit": "%", "chosen_value": [float(100 * np.mean(default <= t)) for t in (1.0, 3.0)],
-                "alternative_value": [float(100 * np.mean(best <= t)) for t in (1.0, 3.0)],
-                "paper_value": [PAPER_REACH_PERCENT[(4, 1.0)], PAPER_REACH_PERCENT[(4, 3.0)]]})
+    out.append(
+        {
+            "reading": "variants",
+            "chosen": "Eqs. 8-9 with Eq. 4 for every target",
+            "alternative": "best per target of Eqs. 8-9 / 5-7 x Eq. 4 / 17",
+            "rows": ["1 mm", "3 mm"],
+            "unit": "%",
+            "chosen_value": [float(100 * np.mean(default <= t)) for t in (1.0, 3.0)],
+            "alternative_value": [float(100 * np.mean(best <= t)) for t in (1.0, 3.0)],
+            "paper_value": [PAPER_REACH_PERCENT[(4, 1.0)], PAPER_REACH_PERCENT[(4, 3.0)]],
+        }
+    )
     return out
 
 
@@ -379,10 +499,14 @@ def main(subsample: int | None = None) -> None:
     for r in table2_comparison():
         pts = ["vp_c1"] if r["module_links"] == 2 else ["vp_c1", "vp_m", "vp_c2"]
         diffs = " ".join(f"{k}={r[f'diff_{k}_mm']:.4f}" for k in pts)
-        print(f"row {r['id']:2d} ({r['module_links']}-link) {'ok ' if r['reproduced'] else 'NO '} {diffs}"
-              + (f"  [{r['note']}]" if r["note"] else ""))
+        print(
+            f"row {r['id']:2d} ({r['module_links']}-link) {'ok ' if r['reproduced'] else 'NO '} {diffs}"
+            + (f"  [{r['note']}]" if r["note"] else "")
+        )
         if "explained_by_target" in r:
-            print(f"        ours for target {_v(r['explained_by_target'])}: max diff {r['explained_max_diff_mm']:.4f} mm")
+            print(
+                f"        ours for target {_v(r['explained_by_target'])}: max diff {r['explained_max_diff_mm']:.4f} mm"
+            )
     print()
     variants = [("eq8-9", True), ("eq5-7", True), ("eq8-9", False)]
     tables = {v: table3_comparison(vp_m=v[0], correction=v[1]) for v in variants}
@@ -393,42 +517,64 @@ def main(subsample: int | None = None) -> None:
         for name, v in zip("ABC", variants):
             r = tables[v][i]
             mark = "*" if r["reproduced"] else " "
-            cells.append(f"{name} {r['theta_diff_rad']:.4f}{mark} e={r['err_mm']:.3f} tipd={r['tip_diff_mm']:.3f}")
-        print(f"row {base['id']:2d} paper e={base['paper_err_mm']:.3g} fk_gap={base['fk_gap_mm']:.3f} | "
-              + " | ".join(cells if base["module_links"] == 4 else cells[:1]))
+            cells.append(
+                f"{name} {r['theta_diff_rad']:.4f}{mark} e={r['err_mm']:.3f} tipd={r['tip_diff_mm']:.3f}"
+            )
+        print(
+            f"row {base['id']:2d} paper e={base['paper_err_mm']:.3g} fk_gap={base['fk_gap_mm']:.3f} | "
+            + " | ".join(cells if base["module_links"] == 4 else cells[:1])
+        )
         if base["note"]:
             print(f"        {base['note']}")
         if base["module_links"] == 4:
-            print(f"        A: Eq. 15 candidates: e0={base['err_uncorrected_mm']:.3f}, gamma={base['gamma_rad']:.4f}, "
-                  f"+gamma e={base['err_plus_gamma_mm']:.3f}, -gamma e={base['err_minus_gamma_mm']:.3f}")
+            print(
+                f"        A: Eq. 15 candidates: e0={base['err_uncorrected_mm']:.3f}, gamma={base['gamma_rad']:.4f}, "
+                f"+gamma e={base['err_plus_gamma_mm']:.3f}, -gamma e={base['err_minus_gamma_mm']:.3f}"
+            )
     print("   (* = all angles within", THETA_TOL_RAD, "rad; tipd = |our tip - printed tip| mm)")
     print()
     for n in (2, 4):
-        for opts in ([{}] if n == 2 else [{}, {"vp_m": "eq5-7"}]):
+        for opts in [{}] if n == 2 else [{}, {"vp_m": "eq5-7"}]:
             w = workspace_reach(n, subsample=subsample, **opts)
-            reach = ", ".join(f"<= {r['threshold_mm']:g} mm: {r['percent']:.2f}% ({r['reached']}/{w['evaluated']})"
-                              + (f" [paper {r['paper_percent']}%]" if r["paper_percent"] else "")
-                              for r in w["reach"])
-            print(f"== Table 4: {n}-link {opts or ''} {reach}; solve {w['seconds']:.2f} s; "
-                  f"error median {w['error_mm']['median']:.3g} mm, max {w['error_mm']['max']:.3g} mm")
+            reach = ", ".join(
+                f"<= {r['threshold_mm']:g} mm: {r['percent']:.2f}% ({r['reached']}/{w['evaluated']})"
+                + (f" [paper {r['paper_percent']}%]" if r["paper_percent"] else "")
+                for r in w["reach"]
+            )
+            print(
+                f"== Table 4: {n}-link {opts or ''} {reach}; solve {w['seconds']:.2f} s; "
+                f"error median {w['error_mm']['median']:.3g} mm, max {w['error_mm']['max']:.3g} mm"
+            )
             if n == 4:
                 for key, label in (("by_z", "|z|"), ("by_p", "|p|")):
-                    print(f"   reach by {label} (mm): " + "; ".join(
-                        f"{b['lo_mm']:.0f}-{b['hi_mm']:.0f}: n={b['n']} {b['percent_1mm']:.1f}%/{b['percent_3mm']:.1f}%"
-                        for b in w[key] if b["n"]))
+                    print(
+                        f"   reach by {label} (mm): "
+                        + "; ".join(
+                            f"{b['lo_mm']:.0f}-{b['hi_mm']:.0f}: n={b['n']} {b['percent_1mm']:.1f}%/{b['percent_3mm']:.1f}%"
+                            for b in w[key]
+                            if b["n"]
+                        )
+                    )
                 for key, label in (("by_elevation", "elevation"), ("by_link3_miss", "link-3 plane miss")):
-                    print(f"   reach by {label} (deg): " + "; ".join(
-                        f"{b['lo_deg']:.0f}-{b['hi_deg']:.0f}: n={b['n']} {b['percent_1mm']:.1f}%/{b['percent_3mm']:.1f}%"
-                        for b in w[key] if b["n"]))
-                print("   planar postures: " + "; ".join(f"{pl['subset']}: n={pl['n']} {pl['percent']:.1f}%"
-                                                       for pl in w["planar"]))
+                    print(
+                        f"   reach by {label} (deg): "
+                        + "; ".join(
+                            f"{b['lo_deg']:.0f}-{b['hi_deg']:.0f}: n={b['n']} {b['percent_1mm']:.1f}%/{b['percent_3mm']:.1f}%"
+                            for b in w[key]
+                            if b["n"]
+                        )
+                    )
+                print(
+                    "   planar postures: "
+                    + "; ".join(f"{pl['subset']}: n={pl['n']} {pl['percent']:.1f}%" for pl in w["planar"])
+                )
                 for j, row in enumerate(w["by_joint"]):
                     print(f"   reach (1 mm) by q{j + 1}: " + " ".join(f"{c['percent']:.0f}" for c in row))
     print("   bins: n targets, % reached at 1 mm / 3 mm; by_joint columns: q = -3.0, -2.7, ..., 3.0 rad")
     print()
     print("== Alternative readings of the printed equations (chosen vs alternative, per row)")
     for c in reading_checks(reach_subsample=subsample):
-        fmt = (lambda x: f"{x:.3g}")
+        fmt = lambda x: f"{x:.3g}"
         print(f"-- {c['reading']}: {c['chosen']}  vs  {c['alternative']}  [{c['unit']}], rows {c['rows']}")
         print("   chosen:      " + " ".join(fmt(x) for x in c["chosen_value"]))
         print("   alternative: " + " ".join(fmt(x) for x in c["alternative_value"]))

@@ -13,4 +13,4 @@ tables (the paper's number in one column, ours in the next) and PNG figures;
 from snakeik.paper.reproduce.runner import EXPERIMENTS, Outcome, machine_info, reproduce
 from snakeik.paper.reproduce.tables import Table
 
-__all__ = ["reproduce", "EXPERIMENTS", "Outcome", "machine_info", "Table"]
+__all__ = ["EXPERIMENTS", "Outcome", "Table", "machine_info", "reproduce"]

@@ -9,8 +9,14 @@ import numpy as np
 
 from snakeik.paper.workspace import QUICK_SEED, subsample_indices
 
-__all__ = ["Settings", "Report", "QUICK_TARGETS", "QUICK_TIMING_SAMPLES", "FULL_TIMING_SAMPLES",
-           "WORKSPACE_SIZE"]
+__all__ = [
+    "FULL_TIMING_SAMPLES",
+    "QUICK_TARGETS",
+    "QUICK_TIMING_SAMPLES",
+    "WORKSPACE_SIZE",
+    "Report",
+    "Settings",
+]
 
 #: Points in each of the paper's complete workspaces (441^2 = 21^4).
 WORKSPACE_SIZE = 194_481

@@ -20,10 +20,16 @@ METRICS = (
     ("step_mm", "insertion step (mm)", "one module length per step"),
     ("samples", "samples", None),
     ("tip_error_max_mm", "tip distance to path, max (mm)", "the lead's IK puts the tip on the path"),
-    ("pose_repeat_error_max_mm", "follower vs predecessor's pose, max (mm)",
-     "each module assumes its predecessor's IK solution"),
-    ("deviation_max_at_steps_mm", "body off the traced path at module steps, max (mm)",
-     "the body follows the lead (implied)"),
+    (
+        "pose_repeat_error_max_mm",
+        "follower vs predecessor's pose, max (mm)",
+        "each module assumes its predecessor's IK solution",
+    ),
+    (
+        "deviation_max_at_steps_mm",
+        "body off the traced path at module steps, max (mm)",
+        "the body follows the lead (implied)",
+    ),
     ("deviation_max_between_steps_mm", "body off the traced path between steps, max (mm)", None),
     ("deviation_max_pct", "body off the traced path, max (% of length)", None),
     ("deviation_mean_pct", "body off the traced path, mean (% of length)", None),
@@ -35,6 +41,7 @@ METRICS = (
 
 def run(settings: Settings) -> Report:
     from snakeik.motion.follow import demo_experiment
+
     out = demo_experiment(settings.quick)
     runs = out["runs"]
     rows = []
@@ -45,23 +52,44 @@ def run(settings: Settings) -> Report:
     rows.insert(1, ("interpolation between steps", "—", *[r["interpolation"] for r in runs]))
     columns = ("metric", "paper", *[f"ours: {r['name']}" for r in runs])
     table = Table(
-        name="follow_the_lead", title="Follow-the-lead — metrics (ours; the paper gives only the idea)",
-        columns=columns, rows=rows, digits={c: 4 for c in columns[2:]},
-        notes=(f"Scene `lumen_demo`, robot `{out.get('robot', '')}`, lead IK method `{out.get('method', '')}`. "
-               + ("Quick run: finer steps at a quarter module length." if settings.quick else
-                  "Full run: finer steps at 1/16 module length."),
-               "Definitions of each metric: `snakeik.motion.follow.FollowMetrics` and docs/follow_the_lead.md."))
+        name="follow_the_lead",
+        title="Follow-the-lead — metrics (ours; the paper gives only the idea)",
+        columns=columns,
+        rows=rows,
+        digits={c: 4 for c in columns[2:]},
+        notes=(
+            f"Scene `lumen_demo`, robot `{out.get('robot', '')}`, lead IK method `{out.get('method', '')}`. "
+            + (
+                "Quick run: finer steps at a quarter module length."
+                if settings.quick
+                else "Full run: finer steps at 1/16 module length."
+            ),
+            "Definitions of each metric: `snakeik.motion.follow.FollowMetrics` and docs/follow_the_lead.md.",
+        ),
+    )
     figures = ()
     if settings.figures:
         from snakeik.paper.reproduce.figures import fig_follow
+
         fs = out["scene"]
-        panels = [{"title": f"{r['name']}: step {r['step_mm']:.3g} mm, {r['interpolation']} interpolation",
-                   "plan": r["plan"], "keys_only": i == 0} for i, r in enumerate(runs[:2])]
+        panels = [
+            {
+                "title": f"{r['name']}: step {r['step_mm']:.3g} mm, {r['interpolation']} interpolation",
+                "plan": r["plan"],
+                "keys_only": i == 0,
+            }
+            for i, r in enumerate(runs[:2])
+        ]
         figures = (fig_follow(panels, fs.centreline, fs.organs, settings.out / "fig_follow.png"),)
     s0 = runs[0]["summary"]
-    summary = [f"- {r['name']}: body off the traced path max {r['summary']['deviation_max_mm']:.3g} mm "
-               f"({r['summary']['deviation_max_pct']:.2f}% of length), {r['summary']['collisions']} collisions"
-               for r in runs]
-    summary.insert(0, f"- module steps: followers repeat their predecessor's pose within "
-                      f"{s0['pose_repeat_error_max_mm']:.2g} mm")
+    summary = [
+        f"- {r['name']}: body off the traced path max {r['summary']['deviation_max_mm']:.3g} mm "
+        f"({r['summary']['deviation_max_pct']:.2f}% of length), {r['summary']['collisions']} collisions"
+        for r in runs
+    ]
+    summary.insert(
+        0,
+        f"- module steps: followers repeat their predecessor's pose within "
+        f"{s0['pose_repeat_error_max_mm']:.2g} mm",
+    )
     return Report(tables=(table,), figures=figures, summary=tuple(summary))

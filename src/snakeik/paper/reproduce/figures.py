@@ -8,7 +8,7 @@ import numpy as np
 
 from snakeik.plotting import _plt, draw_robot, save, set_equal_3d
 
-__all__ = ["fig8_postures", "fig9_path", "fig_follow", "fig11_scatter", "fig12_accuracy", "fig13_convergence"]
+__all__ = ["fig8_postures", "fig9_path", "fig11_scatter", "fig12_accuracy", "fig13_convergence", "fig_follow"]
 
 #: At most this many reached (and this many unreached) points are drawn per scatter panel;
 #: the legend gives the true counts.
@@ -35,8 +35,9 @@ def fig8_postures(panels, path) -> Path:
         pts = [np.zeros((1, 3)), np.asarray(panel["target"], float)[None]]
         widths = (5.0, 2.6, 1.2)  # widest first, so every posture stays visible where they coincide
         for j, (q, color, label) in enumerate(panel["configs"]):
-            p = draw_robot(ax, panel["robot"], q, color=color, lw=widths[min(j, 2)],
-                           alpha=0.5 if j == 0 else 1.0)
+            p = draw_robot(
+                ax, panel["robot"], q, color=color, lw=widths[min(j, 2)], alpha=0.5 if j == 0 else 1.0
+            )
             handles[label] = ax.lines[-1]
             pts.append(p)
         ax.scatter(*panel["target"], marker="*", s=60, color="tab:red")
@@ -69,10 +70,24 @@ def fig11_scatter(panels, path, *, seed: int = 0) -> Path:
             good = np.sort(rng.choice(good, SCATTER_REACHED_MAX, replace=False))
         if bad.size > SCATTER_REACHED_MAX:
             bad = np.sort(rng.choice(bad, SCATTER_REACHED_MAX, replace=False))
-        ax.scatter(t[good, 0], t[good, 1], t[good, 2], s=2, color="tab:blue", alpha=0.35,
-                   label=f"reached: {int(ok.sum()):,}")
-        ax.scatter(t[bad, 0], t[bad, 1], t[bad, 2], s=3, color="tab:red", alpha=0.6,
-                   label=f"not reached: {int((~ok).sum()):,}")
+        ax.scatter(
+            t[good, 0],
+            t[good, 1],
+            t[good, 2],
+            s=2,
+            color="tab:blue",
+            alpha=0.35,
+            label=f"reached: {int(ok.sum()):,}",
+        )
+        ax.scatter(
+            t[bad, 0],
+            t[bad, 1],
+            t[bad, 2],
+            s=3,
+            color="tab:red",
+            alpha=0.6,
+            label=f"not reached: {int((~ok).sum()):,}",
+        )
         set_equal_3d(ax, t)
         ax.set_title(panel["title"], fontsize=9)
         ax.set_xlabel("x (mm)")
@@ -93,9 +108,13 @@ def fig12_accuracy(labels, paper_pct, ours_pct, path, *, threshold_mm: float = 1
     ax.bar(x - 0.2, np.nan_to_num(p), 0.4, color="0.6", label="paper (Table 5)")
     ax.bar(x + 0.2, np.nan_to_num(o), 0.4, color="C0", label="ours")
     for xi, v in zip(x - 0.2, p):
-        ax.text(xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7)
+        ax.text(
+            xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7
+        )
     for xi, v in zip(x + 0.2, o):
-        ax.text(xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7)
+        ax.text(
+            xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7
+        )
     ax.set_xticks(x, labels, rotation=20, fontsize=8)
     ax.set_ylabel(f"targets within {threshold_mm:g} mm (%)")
     ax.set_ylim(0, 110)
@@ -126,8 +145,10 @@ def fig13_convergence(panels, path) -> Path:
         ax.set_ylim(0, 102)
         ax.set_title(panel["title"], fontsize=9)
         ax.legend(fontsize=7)
-    fig.suptitle("Fig. 13 — convergence vs time, four-link workspace (ours; dotted: the paper's 0.1 s and 1 s bins)",
-                 fontsize=10)
+    fig.suptitle(
+        "Fig. 13 — convergence vs time, four-link workspace (ours; dotted: the paper's 0.1 s and 1 s bins)",
+        fontsize=10,
+    )
     save(fig, path)
     return Path(path)
 
@@ -146,6 +167,7 @@ def fig9_path(robot, path_points, via_points, organs, panels, path) -> Path:
         Keys ``title``, ``q (k, n)``, ``collides (k,)`` bool (drawn red).
     """
     from snakeik.plotting import draw_spheres
+
     plt = _plt()
     fig = plt.figure(figsize=(5.2 * len(panels), 5.0))
     path_points = np.asarray(path_points, float)
@@ -158,8 +180,12 @@ def fig9_path(robot, path_points, via_points, organs, panels, path) -> Path:
         for i, (p, q) in enumerate(zip(via_points, panel["q"])):
             ax.text(*p, f"P{i + 1}", fontsize=6)
             draw_robot(ax, robot, q, color="tab:red" if panel["collides"][i] else "C0", lw=1.2, alpha=0.7)
-        pts = [path_points, np.zeros((1, 3)), organs.centers + organs.radii[:, None],
-               organs.centers - organs.radii[:, None]]
+        pts = [
+            path_points,
+            np.zeros((1, 3)),
+            organs.centers + organs.radii[:, None],
+            organs.centers - organs.radii[:, None],
+        ]
         set_equal_3d(ax, np.concatenate(pts))
         ax.set_title(panel["title"] + " (red: collides)", fontsize=9)
         ax.set_xlabel("x (mm)")
@@ -179,6 +205,7 @@ def fig_follow(panels, centreline, organs, path, *, max_bodies: int = 10) -> Pat
         (draw module steps only, or every sample including the sub-steps).
     """
     from snakeik.plotting import draw_spheres
+
     plt = _plt()
     fig = plt.figure(figsize=(6.2 * len(panels), 5.4))
     c = np.asarray(centreline, float)
@@ -195,8 +222,13 @@ def fig_follow(panels, centreline, organs, path, *, max_bodies: int = 10) -> Pat
         for j, t in enumerate(idx):
             col = cmap(j / max(len(idx) - 1, 1))
             pts = plan.joints[t]
-            ax.plot(*pts.T, "-", color=col, lw=1.8,
-                    label=f"sample {int(t)} (step {int(plan.step[t])})" if j in (0, len(idx) - 1) else None)
+            ax.plot(
+                *pts.T,
+                "-",
+                color=col,
+                lw=1.8,
+                label=f"sample {int(t)} (step {int(plan.step[t])})" if j in (0, len(idx) - 1) else None,
+            )
             ax.scatter(*pts[-1], color=col, s=12)
         set_equal_3d(ax, np.concatenate([c, plan.joints[idx].reshape(-1, 3)]))
         ax.set_xlabel("x (mm)")

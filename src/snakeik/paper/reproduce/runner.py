@@ -20,11 +20,17 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from snakeik.paper.reproduce.context import (FULL_TIMING_SAMPLES, QUICK_TARGETS, QUICK_TIMING_SAMPLES, Report, Settings,
-                      WORKSPACE_SIZE)
+from snakeik.paper.reproduce.context import (
+    FULL_TIMING_SAMPLES,
+    QUICK_TARGETS,
+    QUICK_TIMING_SAMPLES,
+    WORKSPACE_SIZE,
+    Report,
+    Settings,
+)
 from snakeik.paper.reproduce.tables import write_table
 
-__all__ = ["EXPERIMENTS", "Outcome", "reproduce", "machine_info", "parse_only"]
+__all__ = ["EXPERIMENTS", "Outcome", "machine_info", "parse_only", "reproduce"]
 
 #: Experiment name -> module of this package, in run order.
 EXPERIMENTS: dict[str, str] = {
@@ -92,13 +98,22 @@ def machine_info() -> dict:
     except AttributeError:
         usable = os.cpu_count()
     import numpy
+
     from snakeik import __version__
-    info = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "cpu": cpu, "cores": os.cpu_count(), "usable_cores": usable,
-            "platform": platform.platform(), "python": platform.python_version(),
-            "numpy": numpy.__version__, "snakeik": __version__}
+
+    info = {
+        "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "usable_cores": usable,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "snakeik": __version__,
+    }
     try:
         import matplotlib
+
         info["matplotlib"] = matplotlib.__version__
     except ModuleNotFoundError:
         info["matplotlib"] = "not installed (no figures)"
@@ -109,23 +124,39 @@ def machine_info() -> dict:
 def _git_revision() -> str:
     """The snakeik source's git commit (and whether ``src/snakeik`` had local changes), if it is a checkout."""
     import subprocess
+
     here = Path(__file__).resolve().parent
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5)
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
         if rev.returncode != 0:
             return "installed package (no git checkout)"
         # only the package's own source counts (the results folder may sit in the same checkout)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "../.."], cwd=here,
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "../.."],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "installed package (no git checkout)"
     return f"git {rev.stdout.strip()}" + (" with uncommitted changes" if dirty else "")
 
 
-def reproduce(out="results", *, quick: bool = False, only=None, targets: int | None = None,
-              timing_samples: int | None = None, seed: int | None = None, figures: bool = True,
-              show_progress: bool | None = None, log=None) -> list[Outcome]:
+def reproduce(
+    out="results",
+    *,
+    quick: bool = False,
+    only=None,
+    targets: int | None = None,
+    timing_samples: int | None = None,
+    seed: int | None = None,
+    figures: bool = True,
+    show_progress: bool | None = None,
+    log=None,
+) -> list[Outcome]:
     """Run the paper's experiments and write tables, figures and ``README.md`` into ``out``.
 
     Parameters
@@ -154,6 +185,7 @@ def reproduce(out="results", *, quick: bool = False, only=None, targets: int | N
     list of Outcome
     """
     from snakeik.paper.workspace import QUICK_SEED
+
     names = parse_only(only)
     if targets is None:
         targets = QUICK_TARGETS if quick else None
@@ -165,12 +197,19 @@ def reproduce(out="results", *, quick: bool = False, only=None, targets: int | N
         raise ValueError(f"timing_samples must be a positive integer, got {timing_samples}")
     if figures:
         from snakeik.plotting import _plt
+
         _plt()  # fail early with the install hint when matplotlib is missing
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    settings = Settings(out=out, quick=bool(quick), targets=None if targets is None else int(targets),
-                        timing_samples=int(timing_samples), seed=QUICK_SEED if seed is None else int(seed),
-                        figures=bool(figures), show_progress=show_progress)
+    settings = Settings(
+        out=out,
+        quick=bool(quick),
+        targets=None if targets is None else int(targets),
+        timing_samples=int(timing_samples),
+        seed=QUICK_SEED if seed is None else int(seed),
+        figures=bool(figures),
+        show_progress=show_progress,
+    )
     outcomes = []
     t_all = time.perf_counter()
     for name in names:
@@ -179,14 +218,20 @@ def reproduce(out="results", *, quick: bool = False, only=None, targets: int | N
         try:
             report: Report = module.run(settings)
             error = None
-        except Exception:  # noqa: BLE001 - one failed experiment must not lose the others
+        except Exception:
             report, error = Report(), traceback.format_exc()
         paths = []
         for table in report.tables:
             paths += list(write_table(table, out))
-        outcome = Outcome(name=name, title=module.TITLE, tables=tuple(paths),
-                          figures=tuple(Path(p) for p in report.figures), summary=tuple(report.summary),
-                          seconds=time.perf_counter() - t0, error=error)
+        outcome = Outcome(
+            name=name,
+            title=module.TITLE,
+            tables=tuple(paths),
+            figures=tuple(Path(p) for p in report.figures),
+            summary=tuple(report.summary),
+            seconds=time.perf_counter() - t0,
+            error=error,
+        )
         outcomes.append(outcome)
         if log is not None:
             state = "FAILED" if error else "ok"
@@ -199,19 +244,38 @@ def reproduce(out="results", *, quick: bool = False, only=None, targets: int | N
 
 def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> None:
     info = machine_info()
-    lines = ["# snakeik reproduction of Omisore et al. (2017)", "",
-             f"Scope: **{settings.scope}**; {settings.timing_samples:,} single-call timings per method.",
-             f"Command: `{_command(settings, outcomes)}`", "",
-             "| | |", "|---|---|"]
-    for key in ("date", "cpu", "cores", "usable_cores", "platform", "python", "numpy", "matplotlib", "snakeik",
-                "source"):
+    lines = [
+        "# snakeik reproduction of Omisore et al. (2017)",
+        "",
+        f"Scope: **{settings.scope}**; {settings.timing_samples:,} single-call timings per method.",
+        f"Command: `{_command(settings, outcomes)}`",
+        "",
+        "| | |",
+        "|---|---|",
+    ]
+    for key in (
+        "date",
+        "cpu",
+        "cores",
+        "usable_cores",
+        "platform",
+        "python",
+        "numpy",
+        "matplotlib",
+        "snakeik",
+        "source",
+    ):
         lines.append(f"| {key} | {info[key]} |")
     lines.append(f"| total wall time | {total_s:.1f} s |")
-    lines += ["", "Every number except the timing columns is deterministic (seeded subsamples, "
-              "non-random solvers). Timings are wall-clock on the machine above and vary between runs; "
-              "the paper's times were Matlab R2014a on a 2013 Core i3-3420 desktop, so compare their "
-              "shape, not their size. The paper's numbers come from `snakeik.paper.printed_tables` (its Tables 2–5, "
-              "copied into the package as CSV).", ""]
+    lines += [
+        "",
+        "Every number except the timing columns is deterministic (seeded subsamples, "
+        "non-random solvers). Timings are wall-clock on the machine above and vary between runs; "
+        "the paper's times were Matlab R2014a on a 2013 Core i3-3420 desktop, so compare their "
+        "shape, not their size. The paper's numbers come from `snakeik.paper.printed_tables` (its Tables 2–5, "
+        "copied into the package as CSV).",
+        "",
+    ]
     for o in outcomes:
         state = "FAILED" if o.error else "ok"
         lines += [f"## {o.title}", "", f"`{o.name}` — {state}, {o.seconds:.1f} s.", ""]
@@ -220,8 +284,10 @@ def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> No
             lines.append("")
         md = [p for p in o.tables if p.suffix == ".md"]
         if md:
-            lines.append("Tables: " + ", ".join(f"[{p.stem}]({p.name}) ([csv]({p.with_suffix('.csv').name}))"
-                                               for p in md))
+            lines.append(
+                "Tables: "
+                + ", ".join(f"[{p.stem}]({p.name}) ([csv]({p.with_suffix('.csv').name}))" for p in md)
+            )
         if o.figures:
             lines.append("")
             lines += [f"![{p.stem}]({p.name})" for p in o.figures]
@@ -231,13 +297,28 @@ def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> No
             lines += ["", "```", o.error.rstrip(), "```"]
         lines.append("")
     (out / "README.md").write_text("\n".join(lines))
-    summary = {"settings": {"quick": settings.quick, "targets": settings.targets or WORKSPACE_SIZE,
-                            "timing_samples": settings.timing_samples, "seed": settings.seed},
-               "machine": info, "total_s": total_s,
-               "experiments": [{"name": o.name, "title": o.title, "ok": o.error is None,
-                                "seconds": o.seconds,
-                                "tables": [p.name for p in o.tables], "figures": [p.name for p in o.figures],
-                                "error": o.error} for o in outcomes]}
+    summary = {
+        "settings": {
+            "quick": settings.quick,
+            "targets": settings.targets or WORKSPACE_SIZE,
+            "timing_samples": settings.timing_samples,
+            "seed": settings.seed,
+        },
+        "machine": info,
+        "total_s": total_s,
+        "experiments": [
+            {
+                "name": o.name,
+                "title": o.title,
+                "ok": o.error is None,
+                "seconds": o.seconds,
+                "tables": [p.name for p in o.tables],
+                "figures": [p.name for p in o.figures],
+                "error": o.error,
+            }
+            for o in outcomes
+        ],
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
@@ -253,6 +334,7 @@ def _command(settings: Settings, outcomes) -> str:
     if settings.timing_samples != default_timing:
         parts.append(f"--timing-samples {settings.timing_samples}")
     from snakeik.paper.workspace import QUICK_SEED
+
     if settings.seed != QUICK_SEED:
         parts.append(f"--seed {settings.seed}")
     if not settings.figures:

@@ -23,8 +23,16 @@ import numpy as np
 from snakeik._progress import progress
 from snakeik.ik.registry import resolve_method, solve
 
-__all__ = ["BatchRun", "run_batch", "SingleCalls", "time_single_calls",
-           "bin_counts", "convergence_curve", "workspace_run", "workspace_targets"]
+__all__ = [
+    "BatchRun",
+    "SingleCalls",
+    "bin_counts",
+    "convergence_curve",
+    "run_batch",
+    "time_single_calls",
+    "workspace_run",
+    "workspace_targets",
+]
 
 
 @dataclass(frozen=True)
@@ -70,8 +78,16 @@ class BatchRun:
         return int(np.count_nonzero(self.error_mm <= threshold_mm))
 
 
-def run_batch(robot, targets, method: str, *, chunk: int = 20_000, desc: str | None = None,
-              show_progress: bool | None = None, options: dict | None = None) -> BatchRun:
+def run_batch(
+    robot,
+    targets,
+    method: str,
+    *,
+    chunk: int = 20_000,
+    desc: str | None = None,
+    show_progress: bool | None = None,
+    options: dict | None = None,
+) -> BatchRun:
     """Solve ``targets (N, 3)`` (mm) with ``method`` in chunks of ``chunk`` targets."""
     method = resolve_method(method)
     options = dict(options or {})
@@ -79,22 +95,38 @@ def run_batch(robot, targets, method: str, *, chunk: int = 20_000, desc: str | N
     parts = []
     starts = range(0, len(targets), chunk)
     t0 = time.perf_counter()
-    for s in progress(starts, total=len(starts), desc=desc or method,
-                      disable=None if show_progress is None else not show_progress):
-        parts.append(solve(robot, targets[s:s + chunk], method=method, **options))
+    for s in progress(
+        starts,
+        total=len(starts),
+        desc=desc or method,
+        disable=None if show_progress is None else not show_progress,
+    ):
+        parts.append(solve(robot, targets[s : s + chunk], method=method, **options))
     wall = time.perf_counter() - t0
     if not parts:
         empty = np.zeros(0)
-        return BatchRun(method, empty, empty.astype(int), empty.astype(np.int8),
-                        np.zeros((0, robot.n)), np.zeros((0, 3)), wall, options)
+        return BatchRun(
+            method,
+            empty,
+            empty.astype(int),
+            empty.astype(np.int8),
+            np.zeros((0, robot.n)),
+            np.zeros((0, 3)),
+            wall,
+            options,
+        )
     tol = float(parts[0].tolerance_mm)
-    return BatchRun(method=method,
-                    error_mm=np.concatenate([p.error_mm for p in parts]),
-                    iterations=np.concatenate([np.asarray(p.iterations) for p in parts]).astype(int),
-                    status=np.concatenate([p.status for p in parts]).astype(np.int8),
-                    q=np.concatenate([p.q for p in parts]),
-                    tip=np.concatenate([p.tip for p in parts]),
-                    wall_s=wall, options=options, tolerance_mm=tol)
+    return BatchRun(
+        method=method,
+        error_mm=np.concatenate([p.error_mm for p in parts]),
+        iterations=np.concatenate([np.asarray(p.iterations) for p in parts]).astype(int),
+        status=np.concatenate([p.status for p in parts]).astype(np.int8),
+        q=np.concatenate([p.q for p in parts]),
+        tip=np.concatenate([p.tip for p in parts]),
+        wall_s=wall,
+        options=options,
+        tolerance_mm=tol,
+    )
 
 
 @dataclass(frozen=True)
@@ -115,8 +147,15 @@ class SingleCalls:
     error_mm: np.ndarray
 
 
-def time_single_calls(robot, targets, method: str, *, desc: str | None = None,
-                      show_progress: bool | None = None, options: dict | None = None) -> SingleCalls:
+def time_single_calls(
+    robot,
+    targets,
+    method: str,
+    *,
+    desc: str | None = None,
+    show_progress: bool | None = None,
+    options: dict | None = None,
+) -> SingleCalls:
     """Time one public-API call per target of ``targets (K, 3)`` (mm), after one warm-up call."""
     method = resolve_method(method)
     options = dict(options or {})
@@ -126,8 +165,12 @@ def time_single_calls(robot, targets, method: str, *, desc: str | None = None,
     if len(targets):
         solve(robot, targets[0], method=method, **options)  # warm-up: imports, caches
     clock = time.perf_counter
-    bar = progress(range(len(targets)), total=len(targets), desc=desc or f"{method} (single calls)",
-                   disable=None if show_progress is None else not show_progress)
+    bar = progress(
+        range(len(targets)),
+        total=len(targets),
+        desc=desc or f"{method} (single calls)",
+        disable=None if show_progress is None else not show_progress,
+    )
     for i in bar:
         t0 = clock()
         res = solve(robot, targets[i], method=method, **options)
@@ -162,12 +205,18 @@ def convergence_curve(seconds, error_mm, threshold_mm: float, grid_s) -> np.ndar
 def workspace_run(settings, n_links: int, method: str, *, options: dict | None = None) -> BatchRun:
     """``method`` over this run's share of the paper's ``n_links`` workspace (cached per run)."""
     from snakeik.model.presets import preset
+
     key = ("workspace", n_links, resolve_method(method), tuple(sorted((options or {}).items())))
     if key not in settings.cache:
         _, targets = workspace_targets(settings, n_links)
-        settings.cache[key] = run_batch(preset(f"paper-{n_links}link"), targets, method,
-                                        desc=f"{method} on {n_links}-link workspace",
-                                        show_progress=settings.show_progress, options=options)
+        settings.cache[key] = run_batch(
+            preset(f"paper-{n_links}link"),
+            targets,
+            method,
+            desc=f"{method} on {n_links}-link workspace",
+            show_progress=settings.show_progress,
+            options=options,
+        )
     return settings.cache[key]
 
 
@@ -175,6 +224,7 @@ def workspace_targets(settings, n_links: int) -> tuple[np.ndarray, np.ndarray]:
     """``(q, targets)`` of this run's share of the paper's ``n_links`` workspace (cached per run)."""
     from snakeik.model.presets import preset
     from snakeik.paper.workspace import paper_workspace
+
     key = ("targets", n_links)
     if key not in settings.cache:
         q, targets = paper_workspace(preset(f"paper-{n_links}link"))

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Table", "fmt", "to_markdown", "to_csv", "write_table"]
+__all__ = ["Table", "fmt", "to_csv", "to_markdown", "write_table"]
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,10 @@ class Table:
         object.__setattr__(self, "timing", frozenset(self.timing))
         for i, row in enumerate(self.rows):
             if len(row) != len(self.columns):
-                raise ValueError(f"table {self.name!r}: row {i} has {len(row)} cells, "
-                                 f"expected {len(self.columns)} ({self.columns})")
+                raise ValueError(
+                    f"table {self.name!r}: row {i} has {len(row)} cells, "
+                    f"expected {len(self.columns)} ({self.columns})"
+                )
         unknown = (set(self.digits) | self.timing) - set(self.columns)
         if unknown:
             raise ValueError(f"table {self.name!r}: digits/timing name unknown columns {sorted(unknown)}")
@@ -111,8 +113,12 @@ def to_markdown(table: Table) -> str:
         cells = [fmt(v, table.digits.get(c, 4)).replace("|", "\\|") for c, v in zip(table.columns, row)]
         lines.append("| " + " | ".join(cells) + " |")
     if table.timing:
-        lines += ["", "Timing columns (" + ", ".join(f"`{c}`" for c in table.columns if c in table.timing)
-                  + ") are wall-clock measurements and vary between runs; every other cell is deterministic."]
+        lines += [
+            "",
+            "Timing columns ("
+            + ", ".join(f"`{c}`" for c in table.columns if c in table.timing)
+            + ") are wall-clock measurements and vary between runs; every other cell is deterministic.",
+        ]
     for note in table.notes:
         lines += ["", note]
     return "\n".join(lines) + "\n"
