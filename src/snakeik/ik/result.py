@@ -77,8 +77,41 @@ class IKResult:
     tolerance_mm: float
     extras: Mapping[str, np.ndarray] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "extras", MappingProxyType(dict(self.extras)))
+
+    @classmethod
+    def trusted(
+        cls,
+        q: np.ndarray,
+        tip: np.ndarray,
+        error_mm: np.ndarray,
+        success: np.ndarray,
+        status: np.ndarray,
+        iterations: np.ndarray,
+        method: str,
+        tolerance_mm: float,
+        extras: Mapping[str, np.ndarray],
+    ) -> IKResult:
+        """Build a result from fields a solver has already checked, skipping ``__init__``.
+
+        For single-target fast paths, where the frozen-dataclass ``__init__`` costs
+        more than the solve.  ``extras`` must already be read-only (a
+        ``MappingProxyType``); nothing is copied or validated.
+        """
+        res = object.__new__(cls)
+        res.__dict__.update(
+            q=q,
+            tip=tip,
+            error_mm=error_mm,
+            success=success,
+            status=status,
+            iterations=iterations,
+            method=method,
+            tolerance_mm=tolerance_mm,
+            extras=extras,
+        )
+        return res
 
     @property
     def shape(self) -> tuple[int, ...]:

@@ -1,0 +1,76 @@
+"""The layout's rules: the library never imports the paper's reproduction; subpackages are lazy attributes."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import snakeik
+
+SRC = Path(snakeik.__file__).resolve().parent
+ALLOWED = {"paper", "cli"}  # the only places that may import snakeik.paper
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def test_library_never_imports_paper() -> None:
+    offenders = []
+    checked = 0
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC)
+        if rel.parts[0] in ALLOWED:
+            continue
+        checked += 1
+        bad = sorted(n for n in _imports(path) if n == "snakeik.paper" or n.startswith("snakeik.paper."))
+        if bad:
+            offenders.append(f"{rel}: {bad}")
+    assert checked > 20
+    assert offenders == []
+
+
+def test_no_relative_imports_of_moved_modules() -> None:
+    # every intra-package import is absolute (snakeik.x.y), so a module's place is visible where it is used
+    relative = []
+    for path in SRC.rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        relative += [
+            f"{path.relative_to(SRC)}:{n.lineno}"
+            for n in ast.walk(tree)
+            if isinstance(n, ast.ImportFrom) and n.level
+        ]
+    assert relative == []
+
+
+def test_subpackages_are_lazy_attributes() -> None:
+    code = (
+        "import sys, snakeik\n"
+        "heavy = [m for m in ('snakeik.paper', 'snakeik.motion.follow', 'snakeik.safety.avoidance', 'matplotlib') if m in sys.modules]\n"
+        "assert heavy == [], heavy\n"
+        "mods = [snakeik.model, snakeik.ik, snakeik.safety, snakeik.motion, snakeik.paper]\n"
+        "assert snakeik.safety.collision.check_collisions\n"
+        "assert snakeik.ik.exact.self_motion\n"
+        "assert snakeik.paper.reproduce.reproduce\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+def test_unknown_attribute_raises() -> None:
+    import pytest
+
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        snakeik.nope  # noqa: B018
