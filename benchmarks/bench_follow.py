@@ -1,6 +1,6 @@
 """Follow-the-lead figures: how closely the whole snake's body follows the tip.
 
-1. The demo (:func:`snakeik.motion.follow.demo_experiment`): a 12-joint snake (6 paper
+1. The demo (:func:`snakeik.paper.follow_demo.demo_experiment`): a 12-joint snake (6 paper
    modules) enters the ``lumen_demo`` scene's curved lumen along X, at module-length
    steps and at finer steps with each interpolation scheme.
 2. Step-size sweep: stage step L/1, L/2, L/4, L/8, L/16 for each interpolation
@@ -31,18 +31,13 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.motion.follow import (
-    demo_experiment,
-    follow_metrics,
-    load_follow_scene,
-    module_length,
-    plan_follow,
-)
+from snakeik.motion.follow import follow_metrics, load_follow_scene, module_length, plan_follow
+from snakeik.paper.follow_demo import demo_experiment
 
 OUT = Path(__file__).resolve().parent / "results"
 KEYS = (
     "module_steps",
-    "samples",
+    "n_states",
     "tip_error_max_mm",
     "deviation_max_mm",
     "deviation_max_pct",
@@ -81,52 +76,57 @@ def main(argv=None) -> int:
     OUT.mkdir(parents=True, exist_ok=True)
 
     fs = load_follow_scene("lumen_demo")
-    organs, rho, lumen = fs.organs, fs.link_radius, fs.lumen_radius
+    obstacles, rho, lumen = fs.obstacles, fs.link_radius, fs.lumen_radius
     robot = fs.scene.make_robot()
     L = module_length(robot)
     sections = {}
 
-    def summary(plan):
-        return follow_metrics(plan, obstacles=organs, link_radius=rho, lumen_radius=lumen).summary()
+    def numbers(plan):
+        return follow_metrics(plan, obstacles=obstacles, link_radius=rho, lumen_radius=lumen).as_dict()
 
     demo = demo_experiment(quick=False)
     sections["demo"] = [
-        _row(r["name"] + f" (step {r['step_mm']:.2f} mm)", r["summary"]) for r in demo["runs"]
+        _row(r["name"] + f" (step {r['step_mm']:.2f} mm)", r["numbers"]) for r in demo["runs"]
     ]
 
     sweep = []
     for interp in ("replay", "track", "joint"):
         for div in (1, 2, 4, 8, 16):
             plan = plan_follow(
-                robot, fs.centreline, step_mm=L / div, interpolation=interp, obstacles=organs, link_radius=rho
+                robot,
+                fs.centerline,
+                step_mm=L / div,
+                interpolation=interp,
+                obstacles=obstacles,
+                link_radius=rho,
             )
-            sweep.append(_row(f"{interp}, step L/{div} = {L / div:.2f} mm", summary(plan)))
+            sweep.append(_row(f"{interp}, step L/{div} = {L / div:.2f} mm", numbers(plan)))
     sections["step sweep (6 modules)"] = sweep
 
     beyond = []
     for n_mod in (6, 5, 4):
         plan = plan_follow(
             snakeik.preset(f"snake-{n_mod}module"),
-            fs.centreline,
+            fs.centerline,
             step_mm=L / 4,
-            obstacles=organs,
+            obstacles=obstacles,
             link_radius=rho,
         )
-        beyond.append(_row(f"{n_mod} modules ({n_mod * L:.1f} mm), replay, step L/4", summary(plan)))
+        beyond.append(_row(f"{n_mod} modules ({n_mod * L:.1f} mm), replay, step L/4", numbers(plan)))
     sections["beyond the snake's length"] = beyond
 
     lead2 = []
     for crit in ("closest", "clearance"):
         plan = plan_follow(
             robot,
-            fs.centreline,
+            fs.centerline,
             lead_modules=2,
             criterion=crit,
             step_mm=L / 2,
-            obstacles=organs,
+            obstacles=obstacles,
             link_radius=rho,
         )
-        lead2.append(_row(f"2-module lead, criterion {crit}, replay, step L/2", summary(plan)))
+        lead2.append(_row(f"2-module lead, criterion {crit}, replay, step L/2", numbers(plan)))
     sections["redundant 2-module lead"] = lead2
 
     meta = {
@@ -159,11 +159,11 @@ def main(argv=None) -> int:
         plot_follow(
             plan,
             OUT / "follow_demo.png",
-            obstacles=organs,
+            obstacles=obstacles,
             title="follow-the-lead: 12-joint snake in lumen_demo (module steps)",
         )
         if args.gif:
-            animate_follow(demo["runs"][1]["plan"], OUT / "follow_demo.gif", obstacles=organs)
+            animate_follow(demo["runs"][1]["plan"], OUT / "follow_demo.gif", obstacles=obstacles)
     return 0
 
 

@@ -2,12 +2,12 @@
 
 1. Detector comparison.  Random configurations of ``paper-4link`` (uniform over the
    joint limits, seeded) and the postures of the Fig. 9 runs, tested against the
-   ``paper_fig9`` scene's organs with the exact capsule test and with Eq. 16 (both
-   readings of its circle centre).  With the capsule test as truth: the
+   ``paper_fig9`` scene's obstacles with the exact capsule test and with Eq. 16 (both
+   readings of its circle center).  With the capsule test as truth: the
    false-positive rate (Eq. 16 flags a pair the exact test finds clear) and the
-   false-negative rate (Eq. 16 misses a real contact), per link-organ pair and per
+   false-negative rate (Eq. 16 misses a real contact), per link-obstacle pair and per
    configuration.
-2. Fig. 9.  :func:`snakeik.motion.path.paper_fig9_experiment` with each detector: per run,
+2. Fig. 9.  :func:`snakeik.paper.fig9.fig9_experiment` with each detector: per run,
    colliding via-points and transitions, minimum clearance, largest joint step,
    via-points not reached.
 
@@ -32,32 +32,34 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.motion.path import follow_scene, paper_fig9_experiment
+from snakeik.motion.path import follow_scene
+from snakeik.paper.detectors import detector_confusion
+from snakeik.paper.fig9 import fig9_experiment
 from snakeik.paper.workspace import QUICK_SEED
-from snakeik.safety.collision import detector_confusion
 from snakeik.safety.scene import builtin_scene
 
 OUT = Path(__file__).resolve().parent / "results"
 
 
-def detector_table(robot, organs, q, radii=(0.0, 3.0, 5.0)) -> list[dict]:
+def detector_table(robot, obstacles, q, radii=(0.0, 3.0, 5.0)) -> list[dict]:
     rows = []
-    for centre in ("joint", "midpoint"):
+    for center in ("joint", "midpoint"):
         for rho in radii:
-            c = detector_confusion(robot, q, organs, link_radius=rho, centre=centre)
+            c = detector_confusion(robot, q, obstacles, link_radius=rho, center=center)
             rows.append(c)
     return rows
 
 
 def _fmt_rows(rows, key):
     out = [
-        "| Eq. 16 centre | link radius (mm) | exact flags | Eq. 16 flags | false-positive rate | false-negative rate |",
+        "| Eq. 16 center | link radius (mm) | exact flags | Eq. 16 flags | false-positive rate "
+        "| false-negative rate |",
         "|---|---|---|---|---|---|",
     ]
     for c in rows:
         d = c[key]
         out.append(
-            f"| {c['centre']} | {c['link_radius_mm']:g} | {100 * d['exact_flag_rate']:.2f}% | "
+            f"| {c['center']} | {c['link_radius_mm']:g} | {100 * d['exact_flag_rate']:.2f}% | "
             f"{100 * d['paper_flag_rate']:.2f}% | {100 * d['false_positive_rate']:.2f}% "
             f"({d['fp']:,}/{d['fp'] + d['tn']:,}) | {100 * d['false_negative_rate']:.2f}% "
             f"({d['fn']:,}/{d['fn'] + d['tp']:,}) |"
@@ -78,13 +80,13 @@ def main(argv=None) -> int:
     q_rand = rng.uniform(lim[:, 0], lim[:, 1], size=(args.configs, robot.n))
 
     t0 = time.perf_counter()
-    fig9 = {det: paper_fig9_experiment(detector=det, scene=scene) for det in ("capsule", "paper")}
+    fig9 = {det: fig9_experiment(detector=det, scene=scene) for det in ("capsule", "paper")}
     t_fig9 = time.perf_counter() - t0
     q_fig9 = np.vstack([run["result"].q for run in fig9["capsule"]["runs"].values()])
 
     t0 = time.perf_counter()
-    det_random = detector_table(robot, scene.organs, q_rand)
-    det_fig9 = detector_table(robot, scene.organs, q_fig9)
+    det_random = detector_table(robot, scene.obstacles, q_rand)
+    det_fig9 = detector_table(robot, scene.obstacles, q_fig9)
     t_det = time.perf_counter() - t0
 
     runs = {
@@ -94,7 +96,7 @@ def main(argv=None) -> int:
     # the exact method with a 5 mm safety margin (closest collision-free continuation)
     runs["capsule"]["exact_avoid_margin5"] = follow_scene(
         scene, method="exact", avoid=True, margin_mm=5.0
-    ).to_dict()
+    ).as_dict()
     meta = {
         "command": "python benchmarks/bench_safety.py"
         + (f" --configs {args.configs}" if args.configs != 20_000 else ""),
@@ -121,11 +123,11 @@ def main(argv=None) -> int:
         "",
         f"Command: `{meta['command']}`  ",
         f"Machine: {meta['machine']}; numpy {meta['numpy']}, snakeik {meta['snakeik']}.  ",
-        f"Scene: `paper_fig9` ({len(scene.organs)} organs), robot `{robot.name}`.",
+        f"Scene: `paper_fig9` ({len(scene.obstacles)} obstacles), robot `{robot.name}`.",
         "",
         f"## Eq. 16 against the capsule test: {args.configs:,} random configurations (seed {QUICK_SEED})",
         "",
-        "Per link-organ pair:",
+        "Per link-obstacle pair:",
         "",
     ]
     md += _fmt_rows(det_random, "pairs")
@@ -135,7 +137,7 @@ def main(argv=None) -> int:
         "",
         f"## The same on the {len(q_fig9)} via-point postures of the four Fig. 9 runs (capsule detector)",
         "",
-        "Per link-organ pair:",
+        "Per link-obstacle pair:",
         "",
     ]
     md += _fmt_rows(det_fig9, "pairs")
@@ -153,7 +155,8 @@ def main(argv=None) -> int:
             md.append(
                 f"| {det} | {k} | {d['n_via_collisions']} | {d['n_transition_collisions']} | "
                 f"{min(d['min_clearance_mm']):.2f} | {max(d['max_joint_step_rad']):.3f} | "
-                f"{len(d['unreachable'])} of {len(d['q'])} | {', '.join(opts[:4])}{' ...' if len(opts) > 4 else ''} |"
+                f"{len(d['unreachable'])} of {len(d['q'])} | "
+                f"{', '.join(opts[:4])}{' ...' if len(opts) > 4 else ''} |"
             )
     md += ["", "Colliding pairs (capsule detector), `P<i>` = via-point, `P<i>-P<j>` = transition:", ""]
     for k, d in runs["capsule"].items():
@@ -163,7 +166,8 @@ def main(argv=None) -> int:
                 "none"
                 if not d["collisions"]
                 else "; ".join(
-                    f"{w}: " + ", ".join(f"link {l}/{o}" for l, o in v) for w, v in d["collisions"].items()
+                    f"{w}: " + ", ".join(f"link {link}/{o}" for link, o in v)
+                    for w, v in d["collisions"].items()
                 )
             )
         )
@@ -181,7 +185,7 @@ def main(argv=None) -> int:
                 out["runs"][f"{m}_plain"]["result"],
                 out["runs"][f"{m}_avoid"]["result"],
                 OUT / f"fig9_{m}.png",
-                organs=scene.organs,
+                obstacles=scene.obstacles,
                 path_points=scene.path.dense(),
                 titles=(f"{m} method, ordinary IK", f"{m} method, with collision avoidance"),
             )

@@ -24,6 +24,7 @@ from snakeik.motion.follow import (
     plan_follow,
     shift_modules,
 )
+from snakeik.paper.follow_demo import demo_experiment
 from snakeik.safety.obstacles import Spheres
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -49,7 +50,7 @@ def constructed_case(robot, lead_angles, base_x=0.0):
                 q[2 * (j - 1) : 2 * j] = lead_angles[idx - 1]
         qs.append(q)
         ss.append(s0 + t * L)
-    tips = np.array([snakeik.fk(robot.with_insertion(s), q) for s, q in zip(ss, qs)])
+    tips = np.array([snakeik.fk(robot.with_insertion(s), q) for s, q in zip(ss, qs, strict=False)])
     return np.array(qs), np.array(ss), tips
 
 
@@ -149,7 +150,7 @@ def test_straight_path_on_a_rotated_base():
 # ----------------------------------------------------------------------------- exactness at module steps
 def test_module_steps_body_lies_on_the_traced_path(demo):
     robot = snakeik.preset("snake-6module")
-    plan = plan_follow(robot, demo.centreline, method="exact")
+    plan = plan_follow(robot, demo.centerline, method="exact")
     N = 6
     assert plan.n_steps == 6 and plan.stop_reason == "path end"
     keys = np.flatnonzero(plan.is_key)
@@ -174,18 +175,21 @@ def _lead_bases(plan):
     """World pose (4, 4) of the lead's base frame at every sample (set by the followers)."""
     lb = plan.robot.n - plan.lead_modules * plan.robot.links_per_module
     return np.array(
-        [snakeik.fk_frames(plan.robot.with_insertion(s), q)[lb] for s, q in zip(plan.insertion, plan.q)]
+        [
+            snakeik.fk_frames(plan.robot.with_insertion(s), q)[lb]
+            for s, q in zip(plan.insertion, plan.q, strict=False)
+        ]
     )
 
 
 def test_exact_lead_agrees_with_the_independent_closed_form(demo):
     """Every lead IK of the planner (exact solver) equals the closed form of one module."""
     robot = snakeik.preset("snake-6module")
-    plan = plan_follow(robot, demo.centreline, method="exact", step_mm=L / 2)
+    plan = plan_follow(robot, demo.centerline, method="exact", step_mm=L / 2)
     lead = robot.sub_chain(robot.n - 2, robot.n)
     solved = np.flatnonzero(np.isfinite(plan.target_arc) & (plan.target_arc > 0))
-    assert solved.size == plan.n_samples - 1
-    for i, T in zip(solved, _lead_bases(plan)[solved]):
+    assert solved.size == plan.n_states - 1
+    for i, T in zip(solved, _lead_bases(plan)[solved], strict=False):
         qa = analytic_lead(lead, T, plan.target[i])
         assert lead_error_mm(lead, T, plan.target[i], qa) < TOL_MM
         np.testing.assert_allclose(np.cos(plan.q[i, -2:]), np.cos(qa), atol=1e-9)
@@ -227,7 +231,7 @@ def test_constructed_case_with_exact_solver_on_rotated_base():
         for t in range(len(lead) + 1)
     ]
     ss = [-N * L + t * L for t in range(len(lead) + 1)]
-    tips = np.array([snakeik.fk(robot.with_insertion(si), q) for si, q in zip(ss, qs)])
+    tips = np.array([snakeik.fk(robot.with_insertion(si), q) for si, q in zip(ss, qs, strict=False)])
     path = np.vstack([tips, tips[-1] + 1e-3 * (tips[-1] - tips[-2])])
     plan = plan_follow(robot, path, method="exact")
     np.testing.assert_allclose(plan.q[plan.is_key], qs, atol=1e-7)
@@ -237,11 +241,11 @@ def test_constructed_case_with_exact_solver_on_rotated_base():
 def test_replay_and_joint_interpolation_are_exact_on_the_tip_trace(demo):
     robot = snakeik.preset("snake-6module")
     for interp in ("replay", "joint"):
-        plan = plan_follow(robot, demo.centreline, step_mm=L / 4, interpolation=interp)
+        plan = plan_follow(robot, demo.centerline, step_mm=L / 4, interpolation=interp)
         met = follow_metrics(plan)
-        assert plan.n_samples == 6 * 4 + 1
+        assert plan.n_states == 6 * 4 + 1
         assert met.deviation_mm.max() < TOL_MM, interp
-    replay = follow_metrics(plan_follow(robot, demo.centreline, step_mm=L / 4, interpolation="replay"))
+    replay = follow_metrics(plan_follow(robot, demo.centerline, step_mm=L / 4, interpolation="replay"))
     assert replay.tip_error_mm.max() < TOL_MM  # and the tip stays on the path
     joint = follow_metrics(plan)
     assert joint.tip_error_mm.max() > 0.5  # joint interpolation lets the tip cut corners
@@ -252,8 +256,8 @@ def test_track_interpolation_strays_by_a_bounded_amount(demo):
     joint run's tip trace; so the distance from the track run's trace is at most how far
     the joint run's trace (vertices plus half a segment) strays from it."""
     robot = snakeik.preset("snake-6module")
-    track = plan_follow(robot, demo.centreline, step_mm=L / 4, interpolation="track")
-    joint = plan_follow(robot, demo.centreline, step_mm=L / 4, interpolation="joint")
+    track = plan_follow(robot, demo.centerline, step_mm=L / 4, interpolation="track")
+    joint = plan_follow(robot, demo.centerline, step_mm=L / 4, interpolation="joint")
     mt = follow_metrics(track)
     np.testing.assert_allclose(track.module_points()[:, :-1], joint.module_points()[:, :-1], atol=1e-9)
     assert mt.tip_error_mm.max() < TOL_MM
@@ -261,8 +265,8 @@ def test_track_interpolation_strays_by_a_bounded_amount(demo):
     assert mt.deviation_mm[sub].max() > 0.1  # it does stray between module steps
     assert mt.deviation_mm[track.is_key].max() < TOL_MM
     start = track.joints[0, 0]
-    bound = np.zeros(track.n_samples)
-    for i in range(track.n_samples):
+    bound = np.zeros(track.n_states)
+    for i in range(track.n_states):
         tr = np.vstack([start, track.tip[: i + 1]])
         jt = np.vstack([start, joint.tip[: i + 1]])
         half = 0.5 * np.linalg.norm(np.diff(jt, axis=0), axis=1).max()
@@ -293,38 +297,41 @@ def test_collisions_reported_for_a_scene_built_to_collide():
     t = 2
     key = np.flatnonzero(plan.is_key)[t]
     P = plan.module_points()[key]
-    organs = Spheres([P[2], [0, 80, 0]], [4.0, 5.0], ("on_path", "far"))
-    met = follow_metrics(plan, obstacles=organs, link_radius=2.0)
-    hits = [c for c in met.collisions if c.sample == key]
-    # the organ sits on the boundary between modules 2 and 3: links 4 and 5 touch it
+    spheres = Spheres([P[2], [0, 80, 0]], [4.0, 5.0], ("on_path", "far"))
+    met = follow_metrics(plan, obstacles=spheres, link_radius=2.0)
+    hits = [c for c in met.collisions if c.state == key]
+    # the obstacle sits on the boundary between modules 2 and 3: links 4 and 5 touch it
     assert {c.link for c in hits} >= {4, 5}
-    assert {c.organ for c in met.collisions} == {"on_path"}
+    assert {c.obstacle for c in met.collisions} == {"on_path"}
     assert min(c.clearance_mm for c in hits) == pytest.approx(-6.0, abs=1e-9)
-    assert met.summary()["collisions"] == len(met.collisions) > 0
-    assert met.clearance_mm.shape == (plan.n_samples, 6, 2)
+    assert met.as_dict()["collisions"] == len(met.collisions) > 0
+    assert isinstance(met.summary(), str) and "collisions: " in met.summary()
+    assert met.clearance_mm.shape == (plan.n_states, 6, 2)
     clear = follow_metrics(plan, obstacles=Spheres([[0, 80, 0]], [5.0]), link_radius=2.0)
     assert clear.collisions == () and clear.min_clearance_mm.min() == pytest.approx(73.0)
 
 
 def test_demo_scene_is_clear_and_inside_the_lumen(demo):
-    assert len(demo.organs) == 5 and demo.lumen_radius == 10.0 and demo.link_radius == 3.0
+    assert len(demo.obstacles) == 5 and demo.lumen_radius == 10.0 and demo.link_radius == 3.0
     robot = demo.scene.make_robot()
     assert robot.n == 12
-    plan = plan_follow(robot, demo.centreline, step_mm=L / 4, obstacles=demo.organs)
-    met = follow_metrics(plan, obstacles=demo.organs, link_radius=3.0, lumen_radius=demo.lumen_radius)
+    plan = plan_follow(robot, demo.centerline, step_mm=L / 4, obstacles=demo.obstacles)
+    met = follow_metrics(plan, obstacles=demo.obstacles, link_radius=3.0, lumen_radius=demo.lumen_radius)
     assert met.collisions == ()
     assert met.wall_clearance_mm.min() > 0.0
 
 
 def test_redundant_two_module_lead_uses_the_criterion(demo):
     robot = snakeik.preset("snake-6module")
-    closest = plan_follow(robot, demo.centreline, lead_modules=2, criterion="closest")
-    clear = plan_follow(robot, demo.centreline, lead_modules=2, criterion="clearance", obstacles=demo.organs)
+    closest = plan_follow(robot, demo.centerline, lead_modules=2, criterion="closest")
+    clear = plan_follow(
+        robot, demo.centerline, lead_modules=2, criterion="clearance", obstacles=demo.obstacles
+    )
     for p in (closest, clear):
         assert p.n_steps >= 1 and follow_metrics(p).tip_error_mm.max() < TOL_MM
         np.testing.assert_allclose(np.diff(p.insertion[p.is_key]), 2 * L)
-    mc = follow_metrics(clear, obstacles=demo.organs).min_clearance_mm[clear.is_key][1:]
-    mo = follow_metrics(closest, obstacles=demo.organs).min_clearance_mm[closest.is_key][1:]
+    mc = follow_metrics(clear, obstacles=demo.obstacles).min_clearance_mm[clear.is_key][1:]
+    mo = follow_metrics(closest, obstacles=demo.obstacles).min_clearance_mm[closest.is_key][1:]
     assert mc.min() >= mo.min() - 1e-9
 
 
@@ -365,27 +372,29 @@ def test_robots_unsuited_to_follow_the_lead():
 def test_scene_loader_bad_lumen(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(
-        'robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0],[90,20,0]]\n'
+        'robot = "snake-2module"\nobstacles = []\n[path]\ntype = "points"\n'
+        "points = [[0,0,0],[50,0,0],[90,20,0]]\n"
         '[lumen]\nradius = 8.0\ncolour = "red"\n'
     )
     with pytest.raises(ValueError, match=r"lumen: unknown key\(s\) \['colour'\]"):
         load_follow_scene(f)
     f.write_text(
-        'robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0]]\n'
+        'robot = "snake-2module"\nobstacles = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0]]\n'
         "[lumen]\nradius = -1.0\n"
     )
-    with pytest.raises(ValueError, match="lumen.radius must be finite and > 0"):
+    with pytest.raises(ValueError, match=r"lumen\.radius must be finite and > 0"):
         load_follow_scene(f)
-    f.write_text('robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0]]\n')
+    f.write_text('robot = "snake-2module"\nobstacles = []\n[path]\ntype = "points"\npoints = [[0,0,0]]\n')
     with pytest.raises(ValueError, match="at least 2 points"):
         load_follow_scene(f)
     with pytest.raises(FileNotFoundError):
         load_follow_scene(tmp_path / "missing.toml")
     f.write_text(
-        'robot = "snake-2module"\norgans = []\n[path]\ntype = "points"\npoints = [[0,0,0],[50,0,0],[90,20,0]]\n'
+        'robot = "snake-2module"\nobstacles = []\n[path]\ntype = "points"\n'
+        "points = [[0,0,0],[50,0,0],[90,20,0]]\n"
     )
     fs = load_follow_scene(f)
-    assert fs.lumen_radius is None and fs.centreline.shape == (3, 3)
+    assert fs.lumen_radius is None and fs.centerline.shape == (3, 3)
 
 
 # ----------------------------------------------------------------------------- CLI and demo
@@ -396,11 +405,11 @@ def test_cli_follow_demo_json(capsys, tmp_path):
     )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
-    s = out["summary"]
+    s = out["metrics"]
     assert out["robot"] == "snake-6module" and out["modules"] == 6
     assert s["module_steps"] == 6 and s["exact_steps"] == 6
     assert s["deviation_max_mm"] < TOL_MM and s["collisions"] == 0
-    assert len(out["samples"]["q"]) == 13 and len(out["samples"]["q"][0]) == 12
+    assert len(out["states"]["q"]) == 13 and len(out["states"]["q"][0]) == 12
     assert png.stat().st_size > 10_000 and gif.read_bytes()[:3] == b"GIF"
 
 
@@ -424,13 +433,38 @@ def test_cli_follow_bad_input(capsys, argv, match):
 
 
 def test_demo_experiment_quick():
-    out = snakeik.motion.follow.demo_experiment(quick=True)
+    out = demo_experiment(quick=True)
     names = [r["name"] for r in out["runs"]]
     assert len(names) == len(set(names)) >= 3
     by = {
-        r["interpolation"] + ("/key" if r["step_mm"] == pytest.approx(L) else ""): r["summary"]
+        r["interpolation"] + ("/key" if r["step_mm"] == pytest.approx(L) else ""): r["numbers"]
         for r in out["runs"]
     }
     assert by["replay/key"]["deviation_max_mm"] < TOL_MM
     assert by["replay"]["deviation_max_mm"] < TOL_MM and by["track"]["deviation_max_mm"] > 0.1
     assert all(isinstance(r["plan"], FollowPlan) for r in out["runs"])
+
+
+def test_lumen_points_per_segment_and_its_old_name(tmp_path):
+    f = tmp_path / "s.toml"
+    head = (
+        'robot = "snake-2module"\nobstacles = []\n[path]\ntype = "points"\n'
+        "points = [[0,0,0],[50,0,0],[90,20,0]]\n"
+    )
+    f.write_text(head + "[lumen]\npoints_per_segment = 5\n")
+    assert load_follow_scene(f).centerline.shape == (2 * 5 + 1, 3)
+    f.write_text(head + "[lumen]\nsamples_per_segment = 5\n")
+    with pytest.warns(DeprecationWarning, match="points_per_segment"):
+        assert load_follow_scene(f).centerline.shape == (2 * 5 + 1, 3)
+    f.write_text(head + "[lumen]\nsamples_per_segment = 5\npoints_per_segment = 5\n")
+    with pytest.raises(ValueError, match="not both"):
+        load_follow_scene(f)
+
+
+def test_plan_and_metrics_summaries_are_text(demo):
+    plan = plan_follow(snakeik.preset("snake-6module"), demo.centerline, step_mm=L / 2)
+    met = follow_metrics(plan, obstacles=demo.obstacles, lumen_radius=demo.lumen_radius)
+    assert "6 module steps, 13 states" in plan.summary()
+    d = met.as_dict()
+    assert d["n_states"] == plan.n_states == 13 and d["module_steps"] == plan.n_steps == 6
+    assert "lumen wall clearance" in met.summary() and isinstance(d["wall_clearance_min_mm"], float)

@@ -17,12 +17,13 @@ from snakeik.ik.exact.solver import self_motion
 from snakeik.ik.result import Status
 from snakeik.motion.path import (
     PathResult,
+    TransitionCheck,
     check_transition,
     follow_path,
     follow_scene,
-    paper_fig9_experiment,
     transition_steps,
 )
+from snakeik.paper.fig9 import fig9_experiment
 from snakeik.safety.avoidance import avoid_exact, avoid_paper, exact_candidates
 from snakeik.safety.collision import check_collisions
 from snakeik.safety.obstacles import Spheres
@@ -33,12 +34,12 @@ from independent_family import exact_family
 
 ROBOT = snakeik.preset("paper-4link")
 SCENE = builtin_scene("paper_fig9")
-A, B, C = 0, 1, 2  # organ indices in the Fig. 9 scene
+A, B, C = 0, 1, 2  # obstacle indices in the Fig. 9 scene
 
 
 @pytest.fixture(scope="module")
 def fig9():
-    return paper_fig9_experiment()["runs"]
+    return fig9_experiment()["runs"]
 
 
 # ---------------------------------------------------------------- transitions
@@ -61,21 +62,24 @@ def test_samples_are_dense_enough(qa, qb):
     # no joint point moves more than 2 * sweep_tol between samples (checked on a 10x finer grid)
     tol = 0.5
     K = transition_steps(ROBOT, qa, qb, sweep_tol_mm=tol)
+    assert K >= 1  # at least the two end configurations are checked
     s = np.linspace(0, 1, 10 * K + 1)[:, None]
     pts = snakeik.fk_joints(ROBOT, np.asarray(qa) + s * (np.asarray(qb) - qa))
-    step = np.linalg.norm(pts[10:] - pts[:-10], axis=-1).max() if K > 0 else 0.0
+    # per sample interval (10 fine steps): the largest distance any joint point moves
+    step = np.linalg.norm(pts[10:] - pts[:-10], axis=-1).max()
     assert step <= 2 * tol + 1e-9
 
 
-def test_transition_catches_a_sweep_through_an_organ():
+def test_transition_catches_a_sweep_through_an_obstacle():
     # straight chain swung about joint 1 from -0.5 to +0.5 rad passes through a sphere on the x axis
-    organ = Spheres([[100.0, 0.0, 0.0]], [2.0])
+    sphere = Spheres([[100.0, 0.0, 0.0]], [2.0])
     qa, qb = np.array([-0.5, 0, 0, 0]), np.array([0.5, 0, 0, 0])
     for q in (qa, qb):
-        assert not check_collisions(ROBOT, q, organ).any
-    hits, mc, K = check_transition(ROBOT, qa, qb, organ)
-    assert hits[3, 0] and not hits[:3, 0].any()  # only link 4 (x from 75.12 to 128.24 mm) reaches it
-    assert mc < 0 and K >= 128
+        assert not check_collisions(ROBOT, q, sphere).any
+    t = check_transition(ROBOT, qa, qb, sphere)
+    assert isinstance(t, TransitionCheck) and t.any
+    assert t.collides[3, 0] and not t.collides[:3, 0].any()  # only link 4 (x from 75.12 to 128.24 mm)
+    assert t.min_clearance_mm < 0 and t.steps >= 128
 
 
 # ---------------------------------------------------------------- the exact family
@@ -145,7 +149,7 @@ def test_fig9_avoidance_clears_every_collision(fig9):
         plain, avoided = fig9[f"{method}_plain"]["result"], fig9[f"{method}_avoid"]["result"]
         assert plain.n_via_collisions + plain.n_transition_collisions > 0
         assert avoided.collision_free, avoided.collision_pairs()
-        assert np.all(avoided.min_clearance > 0) and np.all(avoided.transition_min_clearance > 0)
+        assert np.all(avoided.min_clearance_mm > 0) and np.all(avoided.transition_min_clearance_mm > 0)
     assert fig9["paper_avoid"]["result"].option[1] == "eq17"  # Eq. 17 is what clears P2
     assert np.all(fig9["exact_avoid"]["result"].status == Status.REACHED)
 
@@ -156,8 +160,8 @@ def test_fig9_exact_path_is_continuous(fig9):
     for res in (fig9["exact_plain"]["result"], fig9["exact_avoid"]["result"], margin):
         assert res.max_joint_step.max() < 0.25
         np.testing.assert_allclose(res.max_joint_step, np.abs(np.diff(res.q, axis=0)).max(axis=1))
-    assert margin.collision_free and margin.min_clearance.min() > 5.0
-    assert margin.transition_min_clearance.min() > 5.0  # the margin applies to transition samples too
+    assert margin.collision_free and margin.min_clearance_mm.min() > 5.0
+    assert margin.transition_min_clearance_mm.min() > 5.0  # the margin applies to transition samples too
 
 
 def test_fig9_paper_method_misses_the_path_by_millimetres(fig9):
@@ -177,22 +181,22 @@ def test_exact_clearance_at_least_paper_clearance():
     assert np.all(ex.extras["min_clearance_mm"] >= pa.extras["min_clearance_mm"])
     # and against the postures of the paper method's avoided path
     paper_path = follow_scene(SCENE, method="paper", avoid=True)
-    assert np.all(ex.extras["min_clearance_mm"] >= paper_path.min_clearance)
+    assert np.all(ex.extras["min_clearance_mm"] >= paper_path.min_clearance_mm)
     # and it matches the exact solver's own clearance criterion (an independent search): our
     # theta1 samples are <= 2 pi / 720 apart and no chain point moves faster than 128.24 mm/rad
-    ref = snakeik.solve(ROBOT, via, method="exact", criterion="clearance", obstacles=SCENE.organs)
+    ref = snakeik.solve(ROBOT, via, method="exact", criterion="clearance", obstacles=SCENE.obstacles)
     slack = 0.5 * (2 * math.pi / 720) * ROBOT.reach
     assert np.all(ex.extras["min_clearance_mm"] >= ref.extras["min_clearance_mm"] - slack)
     np.testing.assert_array_less(ex.error_mm, 1e-6)
 
 
 def test_no_collision_free_solution_is_reported():
-    # an organ swallowing the target: every configuration touches it
+    # an obstacle swallowing the target: every configuration touches it
     p = SCENE.via_points()[0]
-    organ = Spheres([p], [4.0])
-    res = avoid_exact(ROBOT, p, organ)
+    sphere = Spheres([p], [4.0])
+    res = avoid_exact(ROBOT, p, sphere)
     assert res.statuses == Status.COLLISION and float(res.extras["min_clearance_mm"]) < 0
-    path = follow_path(ROBOT, [p, SCENE.via_points()[1]], organ)
+    path = follow_path(ROBOT, [p, SCENE.via_points()[1]], sphere)
     assert path.status[0] == Status.COLLISION and not path.collision_free
 
 
@@ -254,13 +258,13 @@ def test_cli_path_bad_scene(capsys, tmp_path):
         json.dumps(
             {
                 "path": {"type": "points", "points": [[1, 2, 3]]},
-                "organs": [{"name": "kidney", "center": [0, 0, 0], "radius": -2}],
+                "obstacles": [{"name": "kidney", "center": [0, 0, 0], "radius": -2}],
             }
         )
     )
     assert main(["path", str(f)]) == 2
     err = capsys.readouterr().err
-    assert "s.json: organs[0] ('kidney'): radius must be >= 0 mm, got -2" in err
+    assert "s.json: obstacles[0] ('kidney'): radius must be >= 0 mm, got -2" in err
 
 
 def test_paper_avoidance_switches_to_eq17_then_runs_out():
@@ -271,8 +275,28 @@ def test_paper_avoidance_switches_to_eq17_then_runs_out():
     res = avoid_paper(ROBOT, t, on_link4)
     assert res.statuses == Status.REACHED and str(res.extras["avoid_option"]) == "eq17"
     assert float(res.error_mm) < 1.0 and float(res.extras["min_clearance_mm"]) > 0
-    # an organ around the target itself: every alternative collides -> COLLISION, least-penetrating one
+    # an obstacle around the target itself: every alternative collides -> COLLISION, least-penetrating one
     res = avoid_paper(ROBOT, t, Spheres([t], [3.0]))
     assert res.statuses == Status.COLLISION and float(res.extras["min_clearance_mm"]) < 0
     # Eq. 16 flags even the Eq. 17 posture (links 2 and 4 have 53 mm circles)
     assert avoid_paper(ROBOT, t, on_link4, detector="paper").statuses == Status.COLLISION
+
+
+def test_path_without_obstacles_and_from_a_reference():
+    via = SCENE.via_points()[:3]
+    res = follow_path(ROBOT, via)  # no obstacles: empty (k - 1, n, 0) transition flags
+    assert res.transition_collisions.shape == (2, 4, 0) and res.collision_free
+    assert np.all(np.isinf(res.min_clearance_mm)) and np.all(res.status == Status.REACHED)
+    # the first via-point is the family member closest to the reference configuration
+    ref = res.q[0] + 0.05
+    moved = follow_path(ROBOT, via, reference=ref)
+    c = exact_candidates(ROBOT, via[0])
+    d = np.linalg.norm(c.q - ref, axis=-1)
+    np.testing.assert_allclose(moved.q[0], c.q[np.argmin(d)], atol=0)
+
+
+def test_path_result_summary_is_text_and_as_dict_numbers(fig9):
+    res = fig9["exact_avoid"]["result"]
+    assert isinstance(res.summary(), str) and "min clearance" in res.summary()
+    d = res.as_dict()
+    assert d["min_clearance_mm"] == res.min_clearance_mm.tolist() and d["collision_free"] is True

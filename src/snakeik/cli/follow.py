@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import Any
+
 from snakeik.cli._common import dump_json, fmt_vec
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "follow", help="follow-the-lead: advance a whole N-module snake along a scene's path (mm)"
     )
     p.add_argument(
         "scene",
         metavar="SCENE_FILE",
-        help='scene .toml/.json with [[organs]], [path] (type = "points") and optional [lumen], '
+        help='scene .toml/.json with [[obstacles]], [path] (type = "points") and optional [lumen], '
         "or a built-in name such as lumen_demo",
     )
     p.add_argument(
@@ -23,7 +26,7 @@ def add_parser(sub):
         type=float,
         default=None,
         metavar="MM",
-        help="stage advance per sample in mm (default one module length, 64.12 mm)",
+        help="stage advance per state in mm (default one module length, 64.12 mm)",
     )
     p.add_argument(
         "--interpolation",
@@ -41,12 +44,12 @@ def add_parser(sub):
     )
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D plot of the body at every module step")
     p.add_argument("--animate", metavar="OUT.gif", help="save an animation of the motion (Pillow)")
-    p.add_argument("--json", action="store_true", help="print the metrics and per-sample data as JSON")
+    p.add_argument("--json", action="store_true", help="print the metrics and per-state data as JSON")
     p.set_defaults(run=run)
     return p
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from snakeik.model.presets import preset
     from snakeik.motion.follow import follow_metrics, load_follow_scene, plan_follow
 
@@ -59,31 +62,33 @@ def run(args) -> int:
         robot = preset(f"snake-{args.modules}module")
     plan = plan_follow(
         robot,
-        fs.centreline,
+        fs.centerline,
         lead_modules=args.lead_modules,
         step_mm=args.step,
         interpolation=args.interpolation,
         method=args.method,
         criterion=args.criterion,
-        obstacles=fs.organs,
+        obstacles=fs.obstacles,
         link_radius=fs.link_radius,
     )
-    met = follow_metrics(plan, obstacles=fs.organs, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius)
-    summary = met.summary()
+    met = follow_metrics(
+        plan, obstacles=fs.obstacles, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius
+    )
+    numbers = met.as_dict()
     if args.plot:
         from snakeik.plotting import plot_follow
 
         plot_follow(
             plan,
             args.plot,
-            obstacles=fs.organs,
+            obstacles=fs.obstacles,
             title=f"follow-the-lead: {robot.name} in {fs.scene.name or args.scene}",
         )
     if args.animate:
         from snakeik.plotting import animate_follow
 
         animate_follow(
-            plan, args.animate, obstacles=fs.organs, title=f"{robot.name} in {fs.scene.name or args.scene}"
+            plan, args.animate, obstacles=fs.obstacles, title=f"{robot.name} in {fs.scene.name or args.scene}"
         )
     if args.json:
         print(
@@ -97,8 +102,8 @@ def run(args) -> int:
                     "interpolation": plan.interpolation,
                     "method": plan.method,
                     "stop_reason": plan.stop_reason,
-                    "summary": summary,
-                    "samples": {
+                    "metrics": numbers,
+                    "states": {
                         "step": plan.step,
                         "fraction": plan.fraction,
                         "is_key": plan.is_key,
@@ -125,38 +130,21 @@ def run(args) -> int:
         f"module {plan.module_length_mm:.2f} mm, length {L:.2f} mm) in scene {fs.scene.name or args.scene}"
     )
     print(
-        f"  lead = last {plan.lead_modules} module(s); stage step {plan.module_length_mm * plan.lead_modules:.2f} mm"
-        f" per module step, {plan.n_samples - 1} samples; interpolation {plan.interpolation}; "
+        f"  lead = last {plan.lead_modules} module(s); stage step "
+        f"{plan.module_length_mm * plan.lead_modules:.2f} mm per module step, "
+        f"{plan.n_states - 1} states after the start; interpolation {plan.interpolation}; "
         f"lead IK {plan.method}; stopped at {plan.stop_reason}"
     )
     print(f"  {'step':>4}  {'stage (mm)':>10}  {'tip':>28}  {'tip err':>9}  {'dev max':>8}  {'min clr':>8}")
-    for i in range(plan.n_samples):
+    for i in range(plan.n_states):
         if not plan.is_key[i]:
             continue
         print(
             f"  {plan.step[i]:>4}  {plan.insertion[i]:>10.2f}  {fmt_vec(plan.tip[i], 2):>28}  "
             f"{met.tip_error_mm[i]:>9.2e}  {met.deviation_mm[i]:>8.3f}  {met.min_clearance_mm[i]:>8.2f}"
         )
-    s = summary
-    print(f"  tip error max {s['tip_error_max_mm']:.3g} mm")
-    print(
-        f"  body deviation from the tip's trace: max {s['deviation_max_mm']:.4g} mm ({s['deviation_max_pct']:.3g} % "
-        f"of length), mean {s['deviation_mean_mm']:.4g} mm ({s['deviation_mean_pct']:.3g} %); "
-        f"at module steps {s['deviation_max_at_steps_mm']:.3g} mm, between {s['deviation_max_between_steps_mm']:.4g} mm"
-    )
-    print(
-        f"  exact module steps {s['exact_steps']} of {s['module_steps']} (pose repeat error max "
-        f"{s['pose_repeat_error_max_mm']:.3g} mm)"
-    )
-    if "wall_clearance_min_mm" in s:
-        print(
-            f"  lumen wall clearance min {s['wall_clearance_min_mm']:.3f} mm (radius {fs.lumen_radius} mm, "
-            f"link radius {fs.link_radius} mm)"
-        )
-    print(
-        f"  organ clearance min {s['min_clearance_mm']:.3f} mm; collisions: {s['collisions']}"
-        + (f" (links {s['colliding_links']}, organs {s['colliding_organs']})" if s["collisions"] else "")
-    )
+    for line in met.summary().splitlines():
+        print(f"  {line}")
     for path, what in ((args.plot, "plot"), (args.animate, "animation")):
         if path:
             print(f"  {what}: {path}")

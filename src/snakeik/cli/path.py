@@ -3,19 +3,21 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from snakeik.cli._common import dump_json, fmt_vec
 from snakeik.ik.result import Status
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "path",
-        help="follow a scene's via-points (organs as spheres) with collision checks and avoidance",
+        help="follow a scene's via-points (obstacles as spheres) with collision checks and avoidance",
         description="Solve every via-point of a scene file (TOML/JSON, or a built-in scene name such as "
-        "paper_fig9), check each via-point and each joint-space transition against the organs, "
+        "paper_fig9), check each via-point and each joint-space transition against the obstacles, "
         "and print per via-point joint angles, tip error, minimum clearance and collisions. "
         "Exit status 0 when the path is collision-free and every via-point reached, 1 otherwise.",
     )
@@ -49,24 +51,24 @@ def add_parser(sub):
         default="continue",
         help="at a via-point not reached: go on from the nearest configuration, or stop (default continue)",
     )
-    p.add_argument("--plot", metavar="OUT.png", help="save a 3-D figure of postures, path and organs")
+    p.add_argument("--plot", metavar="OUT.png", help="save a 3-D figure of postures, path and obstacles")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(run=run)
     return p
 
 
-def _pairs(flags, names) -> str:
-    pairs = [f"link{int(l) + 1}/{names[int(k)]}" for l, k in zip(*np.nonzero(flags))]
+def _pairs(flags: NDArray[np.bool_], names: tuple[str, ...]) -> str:
+    pairs = [f"link{int(link) + 1}/{names[int(k)]}" for link, k in zip(*np.nonzero(flags), strict=True)]
     return ", ".join(pairs) if pairs else "-"
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from snakeik.motion.path import follow_scene
     from snakeik.safety.scene import load_scene
 
     scene = load_scene(args.scene)
     robot = scene.make_robot()
-    opts = {}
+    opts: dict[str, float] = {}
     if args.link_radius is not None:
         opts["link_radius"] = args.link_radius
     res = follow_scene(
@@ -85,18 +87,19 @@ def run(args) -> int:
             robot,
             res,
             args.plot,
-            organs=scene.organs,
+            obstacles=scene.obstacles,
             path_points=scene.path.dense(),
             title=f"{scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}",
         )
     if args.json:
-        d = res.to_dict()
+        d = res.as_dict()
         d.update(scene=scene.name, robot=robot.name)
         print(dump_json(d))
     else:
-        names = res.organ_names
+        names = res.obstacle_names
         print(
-            f"scene {scene.name} ({len(scene.organs)} organs), robot {robot.name}, method {args.method}, "
+            f"scene {scene.name} ({len(scene.obstacles)} obstacles), robot {robot.name}, "
+            f"method {args.method}, "
             f"{'avoidance on' if args.avoid else 'no avoidance'}, detector {res.detector}, "
             f"link radius {res.link_radius:g} mm, tolerance {res.tolerance_mm:g} mm"
         )
@@ -107,7 +110,8 @@ def run(args) -> int:
         for i in range(len(res.q)):
             print(
                 f"{'P' + str(i + 1):>4} {fmt_vec(res.targets[i], 2):>26}  {fmt_vec(res.q[i], 4):>34} "
-                f"{res.error_mm[i]:8.3g} {res.min_clearance[i]:9.2f}  {Status(int(res.status[i])).name:<11} "
+                f"{res.error_mm[i]:8.3g} {res.min_clearance_mm[i]:9.2f}  "
+                f"{Status(int(res.status[i])).name:<11} "
                 f"{res.option[i]:<16} {_pairs(res.collisions[i], names)}"
             )
         print("transitions (joint-space straight lines):")
@@ -115,7 +119,8 @@ def run(args) -> int:
             print(
                 f"  P{i + 1}-P{i + 2}: max joint step {res.max_joint_step[i]:.3f} rad, "
                 f"{int(res.transition_steps[i]) + 1} samples, min clearance "
-                f"{res.transition_min_clearance[i]:.2f} mm, collisions {_pairs(res.transition_collisions[i], names)}"
+                f"{res.transition_min_clearance_mm[i]:.2f} mm, "
+                f"collisions {_pairs(res.transition_collisions[i], names)}"
             )
         if res.unreachable:
             print(

@@ -1,13 +1,14 @@
-"""Path utilities for follow-the-lead: polylines, arc length, smooth centre-lines.
+"""Path utilities for follow-the-lead: polylines, arc length, smooth center-lines.
 
 A path is a polyline ``points (k, 3)`` in mm.  Smooth curves (a lumen's
-centre-line) are sampled densely into such a polyline by :func:`catmull_rom`;
+center-line) are sampled densely into such a polyline by :func:`catmull_rom`;
 everything else works on the polyline by arc length.  numpy only.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from snakeik.model.geometry import segment_point_distance
 from snakeik.model.tolerances import LENGTH_EPS_MM
@@ -16,7 +17,7 @@ from snakeik.model.validate import as_points, check_int, check_positive
 __all__ = ["arc_length", "catmull_rom", "point_at", "polyline_distance", "resample"]
 
 
-def _polyline(points, name: str = "points", minimum: int = 2) -> np.ndarray:
+def _polyline(points: ArrayLike, name: str = "points", minimum: int = 2) -> NDArray[np.float64]:
     pts = as_points(points, name)
     if pts.ndim != 2 or pts.shape[0] < minimum:
         raise ValueError(
@@ -25,7 +26,7 @@ def _polyline(points, name: str = "points", minimum: int = 2) -> np.ndarray:
     return pts
 
 
-def arc_length(points) -> np.ndarray:
+def arc_length(points: ArrayLike) -> NDArray[np.float64]:
     """Cumulative arc length along a polyline.
 
     Parameters
@@ -43,7 +44,7 @@ def arc_length(points) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(seg)])
 
 
-def point_at(points, s) -> np.ndarray:
+def point_at(points: ArrayLike, s: ArrayLike) -> NDArray[np.float64]:
     """Points at arc lengths ``s`` along a polyline (clamped to its ends).
 
     Parameters
@@ -59,11 +60,11 @@ def point_at(points, s) -> np.ndarray:
     """
     pts = _polyline(points)
     cum = arc_length(pts)
-    s = np.clip(np.asarray(s, dtype=float), 0.0, cum[-1])
-    return np.stack([np.interp(s, cum, pts[:, i]) for i in range(3)], axis=-1)
+    u = np.clip(np.asarray(s, dtype=float), 0.0, cum[-1])
+    return np.stack([np.interp(u, cum, pts[:, i]) for i in range(3)], axis=-1)
 
 
-def resample(points, spacing: float) -> np.ndarray:
+def resample(points: ArrayLike, spacing: float) -> NDArray[np.float64]:
     """Resample a polyline at (nearly) uniform arc-length spacing.
 
     Parameters
@@ -85,7 +86,9 @@ def resample(points, spacing: float) -> np.ndarray:
     return point_at(pts, np.linspace(0.0, total, m + 1))
 
 
-def catmull_rom(control, samples_per_segment: int = 24, *, start_tangent=None) -> np.ndarray:
+def catmull_rom(
+    control: ArrayLike, points_per_segment: int = 24, *, start_tangent: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Sample a centripetal Catmull-Rom spline through control points.
 
     The curve passes through every control point and is C1.  Centripetal
@@ -96,18 +99,18 @@ def catmull_rom(control, samples_per_segment: int = 24, *, start_tangent=None) -
     ----------
     control : array_like, shape (k, 3)
         Control points, mm, k >= 2; consecutive points must differ.
-    samples_per_segment : int
-        Samples per span between two control points (>= 1).
+    points_per_segment : int
+        Points per span between two control points (>= 1).
     start_tangent : array_like, shape (3,), optional
         Direction of the curve at the first point (e.g. the insertion axis
         ``[1, 0, 0]``).  Default: towards the second point.
 
     Returns
     -------
-    points : ndarray, shape ((k - 1) * samples_per_segment + 1, 3)
+    points : ndarray, shape ((k - 1) * points_per_segment + 1, 3)
     """
     P = _polyline(control, "control")
-    m = check_int(samples_per_segment, "samples_per_segment", minimum=1)
+    m = check_int(points_per_segment, "points_per_segment", minimum=1)
     seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
     if (seg <= LENGTH_EPS_MM).any():
         i = int(np.argmax(seg <= LENGTH_EPS_MM))
@@ -138,7 +141,7 @@ def catmull_rom(control, samples_per_segment: int = 24, *, start_tangent=None) -
     return np.vstack(out)
 
 
-def polyline_distance(points, polyline) -> np.ndarray:
+def polyline_distance(points: ArrayLike, polyline: ArrayLike) -> NDArray[np.float64]:
     """Distance from points to the nearest point of a polyline.
 
     Parameters

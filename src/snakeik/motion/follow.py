@@ -11,12 +11,15 @@ Each *module step*
    module ``k + 1`` had ("the IK solution of the nth module can be assumed by the
    (n+1)th module in the subsequent iteration", paper, Introduction);
 3. solves the lead's IK to the next via-point, expressed in the lead's base frame
-   (FK of the followers and the stage).
+   (FK of the followers and the stage; :mod:`snakeik.motion.lead`).
 
 This reproduces the tip's path with the body *exactly* while the module(s)
 leaving the stage are straight -- see ``docs/follow_the_lead.md`` for the
 derivation -- and only approximately between module steps, where the motion is
 interpolated (``interpolation="track"`` or ``"joint"``).
+
+The plan is a sequence of *states* (stage insertion and joint angles): one per
+module step and one per sub-step between.  :func:`follow_metrics` measures it.
 
 All lengths are in mm, angles in rad.
 
@@ -28,21 +31,36 @@ Omisore et al. (2017), Introduction and "Conclusion and future works"
 
 from __future__ import annotations
 
+import itertools
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from snakeik.ik.registry import _obstacles_to_base, solve
 from snakeik.ik.result import Status
+from snakeik.model.angles import wrap_angle
 from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import _check_robot, fk_frames, fk_joints
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
-from snakeik.motion.curves import arc_length, catmull_rom, point_at, polyline_distance
-from snakeik.safety.obstacles import Spheres
+from snakeik.motion.curves import arc_length, catmull_rom, polyline_distance
+from snakeik.motion.lead import (
+    GapFunction,
+    LeadSolution,
+    PathCrossing,
+    chord_gap,
+    first_crossing,
+    gap_in_frame,
+    solve_lead,
+    surface_gap,
+)
+from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.scene import Scene
 
 __all__ = [
     "INTERPOLATIONS",
@@ -52,7 +70,6 @@ __all__ = [
     "FollowMetrics",
     "FollowPlan",
     "FollowScene",
-    "demo_experiment",
     "follow_metrics",
     "interpolate_states",
     "load_follow_scene",
@@ -73,8 +90,6 @@ LEAD_METHODS = ("exact",)
 #: this fraction of the lead's straight length from the lead's base.
 LEAD_CHORD_FRACTION = 0.95
 
-_BISECT_ITERS = 80
-
 
 # ----------------------------------------------------------------------------- geometry
 def module_length(robot: Robot) -> float:
@@ -83,6 +98,15 @@ def module_length(robot: Robot) -> float:
     The chain must consist of identical modules of ``links_per_module`` links whose
     zero-angle transform is a pure translation ``Tx(L)`` along X, so a straight snake
     lies along the stage axis.  For the paper's module ``L = 11 + 53.12 = 64.12`` mm.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    float
+        ``L``, mm.
 
     Raises
     ------
@@ -113,7 +137,7 @@ def module_length(robot: Robot) -> float:
     return float(T[0, 3])
 
 
-def shift_modules(q, shift: int, links_per_module: int = 2) -> np.ndarray:
+def shift_modules(q: ArrayLike, shift: int, links_per_module: int = 2) -> NDArray[np.float64]:
     """Shift joint angles ``shift`` modules towards the base (follow-the-lead).
 
     Module ``k`` takes the angles of module ``k + shift``; the last ``shift``
@@ -152,11 +176,7 @@ def shift_modules(q, shift: int, links_per_module: int = 2) -> np.ndarray:
     return out
 
 
-def _wrap(x):
-    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
-
-
-def interpolate_states(q_a, q_b, fraction) -> np.ndarray:
+def interpolate_states(q_a: ArrayLike, q_b: ArrayLike, fraction: ArrayLike) -> NDArray[np.float64]:
     """Joint-space interpolation ``q_a + f * wrap(q_b - q_a)`` (shortest way round).
 
     Parameters
@@ -170,60 +190,15 @@ def interpolate_states(q_a, q_b, fraction) -> np.ndarray:
     -------
     q : ndarray, shape (m, n)
     """
-    q_a, q_b = np.asarray(q_a, float), np.asarray(q_b, float)
+    qa, qb = np.asarray(q_a, float), np.asarray(q_b, float)
     f = np.asarray(fraction, float).reshape(-1, 1)
-    return q_a + f * _wrap(q_b - q_a)
-
-
-def _torus_gap(module: Robot):
-    """Signed distance-like function to the reachable surface of one paper-like module.
-
-    For links ``Rz(q1) Tx(a1) Rx(+-pi/2)``, ``Rz(q2) Tx(a2) ...`` with ``d = 0`` the
-    tip in the module's base frame is ``Rz(q1) (a1 + a2 cos q2, 0, +-a2 sin q2)``:
-    the surface of revolution about z of the circle of radius ``a2`` centred at
-    ``rho = a1``.  Its outer sheet is ``hypot(rho - a1, z) = a2``; the gap is
-    negative inside.
-    """
-    a1, a2 = float(module.a[0]), float(module.a[1])
-    if module.n != 2 or np.any(module.d != 0.0) or abs(math.cos(module.alpha[0])) > 1e-12:
-        raise ValueError(
-            "the 1-module lead needs a 2-link module with d = 0 and a first twist of +-pi/2 "
-            "(the paper's module); use lead_modules >= 2 for other modules"
-        )
-
-    def gap(local):
-        rho = np.hypot(local[..., 0], local[..., 1])
-        return np.hypot(rho - a1, local[..., 2]) - a2
-
-    return gap
-
-
-def _first_crossing(path, cum, u_start, gap_world):
-    """First point after arc length ``u_start`` where ``gap`` goes from < 0 to >= 0."""
-    i0 = int(np.searchsorted(cum, u_start, side="right"))
-    pts = np.vstack([point_at(path, u_start)[None], path[i0:]])
-    us = np.concatenate([[u_start], cum[i0:]])
-    g = gap_world(pts)
-    hits = np.flatnonzero((g[:-1] < 0.0) & (g[1:] >= 0.0))
-    if hits.size == 0:
-        return None
-    j = int(hits[0])
-    lo, hi = 0.0, 1.0
-    a, b = pts[j], pts[j + 1]
-    for _ in range(_BISECT_ITERS):  # g is continuous along the segment
-        mid = 0.5 * (lo + hi)
-        if gap_world((a + mid * (b - a))[None])[0] < 0.0:
-            lo = mid
-        else:
-            hi = mid
-    p = a + hi * (b - a)
-    return p, float(us[j] + hi * (us[j + 1] - us[j]))
+    return np.asarray(qa + f * wrap_angle(qb - qa), dtype=np.float64)
 
 
 # ----------------------------------------------------------------------------- results
 @dataclass(frozen=True, eq=False)
 class FollowPlan:
-    """A follow-the-lead motion, sampled at module steps and the sub-steps between.
+    """A follow-the-lead motion: ``T`` states, at module steps and the sub-steps between.
 
     Attributes
     ----------
@@ -232,13 +207,13 @@ class FollowPlan:
     path : ndarray, shape (k, 3)
         The tip's path (dense polyline), mm, world frame.
     q : ndarray, shape (T, n)
-        Joint angles at every sample, rad.
+        Joint angles at every state, rad.
     insertion : ndarray, shape (T,)
-        Stage position along base X at every sample, mm.
+        Stage position along base X at every state, mm.
     joints : ndarray, shape (T, n + 1, 3)
-        ``fk_joints`` of every sample (index 0 the stage point, -1 the tip), mm.
+        ``fk_joints`` of every state (index 0 the stage point, -1 the tip), mm.
     step : ndarray of int, shape (T,)
-        Module step the sample belongs to (0 = start; sub-steps before step ``t``
+        Module step the state belongs to (0 = start; sub-steps before step ``t``
         carry ``t``).
     fraction : ndarray, shape (T,)
         Position inside the step, in (0, 1]; 1 at a module step (0 for the start).
@@ -262,17 +237,17 @@ class FollowPlan:
     """
 
     robot: Robot
-    path: np.ndarray
-    q: np.ndarray
-    insertion: np.ndarray
-    joints: np.ndarray
-    step: np.ndarray
-    fraction: np.ndarray
-    is_key: np.ndarray
-    target: np.ndarray
-    target_arc: np.ndarray
-    ik_error_mm: np.ndarray
-    status: np.ndarray
+    path: NDArray[np.float64]
+    q: NDArray[np.float64]
+    insertion: NDArray[np.float64]
+    joints: NDArray[np.float64]
+    step: NDArray[np.int_]
+    fraction: NDArray[np.float64]
+    is_key: NDArray[np.bool_]
+    target: NDArray[np.float64]
+    target_arc: NDArray[np.float64]
+    ik_error_mm: NDArray[np.float64]
+    status: NDArray[np.int8]
     module_length_mm: float
     lead_modules: int
     interpolation: str
@@ -280,7 +255,8 @@ class FollowPlan:
     stop_reason: str
 
     @property
-    def n_samples(self) -> int:
+    def n_states(self) -> int:
+        """States in the plan, ``T``."""
         return int(self.q.shape[0])
 
     @property
@@ -290,10 +266,11 @@ class FollowPlan:
 
     @property
     def n_modules(self) -> int:
+        """Modules in the snake, ``N``."""
         return self.robot.n // self.robot.links_per_module
 
     @property
-    def tip(self) -> np.ndarray:
+    def tip(self) -> NDArray[np.float64]:
         """Tip positions, shape (T, 3), mm."""
         return self.joints[:, -1]
 
@@ -302,20 +279,28 @@ class FollowPlan:
         """Straight length of the whole snake, ``N * L`` mm."""
         return self.n_modules * self.module_length_mm
 
-    def module_points(self) -> np.ndarray:
+    def module_points(self) -> NDArray[np.float64]:
         """Module boundary points ``P_0 .. P_N`` (stage point .. tip), shape (T, N + 1, 3), mm."""
         return self.joints[:, :: self.robot.links_per_module]
+
+    def summary(self) -> str:
+        """One line: robot, module steps, states, stop reason."""
+        return (
+            f"follow-the-lead plan: {self.robot.name} ({self.n_modules} modules, lead {self.lead_modules}), "
+            f"{self.n_steps} module steps, {self.n_states} states, interpolation {self.interpolation}, "
+            f"stopped at {self.stop_reason}"
+        )
 
 
 @dataclass(frozen=True)
 class CollisionEvent:
-    """One link-organ contact at one sample: ``clearance_mm < 0`` (capsule test)."""
+    """One link-obstacle contact at one state: ``clearance_mm < 0`` (capsule test)."""
 
-    sample: int
+    state: int
     step: int
     link: int  # 1-based link index along the whole snake
     module: int  # 1-based module index (1 = proximal, N = lead)
-    organ: str
+    obstacle: str
     clearance_mm: float
 
 
@@ -329,7 +314,7 @@ class FollowMetrics:
         Distance from the tip to the path, mm.
     deviation_mm, deviation_mean_mm : ndarray, shape (T,)
         Max / mean distance of the module boundary points ``P_0 .. P_{N-1}`` from
-        the path the tip has traced up to that sample (the polyline of earlier tip
+        the path the tip has traced up to that state (the polyline of earlier tip
         positions, preceded by the straight start along the stage axis), mm.
     joint_deviation_mm : ndarray, shape (T,)
         Max distance of every joint point but the tip from the same trace, mm
@@ -341,46 +326,58 @@ class FollowMetrics:
         Whether the modules leaving the stage at step ``t`` were straight (the
         condition for exact reproduction).
     clearance_mm : ndarray, shape (T, n, m)
-        Capsule-sphere clearance of every link and organ, mm.
+        Capsule-sphere clearance of every link and obstacle, mm.
     collisions : tuple of CollisionEvent
     wall_clearance_mm : ndarray, shape (T,) or None
-        ``lumen_radius - link_radius - max distance of the body from the centre-line``, mm.
+        ``lumen_radius - link_radius - max distance of the body from the center-line``, mm.
     robot_length_mm : float
+    is_key : ndarray of bool, shape (T,)
+        The plan's module-step states.
+    obstacle_names : tuple of str
     """
 
-    tip_error_mm: np.ndarray
-    deviation_mm: np.ndarray
-    deviation_mean_mm: np.ndarray
-    joint_deviation_mm: np.ndarray
-    pose_repeat_error_mm: np.ndarray
-    exact_transition: np.ndarray
-    clearance_mm: np.ndarray
-    collisions: tuple
-    wall_clearance_mm: np.ndarray | None
+    tip_error_mm: NDArray[np.float64]
+    deviation_mm: NDArray[np.float64]
+    deviation_mean_mm: NDArray[np.float64]
+    joint_deviation_mm: NDArray[np.float64]
+    pose_repeat_error_mm: NDArray[np.float64]
+    exact_transition: NDArray[np.bool_]
+    clearance_mm: NDArray[np.float64]
+    collisions: tuple[CollisionEvent, ...]
+    wall_clearance_mm: NDArray[np.float64] | None
     robot_length_mm: float
-    is_key: np.ndarray = field(repr=False, default=None)
-    organ_names: tuple = ()
+    is_key: NDArray[np.bool_]
+    obstacle_names: tuple[str, ...] = ()
 
     @property
-    def min_clearance_mm(self) -> np.ndarray:
-        """Smallest organ clearance per sample, shape (T,), mm (inf without organs)."""
+    def min_clearance_mm(self) -> NDArray[np.float64]:
+        """Smallest obstacle clearance per state, shape (T,), mm (inf without obstacles)."""
         if self.clearance_mm.shape[-1] == 0:
             return np.full(self.clearance_mm.shape[0], np.inf)
-        return self.clearance_mm.min(axis=(-2, -1))
+        return np.asarray(self.clearance_mm.min(axis=(-2, -1)), dtype=np.float64)
 
-    def summary(self) -> dict:
-        """Scalar metrics (plain Python), mm and % of the robot length."""
+    def as_dict(self) -> dict[str, Any]:
+        """Scalar metrics (plain Python), mm and % of the robot length.
+
+        Returns
+        -------
+        dict
+            ``n_states``, ``module_steps``, tip error, body deviation (max and mean,
+            mm and %, at and between module steps), joint deviation, pose repeat
+            error, ``exact_steps`` (leading exact module steps), clearances and
+            collision counts; ``wall_clearance_min_mm`` with a lumen.
+        """
         L = self.robot_length_mm
         key, sub = self.is_key, ~self.is_key
 
-        def mx(a, m):
+        def mx(a: NDArray[np.float64], m: NDArray[np.bool_]) -> float:
             return float(a[m].max()) if m.any() else 0.0
 
-        def mean(a, m):
+        def mean(a: NDArray[np.float64], m: NDArray[np.bool_]) -> float:
             return float(a[m].mean()) if m.any() else 0.0
 
-        out = {
-            "samples": int(self.tip_error_mm.size),
+        out: dict[str, Any] = {
+            "n_states": int(self.tip_error_mm.size),
             "module_steps": int(key.sum()) - 1,
             "robot_length_mm": L,
             "tip_error_max_mm": float(self.tip_error_mm.max()),
@@ -398,50 +395,288 @@ class FollowMetrics:
             "exact_steps": int(np.cumprod(self.exact_transition).sum()) if self.exact_transition.size else 0,
             "min_clearance_mm": float(self.min_clearance_mm.min()),
             "collisions": len(self.collisions),
-            "colliding_samples": len({c.sample for c in self.collisions}),
+            "colliding_states": len({c.state for c in self.collisions}),
             "colliding_links": sorted({c.link for c in self.collisions}),
-            "colliding_organs": sorted({c.organ for c in self.collisions}),
+            "colliding_obstacles": sorted({c.obstacle for c in self.collisions}),
         }
         if self.wall_clearance_mm is not None:
             out["wall_clearance_min_mm"] = float(self.wall_clearance_mm.min())
         return out
 
+    def summary(self) -> str:
+        """A few lines: tip error, body deviation, exact steps, clearances, collisions."""
+        s = self.as_dict()
+        lines = [
+            f"tip error max {s['tip_error_max_mm']:.3g} mm over {s['n_states']} states, "
+            f"{s['module_steps']} module steps",
+            f"body deviation from the tip's trace: max {s['deviation_max_mm']:.4g} mm "
+            f"({s['deviation_max_pct']:.3g} % of length), mean {s['deviation_mean_mm']:.4g} mm "
+            f"({s['deviation_mean_pct']:.3g} %); at module steps {s['deviation_max_at_steps_mm']:.3g} mm, "
+            f"between {s['deviation_max_between_steps_mm']:.4g} mm",
+            f"exact module steps {s['exact_steps']} of {s['module_steps']} "
+            f"(pose repeat error max {s['pose_repeat_error_max_mm']:.3g} mm)",
+        ]
+        if "wall_clearance_min_mm" in s:
+            lines.append(f"lumen wall clearance min {s['wall_clearance_min_mm']:.3f} mm")
+        lines.append(
+            f"obstacle clearance min {s['min_clearance_mm']:.3f} mm; collisions: {s['collisions']}"
+            + (
+                f" (links {s['colliding_links']}, obstacles {s['colliding_obstacles']})"
+                if s["collisions"]
+                else ""
+            )
+        )
+        return "\n".join(lines)
+
 
 # ----------------------------------------------------------------------------- planner
-def _solve_lead(lead: Robot, T_base, target, reference, *, criterion, obstacles, link_radius):
-    """Exact lead IK (:func:`snakeik.solve`) in the lead's base frame ``T_base``; ``(q, error_mm, status)``.
+@dataclass(frozen=True, eq=False)
+class _FollowSetup:
+    """Validated inputs of :func:`plan_follow` and what follows from them."""
 
-    ``lead`` is at its origin: the target (and, for the ``"clearance"`` criterion, the
-    organs) are moved into the lead's base frame here rather than by giving the lead
-    ``T_base`` as its base, because building a Robot per call costs more than the solve.
-    Only ``"clearance"`` reads the organs, so the others take the solver's
-    single-target fast path.
-    """
-    R, o = T_base[:3, :3], T_base[:3, 3]
-    opts = {}
-    if criterion == "clearance" and obstacles is not None and len(obstacles):
-        opts.update(obstacles=_obstacles_to_base(obstacles, T_base), link_radius=link_radius)
-    res = solve(
-        lead,
-        (target - o) @ R,
-        method="exact",
+    robot: Robot
+    path: NDArray[np.float64]
+    cum: NDArray[np.float64]  # arc length along path, mm
+    module_length_mm: float
+    lead_modules: int
+    sub_steps: int  # states per module step (m); 1 = module steps only
+    start_insertion_mm: float
+    lead: Robot  # the lead's sub-chain, at its origin
+    lead_gap: GapFunction  # reachable set of the lead, in its base frame
+    interpolation: str
+    method: str
+    criterion: str
+    obstacles: Spheres | None
+    link_radius: float
+    max_steps: int | None
+
+    @property
+    def advance_mm(self) -> float:
+        """Stage advance per module step, ``lead_modules * L``."""
+        return self.lead_modules * self.module_length_mm
+
+    @property
+    def lead_base(self) -> int:
+        """Frame index of the lead's base (first lead joint index)."""
+        return self.robot.n - self.lead_modules * self.robot.links_per_module
+
+    def frames(self, insertion: float, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """World frames of the snake at one state, shape (n + 1, 4, 4)."""
+        return fk_frames(self.robot.with_insertion(insertion), q)
+
+    def crossing(self, T_lead: NDArray[np.float64], u_start: float) -> PathCrossing | None:
+        """The lead's next via-point from lead base ``T_lead``, searching from arc length ``u_start``."""
+        return first_crossing(self.path, self.cum, u_start, gap_in_frame(self.lead_gap, T_lead))
+
+    def solve_lead(
+        self, T_lead: NDArray[np.float64], target: NDArray[np.float64], reference: NDArray[np.float64]
+    ) -> LeadSolution:
+        return solve_lead(
+            self.lead,
+            T_lead,
+            target,
+            reference,
+            criterion=self.criterion,
+            obstacles=self.obstacles,
+            link_radius=self.link_radius,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class _State:
+    """One state of the plan (one row of :class:`FollowPlan`)."""
+
+    insertion: float
+    q: NDArray[np.float64]
+    step: int
+    fraction: float
+    is_key: bool
+    target: NDArray[np.float64]
+    target_arc: float
+    ik_error_mm: float
+    status: int
+
+
+@dataclass(frozen=True, eq=False)
+class _ModuleStep:
+    """The state after one module step, and the path arc its via-point sits at."""
+
+    state: _State
+    arc_mm: float
+
+
+def _sub_steps_per_step(step_mm: float | None, advance: float, k: int, L: float) -> int:
+    """``m``: states per module step for a stage step of ``step_mm`` (rounded to ``advance / m``)."""
+    if step_mm is None:
+        return 1
+    step_mm = check_positive(step_mm, "step_mm")
+    if step_mm > advance * (1 + 1e-12):
+        raise ValueError(
+            f"step_mm must be <= the lead length {advance:.4f} mm ({k} module(s) x {L:.4f} mm), got {step_mm}"
+        )
+    return math.ceil(advance / step_mm - 1e-9)
+
+
+def _start_insertion(robot: Robot, start: NDArray[np.float64], length_mm: float) -> float:
+    """Stage position at which the straight snake's tip is at ``start`` (on the stage axis)."""
+    B = robot.base
+    rel = start - B[:3, 3]
+    x0 = float(rel @ B[:3, 0])
+    off = float(np.linalg.norm(rel - x0 * B[:3, 0]))
+    if off > EXACT_TOL_MM:
+        raise ValueError(
+            f"path[0] must lie on the stage axis (base X) so the straight snake's tip can start there; "
+            f"it is {off:.6g} mm off the axis"
+        )
+    return x0 - length_mm
+
+
+def _follow_setup(
+    robot: Robot,
+    path: ArrayLike,
+    *,
+    lead_modules: int,
+    step_mm: float | None,
+    interpolation: str,
+    method: str,
+    criterion: str,
+    obstacles: ObstaclesLike | None,
+    link_radius: float,
+    max_steps: int | None,
+) -> _FollowSetup:
+    robot = _check_robot(robot)
+    L = module_length(robot)
+    lpm, n = robot.links_per_module, robot.n
+    N = n // lpm
+    k = check_int(lead_modules, "lead_modules", minimum=1)
+    if k > N:
+        raise ValueError(f"lead_modules must be <= the module count {N}, got {lead_modules}")
+    check_choice(interpolation, INTERPOLATIONS, "interpolation")
+    check_choice(method, LEAD_METHODS, "method")
+    link_radius = check_positive(link_radius, "link_radius", allow_zero=True)
+    spheres = Spheres.coerce(obstacles) if obstacles is not None else None
+    pts = as_points(path, "path")
+    if pts.ndim != 2 or pts.shape[0] < 2:
+        raise ValueError(f"path must have shape (k, 3) with k >= 2 (a polyline in mm), got shape {pts.shape}")
+    cum = arc_length(pts)
+    if cum[-1] <= LENGTH_EPS_MM:
+        raise ValueError("path has zero length")
+    m = _sub_steps_per_step(step_mm, k * L, k, L)
+    if max_steps is not None:
+        max_steps = check_int(max_steps, "max_steps", minimum=1)
+    s0 = _start_insertion(robot, pts[0], N * L)
+    lead = robot.sub_chain(n - k * lpm, n)
+    gap = surface_gap(lead) if k == 1 else chord_gap(LEAD_CHORD_FRACTION * k * L)
+    return _FollowSetup(
+        robot=robot,
+        path=pts,
+        cum=cum,
+        module_length_mm=L,
+        lead_modules=k,
+        sub_steps=m,
+        start_insertion_mm=s0,
+        lead=lead,
+        lead_gap=gap,
+        interpolation=interpolation,
+        method=method,
         criterion=criterion,
-        reference=np.asarray(reference, float),
-        **opts,
+        obstacles=spheres,
+        link_radius=link_radius,
+        max_steps=max_steps,
     )
-    return np.asarray(res.q, float).reshape(-1), float(res.error_mm), int(res.status)
+
+
+def _module_step(
+    setup: _FollowSetup, t: int, q: NDArray[np.float64], s: float, u: float
+) -> _ModuleStep | None:
+    """Step ``t``: advance the stage, shift the modules, solve the lead (None at the path's end)."""
+    lb = setup.lead_base
+    s_new = s + setup.advance_mm
+    q_new = shift_modules(q, setup.lead_modules, setup.robot.links_per_module)
+    T_lb = setup.frames(s_new, q_new)[lb]
+    hit = setup.crossing(T_lb, u)
+    if hit is None:
+        return None
+    sol = setup.solve_lead(T_lb, hit.point, q[lb:])
+    q_new[lb:] = sol.q
+    state = _State(s_new, q_new, t, 1.0, True, hit.point, hit.arc_mm, sol.error_mm, sol.status)
+    return _ModuleStep(state=state, arc_mm=hit.arc_mm)
+
+
+def _sub_steps(
+    setup: _FollowSetup,
+    t: int,
+    before: _State,
+    after: _State,
+    u: float,
+    history: list[NDArray[np.float64]],
+) -> list[_State]:
+    """The ``m - 1`` states between two module-step states (``interpolation``)."""
+    m, lb = setup.sub_steps, setup.lead_base
+    if m == 1:
+        return []
+    k, lpm = setup.lead_modules, setup.robot.links_per_module
+    fr = np.arange(1, m) / m
+    Q = interpolate_states(before.q, after.q, fr)
+    u_sub, ref = u, before.q[lb:]
+    out = []
+    for i, (f, qi) in enumerate(zip(fr, Q, strict=True)):
+        si = before.insertion + f * setup.advance_mm
+        if setup.interpolation == "replay":
+            # fractional shift: every follower takes the angles the module ahead had
+            # one step (lead_modules * L of insertion) earlier
+            qi = shift_modules(history[i], k, lpm)
+            qi[lb:] = Q[i, lb:]
+        F = setup.frames(si, qi)
+        hit = None if setup.interpolation == "joint" else setup.crossing(F[lb], u_sub)
+        if hit is None:  # "joint", or the path ends inside the lead's reach: keep the interpolated lead
+            out.append(_State(si, qi, t, float(f), False, F[-1, :3, 3], math.nan, 0.0, int(Status.REACHED)))
+            continue
+        u_sub = hit.arc_mm
+        sol = setup.solve_lead(F[lb], hit.point, ref)
+        qi = qi.copy()
+        qi[lb:] = sol.q
+        ref = sol.q
+        out.append(_State(si, qi, t, float(f), False, hit.point, u_sub, sol.error_mm, sol.status))
+    return out
+
+
+def _plan(setup: _FollowSetup, states: list[_State], stop: str) -> FollowPlan:
+    robot = setup.robot
+    S = np.array([r.insertion for r in states])
+    Q = np.array([r.q for r in states])
+    joints = np.array([fk_joints(robot.with_insertion(si), qi) for si, qi in zip(S, Q, strict=True)])
+    return FollowPlan(
+        robot=robot,
+        path=setup.path,
+        q=Q,
+        insertion=S,
+        joints=joints,
+        step=np.array([r.step for r in states], dtype=int),
+        fraction=np.array([r.fraction for r in states]),
+        is_key=np.array([r.is_key for r in states], dtype=bool),
+        target=np.array([r.target for r in states]),
+        target_arc=np.array([r.target_arc for r in states]),
+        ik_error_mm=np.array([r.ik_error_mm for r in states]),
+        status=np.array([r.status for r in states], dtype=np.int8),
+        module_length_mm=setup.module_length_mm,
+        lead_modules=setup.lead_modules,
+        interpolation=setup.interpolation,
+        method=setup.method,
+        stop_reason=stop,
+    )
 
 
 def plan_follow(
     robot: Robot,
-    path,
+    path: ArrayLike,
     *,
     lead_modules: int = 1,
     step_mm: float | None = None,
     interpolation: str = "replay",
     method: str = "exact",
     criterion: str = "closest",
-    obstacles=None,
+    obstacles: ObstaclesLike | None = None,
     link_radius: float = LINK_RADIUS_MM,
     max_steps: int | None = None,
 ) -> FollowPlan:
@@ -451,7 +686,7 @@ def plan_follow(
     (so it is retracted behind the path's start by its own length).  Each module
     step advances the stage by ``lead_modules * L``, shifts the angles by
     ``lead_modules`` modules (:func:`shift_modules`) and solves the lead's IK to
-    the next via-point:
+    the next via-point (:mod:`snakeik.motion.lead`):
 
     - 1-module lead (default, the paper's lead module, 2 DOF): the via-point is the
       first point where the path leaves the lead's reachable surface (the outer sheet
@@ -472,7 +707,7 @@ def plan_follow(
     lead_modules : int
         Modules in the lead (1 .. N).
     step_mm : float, optional
-        Stage advance per sample, mm; default one step (``lead_modules * L``).  A
+        Stage advance per state, mm; default one step (``lead_modules * L``).  A
         smaller value is rounded down to ``lead_modules * L / m`` for a whole ``m``.
     interpolation : {"replay", "track", "joint"}
         Between module steps.  ``"replay"``: the lead re-solves IK to stay on the
@@ -487,7 +722,7 @@ def plan_follow(
         Exact solver's choice among solutions (``"closest"`` uses the previous lead
         angles as ``reference``).
     obstacles : Spheres or (centers, radii), optional
-        Passed to the exact solver (and to :func:`follow_metrics` by the CLI).
+        Obstacles, mm; passed to the exact solver (and to :func:`follow_metrics` by the CLI).
     link_radius : float
         Capsule radius of the links, mm.
     max_steps : int, optional
@@ -503,170 +738,132 @@ def plan_follow(
         If the robot is not a chain of identical straight modules, the path is not
         on the stage axis at its start, or an option is invalid.
     """
-    robot = _check_robot(robot)
-    L = module_length(robot)
-    lpm, n = robot.links_per_module, robot.n
-    N = n // lpm
-    k = check_int(lead_modules, "lead_modules", minimum=1)
-    if k > N:
-        raise ValueError(f"lead_modules must be <= the module count {N}, got {lead_modules}")
-    check_choice(interpolation, INTERPOLATIONS, "interpolation")
-    check_choice(method, LEAD_METHODS, "method")
-    link_radius = check_positive(link_radius, "link_radius", allow_zero=True)
-    if obstacles is not None:
-        obstacles = Spheres.coerce(obstacles)
-    pts = as_points(path, "path")
-    if pts.ndim != 2 or pts.shape[0] < 2:
-        raise ValueError(f"path must have shape (k, 3) with k >= 2 (a polyline in mm), got shape {pts.shape}")
-    cum = arc_length(pts)
-    if cum[-1] <= LENGTH_EPS_MM:
-        raise ValueError("path has zero length")
-    advance = k * L
-    if step_mm is None:
-        m = 1
-    else:
-        step_mm = check_positive(step_mm, "step_mm")
-        if step_mm > advance * (1 + 1e-12):
-            raise ValueError(
-                f"step_mm must be <= the lead length {advance:.4f} mm "
-                f"({k} module(s) x {L:.4f} mm), got {step_mm}"
-            )
-        m = int(math.ceil(advance / step_mm - 1e-9))
-    if max_steps is not None:
-        max_steps = check_int(max_steps, "max_steps", minimum=1)
-
-    # the snake starts straight along the stage axis, tip at path[0]
-    B = robot.base
-    rel = pts[0] - B[:3, 3]
-    x0 = float(rel @ B[:3, 0])
-    off = float(np.linalg.norm(rel - x0 * B[:3, 0]))
-    if off > EXACT_TOL_MM:
-        raise ValueError(
-            f"path[0] must lie on the stage axis (base X) so the straight snake's tip can start there; "
-            f"it is {off:.6g} mm off the axis"
-        )
-    s0 = x0 - N * L
-    lead = robot.sub_chain(n - k * lpm, n)
-    lb = n - k * lpm  # frame index of the lead's base
-    if k == 1:
-        surf = _torus_gap(lead)
-    else:
-        radius = LEAD_CHORD_FRACTION * advance
-
-        def surf(local):
-            return np.linalg.norm(local, axis=-1) - radius
-
-    ilim = robot.insertion_limits
-
-    def gap_in(T):
-        R, o = T[:3, :3], T[:3, 3]
-        return lambda p: surf((p - o) @ R)
-
-    def lead_ik(T, target, ref):
-        return _solve_lead(
-            lead, T, target, ref, criterion=criterion, obstacles=obstacles, link_radius=link_radius
-        )
-
-    rows = []  # (s, q, step, fraction, key, target, arc, err, status)
-    q = np.zeros(n)
-    s, u = s0, 0.0
-    rows.append((s, q, 0, 0.0, True, pts[0].copy(), 0.0, 0.0, int(Status.REACHED)))
+    setup = _follow_setup(
+        robot,
+        path,
+        lead_modules=lead_modules,
+        step_mm=step_mm,
+        interpolation=interpolation,
+        method=method,
+        criterion=criterion,
+        obstacles=obstacles,
+        link_radius=link_radius,
+        max_steps=max_steps,
+    )
+    n, m = setup.robot.n, setup.sub_steps
+    ilim = setup.robot.insertion_limits
+    state = _State(
+        setup.start_insertion_mm,
+        np.zeros(n),
+        0,
+        0.0,
+        True,
+        setup.path[0].copy(),
+        0.0,
+        0.0,
+        int(Status.REACHED),
+    )
+    states = [state]
+    u = 0.0
     # sub-step states of the previous step; before the start the snake was straight
     history = [np.zeros(n)] * m
     stop = "path end"
     t = 0
     while True:
-        if max_steps is not None and t >= max_steps:
+        if setup.max_steps is not None and t >= setup.max_steps:
             stop = "max_steps"
             break
-        s_new = s + advance
-        if not (ilim[0] <= s_new <= ilim[1]):
+        if not (ilim[0] <= state.insertion + setup.advance_mm <= ilim[1]):
             stop = "insertion limit"
             break
-        q_new = shift_modules(q, k, lpm)
-        T_lb = fk_frames(robot.with_insertion(s_new), q_new)[lb]
-        hit = _first_crossing(pts, cum, u, gap_in(T_lb))
-        if hit is None:
+        step = _module_step(setup, t + 1, state.q, state.insertion, u)
+        if step is None:
             break
-        target, u_new = hit
-        q_lead, err, status = lead_ik(T_lb, target, q[n - k * lpm :])
-        q_new[n - k * lpm :] = q_lead
         t += 1
-        # sub-steps between (s, q) and (s_new, q_new)
-        step_q = []
-        if m > 1:
-            fr = np.arange(1, m) / m
-            Q = interpolate_states(q, q_new, fr)
-            u_sub, ref = u, q[n - k * lpm :]
-            for i, (f, qi) in enumerate(zip(fr, Q)):
-                si = s + f * advance
-                if interpolation == "replay":
-                    # fractional shift: every follower takes the angles the module
-                    # ahead had one step (lead_modules * L of insertion) earlier
-                    qi = shift_modules(history[i], k, lpm)
-                    qi[n - k * lpm :] = Q[i, n - k * lpm :]
-                if interpolation == "joint":
-                    tip = fk_frames(robot.with_insertion(si), qi)[-1, :3, 3]
-                    rows.append((si, qi, t, f, False, tip, np.nan, 0.0, int(Status.REACHED)))
-                    step_q.append(qi)
-                    continue
-                T_i = fk_frames(robot.with_insertion(si), qi)[lb]
-                hit_i = _first_crossing(pts, cum, u_sub, gap_in(T_i))
-                if hit_i is None:  # path ends inside the lead's reach: keep the interpolated lead
-                    tip = fk_frames(robot.with_insertion(si), qi)[-1, :3, 3]
-                    rows.append((si, qi, t, f, False, tip, np.nan, 0.0, int(Status.REACHED)))
-                    step_q.append(qi)
-                    continue
-                tgt_i, u_sub = hit_i
-                ql, e_i, st_i = lead_ik(T_i, tgt_i, ref)
-                qi = qi.copy()
-                qi[n - k * lpm :] = ql
-                ref = ql
-                rows.append((si, qi, t, f, False, tgt_i, u_sub, e_i, st_i))
-                step_q.append(qi)
-        step_q.append(q_new)
-        history = step_q
-        rows.append((s_new, q_new, t, 1.0, True, target, u_new, err, status))
-        q, s, u = q_new, s_new, u_new
-
-    S = np.array([r[0] for r in rows])
-    Q = np.array([r[1] for r in rows])
-    joints = np.array([fk_joints(robot.with_insertion(si), qi) for si, qi in zip(S, Q)])
-    return FollowPlan(
-        robot=robot,
-        path=pts,
-        q=Q,
-        insertion=S,
-        joints=joints,
-        step=np.array([r[2] for r in rows], dtype=int),
-        fraction=np.array([r[3] for r in rows]),
-        is_key=np.array([r[4] for r in rows], dtype=bool),
-        target=np.array([r[5] for r in rows]),
-        target_arc=np.array([r[6] for r in rows]),
-        ik_error_mm=np.array([r[7] for r in rows]),
-        status=np.array([r[8] for r in rows], dtype=np.int8),
-        module_length_mm=L,
-        lead_modules=k,
-        interpolation=interpolation,
-        method=method,
-        stop_reason=stop,
-    )
+        between = _sub_steps(setup, t, state, step.state, u, history)
+        history = [*(b.q for b in between), step.state.q]
+        states += [*between, step.state]
+        state, u = step.state, step.arc_mm
+    return _plan(setup, states, stop)
 
 
 # ----------------------------------------------------------------------------- metrics
-def _link_samples(joints, per_link: int = 4) -> np.ndarray:
+def _link_points(joints: NDArray[np.float64], per_link: int = 4) -> NDArray[np.float64]:
     """Points along every link, shape (..., n * per_link + 1, 3)."""
     a, b = joints[..., :-1, :], joints[..., 1:, :]
     f = np.arange(per_link) / per_link
     pts = a[..., None, :] + f[:, None] * (b - a)[..., None, :]
-    pts = pts.reshape(joints.shape[:-2] + (-1, 3))
+    pts = pts.reshape((*joints.shape[:-2], -1, 3))
     return np.concatenate([pts, joints[..., -1:, :]], axis=-2)
+
+
+@dataclass(frozen=True, eq=False)
+class _Deviation:
+    """Body deviation from the tip's trace per state, mm."""
+
+    max_mm: NDArray[np.float64]
+    mean_mm: NDArray[np.float64]
+    joint_max_mm: NDArray[np.float64]
+
+
+def _deviation(plan: FollowPlan) -> _Deviation:
+    J, lpm = plan.joints, plan.robot.links_per_module
+    T = J.shape[0]
+    start, tip = J[0, 0], J[:, -1]
+    dev, dev_mean, jdev = np.zeros(T), np.zeros(T), np.zeros(T)
+    for i in range(T):
+        trace = np.vstack([start[None], tip[: i + 1]])
+        d_mod = polyline_distance(J[i, 0:-1:lpm], trace)  # P_0 .. P_{N-1}
+        d_all = polyline_distance(J[i, :-1], trace)
+        dev[i], dev_mean[i], jdev[i] = d_mod.max(), d_mod.mean(), d_all.max()
+    return _Deviation(max_mm=dev, mean_mm=dev_mean, joint_max_mm=jdev)
+
+
+@dataclass(frozen=True, eq=False)
+class _PoseRepeat:
+    """Per module step: follower vs predecessor pose error (mm), and whether the step was exact."""
+
+    error_mm: NDArray[np.float64]
+    exact: NDArray[np.bool_]
+
+
+def _pose_repeat(plan: FollowPlan) -> _PoseRepeat:
+    J, lpm = plan.joints, plan.robot.links_per_module
+    N, k = plan.n_modules, plan.lead_modules
+    keys = np.flatnonzero(plan.is_key)
+    rep, exact = [], []
+    for a, b in itertools.pairwise(keys):
+        worst = 0.0
+        for j in range(N - k):
+            now = J[b, j * lpm : (j + 1) * lpm + 1]
+            before = J[a, (j + k) * lpm : (j + k + 1) * lpm + 1]
+            worst = max(worst, float(np.linalg.norm(now - before, axis=-1).max()))
+        rep.append(worst)
+        exact.append(bool(np.all(np.abs(wrap_angle(plan.q[a, : k * lpm])) <= ANGLE_EPS_RAD)))
+    return _PoseRepeat(error_mm=np.array(rep), exact=np.array(exact, dtype=bool))
+
+
+def _collision_events(
+    plan: FollowPlan, clearance_mm: NDArray[np.float64], names: tuple[str, ...]
+) -> tuple[CollisionEvent, ...]:
+    lpm = plan.robot.links_per_module
+    return tuple(
+        CollisionEvent(
+            state=int(i),
+            step=int(plan.step[i]),
+            link=int(link) + 1,
+            module=int(link) // lpm + 1,
+            obstacle=names[o],
+            clearance_mm=float(clearance_mm[i, link, o]),
+        )
+        for i, link, o in zip(*np.nonzero(clearance_mm < 0.0), strict=True)
+    )
 
 
 def follow_metrics(
     plan: FollowPlan,
     *,
-    obstacles=None,
+    obstacles: ObstaclesLike | None = None,
     link_radius: float = LINK_RADIUS_MM,
     lumen_radius: float | None = None,
 ) -> FollowMetrics:
@@ -676,11 +873,11 @@ def follow_metrics(
     ----------
     plan : FollowPlan
     obstacles : Spheres or (centers, radii), optional
-        Organs, mm; every link of every module is checked at every sample.
+        Obstacles, mm; every link of every module is checked at every state.
     link_radius : float
         Capsule radius, mm.
     lumen_radius : float, optional
-        Lumen radius around ``plan.path`` (its centre-line), mm; enables ``wall_clearance_mm``.
+        Lumen radius around ``plan.path`` (its center-line), mm; enables ``wall_clearance_mm``.
 
     Returns
     -------
@@ -690,67 +887,33 @@ def follow_metrics(
         raise TypeError(f"plan must be a FollowPlan (from plan_follow), got {type(plan).__name__}")
     link_radius = check_positive(link_radius, "link_radius", allow_zero=True)
     J = plan.joints
-    T = J.shape[0]
-    lpm = plan.robot.links_per_module
-    N, k = plan.n_modules, plan.lead_modules
-    start = J[0, 0]
-    tip = J[:, -1]
-    tip_err = polyline_distance(tip, plan.path)
-    dev = np.zeros(T)
-    dev_mean = np.zeros(T)
-    jdev = np.zeros(T)
-    for i in range(T):
-        trace = np.vstack([start[None], tip[: i + 1]])
-        d_mod = polyline_distance(J[i, 0:-1:lpm], trace)  # P_0 .. P_{N-1}
-        d_all = polyline_distance(J[i, :-1], trace)
-        dev[i], dev_mean[i], jdev[i] = d_mod.max(), d_mod.mean(), d_all.max()
-    keys = np.flatnonzero(plan.is_key)
-    rep, exact = [], []
-    for a, b in zip(keys[:-1], keys[1:]):
-        worst = 0.0
-        for j in range(N - k):
-            now = J[b, j * lpm : (j + 1) * lpm + 1]
-            before = J[a, (j + k) * lpm : (j + k + 1) * lpm + 1]
-            worst = max(worst, float(np.linalg.norm(now - before, axis=-1).max()))
-        rep.append(worst)
-        exact.append(bool(np.all(np.abs(_wrap(plan.q[a, : k * lpm])) <= ANGLE_EPS_RAD)))
-    names: tuple = ()
+    dev = _deviation(plan)
+    rep = _pose_repeat(plan)
+    names: tuple[str, ...] = ()
     if obstacles is not None:
-        obstacles = Spheres.coerce(obstacles)
-        clr = capsule_sphere_clearance(J, obstacles.centers, obstacles.radii, link_radius)
-        names = obstacles.names
+        spheres = Spheres.coerce(obstacles)
+        clr = capsule_sphere_clearance(J, spheres.centers, spheres.radii, link_radius)
+        names = tuple(spheres.names or ())
     else:
-        clr = np.zeros((T, plan.robot.n, 0))
-    events = tuple(
-        CollisionEvent(
-            sample=int(i),
-            step=int(plan.step[i]),
-            link=int(l) + 1,
-            module=int(l) // lpm + 1,
-            organ=names[o],
-            clearance_mm=float(clr[i, l, o]),
-        )
-        for i, l, o in zip(*np.nonzero(clr < 0.0))
-    )
+        clr = np.zeros((J.shape[0], plan.robot.n, 0))
     wall = None
     if lumen_radius is not None:
         lumen_radius = check_positive(lumen_radius, "lumen_radius")
-        centre = np.vstack([start[None], plan.path])  # the straight start along the stage axis
-        body = _link_samples(J)
-        wall = lumen_radius - link_radius - polyline_distance(body, centre).max(axis=-1)
+        center = np.vstack([J[0, 0][None], plan.path])  # the straight start along the stage axis
+        wall = lumen_radius - link_radius - polyline_distance(_link_points(J), center).max(axis=-1)
     return FollowMetrics(
-        tip_error_mm=tip_err,
-        deviation_mm=dev,
-        deviation_mean_mm=dev_mean,
-        joint_deviation_mm=jdev,
-        pose_repeat_error_mm=np.array(rep),
-        exact_transition=np.array(exact, dtype=bool),
+        tip_error_mm=polyline_distance(J[:, -1], plan.path),
+        deviation_mm=dev.max_mm,
+        deviation_mean_mm=dev.mean_mm,
+        joint_deviation_mm=dev.joint_max_mm,
+        pose_repeat_error_mm=rep.error_mm,
+        exact_transition=rep.exact,
         clearance_mm=clr,
-        collisions=events,
+        collisions=_collision_events(plan, clr, names),
         wall_clearance_mm=wall,
         robot_length_mm=plan.robot_length_mm,
         is_key=plan.is_key.copy(),
-        organ_names=names,
+        obstacle_names=names,
     )
 
 
@@ -762,71 +925,101 @@ class FollowScene:
     Attributes
     ----------
     scene : Scene
-        Organs, robot name, link radius; ``scene.path`` holds the lumen's
-        centre-line control points (``type = "points"``).
-    centreline : ndarray, shape (k, 3)
-        The dense centre-line (the tip path), mm.
+        Obstacles, robot name, link radius; ``scene.path`` holds the lumen's
+        center-line control points (``type = "points"``).
+    centerline : ndarray, shape (k, 3)
+        The dense center-line (the tip path), mm.
     lumen_radius : float or None
         Lumen radius, mm.
     """
 
-    scene: object
-    centreline: np.ndarray
+    scene: Scene
+    centerline: NDArray[np.float64]
     lumen_radius: float | None
 
     @property
-    def organs(self) -> Spheres:
-        return self.scene.organs
+    def obstacles(self) -> Spheres:
+        """The scene's obstacles."""
+        return self.scene.obstacles
 
     @property
     def link_radius(self) -> float:
+        """The scene's link radius, mm."""
         return float(self.scene.link_radius)
 
 
 _SCENES_DIR = Path(__file__).resolve().parent.parent / "data" / "scenes"
-_LUMEN_KEYS = {"radius", "spline", "samples_per_segment", "start_tangent"}
+_LUMEN_KEYS = {"radius", "spline", "points_per_segment", "samples_per_segment", "start_tangent"}
 
 
-def _lumen_from(data, where: str, control: np.ndarray):
+@dataclass(frozen=True, eq=False)
+class _Lumen:
+    centerline: NDArray[np.float64]
+    radius: float | None
+
+
+def _lumen_from(data: object, where: str, control: NDArray[np.float64]) -> _Lumen:
+    """The ``[lumen]`` table: the dense center-line through ``control`` and the radius."""
     if data is None:
-        return control, None
+        return _Lumen(control, None)
     if not isinstance(data, dict):
         raise ValueError(f"{where}: lumen must be a table, got {type(data).__name__}")
     unknown = sorted(set(data) - _LUMEN_KEYS)
     if unknown:
-        raise ValueError(f"{where}: lumen: unknown key(s) {unknown}; allowed: {sorted(_LUMEN_KEYS)}")
+        allowed = sorted(_LUMEN_KEYS - {"samples_per_segment"})
+        raise ValueError(f"{where}: lumen: unknown key(s) {unknown}; allowed: {allowed}")
     radius = data.get("radius")
     if radius is not None:
         radius = check_positive(radius, f"{where}: lumen.radius")
     spline = data.get("spline", "catmull-rom")
     check_choice(spline, ("catmull-rom", "polyline"), f"{where}: lumen.spline")
     if spline == "polyline":
-        return control, radius
-    sps = data.get("samples_per_segment", 24)
-    if isinstance(sps, bool) or not isinstance(sps, int):
-        raise TypeError(f"{where}: lumen.samples_per_segment must be an integer, got {sps!r}")
-    return catmull_rom(control, sps, start_tangent=data.get("start_tangent")), radius
+        return _Lumen(control, radius)
+    key = "points_per_segment"
+    if "samples_per_segment" in data:
+        if key in data:
+            raise ValueError(
+                f"{where}: lumen: give 'points_per_segment' or its old name 'samples_per_segment', not both"
+            )
+        warnings.warn(
+            f"{where}: lumen key 'samples_per_segment' is deprecated, use 'points_per_segment'",
+            DeprecationWarning,
+            stacklevel=4,
+        )
+        key = "samples_per_segment"
+    pps = data.get(key, 24)
+    if isinstance(pps, bool) or not isinstance(pps, int):
+        raise TypeError(f"{where}: lumen.{key} must be an integer, got {pps!r}")
+    return _Lumen(catmull_rom(control, pps, start_tangent=data.get("start_tangent")), radius)
 
 
-def load_follow_scene(path) -> FollowScene:
+def load_follow_scene(path: str | Path) -> FollowScene:
     """Read a follow-the-lead scene (TOML/JSON, or a built-in name such as ``"lumen_demo"``).
 
-    The file is a :mod:`snakeik.safety.scene` file (``[[organs]]``, ``[path]`` with
+    The file is a :mod:`snakeik.safety.scene` file (``[[obstacles]]``, ``[path]`` with
     ``type = "points"``, ``robot``, ``link_radius_mm``) plus an optional
     ``[lumen]`` table read here::
 
         [lumen]
         radius = 10.0                 # mm
         spline = "catmull-rom"        # or "polyline": the path points as they are
-        samples_per_segment = 24
+        points_per_segment = 24       # (old name samples_per_segment still read)
         start_tangent = [1.0, 0.0, 0.0]
+
+    Parameters
+    ----------
+    path : str or Path
+        Scene file, or the name of a built-in scene.
+
+    Returns
+    -------
+    FollowScene
 
     Raises
     ------
     FileNotFoundError, ValueError
     """
     from snakeik.model.files import read_mapping
-    from snakeik.safety.scene import Scene
 
     p = Path(path)
     if not p.is_file():
@@ -835,8 +1028,7 @@ def load_follow_scene(path) -> FollowScene:
             p = builtin
         else:
             raise FileNotFoundError(f"scene file not found: {str(path)!r}")
-    data = read_mapping(p, "scene")
-    data = dict(data)
+    data = dict(read_mapping(p, "scene"))
     lumen = data.pop("lumen", None)
     scene = Scene.from_dict(data, source=p.name, base_dir=str(p.resolve().parent))
     control = scene.path.dense()
@@ -844,64 +1036,5 @@ def load_follow_scene(path) -> FollowScene:
         raise ValueError(
             f"{p.name}: path needs at least 2 points for follow-the-lead, got {control.shape[0]}"
         )
-    centre, radius = _lumen_from(lumen, p.name, control)
-    return FollowScene(scene=scene, centreline=centre, lumen_radius=radius)
-
-
-# ----------------------------------------------------------------------------- demo
-def demo_experiment(quick: bool = True, *, method: str = "exact") -> dict:
-    """The follow-the-lead experiment on the shipped ``lumen_demo`` scene.
-
-    A 6-module snake (12 joints) enters a curved lumen along X with organs nearby,
-    first at module-length steps, then at finer steps with each interpolation
-    (``"replay"``, ``"track"``, ``"joint"``).
-
-    Parameters
-    ----------
-    quick : bool
-        Finer-step run at L/4 (quick) or L/16.
-    method : {"exact"}
-        Lead IK method (:data:`LEAD_METHODS`).
-
-    Returns
-    -------
-    dict
-        ``"scene"`` (FollowScene), ``"runs"``: a list of dicts with ``name``,
-        ``step_mm``, ``interpolation``, ``plan`` (FollowPlan), ``metrics``
-        (FollowMetrics), ``summary`` (dict of scalars); ``"method"``.
-    """
-    fs = load_follow_scene("lumen_demo")
-    robot = fs.scene.make_robot()
-    L = module_length(robot)
-    runs = []
-    div = 4 if quick else 16
-    for name, d, interp in (
-        ("module steps", 1, "replay"),
-        ("finer steps, replay", div, "replay"),
-        ("finer steps, track", div, "track"),
-        ("finer steps, joint", div, "joint"),
-    ):
-        step = L / d
-        plan = plan_follow(
-            robot,
-            fs.centreline,
-            step_mm=step,
-            interpolation=interp,
-            method=method,
-            obstacles=fs.organs,
-            link_radius=fs.link_radius,
-        )
-        met = follow_metrics(
-            plan, obstacles=fs.organs, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius
-        )
-        runs.append(
-            {
-                "name": name,
-                "step_mm": step,
-                "interpolation": interp,
-                "plan": plan,
-                "metrics": met,
-                "summary": met.summary(),
-            }
-        )
-    return {"scene": fs, "runs": runs, "method": method, "robot": robot.name}
+    lum = _lumen_from(lumen, p.name, control)
+    return FollowScene(scene=scene, centerline=lum.centerline, lumen_radius=lum.radius)

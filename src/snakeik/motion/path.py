@@ -6,6 +6,12 @@ collision-free candidates), and checks each transition: the joint-space segment
 ``q(s) = q_a + s (q_b - q_a)``, ``s`` in [0, 1], sampled finely enough that no point
 of the chain moves more than ``2 sweep_tol_mm`` between samples.
 
+The choice at each via-point is :mod:`snakeik.safety.avoidance`'s
+(:func:`~snakeik.safety.avoidance.score_candidates`,
+:func:`~snakeik.safety.avoidance.order_candidates`,
+:func:`~snakeik.safety.avoidance.choose_candidate`); the path adds the preference
+for a candidate whose transition from the previous via-point is collision-free.
+
 Transition sampling bound.  A point on link ``l`` moves, per unit ``s``, by at most
 ``V = sum_j |dq_j| R_j`` with ``R_j = sum_{k >= j} |link_k|`` (joint ``j`` turns the
 rest of the chain about an axis through its origin, and every point beyond it is
@@ -14,16 +20,17 @@ every intermediate configuration is within ``sweep_tol_mm`` (per point) of a sam
 and the capsule clearance is 1-Lipschitz in the link end points, so
 ``true min clearance >= sampled min clearance - sweep_tol_mm``: any penetration
 deeper than ``sweep_tol_mm`` is caught.
-
-:func:`paper_fig9_experiment` runs the paper's path-with-obstacles experiment (Fig. 9).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.result import Status
 from snakeik.model.kinematics import _check_robot, fk
@@ -33,36 +40,42 @@ from snakeik.model.validate import as_joints, as_points, check_choice, check_int
 from snakeik.safety.avoidance import (
     BISECTOR_FRACTIONS,
     FAMILY_SAMPLES,
+    SELECTIONS,
     Candidates,
+    candidate_status,
+    choose_candidate,
     exact_candidates,
+    order_candidates,
     paper_admissible,
     paper_candidates,
+    score_candidates,
 )
 from snakeik.safety.collision import DETECTORS, check_collisions
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.scene import Scene
 
 __all__ = [
     "PATH_METHODS",
     "SELECTIONS",
     "PathResult",
+    "TransitionCheck",
     "check_transition",
     "follow_path",
     "follow_scene",
-    "paper_fig9_experiment",
     "transition_steps",
 ]
 
 #: IK methods :func:`follow_path` supports.
 PATH_METHODS = ("exact", "paper")
-#: Candidate orderings: ``closest`` to the previous configuration, the ``paper``'s
-#: order (Eq. 4, Eq. 17, bisector heights), or ``safest`` (largest clearance).
-SELECTIONS = ("closest", "paper", "safest")
 _STOP_CHOICES = ("continue", "stop")
 #: How many of the preferred collision-free candidates get a transition check.
 _TRANSITION_TRIES = 12
 
 
-def transition_steps(robot: Robot, q_a, q_b, *, sweep_tol_mm: float = SWEEP_TOL_MM) -> int:
+# --------------------------------------------------------------------------- transitions
+def transition_steps(
+    robot: Robot, q_a: ArrayLike, q_b: ArrayLike, *, sweep_tol_mm: float = SWEEP_TOL_MM
+) -> int:
     """Number of equal joint-space steps for a transition (see the module docstring).
 
     Parameters
@@ -83,57 +96,97 @@ def transition_steps(robot: Robot, q_a, q_b, *, sweep_tol_mm: float = SWEEP_TOL_
     lengths = np.hypot(robot.a, robot.d)
     reach_beyond = np.cumsum(lengths[::-1])[::-1]  # R_j = sum_{k >= j} |link_k|
     speed = float(dq @ reach_beyond)
-    return max(1, int(math.ceil(speed / (2.0 * tol))))
+    return max(1, math.ceil(speed / (2.0 * tol)))
+
+
+@dataclass(frozen=True, eq=False)
+class TransitionCheck:
+    """Collisions along one joint-space transition (:func:`check_transition`).
+
+    Attributes
+    ----------
+    collides : ndarray of bool, shape (n, m)
+        Link-obstacle pairs flagged at any sample.
+    min_clearance_mm : float
+        Smallest sampled capsule clearance, mm (``inf`` without obstacles); the true
+        minimum is at least this minus ``sweep_tol_mm``.
+    steps : int
+        ``K`` (the transition is checked at ``K + 1`` configurations).
+    """
+
+    collides: NDArray[np.bool_]
+    min_clearance_mm: float
+    steps: int
+
+    @property
+    def any(self) -> bool:
+        """Whether any pair collides anywhere along the transition."""
+        return bool(self.collides.any())
 
 
 def check_transition(
     robot: Robot,
-    q_a,
-    q_b,
-    obstacles,
+    q_a: ArrayLike,
+    q_b: ArrayLike,
+    obstacles: ObstaclesLike,
     *,
     detector: str = "capsule",
     link_radius: float = LINK_RADIUS_MM,
     margin_mm: float = 0.0,
     sweep_tol_mm: float = SWEEP_TOL_MM,
-) -> tuple[np.ndarray, float, int]:
+) -> TransitionCheck:
     """Collisions along the straight joint-space move from ``q_a`` to ``q_b``.
+
+    Parameters
+    ----------
+    robot : Robot
+    q_a, q_b : array_like, shape (n,)
+        End configurations, rad.
+    obstacles : Spheres or (centers (m, 3), radii (m,)) or Scene
+        Obstacles, mm.
+    detector : {"capsule", "paper"}
+        Test deciding what collides (the clearance is always the capsule's).
+    link_radius : float
+        Capsule radius, mm.
+    margin_mm : float
+        Required clearance, mm (>= 0).
+    sweep_tol_mm : float
+        Sampling resolution, mm (:func:`transition_steps`).
 
     Returns
     -------
-    collides : ndarray of bool, shape (n, m)
-        Link-organ pairs flagged at any sample.
-    min_clearance : float
-        Smallest sampled capsule clearance, mm (``inf`` without organs); the true
-        minimum is at least this minus ``sweep_tol_mm``.
-    steps : int
-        ``K`` (the number of samples is ``K + 1``).
+    TransitionCheck
     """
-    organs = Spheres.coerce(obstacles)
+    spheres = Spheres.coerce(obstacles)
     K = transition_steps(robot, q_a, q_b, sweep_tol_mm=sweep_tol_mm)
     qa, qb = np.asarray(q_a, float), np.asarray(q_b, float)
     s = np.linspace(0.0, 1.0, K + 1)[:, None]
     qs = qa + s * (qb - qa)
     cap = check_collisions(
-        robot, qs, organs, detector="capsule", link_radius=link_radius, margin_mm=margin_mm
+        robot, qs, spheres, detector="capsule", link_radius=link_radius, margin_mm=margin_mm
     )
     if detector == "capsule":
         hits = cap.collides
     else:
-        hits = check_collisions(robot, qs, organs, detector="paper", margin_mm=margin_mm).collides
-    mc = float(cap.min_clearance.min()) if len(organs) else math.inf
-    return hits.any(axis=0), mc, K
+        hits = check_collisions(robot, qs, spheres, detector="paper", margin_mm=margin_mm).collides
+    mc = float(cap.min_clearance_mm.min()) if len(spheres) else math.inf
+    return TransitionCheck(collides=np.asarray(hits.any(axis=0)), min_clearance_mm=mc, steps=K)
 
 
-def _ro(a):
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
+# --------------------------------------------------------------------------- result
+def _ro(a: ArrayLike) -> NDArray[Any]:
+    out = np.array(a)
+    out.setflags(write=False)
+    return out
+
+
+def _pairs(flags: NDArray[np.bool_], names: tuple[str, ...]) -> list[tuple[int, str]]:
+    return [(int(link) + 1, names[int(k)]) for link, k in zip(*np.nonzero(flags), strict=True)]
 
 
 @dataclass(frozen=True, eq=False)
 class PathResult:
-    """Outcome of :func:`follow_path` (``k`` via-points attempted, ``n`` links, ``m`` organs).
+    """Outcome of :func:`follow_path` (``k`` via-points attempted, ``n`` links, ``m`` obstacles).
 
     Attributes
     ----------
@@ -149,13 +202,13 @@ class PathResult:
     status : ndarray of int8, shape (k,)
         :class:`Status` per via-point: REACHED (and collision-free), COLLISION (the
         chosen configuration collides), UNREACHABLE / APPROXIMATE (not reached).
-    min_clearance : ndarray, shape (k,)
+    min_clearance_mm : ndarray, shape (k,)
         Smallest capsule clearance of the chosen configuration, mm.
     collisions : ndarray of bool, shape (k, n, m)
-        Link-organ pairs flagged by ``detector`` at each via-point.
+        Link-obstacle pairs flagged by ``detector`` at each via-point.
     transition_collisions : ndarray of bool, shape (k - 1, n, m)
         Pairs flagged anywhere along each transition.
-    transition_min_clearance : ndarray, shape (k - 1,)
+    transition_min_clearance_mm : ndarray, shape (k - 1,)
         Smallest sampled capsule clearance along each transition, mm.
     max_joint_step : ndarray, shape (k - 1,)
         ``max_j |q_{i+1, j} - q_{i, j}|`` per transition, rad.
@@ -170,23 +223,23 @@ class PathResult:
     method, detector, selection : str
     avoid : bool
     link_radius, tolerance_mm, sweep_tol_mm : float
-    organ_names : tuple of str
+    obstacle_names : tuple of str
     """
 
-    targets: np.ndarray
-    q: np.ndarray
-    tip: np.ndarray
-    error_mm: np.ndarray
-    status: np.ndarray
-    min_clearance: np.ndarray
-    collisions: np.ndarray
-    transition_collisions: np.ndarray
-    transition_min_clearance: np.ndarray
-    max_joint_step: np.ndarray
-    transition_steps: np.ndarray
-    option: tuple
-    unreachable: tuple
-    stopped_at: object
+    targets: NDArray[np.float64]
+    q: NDArray[np.float64]
+    tip: NDArray[np.float64]
+    error_mm: NDArray[np.float64]
+    status: NDArray[np.int8]
+    min_clearance_mm: NDArray[np.float64]
+    collisions: NDArray[np.bool_]
+    transition_collisions: NDArray[np.bool_]
+    transition_min_clearance_mm: NDArray[np.float64]
+    max_joint_step: NDArray[np.float64]
+    transition_steps: NDArray[np.int_]
+    option: tuple[str, ...]
+    unreachable: tuple[int, ...]
+    stopped_at: int | None
     method: str
     detector: str
     selection: str
@@ -194,7 +247,7 @@ class PathResult:
     link_radius: float
     tolerance_mm: float
     sweep_tol_mm: float
-    organ_names: tuple = field(default=())
+    obstacle_names: tuple[str, ...] = field(default=())
 
     @property
     def n_via_collisions(self) -> int:
@@ -211,21 +264,27 @@ class PathResult:
         """No collision at any via-point or along any transition."""
         return self.n_via_collisions == 0 and self.n_transition_collisions == 0
 
-    def collision_pairs(self) -> dict:
-        """``{"P3": [(link, organ), ...], "P1-P2": [...]}`` for every flagged via-point/transition (1-based P)."""
+    def collision_pairs(self) -> dict[str, list[tuple[int, str]]]:
+        """Flagged pairs per via-point and transition (1-based ``P``).
+
+        Returns
+        -------
+        dict
+            ``{"P3": [(link, obstacle name), ...], "P1-P2": [...]}``, links 1-based.
+        """
         out = {}
         for i, flags in enumerate(self.collisions):
-            pairs = [(int(l) + 1, self.organ_names[int(k)]) for l, k in zip(*np.nonzero(flags))]
+            pairs = _pairs(flags, self.obstacle_names)
             if pairs:
                 out[f"P{i + 1}"] = pairs
         for i, flags in enumerate(self.transition_collisions):
-            pairs = [(int(l) + 1, self.organ_names[int(k)]) for l, k in zip(*np.nonzero(flags))]
+            pairs = _pairs(flags, self.obstacle_names)
             if pairs:
                 out[f"P{i + 1}-P{i + 2}"] = pairs
         return out
 
-    def to_dict(self) -> dict:
-        """Plain-Python summary (lists), e.g. for JSON."""
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-Python numbers and lists (e.g. for JSON)."""
         return {
             "method": self.method,
             "avoid": self.avoid,
@@ -239,8 +298,8 @@ class PathResult:
             "tip": self.tip.tolist(),
             "error_mm": self.error_mm.tolist(),
             "status": [Status(int(s)).name for s in self.status],
-            "min_clearance_mm": self.min_clearance.tolist(),
-            "transition_min_clearance_mm": self.transition_min_clearance.tolist(),
+            "min_clearance_mm": self.min_clearance_mm.tolist(),
+            "transition_min_clearance_mm": self.transition_min_clearance_mm.tolist(),
             "max_joint_step_rad": self.max_joint_step.tolist(),
             "transition_steps": self.transition_steps.tolist(),
             "option": list(self.option),
@@ -249,13 +308,13 @@ class PathResult:
             "collision_free": self.collision_free,
             "n_via_collisions": self.n_via_collisions,
             "n_transition_collisions": self.n_transition_collisions,
-            "collisions": {k: [[l, o] for l, o in v] for k, v in self.collision_pairs().items()},
+            "collisions": {k: [[link, name] for link, name in v] for k, v in self.collision_pairs().items()},
         }
 
     def summary(self) -> str:
         """One line: method, collisions, worst clearance, largest joint step."""
         step = float(self.max_joint_step.max()) if self.max_joint_step.size else 0.0
-        worst = float(np.min(self.min_clearance)) if self.min_clearance.size else math.inf
+        worst = float(np.min(self.min_clearance_mm)) if self.min_clearance_mm.size else math.inf
         return (
             f"{self.method} ({'avoid' if self.avoid else 'plain'}, {self.detector}): "
             f"{len(self.q)}/{len(self.targets)} via-points, {self.n_via_collisions} colliding via-points, "
@@ -264,78 +323,194 @@ class PathResult:
         )
 
 
+# --------------------------------------------------------------------------- options
+@dataclass(frozen=True)
+class _PathOptions:
+    """Validated options of :func:`follow_path`."""
+
+    method: str
+    avoid: bool
+    detector: str
+    link_radius: float
+    margin_mm: float
+    selection: str
+    on_unreachable: str
+    sweep_tol_mm: float
+    tol_mm: float
+    fractions: tuple[float, ...]
+    samples: int
+
+
+def _path_options(
+    *,
+    method: str,
+    avoid: bool,
+    detector: str,
+    link_radius: float,
+    margin_mm: float,
+    selection: str | None,
+    on_unreachable: str,
+    sweep_tol_mm: float,
+    tol_mm: float | None,
+    fractions: Sequence[float],
+    samples: int,
+) -> _PathOptions:
+    check_choice(method, PATH_METHODS, "method")
+    check_choice(detector, DETECTORS, "detector")
+    check_choice(on_unreachable, _STOP_CHOICES, "on_unreachable")
+    selection = "closest" if selection is None else selection
+    check_choice(selection, SELECTIONS, "selection")
+    if not isinstance(avoid, (bool, np.bool_)):
+        raise TypeError(f"avoid must be True or False, got {avoid!r}")
+    default_tol = PAPER_TOL_MM if method == "paper" else EXACT_TOL_MM
+    return _PathOptions(
+        method=method,
+        avoid=bool(avoid),
+        detector=detector,
+        link_radius=check_positive(link_radius, "link_radius", allow_zero=True),
+        margin_mm=check_positive(margin_mm, "margin_mm", allow_zero=True),
+        selection=selection,
+        on_unreachable=on_unreachable,
+        sweep_tol_mm=check_positive(sweep_tol_mm, "sweep_tol_mm"),
+        tol_mm=check_positive(tol_mm if tol_mm is not None else default_tol, "tol_mm"),
+        fractions=tuple(fractions),
+        samples=check_int(samples, "samples", minimum=1),
+    )
+
+
 # --------------------------------------------------------------------------- candidates
-def _plain_candidate(robot, target, method, q_prev, tol_mm, samples):
+def _solver_candidate(
+    robot: Robot, target: NDArray[np.float64], method: str, label: str, **options: Any
+) -> Candidates:
+    """The registry solver's one solution as a candidate (its own tolerance)."""
     from snakeik.ik.registry import solve
 
-    if method == "paper":
-        res = solve(robot, target, method="paper", tol_mm=tol_mm)
-    else:
-        # the same preference as with avoidance, without the collision filter
-        c = exact_candidates(robot, target, samples=samples)
-        if len(c):
-            i = int(_order(c, np.zeros(len(c)), q_prev, "closest")[0])
-            return Candidates(
-                q=c.q[i : i + 1],
-                error_mm=c.error_mm[i : i + 1],
-                labels=("plain",),
-                tolerance_mm=c.tolerance_mm,
-            )
-        res = solve(robot, target, method="exact")
-    q = np.asarray(res.q, float).reshape(1, -1)
+    res = solve(robot, target, method=method, **options)
     return Candidates(
-        q=q,
+        q=np.asarray(res.q, float).reshape(1, -1),
         error_mm=np.atleast_1d(np.asarray(res.error_mm, float)),
-        labels=("plain",),
+        labels=(label,),
         tolerance_mm=float(res.tolerance_mm),
     )
 
 
-def _avoid_candidates(robot, target, method, tol_mm, fractions, samples):
-    if method == "paper":
-        return paper_candidates(robot, target, fractions=fractions, tol_mm=tol_mm)
-    c = exact_candidates(robot, target, samples=samples)
-    if len(c):
-        return c
-    from snakeik.ik.registry import solve  # family empty on the grid: let the exact solver decide
-
-    res = solve(robot, target, method="exact")
+def _plain_candidate(
+    robot: Robot, target: NDArray[np.float64], previous: NDArray[np.float64], opts: _PathOptions
+) -> Candidates:
+    """The ordinary solution: Eq. 4 (paper), or the family member closest to ``previous`` (exact)."""
+    if opts.method == "paper":
+        return _solver_candidate(robot, target, "paper", "plain", tol_mm=opts.tol_mm)
+    # the same preference as with avoidance, without the collision filter
+    c = exact_candidates(robot, target, samples=opts.samples)
+    if not len(c):
+        return _solver_candidate(robot, target, "exact", "plain")
+    i = int(order_candidates(c, np.zeros(len(c)), previous, "closest")[0])
     return Candidates(
-        q=np.asarray(res.q, float).reshape(1, -1),
-        error_mm=np.atleast_1d(np.asarray(res.error_mm, float)),
-        labels=("exact-solver",),
-        tolerance_mm=EXACT_TOL_MM,
+        q=c.q[i : i + 1], error_mm=c.error_mm[i : i + 1], labels=("plain",), tolerance_mm=c.tolerance_mm
     )
 
 
-def _order(cands, clearance, q_prev, selection):
-    idx = np.arange(len(cands))
-    if selection == "paper":
-        return idx
-    if selection == "safest":
-        return idx[np.argsort(-clearance, kind="stable")]
-    d_inf = np.abs(cands.q - q_prev).max(axis=-1)
-    d_two = np.linalg.norm(cands.q - q_prev, axis=-1)
-    return np.lexsort((d_inf, d_two))
+def _avoid_candidates(robot: Robot, target: NDArray[np.float64], opts: _PathOptions) -> Candidates:
+    """The alternatives avoidance chooses from (:mod:`snakeik.safety.avoidance`)."""
+    if opts.method == "paper":
+        return paper_candidates(robot, target, fractions=opts.fractions, tol_mm=opts.tol_mm)
+    c = exact_candidates(robot, target, samples=opts.samples)
+    if len(c):
+        return c
+    # family empty on the grid: let the exact solver decide
+    sol = _solver_candidate(robot, target, "exact", "exact-solver")
+    return Candidates(q=sol.q, error_mm=sol.error_mm, labels=sol.labels, tolerance_mm=EXACT_TOL_MM)
+
+
+# --------------------------------------------------------------------------- one via-point
+@dataclass(frozen=True, eq=False)
+class _ViaPoint:
+    """The configuration chosen at one via-point."""
+
+    q: NDArray[np.float64]
+    status: Status
+    label: str
+
+
+def _transition(
+    robot: Robot, q_a: NDArray[np.float64], q_b: NDArray[np.float64], obstacles: Spheres, opts: _PathOptions
+) -> TransitionCheck:
+    return check_transition(
+        robot,
+        q_a,
+        q_b,
+        obstacles,
+        detector=opts.detector,
+        link_radius=opts.link_radius,
+        margin_mm=opts.margin_mm,
+        sweep_tol_mm=opts.sweep_tol_mm,
+    )
+
+
+def _solve_via_point(
+    robot: Robot,
+    index: int,
+    target: NDArray[np.float64],
+    previous: NDArray[np.float64],
+    obstacles: Spheres,
+    opts: _PathOptions,
+) -> _ViaPoint:
+    """Candidates of one via-point, scored and chosen as avoidance does, preferring a clean transition."""
+    if opts.avoid:
+        cands = _avoid_candidates(robot, target, opts)
+    else:
+        cands = _plain_candidate(robot, target, previous, opts)
+    scores = score_candidates(
+        robot,
+        cands.q,
+        obstacles,
+        detector=opts.detector,
+        link_radius=opts.link_radius,
+        margin_mm=opts.margin_mm,
+    )
+    # admissible: reaches within tol; for the paper method, which misses some
+    # reachable targets by several mm, also any alternative no worse than the
+    # ordinary (Eq. 4) solution by more than tol (docs/safety.md)
+    admissible = paper_admissible(cands) if (opts.method == "paper" and opts.avoid) else cands.reached
+    # the paper method's first via-point follows the paper's order (Eq. 4 first)
+    first_paper = index == 0 and opts.method == "paper" and opts.selection == "closest"
+    order = order_candidates(cands, scores.clearance_mm, previous, "paper" if first_paper else opts.selection)
+
+    def clean_transition(j: int) -> bool:
+        return not _transition(robot, previous, cands.q[j], obstacles, opts).any
+
+    choice = choose_candidate(
+        scores,
+        admissible,
+        order,
+        accept=clean_transition if index > 0 else None,
+        tries=_TRANSITION_TRIES,
+    )
+    pick, clean = (int(np.argmin(cands.error_mm)), False) if choice is None else (choice.index, choice.clean)
+    return _ViaPoint(
+        q=cands.q[pick],
+        status=candidate_status(bool(cands.reached[pick]), clean, opts.method),
+        label=cands.labels[pick] if opts.avoid else "plain",
+    )
 
 
 # --------------------------------------------------------------------------- follow
 def follow_path(
     robot: Robot,
-    via_points,
-    obstacles=None,
+    via_points: ArrayLike,
+    obstacles: ObstaclesLike | None = None,
     *,
     method: str = "exact",
     avoid: bool = True,
     detector: str = "capsule",
     link_radius: float = LINK_RADIUS_MM,
     margin_mm: float = 0.0,
-    selection: str = None,
+    selection: str | None = None,
     on_unreachable: str = "continue",
-    q_start=None,
+    reference: ArrayLike | None = None,
     sweep_tol_mm: float = SWEEP_TOL_MM,
-    tol_mm: float = None,
-    fractions=BISECTOR_FRACTIONS,
+    tol_mm: float | None = None,
+    fractions: Sequence[float] = BISECTOR_FRACTIONS,
     samples: int = FAMILY_SAMPLES,
 ) -> PathResult:
     """Solve a path of via-points one after the other, with collision checks.
@@ -346,7 +521,7 @@ def follow_path(
     via_points : array_like, shape (k, 3)
         Tip targets in order, mm (world frame).
     obstacles : Spheres or (centers (m, 3), radii (m,)) or Scene, optional
-        Organs, mm (none by default).
+        Obstacles, mm (none by default).
     method : {"exact", "paper"}
         IK method.
     avoid : bool
@@ -363,13 +538,13 @@ def follow_path(
         previous configuration).  With ``"closest"`` the paper method's first
         via-point takes the paper's order (Eq. 4 unless it collides, then Eq. 17,
         then bisector heights); the exact method's first via-point is compared with
-        ``q_start``.  ``"paper"`` applies the paper's order at every via-point.
+        ``reference``.  ``"paper"`` applies the paper's order at every via-point.
     on_unreachable : {"continue", "stop"}
         What to do at a via-point not reached within tolerance: keep going from the
         nearest configuration found, or stop there.  Either way it is listed in
         ``unreachable``.
-    q_start : array_like, shape (n,), optional
-        Configuration before the first via-point (default all zeros, the paper's
+    reference : array_like, shape (n,), optional
+        Configuration before the first via-point, rad (default all zeros, the paper's
         default pose); used for continuity only, no transition is checked from it.
     sweep_tol_mm : float
         Transition sampling resolution, mm (module docstring).
@@ -385,165 +560,113 @@ def follow_path(
     PathResult
     """
     robot = _check_robot(robot)
-    check_choice(method, PATH_METHODS, "method")
-    check_choice(detector, DETECTORS, "detector")
-    check_choice(on_unreachable, _STOP_CHOICES, "on_unreachable")
-    if selection is None:
-        selection = "closest"
-    check_choice(selection, SELECTIONS, "selection")
-    if not isinstance(avoid, (bool, np.bool_)):
-        raise TypeError(f"avoid must be True or False, got {avoid!r}")
-    check_positive(link_radius, "link_radius", allow_zero=True)
-    check_positive(margin_mm, "margin_mm", allow_zero=True)
-    check_positive(sweep_tol_mm, "sweep_tol_mm")
-    check_int(samples, "samples", minimum=1)
-    tol = check_positive(
-        tol_mm if tol_mm is not None else (PAPER_TOL_MM if method == "paper" else EXACT_TOL_MM), "tol_mm"
+    opts = _path_options(
+        method=method,
+        avoid=avoid,
+        detector=detector,
+        link_radius=link_radius,
+        margin_mm=margin_mm,
+        selection=selection,
+        on_unreachable=on_unreachable,
+        sweep_tol_mm=sweep_tol_mm,
+        tol_mm=tol_mm,
+        fractions=fractions,
+        samples=samples,
     )
     pts = as_points(via_points, "via_points")
     if pts.ndim != 2 or pts.shape[0] == 0:
         raise ValueError(f"via_points must have shape (k, 3) with k >= 1, got shape {pts.shape}")
-    organs = Spheres.coerce(obstacles) if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0))
-    q_prev = np.zeros(robot.n) if q_start is None else as_joints(q_start, robot.n, "q_start").reshape(robot.n)
-    kw = dict(link_radius=link_radius, margin_mm=margin_mm)
+    spheres = Spheres.coerce(obstacles) if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0))
+    previous = (
+        np.zeros(robot.n)
+        if reference is None
+        else as_joints(reference, robot.n, "reference").reshape(robot.n)
+    )
 
-    qs, status, options, unreachable = [], [], [], []
-    trans = []  # (collides (n, m), min clearance, steps)
+    chosen: list[_ViaPoint] = []
+    transitions: list[TransitionCheck] = []
+    unreachable: list[int] = []
     stopped = None
     for i, p in enumerate(pts):
-        if avoid:
-            cands = _avoid_candidates(robot, p, method, tol, fractions, samples)
-        else:
-            cands = _plain_candidate(robot, p, method, q_prev, tol, samples)
-        cap = check_collisions(robot, cands.q, organs, detector="capsule", **kw)
-        hit = (
-            cap.any
-            if detector == "capsule"
-            else check_collisions(robot, cands.q, organs, detector="paper", margin_mm=margin_mm).any
-        )
-        clr = cap.min_clearance
-        reached = cands.reached
-        # admissible: reaches within tol; for the paper method, which misses some
-        # reachable targets by several mm, also any alternative no worse than the
-        # ordinary (Eq. 4) solution by more than tol (docs/safety.md)
-        admissible = paper_admissible(cands) if (method == "paper" and avoid) else reached
-        # the paper method's first via-point follows the paper's order (Eq. 4 first)
-        first_paper = i == 0 and method == "paper" and selection == "closest"
-        order = _order(cands, clr, q_prev, "paper" if first_paper else selection)
-        clean = [j for j in order if admissible[j] and not hit[j]]
-        pick = None
-        if clean:
-            pick = clean[0]
-            if i > 0:  # prefer a candidate whose transition is collision-free too
-                for j in clean[:_TRANSITION_TRIES]:
-                    t = check_transition(
-                        robot, q_prev, cands.q[j], organs, detector=detector, sweep_tol_mm=sweep_tol_mm, **kw
-                    )
-                    if not t[0].any():
-                        pick = j
-                        break
-        else:
-            ok = [j for j in order if admissible[j]]
-            if ok:  # every admissible candidate collides: the least-penetrating one
-                pick = max(ok, key=lambda j: clr[j])
-            else:
-                pick = int(np.argmin(cands.error_mm))
-        if reached[pick]:
-            st = Status.REACHED if pick in clean else Status.COLLISION
-        else:
-            st = Status.UNREACHABLE if method == "exact" else Status.APPROXIMATE
+        via = _solve_via_point(robot, i, p, previous, spheres, opts)
+        if via.status in (Status.UNREACHABLE, Status.APPROXIMATE):
             unreachable.append(i)
-        q = cands.q[pick]
         if i > 0:
-            trans.append(
-                check_transition(robot, q_prev, q, organs, detector=detector, sweep_tol_mm=sweep_tol_mm, **kw)
-            )
-        qs.append(q)
-        status.append(int(st))
-        options.append(cands.labels[pick] if avoid else "plain")
-        q_prev = q
-        if st in (Status.UNREACHABLE, Status.APPROXIMATE) and on_unreachable == "stop":
+            transitions.append(_transition(robot, previous, via.q, spheres, opts))
+        chosen.append(via)
+        previous = via.q
+        if via.status in (Status.UNREACHABLE, Status.APPROXIMATE) and opts.on_unreachable == "stop":
             stopped = i
             break
+    return _path_result(robot, pts, spheres, chosen, transitions, tuple(unreachable), stopped, opts)
 
-    q = np.array(qs)
+
+def _path_result(
+    robot: Robot,
+    pts: NDArray[np.float64],
+    obstacles: Spheres,
+    chosen: list[_ViaPoint],
+    transitions: list[TransitionCheck],
+    unreachable: tuple[int, ...],
+    stopped: int | None,
+    opts: _PathOptions,
+) -> PathResult:
+    """Check the chosen configurations once more as a batch and pack the :class:`PathResult`."""
+    q = np.array([v.q for v in chosen])
     tip = fk(robot, q)
     err = np.linalg.norm(tip - pts[: len(q)], axis=-1)
-    cap = check_collisions(robot, q, organs, detector="capsule", **kw)
-    flags = (
-        cap.collides
-        if detector == "capsule"
-        else check_collisions(robot, q, organs, detector="paper", margin_mm=margin_mm).collides
+    cap = check_collisions(
+        robot, q, obstacles, detector="capsule", link_radius=opts.link_radius, margin_mm=opts.margin_mm
     )
-    status = np.array(status, dtype=np.int8)
+    if opts.detector == "capsule":
+        flags = cap.collides
+    else:
+        flags = check_collisions(robot, q, obstacles, detector="paper", margin_mm=opts.margin_mm).collides
+    status = np.array([int(v.status) for v in chosen], dtype=np.int8)
     status[(status == Status.REACHED) & flags.any(axis=(-2, -1))] = Status.COLLISION
-    n, m = robot.n, len(organs)
-    tc = np.array([t[0] for t in trans], bool).reshape(-1, n, m)
+    tc = np.array([t.collides for t in transitions], bool).reshape(len(transitions), robot.n, len(obstacles))
     return PathResult(
         targets=_ro(pts),
         q=_ro(q),
         tip=_ro(tip),
         error_mm=_ro(err),
         status=_ro(status),
-        min_clearance=_ro(cap.min_clearance),
+        min_clearance_mm=_ro(cap.min_clearance_mm),
         collisions=_ro(flags),
         transition_collisions=_ro(tc),
-        transition_min_clearance=_ro(np.array([t[1] for t in trans], float)),
+        transition_min_clearance_mm=_ro(np.array([t.min_clearance_mm for t in transitions], float)),
         max_joint_step=_ro(np.abs(np.diff(q, axis=0)).max(axis=-1) if len(q) > 1 else np.zeros(0)),
-        transition_steps=_ro(np.array([t[2] for t in trans], int)),
-        option=tuple(options),
-        unreachable=tuple(unreachable),
+        transition_steps=_ro(np.array([t.steps for t in transitions], int)),
+        option=tuple(v.label for v in chosen),
+        unreachable=unreachable,
         stopped_at=stopped,
-        method=method,
-        detector=detector,
-        selection=selection,
-        avoid=bool(avoid),
-        link_radius=float(link_radius),
-        tolerance_mm=float(tol),
-        sweep_tol_mm=float(sweep_tol_mm),
-        organ_names=organs.names,
+        method=opts.method,
+        detector=opts.detector,
+        selection=opts.selection,
+        avoid=opts.avoid,
+        link_radius=opts.link_radius,
+        tolerance_mm=opts.tol_mm,
+        sweep_tol_mm=opts.sweep_tol_mm,
+        obstacle_names=tuple(obstacles.names or ()),
     )
 
 
-def follow_scene(scene, *, method: str = "exact", avoid: bool = True, **options) -> PathResult:
-    """:func:`follow_path` on a :class:`snakeik.safety.scene.Scene` (its robot, via-points, organs, link radius)."""
-    options.setdefault("link_radius", scene.link_radius)
-    return follow_path(
-        scene.make_robot(), scene.via_points(), scene.organs, method=method, avoid=avoid, **options
-    )
-
-
-def paper_fig9_experiment(*, detector: str = "capsule", scene=None) -> dict:
-    """The paper's path-with-obstacles experiment (Fig. 9), plain and with avoidance, both methods.
+def follow_scene(scene: Scene, *, method: str = "exact", avoid: bool = True, **options: Any) -> PathResult:
+    """:func:`follow_path` on a :class:`snakeik.safety.scene.Scene`.
 
     Parameters
     ----------
-    detector : {"capsule", "paper"}
-        Test deciding what collides.
-    scene : Scene, optional
-        Default: the built-in ``paper_fig9`` scene.
+    scene : Scene
+        Gives the robot, the via-points, the obstacles and the link radius (mm; an
+        explicit ``link_radius`` option wins).
+    method, avoid, **options
+        As for :func:`follow_path`.
 
     Returns
     -------
-    dict
-        ``"scene"`` (its dict), ``"path"`` (the 100 samples, list), ``"via_indices"``,
-        and ``"runs"``: for each of ``"paper_plain"``, ``"paper_avoid"``,
-        ``"exact_plain"``, ``"exact_avoid"`` the :meth:`PathResult.to_dict` and the
-        :class:`PathResult` itself under ``"result"``.
+    PathResult
     """
-    from snakeik.safety.scene import builtin_scene
-
-    scene = builtin_scene("paper_fig9") if scene is None else scene
-    runs = {}
-    for method in ("paper", "exact"):
-        for avoid in (False, True):
-            res = follow_scene(scene, method=method, avoid=avoid, detector=detector)
-            d = res.to_dict()
-            d["result"] = res
-            runs[f"{method}_{'avoid' if avoid else 'plain'}"] = d
-    return {
-        "scene": scene.to_dict(),
-        "path": scene.path.dense().tolist(),
-        "via_indices": scene.path.via_indices().tolist(),
-        "runs": runs,
-    }
+    options.setdefault("link_radius", scene.link_radius)
+    return follow_path(
+        scene.make_robot(), scene.via_points(), scene.obstacles, method=method, avoid=avoid, **options
+    )

@@ -1,4 +1,4 @@
-"""Collision avoidance: alternative IK solutions that keep the links off the organs.
+"""Collision avoidance: alternative IK solutions that keep the links off the obstacles.
 
 Two strategies, one per IK method:
 
@@ -17,6 +17,13 @@ Exact method (redundancy resolution)
     clearance; every member reaches the target to machine precision.  If every
     member collides, the target is reported ``Status.COLLISION``.
 
+Both, and the via-point path of :mod:`snakeik.motion.path`, make their choice with
+the same three steps: :func:`score_candidates` (capsule clearance and the detector's
+verdict), :func:`order_candidates` (the preference: ``"paper"`` order, ``"safest"``
+first, or ``"closest"`` to a reference configuration) and :func:`choose_candidate`
+(the first admissible collision-free candidate in that order, else the
+least-penetrating admissible one).
+
 References
 ----------
 Omisore et al. (2017), Eqs. 4, 7, 16, 17 and "Safety mechanism of the proposed IK method".
@@ -25,9 +32,11 @@ Omisore et al. (2017), Eqs. 4, 7, 16, 17 and "Safety mechanism of the proposed I
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact.solver import self_motion
 from snakeik.ik.result import IKResult, Status
@@ -36,17 +45,24 @@ from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM, PAPER_TOL_MM
 from snakeik.model.validate import as_points, check_choice, check_int, check_positive
 from snakeik.safety.collision import DETECTORS, check_collisions
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import ObstaclesLike, Spheres
 
 __all__ = [
     "BISECTOR_FRACTIONS",
     "FAMILY_SAMPLES",
+    "SELECTIONS",
+    "CandidateScores",
     "Candidates",
+    "Choice",
     "avoid_exact",
     "avoid_paper",
+    "candidate_status",
+    "choose_candidate",
     "exact_candidates",
+    "order_candidates",
     "paper_admissible",
     "paper_candidates",
+    "score_candidates",
 ]
 
 #: Fractions of the default bisector height (Eq. 7 with L_V = a1 + a2 = 64.12 mm, the paper method's default)
@@ -55,6 +71,11 @@ BISECTOR_FRACTIONS = (0.9, 0.8, 0.7, 0.6, 0.5)
 
 #: theta1 samples of the exact self-motion family (over its feasible intervals).
 FAMILY_SAMPLES = 720
+
+#: Candidate orderings (:func:`order_candidates`): ``closest`` to a reference
+#: configuration, the ``paper``'s order (Eq. 4, Eq. 17, bisector heights), or
+#: ``safest`` (largest clearance first).
+SELECTIONS = ("closest", "paper", "safest")
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,22 +94,55 @@ class Candidates:
         Tip error up to which a candidate counts as reaching the target, mm.
     """
 
-    q: np.ndarray
-    error_mm: np.ndarray
-    labels: tuple
+    q: NDArray[np.float64]
+    error_mm: NDArray[np.float64]
+    labels: tuple[str, ...]
     tolerance_mm: float
 
     def __len__(self) -> int:
         return int(self.error_mm.size)
 
     @property
-    def reached(self) -> np.ndarray:
+    def reached(self) -> NDArray[np.bool_]:
         """``error_mm <= tolerance_mm``, shape (c,)."""
         return self.error_mm <= self.tolerance_mm
 
 
+@dataclass(frozen=True, eq=False)
+class CandidateScores:
+    """Collision verdicts of a set of candidates (:func:`score_candidates`).
+
+    Attributes
+    ----------
+    clearance_mm : ndarray, shape (c,)
+        Smallest capsule clearance of each candidate, mm (``inf`` without obstacles).
+    collides : ndarray of bool, shape (c,)
+        Whether the chosen detector flags any link-obstacle pair.
+    """
+
+    clearance_mm: NDArray[np.float64]
+    collides: NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The candidate :func:`choose_candidate` picked.
+
+    Attributes
+    ----------
+    index : int
+        Index into the candidates.
+    clean : bool
+        The candidate is admissible and collision-free (else: every admissible
+        candidate collides and this is the least-penetrating one).
+    """
+
+    index: int
+    clean: bool
+
+
 # --------------------------------------------------------------------------- exact candidates
-def exact_candidates(robot: Robot, target, *, samples: int = FAMILY_SAMPLES) -> Candidates:
+def exact_candidates(robot: Robot, target: ArrayLike, *, samples: int = FAMILY_SAMPLES) -> Candidates:
     """The sampled self-motion family of one target.
 
     Uses the exact solver's :func:`snakeik.ik.exact.solver.self_motion` (samples spread
@@ -120,18 +174,23 @@ def exact_candidates(robot: Robot, target, *, samples: int = FAMILY_SAMPLES) -> 
 
 
 # --------------------------------------------------------------------------- paper candidates
-def _to_base(robot: Robot, target: np.ndarray) -> np.ndarray:
+def _to_base(robot: Robot, target: NDArray[np.float64]) -> NDArray[np.float64]:
     T = robot.base_pose
-    return (target - T[:3, 3]) @ T[:3, :3]
+    return np.asarray((target - T[:3, 3]) @ T[:3, :3], dtype=np.float64)
 
 
-def _paper_default_height(robot: Robot, target: np.ndarray, lv: float) -> float:
+def _paper_default_height(robot: Robot, target: NDArray[np.float64], lv: float) -> float:
     lc = float(np.linalg.norm(_to_base(robot, target)))
     return math.sqrt(max((2.0 * lv) ** 2 - lc**2, 0.0) / 4.0)  # Eq. 7
 
 
 def paper_candidates(
-    robot: Robot, target, *, fractions=BISECTOR_FRACTIONS, tol_mm: float = PAPER_TOL_MM, lv: float = None
+    robot: Robot,
+    target: ArrayLike,
+    *,
+    fractions: Sequence[float] = BISECTOR_FRACTIONS,
+    tol_mm: float = PAPER_TOL_MM,
+    lv: float | None = None,
 ) -> Candidates:
     """The paper method's alternative solutions of one target, in the paper's order.
 
@@ -163,7 +222,10 @@ def paper_candidates(
     tol = check_positive(tol_mm, "tol_mm")
     lv = float(robot.a[0] + robot.a[1]) if lv is None else check_positive(lv, "lv")
     h0 = _paper_default_height(robot, tgt, lv)
-    opts = [("eq4", {"base_angle": "eq4"}), ("eq17", {"base_angle": "eq17"})]
+    opts: list[tuple[str, dict[str, object]]] = [
+        ("eq4", {"base_angle": "eq4"}),
+        ("eq17", {"base_angle": "eq17"}),
+    ]
     for f in fr:
         if h0 * f > LENGTH_EPS_MM:
             for ba in ("eq4", "eq17"):
@@ -177,49 +239,7 @@ def paper_candidates(
     return Candidates(q=np.array(qs), error_mm=np.array(errs), labels=tuple(labels), tolerance_mm=tol)
 
 
-# --------------------------------------------------------------------------- per-target avoidance
-def _score(robot, q, organs, detector, link_radius, margin_mm):
-    if len(q) == 0:
-        return np.zeros(0), np.zeros(0, bool)
-    cap = check_collisions(robot, q, organs, detector="capsule", link_radius=link_radius, margin_mm=margin_mm)
-    if detector == "capsule":
-        return cap.min_clearance, cap.any
-    pap = check_collisions(robot, q, organs, detector="paper", margin_mm=margin_mm)
-    return cap.min_clearance, pap.any
-
-
-def _per_target(robot, targets, obstacles, detector, pick, method, tol) -> IKResult:
-    """Validate, call ``pick(robot, target (3,), organs) -> (q, status, clearance, label)``
-    for each target and pack the picks as one IKResult (0-d for one target (3,))."""
-    robot = _check_robot(robot)
-    check_choice(detector, DETECTORS, "detector")
-    organs = Spheres.coerce(obstacles)
-    pts = as_points(targets, "targets")
-    single = pts.ndim == 1
-    pts = pts.reshape(-1, 3)
-    rows = [pick(robot, p, organs) for p in pts]
-    q = np.array([r[0] for r in rows]).reshape(-1, robot.n)
-    tip = fk(robot, q)
-    err = np.linalg.norm(tip - pts, axis=-1)
-    status = np.array([r[1] for r in rows], dtype=np.int8)
-    out = IKResult(
-        q=q,
-        tip=tip,
-        error_mm=err,
-        success=status == Status.REACHED,
-        status=status,
-        iterations=np.ones(len(rows), int),
-        method=method,
-        tolerance_mm=float(tol),
-        extras={
-            "min_clearance_mm": np.array([r[2] for r in rows], float),
-            "avoid_option": np.array([r[3] for r in rows], dtype=object),
-        },
-    )
-    return out.reshape(()) if single else out
-
-
-def paper_admissible(cands: Candidates) -> np.ndarray:
+def paper_admissible(cands: Candidates) -> NDArray[np.bool_]:
     """Paper-method candidates usable for avoidance, shape (c,).
 
     A candidate within ``tolerance_mm`` of the target, or -- because the faithful
@@ -231,34 +251,221 @@ def paper_admissible(cands: Candidates) -> np.ndarray:
     return cands.reached | (cands.error_mm <= cands.error_mm[0] + cands.tolerance_mm)
 
 
-def _choose(robot, cands, organs, detector, link_radius, margin_mm, prefer, admissible):
-    clr, hit = _score(robot, cands.q, organs, detector, link_radius, margin_mm)
-    clean = np.nonzero(admissible & ~hit)[0]
-    if clean.size:
-        i = clean[0] if prefer == "first" else clean[np.argmax(clr[clean])]
+# --------------------------------------------------------------------------- the choice
+def score_candidates(
+    robot: Robot,
+    q: ArrayLike,
+    obstacles: Spheres,
+    *,
+    detector: str = "capsule",
+    link_radius: float = LINK_RADIUS_MM,
+    margin_mm: float = 0.0,
+) -> CandidateScores:
+    """Capsule clearance and the detector's collision verdict of each candidate.
+
+    Parameters
+    ----------
+    robot : Robot
+    q : array_like, shape (c, n)
+        Candidate joint angles, rad.
+    obstacles : Spheres
+        Obstacles, mm.
+    detector : {"capsule", "paper"}
+        Which test decides "collides" (the clearance is always the capsule's).
+    link_radius : float
+        Capsule radius, mm.
+    margin_mm : float
+        Required clearance, mm (>= 0).
+
+    Returns
+    -------
+    CandidateScores
+    """
+    q = np.asarray(q, dtype=float)
+    if len(q) == 0:
+        return CandidateScores(clearance_mm=np.zeros(0), collides=np.zeros(0, bool))
+    cap = check_collisions(
+        robot, q, obstacles, detector="capsule", link_radius=link_radius, margin_mm=margin_mm
+    )
+    if detector == "capsule":
+        hit = cap.any
     else:
-        usable = np.nonzero(admissible)[0]
-        if not usable.size:
-            return None
-        i = usable[np.argmax(clr[usable])]
-    if not cands.reached[i]:
-        st = Status.UNREACHABLE if prefer == "safest" else Status.APPROXIMATE
-    else:
-        st = Status.REACHED if clean.size else Status.COLLISION
-    return cands.q[i], st, clr[i], cands.labels[i]
+        hit = check_collisions(robot, q, obstacles, detector="paper", margin_mm=margin_mm).any
+    return CandidateScores(clearance_mm=cap.min_clearance_mm, collides=hit)
+
+
+def order_candidates(
+    cands: Candidates,
+    clearance_mm: NDArray[np.float64],
+    reference: NDArray[np.float64] | None,
+    selection: str,
+) -> NDArray[np.intp]:
+    """Candidate indices, most preferred first.
+
+    Parameters
+    ----------
+    cands : Candidates
+    clearance_mm : ndarray, shape (c,)
+        Clearance of each candidate, mm (read by ``"safest"``).
+    reference : ndarray, shape (n,), optional
+        Configuration to stay close to, rad (read by ``"closest"``).
+    selection : {"closest", "paper", "safest"}
+        ``"paper"``: the candidates' own order; ``"safest"``: largest clearance
+        first (stable); ``"closest"``: smallest 2-norm of ``q - reference``, ties
+        broken by the max-norm.
+
+    Returns
+    -------
+    ndarray of int, shape (c,)
+    """
+    idx = np.arange(len(cands))
+    if selection == "paper":
+        return idx
+    if selection == "safest":
+        return idx[np.argsort(-clearance_mm, kind="stable")]
+    if reference is None:
+        raise ValueError('selection="closest" needs a reference configuration')
+    d_inf = np.abs(cands.q - reference).max(axis=-1)
+    d_two = np.linalg.norm(cands.q - reference, axis=-1)
+    return np.lexsort((d_inf, d_two))
+
+
+def choose_candidate(
+    scores: CandidateScores,
+    admissible: NDArray[np.bool_],
+    order: NDArray[np.intp],
+    *,
+    accept: Callable[[int], bool] | None = None,
+    tries: int = 1,
+) -> Choice | None:
+    """The first admissible collision-free candidate in ``order``, else the least-penetrating admissible one.
+
+    Parameters
+    ----------
+    scores : CandidateScores
+    admissible : ndarray of bool, shape (c,)
+        Candidates that may be used (e.g. ``Candidates.reached`` or :func:`paper_admissible`).
+    order : ndarray of int, shape (c,)
+        Preference (:func:`order_candidates`).
+    accept : callable, optional
+        ``accept(index) -> bool``, a further test (e.g. a collision-free transition):
+        among the first ``tries`` clean candidates the first accepted one wins, else
+        the first clean one.
+    tries : int
+        How many clean candidates ``accept`` may test.
+
+    Returns
+    -------
+    Choice or None
+        None when no candidate is admissible.
+    """
+    clean = [int(j) for j in order if admissible[j] and not scores.collides[j]]
+    if clean:
+        pick = clean[0]
+        if accept is not None:
+            pick = next((j for j in clean[:tries] if accept(j)), pick)
+        return Choice(index=pick, clean=True)
+    ok = [int(j) for j in order if admissible[j]]
+    if not ok:
+        return None
+    clr = scores.clearance_mm
+    return Choice(index=max(ok, key=lambda j: clr[j]), clean=False)
+
+
+def candidate_status(reached: bool, clean: bool, method: str) -> Status:
+    """Status of a chosen candidate.
+
+    Not reached: ``UNREACHABLE`` (exact method) or ``APPROXIMATE`` (paper method),
+    whatever its collisions; reached: ``REACHED`` if collision-free, else ``COLLISION``.
+    """
+    if not reached:
+        return Status.UNREACHABLE if method == "exact" else Status.APPROXIMATE
+    return Status.REACHED if clean else Status.COLLISION
+
+
+# --------------------------------------------------------------------------- per-target avoidance
+@dataclass(frozen=True)
+class _Pick:
+    q: NDArray[np.float64]
+    status: int
+    clearance_mm: float
+    label: str
+
+
+def _per_target(
+    robot: Robot,
+    targets: ArrayLike,
+    obstacles: ObstaclesLike,
+    detector: str,
+    pick: Callable[[Robot, NDArray[np.float64], Spheres], _Pick],
+    method: str,
+    tol: float,
+) -> IKResult:
+    """Validate, call ``pick(robot, target (3,), obstacles)`` for each target and pack
+    the picks as one IKResult (0-d for one target (3,))."""
+    robot = _check_robot(robot)
+    check_choice(detector, DETECTORS, "detector")
+    spheres = Spheres.coerce(obstacles)
+    pts = as_points(targets, "targets")
+    single = pts.ndim == 1
+    pts = pts.reshape(-1, 3)
+    rows = [pick(robot, p, spheres) for p in pts]
+    q = np.array([r.q for r in rows]).reshape(-1, robot.n)
+    tip = fk(robot, q)
+    err = np.linalg.norm(tip - pts, axis=-1)
+    status = np.array([r.status for r in rows], dtype=np.int8)
+    out = IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=status == Status.REACHED,
+        status=status,
+        iterations=np.ones(len(rows), int),
+        method=method,
+        tolerance_mm=float(tol),
+        extras={
+            "min_clearance_mm": np.array([r.clearance_mm for r in rows], float),
+            "avoid_option": np.array([r.label for r in rows], dtype=object),
+        },
+    )
+    return out.reshape(()) if single else out
+
+
+def _pick_from(
+    robot: Robot,
+    cands: Candidates,
+    obstacles: Spheres,
+    admissible: NDArray[np.bool_],
+    selection: str,
+    method: str,
+    *,
+    detector: str,
+    link_radius: float,
+    margin_mm: float,
+) -> _Pick | None:
+    scores = score_candidates(
+        robot, cands.q, obstacles, detector=detector, link_radius=link_radius, margin_mm=margin_mm
+    )
+    order = order_candidates(cands, scores.clearance_mm, None, selection)
+    choice = choose_candidate(scores, admissible, order)
+    if choice is None:
+        return None
+    i = choice.index
+    st = candidate_status(bool(cands.reached[i]), choice.clean, method)
+    return _Pick(cands.q[i], int(st), float(scores.clearance_mm[i]), cands.labels[i])
 
 
 def avoid_exact(
     robot: Robot,
-    targets,
-    obstacles,
+    targets: ArrayLike,
+    obstacles: ObstaclesLike,
     *,
     link_radius: float = LINK_RADIUS_MM,
     detector: str = "capsule",
     margin_mm: float = 0.0,
     samples: int = FAMILY_SAMPLES,
 ) -> IKResult:
-    """Exact IK that maximises the minimum link-organ clearance over the self-motion family.
+    """Exact IK that maximises the minimum link-obstacle clearance over the self-motion family.
 
     Parameters
     ----------
@@ -267,7 +474,7 @@ def avoid_exact(
     targets : array_like, shape (k, 3) or (3,)
         Tip targets, mm (world frame).
     obstacles : Spheres or (centers (m, 3), radii (m,))
-        Organs, mm.
+        Obstacles, mm.
     link_radius : float
         Capsule radius, mm.
     detector : {"capsule", "paper"}
@@ -286,33 +493,45 @@ def avoid_exact(
         (capsule clearance, mm) and ``extras["avoid_option"]`` (theta1 label).
     """
 
-    def pick(robot, p, organs):
+    def pick(robot: Robot, p: NDArray[np.float64], obstacles: Spheres) -> _Pick:
         c = exact_candidates(robot, p, samples=samples)
-        chosen = _choose(robot, c, organs, detector, link_radius, margin_mm, "safest", c.reached)
-        if chosen is None:
-            from snakeik.ik.registry import solve
+        chosen = _pick_from(
+            robot,
+            c,
+            obstacles,
+            c.reached,
+            "safest",
+            "exact",
+            detector=detector,
+            link_radius=link_radius,
+            margin_mm=margin_mm,
+        )
+        if chosen is not None:
+            return chosen
+        from snakeik.ik.registry import solve
 
-            res = solve(robot, p, method="exact")
-            q = np.asarray(res.q, float)
-            clr, hit = _score(robot, q[None], organs, detector, link_radius, margin_mm)
-            st = int(res.status)
-            if st == Status.REACHED and hit[0]:
-                st = Status.COLLISION
-            chosen = (q, st, clr[0], "exact-solver")
-        return chosen
+        res = solve(robot, p, method="exact")
+        q = np.asarray(res.q, float)
+        sc = score_candidates(
+            robot, q[None], obstacles, detector=detector, link_radius=link_radius, margin_mm=margin_mm
+        )
+        st = int(res.status)
+        if st == Status.REACHED and sc.collides[0]:
+            st = int(Status.COLLISION)
+        return _Pick(q, st, float(sc.clearance_mm[0]), "exact-solver")
 
     return _per_target(robot, targets, obstacles, detector, pick, "exact", EXACT_TOL_MM)
 
 
 def avoid_paper(
     robot: Robot,
-    targets,
-    obstacles,
+    targets: ArrayLike,
+    obstacles: ObstaclesLike,
     *,
     link_radius: float = LINK_RADIUS_MM,
     detector: str = "capsule",
     margin_mm: float = 0.0,
-    fractions=BISECTOR_FRACTIONS,
+    fractions: Sequence[float] = BISECTOR_FRACTIONS,
     tol_mm: float = PAPER_TOL_MM,
 ) -> IKResult:
     """The paper's avoidance: Eq. 4, then Eq. 17, then bisector heights, first collision-free wins.
@@ -323,7 +542,7 @@ def avoid_paper(
     targets : array_like, shape (k, 3) or (3,)
         Tip targets, mm (world frame).
     obstacles : Spheres or (centers (m, 3), radii (m,))
-        Organs, mm.
+        Obstacles, mm.
     link_radius : float
         Capsule radius, mm.
     detector : {"capsule", "paper"}
@@ -343,12 +562,24 @@ def avoid_paper(
         by more than ``tol_mm``; see :func:`paper_admissible`).
     """
 
-    def pick(robot, p, organs):
+    def pick(robot: Robot, p: NDArray[np.float64], obstacles: Spheres) -> _Pick:
         c = paper_candidates(robot, p, fractions=fractions, tol_mm=tol_mm)
-        chosen = _choose(robot, c, organs, detector, link_radius, margin_mm, "first", paper_admissible(c))
-        if chosen is None:
-            clr, _ = _score(robot, c.q[:1], organs, detector, link_radius, margin_mm)
-            chosen = (c.q[0], Status.APPROXIMATE, clr[0], c.labels[0])
-        return chosen
+        chosen = _pick_from(
+            robot,
+            c,
+            obstacles,
+            paper_admissible(c),
+            "paper",
+            "paper",
+            detector=detector,
+            link_radius=link_radius,
+            margin_mm=margin_mm,
+        )
+        if chosen is not None:
+            return chosen
+        sc = score_candidates(
+            robot, c.q[:1], obstacles, detector=detector, link_radius=link_radius, margin_mm=margin_mm
+        )
+        return _Pick(c.q[0], int(Status.APPROXIMATE), float(sc.clearance_mm[0]), c.labels[0])
 
     return _per_target(robot, targets, obstacles, detector, pick, "paper", tol_mm)
