@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.paper.workspace import QUICK_SEED, paper_workspace, subsample_indices
+from snakeik.paper.workspace import QUICK_SEED, paper_workspace, reach, subsample_indices
 
 OUT = Path(__file__).parent / "results"
 
@@ -70,8 +70,8 @@ def bench(robot_name: str, subsample: int | None, repeat: int, singles: int) -> 
             "p95_us": 1e6 * float(np.percentile(single, 95)),
             "max_us": 1e6 * float(single.max()),
         },
-        "reach_percent_1mm": float(100.0 * np.mean(res.error_mm <= 1.0)),
-        "reach_percent_3mm": float(100.0 * np.mean(res.error_mm <= 3.0)),
+        # Table 4's counting, from the one place that defines it
+        **{f"reach_percent_{r.threshold_mm:g}mm": r.percent for r in reach(res.error_mm, (1.0, 3.0))},
     }
 
 
@@ -83,7 +83,8 @@ def markdown(results: list[dict], meta: dict) -> str:
         f"{meta['load_average_1min']} at the end of the run); Python {meta['python']}, "
         f"numpy {meta['numpy']}.  Command: `{meta['command']}`.",
         "",
-        "| module | targets | batch total (s) | batch us/target | single call median (us) | p95 (us) | max (us) | reach 1 mm | reach 3 mm |",
+        "| module | targets | batch total (s) | batch us/target | single call median (us) "
+        "| p95 (us) | max (us) | reach 1 mm | reach 3 mm |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:

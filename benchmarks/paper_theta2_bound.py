@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import snakeik
-from snakeik.paper.workspace import paper_workspace, subsample_indices
+from snakeik.paper.workspace import paper_workspace, reach, subsample_indices
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import independent_vpik as vpik
@@ -43,19 +43,17 @@ def main(argv=None):
         best[i] = np.sqrt((np.hypot(w[:, 0], w[:, 1]) - rt[i]) ** 2 + (w[:, 2] - zt[i]) ** 2).min()
     paper = snakeik.solve(robot, tp, method="paper").error_mm
     print(f"{len(tp)} targets (seeded subsample of the 4-link Table 4 workspace), grid {n}^2")
-    print(
-        f"paper method as published : 1 mm {100 * np.mean(paper <= 1):.2f}%   3 mm {100 * np.mean(paper <= 3):.2f}%"
-    )
-    print(
-        f"bound with the paper's th2: 1 mm {100 * np.mean(best <= 1):.2f}%   3 mm {100 * np.mean(best <= 3):.2f}%"
-    )
+    for label, err in (("paper method as published ", paper), ("bound with the paper's th2", best)):
+        r1, r3 = reach(err, (1.0, 3.0))
+        print(f"{label}: 1 mm {r1.percent:.2f}%   3 mm {r3.percent:.2f}%")
     el = np.degrees(np.arcsin(np.abs(zt) / np.linalg.norm(tp, axis=1)))
     for lo, hi in [(0, 10), (10, 20), (20, 30), (30, 40), (40, 50), (50, 91)]:
         m = (el >= lo) & (el < hi)
         if m.any():
             print(
-                f"  elevation {lo:>2}-{hi:<2} deg: n={m.sum():>4}  bound 1 mm {100 * np.mean(best[m] <= 1):5.1f}%"
-                f"  paper 1 mm {100 * np.mean(paper[m] <= 1):5.1f}%"
+                f"  elevation {lo:>2}-{hi:<2} deg: n={m.sum():>4}  "
+                f"bound 1 mm {reach(best[m], (1.0,))[0].percent:5.1f}%"
+                f"  paper 1 mm {reach(paper[m], (1.0,))[0].percent:5.1f}%"
             )
 
 

@@ -28,7 +28,7 @@ def link(R, o, th, a, al):
     """standard DH: T = Rz(th) Tx(a) Rx(al). R (N,3,3), o (N,3)."""
     c, s = np.cos(th), np.sin(th)
     ca, sa = np.cos(al), np.sin(al)
-    L = np.zeros(th.shape + (3, 3))
+    L = np.zeros((*th.shape, 3, 3))
     L[:, 0, 0] = c
     L[:, 0, 1] = -s * ca
     L[:, 0, 2] = s * sa

@@ -1,14 +1,15 @@
 """The paper's virtual-point IK (method="paper") against the paper's Tables 2 and 3.
 
-Reference values come from the paper's printed tables (tests/data/*.csv, read here
-with the csv module, independently of snakeik.paper.printed_tables) and from forward
+Reference values come from the paper's printed tables (the package data
+snakeik/paper/data/*.csv, found through importlib.resources and read here with the
+csv module, independently of snakeik.paper.printed_tables) and from forward
 kinematics.  Tolerances are in mm and rad and stated per test; the printed tables
 have 3 decimals (+-0.0005 from rounding alone).
 """
 
 import csv
 import math
-from pathlib import Path
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -19,14 +20,14 @@ import snakeik
 from snakeik import Status, fk, fk_joints, solve
 from snakeik.paper.experiments import paper_tables
 
-DATA = Path(__file__).parent / "data"
+DATA = resources.files("snakeik.paper").joinpath("data")
 R2 = snakeik.preset("paper-2link")
 R4 = snakeik.preset("paper-4link")
 
 
 def _rows(name):
-    with open(DATA / name, newline="") as fh:
-        return {int(r["id"]): r for r in csv.DictReader(fh)}
+    text = DATA.joinpath(name).read_text(encoding="utf-8")
+    return {int(r["id"]): r for r in csv.DictReader(text.splitlines())}
 
 
 T2 = _rows("table2_virtual_points.csv")
@@ -83,7 +84,7 @@ def test_table2_rows_9_and_12_belong_to_other_targets():
     # Row 12's printed VPs are row 9's target's (within 0.003 mm: VP_C2 y is 0.0022 off);
     # row 9's are those of y = 29.263 (not the printed 21.263), within 0.002 mm.
     t9 = _vec(T2[9], "target")
-    for target, rid, tol in ((t9, 12, 0.003), (t9 + [0.0, 8.0, 0.0], 9, 0.002)):
+    for target, rid, tol in ((t9, 12, 0.003), (t9 + np.array([0.0, 8.0, 0.0]), 9, 0.002)):
         res = _solve1(R4, target)
         for ours, paper in (("vp_c1", "vpc1"), ("vp_m", "vpm"), ("vp_c2", "vpc2")):
             np.testing.assert_allclose(
@@ -151,7 +152,7 @@ def test_table3_row11_paper_applied_a_worsening_correction():
     lc = np.linalg.norm(_target(11))
     gamma = math.asin(float(res.error_mm) / lc)
     assert abs(res.q[0] + gamma - _theta(11)[0]) <= 0.0015  # the paper's theta1 = theta1 + gamma
-    worse = np.linalg.norm(fk(R4, res.q + [gamma, 0, 0, 0]) - _target(11))
+    worse = np.linalg.norm(fk(R4, res.q + np.array([gamma, 0.0, 0.0, 0.0])) - _target(11))
     assert worse > float(res.error_mm)
 
 
@@ -232,10 +233,10 @@ def test_two_link_exact_on_its_workspace(qs):
 @pytest.mark.parametrize("robot", [R2, R4], ids=["2link", "4link"])
 def test_batch_equals_loop(shape, robot):
     rng = np.random.default_rng(7)
-    q = rng.uniform(-3, 3, shape + (robot.n,))
-    targets = fk(robot, q) + rng.normal(0, 2.0, shape + (3,))
+    q = rng.uniform(-3, 3, (*shape, robot.n))
+    targets = fk(robot, q) + rng.normal(0, 2.0, (*shape, 3))
     batch = solve(robot, targets, method="paper")
-    assert batch.q.shape == shape + (robot.n,)
+    assert batch.q.shape == (*shape, robot.n)
     flat_t = targets.reshape(-1, 3)
     for i, t in enumerate(flat_t):
         one = solve(robot, t, method="paper")
@@ -429,6 +430,9 @@ def test_workspace_reach_full():
 def test_workspace_reach_subsample_and_errors():
     w = paper_tables.workspace_reach(4, thresholds=(2.0,), subsample=500, vp_m="eq5-7")
     assert w["evaluated"] == 500 and w["options"] == {"vp_m": "eq5-7"}
-    assert w["reach"][0]["paper_percent"] is None and 0 <= w["reach"][0]["percent"] <= 100
+    # Eqs. 5-7 on the seeded 500-target subsample: 25 reached within 2 mm (the paper printed
+    # no 2 mm column); pinned, as computed by the pre-refactor code too
+    assert w["reach"][0]["paper_percent"] is None
+    assert (w["reach"][0]["reached"], w["reach"][0]["percent"]) == (25, 5.0)
     with pytest.raises(ValueError, match="n_links must be 2 or 4"):
         paper_tables.workspace_reach(3)

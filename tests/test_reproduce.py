@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import re
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -19,6 +21,13 @@ from snakeik.paper.reproduce.tables import fmt, to_csv, to_markdown
 #: Workspace targets and timed calls of the test run (smaller than --quick's defaults).
 N_TARGETS = 150
 N_TIMED = 4
+#: Every method the reproduction solves over a workspace, by (method, module links).
+WORKSPACE_SOLVES = {("paper", 2), ("exact", 2)} | {
+    (m, 4) for m in ("paper", "exact", "svd-dls", "dls", "jacobian-transpose", "ccd", "fabrik")
+}
+#: Our paper method on the seeded 150-target subsamples (seed 20170101), reached at 1 / 3 mm:
+#: a regression pin, recomputed independently in test_table4_counts_match_an_independent_solve.
+PAPER_METHOD_REACHED = {2: (150, 150), 4: (41, 69)}
 
 
 def _csv(path):
@@ -35,10 +44,40 @@ def _vec(row, col, k):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def solve_calls():
+    """The batched snakeik.solve calls of the module's reproduce run, by (method, links, targets).
+
+    Every workspace batch goes through ``snakeik.paper.workspace.run_batch``, which calls
+    ``snakeik.solve`` (bound in that module as ``solve``); the counter wraps it there.
+    """
+    import snakeik.paper.workspace as workspace
+
+    calls = Counter()
+    real = workspace.solve
+
+    @functools.wraps(real)
+    def counting(robot, targets, method="exact", **options):
+        calls[(snakeik.ik.registry.resolve_method(method), robot.n, len(targets))] += 1
+        return real(robot, targets, method=method, **options)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(workspace, "solve", counting)
+        yield calls
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, solve_calls):
     out = tmp_path_factory.mktemp("reproduce")
     outcomes = reproduce(out, quick=True, targets=N_TARGETS, timing_samples=N_TIMED, show_progress=False)
     return out, {o.name: o for o in outcomes}
+
+
+def test_each_workspace_is_solved_once_per_run(run, solve_calls):
+    # Table 4, Table 5 and Figs. 11-13 share one batch per (method, workspace): the batches
+    # of N_TARGETS targets are the workspace solves (Table 3's batches have 5 and 10 rows).
+    # Before the cache was shared, the paper method's 4-link workspace was solved three times.
+    workspace = {(m, n): k for (m, n, size), k in solve_calls.items() if size == N_TARGETS}
+    assert workspace == {key: 1 for key in WORKSPACE_SOLVES}
 
 
 def test_every_experiment_ran_and_wrote_its_files(run):
@@ -73,7 +112,7 @@ def test_table3_paper_columns_are_the_papers_and_ours_satisfy_fk(run):
     angles, tips = _csv(out / "table3_angles.csv"), _csv(out / "table3_tips.csv")
     assert [int(r["id"]) for r in angles] == list(range(1, 16))
     robots = {2: snakeik.preset("paper-2link"), 4: snakeik.preset("paper-4link")}
-    for i, (ra, rt) in enumerate(zip(angles, tips)):
+    for i, (ra, rt) in enumerate(zip(angles, tips, strict=True)):
         n = int(ra["links"])
         assert n == t3["module_links"][i] == (2 if i < 5 else 4)
         np.testing.assert_array_equal(_vec(ra, "θ paper", n), t3["theta"][i, :n])
@@ -120,15 +159,37 @@ def test_table4_counts_are_consistent_and_paper_columns_match(run):
         else:
             assert int(r["reached: paper"]) == int(p["points_reached"])
             assert float(r["% paper"]) == float(p["reachability_percent"])
+        n = 2 if r["module"] == "2-link" else 4
+        k = int(r["reached: paper method"])
+        assert k == PAPER_METHOD_REACHED[n][0 if float(r["threshold (mm)"]) == 1.0 else 1]
         for label in ("paper method", "exact"):
-            k = int(r[f"reached: {label}"])
-            assert 0 <= k <= N_TARGETS
-            assert float(r[f"% {label}"]) == pytest.approx(100.0 * k / N_TARGETS)
-    for label in ("paper method", "exact"):  # a looser threshold never reaches fewer
-        for a, b in ((rows[0], rows[1]), (rows[2], rows[3])):
-            assert int(b[f"reached: {label}"]) >= int(a[f"reached: {label}"])
-    # every workspace target is FK of the grid, hence reachable
+            assert float(r[f"% {label}"]) == pytest.approx(100.0 * int(r[f"reached: {label}"]) / N_TARGETS)
+    # every workspace target is FK of the grid, hence reachable: the exact solver reaches all
     assert all(int(r["reached: exact"]) == N_TARGETS for r in rows)
+
+
+def _independent_subsample(n_links):
+    """The seeded share of a Table 4 grid, built here from the paper's text, not snakeik.paper."""
+    if n_links == 2:
+        values = -np.pi + 2 * np.pi * np.arange(441) / 441
+    else:
+        values = np.round(np.arange(-10, 11) * 0.3, 10)
+    grid = np.stack([m.ravel() for m in np.meshgrid(*([values] * n_links), indexing="ij")], axis=-1)
+    idx = np.sort(
+        np.random.default_rng(snakeik.paper.workspace.QUICK_SEED).choice(len(grid), N_TARGETS, replace=False)
+    )
+    return snakeik.fk(snakeik.preset(f"paper-{n_links}link"), grid[idx])
+
+
+@pytest.mark.parametrize("n_links", [2, 4])
+def test_table4_counts_match_an_independent_solve(run, n_links):
+    out, _ = run
+    targets = _independent_subsample(n_links)
+    err = snakeik.solve(snakeik.preset(f"paper-{n_links}link"), targets, method="paper").error_mm
+    ours = tuple(int(np.count_nonzero(err <= t)) for t in (1.0, 3.0))
+    assert ours == PAPER_METHOD_REACHED[n_links]
+    rows = [r for r in _csv(out / "table4_workspace.csv") if r["module"] == f"{n_links}-link"]
+    assert [int(r["reached: paper method"]) for r in rows] == list(ours)
 
 
 def test_table5_bins_sum_to_the_targets_and_paper_columns_match(run):
@@ -139,7 +200,7 @@ def test_table5_bins_sum_to_the_targets_and_paper_columns_match(run):
     by_label = {r["method"]: r for r in acc}
     assert (
         by_label["Jacobian DLS"]["e ≤ 1 mm: paper"]
-        == [p for p in printed if p["method"] == "jacobian_dls"][0]["e_le_1mm"]
+        == next(p for p in printed if p["method"] == "jacobian_dls")["e_le_1mm"]
     )
     assert by_label["paper method (geometric)"]["e > 3 mm: paper"] == "974"
     assert by_label["exact (snakeik)"]["e ≤ 1 mm: paper"] == ""  # the paper had no exact solver
@@ -318,15 +379,25 @@ def test_fmt_spec_has_no_negative_zero(value, spec, text):
 def test_path_table_states_the_papers_outcome_next_to_ours(run):
     out, _ = run
     rows = {r["run"]: r for r in _csv(out / "fig9_path.csv")}
-    assert rows["paper method, plain IK"]["paper"] == "collides: link 4 on P1–P2, link 2 on P2–P3"
+    assert rows["paper method, plain IK"]["paper"] == "collides: link 4 on P1–P2, link 2 on P2–P3"  # noqa: RUF001
     assert rows["paper method, with avoidance"]["paper"] == "no collision"
-    for r in rows.values():
-        reached, total = map(int, r["via-points reached"].split("/"))
-        assert total == 10 and 0 <= reached <= total  # the paper's 10 via-points
-        assert 0 <= int(r["colliding via-points"]) <= 10 and 0 <= int(r["colliding transitions"]) <= 9
-        assert (r["ours: collisions (via-point or transition: link × organ)"] == "none") == (
-            int(r["colliding via-points"]) + int(r["colliding transitions"]) == 0
-        )
+    # ours, pinned: (colliding via-points, colliding transitions) of the built-in scene; the paper's
+    # outcome holds: plain IK with the paper method collides, avoidance removes every collision
+    collisions = {
+        "paper method, plain IK": (8, 9),
+        "paper method, with avoidance": (0, 0),
+        "exact, plain IK": (2, 3),
+        "exact, with avoidance": (0, 0),
+    }
+    for label, (via, transitions) in collisions.items():
+        r = rows[label]
+        assert (int(r["colliding via-points"]), int(r["colliding transitions"])) == (via, transitions)
+        pairs = r["ours: collisions (via-point or transition: link × organ)"]  # noqa: RUF001
+        assert (pairs == "none") == (via + transitions == 0)
+        assert r["via-points reached"].endswith("/10")  # the paper's 10 via-points
+        assert (float(r["min clearance (mm)"]) < 0) == (via + transitions > 0)
+    plain = rows["paper method, plain IK"]["ours: collisions (via-point or transition: link × organ)"]  # noqa: RUF001
+    assert "P1-P2: link 4 × A" in plain and "P2-P3: link 2 × B" in plain  # noqa: RUF001 - the paper's links 4 and 2
     via = _csv(out / "fig9_via_points.csv")
     assert [r["via-point"] for r in via] == [f"P{i}" for i in range(1, 11)]
     # Eq. 18's path: every via-point on the sphere |p - (30, 25, 55)|^2 = 33

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
+from typing import Any
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     from snakeik.paper.reproduce.runner import EXPERIMENTS
 
     p = sub.add_parser(
@@ -44,7 +46,7 @@ def add_parser(sub):
     return p
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from snakeik.paper.reproduce import reproduce
 
     outcomes = reproduce(

@@ -1,7 +1,7 @@
 """Everything that exists to reproduce Omisore et al. (2017), and nothing a library user needs.
 
 * :mod:`~snakeik.paper.printed_tables` -- the paper's Tables 2-5 as printed (package data);
-* :mod:`~snakeik.paper.workspace` -- the Table 4 workspace grids and seeded subsamples;
+* :mod:`~snakeik.paper.workspace` -- the Table 4 workspace grids, the one batched solve over them and reach;
 * :mod:`~snakeik.paper.experiments` -- the experiments as plain data;
 * :mod:`~snakeik.paper.reproduce` -- ``snakeik reproduce``: tables and figures side by side.
 

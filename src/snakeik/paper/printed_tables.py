@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
+from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
+from numpy.typing import NDArray
 
-__all__ = ["load_table", "table2", "table3", "table4", "table5"]
+__all__ = ["PrintedReach", "load_table", "table2", "table3", "table4", "table4_reach", "table5"]
 
 
 def load_table(name: str) -> list[dict[str, str]]:
@@ -20,7 +23,7 @@ def load_table(name: str) -> list[dict[str, str]]:
     }
     if name not in files:
         raise ValueError(f"unknown paper table {name!r}; known: {sorted(files)}")
-    text = resources.files("snakeik").joinpath("paper", "data", files[name]).read_text()
+    text = resources.files("snakeik.paper").joinpath("data").joinpath(files[name]).read_text()
     return list(csv.DictReader(text.splitlines()))
 
 
@@ -28,11 +31,11 @@ def _num(s: str) -> float:
     return float(s) if s.strip() else np.nan
 
 
-def _columns(rows, keys) -> np.ndarray:
+def _columns(rows: list[dict[str, str]], keys: Sequence[str]) -> NDArray[np.float64]:
     return np.array([[_num(r[k]) for k in keys] for r in rows])
 
 
-def table2() -> dict[str, np.ndarray]:
+def table2() -> dict[str, NDArray[np.float64]]:
     """Table 2: targets and virtual points (NaN where the 2-link rows have none), mm."""
     rows = load_table("table2")
     out = {
@@ -44,7 +47,7 @@ def table2() -> dict[str, np.ndarray]:
     return out
 
 
-def table3() -> dict[str, np.ndarray]:
+def table3() -> dict[str, NDArray[np.float64]]:
     """Table 3: targets, actual tips, joint angles (NaN for absent theta3/4), errors."""
     rows = load_table("table3")
     return {
@@ -61,6 +64,24 @@ def table3() -> dict[str, np.ndarray]:
 def table4() -> list[dict[str, str]]:
     """Table 4: reachability of the paper's method on the complete workspaces."""
     return load_table("table4")
+
+
+@dataclass(frozen=True)
+class PrintedReach:
+    """One row of Table 4 as printed: targets reached and the percentage."""
+
+    reached: int
+    percent: float
+
+
+def table4_reach() -> dict[tuple[int, float], PrintedReach]:
+    """Table 4 by ``(module links, error threshold mm)``; the paper printed no 2-link row at 3 mm."""
+    return {
+        (2 if r["configuration"].startswith("two") else 4, float(r["error_threshold_mm"])): PrintedReach(
+            int(r["points_reached"]), float(r["reachability_percent"])
+        )
+        for r in table4()
+    }
 
 
 def table5() -> list[dict[str, str]]:

@@ -1,13 +1,30 @@
-"""What an experiment receives (:class:`Settings`) and returns (:class:`Report`)."""
+"""What an experiment receives (:class:`Settings`) and returns (:class:`Report`).
+
+:class:`WorkspaceCache` makes sure each (method, workspace) pair is solved once
+per run: Table 4, Table 5 and Figs. 11-13 read the same :class:`WorkspaceRun`.
+"""
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from snakeik.paper.workspace import QUICK_SEED, subsample_indices
+from snakeik.ik.registry import resolve_method
+from snakeik.paper.reproduce.tables import Table
+from snakeik.paper.workspace import (
+    QUICK_SEED,
+    WORKSPACE_SIZE,
+    WorkspaceRun,
+    solve_workspace,
+    subsample_indices,
+    workspace_indices,
+)
 
 __all__ = [
     "FULL_TIMING_SAMPLES",
@@ -16,16 +33,59 @@ __all__ = [
     "WORKSPACE_SIZE",
     "Report",
     "Settings",
+    "WorkspaceCache",
 ]
 
-#: Points in each of the paper's complete workspaces (441^2 = 21^4).
-WORKSPACE_SIZE = 194_481
 #: Workspace targets per experiment in a ``--quick`` run (seeded subsample).
 QUICK_TARGETS = 2_000
 #: Single-call timings per method in a ``--quick`` run.
 QUICK_TIMING_SAMPLES = 25
 #: Single-call timings per method in a full run.
 FULL_TIMING_SAMPLES = 500
+
+
+#: Cache key of one workspace solve: (n_links, canonical method, sorted options).
+CacheKey = tuple[int, str, tuple[tuple[str, Any], ...]]
+
+
+class WorkspaceCache:
+    """The workspace solves of one run, each computed on first use.
+
+    Attributes
+    ----------
+    solves : Counter
+        Per key ``(n_links, method, options)``, how many times it was solved (1 at most,
+        unless the cache is broken); ``hits`` counts the reuses.
+    """
+
+    def __init__(self) -> None:
+        self._runs: dict[CacheKey, WorkspaceRun] = {}
+        self.solves: Counter[CacheKey] = Counter()
+        self.hits: Counter[CacheKey] = Counter()
+
+    def get(
+        self,
+        settings: Settings,
+        n_links: int,
+        method: str,
+        options: Mapping[str, Any] | None = None,
+    ) -> WorkspaceRun:
+        """``method`` over this run's share of the ``n_links`` workspace (solved on first use)."""
+        opts = dict(options or {})
+        key: CacheKey = (n_links, resolve_method(method), tuple(sorted(opts.items())))
+        if key in self._runs:
+            self.hits[key] += 1
+            return self._runs[key]
+        self.solves[key] += 1
+        run = self._runs[key] = solve_workspace(
+            key[1],
+            n_links,
+            settings.targets,
+            settings.seed,
+            options=opts,
+            show_progress=settings.show_progress,
+        )
+        return run
 
 
 @dataclass(frozen=True)
@@ -57,22 +117,25 @@ class Settings:
     seed: int = QUICK_SEED
     figures: bool = True
     show_progress: bool | None = None
-    #: Results shared between experiments of one run (e.g. the 4-link workspace solved by the
-    #: paper method serves both Table 4 and Table 5).
-    cache: dict = field(default_factory=dict, compare=False, repr=False)
+    #: Workspace solves shared between experiments of one run (e.g. the 4-link workspace
+    #: solved by the paper method serves Table 4, Table 5 and Figs. 11-13).
+    cache: WorkspaceCache = field(default_factory=WorkspaceCache, compare=False, repr=False)
 
-    def workspace_indices(self) -> np.ndarray:
+    def workspace(self, n_links: int, method: str, options: Mapping[str, Any] | None = None) -> WorkspaceRun:
+        """``method`` over this run's share of the ``n_links`` workspace, solved once per run."""
+        return self.cache.get(self, n_links, method, options)
+
+    def workspace_indices(self) -> NDArray[np.intp]:
         """Indices into a 194,481-point workspace that this run evaluates (sorted)."""
-        if self.targets is None or self.targets >= WORKSPACE_SIZE:
-            return np.arange(WORKSPACE_SIZE)
-        return subsample_indices(WORKSPACE_SIZE, self.targets, self.seed)
+        return workspace_indices(self.targets, self.seed)
 
-    def timing_indices(self, total: int) -> np.ndarray:
+    def timing_indices(self, total: int) -> NDArray[np.intp]:
         """Indices (into ``total`` evaluated targets) timed one call at a time."""
         return subsample_indices(total, self.timing_samples, self.seed + 1)
 
     @property
     def scope(self) -> str:
+        """``"quick: 2,000 of 194,481 workspace targets (seed ...)"``, for README.md."""
         n = WORKSPACE_SIZE if self.targets is None else min(self.targets, WORKSPACE_SIZE)
         kind = "quick" if self.quick else "full"
         return f"{kind}: {n:,} of {WORKSPACE_SIZE:,} workspace targets (seed {self.seed})"
@@ -92,6 +155,6 @@ class Report:
         Markdown lines for ``README.md`` (the headline numbers, paper vs ours).
     """
 
-    tables: tuple = ()
-    figures: tuple = ()
-    summary: tuple = ()
+    tables: tuple[Table, ...] = ()
+    figures: tuple[Path, ...] = ()
+    summary: tuple[str, ...] = ()

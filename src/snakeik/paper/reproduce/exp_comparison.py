@@ -12,17 +12,21 @@ Accuracy, iterations, batch and amortized times come from
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 
 from snakeik._progress import progress
 from snakeik.model.presets import preset
-from snakeik.paper import printed_tables as paper_data
+from snakeik.paper import printed_tables
 from snakeik.paper.reproduce.context import WORKSPACE_SIZE, Report, Settings
-from snakeik.paper.reproduce.sweep import bin_counts, convergence_curve, time_single_calls, workspace_targets
+from snakeik.paper.reproduce.sweep import SingleCalls, bin_counts, convergence_curve, time_single_calls
 from snakeik.paper.reproduce.tables import Table
 
 NAME = "comparison"
-TITLE = "Table 5 / Figs. 12–13: all methods on the four-link workspace"
+TITLE = "Table 5 / Figs. 12–13: all methods on the four-link workspace"  # noqa: RUF001 - en dash
 
 #: (our method name, label, the paper's Table 5 row key or None)
 METHODS = (
@@ -38,21 +42,34 @@ ERROR_EDGES_MM = (1.0, 3.0)
 PAPER_TIME_EDGES_S = (0.1, 1.0)
 #: Finer bins (s): 10 µs, 100 µs, 1 ms, 10 ms, 100 ms.
 FINE_TIME_EDGES_S = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
-FINE_TIME_LABELS = ("≤10 µs", "10–100 µs", "0.1–1 ms", "1–10 ms", "10–100 ms", ">100 ms")
+FINE_TIME_LABELS = ("≤10 µs", "10–100 µs", "0.1–1 ms", "1–10 ms", "10–100 ms", ">100 ms")  # noqa: RUF001
 
 
-def _paper_rows() -> dict:
-    out = {}
-    for r in paper_data.table5():
-        out[r["method"]] = {
-            "bins": [int(r["e_le_1mm"]), int(r["e_1_to_3mm"]), int(r["e_gt_3mm"])],
-            "time_bins": [int(r["t_le_0.1s"]), int(r["t_0.1_to_1s"]), int(r["t_gt_1s"])],
-            "iter": (float(r["mean_iterations"]), float(r["iterations_sd"])),
-        }
-    return out
+@dataclass(frozen=True)
+class _PaperRow:
+    """One method's row of the paper's Table 5."""
+
+    bins: tuple[int, int, int]
+    time_bins: tuple[int, int, int]
+    iterations: tuple[float, float]  # mean, sd
+
+    @property
+    def percent_1mm(self) -> float:
+        return 100.0 * self.bins[0] / WORKSPACE_SIZE
 
 
-def _bin_remark(single) -> str:
+def _paper_rows() -> dict[str, _PaperRow]:
+    return {
+        r["method"]: _PaperRow(
+            bins=(int(r["e_le_1mm"]), int(r["e_1_to_3mm"]), int(r["e_gt_3mm"])),
+            time_bins=(int(r["t_le_0.1s"]), int(r["t_0.1_to_1s"]), int(r["t_gt_1s"])),
+            iterations=(float(r["mean_iterations"]), float(r["iterations_sd"])),
+        )
+        for r in printed_tables.table5()
+    }
+
+
+def _bin_remark(single: dict[str, SingleCalls]) -> str:
     """What the 0.1 s bin says about our timings (computed, not assumed)."""
     slow = [m for m, s in single.items() if s.seconds.max() > PAPER_TIME_EDGES_S[0]]
     if not slow:
@@ -63,27 +80,36 @@ def _bin_remark(single) -> str:
     return f"Methods with calls over 0.1 s here: {', '.join(slow)}; the finer bins give the detail."
 
 
-def _pct(counts, total):
+def _pct(counts: list[int] | tuple[int, ...], total: int) -> list[float]:
     return [100.0 * c / total for c in counts] if total else [np.nan] * len(counts)
 
 
-def run(settings: Settings) -> Report:
-    from snakeik.paper.experiments.baselines import run_workspace
+@dataclass(frozen=True)
+class _Measured:
+    """Per method: the Table 5 figures of its workspace run and its single-call timings."""
 
-    paper = _paper_rows()
+    batch: dict[str, dict[str, Any]]
+    single: dict[str, SingleCalls]
+    n_targets: int
+    n_timed: int
+
+
+def _measure(settings: Settings) -> _Measured:
+    """Each method's (cached) workspace run, and single calls on the seeded timing subsample."""
+    from snakeik.paper.experiments.baselines import workspace_figures
+
     robot = preset("paper-4link")
-    _, targets = workspace_targets(settings, 4)
+    targets = settings.workspace(4, "paper").targets
     timing_idx = settings.timing_indices(len(targets))
     batch, single = {}, {}
-    subsample = None if len(targets) == WORKSPACE_SIZE else len(targets)
-    for m, label, _ in progress(
+    for m, _, _ in progress(
         METHODS,
         total=len(METHODS),
         desc="Table 5 methods",
         disable=None if settings.show_progress is None else not settings.show_progress,
     ):
-        # accuracy, iterations, batch and amortized times: the baselines' experiment function
-        batch[m] = run_workspace(m, n_links=4, subsample=subsample, seed=settings.seed, timing_sample=0)
+        # accuracy, iterations, batch and amortized times: the run shared with Table 4
+        batch[m] = workspace_figures(settings.workspace(4, m), timing_sample=0)
         # per-call latency on the seeded timing subsample (the paper's "single point-to-point movement")
         single[m] = time_single_calls(
             robot,
@@ -92,46 +118,36 @@ def run(settings: Settings) -> Report:
             desc=f"{m}: single-call timing",
             show_progress=settings.show_progress,
         )
+    return _Measured(batch, single, len(targets), len(timing_idx))
 
-    acc_rows, paper_time_rows, fine_rows = [], [], []
+
+def _scope(n_eval: int, settings: Settings) -> str:
+    if n_eval == WORKSPACE_SIZE:
+        return f"all {WORKSPACE_SIZE:,} targets"
+    return (
+        f"a seeded subsample of {n_eval:,} of the {WORKSPACE_SIZE:,} targets (seed {settings.seed}); "
+        f"the paper's counts are over all {WORKSPACE_SIZE:,}, so compare the percentages"
+    )
+
+
+def _accuracy_table(measured: _Measured, settings: Settings) -> Table:
+    """Table 5's error bins and iterations, paper vs ours."""
+    paper = _paper_rows()
+    acc_rows = []
     for m, label, key in METHODS:
-        p = paper.get(key)  # None: the paper had no such method (our exact solver)
-        b = batch[m]
-        pb = p["bins"] if p else [None] * 3
+        p = paper.get(key) if key else None  # None: the paper had no such method (our exact solver)
+        b = measured.batch[m]
+        pb: tuple[int | None, ...] = p.bins if p else (None, None, None)
         ob = [b["error_bins"][k] for k in ("le_1mm", "1_to_3mm", "gt_3mm")]
-        p_pct = 100.0 * pb[0] / WORKSPACE_SIZE if p else None
-        o_pct = 100.0 * ob[0] / b["n_targets"]
-        p_it = f"{p['iter'][0]:g} ± {p['iter'][1]:g}" if p else None
+        p_it = f"{p.iterations[0]:g} ± {p.iterations[1]:g}" if p else None
         o_it = f"{b['iterations_mean']:.2f} ± {b['iterations_sd']:.1f}"
+        p_pct = p.percent_1mm if p else None
+        o_pct = 100.0 * ob[0] / b["n_targets"]
         acc_rows.append(
             (label, pb[0], ob[0], pb[1], ob[1], pb[2], ob[2], p_pct, o_pct, p_it, o_it, b["tolerance_mm"])
         )
-        s = single[m]
-        pt = _pct(p["time_bins"], WORKSPACE_SIZE) if p else [None] * 3
-        ot = _pct(bin_counts(s.seconds, PAPER_TIME_EDGES_S), s.seconds.size)
-        paper_time_rows.append((label, pt[0], ot[0], pt[1], ot[1], pt[2], ot[2]))
-        fine = _pct(bin_counts(s.seconds, FINE_TIME_EDGES_S), s.seconds.size)
-        fine_rows.append(
-            (
-                label,
-                s.seconds.size,
-                1e6 * np.median(s.seconds),
-                1e6 * np.percentile(s.seconds, 99),
-                1e6 * s.seconds.max(),
-                *fine,
-                1e6 * b["time_per_target_s"],
-                1e6 * b["amortized"]["mean_s"],
-            )
-        )
-
-    n_eval = len(targets)
-    scope = (
-        f"all {WORKSPACE_SIZE:,} targets"
-        if n_eval == WORKSPACE_SIZE
-        else f"a seeded subsample of {n_eval:,} of the {WORKSPACE_SIZE:,} targets (seed {settings.seed}); "
-        f"the paper's counts are over all {WORKSPACE_SIZE:,}, so compare the percentages"
-    )
-    accuracy = Table(
+    scope = _scope(measured.n_targets, settings)
+    return Table(
         name="table5_accuracy",
         title="Table 5 — error bins and iterations, four-link workspace: paper vs ours",
         columns=(
@@ -156,7 +172,20 @@ def run(settings: Settings) -> Report:
             "defaults; each stops at its own tolerance, shown in the last column.",
         ),
     )
-    time_paper = Table(
+
+
+def _time_paper_table(measured: _Measured) -> Table:
+    """Table 5's time bins (the paper's 0.1 s / 1 s), paper vs ours."""
+    paper = _paper_rows()
+    paper_time_rows = []
+    for m, label, key in METHODS:
+        p = paper.get(key) if key else None
+        s = measured.single[m]
+        pt: list[float | None] = list(_pct(p.time_bins, WORKSPACE_SIZE)) if p else [None, None, None]
+        ot = _pct(bin_counts(s.seconds, PAPER_TIME_EDGES_S), s.seconds.size)
+        paper_time_rows.append((label, pt[0], ot[0], pt[1], ot[1], pt[2], ot[2]))
+    single, timing_idx = measured.single, range(measured.n_timed)
+    return Table(
         name="table5_time_paper_bins",
         title="Table 5 — time per target in the paper's bins (% of targets)",
         columns=(
@@ -189,7 +218,27 @@ def run(settings: Settings) -> Report:
             f"all {WORKSPACE_SIZE:,}).",
         ),
     )
-    time_fine = Table(
+
+
+def _time_fine_table(measured: _Measured) -> Table:
+    """Single-call times in finer bins (ours), with the batch and amortized times per target."""
+    fine_rows = []
+    for m, label, _ in METHODS:
+        s, b = measured.single[m], measured.batch[m]
+        fine = _pct(bin_counts(s.seconds, FINE_TIME_EDGES_S), s.seconds.size)
+        fine_rows.append(
+            (
+                label,
+                s.seconds.size,
+                1e6 * np.median(s.seconds),
+                1e6 * np.percentile(s.seconds, 99),
+                1e6 * s.seconds.max(),
+                *fine,
+                1e6 * b["time_per_target_s"],
+                1e6 * b["amortized"]["mean_s"],
+            )
+        )
+    return Table(
         name="table5_time_fine_bins",
         title="Table 5 — time per target in finer bins (ours, % of timed calls)",
         columns=(
@@ -224,52 +273,64 @@ def run(settings: Settings) -> Report:
         ),
     )
 
-    figures = []
-    if settings.figures:
-        from snakeik.paper.reproduce.figures import fig12_accuracy, fig13_convergence
 
-        labels = [label for _, label, _ in METHODS]
-        p_pct = [
-            100.0 * paper[k]["bins"][0] / WORKSPACE_SIZE if k in paper else np.nan for _, _, k in METHODS
-        ]
-        o_pct = [100.0 * batch[m]["success_1mm"] for m, _, _ in METHODS]
-        figures.append(fig12_accuracy(labels, p_pct, o_pct, settings.out / "fig12_accuracy.png"))
-        lo = min(float(x.seconds.min()) for x in single.values())
-        hi = max(float(x.seconds.max()) for x in single.values())
-        grid = np.geomspace(max(lo / 2, 1e-7), max(hi * 2, 2.0), 400)
-        panels = [
-            {
-                "title": f"single calls, {len(timing_idx):,} seeded targets per method (measured)",
-                "xlabel": "wall time of one snakeik.solve call (s)",
-                "ylabel": "solved within 1 mm (%)",
-                "curves": {
-                    label: (grid, convergence_curve(single[m].seconds, single[m].error_mm, 1.0, grid))
-                    for m, label, _ in METHODS
-                },
-            },
-            {
-                "title": f"batched, amortized per target, {len(targets):,} targets",
-                "xlabel": "amortized time per target (s)",
-                "ylabel": "converged, own tolerance (%)",
-                "curves": {
-                    label: (
-                        batch[m]["curve"]["amortized_s"],
-                        100.0 * np.asarray(batch[m]["curve"]["fraction_converged_by_amortized_time"]),
-                    )
-                    for m, label, _ in METHODS
-                },
-            },
-        ]
-        figures.append(fig13_convergence(panels, settings.out / "fig13_convergence.png"))
+def _figures(measured: _Measured, settings: Settings) -> tuple[Path, ...]:
+    """Fig. 12 (accuracy bars) and Fig. 13 (convergence by time)."""
+    if not settings.figures:
+        return ()
+    from snakeik.paper.reproduce.figures import fig12_accuracy, fig13_convergence
 
-    summary = []
+    paper = _paper_rows()
+    batch, single = measured.batch, measured.single
+    labels = [label for _, label, _ in METHODS]
+    p_pct = [paper[k].percent_1mm if k in paper else np.nan for _, _, k in METHODS]
+    o_pct = [100.0 * batch[m]["success_1mm"] for m, _, _ in METHODS]
+    accuracy = fig12_accuracy(labels, p_pct, o_pct, settings.out / "fig12_accuracy.png")
+    lo = min(float(x.seconds.min()) for x in single.values())
+    hi = max(float(x.seconds.max()) for x in single.values())
+    grid = np.geomspace(max(lo / 2, 1e-7), max(hi * 2, 2.0), 400)
+    panels = [
+        {
+            "title": f"single calls, {measured.n_timed:,} seeded targets per method (measured)",
+            "xlabel": "wall time of one snakeik.solve call (s)",
+            "ylabel": "solved within 1 mm (%)",
+            "curves": {
+                label: (grid, convergence_curve(single[m].seconds, single[m].error_mm, 1.0, grid))
+                for m, label, _ in METHODS
+            },
+        },
+        {
+            "title": f"batched, amortized per target, {measured.n_targets:,} targets",
+            "xlabel": "amortized time per target (s)",
+            "ylabel": "converged, own tolerance (%)",
+            "curves": {
+                label: (
+                    batch[m]["curve"]["amortized_s"],
+                    100.0 * np.asarray(batch[m]["curve"]["fraction_converged_by_amortized_time"]),
+                )
+                for m, label, _ in METHODS
+            },
+        },
+    ]
+    return (accuracy, fig13_convergence(panels, settings.out / "fig13_convergence.png"))
+
+
+def _summary(measured: _Measured) -> tuple[str, ...]:
+    paper = _paper_rows()
+    lines = []
     for m, label, key in METHODS:
-        b, s = batch[m], single[m]
-        p = paper.get(key)
-        paper_txt = f" (paper {100.0 * p['bins'][0] / WORKSPACE_SIZE:.2f}%)" if p else ""
-        summary.append(
+        b, s = measured.batch[m], measured.single[m]
+        p = paper.get(key) if key else None
+        paper_txt = f" (paper {p.percent_1mm:.2f}%)" if p else ""
+        lines.append(
             f"- {label}: {100.0 * b['success_1mm']:.2f}% within 1 mm{paper_txt}, "
             f"{b['iterations_mean']:.2f} iterations, median single call "
             f"{1e6 * np.median(s.seconds):.0f} µs"
         )
-    return Report(tables=(accuracy, time_paper, time_fine), figures=tuple(figures), summary=tuple(summary))
+    return tuple(lines)
+
+
+def run(settings: Settings) -> Report:
+    measured = _measure(settings)
+    tables = (_accuracy_table(measured, settings), _time_paper_table(measured), _time_fine_table(measured))
+    return Report(tables=tables, figures=_figures(measured, settings), summary=_summary(measured))

@@ -2,20 +2,32 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from snakeik.plotting import _plt, draw_robot, save, set_equal_3d
 
+if TYPE_CHECKING:
+    from snakeik.model.robot import Robot
+    from snakeik.safety.obstacles import Spheres
+
 __all__ = ["fig8_postures", "fig9_path", "fig11_scatter", "fig12_accuracy", "fig13_convergence", "fig_follow"]
+
+#: One panel of a figure: a dict of named parts (see each function).
+Panel = Mapping[str, Any]
+#: Where a figure is written.
+PathLike = str | Path
 
 #: At most this many reached (and this many unreached) points are drawn per scatter panel;
 #: the legend gives the true counts.
 SCATTER_REACHED_MAX = 6_000
 
 
-def fig8_postures(panels, path) -> Path:
+def fig8_postures(panels: Sequence[Panel], path: PathLike) -> Path:
     """Fig. 8: one 3-D panel per target with several postures.
 
     Parameters
@@ -50,7 +62,7 @@ def fig8_postures(panels, path) -> Path:
     return Path(path)
 
 
-def fig11_scatter(panels, path, *, seed: int = 0) -> Path:
+def fig11_scatter(panels: Sequence[Panel], path: PathLike, *, seed: int = 0) -> Path:
     """Fig. 11: workspace targets coloured reached / unreached, one 3-D panel each.
 
     Parameters
@@ -98,7 +110,14 @@ def fig11_scatter(panels, path, *, seed: int = 0) -> Path:
     return Path(path)
 
 
-def fig12_accuracy(labels, paper_pct, ours_pct, path, *, threshold_mm: float = 1.0) -> Path:
+def fig12_accuracy(
+    labels: Sequence[str],
+    paper_pct: ArrayLike,
+    ours_pct: ArrayLike,
+    path: PathLike,
+    *,
+    threshold_mm: float = 1.0,
+) -> Path:
     """Fig. 12: percent of targets within ``threshold_mm``, paper's bars next to ours (NaN: none)."""
     plt = _plt()
     x = np.arange(len(labels))
@@ -107,11 +126,11 @@ def fig12_accuracy(labels, paper_pct, ours_pct, path, *, threshold_mm: float = 1
     o = np.asarray(ours_pct, float)
     ax.bar(x - 0.2, np.nan_to_num(p), 0.4, color="0.6", label="paper (Table 5)")
     ax.bar(x + 0.2, np.nan_to_num(o), 0.4, color="C0", label="ours")
-    for xi, v in zip(x - 0.2, p):
+    for xi, v in zip(x - 0.2, p, strict=True):
         ax.text(
             xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7
         )
-    for xi, v in zip(x + 0.2, o):
+    for xi, v in zip(x + 0.2, o, strict=True):
         ax.text(
             xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7
         )
@@ -124,7 +143,7 @@ def fig12_accuracy(labels, paper_pct, ours_pct, path, *, threshold_mm: float = 1
     return Path(path)
 
 
-def fig13_convergence(panels, path) -> Path:
+def fig13_convergence(panels: Sequence[Panel], path: PathLike) -> Path:
     """Fig. 13: percent of targets solved by time t (log axis), one panel per timing source.
 
     Parameters
@@ -134,7 +153,7 @@ def fig13_convergence(panels, path) -> Path:
     """
     plt = _plt()
     fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 4.2), squeeze=False)
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes[0], panels, strict=True):
         for label, (grid, pct) in panel["curves"].items():
             ax.step(grid, pct, where="post", label=label)
         for t in (0.1, 1.0):
@@ -153,16 +172,24 @@ def fig13_convergence(panels, path) -> Path:
     return Path(path)
 
 
-def fig9_path(robot, path_points, via_points, organs, panels, path) -> Path:
-    """Fig. 9: the path, its via-points, the organs and the posture at each via-point.
+def fig9_path(
+    robot: Robot,
+    path_points: ArrayLike,
+    via_points: ArrayLike,
+    obstacles: Spheres,
+    panels: Sequence[Panel],
+    path: PathLike,
+) -> Path:
+    """Fig. 9: the path, its via-points, the obstacles and the posture at each via-point.
 
     Parameters
     ----------
     robot : Robot
     path_points : array_like, shape (P, 3)
-        Dense path samples, mm.
+        Dense path points, mm.
     via_points : array_like, shape (k, 3)
-    organs : Spheres
+    obstacles : Spheres
+        The scene's obstacles (the paper's organs).
     panels : list of dict
         Keys ``title``, ``q (k, n)``, ``collides (k,)`` bool (drawn red).
     """
@@ -174,17 +201,18 @@ def fig9_path(robot, path_points, via_points, organs, panels, path) -> Path:
     via_points = np.asarray(via_points, float)
     for k, panel in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), k + 1, projection="3d")
-        draw_spheres(ax, organs.centers, organs.radii, names=organs.names)
+        draw_spheres(ax, obstacles.centers, obstacles.radii, names=obstacles.names)
         ax.plot(*path_points.T, color="0.4", lw=0.8)
         ax.scatter(*via_points.T, color="k", s=10)
-        for i, (p, q) in enumerate(zip(via_points, panel["q"])):
+        # a run that stopped early has fewer postures than via-points
+        for i, (p, q) in enumerate(zip(via_points, panel["q"], strict=False)):
             ax.text(*p, f"P{i + 1}", fontsize=6)
             draw_robot(ax, robot, q, color="tab:red" if panel["collides"][i] else "C0", lw=1.2, alpha=0.7)
         pts = [
             path_points,
             np.zeros((1, 3)),
-            organs.centers + organs.radii[:, None],
-            organs.centers - organs.radii[:, None],
+            obstacles.centers + obstacles.radii[:, None],
+            obstacles.centers - obstacles.radii[:, None],
         ]
         set_equal_3d(ax, np.concatenate(pts))
         ax.set_title(panel["title"] + " (red: collides)", fontsize=9)
@@ -195,28 +223,35 @@ def fig9_path(robot, path_points, via_points, organs, panels, path) -> Path:
     return Path(path)
 
 
-def fig_follow(panels, centreline, organs, path, *, max_bodies: int = 10) -> Path:
-    """Follow-the-lead: the lumen centre-line, the organs and the body at several samples.
+def fig_follow(
+    panels: Sequence[Panel],
+    centerline: ArrayLike,
+    obstacles: Spheres,
+    path: PathLike,
+    *,
+    max_bodies: int = 10,
+) -> Path:
+    """Follow-the-lead: the lumen center-line, the obstacles and the body in several states.
 
     Parameters
     ----------
     panels : list of dict
         Keys ``title``, ``plan`` (:class:`snakeik.motion.follow.FollowPlan`) and ``keys_only``
-        (draw module steps only, or every sample including the sub-steps).
+        (draw module steps only, or every state including the sub-steps).
     """
     from snakeik.plotting import draw_spheres
 
     plt = _plt()
     fig = plt.figure(figsize=(6.2 * len(panels), 5.4))
-    c = np.asarray(centreline, float)
+    c = np.asarray(centerline, float)
     cmap = plt.get_cmap("viridis")
     for k, panel in enumerate(panels):
         plan = panel["plan"]
         ax = fig.add_subplot(1, len(panels), k + 1, projection="3d")
         ax.plot(*c.T, color="0.5", lw=1.0, ls="--", label="path (lumen centre-line)")
-        if len(organs.radii):
-            draw_spheres(ax, organs.centers, organs.radii, names=organs.names)
-        idx = np.flatnonzero(plan.is_key) if panel["keys_only"] else np.arange(plan.n_samples)
+        if len(obstacles.radii):
+            draw_spheres(ax, obstacles.centers, obstacles.radii, names=obstacles.names)
+        idx = np.flatnonzero(plan.is_key) if panel["keys_only"] else np.arange(plan.n_states)
         if idx.size > max_bodies:
             idx = idx[np.round(np.linspace(0, idx.size - 1, max_bodies)).astype(int)]
         for j, t in enumerate(idx):
@@ -227,7 +262,7 @@ def fig_follow(panels, centreline, organs, path, *, max_bodies: int = 10) -> Pat
                 "-",
                 color=col,
                 lw=1.8,
-                label=f"sample {int(t)} (step {int(plan.step[t])})" if j in (0, len(idx) - 1) else None,
+                label=f"state {int(t)} (step {int(plan.step[t])})" if j in (0, len(idx) - 1) else None,
             )
             ax.scatter(*pts[-1], color=col, s=12)
         set_equal_3d(ax, np.concatenate([c, plan.joints[idx].reshape(-1, 3)]))

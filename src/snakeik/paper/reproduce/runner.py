@@ -16,9 +16,11 @@ import os
 import platform
 import time
 import traceback
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 from snakeik.paper.reproduce.context import (
     FULL_TIMING_SAMPLES,
@@ -29,6 +31,7 @@ from snakeik.paper.reproduce.context import (
     Settings,
 )
 from snakeik.paper.reproduce.tables import write_table
+from snakeik.paper.workspace import QUICK_SEED
 
 __all__ = ["EXPERIMENTS", "Outcome", "machine_info", "parse_only", "reproduce"]
 
@@ -61,14 +64,14 @@ class Outcome:
 
     name: str
     title: str
-    tables: tuple
-    figures: tuple
-    summary: tuple
+    tables: tuple[Path, ...]
+    figures: tuple[Path, ...]
+    summary: tuple[str, ...]
     seconds: float
     error: str | None = None
 
 
-def parse_only(only) -> list[str]:
+def parse_only(only: str | Iterable[str] | None) -> list[str]:
     """Experiment names from ``"a,b"`` or a sequence; ``None`` means all.  Unknown names raise."""
     if only is None:
         return list(EXPERIMENTS)
@@ -82,7 +85,7 @@ def parse_only(only) -> list[str]:
     return [s for s in EXPERIMENTS if s in names]
 
 
-def machine_info() -> dict:
+def machine_info() -> dict[str, Any]:
     """Machine, versions and date of this run (for ``README.md``)."""
     cpu = platform.processor() or platform.machine()
     try:
@@ -93,6 +96,7 @@ def machine_info() -> dict:
                     break
     except OSError:
         pass
+    usable: int | None
     try:
         usable = len(os.sched_getaffinity(0))
     except AttributeError:
@@ -122,7 +126,7 @@ def machine_info() -> dict:
 
 
 def _git_revision() -> str:
-    """The snakeik source's git commit (and whether ``src/snakeik`` had local changes), if it is a checkout."""
+    """The snakeik source's git commit (and whether ``src/snakeik`` had local changes), in a checkout."""
     import subprocess
 
     here = Path(__file__).resolve().parent
@@ -146,16 +150,16 @@ def _git_revision() -> str:
 
 
 def reproduce(
-    out="results",
+    out: str | os.PathLike[str] = "results",
     *,
     quick: bool = False,
-    only=None,
+    only: str | Iterable[str] | None = None,
     targets: int | None = None,
     timing_samples: int | None = None,
     seed: int | None = None,
     figures: bool = True,
     show_progress: bool | None = None,
-    log=None,
+    log: Callable[[str], object] | None = None,
 ) -> list[Outcome]:
     """Run the paper's experiments and write tables, figures and ``README.md`` into ``out``.
 
@@ -184,9 +188,31 @@ def reproduce(
     -------
     list of Outcome
     """
-    from snakeik.paper.workspace import QUICK_SEED
-
     names = parse_only(only)
+    settings = _settings(Path(out), quick, targets, timing_samples, seed, figures, show_progress)
+    outcomes = []
+    t_all = time.perf_counter()
+    for name in names:
+        outcome = _run_one(name, settings)
+        outcomes.append(outcome)
+        if log is not None:
+            log(f"{name}: {'FAILED' if outcome.error else 'ok'} in {outcome.seconds:.1f} s")
+            if outcome.error:
+                log(outcome.error.rstrip().splitlines()[-1])
+    _write_readme(settings.out, settings, outcomes, time.perf_counter() - t_all)
+    return outcomes
+
+
+def _settings(
+    out: Path,
+    quick: bool,
+    targets: int | None,
+    timing_samples: int | None,
+    seed: int | None,
+    figures: bool,
+    show_progress: bool | None,
+) -> Settings:
+    """Validated run settings (quick / full defaults filled in); creates ``out``."""
     if targets is None:
         targets = QUICK_TARGETS if quick else None
     elif int(targets) < 1:
@@ -199,9 +225,8 @@ def reproduce(
         from snakeik.plotting import _plt
 
         _plt()  # fail early with the install hint when matplotlib is missing
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    settings = Settings(
+    return Settings(
         out=out,
         quick=bool(quick),
         targets=None if targets is None else int(targets),
@@ -210,39 +235,32 @@ def reproduce(
         figures=bool(figures),
         show_progress=show_progress,
     )
-    outcomes = []
-    t_all = time.perf_counter()
-    for name in names:
-        module = importlib.import_module(f"{__package__}.{EXPERIMENTS[name]}")
-        t0 = time.perf_counter()
-        try:
-            report: Report = module.run(settings)
-            error = None
-        except Exception:
-            report, error = Report(), traceback.format_exc()
-        paths = []
-        for table in report.tables:
-            paths += list(write_table(table, out))
-        outcome = Outcome(
-            name=name,
-            title=module.TITLE,
-            tables=tuple(paths),
-            figures=tuple(Path(p) for p in report.figures),
-            summary=tuple(report.summary),
-            seconds=time.perf_counter() - t0,
-            error=error,
-        )
-        outcomes.append(outcome)
-        if log is not None:
-            state = "FAILED" if error else "ok"
-            log(f"{name}: {state} in {outcome.seconds:.1f} s")
-            if error:
-                log(error.rstrip().splitlines()[-1])
-    _write_readme(out, settings, outcomes, time.perf_counter() - t_all)
-    return outcomes
 
 
-def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> None:
+def _run_one(name: str, settings: Settings) -> Outcome:
+    """Run one experiment and write its tables; an exception becomes the outcome's ``error``."""
+    module = importlib.import_module(f"{__package__}.{EXPERIMENTS[name]}")
+    t0 = time.perf_counter()
+    error: str | None = None
+    try:
+        report: Report = module.run(settings)
+    except Exception:
+        report, error = Report(), traceback.format_exc()
+    paths: list[Path] = []
+    for table in report.tables:
+        paths += list(write_table(table, settings.out))
+    return Outcome(
+        name=name,
+        title=module.TITLE,
+        tables=tuple(paths),
+        figures=tuple(Path(p) for p in report.figures),
+        summary=tuple(report.summary),
+        seconds=time.perf_counter() - t0,
+        error=error,
+    )
+
+
+def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], total_s: float) -> None:
     info = machine_info()
     lines = [
         "# snakeik reproduction of Omisore et al. (2017)",
@@ -272,8 +290,8 @@ def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> No
         "Every number except the timing columns is deterministic (seeded subsamples, "
         "non-random solvers). Timings are wall-clock on the machine above and vary between runs; "
         "the paper's times were Matlab R2014a on a 2013 Core i3-3420 desktop, so compare their "
-        "shape, not their size. The paper's numbers come from `snakeik.paper.printed_tables` (its Tables 2–5, "
-        "copied into the package as CSV).",
+        "shape, not their size. The paper's numbers come from `snakeik.paper.printed_tables` "
+        "(its Tables 2–5, copied into the package as CSV).",  # noqa: RUF001 - en dash in printed text
         "",
     ]
     for o in outcomes:
@@ -322,7 +340,7 @@ def _write_readme(out: Path, settings: Settings, outcomes, total_s: float) -> No
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
-def _command(settings: Settings, outcomes) -> str:
+def _command(settings: Settings, outcomes: Sequence[Outcome]) -> str:
     """The CLI command that reproduces this run."""
     parts = ["snakeik reproduce"]
     if settings.quick:
@@ -333,8 +351,6 @@ def _command(settings: Settings, outcomes) -> str:
     default_timing = QUICK_TIMING_SAMPLES if settings.quick else FULL_TIMING_SAMPLES
     if settings.timing_samples != default_timing:
         parts.append(f"--timing-samples {settings.timing_samples}")
-    from snakeik.paper.workspace import QUICK_SEED
-
     if settings.seed != QUICK_SEED:
         parts.append(f"--seed {settings.seed}")
     if not settings.figures:

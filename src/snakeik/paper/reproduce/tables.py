@@ -14,10 +14,16 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+#: What a cell may hold: a number, a string, None (blank) or a short sequence.
+Cell = Any
 
 __all__ = ["Table", "fmt", "to_csv", "to_markdown", "write_table"]
 
@@ -47,13 +53,13 @@ class Table:
 
     name: str
     title: str
-    columns: tuple
-    rows: tuple
-    digits: dict = field(default_factory=dict)
-    notes: tuple = ()
-    timing: frozenset = frozenset()
+    columns: Sequence[str]
+    rows: Sequence[Sequence[Cell]]
+    digits: Mapping[str, int | str] = field(default_factory=dict)
+    notes: Sequence[str] = ()
+    timing: Collection[str] = frozenset()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "columns", tuple(self.columns))
         object.__setattr__(self, "rows", tuple(tuple(r) for r in self.rows))
         object.__setattr__(self, "timing", frozenset(self.timing))
@@ -63,21 +69,21 @@ class Table:
                     f"table {self.name!r}: row {i} has {len(row)} cells, "
                     f"expected {len(self.columns)} ({self.columns})"
                 )
-        unknown = (set(self.digits) | self.timing) - set(self.columns)
+        unknown = (set(self.digits) | set(self.timing)) - set(self.columns)
         if unknown:
             raise ValueError(f"table {self.name!r}: digits/timing name unknown columns {sorted(unknown)}")
 
-    def column(self, name: str) -> list:
+    def column(self, name: str) -> list[Cell]:
         """The cells of column ``name``, top to bottom."""
-        j = self.columns.index(name)
+        j = list(self.columns).index(name)
         return [row[j] for row in self.rows]
 
 
-def _is_seq(value) -> bool:
+def _is_seq(value: Cell) -> bool:
     return isinstance(value, (list, tuple, np.ndarray))
 
 
-def fmt(value, digits: int | str = 4) -> str:
+def fmt(value: Cell, digits: int | str = 4) -> str:
     """Compact text for one cell: ``digits`` significant digits (or a format spec such as
     ``".3f"``), integers exact."""
     if value is None:
@@ -99,7 +105,7 @@ def fmt(value, digits: int | str = 4) -> str:
     if x == 0.0:
         return "0"
     if 1e-3 <= abs(x) < 1e6:
-        decimals = max(digits - 1 - int(math.floor(math.log10(abs(x)))), 0)
+        decimals = max(digits - 1 - math.floor(math.log10(abs(x))), 0)
         return f"{x:.{decimals}f}"
     return f"{x:.{digits - 1}e}"
 
@@ -110,7 +116,10 @@ def to_markdown(table: Table) -> str:
     lines.append("| " + " | ".join(c.replace("|", "\\|") for c in table.columns) + " |")
     lines.append("|" + "|".join("---" for _ in table.columns) + "|")
     for row in table.rows:
-        cells = [fmt(v, table.digits.get(c, 4)).replace("|", "\\|") for c, v in zip(table.columns, row)]
+        cells = [
+            fmt(v, table.digits.get(c, 4)).replace("|", "\\|")
+            for c, v in zip(table.columns, row, strict=True)
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     if table.timing:
         lines += [
@@ -124,7 +133,7 @@ def to_markdown(table: Table) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _csv_value(value) -> str:
+def _csv_value(value: Cell) -> str:
     if value is None:
         return ""
     if isinstance(value, str):
@@ -144,14 +153,14 @@ def to_csv(table: Table) -> str:
         sizes = [np.asarray(r[j]).size for r in table.rows if _is_seq(r[j])]
         widths.append(max(sizes, default=0))
     header = []
-    for c, w in zip(table.columns, widths):
+    for c, w in zip(table.columns, widths, strict=True):
         header += [f"{c}[{k + 1}]" for k in range(w)] if w else [c]
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
     for row in table.rows:
         out = []
-        for v, w in zip(row, widths):
+        for v, w in zip(row, widths, strict=True):
             if not w:
                 out.append(_csv_value(v))
             elif _is_seq(v):
@@ -163,7 +172,7 @@ def to_csv(table: Table) -> str:
     return buf.getvalue()
 
 
-def write_table(table: Table, out_dir) -> tuple[Path, Path]:
+def write_table(table: Table, out_dir: str | os.PathLike[str]) -> tuple[Path, Path]:
     """Write ``<name>.md`` and ``<name>.csv`` into ``out_dir``; returns both paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
