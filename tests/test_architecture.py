@@ -56,7 +56,8 @@ def test_no_relative_imports_of_moved_modules() -> None:
 def test_subpackages_are_lazy_attributes() -> None:
     code = (
         "import sys, snakeik\n"
-        "heavy = [m for m in ('snakeik.paper', 'snakeik.motion.follow', 'snakeik.safety.avoidance', 'matplotlib') if m in sys.modules]\n"
+        "lazy = ('snakeik.paper', 'snakeik.motion.follow', 'snakeik.safety.avoidance', 'matplotlib')\n"
+        "heavy = [m for m in lazy if m in sys.modules]\n"
         "assert heavy == [], heavy\n"
         "mods = [snakeik.model, snakeik.ik, snakeik.safety, snakeik.motion, snakeik.paper]\n"
         "assert snakeik.safety.collision.check_collisions\n"
@@ -74,3 +75,19 @@ def test_unknown_attribute_raises() -> None:
 
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         snakeik.nope  # noqa: B018
+
+
+def test_import_snakeik_stays_light() -> None:
+    # `import snakeik` loads numpy and the small core; plotting, TOML writing, progress bars,
+    # the CLI and every solver module wait until they are used
+    code = (
+        "import sys, snakeik\n"
+        "heavy = ('matplotlib', 'tomli_w', 'tqdm', 'argparse', 'snakeik.plotting', 'snakeik.cli',\n"
+        "         'snakeik.safety.scene', 'snakeik.safety.collision', 'snakeik.motion',\n"
+        "         'snakeik.ik.exact.solver', 'snakeik.ik.exact.batch', 'snakeik.ik.exact.scalar',\n"
+        "         'snakeik.ik.virtual_points.solver', 'snakeik.ik.iterative.driver')\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

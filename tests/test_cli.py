@@ -1,13 +1,16 @@
 """The command line: robots, fk, python -m snakeik."""
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 import snakeik
-from snakeik.cli import main
+from snakeik.cli import EXIT_BROKEN_PIPE, main
 
 
 def test_robots_lists_presets(capsys):
@@ -50,3 +53,43 @@ def test_python_dash_m():
         check=True,
     ).stdout
     assert json.loads(out)["tip"] == [64.12, 0.0, 0.0]
+
+
+def test_module_subcommands_all_exist():
+    # every name in COMMANDS is a module (the parser no longer skips missing ones)
+    from snakeik.cli import COMMANDS, build_parser
+
+    help_text = build_parser().format_help()
+    assert all(name in help_text for name in COMMANDS)
+
+
+@pytest.mark.skipif(shutil.which("head") is None, reason="needs the head command")
+@pytest.mark.parametrize("args", [["robots"], ["robots", "--json"]])
+def test_closed_pipe_through_head_is_quiet(args):
+    # `snakeik robots | head -1`: whether the write races head's exit or not, no traceback
+    for _ in range(5):
+        snake = subprocess.Popen(
+            [sys.executable, "-m", "snakeik", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        )
+        head = subprocess.Popen(["head", "-1"], stdin=snake.stdout, stdout=subprocess.PIPE)
+        snake.stdout.close()  # head holds the only read end
+        first, _ = head.communicate(timeout=60)
+        err = snake.stderr.read()
+        snake.stderr.close()
+        assert snake.wait(timeout=60) in (0, EXIT_BROKEN_PIPE)
+        assert err == b""
+        assert first.decode().startswith("paper-2link" if args == ["robots"] else "{")
+
+
+def test_closed_pipe_exits_141_without_traceback():
+    # the reader is gone before the first write: deterministic broken pipe
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "snakeik", "robots"], stdout=w, stderr=subprocess.PIPE, timeout=60
+        )
+    finally:
+        os.close(w)
+    assert proc.returncode == EXIT_BROKEN_PIPE == 141
+    assert proc.stderr == b""

@@ -2,7 +2,7 @@
 
 import csv
 import math
-from pathlib import Path
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -13,8 +13,9 @@ from hypothesis.extra.numpy import arrays
 import snakeik
 from snakeik import fk, fk_frames, fk_joints, jacobian
 
-DATA = Path(__file__).parent / "data"
-ROWS = list(csv.DictReader((DATA / "table3_arbitrary_points.csv").open()))
+# the paper's Table 3 as printed (package data of snakeik.paper, read here without its parser)
+DATA = resources.files("snakeik.paper").joinpath("data")
+ROWS = list(csv.DictReader(DATA.joinpath("table3_arbitrary_points.csv").open()))
 #: Row 14's printed angles give a tip 0.763 mm from its printed "actual tip";
 #: no single-angle typo explains it (best single-angle fix leaves 0.32 mm).
 ROW14_OFFSET_MM = 0.7629
@@ -69,7 +70,7 @@ def _poe_fk(robot, q):
         R = R @ R0 @ _rot([1, 0, 0], robot.alpha[i])
     M_p = p
     G_R, G_p = np.eye(3), np.zeros(3)
-    for w, c, qi in zip(axes, points, q):
+    for w, c, qi in zip(axes, points, q, strict=True):
         Ri = _rot(w, qi)
         # exp of a pure rotation about the line through c with direction w
         G_p = G_p + G_R @ (c - Ri @ c)
@@ -111,12 +112,12 @@ def test_insertion_and_base_pose():
     r = snakeik.preset("paper-4link")
     q = np.array([0.3, -0.2, 0.5, 0.1])
     moved = r.with_insertion(25.0)
-    assert np.allclose(fk(moved, q), fk(r, q) + [25, 0, 0], atol=1e-12)
+    assert np.allclose(fk(moved, q), fk(r, q) + np.array([25.0, 0.0, 0.0]), atol=1e-12)
     T = np.eye(4)
     T[:3, :3] = _rot([0, 0, 1], math.pi / 2)
     T[:3, 3] = [1, 2, 3]
     based = r.with_base(T).with_insertion(10.0)
-    expect = T[:3, :3] @ (fk(r, q) + [10, 0, 0]) + T[:3, 3]
+    expect = T[:3, :3] @ (fk(r, q) + np.array([10.0, 0.0, 0.0])) + T[:3, 3]
     assert np.allclose(fk(based, q), expect, atol=1e-12)
     assert np.allclose(fk_joints(based, q)[0], [1, 12, 3], atol=1e-12)
 
@@ -148,12 +149,12 @@ def test_jacobian_with_base_pose():
 def test_batch_shapes_match_loop(shape):
     robot = snakeik.preset("paper-4link")
     rng = np.random.default_rng(1)
-    q = rng.uniform(-math.pi, math.pi, shape + (4,))
+    q = rng.uniform(-math.pi, math.pi, (*shape, 4))
     tip, pts, frames, J = fk(robot, q), fk_joints(robot, q), fk_frames(robot, q), jacobian(robot, q)
-    assert tip.shape == shape + (3,)
-    assert pts.shape == shape + (5, 3)
-    assert frames.shape == shape + (5, 4, 4)
-    assert J.shape == shape + (3, 4)
+    assert tip.shape == (*shape, 3)
+    assert pts.shape == (*shape, 5, 3)
+    assert frames.shape == (*shape, 5, 4, 4)
+    assert J.shape == (*shape, 3, 4)
     flat = q.reshape(-1, 4)
     for k, qk in enumerate(flat):
         idx = np.unravel_index(k, shape) if shape else ()
@@ -176,7 +177,7 @@ def test_bad_input_messages():
         fk(robot, ["a", "b", "c", "d"])
     with pytest.raises(ValueError, match=r"q must have shape"):
         jacobian(robot, 1.0)
-    with pytest.raises(TypeError, match="robot must be a snakeik.Robot"):
+    with pytest.raises(TypeError, match=r"robot must be a snakeik\.Robot"):
         fk("paper-4link", [0, 0, 0, 0])
 
 

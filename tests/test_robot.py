@@ -117,9 +117,55 @@ def test_file_reader_edge_cases(tmp_path):
     assert Robot.load(bom).a.tolist() == [5.0]
     lst = tmp_path / "list.json"
     lst.write_text("[1, 2, 3]")
-    with pytest.raises(ValueError, match="list.json: expected a table/object at the top level, got list"):
+    with pytest.raises(ValueError, match=r"list\.json: expected a table/object at the top level, got list"):
         Robot.load(lst)
     bad = tmp_path / "bad.toml"
     bad.write_text("a = [1,\n")
     with pytest.raises(ValueError, match=r"bad.toml: cannot parse TOML"):
         Robot.load(bad)
+
+
+def test_base_reflection_is_rejected():
+    # an orthonormal matrix with det = -1 (mirror in the x-y plane) is not a rotation
+    mirror = np.diag([1.0, 1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match=r"base must be a proper rotation \(det = \+1.*got det = -1"):
+        Robot(a=[1.0], alpha=[0.0], base=mirror)
+    with pytest.raises(ValueError, match="base must be a proper rotation"):
+        preset("paper-4link").with_base(mirror)
+    # a proper rotation within ROTATION_TOL is accepted
+    from snakeik.model.tolerances import ROTATION_TOL
+
+    c, s = math.cos(0.3), math.sin(0.3)
+    rz = np.array([[c, -s, 0, 5.0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    assert np.array_equal(Robot(a=[1.0], alpha=[0.0], base=rz).base, rz)
+    nudged = rz.copy()
+    nudged[0, 0] += ROTATION_TOL / 10
+    Robot(a=[1.0], alpha=[0.0], base=nudged)
+    nudged[0, 0] += 10 * ROTATION_TOL
+    with pytest.raises(ValueError, match="rigid"):
+        Robot(a=[1.0], alpha=[0.0], base=nudged)
+
+
+@pytest.mark.parametrize(
+    "robot, expected",
+    [
+        (preset("paper-2link"), 1),
+        (preset("paper-4link"), 2),
+        (preset("snake-6module"), 6),
+        (Robot(a=[30.0, 20.0, 10.0], alpha=[0.0] * 3), 1),  # trailing link is not a module
+        (Robot(a=[30.0, 20.0, 10.0], alpha=[0.0] * 3, links_per_module=1), 3),
+        (preset("snake-3module").sub_chain(0, 3), 1),
+    ],
+)
+def test_n_modules_is_an_int(robot, expected):
+    assert robot.n_modules == expected and type(robot.n_modules) is int
+
+
+def test_constructor_keywords_and_replace_keep_validation():
+    r = Robot(a=[1.0, 2.0], alpha=[0.0, 0.0], links_per_module=1, name="two")
+    moved = r.with_insertion(4.0)
+    assert moved.insertion == 4.0 and moved.name == "two" and moved.links_per_module == 1
+    np.testing.assert_array_equal(moved.base_pose[:3, 3], [4.0, 0.0, 0.0])
+    assert moved.at_origin().insertion == 0.0
+    with pytest.raises(TypeError, match="links_per_module must be an integer"):
+        Robot(a=[1.0], alpha=[0.0], links_per_module=1.5)

@@ -3,10 +3,38 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable
+from typing import Any, Literal, TypeVar
+
+_T = TypeVar("_T")
 
 
-def progress(iterable=None, *, total=None, desc: str = "", disable: bool | None = None):
-    """Wrap ``iterable`` in a tqdm bar (to stderr); a plain pass-through without tqdm."""
+def progress(
+    iterable: Iterable[_T] | None = None,
+    *,
+    total: int | None = None,
+    desc: str = "",
+    disable: bool | None = None,
+) -> Any:
+    """Wrap ``iterable`` in a tqdm bar (to stderr); a plain pass-through without tqdm.
+
+    Parameters
+    ----------
+    iterable : iterable, optional
+        What to iterate over; without it the bar is updated by hand (``bar.update(k)``).
+    total : int, optional
+        Expected number of items.
+    desc : str
+        Label in front of the bar.
+    disable : bool, optional
+        Hide the bar; default: hidden unless stderr is a terminal.
+
+    Returns
+    -------
+    tqdm, iterable or a null bar
+        Iterate over it, or call ``update(n)`` and ``close()``; without tqdm, ``iterable``
+        itself (or an object whose ``update`` and ``close`` do nothing).
+    """
     if disable is None:
         disable = not sys.stderr.isatty()
     try:
@@ -17,14 +45,16 @@ def progress(iterable=None, *, total=None, desc: str = "", disable: bool | None 
 
 
 class _Null:
-    def update(self, n=1):
+    """A progress bar that shows nothing."""
+
+    def update(self, n: int = 1) -> None:
         pass
 
-    def close(self):
+    def close(self) -> None:
         pass
 
-    def __enter__(self):
+    def __enter__(self) -> _Null:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         return False

@@ -1,15 +1,37 @@
 """Matplotlib helpers (optional extra ``snakeik[plot]``; imported lazily).
 
 Shared by the CLI subcommands and the reproduction.  Functions take an existing
-3-D axes so callers compose figures; :func:`new_3d_axes` makes one.
+3-D axes so callers compose figures; :func:`new_3d_axes` makes one.  All
+coordinates are in mm.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from snakeik.model.angles import TWO_PI
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from matplotlib.figure import Figure
+
+    from snakeik.model.robot import Robot
+    from snakeik.motion.follow import FollowPlan
+    from snakeik.motion.path import PathResult
+    from snakeik.safety.obstacles import Spheres
+
+#: A matplotlib 3-D axes (``mpl_toolkits.mplot3d.Axes3D``; untyped upstream).
+Axes3D = Any
+Points = NDArray[np.float64]
 
 
-def _plt():
+def _plt() -> ModuleType:
     try:
         import matplotlib
 
@@ -20,8 +42,21 @@ def _plt():
     return plt
 
 
-def new_3d_axes(title: str = "", figsize=(6, 5)):
-    """A new figure with one 3-D axes; returns ``(fig, ax)``."""
+def new_3d_axes(title: str = "", figsize: tuple[float, float] = (6, 5)) -> tuple[Figure, Axes3D]:
+    """A new figure with one 3-D axes, labelled in mm.
+
+    Parameters
+    ----------
+    title : str
+        Axes title (none if empty).
+    figsize : (float, float)
+        Figure size, inches.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    ax : mpl_toolkits.mplot3d.Axes3D
+    """
     plt = _plt()
     fig = plt.figure(figsize=figsize)
     ax = fig.add_subplot(projection="3d")
@@ -33,8 +68,40 @@ def new_3d_axes(title: str = "", figsize=(6, 5)):
     return fig, ax
 
 
-def draw_robot(ax, robot, q, *, color="C0", label=None, alpha=1.0, lw=2.5):
-    """Draw the chain for one configuration ``q (n,)`` as links and joint dots."""
+def draw_robot(
+    ax: Axes3D,
+    robot: Robot,
+    q: ArrayLike,
+    *,
+    color: str = "C0",
+    label: str | None = None,
+    alpha: float = 1.0,
+    lw: float = 2.5,
+) -> Points:
+    """Draw the chain for one configuration as links and joint dots.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        Where to draw.
+    robot : Robot
+        The chain.
+    q : array_like, shape (n,)
+        Joint angles, rad.
+    color : str
+        Link color; the tip marker uses it too.
+    label : str, optional
+        Legend label.
+    alpha : float
+        Opacity.
+    lw : float
+        Line width, points.
+
+    Returns
+    -------
+    ndarray, shape (n + 1, 3)
+        The joint points drawn, mm.
+    """
     from snakeik.model.kinematics import fk_joints
 
     pts = fk_joints(robot, q)
@@ -44,10 +111,34 @@ def draw_robot(ax, robot, q, *, color="C0", label=None, alpha=1.0, lw=2.5):
     return pts
 
 
-def draw_spheres(ax, centers, radii, *, color="tab:red", alpha=0.25, names=None):
-    """Draw spheres (mm) as translucent surfaces."""
-    u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
-    for i, (c, r) in enumerate(zip(np.asarray(centers, float), np.asarray(radii, float))):
+def draw_spheres(
+    ax: Axes3D,
+    centers: ArrayLike,
+    radii: ArrayLike,
+    *,
+    color: str = "tab:red",
+    alpha: float = 0.25,
+    names: Sequence[str] | None = None,
+) -> None:
+    """Draw spheres as translucent surfaces.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        Where to draw.
+    centers : array_like, shape (m, 3)
+        Sphere centers, mm.
+    radii : array_like, shape (m,)
+        Sphere radii, mm.
+    color : str
+        Surface color.
+    alpha : float
+        Opacity.
+    names : sequence of str, optional
+        A label at each center.
+    """
+    u, v = np.mgrid[0:TWO_PI:24j, 0 : np.pi : 12j]
+    for i, (c, r) in enumerate(zip(np.asarray(centers, float), np.asarray(radii, float), strict=True)):
         ax.plot_surface(
             c[0] + r * np.cos(u) * np.sin(v),
             c[1] + r * np.sin(u) * np.sin(v),
@@ -60,25 +151,41 @@ def draw_spheres(ax, centers, radii, *, color="tab:red", alpha=0.25, names=None)
             ax.text(*c, str(names[i]), fontsize=7)
 
 
-def set_equal_3d(ax, points) -> None:
-    """Equal aspect for a 3-D axes around ``points (..., 3)``."""
+def set_equal_3d(ax: Axes3D, points: ArrayLike) -> None:
+    """Equal aspect for a 3-D axes around some points.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        The axes.
+    points : array_like, shape (..., 3)
+        Points that must be in view, mm.
+    """
     p = np.asarray(points, float).reshape(-1, 3)
     lo, hi = p.min(axis=0), p.max(axis=0)
-    mid, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-9)
+    mid, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-9)  # 1e-9 mm: one point still gets a view
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_zlim(mid[2] - half, mid[2] + half)
 
 
-def save(fig, path) -> None:
-    """Save and close a figure."""
+def save(fig: Figure, path: str | Path) -> None:
+    """Save a figure (120 dpi, tight) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or Path
+        Output file; its suffix picks the format.
+    """
     fig.savefig(path, dpi=120, bbox_inches="tight")
     _plt().close(fig)
 
 
-# ---------------------------------------------------------------- follow-the-lead (issue 8)
-def _follow_view(ax, plan, obstacles, behind_mm: float = 60.0):
-    """Equal-aspect view of the path and organs plus ``behind_mm`` of the stage axis."""
+# ---------------------------------------------------------------- follow-the-lead
+def _follow_view(ax: Axes3D, plan: FollowPlan, obstacles: Spheres | None, behind_mm: float = 60.0) -> None:
+    """Equal-aspect view of the path and obstacles plus ``behind_mm`` of the stage axis."""
     pts = [plan.path, plan.path[:1] - behind_mm * plan.robot.base[:3, 0]]
     if obstacles is not None and len(obstacles):
         c, r = np.asarray(obstacles.centers), np.asarray(obstacles.radii)
@@ -86,26 +193,62 @@ def _follow_view(ax, plan, obstacles, behind_mm: float = 60.0):
     set_equal_3d(ax, np.vstack(pts))
 
 
-def _clip_kw():
+def _clip_kw() -> dict[str, bool]:
     import matplotlib
 
     major, minor = (int(x) for x in matplotlib.__version__.split(".")[:2])
     return {"axlim_clip": True} if (major, minor) >= (3, 10) else {}
 
 
-def draw_follow(ax, plan, samples=None, *, obstacles=None, cmap="viridis", trace_until=None):
-    """Draw a :class:`snakeik.motion.follow.FollowPlan`: the path, the tip's trace, and the
-    whole snake at ``samples`` (default: every module step), coloured by time.
-    Module boundaries are dots; the part of the body behind the view is clipped."""
+def _frame_indices(plan: FollowPlan, indices: ArrayLike | None) -> NDArray[np.intp]:
+    """The plan's configurations to draw: the given ones, or every module step."""
+    if indices is None:
+        return np.flatnonzero(plan.is_key)
+    return np.atleast_1d(np.asarray(indices, dtype=np.intp))
+
+
+def draw_follow(
+    ax: Axes3D,
+    plan: FollowPlan,
+    indices: ArrayLike | None = None,
+    *,
+    obstacles: Spheres | None = None,
+    cmap: str = "viridis",
+    trace_until: int | None = None,
+) -> Axes3D:
+    """Draw a follow-the-lead plan: the path, the tip's trace and the snake, colored by time.
+
+    Module boundaries are dots; the part of the body behind the view is clipped.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        Where to draw.
+    plan : snakeik.motion.follow.FollowPlan
+        The motion.
+    indices : array_like of int, optional
+        Configurations of the plan to draw (default: every module step).
+    obstacles : Spheres, optional
+        Obstacles to draw, mm.
+    cmap : str
+        Colormap over the drawn configurations.
+    trace_until : int, optional
+        Last configuration of the tip trace (default: all).
+
+    Returns
+    -------
+    Axes3D
+        ``ax``.
+    """
     plt = _plt()
     clip = _clip_kw()
-    idx = np.flatnonzero(plan.is_key) if samples is None else np.atleast_1d(np.asarray(samples, int))
-    end = plan.n_samples if trace_until is None else int(trace_until) + 1
+    idx = _frame_indices(plan, indices)
+    end = plan.n_states if trace_until is None else int(trace_until) + 1
     ax.plot(*plan.path.T, "--", color="0.5", lw=1, label="path (lumen centre-line)", **clip)
     ax.plot(*plan.tip[:end].T, "-", color="tab:orange", lw=1, alpha=0.9, label="tip trace", **clip)
     colors = plt.get_cmap(cmap)(np.linspace(0.1, 0.9, max(len(idx), 1)))
     lpm = plan.robot.links_per_module
-    for c, i in zip(colors, idx):
+    for c, i in zip(colors, idx, strict=False):  # one color even for no index
         J = plan.joints[i]
         ax.plot(
             *J.T,
@@ -125,11 +268,34 @@ def draw_follow(ax, plan, samples=None, *, obstacles=None, cmap="viridis", trace
 
 
 def plot_follow(
-    plan, path, *, obstacles=None, samples=None, title="follow-the-lead", max_panels: int = 6
+    plan: FollowPlan,
+    path: str | Path,
+    *,
+    obstacles: Spheres | None = None,
+    indices: ArrayLike | None = None,
+    title: str = "follow-the-lead",
+    max_panels: int = 6,
 ) -> None:
-    """Save a figure of the snake at several module steps, one 3-D panel per step."""
+    """Save a figure of the snake at several module steps, one 3-D panel per step.
+
+    Parameters
+    ----------
+    plan : snakeik.motion.follow.FollowPlan
+        The motion.
+    path : str or Path
+        Output image file.
+    obstacles : Spheres, optional
+        Obstacles to draw, mm.
+    indices : array_like of int, optional
+        Configurations to show (default: every module step), at most ``max_panels``
+        of them, evenly chosen.
+    title : str
+        Figure title.
+    max_panels : int
+        Largest number of panels.
+    """
     plt = _plt()
-    keys = np.flatnonzero(plan.is_key) if samples is None else np.atleast_1d(np.asarray(samples, int))
+    keys = _frame_indices(plan, indices)
     if len(keys) > max_panels:
         keys = keys[np.round(np.linspace(0, len(keys) - 1, max_panels)).astype(int)]
     cols = min(3, len(keys))
@@ -137,15 +303,36 @@ def plot_follow(
     fig = plt.figure(figsize=(4.2 * cols, 3.8 * rows))
     for j, i in enumerate(keys):
         ax = fig.add_subplot(rows, cols, j + 1, projection="3d")
-        draw_follow(ax, plan, [i], obstacles=obstacles, trace_until=i)
+        draw_follow(ax, plan, [i], obstacles=obstacles, trace_until=int(i))
         ax.set_title(f"step {plan.step[i]} (stage {plan.insertion[i]:.1f} mm)", fontsize=9)
         ax.tick_params(labelsize=6)
     fig.suptitle(title)
     save(fig, path)
 
 
-def animate_follow(plan, path, *, obstacles=None, fps: int = 8, title="follow-the-lead") -> None:
-    """Save an animated GIF of the whole motion (matplotlib.animation + PillowWriter)."""
+def animate_follow(
+    plan: FollowPlan,
+    path: str | Path,
+    *,
+    obstacles: Spheres | None = None,
+    fps: int = 8,
+    title: str = "follow-the-lead",
+) -> None:
+    """Save an animated GIF of the whole motion (matplotlib.animation + PillowWriter).
+
+    Parameters
+    ----------
+    plan : snakeik.motion.follow.FollowPlan
+        The motion; one frame per configuration.
+    path : str or Path
+        Output ``.gif`` file.
+    obstacles : Spheres, optional
+        Obstacles to draw, mm.
+    fps : int
+        Frames per second.
+    title : str
+        Figure title.
+    """
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -159,7 +346,7 @@ def animate_follow(plan, path, *, obstacles=None, fps: int = 8, title="follow-th
     (trace,) = ax.plot([], [], [], "-", color="tab:orange", lw=1, **clip)
     label = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=8)
 
-    def frame(i):
+    def frame(i: int) -> tuple[Any, Any, Any]:
         J = plan.joints[i]
         body.set_data_3d(J[:, 0], J[:, 1], J[:, 2])
         T = plan.tip[: i + 1]
@@ -167,19 +354,51 @@ def animate_follow(plan, path, *, obstacles=None, fps: int = 8, title="follow-th
         label.set_text(f"step {plan.step[i]}  stage {plan.insertion[i]:.1f} mm")
         return body, trace, label
 
-    anim = FuncAnimation(fig, frame, frames=plan.n_samples, interval=1000 // max(int(fps), 1), blit=False)
+    anim = FuncAnimation(fig, frame, frames=plan.n_states, interval=1000 // max(int(fps), 1), blit=False)
     anim.save(str(path), writer=PillowWriter(fps=max(int(fps), 1)))
     plt.close(fig)
 
 
-# --------------------------------------------------------------------------- via-point paths (snakeik.motion.path)
+# ---------------------------------------------------------------- via-point paths (snakeik.motion.path)
 def draw_path_result(
-    ax, robot, result, *, organs=None, path_points=None, color="C0", collide_color="tab:red", label=None
-):
-    """Draw a :class:`snakeik.motion.path.PathResult`: every via-point posture (colliding ones
-    in ``collide_color``), the via-points, the dense path ``path_points (k, 3)`` and the organs."""
-    if organs is not None and len(organs):
-        draw_spheres(ax, organs.centers, organs.radii, names=organs.names)
+    ax: Axes3D,
+    robot: Robot,
+    result: PathResult,
+    *,
+    obstacles: Spheres | None = None,
+    path_points: ArrayLike | None = None,
+    color: str = "C0",
+    collide_color: str = "tab:red",
+    label: str | None = None,
+) -> Points:
+    """Draw a via-point path run: every posture, the via-points, the path and the obstacles.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        Where to draw.
+    robot : Robot
+        The chain.
+    result : snakeik.motion.path.PathResult
+        The run; postures that collide are drawn in ``collide_color``.
+    obstacles : Spheres, optional
+        Obstacles to draw, mm.
+    path_points : array_like, shape (k, 3), optional
+        The dense closed path, mm.
+    color : str
+        Color of the collision-free postures.
+    collide_color : str
+        Color of the colliding postures.
+    label : str, optional
+        Legend label of the first posture.
+
+    Returns
+    -------
+    ndarray, shape (p, 3)
+        Points that must be in view (targets, base, obstacle extents), mm.
+    """
+    if obstacles is not None and len(obstacles):
+        draw_spheres(ax, obstacles.centers, obstacles.radii, names=obstacles.names)
     if path_points is not None:
         p = np.asarray(path_points, float)
         closed = np.vstack([p, p[:1]])
@@ -188,7 +407,7 @@ def draw_path_result(
     ax.scatter(tg[:, 0], tg[:, 1], tg[:, 2], color="k", s=10, marker="o")
     for i, t in enumerate(tg):
         ax.text(*t, f"P{i + 1}", fontsize=6)
-    hit = result.collisions.any(axis=(-2, -1))
+    hit: NDArray[np.bool_] = np.any(result.collisions, axis=(-2, -1))
     for i, q in enumerate(result.q):
         draw_robot(
             ax,
@@ -200,46 +419,86 @@ def draw_path_result(
             label=label if i == 0 else None,
         )
     pts = [tg, np.asarray(robot.base_pose[:3, 3])[None]]
-    if organs is not None and len(organs):
-        pts.append(organs.centers + organs.radii[:, None])
-        pts.append(organs.centers - organs.radii[:, None])
+    if obstacles is not None and len(obstacles):
+        pts.append(obstacles.centers + obstacles.radii[:, None])
+        pts.append(obstacles.centers - obstacles.radii[:, None])
     return np.vstack(pts)
 
 
-def plot_path_result(robot, result, path, *, organs=None, path_points=None, title="") -> None:
-    """Save a 3-D figure of one path run (postures, path, organs), like the paper's Fig. 9a/9b."""
+def plot_path_result(
+    robot: Robot,
+    result: PathResult,
+    path: str | Path,
+    *,
+    obstacles: Spheres | None = None,
+    path_points: ArrayLike | None = None,
+    title: str = "",
+) -> None:
+    """Save a 3-D figure of one path run, like the paper's Fig. 9a/9b.
+
+    Parameters
+    ----------
+    robot : Robot
+        The chain.
+    result : snakeik.motion.path.PathResult
+        The run.
+    path : str or Path
+        Output image file.
+    obstacles : Spheres, optional
+        Obstacles to draw, mm.
+    path_points : array_like, shape (k, 3), optional
+        The dense closed path, mm.
+    title : str
+        Axes title.
+    """
     from snakeik.model.kinematics import fk_joints
 
     fig, ax = new_3d_axes(title, figsize=(7, 6))
-    pts = draw_path_result(ax, robot, result, organs=organs, path_points=path_points)
+    pts = draw_path_result(ax, robot, result, obstacles=obstacles, path_points=path_points)
     set_equal_3d(ax, np.vstack([pts, fk_joints(robot, result.q).reshape(-1, 3)]))
     save(fig, path)
 
 
 def plot_path_pair(
-    robot,
-    plain,
-    avoided,
-    path,
+    robot: Robot,
+    plain: PathResult,
+    avoided: PathResult,
+    path: str | Path,
     *,
-    organs=None,
-    path_points=None,
-    titles=("ordinary IK", "IK with collision avoidance"),
+    obstacles: Spheres | None = None,
+    path_points: ArrayLike | None = None,
+    titles: tuple[str, str] = ("ordinary IK", "IK with collision avoidance"),
 ) -> None:
-    """Save two 3-D panels side by side (the paper's Fig. 9a and 9b)."""
+    """Save two 3-D panels side by side (the paper's Fig. 9a and 9b).
+
+    Parameters
+    ----------
+    robot : Robot
+        The chain.
+    plain, avoided : snakeik.motion.path.PathResult
+        The run without and with collision avoidance.
+    path : str or Path
+        Output image file.
+    obstacles : Spheres, optional
+        Obstacles to draw, mm.
+    path_points : array_like, shape (k, 3), optional
+        The dense closed path, mm.
+    titles : (str, str)
+        Panel titles.
+    """
     from snakeik.model.kinematics import fk_joints
 
     plt = _plt()
     fig = plt.figure(figsize=(12, 5.5))
     allpts, axes = [], []
-    for k, (res, ttl) in enumerate(zip((plain, avoided), titles)):
+    for k, (res, ttl) in enumerate(zip((plain, avoided), titles, strict=True)):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("y (mm)")
         ax.set_zlabel("z (mm)")
         n_hit = res.n_via_collisions + res.n_transition_collisions
         ax.set_title(f"{ttl}\n{n_hit} colliding via-points/transitions", fontsize=9)
-        allpts.append(draw_path_result(ax, robot, res, organs=organs, path_points=path_points))
+        allpts.append(draw_path_result(ax, robot, res, obstacles=obstacles, path_points=path_points))
         allpts.append(fk_joints(robot, res.q).reshape(-1, 3))
         axes.append(ax)
     pts = np.vstack(allpts)

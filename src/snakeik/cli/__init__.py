@@ -3,22 +3,38 @@
 Each subcommand lives in its own module of this package with two functions:
 ``add_parser(subparsers)`` (which calls ``parser.set_defaults(run=run)``) and
 ``run(args) -> int``.  Add a subcommand by writing the module and naming it in
-``COMMANDS``.
+``COMMANDS``.  The commands stay thin: parse, call the library, print.
+
+Exit codes: 0 success, 2 bad input (argparse's code; the message goes to stderr),
+141 (128 + SIGPIPE, what a shell reports for a program killed by a closed pipe)
+when the reader of stdout goes away early, e.g. ``snakeik robots | head -1``; that
+case prints nothing to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+from collections.abc import Sequence
 
 from snakeik import __version__
 
 #: Subcommand modules, in the order ``snakeik --help`` lists them.
 COMMANDS = ("robots", "fk", "ik", "path", "follow", "reproduce")
 
+#: Exit code when stdout's reader closes the pipe (128 + SIGPIPE).
+EXIT_BROKEN_PIPE = 141
+
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``snakeik`` parser with every subcommand of :data:`COMMANDS`.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     parser = argparse.ArgumentParser(
         prog="snakeik",
         description="Kinematics of modular snake-like surgical robots (mm, rad).",
@@ -27,22 +43,40 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"{__name__}.{name}":
-                continue  # subcommand not built yet
-            raise
-        module.add_parser(sub)
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
     return parser
 
 
-def main(argv=None) -> int:
-    """Entry point of ``snakeik`` and ``python -m snakeik``; returns the exit code."""
+def _silence_stdout() -> None:
+    # Python's recipe for SIGPIPE (docs of the signal module): point stdout at devnull
+    # so the interpreter's final flush cannot raise a second BrokenPipeError.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``snakeik`` and ``python -m snakeik``.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code: 0, 2 for bad input, :data:`EXIT_BROKEN_PIPE` for a closed stdout.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.run(args) or 0)
+        code = int(args.run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows up here when the output fit the buffer
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except (ValueError, TypeError, FileNotFoundError, NotImplementedError, ModuleNotFoundError) as exc:
         print(f"snakeik {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    return code

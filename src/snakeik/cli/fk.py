@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import Any
+
 from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
 from snakeik.model.kinematics import fk_joints
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
+    """Register ``snakeik fk``."""
     p = sub.add_parser("fk", help="forward kinematics: tip and joint positions (mm) of joint angles (rad)")
     add_robot_argument(p)
     p.add_argument("q", nargs="+", type=float, help="joint angles q1 ... qn in rad")
@@ -15,7 +19,8 @@ def add_parser(sub):
     return p
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Print the joint points and the tip of ``args.q``."""
     robot = load_robot(args.robot)
     if len(args.q) != robot.n:
         raise ValueError(f"q: robot {robot.name!r} has {robot.n} joints, got {len(args.q)} angles")

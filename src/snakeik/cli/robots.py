@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import Any
+
 from snakeik.cli._common import dump_json
 from snakeik.model.presets import preset, preset_descriptions, presets
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
+    """Register ``snakeik robots``."""
     p = sub.add_parser("robots", help="list robot presets with their DH tables")
     p.add_argument("--json", action="store_true", help="print the presets as JSON")
     p.add_argument(
@@ -18,26 +22,11 @@ def add_parser(sub):
     return p
 
 
-def check_table3() -> list[dict]:
-    """Per Table 3 row: distance (mm) from FK of the printed angles to the printed actual tip."""
-    import numpy as np
-
-    from snakeik.model.kinematics import fk
-    from snakeik.paper.printed_tables import table3
-
-    t = table3()
-    rows = []
-    for i, n in enumerate(t["module_links"]):
-        q = t["theta"][i, :n]
-        row = {"id": int(t["id"][i]), "links": int(n)}
-        for label, name in (("paper", f"paper-{n}link"), ("table1", f"table1-{n // 2}module")):
-            row[label] = float(np.linalg.norm(fk(preset(name), q) - t["actual"][i]))
-        rows.append(row)
-    return rows
-
-
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Print the presets (or the Table 3 FK check)."""
     if args.check_table3:
+        from snakeik.paper.table3_fk import check_table3
+
         rows = check_table3()
         if args.json:
             print(dump_json(rows))

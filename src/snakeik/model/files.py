@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
+from typing import Any
 
 
-def read_mapping(path, kind: str, *, error=ValueError) -> dict:
+def read_mapping(path: str | Path, kind: str, *, error: type[ValueError] = ValueError) -> dict[str, Any]:
     """Parse a ``.toml`` or ``.json`` file whose top level is a table/object.
 
     Parameters
@@ -18,12 +20,17 @@ def read_mapping(path, kind: str, *, error=ValueError) -> dict:
     error : type
         Exception class raised for unreadable content (a ``ValueError`` subclass).
 
+    Returns
+    -------
+    dict
+        The parsed top-level table/object.
+
     Raises
     ------
     FileNotFoundError
         If the file does not exist.
-    ValueError (or ``error``)
-        Naming the file: wrong suffix, a parse error with its position, or a
+    ValueError
+        (or ``error``) naming the file: wrong suffix, a parse error with its position, or a
         top level that is not a table/object.
     """
     p = Path(path)
@@ -35,9 +42,9 @@ def read_mapping(path, kind: str, *, error=ValueError) -> dict:
     text = p.read_text(encoding="utf-8-sig")
     try:
         if suffix == ".toml":
-            try:
+            if sys.version_info >= (3, 11):
                 import tomllib
-            except ModuleNotFoundError:  # Python 3.10
+            else:  # Python 3.10: the same parser, from PyPI
                 import tomli as tomllib
             data = tomllib.loads(text)
         else:

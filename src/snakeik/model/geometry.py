@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from snakeik.model.tolerances import LENGTH_EPS_MM
 
 __all__ = ["capsule_sphere_clearance", "segment_point_distance"]
 
 
-def segment_point_distance(a, b, p) -> np.ndarray:
+def segment_point_distance(a: ArrayLike, b: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
     """Distance from points ``p`` to segments ``[a, b]``.
 
     Parameters
@@ -20,17 +23,22 @@ def segment_point_distance(a, b, p) -> np.ndarray:
     Returns
     -------
     dist : ndarray, shape (...)
+        Distance, mm.  A segment shorter than ``LENGTH_EPS_MM`` counts as its point ``a``.
     """
     a, b, p = np.asarray(a, float), np.asarray(b, float), np.asarray(p, float)
     ab = b - a
     denom = np.einsum("...i,...i->...", ab, ab)
-    t = np.einsum("...i,...i->...", p - a, ab) / np.where(denom > 0, denom, 1.0)
-    t = np.clip(np.where(denom > 0, t, 0.0), 0.0, 1.0)
+    long = denom > LENGTH_EPS_MM**2
+    t = np.einsum("...i,...i->...", p - a, ab) / np.where(long, denom, 1.0)
+    t = np.clip(np.where(long, t, 0.0), 0.0, 1.0)
     closest = a + t[..., None] * ab
-    return np.linalg.norm(p - closest, axis=-1)
+    dist: NDArray[np.float64] = np.linalg.norm(p - closest, axis=-1)
+    return dist
 
 
-def capsule_sphere_clearance(points, centers, radii, link_radius: float = 0.0) -> np.ndarray:
+def capsule_sphere_clearance(
+    points: ArrayLike, centers: ArrayLike, radii: ArrayLike, link_radius: float = 0.0
+) -> NDArray[np.float64]:
     """Signed clearance between each link capsule and each sphere.
 
     Parameters
@@ -38,7 +46,7 @@ def capsule_sphere_clearance(points, centers, radii, link_radius: float = 0.0) -
     points : array_like, shape (..., n + 1, 3)
         Chain points (``fk_joints``), mm; link ``i`` is ``points[i] -> points[i + 1]``.
     centers : array_like, shape (m, 3)
-        Sphere centres, mm.
+        Sphere centers, mm.
     radii : array_like, shape (m,)
         Sphere radii, mm.
     link_radius : float

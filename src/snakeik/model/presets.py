@@ -1,7 +1,7 @@
 """Named robots.
 
 ``paper-2link`` / ``paper-4link`` are the robot the paper actually simulated: the
-11 mm connecting link comes first (EP = (11, 0, 0), |VP_C1| = 11 mm in Table 2), and
+11 mm connecting link comes first (EP = (11, 0, 0), ``|VP_C1|`` = 11 mm in Table 2), and
 FK of Table 3's joint angles reproduces its "actual tip" columns within 0.07 mm.
 ``table1-<n>module`` is Table 1 exactly as printed (53.12 mm first, +pi/2 first),
 which does not reproduce Table 3 (see README, "The Table 1 discrepancy").
@@ -14,7 +14,7 @@ import re
 
 from snakeik.model.robot import Robot
 
-__all__ = ["CONNECTING_MM", "PROPER_MM", "preset", "presets"]
+__all__ = ["CONNECTING_MM", "PROPER_MM", "preset", "preset_descriptions", "presets"]
 
 #: Proper (long) link length, mm.
 PROPER_MM = 53.12
@@ -43,7 +43,13 @@ _DESCRIPTIONS = {
 
 
 def presets() -> list[str]:
-    """Names accepted by :func:`preset` (patterns shown with ``<n>``)."""
+    """Names accepted by :func:`preset`.
+
+    Returns
+    -------
+    list of str
+        Preset names; the families are shown as patterns with ``<n>`` (a module count).
+    """
     return [
         "paper-2link",
         "paper-4link",
@@ -56,7 +62,13 @@ def presets() -> list[str]:
 
 
 def preset_descriptions() -> dict[str, str]:
-    """Short description per preset family."""
+    """Short description per preset family.
+
+    Returns
+    -------
+    dict of str to str
+        Name or pattern (``table1-<n>module``) to one line of prose.
+    """
     return dict(_DESCRIPTIONS)
 
 
@@ -68,10 +80,22 @@ def preset(name: str) -> Robot:
     name : str
         One of :func:`presets`; ``<n>`` is a module count >= 1.
 
+    Returns
+    -------
+    Robot
+
     Raises
     ------
+    TypeError
+        If ``name`` is not a string.
     ValueError
         If the name is unknown.
+
+    Examples
+    --------
+    >>> from snakeik import preset
+    >>> preset("snake-6module").n
+    12
     """
     if not isinstance(name, str):
         raise TypeError(f"preset name must be a string, got {type(name).__name__}")

@@ -11,11 +11,15 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from snakeik.model.tolerances import ROTATION_TOL
 from snakeik.model.validate import as_float_array, check_finite, check_int
 
 __all__ = ["Robot"]
@@ -32,15 +36,20 @@ _FILE_KEYS = {
     "insertion_limits",
     "links_per_module",
 }
+_MODULE_KEYS = {"modules", "link_lengths", "twists"}
+
+Array = NDArray[np.float64]
+#: One row per link for the scalar code paths: ``(a, d, cos alpha, sin alpha, theta_offset)``.
+ScalarRow = tuple[float, float, float, float, float]
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr, dtype=np.float64, copy=True)
-    arr.setflags(write=False)
-    return arr
+def _readonly(arr: ArrayLike) -> Array:
+    out = np.array(arr, dtype=np.float64, copy=True)
+    out.setflags(write=False)
+    return out
 
 
-def _column(value, n: int, name: str, default: float) -> np.ndarray:
+def _column(value: ArrayLike | None, n: int, name: str, default: float) -> Array:
     if value is None:
         return np.full(n, default)
     arr = as_float_array(value, name)
@@ -50,7 +59,76 @@ def _column(value, n: int, name: str, default: float) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True, eq=False)
+def _check_limits(value: ArrayLike | None, n: int) -> Array:
+    """Joint limits ``(n, 2)`` rad; default ``[-pi, pi]`` per joint."""
+    if value is None:
+        return np.tile([-math.pi, math.pi], (n, 1))
+    lim = as_float_array(value, "limits")
+    if lim.shape != (n, 2):
+        raise ValueError(
+            f"limits must have shape ({n}, 2) (lower, upper in rad per joint), got shape {lim.shape}"
+        )
+    if np.isnan(lim).any():
+        raise ValueError("limits must not contain NaN")
+    bad = lim[:, 0] > lim[:, 1]
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise ValueError(f"limits[{j}] has lower > upper: {lim[j].tolist()}")
+    return lim
+
+
+def _det3(r: list[list[float]]) -> float:
+    # scalar 3x3 determinant: several times cheaper than np.linalg.det on one matrix
+    return (
+        r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+        - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+        + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0])
+    )
+
+
+def _check_base(value: ArrayLike | None) -> Array:
+    """A rigid base pose ``(4, 4)``: proper orthonormal rotation, last row ``0 0 0 1``."""
+    if value is None:
+        return np.eye(4)
+    base = as_float_array(value, "base")
+    if base.shape != (4, 4):
+        raise ValueError(f"base must be a (4, 4) homogeneous transform, got shape {base.shape}")
+    check_finite(base, "base", last_axis=False)
+    rot = base[:3, :3]
+    # max-abs checks: np.allclose costs more than the rest of the validation
+    if (
+        float(np.abs(rot @ rot.T - np.eye(3)).max()) > ROTATION_TOL
+        or float(np.abs(base[3] - (0.0, 0.0, 0.0, 1.0)).max()) > ROTATION_TOL
+    ):
+        raise ValueError(
+            "base must be a rigid homogeneous transform (orthonormal rotation, last row 0 0 0 1)"
+        )
+    det = _det3(rot.tolist())
+    if abs(det - 1.0) > ROTATION_TOL:
+        raise ValueError(
+            f"base must be a proper rotation (det = +1, right-handed), got det = {det:+.6g}: "
+            "base[:3, :3] is a reflection"
+        )
+    return base
+
+
+def _check_insertion(insertion: float, limits: ArrayLike | None) -> tuple[float, Array]:
+    """Stage position (mm) and its travel ``(2,)`` mm; the position must lie inside."""
+    ins = float(insertion)
+    if not math.isfinite(ins):
+        raise ValueError(f"insertion must be finite (mm), got {insertion!r}")
+    if limits is None:
+        ilim = np.array([-math.inf, math.inf])
+    else:
+        ilim = as_float_array(limits, "insertion_limits")
+        if ilim.shape != (2,) or np.isnan(ilim).any() or ilim[0] > ilim[1]:
+            raise ValueError(f"insertion_limits must be (lower, upper) in mm, got {limits!r}")
+    if not (ilim[0] <= ins <= ilim[1]):
+        raise ValueError(f"insertion {ins} mm is outside insertion_limits {ilim.tolist()}")
+    return ins, ilim
+
+
+@dataclass(frozen=True, eq=False, init=False)
 class Robot:
     """A modular snake chain described by DH columns.
 
@@ -67,128 +145,113 @@ class Robot:
     limits : array_like, shape (n, 2), optional
         Lower and upper joint limits in rad (default ``[-pi, pi]``).
     base : array_like, shape (4, 4), optional
-        Homogeneous pose of the stage frame in the world (default identity).
+        Homogeneous pose of the stage frame in the world (default identity): a
+        proper rotation (orthonormal, ``det = +1``) and a last row ``0 0 0 1``,
+        both within :data:`~snakeik.model.tolerances.ROTATION_TOL`.
     insertion : float
         Stage displacement along the base X axis, mm.
     insertion_limits : array_like, shape (2,), optional
         Stage travel in mm (default unbounded).
     links_per_module : int
-        Links in one module (2 for the paper's robot).
+        Links in one module (2 for the paper's robot).  :attr:`n_modules` counts
+        the complete modules, ``n // links_per_module``.
     name : str
         Display name.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: a wrong shape, a non-finite value, limits with
+        lower > upper, a ``base`` that is not a rigid transform with a proper
+        rotation (a reflection is rejected), an insertion outside its limits.
+    TypeError
+        For a non-numeric column or a non-integer ``links_per_module``.
 
     Examples
     --------
     >>> import snakeik
     >>> robot = snakeik.preset("paper-4link")
-    >>> robot.n
-    4
+    >>> robot.n, robot.n_modules
+    (4, 2)
     """
 
-    a: np.ndarray
-    alpha: np.ndarray
-    d: np.ndarray = None
-    theta_offset: np.ndarray = None
-    limits: np.ndarray = None
-    base: np.ndarray = None
-    insertion: float = 0.0
-    insertion_limits: np.ndarray = None
-    links_per_module: int = 2
-    name: str = "custom"
-    _base_is_identity: bool = field(init=False, repr=False, default=True)
-    _pose: np.ndarray = field(init=False, repr=False, default=None)
-    _scalar_rows: tuple = field(init=False, repr=False, default=())
+    a: Array
+    alpha: Array
+    d: Array
+    theta_offset: Array
+    limits: Array
+    base: Array
+    insertion: float
+    insertion_limits: Array
+    links_per_module: int
+    name: str
+    _base_is_identity: bool = field(init=False, repr=False)
+    _pose: Array = field(init=False, repr=False)
+    _scalar_rows: tuple[ScalarRow, ...] = field(init=False, repr=False)
 
-    def __post_init__(self):
-        a = as_float_array(self.a, "a")
-        if a.ndim != 1 or a.size == 0:
-            raise ValueError(f"a must be a 1-D array with at least one link length (mm), got shape {a.shape}")
-        check_finite(a, "a", last_axis=False)
-        n = a.size
-        alpha = _column(self.alpha, n, "alpha", 0.0)
-        d = _column(self.d, n, "d", 0.0)
-        off = _column(self.theta_offset, n, "theta_offset", 0.0)
-        if self.limits is None:
-            lim = np.tile([-math.pi, math.pi], (n, 1))
-        else:
-            lim = as_float_array(self.limits, "limits")
-            if lim.shape != (n, 2):
-                raise ValueError(
-                    f"limits must have shape ({n}, 2) (lower, upper in rad per joint), got shape {lim.shape}"
-                )
-            if np.isnan(lim).any():
-                raise ValueError("limits must not contain NaN")
-            bad = lim[:, 0] > lim[:, 1]
-            if bad.any():
-                j = int(np.argmax(bad))
-                raise ValueError(f"limits[{j}] has lower > upper: {lim[j].tolist()}")
-        if self.base is None:
-            base = np.eye(4)
-        else:
-            base = as_float_array(self.base, "base")
-            if base.shape != (4, 4):
-                raise ValueError(f"base must be a (4, 4) homogeneous transform, got shape {base.shape}")
-            check_finite(base, "base", last_axis=False)
-            rot = base[:3, :3]
-            # max-abs checks: np.allclose costs more than the rest of the validation
-            if (
-                float(np.abs(rot @ rot.T - np.eye(3)).max()) > 1e-9
-                or float(np.abs(base[3] - (0.0, 0.0, 0.0, 1.0)).max()) > 1e-9
-            ):
-                raise ValueError(
-                    "base must be a rigid homogeneous transform (orthonormal rotation, last row 0 0 0 1)"
-                )
-        ins = float(self.insertion)
-        if not math.isfinite(ins):
-            raise ValueError(f"insertion must be finite (mm), got {self.insertion!r}")
-        if self.insertion_limits is None:
-            ilim = np.array([-math.inf, math.inf])
-        else:
-            ilim = as_float_array(self.insertion_limits, "insertion_limits")
-            if ilim.shape != (2,) or np.isnan(ilim).any() or ilim[0] > ilim[1]:
-                raise ValueError(
-                    f"insertion_limits must be (lower, upper) in mm, got {self.insertion_limits!r}"
-                )
-        if not (ilim[0] <= ins <= ilim[1]):
-            raise ValueError(f"insertion {ins} mm is outside insertion_limits {ilim.tolist()}")
-        lpm = check_int(self.links_per_module, "links_per_module", minimum=1)
-        for key, val in (
-            ("a", a),
-            ("alpha", alpha),
-            ("d", d),
-            ("theta_offset", off),
-            ("limits", lim),
-            ("base", base),
-            ("insertion_limits", ilim),
-        ):
+    def __init__(
+        self,
+        a: ArrayLike,
+        alpha: ArrayLike,
+        d: ArrayLike | None = None,
+        theta_offset: ArrayLike | None = None,
+        limits: ArrayLike | None = None,
+        base: ArrayLike | None = None,
+        insertion: float = 0.0,
+        insertion_limits: ArrayLike | None = None,
+        links_per_module: int = 2,
+        name: str = "custom",
+    ) -> None:
+        a_arr = as_float_array(a, "a")
+        if a_arr.ndim != 1 or a_arr.size == 0:
+            raise ValueError(
+                f"a must be a 1-D array with at least one link length (mm), got shape {a_arr.shape}"
+            )
+        check_finite(a_arr, "a", last_axis=False)
+        n = a_arr.size
+        cols = {
+            "a": a_arr,
+            "alpha": _column(alpha, n, "alpha", 0.0),
+            "d": _column(d, n, "d", 0.0),
+            "theta_offset": _column(theta_offset, n, "theta_offset", 0.0),
+            "limits": _check_limits(limits, n),
+            "base": _check_base(base),
+        }
+        ins, cols["insertion_limits"] = _check_insertion(insertion, insertion_limits)
+        lpm = check_int(links_per_module, "links_per_module", minimum=1)
+        for key, val in cols.items():
             object.__setattr__(self, key, _readonly(val))
         object.__setattr__(self, "insertion", ins)
         object.__setattr__(self, "links_per_module", lpm)
-        object.__setattr__(self, "name", str(self.name))
+        object.__setattr__(self, "name", str(name))
+        self._derive()
+
+    def _derive(self) -> None:
+        """Cached pose and scalar rows (set once, at construction)."""
+        base = self.base
+        ins = self.insertion
         object.__setattr__(self, "_base_is_identity", bool(ins == 0.0 and np.array_equal(base, np.eye(4))))
         pose = np.array(base)
         pose[:3, 3] += ins * pose[:3, 0]
         object.__setattr__(self, "_pose", _readonly(pose))
         # per-link (a, d, cos alpha, sin alpha, offset) as floats for scalar code paths
-        object.__setattr__(
-            self,
-            "_scalar_rows",
-            tuple(
-                (float(a[i]), float(d[i]), math.cos(alpha[i]), math.sin(alpha[i]), float(off[i]))
-                for i in range(n)
-            ),
+        a, d, alpha, off = self.a, self.d, self.alpha, self.theta_offset
+        rows = tuple(
+            (float(a[i]), float(d[i]), math.cos(alpha[i]), math.sin(alpha[i]), float(off[i]))
+            for i in range(a.size)
         )
+        object.__setattr__(self, "_scalar_rows", rows)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_modules(
         cls,
         n_modules: int,
-        link_lengths=(11.0, 53.12),
-        twists=(-math.pi / 2, math.pi / 2),
+        link_lengths: ArrayLike = (11.0, 53.12),
+        twists: ArrayLike = (-math.pi / 2, math.pi / 2),
         *,
         name: str | None = None,
-        **kwargs,
+        **kwargs: Any,
     ) -> Robot:
         """Build a chain of ``n_modules`` identical modules.
 
@@ -201,8 +264,20 @@ class Robot:
             simulated robot, connecting link (11 mm) first, proper link (53.12 mm) second.
         twists : sequence of float
             Link twists (rad) of one module, same length as ``link_lengths``.
+        name : str, optional
+            Display name (default ``"<n_modules>-module"``).
         **kwargs
             Passed to :class:`Robot` (``limits``, ``base``, ...).
+
+        Returns
+        -------
+        Robot
+            With ``links_per_module = len(link_lengths)``.
+
+        Raises
+        ------
+        ValueError
+            If ``link_lengths`` and ``twists`` differ in length or are empty.
         """
         n_modules = check_int(n_modules, "n_modules", minimum=1)
         ll = as_float_array(link_lengths, "link_lengths").ravel()
@@ -220,38 +295,60 @@ class Robot:
         )
 
     @classmethod
-    def from_dict(cls, data: dict) -> Robot:
+    def from_dict(cls, data: Mapping[str, Any]) -> Robot:
         """Build a robot from a mapping (the file format of :meth:`load`).
 
-        Either DH columns (``a``, ``alpha``, optional ``d``, ``theta_offset``, ``limits``)
-        or ``modules`` + ``link_lengths`` + ``twists``.
+        Parameters
+        ----------
+        data : dict
+            Either DH columns (``a``, ``alpha``, optional ``d``, ``theta_offset``,
+            ``limits``, ...) or ``modules`` + ``link_lengths`` + ``twists``; may be
+            nested under a ``robot`` key.
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        TypeError
+            If ``data`` is not a mapping.
+        ValueError
+            For an unknown or missing key.
         """
-        if not isinstance(data, dict):
+        if not isinstance(data, Mapping):
             raise TypeError(f"robot description must be a mapping, got {type(data).__name__}")
-        data = dict(data)
-        if "robot" in data and isinstance(data["robot"], dict) and "a" not in data:
-            data = dict(data["robot"])
-        if "modules" in data:
-            n = data.pop("modules")
-            ll = data.pop("link_lengths", (11.0, 53.12))
-            tw = data.pop("twists", (-math.pi / 2, math.pi / 2))
-            unknown = set(data) - _FILE_KEYS
+        spec = dict(data)
+        if isinstance(spec.get("robot"), Mapping) and "a" not in spec:
+            spec = dict(spec["robot"])
+        if "modules" in spec:
+            n = spec.pop("modules")
+            ll = spec.pop("link_lengths", (11.0, 53.12))
+            tw = spec.pop("twists", (-math.pi / 2, math.pi / 2))
+            unknown = set(spec) - _FILE_KEYS
             if unknown:
                 raise ValueError(
-                    f"unknown robot keys {sorted(unknown)}; allowed: {sorted(_FILE_KEYS | {'modules', 'link_lengths', 'twists'})}"
+                    f"unknown robot keys {sorted(unknown)}; allowed: {sorted(_FILE_KEYS | _MODULE_KEYS)}"
                 )
-            return cls.from_modules(n, ll, tw, **data)
-        unknown = set(data) - _FILE_KEYS
+            return cls.from_modules(n, ll, tw, **spec)
+        unknown = set(spec) - _FILE_KEYS
         if unknown:
             raise ValueError(f"unknown robot keys {sorted(unknown)}; allowed: {sorted(_FILE_KEYS)}")
         for key in ("a", "alpha"):
-            if key not in data:
+            if key not in spec:
                 raise ValueError(f"robot description is missing required key {key!r}")
-        return cls(**data)
+        return cls(**spec)
 
-    def to_dict(self) -> dict:
-        """Plain-Python description that :meth:`from_dict` reads back exactly."""
-        out = {
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python description that :meth:`from_dict` reads back exactly.
+
+        Returns
+        -------
+        dict
+            DH columns as lists; ``base``, ``insertion`` and ``insertion_limits``
+            only where they differ from the defaults.
+        """
+        out: dict[str, Any] = {
             "name": self.name,
             "a": self.a.tolist(),
             "alpha": self.alpha.tolist(),
@@ -269,23 +366,50 @@ class Robot:
         return out
 
     @classmethod
-    def load(cls, path) -> Robot:
-        """Read a robot from a ``.json`` or ``.toml`` file (see :meth:`from_dict`)."""
+    def load(cls, path: str | Path) -> Robot:
+        """Read a robot from a ``.json`` or ``.toml`` file (see :meth:`from_dict`).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        FileNotFoundError
+            If the file does not exist.
+        ValueError
+            Naming the file, for unparsable or malformed content.
+        """
         from snakeik.model.files import read_mapping
 
-        data = read_mapping(path, "robot")
-        return cls.from_dict(data)
+        return cls.from_dict(read_mapping(path, "robot"))
 
-    def save(self, path) -> Path:
-        """Write the robot to ``.json`` (stdlib) or ``.toml`` (needs ``tomli-w``)."""
+    def save(self, path: str | Path) -> Path:
+        """Write the robot to ``.json`` (stdlib) or ``.toml`` (needs ``tomli-w``).
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file; its suffix picks the format.
+
+        Returns
+        -------
+        Path
+            The file written.
+
+        Raises
+        ------
+        ValueError
+            For infinite joint limits (JSON and TOML cannot hold them) or another suffix.
+        """
         path = Path(path)
         data = self.to_dict()
-        # JSON and TOML cannot hold inf: drop unbounded limits.
-        data["limits"] = [
-            [lo if math.isfinite(lo) else None, hi if math.isfinite(hi) else None]
-            for lo, hi in data["limits"]
-        ]
-        if any(v is None for row in data["limits"] for v in row):
+        if not np.isfinite(self.limits).all():
             raise ValueError("cannot save infinite joint limits; use finite bounds")
         suffix = path.suffix.lower()
         if suffix == ".json":
@@ -307,36 +431,101 @@ class Robot:
         return int(self.a.size)
 
     @property
-    def n_modules(self) -> float:
-        """Number of modules (``n / links_per_module``)."""
-        return self.n / self.links_per_module
+    def n_modules(self) -> int:
+        """Number of complete modules, ``n // links_per_module``.
+
+        A chain whose ``n`` is not a multiple of ``links_per_module`` (a 3-link
+        planar arm, a :meth:`sub_chain` of odd length) keeps its trailing links
+        out of the count; follow-the-lead checks that the chain is whole modules.
+        """
+        return self.n // self.links_per_module
 
     @property
     def reach(self) -> float:
-        """Upper bound on the tip distance from the first joint, mm (sum of |a| and |d|)."""
+        """Upper bound on the tip distance from the first joint, mm (sum of ``|a|`` and ``|d|``)."""
         return float(np.abs(self.a).sum() + np.abs(self.d).sum())
 
     @property
-    def base_pose(self) -> np.ndarray:
+    def base_pose(self) -> Array:
         """World pose of joint 1's frame: ``base @ Tx(insertion)``, shape (4, 4), read-only."""
         return self._pose
 
-    def with_insertion(self, insertion: float) -> Robot:
-        """Same robot with the stage at ``insertion`` mm along base X."""
-        return replace(self, insertion=insertion)
+    def _replaced(self, **changes: Any) -> Robot:
+        # dataclasses.replace, typed for the constructor's arguments (which validates them again)
+        kwargs: dict[str, Any] = {
+            "a": self.a,
+            "alpha": self.alpha,
+            "d": self.d,
+            "theta_offset": self.theta_offset,
+            "limits": self.limits,
+            "base": self.base,
+            "insertion": self.insertion,
+            "insertion_limits": self.insertion_limits,
+            "links_per_module": self.links_per_module,
+            "name": self.name,
+        }
+        kwargs.update(changes)
+        return Robot(**kwargs)
 
-    def with_base(self, base) -> Robot:
-        """Same robot on another base pose (4, 4)."""
-        return replace(self, base=base)
+    def with_insertion(self, insertion: float) -> Robot:
+        """Same robot with the stage at another position.
+
+        Parameters
+        ----------
+        insertion : float
+            Stage position along base X, mm.
+
+        Returns
+        -------
+        Robot
+        """
+        return self._replaced(insertion=insertion)
+
+    def with_base(self, base: ArrayLike) -> Robot:
+        """Same robot on another base pose.
+
+        Parameters
+        ----------
+        base : array_like, shape (4, 4)
+            Rigid transform with a proper rotation.
+
+        Returns
+        -------
+        Robot
+        """
+        return self._replaced(base=base)
 
     def at_origin(self) -> Robot:
-        """Same chain with identity base and zero insertion (its own base frame)."""
+        """Same chain with identity base and zero insertion (its own base frame).
+
+        Returns
+        -------
+        Robot
+            ``self`` when it is already at the origin.
+        """
         if self._base_is_identity:
             return self
-        return replace(self, base=None, insertion=0.0, insertion_limits=None)
+        return self._replaced(base=None, insertion=0.0, insertion_limits=None)
 
     def sub_chain(self, start: int, stop: int, *, name: str | None = None) -> Robot:
-        """Links ``start:stop`` as a robot of their own (at the origin)."""
+        """Links ``start:stop`` as a robot of their own (at the origin).
+
+        Parameters
+        ----------
+        start, stop : int
+            Slice of the links (Python slice rules).
+        name : str, optional
+            Display name (default ``"<name>[start:stop]"``).
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        ValueError
+            If the slice is empty.
+        """
         sl = slice(start, stop)
         if len(range(self.n)[sl]) == 0:
             raise ValueError(f"sub_chain({start}, {stop}) is empty for a {self.n}-link robot")
@@ -351,9 +540,16 @@ class Robot:
         )
 
     def dh_table(self) -> str:
-        """The DH table as aligned text (mm, rad)."""
+        """The DH table as aligned text (mm, rad).
+
+        Returns
+        -------
+        str
+            One header line and one line per link.
+        """
         rows = [
-            f"{'link':>4}  {'a (mm)':>8}  {'alpha (rad)':>11}  {'d (mm)':>7}  {'offset':>7}  {'limits (rad)':>17}"
+            f"{'link':>4}  {'a (mm)':>8}  {'alpha (rad)':>11}  {'d (mm)':>7}  "
+            f"{'offset':>7}  {'limits (rad)':>17}"
         ]
         for i in range(self.n):
             rows.append(

@@ -38,3 +38,8 @@ ITERATIVE_STALL_TOL_MM = 1e-6
 #: Tip error (mm) at or below which the exact solver treats a candidate configuration
 #: as exact; such candidates are preferred over ones merely within ``tol_mm``.
 EXACT_CANDIDATE_MM = 1e-9
+
+#: Largest entry of ``|R R^T - I|`` (and of the last row's deviation from ``0 0 0 1``)
+#: accepted for a base pose's rotation ``R`` (dimensionless); ``det R`` must also be
+#: within this of +1 (a proper rotation, no reflection).
+ROTATION_TOL = 1e-9

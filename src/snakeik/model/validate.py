@@ -7,17 +7,38 @@ first offending index (the style of scipy's rigid-transform errors).
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
+from typing import SupportsFloat, SupportsIndex
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 
-def _first_bad_index(mask: np.ndarray) -> tuple[int, ...]:
+def _first_bad_index(mask: NDArray[np.bool_]) -> tuple[int, ...]:
     idx = np.argwhere(mask)[0]
     return tuple(int(i) for i in idx)
 
 
-def as_float_array(value, name: str) -> np.ndarray:
-    """Convert ``value`` to a float64 array, raising a clear error if non-numeric."""
+def as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Convert ``value`` to a float64 array, raising a clear error if non-numeric.
+
+    Parameters
+    ----------
+    value : array_like
+        Anything numeric.
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    ndarray
+        ``value`` itself when it already is a float64 array.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not numeric.
+    """
     if isinstance(value, np.ndarray) and value.dtype == np.float64:
         arr = value
     else:
@@ -30,12 +51,28 @@ def as_float_array(value, name: str) -> np.ndarray:
     return arr
 
 
-def check_finite(arr: np.ndarray, name: str, last_axis: bool = True) -> None:
-    """Raise ``ValueError`` naming the first non-finite entry of ``arr``."""
+def check_finite(arr: NDArray[np.float64], name: str, last_axis: bool = True) -> None:
+    """Raise ``ValueError`` naming the first non-finite entry of ``arr``.
+
+    Parameters
+    ----------
+    arr : ndarray
+        Values to check.
+    name : str
+        Argument name used in error messages.
+    last_axis : bool
+        The last axis is one vector (``(..., k)``): name the batch index of the
+        first bad vector rather than the whole array.
+
+    Raises
+    ------
+    ValueError
+        If any entry is NaN or infinite.
+    """
     if not np.isfinite(arr).all():
         bad = ~np.isfinite(arr)
         if last_axis and arr.ndim >= 1:
-            row = bad.any(axis=-1)
+            row: NDArray[np.bool_] = np.asarray(bad.any(axis=-1))
             if row.ndim == 0:
                 raise ValueError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
             i = _first_bad_index(row)
@@ -46,7 +83,7 @@ def check_finite(arr: np.ndarray, name: str, last_axis: bool = True) -> None:
         raise ValueError(f"{name} must be finite (no NaN or inf), got {arr!r}")
 
 
-def as_vectors(value, size: int, name: str, what: str) -> np.ndarray:
+def as_vectors(value: ArrayLike, size: int, name: str, what: str) -> NDArray[np.float64]:
     """Return ``value`` as a finite float64 array of shape ``(..., size)``.
 
     Parameters
@@ -58,6 +95,15 @@ def as_vectors(value, size: int, name: str, what: str) -> np.ndarray:
         Argument name used in error messages.
     what : str
         Human description of the last axis, e.g. ``"x, y, z in mm"``.
+
+    Returns
+    -------
+    ndarray, shape (..., size)
+
+    Raises
+    ------
+    ValueError
+        For a wrong last axis or a non-finite entry (naming the first bad batch index).
     """
     arr = as_float_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != size:
@@ -66,8 +112,20 @@ def as_vectors(value, size: int, name: str, what: str) -> np.ndarray:
     return arr
 
 
-def as_points(value, name: str = "targets") -> np.ndarray:
-    """Finite float64 points of shape ``(..., 3)`` in mm."""
+def as_points(value: ArrayLike, name: str = "targets") -> NDArray[np.float64]:
+    """Finite float64 points of shape ``(..., 3)`` in mm.
+
+    Parameters
+    ----------
+    value : array_like, shape (..., 3)
+        Points, mm.
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
     if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
         # one point: plain floats are much cheaper to check than a numpy reduction
         x, y, z = value.tolist()
@@ -76,20 +134,63 @@ def as_points(value, name: str = "targets") -> np.ndarray:
     return as_vectors(value, 3, name, "x, y, z in mm")
 
 
-def as_joints(value, n: int, name: str = "q") -> np.ndarray:
-    """Finite float64 joint vectors of shape ``(..., n)`` in rad."""
+def as_joints(value: ArrayLike, n: int, name: str = "q") -> NDArray[np.float64]:
+    """Finite float64 joint vectors of shape ``(..., n)`` in rad.
+
+    Parameters
+    ----------
+    value : array_like, shape (..., n)
+        Joint angles, rad.
+    n : int
+        Number of joints.
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+    """
     return as_vectors(value, n, name, f"{n} joint angles in rad")
 
 
-def check_choice(value, choices, name: str) -> str:
-    """Raise ``ValueError`` unless ``value`` is one of ``choices``."""
+def check_choice(value: str, choices: Collection[str], name: str) -> str:
+    """Raise ``ValueError`` unless ``value`` is one of ``choices``.
+
+    Parameters
+    ----------
+    value : str
+        The option given.
+    choices : collection of str
+        Accepted values.
+    name : str
+        Option name used in error messages.
+
+    Returns
+    -------
+    str
+        ``value``.
+    """
     if value not in choices:
         raise ValueError(f"{name} must be one of {sorted(choices)}, got {value!r}")
     return value
 
 
-def check_positive(value, name: str, allow_zero: bool = False) -> float:
-    """Return ``value`` as float, raising unless it is finite and > 0 (or >= 0)."""
+def check_positive(value: SupportsFloat | SupportsIndex | str, name: str, allow_zero: bool = False) -> float:
+    """Return ``value`` as float, raising unless it is finite and > 0 (or >= 0).
+
+    Parameters
+    ----------
+    value : float
+        The number given.
+    name : str
+        Argument name used in error messages.
+    allow_zero : bool
+        Accept 0.
+
+    Returns
+    -------
+    float
+    """
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -100,8 +201,22 @@ def check_positive(value, name: str, allow_zero: bool = False) -> float:
     return v
 
 
-def check_int(value, name: str, minimum: int = 0) -> int:
-    """Return ``value`` as int, raising unless it is an integer >= ``minimum``."""
+def check_int(value: object, name: str, minimum: int = 0) -> int:
+    """Return ``value`` as int, raising unless it is an integer >= ``minimum``.
+
+    Parameters
+    ----------
+    value : int
+        The number given (``bool`` is rejected).
+    name : str
+        Argument name used in error messages.
+    minimum : int
+        Smallest accepted value.
+
+    Returns
+    -------
+    int
+    """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} must be an integer, got {value!r}")
     if value < minimum:

@@ -1,4 +1,4 @@
-"""Safety: spherical organs, scenes, collision detection (capsules and the paper's Eq. 16), avoidance.
+"""Safety: spherical obstacles, scenes, collision detection (capsules and the paper's Eq. 16), avoidance.
 
 Submodules: :mod:`~snakeik.safety.obstacles` (:class:`Spheres`),
 :mod:`~snakeik.safety.scene` (scene files), :mod:`~snakeik.safety.collision`,

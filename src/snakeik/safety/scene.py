@@ -1,4 +1,4 @@
-"""Scenes: organs (spheres) + a path definition + the robot, loaded from TOML/JSON.
+"""Scenes: obstacles (spheres) + a path definition + the robot, loaded from TOML/JSON.
 
 A scene file looks like this (TOML; JSON has the same structure)::
 
@@ -12,40 +12,61 @@ A scene file looks like this (TOML; JSON has the same structure)::
     center = [30.0, 25.0, 55.0]  # mm
     radius_squared = 33.0        # or radius = 5.745 (mm)
     normal = [0.0, 0.0, 1.0]     # normal of the great circle's plane (optional)
-    start = [1.0, 0.0, 0.0]      # direction of sample 0 from the centre (optional)
-    samples = 100                # points on the closed curve
-    via_points = 10              # evenly chosen among the samples
+    start = [1.0, 0.0, 0.0]      # direction of point 0 from the center (optional)
+    n_points = 100               # points on the closed curve
+    via_points = 10              # evenly chosen among the points
 
-    [[organs]]
+    [[obstacles]]
     name = "liver"
     center = [10.0, 20.0, 30.0]  # mm
     radius = 8.0                 # mm, >= 0
 
 With ``type = "points"`` the path is ``points = [[x, y, z], ...]`` (mm), every
-point a via-point.  Errors name the file, the organ (index and name) and the field.
+point a via-point.  Errors name the file, the obstacle (index and name) and the field.
+
+Deprecated keys, still read (with a ``DeprecationWarning``): ``[[organs]]`` for
+``[[obstacles]]`` (giving both is an error) and the path's ``samples`` for ``n_points``.
 
 The ``sphere_circle`` path is the great circle of the sphere ``|p - center| = radius``
 in the plane through ``center`` with normal ``normal``::
 
-    p_k = center + radius (cos t_k u + sin t_k v),   t_k = 2 pi k / samples,
+    p_k = center + radius (cos t_k u + sin t_k v),   t_k = 2 pi k / n_points,
 
 with ``u`` the unit projection of ``start`` onto that plane and ``v = normal x u``
-(right-handed about ``normal``).  Via-point ``j`` is sample ``round(j * samples / via_points)``.
+(right-handed about ``normal``).  Via-point ``j`` is point ``round(j * n_points / via_points)``.
+In the paper's Fig. 9 scene this is the sphere of Eq. 18.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import warnings
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
+from numpy.typing import NDArray
 
+from snakeik.model.angles import TWO_PI
 from snakeik.model.files import read_mapping
 from snakeik.model.tolerances import LENGTH_EPS_MM, LINK_RADIUS_MM
 from snakeik.safety.obstacles import Spheres
 
-__all__ = ["PATH_TYPES", "PathSpec", "Scene", "builtin_scene", "builtin_scenes", "load_scene"]
+if TYPE_CHECKING:
+    from snakeik.model.robot import Robot
+
+__all__ = [
+    "PATH_TYPES",
+    "PathSpec",
+    "Scene",
+    "SceneError",
+    "builtin_scene",
+    "builtin_scenes",
+    "load_scene",
+]
 
 #: Path kinds a scene may define.
 PATH_TYPES = ("sphere_circle", "points")
@@ -56,10 +77,11 @@ _SCENE_KEYS = {
     "robot",
     "link_radius_mm",
     "path",
-    "organs",
+    "obstacles",
+    "organs",  # deprecated alias of "obstacles"
     "lumen",
-}  # [lumen] (centre-line spline, radius) is read by snakeik.motion.follow.load_follow_scene
-_ORGAN_KEYS = {"name", "center", "radius"}
+}  # [lumen] (center-line spline, radius) is read by snakeik.motion.follow.load_follow_scene
+_OBSTACLE_KEYS = {"name", "center", "radius"}
 _PATH_KEYS = {
     "sphere_circle": {
         "type",
@@ -68,23 +90,32 @@ _PATH_KEYS = {
         "radius_squared",
         "normal",
         "start",
-        "samples",
+        "n_points",
+        "samples",  # deprecated alias of "n_points"
         "via_points",
     },
     "points": {"type", "points"},
 }
 _DATA_DIR = Path(__file__).resolve().parent.parent / "data" / "scenes"
 
+Vector = NDArray[np.float64]
+
 
 class SceneError(ValueError):
     """A scene file or dictionary is malformed (subclass of ``ValueError``)."""
 
 
-def _fail(where: str, msg: str):
+def _fail(where: str, msg: str) -> NoReturn:
     raise SceneError(f"{where}: {msg}")
 
 
-def _number(value, where: str, field_name: str, *, positive=False, nonneg=False) -> float:
+def _deprecated_key(where: str, old: str, new: str) -> None:
+    warnings.warn(f"{where}: key {old!r} is deprecated, use {new!r}", DeprecationWarning, stacklevel=4)
+
+
+def _number(
+    value: object, where: str, field_name: str, *, positive: bool = False, nonneg: bool = False
+) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         _fail(where, f"{field_name} must be a number (mm), got {value!r}")
     v = float(value)
@@ -97,13 +128,13 @@ def _number(value, where: str, field_name: str, *, positive=False, nonneg=False)
     return v
 
 
-def _vector(value, where: str, field_name: str) -> np.ndarray:
+def _vector(value: object, where: str, field_name: str) -> Vector:
     if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
         _fail(where, f"{field_name} must be 3 numbers [x, y, z] (mm), got {value!r}")
     return np.array([_number(v, where, f"{field_name}[{i}]") for i, v in enumerate(value)])
 
 
-def _int(value, where: str, field_name: str, minimum: int) -> int:
+def _int(value: object, where: str, field_name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         _fail(where, f"{field_name} must be an integer, got {value!r}")
     if value < minimum:
@@ -111,47 +142,64 @@ def _int(value, where: str, field_name: str, minimum: int) -> int:
     return int(value)
 
 
-def _check_keys(data, allowed: set, where: str, required=()) -> None:
+def _check_keys(
+    data: object, allowed: Collection[str], where: str, required: Sequence[str] = ()
+) -> Mapping[str, Any]:
     if not isinstance(data, dict):
         _fail(where, f"expected a table/object, got {type(data).__name__}")
-    unknown = sorted(set(data) - allowed)
+    unknown = sorted(set(data) - set(allowed))
     if unknown:
         _fail(where, f"unknown key(s) {unknown}; allowed: {sorted(allowed)}")
     for key in required:
         if key not in data:
             _fail(where, f"missing field {key!r}")
+    return data
+
+
+def _aliased(data: Mapping[str, Any], new: str, old: str, where: str) -> str | None:
+    """The key under which ``data`` holds ``new`` (or its deprecated alias ``old``), or ``None``."""
+    if new in data and old in data:
+        _fail(where, f"give {new!r} or its deprecated alias {old!r}, not both")
+    if old in data:
+        _deprecated_key(where, old, new)
+        return old
+    return new if new in data else None
 
 
 @dataclass(frozen=True, eq=False)
 class PathSpec:
     """A path of via-points, explicit or a sampled closed curve on a sphere.
 
-    Attributes
+    Parameters
     ----------
     kind : str
         ``"sphere_circle"`` or ``"points"``.
     center : ndarray, shape (3,)
-        Sphere centre, mm (``sphere_circle``).
+        Sphere center, mm (``sphere_circle``).
     radius : float
         Sphere radius, mm (``sphere_circle``).
-    normal, start : ndarray, shape (3,)
-        Plane normal and the direction of sample 0 (``sphere_circle``).
-    samples, via_count : int
-        Samples on the curve and via-points among them (``sphere_circle``).
+    normal : ndarray, shape (3,)
+        Normal of the circle's plane (``sphere_circle``).
+    start : ndarray, shape (3,)
+        Direction of point 0 from the center (``sphere_circle``).
+    n_points : int
+        Points on the closed curve (``sphere_circle``; file key ``n_points``).
+    via_count : int
+        Via-points among them (``sphere_circle``; file key ``via_points``).
     points : ndarray, shape (k, 3)
         The via-points (``points``), mm.
     """
 
     kind: str
-    center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    center: Vector = field(default_factory=lambda: np.zeros(3))
     radius: float = 0.0
-    normal: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
-    start: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
-    samples: int = 0
+    normal: Vector = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    start: Vector = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    n_points: int = 0
     via_count: int = 0
-    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
 
-    def _basis(self) -> tuple[np.ndarray, np.ndarray]:
+    def _basis(self) -> tuple[Vector, Vector]:
         n = self.normal / np.linalg.norm(self.normal)
         u = self.start - (self.start @ n) * n
         if np.linalg.norm(u) <= LENGTH_EPS_MM:
@@ -159,25 +207,52 @@ class PathSpec:
         u = u / np.linalg.norm(u)
         return u, np.cross(n, u)
 
-    def dense(self) -> np.ndarray:
-        """All samples of the path, shape (samples, 3), mm (the via-points for ``points``)."""
+    def dense(self) -> NDArray[np.float64]:
+        """All points of the path.
+
+        Returns
+        -------
+        ndarray, shape (n_points, 3)
+            Points on the circle, mm (the via-points for ``kind="points"``).
+        """
         if self.kind == "points":
             return self.points.copy()
         u, v = self._basis()
-        t = 2.0 * np.pi * np.arange(self.samples) / self.samples
-        return self.center + self.radius * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * v)
+        t = TWO_PI * np.arange(self.n_points) / self.n_points
+        out: NDArray[np.float64] = self.center + self.radius * (
+            np.cos(t)[:, None] * u + np.sin(t)[:, None] * v
+        )
+        return out
 
-    def via_indices(self) -> np.ndarray:
-        """Indices of the via-points among :meth:`dense`, shape (k,)."""
+    def via_indices(self) -> NDArray[np.intp]:
+        """Indices of the via-points among :meth:`dense`.
+
+        Returns
+        -------
+        ndarray of int, shape (k,)
+        """
         if self.kind == "points":
             return np.arange(len(self.points))
-        return np.round(np.arange(self.via_count) * self.samples / self.via_count).astype(int)
+        return np.round(np.arange(self.via_count) * self.n_points / self.via_count).astype(np.intp)
 
-    def via_points(self) -> np.ndarray:
-        """The via-points, shape (k, 3), mm."""
+    def via_points(self) -> NDArray[np.float64]:
+        """The via-points.
+
+        Returns
+        -------
+        ndarray, shape (k, 3)
+            Via-points, mm.
+        """
         return self.dense()[self.via_indices()]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python form, as written in a scene file's ``[path]`` table.
+
+        Returns
+        -------
+        dict
+            Read back by :meth:`from_dict`.
+        """
         if self.kind == "points":
             return {"type": "points", "points": self.points.tolist()}
         return {
@@ -186,12 +261,30 @@ class PathSpec:
             "radius": self.radius,
             "normal": self.normal.tolist(),
             "start": self.start.tolist(),
-            "samples": self.samples,
+            "n_points": self.n_points,
             "via_points": self.via_count,
         }
 
     @classmethod
-    def from_dict(cls, data, where: str = "path") -> PathSpec:
+    def from_dict(cls, data: object, where: str = "path") -> PathSpec:
+        """Build a path from a scene file's ``[path]`` table.
+
+        Parameters
+        ----------
+        data : dict
+            The table (see the module docstring for its keys).
+        where : str
+            Prefix of error messages.
+
+        Returns
+        -------
+        PathSpec
+
+        Raises
+        ------
+        SceneError
+            Naming ``where`` and the field, when the table is malformed.
+        """
         if not isinstance(data, dict):
             _fail(where, f"expected a table/object, got {type(data).__name__}")
         kind = data.get("type", "sphere_circle")
@@ -199,13 +292,21 @@ class PathSpec:
             _fail(where, f"type must be one of {list(PATH_TYPES)}, got {kind!r}")
         _check_keys(data, _PATH_KEYS[kind], where)
         if kind == "points":
-            if "points" not in data:
-                _fail(where, "missing field 'points'")
-            raw = data["points"]
-            if not isinstance(raw, (list, tuple)) or len(raw) == 0:
-                _fail(where, f"points must be a non-empty list of [x, y, z] (mm), got {raw!r}")
-            pts = np.array([_vector(p, where, f"points[{i}]") for i, p in enumerate(raw)])
-            return cls(kind=kind, points=pts)
+            return cls._points_from_dict(data, where)
+        return cls._circle_from_dict(data, where)
+
+    @classmethod
+    def _points_from_dict(cls, data: Mapping[str, Any], where: str) -> PathSpec:
+        if "points" not in data:
+            _fail(where, "missing field 'points'")
+        raw = data["points"]
+        if not isinstance(raw, (list, tuple)) or len(raw) == 0:
+            _fail(where, f"points must be a non-empty list of [x, y, z] (mm), got {raw!r}")
+        pts = np.array([_vector(p, where, f"points[{i}]") for i, p in enumerate(raw)])
+        return cls(kind="points", points=pts)
+
+    @classmethod
+    def _circle_from_dict(cls, data: Mapping[str, Any], where: str) -> PathSpec:
         if "center" not in data:
             _fail(where, "missing field 'center'")
         center = _vector(data["center"], where, "center")
@@ -219,17 +320,18 @@ class PathSpec:
         start = _vector(data.get("start", [1.0, 0.0, 0.0]), where, "start")
         if np.linalg.norm(normal) <= LENGTH_EPS_MM:
             _fail(where, f"normal must be a non-zero vector, got {normal.tolist()}")
-        samples = _int(data.get("samples", 100), where, "samples", 1)
+        key = _aliased(data, "n_points", "samples", where) or "n_points"
+        n_points = _int(data.get(key, 100), where, key, 1)
         via = _int(data.get("via_points", 10), where, "via_points", 1)
-        if via > samples:
-            _fail(where, f"via_points ({via}) must be <= samples ({samples})")
+        if via > n_points:
+            _fail(where, f"via_points ({via}) must be <= {key} ({n_points})")
         spec = cls(
-            kind=kind,
+            kind="sphere_circle",
             center=center,
             radius=radius,
             normal=normal,
             start=start,
-            samples=samples,
+            n_points=n_points,
             via_count=via,
         )
         try:
@@ -239,26 +341,68 @@ class PathSpec:
         return spec
 
 
+def _read_obstacles(data: Mapping[str, Any], source: str) -> Spheres:
+    """The ``[[obstacles]]`` (or deprecated ``[[organs]]``) tables as :class:`Spheres`."""
+    key = _aliased(data, "obstacles", "organs", source)
+    if key is None:
+        _fail(source, "missing field 'obstacles'")
+    raw = data[key]
+    if not isinstance(raw, (list, tuple)):
+        _fail(source, f"{key} must be a list of tables/objects, got {type(raw).__name__}")
+    names: list[str] = []
+    centers: list[Vector] = []
+    radii: list[float] = []
+    for i, item in enumerate(raw):
+        label = f"{key}[{i}]"
+        if isinstance(item, dict) and isinstance(item.get("name"), str):
+            label += f" ({item['name']!r})"
+        where = f"{source}: {label}"
+        item = _check_keys(item, _OBSTACLE_KEYS, where, required=("center", "radius"))
+        nm = item.get("name", f"obstacle{i + 1}")
+        if not isinstance(nm, str):
+            _fail(where, f"name must be a string, got {nm!r}")
+        centers.append(_vector(item["center"], where, "center"))
+        radii.append(_number(item["radius"], where, "radius", nonneg=True))
+        names.append(nm)
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        _fail(source, f"obstacle names must be unique, repeated: {dup}")
+    return Spheres(np.reshape(centers, (-1, 3)), np.asarray(radii, float), tuple(names))
+
+
+def _string(data: Mapping[str, Any], key: str, default: str, source: str, what: str) -> str:
+    value = data.get(key, default)
+    if not isinstance(value, str):
+        _fail(source, f"{key} must be {what}, got {value!r}")
+    return value
+
+
 @dataclass(frozen=True, eq=False)
 class Scene:
-    """Organs around a path, for one robot.
+    """Obstacles around a path, for one robot.
 
-    Attributes
+    A scene can be passed wherever ``obstacles`` are expected: it has
+    ``centers``, ``radii`` and ``names``.
+
+    Parameters
     ----------
-    organs : Spheres
-        The organs, mm.
+    obstacles : Spheres
+        The obstacles, mm (file key ``[[obstacles]]``).
     path : PathSpec
         The path; :meth:`PathSpec.via_points` gives the IK targets.
     robot : str
         Preset name or robot file (relative paths resolve against ``base_dir``).
     link_radius : float
         Capsule radius of every link, mm.
-    name, description : str
+    name : str
+        Scene name.
+    description : str
+        One line of prose.
     base_dir : str
         Directory of the scene file (for a relative robot file), or ``""``.
     """
 
-    organs: Spheres
+    obstacles: Spheres
     path: PathSpec
     robot: str = "paper-4link"
     link_radius: float = LINK_RADIUS_MM
@@ -267,21 +411,34 @@ class Scene:
     base_dir: str = ""
 
     @property
-    def centers(self) -> np.ndarray:
-        """Organ centres (so a scene can be passed as ``obstacles``), shape (m, 3)."""
-        return self.organs.centers
+    def organs(self) -> Spheres:
+        """Deprecated alias of :attr:`obstacles`."""
+        warnings.warn("Scene.organs is deprecated, use Scene.obstacles", DeprecationWarning, stacklevel=2)
+        return self.obstacles
 
     @property
-    def radii(self) -> np.ndarray:
-        """Organ radii, shape (m,)."""
-        return self.organs.radii
+    def centers(self) -> NDArray[np.float64]:
+        """Obstacle centers, shape (m, 3), mm."""
+        return self.obstacles.centers
 
     @property
-    def names(self) -> tuple:
-        return self.organs.names
+    def radii(self) -> NDArray[np.float64]:
+        """Obstacle radii, shape (m,), mm."""
+        return self.obstacles.radii
 
-    def make_robot(self):
-        """The scene's :class:`snakeik.Robot` (preset, or robot file)."""
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Obstacle names, one per sphere."""
+        return self.obstacles.names
+
+    def make_robot(self) -> Robot:
+        """The scene's robot.
+
+        Returns
+        -------
+        Robot
+            The preset named by :attr:`robot`, or the robot file it names.
+        """
         from snakeik.model.presets import preset
         from snakeik.model.robot import Robot
 
@@ -293,60 +450,99 @@ class Scene:
             return Robot.load(p)
         return preset(spec)
 
-    def via_points(self) -> np.ndarray:
-        """Shortcut for ``scene.path.via_points()``, shape (k, 3), mm."""
+    def via_points(self) -> NDArray[np.float64]:
+        """Shortcut for ``scene.path.via_points()``.
+
+        Returns
+        -------
+        ndarray, shape (k, 3)
+            Via-points, mm.
+        """
         return self.path.via_points()
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python form of the scene file (obstacles under ``obstacles``).
+
+        Returns
+        -------
+        dict
+            Read back by :meth:`from_dict`.
+        """
+        obs = self.obstacles
         return {
             "name": self.name,
             "description": self.description,
             "robot": self.robot,
             "link_radius_mm": self.link_radius,
             "path": self.path.to_dict(),
-            "organs": [
+            "obstacles": [
                 {"name": n, "center": c.tolist(), "radius": float(r)}
-                for n, c, r in zip(self.organs.names, self.organs.centers, self.organs.radii)
+                for n, c, r in zip(obs.names, obs.centers, obs.radii, strict=True)
             ],
         }
 
+    def save(self, path: str | Path) -> Path:
+        """Write the scene to ``.json`` (stdlib) or ``.toml`` (needs ``tomli-w``).
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file; its suffix picks the format.
+
+        Returns
+        -------
+        Path
+            The file written.
+
+        Raises
+        ------
+        ValueError
+            If the suffix is neither ``.toml`` nor ``.json``.
+        """
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix == ".json":
+            p.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        elif suffix == ".toml":
+            try:
+                import tomli_w
+            except ModuleNotFoundError:
+                raise ModuleNotFoundError("saving TOML needs tomli-w: pip install 'snakeik[toml]'") from None
+            p.write_text(tomli_w.dumps(self.to_dict()))
+        else:
+            raise ValueError(f"{p.name}: scene file must end in .toml or .json")
+        return p
+
     @classmethod
-    def from_dict(cls, data, *, source: str = "scene", base_dir: str = "") -> Scene:
-        """Build a scene from a parsed file; errors are prefixed with ``source``."""
-        _check_keys(data, _SCENE_KEYS, source, required=("path", "organs"))
-        name = data.get("name", Path(source).stem if source != "scene" else "")
-        if not isinstance(name, str):
-            _fail(source, f"name must be a string, got {name!r}")
-        desc = data.get("description", "")
-        if not isinstance(desc, str):
-            _fail(source, f"description must be a string, got {desc!r}")
-        robot = data.get("robot", "paper-4link")
-        if not isinstance(robot, str):
-            _fail(source, f"robot must be a preset name or a robot file, got {robot!r}")
+    def from_dict(cls, data: object, *, source: str = "scene", base_dir: str = "") -> Scene:
+        """Build a scene from a parsed file.
+
+        Parameters
+        ----------
+        data : dict
+            The parsed file (see the module docstring for its keys).
+        source : str
+            Prefix of error messages (the file name).
+        base_dir : str
+            Directory against which a relative robot file resolves.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            Naming ``source``, the obstacle and the field, when the content is malformed.
+        """
+        data = _check_keys(data, _SCENE_KEYS, source, required=("path",))
+        name = _string(data, "name", Path(source).stem if source != "scene" else "", source, "a string")
+        desc = _string(data, "description", "", source, "a string")
+        robot = _string(data, "robot", "paper-4link", source, "a preset name or a robot file")
         rho = _number(data.get("link_radius_mm", LINK_RADIUS_MM), source, "link_radius_mm", nonneg=True)
         path = PathSpec.from_dict(data["path"], where=f"{source}: path")
-        raw = data["organs"]
-        if not isinstance(raw, (list, tuple)):
-            _fail(source, f"organs must be a list of tables/objects, got {type(raw).__name__}")
-        names, centers, radii = [], [], []
-        for i, org in enumerate(raw):
-            label = f"organs[{i}]"
-            if isinstance(org, dict) and isinstance(org.get("name"), str):
-                label += f" ({org['name']!r})"
-            where = f"{source}: {label}"
-            _check_keys(org, _ORGAN_KEYS, where, required=("center", "radius"))
-            nm = org.get("name", f"organ{i + 1}")
-            if not isinstance(nm, str):
-                _fail(where, f"name must be a string, got {nm!r}")
-            centers.append(_vector(org["center"], where, "center"))
-            radii.append(_number(org["radius"], where, "radius", nonneg=True))
-            names.append(nm)
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            _fail(source, f"organ names must be unique, repeated: {dup}")
-        organs = Spheres(np.reshape(centers, (-1, 3)), np.asarray(radii, float), tuple(names))
         return cls(
-            organs=organs,
+            obstacles=_read_obstacles(data, source),
             path=path,
             robot=robot,
             link_radius=rho,
@@ -356,12 +552,22 @@ class Scene:
         )
 
     @classmethod
-    def load(cls, path) -> Scene:
-        """Read a scene from a ``.toml`` or ``.json`` file."""
+    def load(cls, path: str | Path) -> Scene:
+        """Read a scene from a ``.toml`` or ``.json`` file (see :func:`load_scene`).
+
+        Parameters
+        ----------
+        path : str or Path
+            File name, or the name of a built-in scene.
+
+        Returns
+        -------
+        Scene
+        """
         return load_scene(path)
 
 
-def load_scene(path) -> Scene:
+def load_scene(path: str | Path) -> Scene:
     """Read a scene from a ``.toml`` or ``.json`` file, or a built-in scene name.
 
     Parameters
@@ -369,12 +575,16 @@ def load_scene(path) -> Scene:
     path : str or Path
         File name, or the name of a built-in scene (see :func:`builtin_scenes`).
 
+    Returns
+    -------
+    Scene
+
     Raises
     ------
     FileNotFoundError
         If the file does not exist and no built-in scene has that name.
     ValueError
-        (``SceneError``) naming the file, organ and field when the content is malformed.
+        (``SceneError``) naming the file, obstacle and field when the content is malformed.
     """
     p = Path(path)
     if not p.is_file():
@@ -388,12 +598,39 @@ def load_scene(path) -> Scene:
 
 
 def builtin_scenes() -> list[str]:
-    """Names of the scenes shipped in ``snakeik/data/scenes``."""
+    """Names of the scenes shipped in ``snakeik/data/scenes``.
+
+    Returns
+    -------
+    list of str
+        Sorted scene names, e.g. ``["lumen_demo", "paper_fig9"]``.
+    """
     return sorted(f.stem for f in _DATA_DIR.glob("*.toml"))
 
 
 def builtin_scene(name: str) -> Scene:
-    """A shipped scene by name, e.g. ``builtin_scene("paper_fig9")``."""
+    """A shipped scene by name.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`builtin_scenes`.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    ValueError
+        If no built-in scene has that name.
+
+    Examples
+    --------
+    >>> from snakeik.safety.scene import builtin_scene
+    >>> len(builtin_scene("paper_fig9").obstacles)
+    3
+    """
     f = _DATA_DIR / f"{name}.toml"
     if not f.is_file():
         raise ValueError(f"unknown built-in scene {name!r}; known: {', '.join(builtin_scenes())}")
