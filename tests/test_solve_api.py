@@ -27,7 +27,7 @@ def _fake(robot, targets, *, scale=1.0):
     )
 
 
-register_method("fake-test", _fake, aliases=["fake-alias"])
+register_method("fake-test", _fake, aliases=["fake-alias"], point_extras=("vp_x",))
 
 
 def test_unknown_method_and_alias():
@@ -48,18 +48,18 @@ def test_bad_targets():
     robot = snakeik.preset("paper-2link")
     with pytest.raises(ValueError, match=r"targets must have shape \(\.\.\., 3\)"):
         solve(robot, [1, 2], method="fake-test")
-    with pytest.raises(ValueError, match="targets must be finite.*batch index 2"):
+    with pytest.raises(ValueError, match=r"targets must be finite.*batch index 2"):
         solve(robot, [[1, 2, 3], [1, 2, 3], [np.nan, 0, 0]], method="fake-test")
 
 
 @pytest.mark.parametrize("shape", [(), (4,), (2, 3)])
 def test_batch_shape_restored(shape):
     robot = snakeik.preset("paper-4link")
-    t = np.random.default_rng(0).normal(size=shape + (3,))
+    t = np.random.default_rng(0).normal(size=(*shape, 3))
     res = solve(robot, t, method="fake-test")
-    assert res.q.shape == shape + (4,) and res.tip.shape == shape + (3,)
+    assert res.q.shape == (*shape, 4) and res.tip.shape == (*shape, 3)
     assert res.error_mm.shape == shape and res.status.shape == shape
-    assert res.extras["vp_x"].shape == shape + (3,)
+    assert res.extras["vp_x"].shape == (*shape, 3)
 
 
 def test_world_frame_round_trip():

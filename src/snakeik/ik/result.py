@@ -119,7 +119,7 @@ class IKResult:
         return self.error_mm.shape
 
     @property
-    def statuses(self):
+    def statuses(self) -> Status | list[object]:
         """Status as Enum members: one member for a single target, else a nested list."""
         if self.status.ndim == 0:
             return Status(int(self.status))
@@ -129,7 +129,7 @@ class IKResult:
         """Same result with batch shape ``shape`` (used by the dispatcher)."""
         shape = tuple(shape)
 
-        def r(arr, tail):
+        def r(arr: np.ndarray, tail: tuple[int, ...]) -> np.ndarray:
             return np.reshape(arr, shape + tail)
 
         return IKResult(
