@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -11,8 +12,9 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik import Status
-from snakeik.ik.iterative.driver import Chain, chain_frames, wrap_angles
+from snakeik.ik.iterative.driver import Chain, chain_frames
 from snakeik.ik.iterative.jacobian import position_jacobian
+from snakeik.model.angles import wrap_angle
 from snakeik.paper import printed_tables as paper_data
 from snakeik.paper.experiments.baselines import run_workspace
 
@@ -56,10 +58,10 @@ def test_chain_frames_match_fk_frames(n):
     )
 
 
-def test_wrap_angles_keeps_fk():
+def test_wrap_angle_keeps_fk():
     robot = snakeik.preset("paper-4link")
     q = np.array([[7.0, -9.5, math.pi, 20.0]])
-    w = wrap_angles(q)
+    w = wrap_angle(q)
     assert np.all((w >= -math.pi) & (w < math.pi))
     np.testing.assert_allclose(snakeik.fk(robot, w), snakeik.fk(robot, q), atol=1e-9)
 
@@ -71,7 +73,7 @@ def test_wrap_angles_keeps_fk():
 @pytest.mark.parametrize("method", sorted(LOCAL))
 def test_converges_on_easy_targets(method, name):
     robot = snakeik.preset(name)
-    q, t, q0 = _easy(robot)
+    _q, t, q0 = _easy(robot)
     res = snakeik.solve(robot, t, method=method, q0=q0, max_iterations=2000, **LOCAL[method])
     assert res.success.all(), res.error_mm.max()
     assert (res.status == Status.CONVERGED).all()
@@ -99,12 +101,12 @@ def test_first_order_methods_converge_on_easy_targets(method, options):
     6 links they converge linearly (zig-zag along the redundant solution set), so most
     but not all easy targets reach 1e-3 mm within 2000 iterations (docs/baselines.md)."""
     two = snakeik.preset("paper-2link")
-    q, t, q0 = _easy(two)
+    _, t, q0 = _easy(two)
     res = snakeik.solve(two, t, method=method, q0=q0, **options)
     assert res.success.all() and res.iterations.max() <= 10
     for name in ("paper-4link", "snake-3module"):
         robot = snakeik.preset(name)
-        q, t, q0 = _easy(robot)
+        _q, t, q0 = _easy(robot)
         res = snakeik.solve(robot, t, method=method, q0=q0, max_iterations=2000, **options)
         assert res.success.mean() >= 0.9, name
         assert res.error_mm.max() < 0.05, name
@@ -136,7 +138,7 @@ def test_fabrik_position_only_backward_pass_stalls():
     """Documented: without matching hinge axes the backward pass stops short of the target
     (here on the 2-link module: where the reaching sphere meets joint 1's circle)."""
     robot = snakeik.preset("paper-2link")
-    q, t, q0 = _easy(robot)
+    _q, t, q0 = _easy(robot)
     axes = snakeik.solve(robot, t, method="fabrik", q0=q0)
     plain = snakeik.solve(robot, t, method="fabrik", q0=q0, match_axes=False)
     assert axes.success.all()
@@ -166,9 +168,9 @@ def test_dls_step_matches_formula():
     lam, alpha = 2.0, 0.5
     expected = q0 + alpha * J.T @ np.linalg.solve(J @ J.T + lam**2 * np.eye(3), e)
     res = snakeik.solve(robot, t, method="dls", q0=q0, max_iterations=1, damping=lam, gain=alpha)
-    np.testing.assert_allclose(res.q, wrap_angles(expected), atol=1e-12)
+    np.testing.assert_allclose(res.q, wrap_angle(expected), atol=1e-12)
     res = snakeik.solve(robot, t, method="jacobian-transpose", q0=q0, max_iterations=1, gain=1e-4)
-    np.testing.assert_allclose(res.q, wrap_angles(q0 + 1e-4 * J.T @ e), atol=1e-12)
+    np.testing.assert_allclose(res.q, wrap_angle(q0 + 1e-4 * J.T @ e), atol=1e-12)
 
 
 def test_ccd_single_joint_step_is_optimal():
@@ -241,9 +243,9 @@ def test_batch_equals_loop(method):
 def test_batch_shapes_and_per_target_q0(shape):
     robot = snakeik.preset("paper-4link")
     rng = np.random.default_rng(1)
-    q = rng.uniform(-0.5, 0.5, shape + (4,))
+    q = rng.uniform(-0.5, 0.5, (*shape, 4))
     res = snakeik.solve(robot, snakeik.fk(robot, q), method="dls", q0=q)
-    assert res.q.shape == shape + (4,) and res.error_mm.shape == shape
+    assert res.q.shape == (*shape, 4) and res.error_mm.shape == shape
     assert np.all(res.iterations == 0)
 
 
@@ -348,7 +350,7 @@ def test_run_workspace_figures_are_consistent():
     assert sum(out["status_counts"].values()) == n
     assert out["iterations_max"] <= 100 and out["options"] == {"max_iterations": 100}
     frac = out["curve"]["fraction_converged"]
-    assert all(b >= a for a, b in zip(frac, frac[1:])) and frac[-1] == pytest.approx(out["converged"])
+    assert all(b >= a for a, b in itertools.pairwise(frac)) and frac[-1] == pytest.approx(out["converged"])
     assert out["single"]["n"] == 3 and sum(out["single"]["estimated_time_bins"].values()) == n
     paper = {r["method"]: r for r in paper_data.table5()}["jacobian_dls"]
     assert out["paper"]["e_le_1mm"] == int(paper["e_le_1mm"]) == 192389

@@ -2,32 +2,45 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import sys
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
-from snakeik.ik.registry import methods, resolve_method, solve
+from snakeik.ik.registry import describe_methods, methods, resolve_method, solve
 from snakeik.ik.result import Status
+from snakeik.model.robot import Robot
 
 #: Rows solved per call in batch mode (one progress-bar step each).
 CHUNK_ROWS = 10_000
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "ik",
         help="inverse kinematics: joint angles (rad) for tip targets (mm)",
-        description="Solve position IK for one target (X Y Z) or for a CSV file of targets "
-        "(--input, columns x,y,z; writes q1..qn,error_mm,success,status). "
+        description="Solve position IK for one target (X Y Z) or for a CSV file of targets\n"
+        "(--input, columns x,y,z; writes q1..qn,error_mm,success,status).\n"
         "Exit status: 0 when every target is reached, 1 when any is not, 2 on bad input.",
+        epilog=methods_text(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_robot_argument(p)
     p.add_argument(
         "--method", default="exact", help=f"IK method (default exact); one of {', '.join(methods())}"
+    )
+    p.add_argument(
+        "--list-methods",
+        action="store_true",
+        help="list every method with its summary, robots and options (name, type, default, doc), then exit",
     )
     p.add_argument("xyz", nargs="*", type=float, metavar="X Y Z", help="one target in mm (world frame)")
     p.add_argument("--input", metavar="CSV", help="targets file with columns x,y,z (mm); header optional")
@@ -45,7 +58,7 @@ def add_parser(sub):
     p.add_argument(
         "--obstacles",
         metavar="SCENE",
-        help="spherical organs from a scene .toml/.json or a built-in scene name, passed as the "
+        help="spherical obstacles from a scene .toml/.json or a built-in scene name, passed as the "
         "method's obstacles option (e.g. with -O criterion=clearance)",
     )
     p.add_argument(
@@ -56,7 +69,12 @@ def add_parser(sub):
     return p
 
 
-def parse_value(text: str):
+def methods_text() -> str:
+    """Every registered method (summary, robots, tolerance, options), as ``--help`` lists them."""
+    return "methods (-O NAME=VALUE sets an option):\n\n" + describe_methods()
+
+
+def parse_value(text: str) -> bool | int | float | list[float] | str | None:
     """Option value from text: bool, int, float, comma-separated floats, else the string."""
     low = text.strip().lower()
     if low in ("true", "yes", "on"):
@@ -78,9 +96,9 @@ def parse_value(text: str):
     return text
 
 
-def parse_options(items) -> dict:
+def parse_options(items: Iterable[str]) -> dict[str, Any]:
     """``["key=value", ...]`` -> ``{key: parsed value}``, with a clear error for a bad item."""
-    out = {}
+    out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         key = key.strip().replace("-", "_")
@@ -90,7 +108,7 @@ def parse_options(items) -> dict:
     return out
 
 
-def read_targets(path) -> np.ndarray:
+def read_targets(path: str | Path) -> NDArray[np.float64]:
     """Targets (N, 3) from a CSV file with columns x,y,z (any order, case-insensitive) or no header."""
     path = Path(path)
     if not path.is_file():
@@ -103,7 +121,7 @@ def read_targets(path) -> np.ndarray:
     if not rows:
         raise ValueError(f"--input {path} has no targets (empty file)")
     head = [c.strip().lower() for c in rows[0]]
-    cols = (0, 1, 2)
+    cols: tuple[int, ...] = (0, 1, 2)
     if {"x", "y", "z"} <= set(head):
         cols = tuple(head.index(k) for k in ("x", "y", "z"))
         rows = rows[1:]
@@ -123,34 +141,69 @@ def read_targets(path) -> np.ndarray:
     return out
 
 
-def _solve_file(robot, method, targets, options, show):
+@dataclass(frozen=True)
+class FileSolution:
+    """Solutions of a file of N targets, solved in chunks of :data:`CHUNK_ROWS`."""
+
+    q: NDArray[np.float64]  # (N, n) rad
+    error_mm: NDArray[np.float64]  # (N,)
+    success: NDArray[np.bool_]  # (N,)
+    status: NDArray[np.int8]  # (N,) Status codes
+
+
+def _solve_file(
+    robot: Robot, method: str, targets: NDArray[np.float64], options: dict[str, Any], show: bool
+) -> FileSolution:
+    """Solve ``targets`` (N, 3) mm in chunks of :data:`CHUNK_ROWS`, with a progress bar where ``show``."""
     from snakeik._progress import progress
 
     n = targets.shape[0]
-    q = np.empty((n, robot.n))
-    err = np.empty(n)
-    ok = np.empty(n, dtype=bool)
-    status = np.empty(n, dtype=np.int8)
+    out = FileSolution(
+        q=np.empty((n, robot.n)),
+        error_mm=np.empty(n),
+        success=np.empty(n, dtype=bool),
+        status=np.empty(n, dtype=np.int8),
+    )
     bar = progress(total=n, desc=f"ik {method}", disable=None if show else True)
     for start in range(0, n, CHUNK_ROWS):
         sl = slice(start, min(n, start + CHUNK_ROWS))
         res = solve(robot, targets[sl], method=method, **options)
-        q[sl], err[sl], ok[sl], status[sl] = res.q, res.error_mm, res.success, res.status
+        out.q[sl] = res.q
+        out.error_mm[sl] = res.error_mm
+        out.success[sl] = res.success
+        out.status[sl] = res.status
         bar.update(sl.stop - sl.start)
     bar.close()
-    return q, err, ok, status
+    return out
 
 
-def _write_csv(stream, q, err, ok, status):
+def _file_summary(sol: FileSolution, robot: Robot, method: str) -> dict[str, Any]:
+    """The summary printed after ``--output``: counts per status (CONVERGED folded away), largest error."""
+    return {
+        "robot": robot.name,
+        "method": method,
+        "targets": int(sol.q.shape[0]),
+        "reached": int(sol.success.sum()),
+        "status": {
+            s.name: int((sol.status == s).sum())
+            for s in Status
+            if s.name != "CONVERGED" and (sol.status == s).any()
+        },
+        "max_error_mm": float(sol.error_mm.max()) if sol.error_mm.size else 0.0,
+    }
+
+
+def _write_csv(stream: TextIO, sol: FileSolution) -> None:
+    """Write ``q1..qn,error_mm,success,status``, one row per target, floats as ``repr``."""
     w = csv.writer(stream, lineterminator="\n")
-    w.writerow([f"q{i + 1}" for i in range(q.shape[1])] + ["error_mm", "success", "status"])
-    for qi, e, s, st in zip(q.tolist(), err.tolist(), ok.tolist(), status.tolist()):
+    w.writerow([f"q{i + 1}" for i in range(sol.q.shape[1])] + ["error_mm", "success", "status"])
+    rows = zip(sol.q.tolist(), sol.error_mm.tolist(), sol.success.tolist(), sol.status.tolist(), strict=True)
+    for qi, e, s, st in rows:
         w.writerow([repr(v) for v in qi] + [repr(e), "true" if s else "false", Status(st).name])
 
 
-def run(args) -> int:
-    robot = load_robot(args.robot)
-    method = resolve_method(args.method)
+def _method_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``-O KEY=VALUE`` items, plus ``--obstacles`` as the ``obstacles`` option."""
     options = parse_options(args.option)
     if args.obstacles:
         from snakeik.safety.scene import load_scene
@@ -158,37 +211,32 @@ def run(args) -> int:
         if "obstacles" in options:
             raise ValueError("give obstacles either with --obstacles or with --option, not both")
         options["obstacles"] = load_scene(args.obstacles)
-    if args.input:
-        if args.xyz:
-            raise ValueError("give either X Y Z or --input, not both")
-        targets = read_targets(args.input)
-        q, err, ok, status = _solve_file(robot, method, targets, options, not args.no_progress)
-        if args.output:
-            with open(args.output, "w", newline="") as fh:
-                _write_csv(fh, q, err, ok, status)
+    return options
+
+
+def _run_file(args: argparse.Namespace, robot: Robot, method: str, options: dict[str, Any]) -> int:
+    """``--input CSV``: solve every row, write the CSV, print a summary where the CSV went to a file."""
+    if args.xyz:
+        raise ValueError("give either X Y Z or --input, not both")
+    sol = _solve_file(robot, method, read_targets(args.input), options, not args.no_progress)
+    if args.output:
+        with open(args.output, "w", newline="") as fh:
+            _write_csv(fh, sol)
+        summary = _file_summary(sol, robot, method)
+        if args.json:
+            print(dump_json(summary))
         else:
-            _write_csv(sys.stdout, q, err, ok, status)
-        summary = {
-            "robot": robot.name,
-            "method": method,
-            "targets": int(targets.shape[0]),
-            "reached": int(ok.sum()),
-            "status": {
-                s.name: int((status == s).sum())
-                for s in Status
-                if s.name != "CONVERGED" and (status == s).any()
-            },
-            "max_error_mm": float(err.max()) if err.size else 0.0,
-        }
-        if args.output:
-            if args.json:
-                print(dump_json(summary))
-            else:
-                print(
-                    f"{summary['reached']}/{summary['targets']} reached ({method}, robot {robot.name}); "
-                    f"max error {summary['max_error_mm']:.3g} mm; wrote {args.output}"
-                )
-        return 0 if bool(ok.all()) else 1
+            print(
+                f"{summary['reached']}/{summary['targets']} reached ({method}, robot {robot.name}); "
+                f"max error {summary['max_error_mm']:.3g} mm; wrote {args.output}"
+            )
+    else:
+        _write_csv(sys.stdout, sol)
+    return 0 if bool(sol.success.all()) else 1
+
+
+def _run_one(args: argparse.Namespace, robot: Robot, method: str, options: dict[str, Any]) -> int:
+    """One target ``X Y Z``: print the result as text or JSON."""
     if args.output:
         raise ValueError("--output needs --input (a CSV of targets)")
     if len(args.xyz) != 3:
@@ -196,24 +244,34 @@ def run(args) -> int:
     res = solve(robot, np.array(args.xyz, dtype=float), method=method, **options)
     status = Status(int(res.status))
     if args.json:
-        print(
-            dump_json(
-                {
-                    "robot": robot.name,
-                    "method": method,
-                    "target": list(args.xyz),
-                    "q": res.q,
-                    "tip": res.tip,
-                    "error_mm": res.error_mm,
-                    "success": res.success,
-                    "status": status.name,
-                    "extras": {k: v for k, v in res.extras.items()},
-                }
-            )
-        )
-        return 0 if bool(res.success) else 1
-    print(f"robot {robot.name}, method {method}, target {fmt_vec(args.xyz)} mm")
-    print(f"  q      = {fmt_vec(res.q, 6)} rad")
-    print(f"  tip    = {fmt_vec(res.tip, 6)} mm")
-    print(f"  error  = {float(res.error_mm):.3g} mm  ({status.name})")
+        record = {
+            "robot": robot.name,
+            "method": method,
+            "target": list(args.xyz),
+            "q": res.q,
+            "tip": res.tip,
+            "error_mm": res.error_mm,
+            "success": res.success,
+            "status": status.name,
+            "extras": dict(res.extras),
+        }
+        print(dump_json(record))
+    else:
+        print(f"robot {robot.name}, method {method}, target {fmt_vec(args.xyz)} mm")
+        print(f"  q      = {fmt_vec(res.q, 6)} rad")
+        print(f"  tip    = {fmt_vec(res.tip, 6)} mm")
+        print(f"  error  = {float(res.error_mm):.3g} mm  ({status.name})")
     return 0 if bool(res.success) else 1
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``snakeik ik``; exit status 0 when every target is reached, else 1."""
+    if args.list_methods:
+        print(methods_text())
+        return 0
+    robot = load_robot(args.robot)
+    method = resolve_method(args.method)
+    options = _method_options(args)
+    if args.input:
+        return _run_file(args, robot, method, options)
+    return _run_one(args, robot, method, options)

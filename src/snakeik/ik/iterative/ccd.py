@@ -21,8 +21,10 @@ start at q = 0) are the defaults.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from snakeik.ik.iterative.driver import PAPER_PROFILE, check_options, cross, dot, iterate
+from snakeik.ik.iterative.driver import Chain, Frames, check_options, cross, dot, iterate
+from snakeik.ik.iterative.profile import PAPER_MAX_ITERATIONS
 from snakeik.ik.result import IKResult
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
@@ -30,8 +32,10 @@ from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, L
 __all__ = ["ccd_sweep", "solve_ccd"]
 
 
-def ccd_sweep(chain, frames, q, t):
-    """One CCD sweep, tip joint first, for m targets (component-major, see ``_iterative``).
+def ccd_sweep(
+    chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """One CCD sweep, tip joint first, for m targets (component-major, as in :class:`Frames`).
 
     Parameters
     ----------
@@ -68,11 +72,11 @@ def ccd_sweep(chain, frames, q, t):
 
 def solve_ccd(
     robot: Robot,
-    targets,
+    targets: NDArray[np.float64],
     *,
-    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    max_iterations: int = PAPER_MAX_ITERATIONS,
     tol_mm: float = ITERATIVE_TOL_MM,
-    q0=None,
+    q0: ArrayLike | None = None,
     stall_iterations: int | None = None,
     stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
     clamp_limits: bool = False,

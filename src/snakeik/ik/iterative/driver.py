@@ -21,7 +21,7 @@ arrays (batch on the last axis, contiguous for the hot loop), the form the steps
 need; it is the paper's Eq. 14 written column by column and agrees with
 :func:`snakeik.fk_frames` to rounding.
 
-The defaults are the paper's settings ("paper profile", Comparison section):
+The defaults are the paper's settings (:mod:`snakeik.ik.iterative.profile`):
 gain alpha = 1, damping lambda = 1, at most 500 iterations, starting from the
 default pose q = 0.  The paper gives no stopping tolerance; we use
 ``tolerances.ITERATIVE_TOL_MM`` (see ``docs/baselines.md``).
@@ -29,20 +29,21 @@ default pose q = 0.  The paper gives no stopping tolerance; we use
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.result import IKResult, Status
+from snakeik.model.angles import wrap_angle
 from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LENGTH_EPS_MM
 from snakeik.model.validate import as_float_array, check_finite, check_int, check_positive
 
 __all__ = [
-    "PAPER_PROFILE",
     "Chain",
     "Frames",
     "IterationOptions",
@@ -53,12 +54,10 @@ __all__ = [
     "next_frame",
 ]
 
-#: The paper's settings for the iterative baselines (Comparison section, p. 12):
-#: "a unique value of 1 for both alpha and lambda", "500 as the maximum number of
-#: iterations", start from the default (all-zero) pose.
-PAPER_PROFILE = {"gain": 1.0, "damping": 1.0, "max_iterations": 500, "q0": 0.0}
+#: One iteration of a method: ``step(chain, frames, q (n, m), targets (3, m))`` -> ``q_new``
+#: or ``(q_new, frames_new)`` (see :func:`iterate`).
+StepFunction = Callable[["Chain", "Frames", np.ndarray, np.ndarray], "np.ndarray | tuple[np.ndarray, Frames]"]
 
-_TWO_PI = 2.0 * math.pi
 #: Targets processed together by the iteration loop (cache-sized work arrays).
 BLOCK = 8192
 
@@ -95,7 +94,7 @@ class Frames:
 class Chain:
     """DH columns of a robot, cached as plain numbers for the hot loop."""
 
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot) -> None:
         self.n = robot.n
         self.a = robot.a.tolist()
         self.d = robot.d.tolist()
@@ -107,7 +106,9 @@ class Chain:
         self.p0 = base[:3, 3]
 
 
-def next_frame(chain: Chain, i: int, o, x, y, z, th):
+def next_frame(
+    chain: Chain, i: int, o: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, th: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Frame ``i + 1`` from frame ``i`` (each (3, m)) and joint angle ``th`` (m,), Eq. 14.
 
     ``T = Rz(th) Tz(d) Tx(a) Rx(alpha)`` applied to the columns of frame ``i``:
@@ -129,17 +130,17 @@ def chain_frames(chain: Chain, q: np.ndarray) -> Frames:
     m = q.shape[1]
     n = chain.n
     th = q + chain.offset
-    O = np.empty((n + 1, 3, m))
-    X = np.empty_like(O)
-    Y = np.empty_like(O)
-    Z = np.empty_like(O)
-    O[0] = chain.p0[:, None]
+    P = np.empty((n + 1, 3, m))
+    X = np.empty_like(P)
+    Y = np.empty_like(P)
+    Z = np.empty_like(P)
+    P[0] = chain.p0[:, None]
     X[0] = chain.R0[:, 0, None]
     Y[0] = chain.R0[:, 1, None]
     Z[0] = chain.R0[:, 2, None]
     for i in range(n):
-        O[i + 1], X[i + 1], Y[i + 1], Z[i + 1] = next_frame(chain, i, O[i], X[i], Y[i], Z[i], th[i])
-    return Frames(O, X, Y, Z)
+        P[i + 1], X[i + 1], Y[i + 1], Z[i + 1] = next_frame(chain, i, P[i], X[i], Y[i], Z[i], th[i])
+    return Frames(P, X, Y, Z)
 
 
 def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -156,11 +157,6 @@ def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0, :] * v[..., 0, :] + u[..., 1, :] * v[..., 1, :] + u[..., 2, :] * v[..., 2, :]
 
 
-def wrap_angles(q: np.ndarray) -> np.ndarray:
-    """Angles wrapped into [-pi, pi) (FK is unchanged for revolute joints)."""
-    return q - _TWO_PI * np.floor((q + math.pi) / _TWO_PI)
-
-
 @dataclass(frozen=True)
 class IterationOptions:
     """Validated options common to every iterative baseline (see :func:`check_options`)."""
@@ -173,14 +169,14 @@ class IterationOptions:
     clamp_limits: bool
 
 
-def check_flag(value, name: str) -> bool:
+def check_flag(value: object, name: str) -> bool:
     """``value`` as a bool; ``TypeError`` naming ``name`` unless it is True or False (numpy bools too)."""
     if not isinstance(value, (bool, np.bool_)):
         raise TypeError(f"{name} must be True or False, got {value!r}")
     return bool(value)
 
 
-def _as_q0(q0, robot: Robot, n_targets: int) -> np.ndarray:
+def _as_q0(q0: ArrayLike | None, robot: Robot, n_targets: int) -> np.ndarray:
     n = robot.n
     if q0 is None:
         return np.zeros((n_targets, n))
@@ -201,7 +197,15 @@ def _as_q0(q0, robot: Robot, n_targets: int) -> np.ndarray:
 
 
 def check_options(
-    robot: Robot, n_targets: int, *, q0, max_iterations, tol_mm, stall_iterations, stall_tol_mm, clamp_limits
+    robot: Robot,
+    n_targets: int,
+    *,
+    q0: ArrayLike | None,
+    max_iterations: int,
+    tol_mm: float,
+    stall_iterations: int | None,
+    stall_tol_mm: float,
+    clamp_limits: bool,
 ) -> IterationOptions:
     """Validate the options shared by every iterative baseline.
 
@@ -238,64 +242,158 @@ def check_options(
     return IterationOptions(q, max_iterations, tol_mm, stall_iterations, stall_tol_mm, clamp_limits)
 
 
+@dataclass(frozen=True)
+class _Outputs:
+    """Per-target result arrays that the iteration writes into (leading size N, or a block's views)."""
+
+    q: NDArray[np.float64]  # (n, N), rad
+    iterations: NDArray[np.int64]  # (N,)
+    status: NDArray[np.int8]  # (N,)
+    time_s: NDArray[np.float64]  # (N,)
+    finished_s: NDArray[np.float64]  # (N,)
+
+    @classmethod
+    def start(cls, q0: NDArray[np.float64]) -> _Outputs:
+        """Outputs for start configurations ``q0`` (N, n), before any iteration."""
+        N = q0.shape[0]
+        return cls(
+            q=q0.T.copy(),
+            iterations=np.zeros(N, dtype=np.int64),
+            status=np.full(N, int(Status.MAX_ITERATIONS), dtype=np.int8),
+            time_s=np.zeros(N),
+            finished_s=np.zeros(N),
+        )
+
+    def block(self, sl: slice) -> _Outputs:
+        """Views of the targets ``sl`` (writes go through to ``self``)."""
+        return _Outputs(
+            self.q[:, sl], self.iterations[sl], self.status[sl], self.time_s[sl], self.finished_s[sl]
+        )
+
+
+@dataclass(frozen=True)
+class _Active:
+    """The targets of a block that are still iterating, component-major (see :class:`Frames`)."""
+
+    idx: NDArray[np.intp]  # (m,) positions in the block
+    q: NDArray[np.float64]  # (n, m), rad
+    targets: NDArray[np.float64]  # (3, m), mm
+    best: NDArray[np.float64]  # (m,) best tip error so far, mm (stall detection)
+    since: NDArray[np.int64]  # (m,) iterations since ``best`` last improved
+    frames: Frames | None  # frames of ``q``, or None where they must be recomputed
+
+    def select(self, keep: NDArray[np.bool_], frames: Frames) -> _Active:
+        """The entries where ``keep`` (m,) is True; ``frames`` are those of ``self.q``."""
+        return _Active(
+            self.idx[keep],
+            self.q[:, keep],
+            self.targets[:, keep],
+            self.best[keep],
+            self.since[keep],
+            frames.take(keep) if keep.any() else None,
+        )
+
+
+@dataclass(frozen=True)
+class _StopCheck:
+    """Which active targets stop before this iteration's step, and with which status."""
+
+    finish: NDArray[np.bool_]  # (m,)
+    code: NDArray[np.int8]  # (m,) Status per target (meaningful where ``finish``)
+    best: NDArray[np.float64]  # (m,) updated best error, mm
+    since: NDArray[np.int64]  # (m,) updated stall counter
+
+
+def _check_stop(frames: Frames, active: _Active, options: IterationOptions, *, last: bool) -> _StopCheck:
+    """Convergence (checked BEFORE the step, RTB #664), stall and iteration-limit test."""
+    diff = frames.tip - active.targets
+    err = np.sqrt(dot(diff, diff))
+    done = err <= options.tol_mm
+    finish = done.copy()
+    code = np.where(done, int(Status.CONVERGED), int(Status.MAX_ITERATIONS)).astype(np.int8)
+    best, since = active.best, active.since
+    if options.stall_iterations is not None:
+        improved = err < best - options.stall_tol_mm
+        best = np.minimum(best, err)
+        since = np.where(improved, 0, since + 1)
+        stalled = ~done & (since >= options.stall_iterations)
+        code[stalled] = int(Status.STALLED)
+        finish |= stalled
+    if last:
+        finish[:] = True
+    return _StopCheck(finish, code, best, since)
+
+
+def _retire(
+    active: _Active, frames: Frames, check: _StopCheck, k: int, out: _Outputs, start: float
+) -> _Active:
+    """Write the finishing targets' results into ``out``; the targets that go on."""
+    active = replace(active, best=check.best, since=check.since)
+    if not check.finish.any():
+        return replace(active, frames=frames)
+    gi = active.idx[check.finish]
+    out.q[:, gi] = active.q[:, check.finish]
+    out.iterations[gi] = k
+    out.status[gi] = check.code[check.finish]
+    out.finished_s[gi] = time.perf_counter() - start
+    return active.select(~check.finish, frames)
+
+
+def _advance(
+    chain: Chain, step: StepFunction, active: _Active, options: IterationOptions, robot: Robot
+) -> _Active:
+    """One step of the method for every active target, then clip to limits or wrap angles."""
+    assert active.frames is not None  # _retire keeps the frames of every target that goes on
+    stepped = step(chain, active.frames, active.q, active.targets)
+    q, frames = stepped if isinstance(stepped, tuple) else (stepped, None)
+    if options.clamp_limits:
+        q = np.clip(q, robot.limits[:, 0, None], robot.limits[:, 1, None])
+        frames = None  # the step's frames are of the unclipped angles
+    else:
+        q = wrap_angle(q)  # FK unchanged: the step's frames stay valid
+    return replace(active, q=q, frames=frames)
+
+
 def _iterate_block(
-    chain, robot, targets, step, options, q_out, iterations, status, time_s, finished_s, start
-):
-    """The loop of :func:`iterate` for one block; writes into the given views."""
+    chain: Chain,
+    robot: Robot,
+    targets: NDArray[np.float64],
+    step: StepFunction,
+    options: IterationOptions,
+    out: _Outputs,
+    start: float,
+) -> None:
+    """The loop of :func:`iterate` for one block of targets (N, 3); writes into ``out``."""
     N = targets.shape[0]
-    lo, hi = robot.limits[:, 0, None], robot.limits[:, 1, None]
-    idx = np.arange(N)
-    qa = q_out.copy()
-    ta = np.ascontiguousarray(targets.T)  # (3, m)
-    stall = options.stall_iterations
-    best = np.full(N, np.inf)
-    since = np.zeros(N, dtype=np.int64)
-    frames = None
+    active = _Active(
+        idx=np.arange(N),
+        q=out.q.copy(),
+        targets=np.ascontiguousarray(targets.T),
+        best=np.full(N, np.inf),
+        since=np.zeros(N, dtype=np.int64),
+        frames=None,
+    )
     for k in range(options.max_iterations + 1):
         t0 = time.perf_counter()
-        charged = idx
-        if frames is None:
-            frames = chain_frames(chain, qa)
-        diff = frames.tip - ta
-        err = np.sqrt(dot(diff, diff))
-        done = err <= options.tol_mm  # checked BEFORE the step
-        finish = done.copy()
-        code = np.where(done, int(Status.CONVERGED), int(Status.MAX_ITERATIONS)).astype(np.int8)
-        if stall is not None:
-            improved = err < best - options.stall_tol_mm
-            best = np.minimum(best, err)
-            since = np.where(improved, 0, since + 1)
-            stalled = ~done & (since >= stall)
-            code[stalled] = int(Status.STALLED)
-            finish |= stalled
-        if k == options.max_iterations:
-            finish[:] = True
-        if finish.any():
-            gi = idx[finish]
-            q_out[:, gi] = qa[:, finish]
-            iterations[gi] = k
-            status[gi] = code[finish]
-            finished_s[gi] = time.perf_counter() - start
-            keep = ~finish
-            idx, qa, ta = idx[keep], qa[:, keep], ta[:, keep]
-            best, since = best[keep], since[keep]
-            if idx.size:
-                frames = frames.take(keep)
-        if idx.size:
-            out = step(chain, frames, qa, ta)
-            qa, frames = out if isinstance(out, tuple) else (out, None)
-            if options.clamp_limits:
-                qa = np.clip(qa, lo, hi)
-                frames = None  # the step's frames are of the unclipped angles
-            else:
-                qa = wrap_angles(qa)  # FK unchanged: the step's frames stay valid
-        time_s[charged] += (time.perf_counter() - t0) / charged.size
-        if not idx.size:
+        charged = active.idx
+        frames = active.frames if active.frames is not None else chain_frames(chain, active.q)
+        check = _check_stop(frames, active, options, last=k == options.max_iterations)
+        active = _retire(active, frames, check, k, out, start)
+        if active.idx.size:
+            active = _advance(chain, step, active, options, robot)
+        out.time_s[charged] += (time.perf_counter() - t0) / charged.size
+        if not active.idx.size:
             break
 
 
 def iterate(
-    robot: Robot, targets: np.ndarray, step, options: IterationOptions, *, method: str, extras=None
+    robot: Robot,
+    targets: np.ndarray,
+    step: StepFunction,
+    options: IterationOptions,
+    *,
+    method: str,
+    extras: dict[str, np.ndarray] | None = None,
 ) -> IKResult:
     """Run ``step`` on every target until it converges, stalls or runs out of iterations.
 
@@ -326,52 +424,50 @@ def iterate(
     """
     chain = Chain(robot)
     N = targets.shape[0]
-    q_out = options.q0.T.copy()  # (n, N)
-    iterations = np.zeros(N, dtype=np.int64)
-    status = np.full(N, int(Status.MAX_ITERATIONS), dtype=np.int8)
-    time_s = np.zeros(N)
-    finished_s = np.zeros(N)
+    out = _Outputs.start(options.q0)
     start = time.perf_counter()
     # Blocks of BLOCK targets keep the (3, m) work arrays cache-sized (about 2x faster
     # than one block of 194,481 here); targets are independent, so results do not change.
     for b0 in range(0, N, BLOCK):
         sl = slice(b0, min(b0 + BLOCK, N))
-        _iterate_block(
-            chain,
-            robot,
-            targets[sl],
-            step,
-            options,
-            q_out[:, sl],
-            iterations[sl],
-            status[sl],
-            time_s[sl],
-            finished_s[sl],
-            start,
-        )
-    q_out = np.ascontiguousarray(q_out.T)
-    tip = fk(robot, q_out)
+        _iterate_block(chain, robot, targets[sl], step, options, out.block(sl), start)
+    return _final_result(robot, targets, out, options, method=method, extras=extras)
+
+
+def _final_result(
+    robot: Robot,
+    targets: NDArray[np.float64],
+    out: _Outputs,
+    options: IterationOptions,
+    *,
+    method: str,
+    extras: dict[str, NDArray[np.float64]] | None,
+) -> IKResult:
+    """The :class:`IKResult` of the last iterates in ``out``, tip and error from :func:`snakeik.fk`."""
+    q = np.ascontiguousarray(out.q.T)
+    tip = fk(robot, q)
     error = np.linalg.norm(tip - targets, axis=-1)
     success = error <= options.tol_mm
+    status = out.status
     # The final tip comes from snakeik.fk; reconcile the (rounding-level) edge cases.
     status[success] = int(Status.CONVERGED)
     status[~success & (status == int(Status.CONVERGED))] = int(Status.MAX_ITERATIONS)
-    out = {"time_s": time_s, "finished_s": finished_s}
-    out.update(extras or {})
+    all_extras = {"time_s": out.time_s, "finished_s": out.finished_s}
+    all_extras.update(extras or {})
     return IKResult(
-        q=q_out,
+        q=q,
         tip=tip,
         error_mm=error,
         success=success,
         status=status,
-        iterations=iterations,
+        iterations=out.iterations,
         method=method,
         tolerance_mm=options.tol_mm,
-        extras=out,
+        extras=all_extras,
     )
 
 
-def normalize(v: np.ndarray, eps: float = LENGTH_EPS_MM):
+def normalize(v: np.ndarray, eps: float = LENGTH_EPS_MM) -> tuple[np.ndarray, np.ndarray]:
     """``(v / |v|, |v|)`` for component-major vectors (..., 3, m); rows with |v| <= eps give 0."""
     norm = np.sqrt(dot(v, v))
     safe = np.where(norm > eps, norm, np.inf)

@@ -38,10 +38,13 @@ The paper's remaining settings (500 iterations, start at q = 0) are the defaults
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.iterative.driver import (
-    PAPER_PROFILE,
+    Chain,
     Frames,
     check_flag,
     check_options,
@@ -51,6 +54,7 @@ from snakeik.ik.iterative.driver import (
     next_frame,
     normalize,
 )
+from snakeik.ik.iterative.profile import PAPER_MAX_ITERATIONS
 from snakeik.ik.result import IKResult
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
@@ -58,7 +62,9 @@ from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, L
 __all__ = ["fabrik_hinge_step", "solve_fabrik"]
 
 
-def _rotate_min(v, a, b):
+def _rotate_min(
+    v: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Apply to ``v`` the smallest rotation taking unit ``a`` to unit ``b`` (all (3, m)).
 
     Rodrigues with ``k = a x b`` (``|k| = sin``): ``R v = v c + k x v + k (k.v)(1-c)/s^2``.
@@ -72,7 +78,20 @@ def _rotate_min(v, a, b):
     return np.where(ok, v * c + cross(k, v) + k * (dot(k, v) * f), v)
 
 
-def _forward_reaching(chain, frames, t):
+@dataclass(frozen=True)
+class _Reach:
+    """What the forward reaching pass asks of the backward one (component-major, (3, m) each).
+
+    ``desired[i]`` is the desired position of joint frame ``i`` (mm; keys 1 .. n,
+    ``desired[n]`` the target) and ``axes[i]`` the desired hinge axis ``z'_i``
+    (keys 1 .. n - 1; none for a one-link chain).
+    """
+
+    desired: dict[int, NDArray[np.float64]]
+    axes: dict[int, NDArray[np.float64]]
+
+
+def _forward_reaching(chain: Chain, frames: Frames, t: NDArray[np.float64]) -> _Reach:
     """Hinge-constrained forward reaching: desired joint positions p'_1 .. p'_n = t.
 
     The tip link (body n) is moved as in plain FABRIK, its hinge axis ``z_{n-1}``
@@ -82,11 +101,10 @@ def _forward_reaching(chain, frames, t):
     its own proximal axis is then ``z_{i-1} = sin(alpha_i) y_i + cos(alpha_i) z_i``.
     """
     n = chain.n
-    desired = [None] * (n + 1)
-    axes = [None] * (n + 1)
-    desired[n] = t
+    desired = {n: t}
+    axes: dict[int, NDArray[np.float64]] = {}
     if n == 1:
-        return desired, axes
+        return _Reach(desired, axes)
     # body n: rotate rigidly so that its proximal end points at the old o_{n-1}.
     r_old = frames.o[n - 1] - frames.o[n]
     u_old, length = normalize(r_old)
@@ -112,10 +130,12 @@ def _forward_reaching(chain, frames, t):
         z_prev = sa * y + ca * hz
         desired[i - 1] = desired[i] - a * x - d * z_prev
         hz = axes[i - 1] = z_prev
-    return desired, axes
+    return _Reach(desired, axes)
 
 
-def fabrik_hinge_step(chain, frames, q, t, match_axes: bool = True):
+def fabrik_hinge_step(
+    chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64], match_axes: bool = True
+) -> tuple[NDArray[np.float64], Frames]:
     """One forward + backward hinge-constrained FABRIK pass for m targets.
 
     Parameters
@@ -137,36 +157,36 @@ def fabrik_hinge_step(chain, frames, q, t, match_axes: bool = True):
         Frames of ``q_new`` (built by the backward pass).
     """
     n = chain.n
-    desired, axes = _forward_reaching(chain, frames, t)
+    reach = _forward_reaching(chain, frames, t)
     # backward reaching from the fixed base: solve each hinge angle in turn.
     q = q.copy()
-    O, X, Y, Z = (np.empty_like(frames.o) for _ in range(4))
-    O[0], X[0], Y[0], Z[0] = frames.o[0], frames.x[0], frames.y[0], frames.z[0]
+    P, X, Y, Z = (np.empty_like(frames.o) for _ in range(4))
+    P[0], X[0], Y[0], Z[0] = frames.o[0], frames.x[0], frames.y[0], frames.z[0]
     for i in range(n):
-        o, x, y, z = O[i], X[i], Y[i], Z[i]
+        o, x, y, z = P[i], X[i], Y[i], Z[i]
         c = o + chain.d[i] * z if chain.d[i] else o
-        w = desired[i + 1] - c
+        w = reach.desired[i + 1] - c
         # maximise a (w . x_{i+1}) + mu^2 (z_{i+1} . z'_{i+1}), both affine in (cos, sin)
         wx, wy = chain.a[i] * dot(w, x), chain.a[i] * dot(w, y)
-        if match_axes and i < n - 1 and axes[i + 1] is not None:
+        zt = reach.axes.get(i + 1) if match_axes and i < n - 1 else None
+        if zt is not None:
             mu2 = chain.a[i + 1] ** 2 + chain.d[i + 1] ** 2
-            zt = axes[i + 1]
             wx = wx - mu2 * chain.sa[i] * dot(y, zt)
             wy = wy + mu2 * chain.sa[i] * dot(x, zt)
         ok = np.hypot(wx, wy) > LENGTH_EPS_MM
         th = np.where(ok, np.arctan2(wy, wx), q[i] + chain.offset[i])
         q[i] = th - chain.offset[i]
-        O[i + 1], X[i + 1], Y[i + 1], Z[i + 1] = next_frame(chain, i, o, x, y, z, th)
-    return q, Frames(O, X, Y, Z)
+        P[i + 1], X[i + 1], Y[i + 1], Z[i + 1] = next_frame(chain, i, o, x, y, z, th)
+    return q, Frames(P, X, Y, Z)
 
 
 def solve_fabrik(
     robot: Robot,
-    targets,
+    targets: NDArray[np.float64],
     *,
-    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    max_iterations: int = PAPER_MAX_ITERATIONS,
     tol_mm: float = ITERATIVE_TOL_MM,
-    q0=None,
+    q0: ArrayLike | None = None,
     stall_iterations: int | None = None,
     stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
     clamp_limits: bool = False,
@@ -221,7 +241,9 @@ def solve_fabrik(
     )
     match_axes = check_flag(match_axes, "match_axes")
 
-    def step(chain, frames, q, t):
+    def step(
+        chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], Frames]:
         return fabrik_hinge_step(chain, frames, q, t, match_axes=match_axes)
 
     return iterate(robot, targets, step, opts, method="fabrik")

@@ -23,8 +23,10 @@ transpose method "very unstable"; ``gain="buss"`` picks Buss's step
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from snakeik.ik.iterative.driver import PAPER_PROFILE, Frames, check_options, cross, dot, iterate
+from snakeik.ik.iterative.driver import Chain, Frames, check_options, cross, dot, iterate
+from snakeik.ik.iterative.profile import PAPER_DAMPING_MM, PAPER_GAIN, PAPER_MAX_ITERATIONS
 from snakeik.ik.result import IKResult
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
@@ -50,27 +52,30 @@ def position_jacobian(frames: Frames) -> np.ndarray:
     return cross(frames.z[:-1], frames.tip[None] - frames.o[:-1])
 
 
-def _jacobian_and_error(frames: Frames, t: np.ndarray):
+def _jacobian_and_error(
+    frames: Frames, t: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(J (n, 3, m), e = t - tip (3, m))``: what every Jacobian step starts from (mm/rad, mm)."""
     return position_jacobian(frames), t - frames.tip
 
 
-def _gain(gain, *, allow_buss: bool):
-    if allow_buss and isinstance(gain, str):
+def _gain_or_buss(gain: float | str) -> float | None:
+    """The validated step gain alpha (> 0), or ``None`` for ``gain="buss"`` (Buss's per-step gain)."""
+    if isinstance(gain, str):
         if gain != "buss":
             raise ValueError(f"gain must be a number > 0 or 'buss', got {gain!r}")
-        return "buss"
+        return None
     return check_positive(gain, "gain")
 
 
 def solve_jacobian_transpose(
     robot: Robot,
-    targets,
+    targets: NDArray[np.float64],
     *,
-    gain=PAPER_PROFILE["gain"],
-    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    gain: float | str = PAPER_GAIN,
+    max_iterations: int = PAPER_MAX_ITERATIONS,
     tol_mm: float = ITERATIVE_TOL_MM,
-    q0=None,
+    q0: ArrayLike | None = None,
     stall_iterations: int | None = None,
     stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
     clamp_limits: bool = False,
@@ -108,7 +113,7 @@ def solve_jacobian_transpose(
     ----------
     Buss (2004), Sec. 4; the paper's Comparison section and Table 5.
     """
-    alpha = _gain(gain, allow_buss=True)
+    alpha = _gain_or_buss(gain)
     opts = check_options(
         robot,
         targets.shape[0],
@@ -120,10 +125,12 @@ def solve_jacobian_transpose(
         clamp_limits=clamp_limits,
     )
 
-    def step(chain, frames, q, t):
+    def step(
+        chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         J, e = _jacobian_and_error(frames, t)
         dq = dot(J, e)  # J^T e, (n, m)
-        if alpha == "buss":
+        if alpha is None:  # Buss's optimal gain
             w = np.einsum("ikm,im->km", J, dq)  # J J^T e
             ww = dot(w, w)
             a = dot(e, w) / np.where(ww > LENGTH_EPS_MM, ww, 1.0)
@@ -135,13 +142,13 @@ def solve_jacobian_transpose(
 
 def solve_dls(
     robot: Robot,
-    targets,
+    targets: NDArray[np.float64],
     *,
-    gain: float = PAPER_PROFILE["gain"],
-    damping: float = PAPER_PROFILE["damping"],
-    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    gain: float = PAPER_GAIN,
+    damping: float = PAPER_DAMPING_MM,
+    max_iterations: int = PAPER_MAX_ITERATIONS,
     tol_mm: float = ITERATIVE_TOL_MM,
-    q0=None,
+    q0: ArrayLike | None = None,
     stall_iterations: int | None = None,
     stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
     clamp_limits: bool = False,
@@ -170,7 +177,7 @@ def solve_dls(
     ----------
     Buss (2004), Sec. 6, Eq. (11); the paper's Comparison section and Table 5.
     """
-    alpha = _gain(gain, allow_buss=False)
+    alpha = check_positive(gain, "gain")
     lam2 = check_positive(damping, "damping") ** 2
     opts = check_options(
         robot,
@@ -184,7 +191,9 @@ def solve_dls(
     )
     eye = lam2 * np.eye(3)
 
-    def step(chain, frames, q, t):
+    def step(
+        chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         J, e = _jacobian_and_error(frames, t)
         A = np.einsum("ikm,ilm->mkl", J, J) + eye  # J J^T + lambda^2 I, (m, 3, 3), SPD
         f = np.linalg.solve(A, e.T[..., None])[..., 0].T
@@ -195,13 +204,13 @@ def solve_dls(
 
 def solve_svd_dls(
     robot: Robot,
-    targets,
+    targets: NDArray[np.float64],
     *,
-    gain: float = PAPER_PROFILE["gain"],
-    damping: float = PAPER_PROFILE["damping"],
-    max_iterations: int = PAPER_PROFILE["max_iterations"],
+    gain: float = PAPER_GAIN,
+    damping: float = PAPER_DAMPING_MM,
+    max_iterations: int = PAPER_MAX_ITERATIONS,
     tol_mm: float = ITERATIVE_TOL_MM,
-    q0=None,
+    q0: ArrayLike | None = None,
     stall_iterations: int | None = None,
     stall_tol_mm: float = ITERATIVE_STALL_TOL_MM,
     clamp_limits: bool = False,
@@ -230,7 +239,7 @@ def solve_svd_dls(
     ----------
     Buss (2004), Sec. 7, Eq. (13); the paper's Comparison section and Table 5.
     """
-    alpha = _gain(gain, allow_buss=False)
+    alpha = check_positive(gain, "gain")
     lam2 = check_positive(damping, "damping", allow_zero=True) ** 2
     opts = check_options(
         robot,
@@ -243,7 +252,9 @@ def solve_svd_dls(
         clamp_limits=clamp_limits,
     )
 
-    def step(chain, frames, q, t):
+    def step(
+        chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         J, e = _jacobian_and_error(frames, t)
         J = np.transpose(J, (2, 1, 0))  # (m, 3, n)
         U, s, Vt = np.linalg.svd(J, full_matrices=False)  # (m,3,k), (m,k), (m,k,n)

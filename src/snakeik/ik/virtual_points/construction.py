@@ -30,7 +30,7 @@ def norm(v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("...i,...i->...", v, v))
 
 
-def unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+def unit(v: np.ndarray, fallback: np.ndarray | float) -> np.ndarray:
     """``v / |v|``, or ``fallback`` (broadcast) where ``|v| <= LENGTH_EPS_MM``."""
     n = norm(v)[..., None]
     ok = n > LENGTH_EPS_MM
@@ -97,7 +97,7 @@ def four_link_base_angle(lc: np.ndarray, lv: np.ndarray) -> np.ndarray:
 
 
 def bisector_height(lc: np.ndarray, lv: np.ndarray) -> np.ndarray:
-    """Height of VP_M above the chord BP-TP, Eq. 7: ``sqrt(((2 L_V)^2 - L_c^2) / 4)``, mm (0 where negative)."""
+    """Height of VP_M above the chord BP-TP, Eq. 7: ``sqrt(((2 L_V)^2 - L_c^2) / 4)``, mm (0 if negative)."""
     return np.sqrt(np.maximum((2.0 * lv) ** 2 - lc**2, 0.0) / 4.0)
 
 

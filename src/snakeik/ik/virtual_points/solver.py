@@ -19,17 +19,27 @@ row-by-row comparison with the paper's Tables 2 and 3.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from snakeik.ik.result import IKResult, Status
 from snakeik.ik.virtual_points import construction as vp
+from snakeik.model.angles import wrap_angle
 from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LENGTH_EPS_MM, PAPER_TOL_MM
 from snakeik.model.validate import check_choice, check_positive
 
-__all__ = ["BASE_ANGLE_CHOICES", "VP_M_CHOICES", "check_paper_robot", "solve_paper"]
+__all__ = [
+    "BASE_ANGLE_CHOICES",
+    "VP_M_CHOICES",
+    "ModuleSolution",
+    "check_paper_robot",
+    "solve_paper",
+    "unsupported_reason",
+]
 
 #: Constructions of the mid virtual point VP_M.
 VP_M_CHOICES = ("eq8-9", "eq5-7")
@@ -40,54 +50,74 @@ _TWIST_TOL = 1e-9
 _Z = np.array([0.0, 0.0, 1.0])
 
 
-def check_paper_robot(robot: Robot) -> None:
-    """Raise ``ValueError`` unless ``robot`` is a module the paper's method is defined for.
+def unsupported_reason(robot: Robot) -> str | None:
+    """Why the paper's method cannot solve ``robot``, or ``None`` if it can.
 
-    That is one or two of the paper's modules: 2 or 4 links, twists alternating
-    +-pi/2 (either sign first), zero link offsets ``d`` and zero joint offsets, and
-    for four links two identical modules (``a[0] == a[2]``, ``a[1] == a[3]``).
-    The presets ``paper-2link``, ``paper-4link``, ``table1-1module`` and
-    ``table1-2module`` qualify.
+    It is defined for one or two of the paper's modules: 2 or 4 links, twists
+    alternating +-pi/2 (either sign first), zero link offsets ``d`` and zero joint
+    offsets, positive link lengths, and for four links two identical modules
+    (``a[0] == a[2]``, ``a[1] == a[3]``).  The presets ``paper-2link``,
+    ``paper-4link``, ``table1-1module`` and ``table1-2module`` qualify.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    str or None
+        The first requirement ``robot`` misses, as a complete message naming the
+        method and the robot (raised as is by :func:`snakeik.solve`).
     """
     n = robot.n
     if n not in (2, 4):
-        raise ValueError(
+        return (
             f"method 'paper' is defined for the paper's 2-link and 4-link modules; "
             f"robot {robot.name!r} has {n} links"
         )
     tw = np.asarray(robot.alpha)
     half = math.pi / 2
-    ok_tw = bool(
+    if not bool(
         np.all(np.abs(np.abs(tw) - half) < _TWIST_TOL) and np.all(np.sign(tw[1:]) == -np.sign(tw[:-1]))
-    )
-    if not ok_tw:
-        raise ValueError(
+    ):
+        return (
             f"method 'paper' needs twists alternating +-pi/2 (the paper's modules); "
             f"robot {robot.name!r} has alpha={np.round(tw, 4).tolist()}"
         )
     if np.any(np.abs(robot.d) > 0) or np.any(np.abs(robot.theta_offset) > 0):
-        raise ValueError(
+        return (
             f"method 'paper' needs zero link offsets d and joint offsets; robot {robot.name!r} "
             f"has d={robot.d.tolist()}, theta_offset={robot.theta_offset.tolist()}"
         )
     if np.any(np.asarray(robot.a) <= 0):
-        raise ValueError(
-            f"method 'paper' needs positive link lengths a; robot {robot.name!r} has a={robot.a.tolist()}"
-        )
+        return f"method 'paper' needs positive link lengths a; robot {robot.name!r} has a={robot.a.tolist()}"
     if n == 4 and not (robot.a[0] == robot.a[2] and robot.a[1] == robot.a[3]):
-        raise ValueError(
-            f"method 'paper' needs two identical modules for 4 links (a[0]==a[2], a[1]==a[3]); "
+        return (
+            "method 'paper' needs two identical modules for 4 links (a[0]==a[2], a[1]==a[3]); "
             f"robot {robot.name!r} has a={robot.a.tolist()}"
         )
+    return None
+
+
+def check_paper_robot(robot: Robot) -> None:
+    """Raise ``ValueError`` unless ``robot`` is a module the paper's method is defined for.
+
+    See :func:`unsupported_reason` for the requirements.
+    """
+    reason = unsupported_reason(robot)
+    if reason is not None:
+        raise ValueError(reason)
 
 
 # --------------------------------------------------------------------------- chain helpers
-def _link(R: np.ndarray, o: np.ndarray, theta: np.ndarray, a: float, alpha: float):
+def _link(
+    R: np.ndarray, o: np.ndarray, theta: np.ndarray, a: float, alpha: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Append one standard-DH link (Eq. 14) to frames ``(R (N,3,3), o (N,3))``."""
     ct, st = np.cos(theta), np.sin(theta)
     ca, sa = math.cos(alpha), math.sin(alpha)
     # Rz(theta) Rx(alpha) (d = 0), and the link vector a * (cos, sin, 0) in the previous frame.
-    local = np.zeros(theta.shape + (3, 3))
+    local = np.zeros((*theta.shape, 3, 3))
     local[:, 0, 0], local[:, 0, 1], local[:, 0, 2] = ct, -st * ca, st * sa
     local[:, 1, 0], local[:, 1, 1], local[:, 1, 2] = st, ct * ca, -ct * sa
     local[:, 2, 1], local[:, 2, 2] = sa, ca
@@ -112,14 +142,27 @@ def _signed_angle(
     return np.where(np.einsum("ni,ni->n", c, axis) >= 0.0, mag, -mag)
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
 # --------------------------------------------------------------------------- the two modules
-def _solve_two_link(robot: Robot, tp: np.ndarray, *, _snap: bool = True):
-    l1, l2 = float(robot.a[0]), float(robot.a[1])
+@dataclass(frozen=True)
+class ModuleSolution:
+    """Joint angles from one module's construction, with the virtual points behind them.
+
+    Attributes
+    ----------
+    q : ndarray, shape (N, n)
+        Joint angles, rad.
+    extras : dict of str to ndarray
+        Virtual points (mm) and angles (rad), each with leading shape (N,); the keys
+        are listed under ``Returns`` in :func:`solve_paper`.
+    """
+
+    q: NDArray[np.float64]
+    extras: dict[str, NDArray[np.float64]]
+
+
+def _solve_two_link(robot: Robot, tp: NDArray[np.float64], *, _snap: bool = True) -> ModuleSolution:
+    l1 = float(robot.a[0])
+    l2 = float(robot.a[1])
     N = tp.shape[0]
     alpha = vp.two_link_base_angle(tp, l1, l2, snap=_snap)  # Eq. 1
     vp1 = vp.two_link_vp1(tp, alpha, l1)  # Eq. 2
@@ -129,25 +172,29 @@ def _solve_two_link(robot: Robot, tp: np.ndarray, *, _snap: bool = True):
     R1, o1 = _link(R0, o0, th1, l1, float(robot.alpha[0]))
     th2 = _signed_angle(R1[:, :, 0], tp - o1, R1[:, :, 2])  # Eq. 3, second line
     q = np.stack([th1, th2], axis=-1)
-    return q, {"vp_1": vp1, "base_angle": alpha}
+    return ModuleSolution(q, {"vp_1": vp1, "base_angle": alpha})
 
 
-def _solve_four_link(
-    robot: Robot,
-    tp: np.ndarray,
+@dataclass(frozen=True)
+class _MidPoint:
+    """The mid virtual point VP_M of Eqs. 4-9 for N targets."""
+
+    lc: NDArray[np.float64]  # (N,) |TP - BP|, mm
+    lv: NDArray[np.float64]  # (N,) L_V1 = L_V2 in effect, mm
+    base_angle: NDArray[np.float64]  # (N,) Eq. 4 (or Eq. 17), rad
+    vp_m: NDArray[np.float64]  # (N, 3) VP_M before Eq. 14, mm
+
+
+def _mid_point(
+    tp: NDArray[np.float64],
     *,
-    lv,
-    vp_m,
-    base_angle,
-    bisector_height,
-    correction,
-    _projected: bool = False,
-    _normalise_eq9: bool = False,
-):
-    # The underscored switches are alternative readings, used only by
-    # snakeik.paper.experiments.paper_tables.reading_checks to show they miss the tables.
-    a = [float(x) for x in robot.a]
-    tw = [float(x) for x in robot.alpha]
+    lv: float,
+    vp_m: str,
+    base_angle: str,
+    bisector_height: float | None,
+    normalise_eq9: bool,
+) -> _MidPoint:
+    """VP_M of Eqs. 8-9 or 5-7 with the base angle of Eq. 4 (or Eq. 17) and h of Eq. 7."""
     N = tp.shape[0]
     lc = vp.norm(tp)  # |TP - BP|, BP = origin
     if bisector_height is None:
@@ -161,52 +208,104 @@ def _solve_four_link(
         alpha = -alpha  # Eq. 17
     if vp_m == "eq8-9":
         vpm_geo = vp.vp_mid_eq8_9(tp, alpha, lv_eff)  # Eqs. 8-9
-        if _normalise_eq9:
+        if normalise_eq9:
             vpm_geo = np.reshape(lv_eff, (-1, 1)) * vp.unit(vpm_geo, vp._X)
     else:
         vpm_geo = vp.vp_mid_eq5_7(tp, alpha, h)  # Eqs. 5-7
+    return _MidPoint(lc, lv_eff, alpha, vpm_geo)
+
+
+@dataclass(frozen=True)
+class _FourLinkAngles:
+    """Joint angles of Eq. 13 and the connecting points of Eqs. 10-12, before Eq. 15."""
+
+    q: NDArray[np.float64]  # (N, 4), rad
+    vp_c1: NDArray[np.float64]  # (N, 3), mm
+    vp_m: NDArray[np.float64]  # (N, 3) VP_M recomputed by FK (Eq. 14), mm
+    vp_c2: NDArray[np.float64]  # (N, 3), mm
+
+
+def _four_link_angles(
+    robot: Robot, tp: NDArray[np.float64], mid: _MidPoint, *, projected: bool
+) -> _FourLinkAngles:
+    """Eqs. 10-14: VP_C1, theta_1, theta_2, VP_M by FK, VP_C2, theta_3, theta_4."""
+    a = [float(x) for x in robot.a]
+    tw = [float(x) for x in robot.alpha]
+    N = tp.shape[0]
     origin = np.zeros((N, 3))
-    sigma1 = vp.connecting_sigma(lv_eff, a[0], a[1])  # Eq. 10a
-    sigma2 = vp.connecting_sigma(lv_eff, a[2], a[3])  # Eq. 10b
-    vpc1 = vp.connecting_vp(origin, vpm_geo, sigma1, a[0])  # Eq. 11
+    sigma1 = vp.connecting_sigma(mid.lv, a[0], a[1])  # Eq. 10a
+    sigma2 = vp.connecting_sigma(mid.lv, a[2], a[3])  # Eq. 10b
+    vpc1 = vp.connecting_vp(origin, mid.vp_m, sigma1, a[0])  # Eq. 11
 
     R0 = np.broadcast_to(np.eye(3), (N, 3, 3))
     ep = np.broadcast_to(np.array([a[0], 0.0, 0.0]), (N, 3))  # EP: default tip of link 1
     th1 = _signed_angle(ep, vpc1, R0[:, :, 2])  # Eq. 13, k = 1
     R1, o1 = _link(R0, origin, th1, a[0], tw[0])  # o1 == VP_C1
-    th2 = _signed_angle(R1[:, :, 0], vpm_geo - o1, R1[:, :, 2])  # Eq. 13, k = 2
+    th2 = _signed_angle(R1[:, :, 0], mid.vp_m - o1, R1[:, :, 2])  # Eq. 13, k = 2
     R2, vpm = _link(R1, o1, th2, a[1], tw[1])  # Eq. 14: VP_M recomputed by FK
     vpc2 = vp.connecting_vp(vpm, tp, sigma2, a[2])  # Eq. 12, from the recomputed VP_M
-    th3 = _signed_angle(R2[:, :, 0], vpc2 - vpm, R2[:, :, 2], _projected)  # Eq. 13, k = 3
+    th3 = _signed_angle(R2[:, :, 0], vpc2 - vpm, R2[:, :, 2], projected)  # Eq. 13, k = 3
     R3, o3 = _link(R2, vpm, th3, a[2], tw[2])
-    th4 = _signed_angle(R3[:, :, 0], tp - o3, R3[:, :, 2], _projected)  # Eq. 13, k = 4
-    q0 = np.stack([th1, th2, th3, th4], axis=-1)
+    th4 = _signed_angle(R3[:, :, 0], tp - o3, R3[:, :, 2], projected)  # Eq. 13, k = 4
+    return _FourLinkAngles(np.stack([th1, th2, th3, th4], axis=-1), vpc1, vpm, vpc2)
 
-    gamma = np.zeros(N)
-    if correction:
-        # Eq. 15: theta_1' = theta_1 +- gamma, gamma = asin(e / |TP - BP|).  Joint 1 turns the
-        # whole chain about the base z axis, so the candidate tips are the tip rotated by +-gamma.
-        tip0 = fk(robot, q0)
-        e0 = vp.norm(tip0 - tp)
-        ok = lc > LENGTH_EPS_MM
-        g = np.arcsin(np.clip(np.where(ok, e0 / np.where(ok, lc, 1.0), 0.0), 0.0, 1.0))
-        e_plus = vp.norm(vp.rotate_z(tip0, g) - tp)
-        e_minus = vp.norm(vp.rotate_z(tip0, -g) - tp)
-        best = np.where(e_plus <= e_minus, g, -g)
-        # "only applicable when [it] is closer to the actual target point" than theta_1.
-        gamma = np.where(np.minimum(e_plus, e_minus) < e0, best, 0.0)
+
+def _eq15_gamma(
+    robot: Robot, q0: NDArray[np.float64], tp: NDArray[np.float64], lc: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The Eq. 15 change of theta_1, rad (N,): +-gamma where it brings the tip closer, else 0.
+
+    ``theta_1' = theta_1 +- gamma``, ``gamma = asin(e / |TP - BP|)``.  Joint 1 turns the
+    whole chain about the base z axis, so the candidate tips are the tip rotated by +-gamma.
+    """
+    tip0 = fk(robot, q0)
+    e0 = vp.norm(tip0 - tp)
+    ok = lc > LENGTH_EPS_MM
+    g = np.arcsin(np.clip(np.where(ok, e0 / np.where(ok, lc, 1.0), 0.0), 0.0, 1.0))
+    e_plus = vp.norm(vp.rotate_z(tip0, g) - tp)
+    e_minus = vp.norm(vp.rotate_z(tip0, -g) - tp)
+    best = np.where(e_plus <= e_minus, g, -g)
+    # "only applicable when [it] is closer to the actual target point" than theta_1.
+    return np.where(np.minimum(e_plus, e_minus) < e0, best, 0.0)
+
+
+def _solve_four_link(
+    robot: Robot,
+    tp: NDArray[np.float64],
+    *,
+    lv: float,
+    vp_m: str,
+    base_angle: str,
+    bisector_height: float | None,
+    correction: bool,
+    _projected: bool = False,
+    _normalise_eq9: bool = False,
+) -> ModuleSolution:
+    # The underscored switches are alternative readings, used only by
+    # snakeik.paper.experiments.paper_tables.reading_checks to show they miss the tables.
+    mid = _mid_point(
+        tp,
+        lv=lv,
+        vp_m=vp_m,
+        base_angle=base_angle,
+        bisector_height=bisector_height,
+        normalise_eq9=_normalise_eq9,
+    )
+    angles = _four_link_angles(robot, tp, mid, projected=_projected)
+    q0 = angles.q
+    gamma = _eq15_gamma(robot, q0, tp, mid.lc) if correction else np.zeros(tp.shape[0])
     q = q0.copy()
-    q[:, 0] = _wrap(q0[:, 0] + gamma)
+    q[:, 0] = wrap_angle(q0[:, 0] + gamma)
     extras = {
-        "vp_c1": vpc1,
-        "vp_m": vpm,
-        "vp_c2": vpc2,
-        "vp_m_geometric": vpm_geo,
-        "base_angle": alpha,
+        "vp_c1": angles.vp_c1,
+        "vp_m": angles.vp_m,
+        "vp_c2": angles.vp_c2,
+        "vp_m_geometric": mid.vp_m,
+        "base_angle": mid.base_angle,
         "gamma": gamma,
         "q_uncorrected": q0,
     }
-    return q, extras
+    return ModuleSolution(q, extras)
 
 
 # --------------------------------------------------------------------------- public entry
@@ -285,59 +384,97 @@ def solve_paper(
     [0.907, 0.072, -1.394, 0.056]
     """
     check_paper_robot(robot)
+    opts = _check_options(
+        robot,
+        lv=lv,
+        vp_m=vp_m,
+        base_angle=base_angle,
+        bisector_height=bisector_height,
+        correction=correction,
+        tol_mm=tol_mm,
+    )
+    tp = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+    if robot.n == 2:
+        given = opts.four_link_only()
+        if given:
+            raise ValueError(
+                f"option(s) {given} apply to the four-link module only: the two-link "
+                f"module has a single VP_1 for each target (paper, 'Collision avoidance')"
+            )
+        solution = _solve_two_link(robot, tp)
+    else:
+        solution = _solve_four_link(
+            robot,
+            tp,
+            lv=opts.lv,
+            vp_m=opts.vp_m,
+            base_angle=opts.base_angle,
+            bisector_height=opts.bisector_height,
+            correction=opts.correction,
+        )
+    return _result(robot, tp, solution, opts.tol_mm)
+
+
+@dataclass(frozen=True)
+class _PaperOptions:
+    """The validated options of :func:`solve_paper`."""
+
+    lv: float  # mm, the default L1 + L2 filled in
+    lv_given: bool  # lv was passed (two links: an error)
+    vp_m: str
+    base_angle: str
+    bisector_height: float | None  # mm
+    correction: bool
+    tol_mm: float
+
+    def four_link_only(self) -> list[str]:
+        """The options set away from their defaults that only the four-link module has, sorted."""
+        changed = {
+            "lv": self.lv_given,
+            "vp_m": self.vp_m != "eq8-9",
+            "base_angle": self.base_angle != "eq4",
+            "bisector_height": self.bisector_height is not None,
+        }
+        return sorted(k for k, v in changed.items() if v)
+
+
+def _check_options(
+    robot: Robot,
+    *,
+    lv: float | None,
+    vp_m: str,
+    base_angle: str,
+    bisector_height: float | None,
+    correction: bool,
+    tol_mm: float,
+) -> _PaperOptions:
+    """Validate the options of :func:`solve_paper` (``ValueError``/``TypeError`` naming the option)."""
     vp_m = check_choice(vp_m, VP_M_CHOICES, "vp_m")
     base_angle = check_choice(base_angle, BASE_ANGLE_CHOICES, "base_angle")
     if not isinstance(correction, (bool, np.bool_)):
         raise TypeError(f"correction must be True or False, got {correction!r}")
     tol_mm = check_positive(tol_mm, "tol_mm", allow_zero=True)
     lv_given = lv is not None
-    if lv is None:
-        lv = float(robot.a[0] + robot.a[1])
-    lv = check_positive(lv, "lv")
+    lv_mm = check_positive(float(robot.a[0] + robot.a[1]) if lv is None else lv, "lv")
     if bisector_height is not None:
         bisector_height = check_positive(bisector_height, "bisector_height", allow_zero=True)
-    tp = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
-    N = tp.shape[0]
+    return _PaperOptions(lv_mm, lv_given, vp_m, base_angle, bisector_height, bool(correction), tol_mm)
 
-    if robot.n == 2:
-        given = {
-            k: v
-            for k, v in (
-                ("lv", lv_given),
-                ("vp_m", vp_m != "eq8-9"),
-                ("base_angle", base_angle != "eq4"),
-                ("bisector_height", bisector_height is not None),
-            )
-            if v
-        }
-        if given:
-            raise ValueError(
-                f"option(s) {sorted(given)} apply to the four-link module only: the two-link "
-                f"module has a single VP_1 for each target (paper, 'Collision avoidance')"
-            )
-        q, extras = _solve_two_link(robot, tp)
-    else:
-        q, extras = _solve_four_link(
-            robot,
-            tp,
-            lv=lv,
-            vp_m=vp_m,
-            base_angle=base_angle,
-            bisector_height=bisector_height,
-            correction=bool(correction),
-        )
-    tip = fk(robot, q)
+
+def _result(robot: Robot, tp: NDArray[np.float64], solution: ModuleSolution, tol_mm: float) -> IKResult:
+    """The :class:`IKResult` of ``solution``: honest ``error_mm = |fk(q) - tp|``, REACHED or APPROXIMATE."""
+    tip = fk(robot, solution.q)
     err = vp.norm(tip - tp)
     success = err <= tol_mm
     status = np.where(success, Status.REACHED, Status.APPROXIMATE).astype(np.int8)
     return IKResult(
-        q=q,
+        q=solution.q,
         tip=tip,
         error_mm=err,
         success=success,
         status=status,
-        iterations=np.ones(N, dtype=np.int64),
+        iterations=np.ones(tp.shape[0], dtype=np.int64),
         method="paper",
         tolerance_mm=tol_mm,
-        extras=extras,
+        extras=solution.extras,
     )
