@@ -89,7 +89,7 @@ def markdown(results: dict, meta: dict) -> str:
         "",
         "## Counts (ours scaled to 194,481 when a subsample was run)" if n != TOTAL else "## Counts",
         "",
-        "| method | e ≤ 1: paper | ours | 1–3: paper | ours | > 3: paper | ours |",  # noqa: RUF001 - en dash
+        "| method | e ≤ 1: paper | ours | 1–3: paper | ours | > 3: paper | ours |",
         "|---|---|---|---|---|---|---|",
     ]
     for m, r in rows.items():
@@ -110,7 +110,7 @@ def markdown(results: dict, meta: dict) -> str:
         "",
         "| method | whole run (s) | batch µs/target | single mean (ms) | single fit t0 (ms) "
         "| per iteration (µs) | t ≤ 0.1 s: paper | ours (fit) "
-        "| 0.1–1 s: paper | ours | > 1 s: paper | ours |",  # noqa: RUF001 - en dash in printed text
+        "| 0.1–1 s: paper | ours | > 1 s: paper | ours |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m, r in rows.items():
@@ -186,7 +186,7 @@ def sweep(args, argv) -> int:
         "transpose 4.17 / 5.33 / 90.71 %, 500 ± 0 iterations; DLS 98.92 / 0.59 / 0.49 %, 20.58 ± 67.8; "
         "SVD-DLS 99.50 / 0.11 / 0.39 %, 12.61 ± 23.7; FABRIK 9.66 / 11.58 / 78.76 %, 327.12 ± 217.5.",
         "",
-        "| method | option | e ≤ 1 mm (%) | 1–3 mm (%) | > 3 mm (%) | iterations | converged (%) |",  # noqa: RUF001
+        "| method | option | e ≤ 1 mm (%) | 1–3 mm (%) | > 3 mm (%) | iterations | converged (%) |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:

@@ -1,22 +1,27 @@
 """Independent closed form of the 4-link self-motion family (a second formulation for tests).
 
 Written from the DH model alone, without the exact solver's code
-(:mod:`snakeik.ik.exact.family`, :mod:`snakeik.ik.exact.batch`); it was
-the avoidance module's fallback before the exact solver existed.  Used by
-``tests/test_path.py`` to check :func:`snakeik.ik.exact.solver.self_motion`.
+(:mod:`snakeik.ik.exact.family`, :mod:`snakeik.ik.exact.branch`, :mod:`snakeik.ik.exact.batch`);
+it was the avoidance module's fallback before the exact solver existed.  Used by
+``tests/test_path.py`` to check :func:`snakeik.ik.exact.self_motion`.  Only the forward
+kinematics and the one angle wrap (:func:`snakeik.model.angles.wrap_angle`) are shared.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 import snakeik
+from snakeik.model.angles import wrap_angle
+from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM
 
 
-def _check_family_robot(robot) -> None:
+def _check_family_robot(robot: Robot) -> None:
     ok = (
         robot.n == 4
         and np.all(np.abs(robot.d) <= LENGTH_EPS_MM)
@@ -31,7 +36,9 @@ def _check_family_robot(robot) -> None:
         )
 
 
-def exact_family(robot, target, theta1) -> tuple[np.ndarray, np.ndarray]:
+def exact_family(
+    robot: Robot, target: ArrayLike, theta1: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """Every exact 4-link solution with the given first joint angles.
 
     With theta1 fixed, write the target relative to O1 in frame 1 as ``p``.  For
@@ -61,21 +68,11 @@ def exact_family(robot, target, theta1) -> tuple[np.ndarray, np.ndarray]:
     _check_family_robot(robot)
     world = np.asarray(target, dtype=float).reshape(3)
     T = robot.base_pose
-    tgt = (world - T[:3, 3]) @ T[:3, :3]
+    f = _in_frame1(robot, (world - T[:3, 3]) @ T[:3, :3], np.asarray(theta1, dtype=float).reshape(-1))
     a, off = robot.a, robot.theta_offset
     e2, e3 = math.copysign(1.0, math.sin(robot.alpha[1])), math.copysign(1.0, math.sin(robot.alpha[2]))
-    t1 = np.asarray(theta1, dtype=float).reshape(-1)
-    th1 = t1 + off[0]
-    c1, s1 = np.cos(th1), np.sin(th1)
-    ca, sa = math.cos(robot.alpha[0]), math.sin(robot.alpha[0])
-    dx, dy, dz = tgt[0] - a[0] * c1, tgt[1] - a[0] * s1, np.full_like(c1, tgt[2])
-    # p = R1^T (target - O1), R1 = Rz(th1) Rx(alpha1)
-    x = c1 * dx + s1 * dy
-    yv = -s1 * dx + c1 * dy
-    y = yv * ca + dz * sa
-    z = -yv * sa + dz * ca
-    zz = e2 * z  # A s3
-    K = (x * x + y * y + z * z - a[1] ** 2 - a[2] ** 2 - a[3] ** 2) / (2.0 * a[1])
+    zz = e2 * f.z  # A s3
+    K = (f.x * f.x + f.y * f.y + f.z * f.z - a[1] ** 2 - a[2] ** 2 - a[3] ** 2) / (2.0 * a[1])
     kk = a[2] * a[3] / a[1]  # A c3 = K - kk c4
     # (a3 + a4 c4)^2 = (K - kk c4)^2 + zz^2  ->  qa c4^2 + qb c4 + qc = 0
     qa = a[3] ** 2 - kk**2
@@ -94,18 +91,45 @@ def exact_family(robot, target, theta1) -> tuple[np.ndarray, np.ndarray]:
         th3 = np.arctan2(zz * sA, X * sA)
         for ss in (1.0, -1.0):
             s4 = ss * np.sqrt(1.0 - c4 * c4)
-            th2 = np.arctan2(y, x) - np.arctan2(-e2 * e3 * a[3] * s4, a[1] + X)
+            th2 = np.arctan2(f.y, f.x) - np.arctan2(-e2 * e3 * a[3] * s4, a[1] + X)
             th4 = np.arctan2(s4, c4)
-            q = np.stack([th1, th2, th3, th4], axis=-1) - off
-            qs.append(((q + np.pi) % (2.0 * np.pi) - np.pi)[ok])
+            q = np.stack([f.theta1_dh, th2, th3, th4], axis=-1) - off
+            qs.append(wrap_angle(q)[ok])
             idx.append(np.nonzero(ok)[0])
-    q = np.concatenate(qs, axis=0) if qs else np.zeros((0, 4))
-    index = np.concatenate(idx) if idx else np.zeros(0, int)
-    if q.size:
-        err = np.linalg.norm(snakeik.fk(robot, q) - world, axis=-1)
-        lim = robot.limits
-        keep = (err <= max(EXACT_TOL_MM, 1e-9 * float(np.sum(a)))) & np.all(
-            (q >= lim[:, 0] - ANGLE_EPS_RAD) & (q <= lim[:, 1] + ANGLE_EPS_RAD), axis=-1
-        )
-        q, index = q[keep], index[keep]
-    return q, index
+    return _keep_exact(robot, world, np.concatenate(qs, axis=0), np.concatenate(idx))
+
+
+@dataclass(frozen=True)
+class _Frame1:
+    """The target relative to O1 in frame 1, one row per theta1 (mm), and the DH theta1 (rad)."""
+
+    theta1_dh: NDArray[np.float64]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    z: NDArray[np.float64]
+
+
+def _in_frame1(robot: Robot, tgt: NDArray[np.float64], t1: NDArray[np.float64]) -> _Frame1:
+    """``p = R1^T (target - O1)``, ``R1 = Rz(th1) Rx(alpha1)``, for a base-frame target ``tgt`` (mm)."""
+    a = robot.a
+    th1 = t1 + robot.theta_offset[0]
+    c1, s1 = np.cos(th1), np.sin(th1)
+    ca, sa = math.cos(robot.alpha[0]), math.sin(robot.alpha[0])
+    dx, dy, dz = tgt[0] - a[0] * c1, tgt[1] - a[0] * s1, np.full_like(c1, tgt[2])
+    x = c1 * dx + s1 * dy
+    yv = -s1 * dx + c1 * dy
+    return _Frame1(theta1_dh=th1, x=x, y=yv * ca + dz * sa, z=-yv * sa + dz * ca)
+
+
+def _keep_exact(
+    robot: Robot, world: NDArray[np.float64], q: NDArray[np.float64], index: NDArray[np.intp]
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """The solutions ``q (k, 4)`` whose FK is within tolerance of ``world`` (mm) and inside the limits."""
+    if not q.size:
+        return q, index
+    err = np.linalg.norm(snakeik.fk(robot, q) - world, axis=-1)
+    lim = robot.limits
+    keep = (err <= max(EXACT_TOL_MM, 1e-9 * float(np.sum(robot.a)))) & np.all(
+        (q >= lim[:, 0] - ANGLE_EPS_RAD) & (q <= lim[:, 1] + ANGLE_EPS_RAD), axis=-1
+    )
+    return q[keep], index[keep]

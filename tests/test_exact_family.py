@@ -7,9 +7,9 @@ import pytest
 
 import snakeik
 from snakeik.ik.exact import batch as xb
+from snakeik.ik.exact import feasible_theta1_intervals, self_motion
 from snakeik.ik.exact.model import exact_model
-from snakeik.ik.exact.solver import feasible_theta1_intervals, self_motion
-from snakeik.ik.redundancy import wrap_angle
+from snakeik.model.angles import wrap_angle
 
 P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")

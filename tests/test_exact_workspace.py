@@ -12,7 +12,7 @@ from snakeik.paper.workspace import paper_workspace
 @pytest.mark.parametrize("name", ["paper-2link", "paper-4link"])
 def test_full_workspace(name):
     robot = snakeik.preset(name)
-    q, targets = paper_workspace(robot)
+    _, targets = paper_workspace(robot)
     assert len(targets) == 194_481
     res = snakeik.solve(robot, targets)
     err = np.linalg.norm(snakeik.fk(robot, res.q) - targets, axis=-1)

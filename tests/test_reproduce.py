@@ -379,7 +379,7 @@ def test_fmt_spec_has_no_negative_zero(value, spec, text):
 def test_path_table_states_the_papers_outcome_next_to_ours(run):
     out, _ = run
     rows = {r["run"]: r for r in _csv(out / "fig9_path.csv")}
-    assert rows["paper method, plain IK"]["paper"] == "collides: link 4 on P1–P2, link 2 on P2–P3"  # noqa: RUF001
+    assert rows["paper method, plain IK"]["paper"] == "collides: link 4 on P1–P2, link 2 on P2–P3"
     assert rows["paper method, with avoidance"]["paper"] == "no collision"
     # ours, pinned: (colliding via-points, colliding transitions) of the built-in scene; the paper's
     # outcome holds: plain IK with the paper method collides, avoidance removes every collision
@@ -392,12 +392,12 @@ def test_path_table_states_the_papers_outcome_next_to_ours(run):
     for label, (via, transitions) in collisions.items():
         r = rows[label]
         assert (int(r["colliding via-points"]), int(r["colliding transitions"])) == (via, transitions)
-        pairs = r["ours: collisions (via-point or transition: link × organ)"]  # noqa: RUF001
+        pairs = r["ours: collisions (via-point or transition: link × organ)"]
         assert (pairs == "none") == (via + transitions == 0)
         assert r["via-points reached"].endswith("/10")  # the paper's 10 via-points
         assert (float(r["min clearance (mm)"]) < 0) == (via + transitions > 0)
-    plain = rows["paper method, plain IK"]["ours: collisions (via-point or transition: link × organ)"]  # noqa: RUF001
-    assert "P1-P2: link 4 × A" in plain and "P2-P3: link 2 × B" in plain  # noqa: RUF001 - the paper's links 4 and 2
+    plain = rows["paper method, plain IK"]["ours: collisions (via-point or transition: link × organ)"]
+    assert "P1-P2: link 4 × A" in plain and "P2-P3: link 2 × B" in plain
     via = _csv(out / "fig9_via_points.csv")
     assert [r["via-point"] for r in via] == [f"P{i}" for i in range(1, 11)]
     # Eq. 18's path: every via-point on the sphere |p - (30, 25, 55)|^2 = 33

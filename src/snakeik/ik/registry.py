@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.catalogue import BUILTIN
-from snakeik.ik.frames import TO_BASE, obstacles_to_base, points_to_base, points_to_world
+from snakeik.ik.frames import TO_BASE, points_to_base, points_to_world
 from snakeik.ik.result import IKResult
 from snakeik.ik.spec import MethodSpec, OptionSpec, load_path, options_from_signature
 from snakeik.model.kinematics import _check_robot
@@ -56,10 +56,6 @@ _ALIASES: dict[str, str] = {alias: spec.name for spec in BUILTIN for alias in sp
 _GIVEN: dict[tuple[str, str], Callable[..., Any]] = {}
 #: name or alias -> loaded method (cleared whenever the registry changes)
 _BOUND: dict[str, _Bound] = {}
-
-# Transition: snakeik.motion.follow imports this name; it should import
-# snakeik.ik.frames.obstacles_to_base instead.
-_obstacles_to_base = obstacles_to_base
 
 
 class _Bound:
@@ -256,10 +252,6 @@ def _bind(method: str) -> _Bound:
         func = _load(spec, "function", spec.function)
         assert func is not None
         single = _load(spec, "single", spec.single)
-        if single is None and spec.single is not None:
-            # Transition (issue #11): until solve_exact_single exists, the batch
-            # function may carry its one-target path as an attribute.
-            single = getattr(func, "single_target", None)
         supports = _load(spec, "supports", spec.supports)
         bound = _BOUND[name] = _Bound(spec, func, single, supports)
     _BOUND[method] = bound
@@ -273,12 +265,9 @@ def _load(spec: MethodSpec, role: str, path: str | None) -> Callable[..., Any] |
     try:
         return load_path(path)
     except (ImportError, AttributeError) as exc:
-        if role == "function":
-            raise NotImplementedError(
-                f"method {spec.name!r} is registered as {path} but could not be loaded: {exc}"
-            ) from exc
-        # Transition (issue #11): an optional single/supports path not written yet.
-        return None
+        raise NotImplementedError(
+            f"method {spec.name!r} is registered with {role} {path} but it could not be loaded: {exc}"
+        ) from exc
 
 
 def _raise_unknown_options(spec: MethodSpec, options: Mapping[str, object]) -> None:

@@ -13,7 +13,6 @@ spec costs nothing to declare (see :mod:`snakeik.ik.catalogue`).
 from __future__ import annotations
 
 import importlib
-import inspect
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -177,6 +176,8 @@ def _numpydoc_params(doc: str | None) -> dict[str, tuple[str, str]]:
     """``{name: (type, first description line)}`` from a numpydoc Parameters section."""
     if not doc:
         return {}
+    import inspect  # only for run-time registration; keeps `import snakeik` cheap
+
     lines = inspect.cleandoc(doc).splitlines()
     out: dict[str, tuple[str, str]] = {}
     try:
@@ -221,6 +222,8 @@ def options_from_signature(func: Callable[..., object]) -> tuple[OptionSpec, ...
         first description line.  ``per_target`` and ``frame`` are off; pass
         :class:`OptionSpec` objects to :func:`snakeik.register_method` to set them.
     """
+    import inspect  # only for run-time registration; keeps `import snakeik` cheap
+
     params = inspect.signature(func).parameters.values()
     docs = _numpydoc_params(inspect.getdoc(func))
     out = []

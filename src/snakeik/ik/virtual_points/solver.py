@@ -343,7 +343,7 @@ def solve_paper(
         Height h of VP_M above the chord BP-TP in mm, overriding Eq. 7 (the paper's
         second avoidance alternative, "varying the length of the bisector").  It is
         exactly equivalent to using ``lv = sqrt(h**2 + (L_c / 2)**2)`` per target in
-        Eqs. 4-12, with L_c = |TP - BP|.  Default: h from Eq. 7 with ``lv``.
+        Eqs. 4-12, with ``L_c = |TP - BP|``.  Default: h from Eq. 7 with ``lv``.
     correction : bool
         Apply the Eq. 15 correction theta_1 +- gamma (four links), kept only where
         it brings the tip closer to the target.

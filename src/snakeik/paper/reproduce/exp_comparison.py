@@ -26,7 +26,7 @@ from snakeik.paper.reproduce.sweep import SingleCalls, bin_counts, convergence_c
 from snakeik.paper.reproduce.tables import Table
 
 NAME = "comparison"
-TITLE = "Table 5 / Figs. 12–13: all methods on the four-link workspace"  # noqa: RUF001 - en dash
+TITLE = "Table 5 / Figs. 12–13: all methods on the four-link workspace"
 
 #: (our method name, label, the paper's Table 5 row key or None)
 METHODS = (
@@ -42,7 +42,7 @@ ERROR_EDGES_MM = (1.0, 3.0)
 PAPER_TIME_EDGES_S = (0.1, 1.0)
 #: Finer bins (s): 10 µs, 100 µs, 1 ms, 10 ms, 100 ms.
 FINE_TIME_EDGES_S = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
-FINE_TIME_LABELS = ("≤10 µs", "10–100 µs", "0.1–1 ms", "1–10 ms", "10–100 ms", ">100 ms")  # noqa: RUF001
+FINE_TIME_LABELS = ("≤10 µs", "10–100 µs", "0.1–1 ms", "1–10 ms", "10–100 ms", ">100 ms")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ TITLE = "Fig. 9: path with obstacles (collision avoidance)"
 
 #: run key of ``fig9_experiment`` -> (label, what the paper reports for it)
 RUNS = {
-    "paper_plain": ("paper method, plain IK", "collides: link 4 on P1–P2, link 2 on P2–P3"),  # noqa: RUF001
+    "paper_plain": ("paper method, plain IK", "collides: link 4 on P1–P2, link 2 on P2–P3"),
     "paper_avoid": ("paper method, with avoidance", "no collision"),
     "exact_plain": ("exact, plain IK", "—"),
     "exact_avoid": ("exact, with avoidance", "—"),
@@ -36,7 +36,7 @@ def _pairs_text(result: PathResult) -> str:
     if not pairs:
         return "none"
     return "; ".join(
-        f"{where}: " + ", ".join(f"link {link} × {name}" for link, name in v)  # noqa: RUF001
+        f"{where}: " + ", ".join(f"link {link} × {name}" for link, name in v)
         for where, v in pairs.items()
     )
 
@@ -73,7 +73,7 @@ def _summary_table(runs: dict[str, PathResult], scene: Scene) -> Table:
         columns=(
             "run",
             "paper",
-            "ours: collisions (via-point or transition: link × organ)",  # noqa: RUF001
+            "ours: collisions (via-point or transition: link × organ)",
             "via-points reached",
             "colliding via-points",
             "colliding transitions",

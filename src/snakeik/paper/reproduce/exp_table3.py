@@ -27,7 +27,7 @@ from snakeik.paper.reproduce.tables import Table
 from snakeik.paper.workspace import run_batch
 
 NAME = "table3"
-TITLE = "Tables 2–3 / Fig. 8: 15 arbitrary targets"  # noqa: RUF001 - en dash in the printed title
+TITLE = "Tables 2–3 / Fig. 8: 15 arbitrary targets"
 METHODS = ("paper", "exact")
 
 
@@ -243,8 +243,8 @@ def _summary(t: _Table3) -> tuple[str, ...]:
     for m, label in (("paper", "paper method"), ("exact", "exact solver")):
         e = np.array([a.error_mm for a in t.ours[m]])
         lines.append(
-            f"- {label}: max error rows 1–5 {e[t.links == 2].max():.3g} mm, "  # noqa: RUF001 - en dash
-            f"rows 6–15 {e[t.links == 4].max():.3g} mm "  # noqa: RUF001 - en dash in printed text
+            f"- {label}: max error rows 1–5 {e[t.links == 2].max():.3g} mm, "
+            f"rows 6–15 {e[t.links == 4].max():.3g} mm "
             f"(paper: {t.paper_err_mm[t.links == 2].max():.3g} / {t.paper_err_mm[t.links == 4].max():.3g} mm)"
         )
     return tuple(lines)

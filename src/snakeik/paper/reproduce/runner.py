@@ -291,7 +291,7 @@ def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], to
         "non-random solvers). Timings are wall-clock on the machine above and vary between runs; "
         "the paper's times were Matlab R2014a on a 2013 Core i3-3420 desktop, so compare their "
         "shape, not their size. The paper's numbers come from `snakeik.paper.printed_tables` "
-        "(its Tables 2–5, copied into the package as CSV).",  # noqa: RUF001 - en dash in printed text
+        "(its Tables 2–5, copied into the package as CSV).",
         "",
     ]
     for o in outcomes:
