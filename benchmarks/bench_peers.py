@@ -151,15 +151,8 @@ def measure(solve, robot, targets) -> dict:
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--targets", type=int, default=5000, help="workspace targets per peer (default 5000; 194481 = all)"
-    )
-    args = ap.parse_args(argv)
-    robot = snakeik.preset("paper-4link")
-    _, all_targets = paper_workspace(robot)
-    targets = all_targets[subsample_indices(len(all_targets), args.targets, seed=11)]
+def measure_all(robot, targets, all_targets) -> dict:
+    """The exact solver (per target and one batch over ``all_targets``) and every peer installed."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
     report = {
         "machine": {
@@ -172,7 +165,6 @@ def main(argv=None) -> int:
         "results": {},
         "skipped": {},
     }
-
     # exact: one call per target (as the peers) and the whole workspace in one batch call
     exact = measure(lambda p: snakeik.solve(robot, p).q, robot, targets)
     t0 = time.perf_counter()
@@ -180,7 +172,6 @@ def main(argv=None) -> int:
     exact["batch_full_workspace_s"] = time.perf_counter() - t0
     exact["batch_reached_1e-6mm"] = float(np.mean(res.error_mm <= 1e-6))
     report["results"]["snakeik exact"] = exact
-
     with tempfile.TemporaryDirectory() as tmp:
         for make in (peer_rtb, lambda r: peer_pybullet(r, tmp), lambda r: peer_klampt(r, tmp)):
             try:
@@ -192,16 +183,23 @@ def main(argv=None) -> int:
                 continue
             report["results"][label] = measure(solve, robot, targets)
             print(f"measured {label}")
+    return report
 
+
+def markdown(report: dict, n_targets_arg: int) -> str:
+    """The report as the text of ``peers.md``."""
     ex = report["results"]["snakeik exact"]
     lines = [
-        f"# Peer comparison, paper-4link workspace ({len(targets)} targets per peer, one call per target)",
+        f"# Peer comparison, paper-4link workspace ({report['targets']} targets per peer, "
+        "one call per target)",
         "",
-        f"Command: `python benchmarks/bench_peers.py --targets {args.targets}`  ",
+        f"Command: `python benchmarks/bench_peers.py --targets {n_targets_arg}`  ",
         f"Machine: {report['machine']['platform']}, {report['machine']['cpus']} CPUs, load average at start "
-        f"{report['machine']['load_average_at_start']} (shared machine: timings are noisy; all rows from one run).",
+        f"{report['machine']['load_average_at_start']} "
+        "(shared machine: timings are noisy; all rows from one run).",
         "",
-        "| solver | reached <= 1e-6 mm | <= 1e-3 mm | <= 1 mm | median (us) | p99 (us) | 194,481 targets (s) |",
+        "| solver | reached <= 1e-6 mm | <= 1e-3 mm | <= 1 mm | median (us) | p99 (us) "
+        "| 194,481 targets (s) |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for label, r in report["results"].items():
@@ -226,7 +224,20 @@ def main(argv=None) -> int:
     for key, why in report["skipped"].items():
         lines.append(f"- skipped {key}: {why}")
     lines.append("")
-    text = "\n".join(lines)
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--targets", type=int, default=5000, help="workspace targets per peer (default 5000; 194481 = all)"
+    )
+    args = ap.parse_args(argv)
+    robot = snakeik.preset("paper-4link")
+    _, all_targets = paper_workspace(robot)
+    targets = all_targets[subsample_indices(len(all_targets), args.targets, seed=11)]
+    report = measure_all(robot, targets, all_targets)
+    text = markdown(report, args.targets)
     print(text)
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "peers.json").write_text(json.dumps(report, indent=2) + "\n")

@@ -91,3 +91,56 @@ def test_import_snakeik_stays_light() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+#: Which top-level parts each part may import (docs/architecture.md, "Dependency rules").
+LAYERS = {
+    "model": {"model", "_lazy"},
+    "ik": {"model", "ik", "_lazy", "safety.obstacles"},
+    "safety": {"model", "ik", "safety", "_lazy"},
+    "motion": {"model", "ik", "safety", "motion", "_lazy"},
+}
+
+
+def _part(module: str) -> str:
+    parts = module.split(".")[1:]
+    if parts[:2] == ["safety", "obstacles"]:
+        return "safety.obstacles"
+    return parts[0] if parts else ""
+
+
+def test_layers_import_only_what_they_may() -> None:
+    offenders = []
+    for layer, allowed in LAYERS.items():
+        for path in (SRC / layer).rglob("*.py"):
+            for name in _imports(path):
+                if not name.startswith("snakeik.") or name.count(".") < 1:
+                    continue
+                part = _part(name)
+                if part not in allowed and part.split(".")[0] not in allowed:
+                    offenders.append(f"{path.relative_to(SRC)} imports {name}")
+    assert offenders == []
+
+
+def test_one_two_pi_and_one_wrap() -> None:
+    # snakeik.model.angles holds THE TWO_PI and THE wrap_angle; the one exception is the
+    # single-target path's float wrap, which the exact solver's generator inlines into its
+    # hot loop (ik/exact/scalar.py, documented there as wrap_angle for a float).
+    exceptions = {("ik/exact/scalar.py", "_wrap")}
+    found = []
+    for path in SRC.rglob("*.py"):
+        rel = str(path.relative_to(SRC))
+        if rel == "model/angles.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and "wrap" in node.name.lower():
+                if (rel, node.name) not in exceptions:
+                    found.append(f"{rel}: def {node.name}")
+            elif isinstance(node, ast.Assign | ast.AnnAssign):
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                found += [
+                    f"{rel}: {t.id} ="
+                    for t in targets
+                    if isinstance(t, ast.Name) and t.id.lstrip("_") == "TWO_PI"
+                ]
+    assert found == []

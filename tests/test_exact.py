@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 import snakeik
 from snakeik import Status
 from snakeik.ik.exact.solver import solve_exact
-from snakeik.ik.redundancy import wrap_angle
+from snakeik.model.angles import wrap_angle
 from snakeik.paper.workspace import paper_workspace, subsample_indices
 
 TOL_MM = 1e-6
@@ -45,7 +45,7 @@ def test_workspace_subsample_round_trip(name):
     assert res.method == "exact" and res.tolerance_mm == TOL_MM
 
 
-@pytest.mark.parametrize("name", ROBOTS + ("table1-1module", "table1-2module"))
+@pytest.mark.parametrize("name", (*ROBOTS, "table1-1module", "table1-2module"))
 def test_random_configurations(name):
     robot = snakeik.preset(name)
     q = np.random.default_rng(7).uniform(-math.pi, math.pi, (3000, robot.n))
@@ -197,12 +197,12 @@ def test_mixed_batch_never_nan():
 @pytest.mark.parametrize("name", ROBOTS)
 def test_batch_shapes(name, shape):
     robot = snakeik.preset(name)
-    q = np.random.default_rng(1).uniform(-3, 3, shape + (robot.n,))
+    q = np.random.default_rng(1).uniform(-3, 3, (*shape, robot.n))
     targets = snakeik.fk(robot, q)
     res = snakeik.solve(robot, targets)
-    assert res.q.shape == shape + (robot.n,) and res.error_mm.shape == shape
-    assert res.tip.shape == shape + (3,) and res.status.shape == shape
-    assert res.extras["nearest_point"].shape == shape + (3,)
+    assert res.q.shape == (*shape, robot.n) and res.error_mm.shape == shape
+    assert res.tip.shape == (*shape, 3) and res.status.shape == shape
+    assert res.extras["nearest_point"].shape == (*shape, 3)
     assert np.all(res.error_mm <= TOL_MM)
 
 
@@ -291,6 +291,7 @@ def test_bad_options_raise(options, exc, msg, n_targets):
 
 
 def test_chunked_batches_equal_one_call(monkeypatch):
+    from snakeik.ik.exact import search
     from snakeik.ik.exact import solver as exact
 
     rng = np.random.default_rng(21)
@@ -298,7 +299,7 @@ def test_chunked_batches_equal_one_call(monkeypatch):
     ref = rng.uniform(-1, 1, (41, 4))
     whole = solve_exact(P4, targets, reference=ref)
     monkeypatch.setattr(exact, "_BATCH_ROWS", 7)
-    monkeypatch.setattr(exact, "_CHUNK", 3)
+    monkeypatch.setattr(search, "_CHUNK", 3)
     parts = solve_exact(P4, targets, reference=ref)
     assert np.allclose(parts.q, whole.q, atol=1e-12) and np.array_equal(parts.status, whole.status)
 

@@ -17,10 +17,7 @@ import snakeik
 from snakeik import Status
 from snakeik.ik.exact.solver import solve_exact
 from snakeik.ik.redundancy import limit_violation
-
-
-def _wrap(x):
-    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
+from snakeik.model.angles import TWO_PI, wrap_angle
 
 
 def _limited(preset, lo, hi):
@@ -29,14 +26,17 @@ def _limited(preset, lo, hi):
 
 
 def _oracle_distance(robot, targets, starts=150, steps=40, seed=0):
-    """Nearest point inside the limits by brute force: random + grid starts, projected LM (finite differences)."""
+    """Nearest point inside the limits by brute force: random + grid starts, projected LM
+    (finite differences)."""
     rng = np.random.default_rng(seed)
     lo, hi = robot.limits[:, 0], robot.limits[:, 1]
     n = robot.n
     out = []
     for p in np.atleast_2d(targets):
         q = lo + (hi - lo) * rng.random((starts, n))
-        corners = np.stack(np.meshgrid(*[[a, b] for a, b in zip(lo, hi)], indexing="ij"), -1).reshape(-1, n)
+        corners = np.stack(
+            np.meshgrid(*[[a, b] for a, b in zip(lo, hi, strict=True)], indexing="ij"), -1
+        ).reshape(-1, n)
         q = np.concatenate([q, corners])
         lam = np.full(len(q), 1e-2)
         r = snakeik.fk(robot, q) - p
@@ -135,9 +135,7 @@ def test_table1_2module_asymmetric_limits():
 
 # --- 2. full-turn limits not centred on 0: returned q must lie inside robot.limits --------------------
 @pytest.mark.parametrize("preset, q", [("paper-2link", [1.0, 4.0]), ("paper-4link", [1.0, 4.0, 5.5, 0.3])])
-@pytest.mark.parametrize(
-    "lo, hi", [(0.0, 2 * math.pi), (1.0, 1.0 + 2 * math.pi), (-2 * math.pi, 0.0), (-2 * math.pi, 2 * math.pi)]
-)
+@pytest.mark.parametrize("lo, hi", [(0.0, TWO_PI), (1.0, 1.0 + TWO_PI), (-TWO_PI, 0.0), (-TWO_PI, TWO_PI)])
 def test_q_inside_full_turn_limits_not_centred_on_zero(preset, q, lo, hi):
     robot = _limited(preset, lo, hi)
     target = snakeik.fk(robot, q)
@@ -149,8 +147,8 @@ def test_q_inside_full_turn_limits_not_centred_on_zero(preset, q, lo, hi):
 
 @pytest.mark.parametrize("preset", ["paper-2link", "paper-4link"])
 def test_wide_limits_closest_returns_the_representative_nearest_the_reference(preset):
-    robot = _limited(preset, -2 * math.pi, 2 * math.pi)
-    q = np.random.default_rng(4).uniform(-2 * math.pi, 2 * math.pi, (200, robot.n))
+    robot = _limited(preset, -TWO_PI, TWO_PI)
+    q = np.random.default_rng(4).uniform(-TWO_PI, TWO_PI, (200, robot.n))
     res = snakeik.solve(robot, snakeik.fk(robot, q), reference=q)
     assert res.success.all() and np.abs(res.q - q).max() < 1e-9  # not merely equal modulo 2 pi
 
@@ -222,7 +220,7 @@ def test_closest_no_branch_jump_near_theta4_pi():
     for res in (snakeik.solve(robot, target, reference=ref), solve_exact(robot, target[None], reference=ref)):
         assert np.all(res.success)
         # was (2.8958, -1.2627, 2.889, 0.8629): 3.59 rad away
-        assert np.linalg.norm(_wrap(res.q - ref)) <= np.linalg.norm(_wrap(q_true - ref)) + 1e-9
+        assert np.linalg.norm(wrap_angle(res.q - ref)) <= np.linalg.norm(wrap_angle(q_true - ref)) + 1e-9
 
 
 def _tracked_path(robot, q0, q1, steps=201):
@@ -231,7 +229,7 @@ def _tracked_path(robot, q0, q1, steps=201):
     prev, worst = Q[0], 0.0
     for p in snakeik.fk(robot, Q):
         s = np.asarray(snakeik.solve(robot, p, reference=prev).q)
-        worst = max(worst, float(np.abs(_wrap(s - prev)).max()))
+        worst = max(worst, float(np.abs(wrap_angle(s - prev)).max()))
         prev = s
     return worst
 
@@ -256,7 +254,9 @@ def test_closest_returns_reference_at_u_zero():
     ref = np.array([1.7663, 0.6651, 1.3182, t4])
     res = snakeik.solve(robot, snakeik.fk(robot, ref), reference=ref)
     assert res.success
-    np.testing.assert_allclose(_wrap(res.q - ref), 0.0, atol=1e-6)  # was theta3 = 1.7794 instead of 1.3182
+    np.testing.assert_allclose(
+        wrap_angle(res.q - ref), 0.0, atol=1e-6
+    )  # was theta3 = 1.7794 instead of 1.3182
 
 
 def test_closest_returns_reference_at_u_zero_batch():
@@ -265,7 +265,7 @@ def test_closest_returns_reference_at_u_zero_batch():
     q[:, 3] = math.acos(-robot.a[2] / robot.a[3]) * np.sign(q[:, 3])
     res = solve_exact(robot, snakeik.fk(robot, q), reference=q)
     assert res.success.all()
-    assert np.abs(_wrap(res.q - q)).max() < 1e-6
+    assert np.abs(wrap_angle(res.q - q)).max() < 1e-6
 
 
 # --- 7. huge finite targets: UNREACHABLE, the straight pose aimed at them, finite error, no warnings ---
@@ -297,5 +297,5 @@ def test_single_equals_batch_wrapped(preset):
     batch = snakeik.solve(robot, targets)
     for i, t in enumerate(targets):
         one = snakeik.solve(robot, t)
-        assert np.abs(_wrap(one.q - batch.q[i])).max() < 1e-5
+        assert np.abs(wrap_angle(one.q - batch.q[i])).max() < 1e-5
         assert int(one.status) == int(batch.status[i])

@@ -105,3 +105,13 @@ def test_family_bad_input():
         self_motion(P4, [50.0, 0, 0], samples=0)
     with pytest.raises(ValueError, match="supports the paper's lead modules"):
         self_motion(snakeik.preset("snake-3module"), [50.0, 0, 0])
+
+
+def test_self_motion_summary_is_text():
+    q = np.array([0.4, -1.2, 0.8, 1.9])
+    sm = self_motion(P4, snakeik.fk(P4, q), samples=30)
+    text = sm.summary()
+    assert isinstance(text, str) and "self-motion of" in text
+    assert f"{sm.theta1.size} samples" in text
+    assert f"{int(np.count_nonzero(sm.valid))}/{sm.valid.size} configurations valid" in text
+    assert self_motion(P4, [300.0, 0.0, 0.0]).summary().endswith("unreachable (no valid configuration)")

@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import snakeik
 from snakeik.ik.exact import batch as xb
@@ -17,7 +19,7 @@ from snakeik.ik.redundancy import (
     limits_cost,
     min_clearance,
 )
-from snakeik.model.angles import wrap_angle
+from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.safety.obstacles import Spheres
 
 P2 = snakeik.preset("paper-2link")
@@ -239,3 +241,37 @@ def test_theta2_crossings_are_bisected_to_the_limit():
         assert gap[viol[0] <= 1e-6].min() < 1e-7  # a bracket of ~0.1 rad after 30 bisections
         hits += 1
     assert hits > 20
+
+
+@pytest.mark.parametrize("shape", [(), (5,), (2, 3)])
+def test_criteria_keep_the_leading_shape(shape):
+    rng = np.random.default_rng(10)
+    q = rng.uniform(-3, 3, (*shape, 4))
+    ref = rng.uniform(-3, 3, 4)
+    lim = np.tile([-2.0, 2.0], (4, 1))
+    obstacle = Spheres(centers=[[20.0, 0.0, 10.0]], radii=[5.0])
+    for value in (
+        joint_distance(q, ref),
+        limit_violation(q, lim),
+        limits_cost(q, lim),
+        min_clearance(P4, q, obstacle.centers, obstacle.radii, 1.0),
+    ):
+        assert np.shape(value) == shape
+    assert fit_into_limits(q, lim).shape == q.shape
+    flat = min_clearance(P4, q.reshape(-1, 4), obstacle.centers, obstacle.radii, 1.0)
+    assert np.allclose(np.reshape(min_clearance(P4, q, obstacle.centers, obstacle.radii, 1.0), -1), flat)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    q=st.floats(-20.0, 20.0),
+    lo=st.floats(-10.0, 10.0),
+    width=st.floats(0.0, 15.0),
+)
+def test_fit_into_limits_is_the_same_angle_inside_or_least_outside(q, lo, width):
+    lim = np.array([[lo, lo + width]])
+    out = float(fit_into_limits([q], lim)[0])
+    assert abs(wrap_angle(out - q)) < 1e-9  # the same angle, another representative
+    reps = q + TWO_PI * np.arange(-8, 9)  # every representative that could matter
+    best = limit_violation(reps[:, None], lim).min()
+    assert float(limit_violation([out], lim)) <= best + 1e-9  # inside when one is, else the least outside

@@ -5,7 +5,8 @@ folds, the straight snake), targets on the base axis and unreachable ones, on se
 robots including one with binding joint limits (which takes the batch path per target).
 Tolerances as tests/test_exact_scalar.py: same status, q within 1e-5 rad (a fold moves q
 like a square root of the last bits of an interval end point), joint distance to the
-reference within 1e-6 rad.
+reference within 1e-6 rad; a rare exact tie of the criterion may be broken either way
+(see _compare).
 """
 
 import math
@@ -53,10 +54,20 @@ def _compare(robot: snakeik.Robot, targets: np.ndarray, ref: np.ndarray) -> int:
         q[i], status[i], err[i] = one.q, one.status, one.error_mm
     np.testing.assert_array_equal(status, batch.status)
     ok = batch.success
-    assert np.abs(wrap_angle(q[ok] - batch.q[ok])).max(initial=0.0) < 1e-5
+    assert np.all(err[ok] <= 1e-6)
     dist = np.abs(joint_distance(q[ok], ref) - joint_distance(batch.q[ok], ref))
     assert dist.max(initial=0.0) < 1e-6
-    assert np.all(err[ok] <= 1e-6)
+    # The same configuration, except at a tie of the criterion: two configurations equally
+    # near the reference, e.g. the mirror images (q1, q2, q3, q4) and (-q1, q2, -q3, q4) for a
+    # target with y = 0 and reference 0.  Both paths rank the same candidates in the same
+    # order, but the batch path ranks end points by the joint distance and the plain-math path
+    # by its square, and wraps angles with rint instead of floor: squares 1 ulp apart can have
+    # the same square root, so an exact tie may be broken either way.  A tie must be rare, and
+    # both answers must reach the target (above) and be equally near the reference to 1e-9 rad.
+    dq = np.abs(wrap_angle(q[ok] - batch.q[ok])).max(axis=1, initial=0.0)
+    tie = dq >= 1e-5
+    assert tie.sum() <= max(1, len(targets) // 10_000), f"{tie.sum()} configurations differ"
+    assert dist[tie].max(initial=0.0) < 1e-9
     # unreachable targets: the same nearest point (both take the batch path)
     assert np.allclose(err[~ok], batch.error_mm[~ok], atol=1e-9)
     return len(targets)

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik.cli import main
-from snakeik.ik.exact.solver import self_motion
+from snakeik.ik.exact import self_motion
 from snakeik.ik.result import Status
 from snakeik.motion.path import (
     PathResult,

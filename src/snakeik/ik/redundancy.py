@@ -13,15 +13,16 @@ solver keeps the best valid one.  This realises the paper's future work,
 * ``"clearance"`` -- largest minimum capsule-sphere clearance to spherical
   obstacles (ties broken by closeness to the reference).
 
-All functions are vectorized over leading axes.  Angles rad, lengths mm.
+All functions are vectorized over leading axes.  Angles rad, lengths mm.  Angles
+are wrapped by the one :func:`snakeik.model.angles.wrap_angle`.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot
@@ -34,47 +35,62 @@ __all__ = [
     "limit_violation",
     "limits_cost",
     "min_clearance",
-    "wrap_angle",
 ]
 
 #: Criterion names accepted by the exact solver.
 CRITERIA = ("closest", "limits", "clearance")
 
-_TWO_PI = 2.0 * math.pi
+#: Weight of the joint distance that breaks ties of the "limits" criterion (cost units per rad).
+_LIMITS_TIE_WEIGHT = 1e-9
+#: Weight of the joint distance that breaks ties of the "clearance" criterion (mm per rad).
+_CLEARANCE_TIE_WEIGHT = 1e-6
+#: Smallest half-width of a joint range in :func:`limits_cost`, rad (a zero-width range stays finite).
+_MIN_HALF_RANGE_RAD = 1e-12
+
+_INV_TWO_PI = 1.0 / TWO_PI
 
 
-def wrap_angle(angle):
-    """Angles wrapped into [-pi, pi), rad."""
-    a = np.asarray(angle, dtype=float)
-    # floor is several times faster than np.remainder on floats
-    return a - _TWO_PI * np.floor((a + math.pi) * (1.0 / _TWO_PI))
-
-
-def joint_distance(q, reference) -> np.ndarray:
+def joint_distance(q: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
     """Wrapped joint-space distance ``sqrt(sum wrap(q - reference)^2)``, rad.
 
     Parameters
     ----------
     q, reference : array_like, shape (..., n)
-        Broadcast against each other.
+        Joint angles, rad; broadcast against each other.
 
     Returns
     -------
     dist : ndarray, shape (...)
+        Distance, rad, every joint difference wrapped into [-pi, pi).
     """
     d = wrap_angle(np.asarray(q) - np.asarray(reference))
     return np.sqrt(np.einsum("...i,...i->...", d, d))
 
 
-def limit_violation(q, limits) -> np.ndarray:
-    """Largest amount (rad) by which any joint of ``q (..., n)`` leaves ``limits (n, 2)``; 0 inside."""
+def limit_violation(q: ArrayLike, limits: ArrayLike) -> NDArray[np.float64]:
+    """Largest amount by which any joint leaves its limits; 0 inside.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n)
+        Joint angles, rad (taken as given, not wrapped).
+    limits : array_like, shape (n, 2)
+        Joint ranges ``[lo, hi]``, rad.
+
+    Returns
+    -------
+    violation : ndarray, shape (...)
+        ``max_i max(lo_i - q_i, q_i - hi_i, 0)``, rad.
+    """
     lim = np.asarray(limits, dtype=float)
-    q = np.asarray(q, dtype=float)
-    over = np.maximum(np.maximum(lim[:, 0] - q, q - lim[:, 1]), 0.0)
-    return over.max(axis=-1)
+    qa = np.asarray(q, dtype=float)
+    over = np.maximum(np.maximum(lim[:, 0] - qa, qa - lim[:, 1]), 0.0)
+    return np.asarray(over.max(axis=-1), dtype=np.float64)
 
 
-def fit_into_limits(q, limits, reference=None):
+def fit_into_limits(
+    q: ArrayLike, limits: ArrayLike, reference: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """The representative ``q + 2 pi k`` of each angle that lies inside its limits.
 
     Parameters
@@ -85,87 +101,148 @@ def fit_into_limits(q, limits, reference=None):
         Joint ranges, rad (any width; ranges wider than a full turn hold several
         representatives).
     reference : array_like, broadcastable to q, optional
-        Start from the representative nearest to ``reference`` instead of the one in
-        [-pi, pi) (used by the "closest" criterion on ranges wider than a full turn).
+        Start from the representative nearest to ``reference`` (rad) instead of the
+        one in [-pi, pi) (used by the "closest" criterion on ranges wider than a
+        full turn).
 
     Returns
     -------
     ndarray, shape (..., n)
         The starting representative when it is inside the limits, otherwise the
         nearest one inside; where no representative is inside (a range narrower
-        than a full turn), the one that leaves the range least.
+        than a full turn), the one that leaves the range least.  Rad.
     """
     lim = np.asarray(limits, dtype=float)
-    lo, hi = lim[:, 0], lim[:, 1]
+    qa = np.asarray(q, dtype=float)
     if reference is None:
-        q = wrap_angle(q)
+        qa = wrap_angle(qa)
     else:
         ref = np.asarray(reference, dtype=float)
-        q = ref + wrap_angle(np.asarray(q, dtype=float) - ref)
-    lo, hi = np.broadcast_to(lo, q.shape), np.broadcast_to(hi, q.shape)
-    out = (q < lo) | (q > hi)
+        qa = ref + wrap_angle(qa - ref)
+    lo = np.broadcast_to(lim[:, 0], qa.shape)
+    hi = np.broadcast_to(lim[:, 1], qa.shape)
+    out = (qa < lo) | (qa > hi)
     if not out.any():
-        return q
-    v, lo, hi = q[out], lo[out], hi[out]
+        return qa
+    qa = qa.copy()
+    qa[out] = _representative_inside(qa[out], lo[out], hi[out])
+    return qa
+
+
+def _representative_inside(
+    v: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """For angles ``v (k,)`` outside ``[lo, hi] (k,)``: the representative inside, or the least outside."""
     with np.errstate(invalid="ignore"):
         # below lo: the smallest representative >= lo; above hi: the largest <= hi
-        up = v + _TWO_PI * np.ceil((lo - v) * (1.0 / _TWO_PI))
-        down = v - _TWO_PI * np.ceil((v - hi) * (1.0 / _TWO_PI))
+        up = v + TWO_PI * np.ceil((lo - v) * _INV_TWO_PI)
+        down = v - TWO_PI * np.ceil((v - hi) * _INV_TWO_PI)
     # no representative inside: keep the one that leaves the range least
-    up = np.where((up > hi) & (lo - (up - _TWO_PI) < up - hi), up - _TWO_PI, up)
-    down = np.where((down < lo) & (down + _TWO_PI - hi < lo - down), down + _TWO_PI, down)
-    q = q.copy()
-    q[out] = np.where(v < lo, up, down)
-    return q
+    up = np.where((up > hi) & (lo - (up - TWO_PI) < up - hi), up - TWO_PI, up)
+    down = np.where((down < lo) & (down + TWO_PI - hi < lo - down), down + TWO_PI, down)
+    return np.where(v < lo, up, down)
 
 
-def limits_cost(q, limits) -> np.ndarray:
-    """Normalised squared distance from the middle of each joint range (0 at the middle, n at the limits).
+def limits_cost(q: ArrayLike, limits: ArrayLike) -> NDArray[np.float64]:
+    """Normalised squared distance from the middle of each joint range.
 
-    Joints with an unbounded range contribute nothing.
+    Parameters
+    ----------
+    q : array_like, shape (..., n)
+        Joint angles, rad.
+    limits : array_like, shape (n, 2)
+        Joint ranges, rad; joints with an unbounded (infinite) range contribute nothing.
+
+    Returns
+    -------
+    cost : ndarray, shape (...)
+        ``sum_i ((q_i - mid_i) / half_i)^2``, dimensionless: 0 at the middle of every
+        range, n with every joint at a limit.
     """
     lim = np.asarray(limits, dtype=float)
     finite = np.isfinite(lim).all(axis=1)
     mid = np.where(finite, lim.mean(axis=1), 0.0)
-    half = np.where(finite, np.maximum(0.5 * (lim[:, 1] - lim[:, 0]), 1e-12), 1.0)
+    half = np.where(finite, np.maximum(0.5 * (lim[:, 1] - lim[:, 0]), _MIN_HALF_RANGE_RAD), 1.0)
     z = np.where(finite, (np.asarray(q) - mid) / half, 0.0)
     return np.einsum("...i,...i->...", z, z)
 
 
-def min_clearance(robot: Robot, q, centers, radii, link_radius: float) -> np.ndarray:
-    """Smallest capsule-sphere clearance (mm) over links and spheres, shape ``q.shape[:-1]``.
+def min_clearance(
+    robot: Robot, q: ArrayLike, centers: ArrayLike, radii: ArrayLike, link_radius: float
+) -> NDArray[np.float64]:
+    """Smallest capsule-sphere clearance over the links and spheres.
 
-    ``+inf`` when there are no spheres.
+    Parameters
+    ----------
+    robot : Robot
+        The chain whose links are the capsules (base pose and insertion honoured).
+    q : array_like, shape (..., n)
+        Joint angles, rad.
+    centers : array_like, shape (m, 3)
+        Sphere centers, mm, world frame.
+    radii : array_like, shape (m,)
+        Sphere radii, mm.
+    link_radius : float
+        Capsule radius of every link, mm.
+
+    Returns
+    -------
+    clearance_mm : ndarray, shape (...)
+        Smallest signed surface distance, mm (negative: penetration); ``+inf`` when
+        there are no spheres.
     """
-    q = np.asarray(q, dtype=float)
+    qa = np.asarray(q, dtype=float)
     c = np.asarray(centers, dtype=float).reshape(-1, 3)
     if c.shape[0] == 0:
-        return np.full(q.shape[:-1], np.inf)
-    pts = fk_joints(robot, q)
+        return np.full(qa.shape[:-1], np.inf)
+    pts = fk_joints(robot, qa)
     clr = capsule_sphere_clearance(pts, c, radii, link_radius)
-    return clr.min(axis=(-2, -1))
+    return np.asarray(clr.min(axis=(-2, -1)), dtype=np.float64)
 
 
-def criterion_cost(criterion: str, q, reference, limits, clearance=None) -> np.ndarray:
-    """Cost to minimise for ``criterion`` over candidates ``q (..., n)``.
+def criterion_cost(
+    criterion: str,
+    q: ArrayLike,
+    reference: ArrayLike,
+    limits: ArrayLike,
+    clearance_mm: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """Cost to minimise for ``criterion`` over candidate configurations.
 
     Parameters
     ----------
     criterion : {"closest", "limits", "clearance"}
-    q : ndarray, shape (..., n)
+        The criterion (:data:`CRITERIA`).
+    q : array_like, shape (..., n)
         Candidate configurations, rad.
-    reference : ndarray, broadcastable to q
+    reference : array_like, broadcastable to q
         Reference configuration, rad.
-    limits : ndarray, shape (n, 2)
-    clearance : ndarray, shape (...), optional
-        Minimum clearance (mm) of each candidate; required for ``"clearance"``.
+    limits : array_like, shape (n, 2)
+        Joint ranges, rad.
+    clearance_mm : array_like, shape (...), optional
+        Minimum clearance of each candidate, mm (:func:`min_clearance`); required
+        for ``"clearance"``.
+
+    Returns
+    -------
+    cost : ndarray, shape (...)
+        ``"closest"``: :func:`joint_distance`, rad; ``"limits"``: :func:`limits_cost`;
+        ``"clearance"``: minus the clearance, mm.  The two last ones break ties by
+        a tiny multiple of the joint distance to ``reference``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``criterion``, or ``"clearance"`` without ``clearance_mm``.
     """
     dist = joint_distance(q, reference)
     if criterion == "closest":
         return dist
     if criterion == "limits":
-        return limits_cost(q, limits) + 1e-9 * dist
+        return limits_cost(q, limits) + _LIMITS_TIE_WEIGHT * dist
     if criterion == "clearance":
+        if clearance_mm is None:
+            raise ValueError('criterion "clearance" needs clearance_mm (the clearance of each candidate, mm)')
         # maximise clearance; among (numerically) equal clearances prefer the reference
-        return -np.asarray(clearance) + 1e-6 * dist
+        return -np.asarray(clearance_mm, dtype=float) + _CLEARANCE_TIE_WEIGHT * dist
     raise ValueError(f"criterion must be one of {list(CRITERIA)}, got {criterion!r}")

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.ik.exact.solver import self_motion
+from snakeik.ik.exact import self_motion
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.kinematics import _check_robot, fk
 from snakeik.model.robot import Robot
@@ -145,7 +145,7 @@ class Choice:
 def exact_candidates(robot: Robot, target: ArrayLike, *, samples: int = FAMILY_SAMPLES) -> Candidates:
     """The sampled self-motion family of one target.
 
-    Uses the exact solver's :func:`snakeik.ik.exact.solver.self_motion` (samples spread
+    Uses the exact solver's :func:`snakeik.ik.exact.self_motion` (samples spread
     over the exact feasible theta1 intervals, their end points included).
 
     Parameters

@@ -12,7 +12,9 @@ import weakref
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
+from snakeik.model.angles import TWO_PI
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ANGLE_EPS_RAD, LENGTH_EPS_MM
 
@@ -23,74 +25,137 @@ _SUPPORTED = (
 )
 
 
+#: Slack (rad) when comparing a joint range with a full turn [-pi, pi].
+FULL_TURN_SLACK_RAD = 1e-12
+#: A range is wider than a full turn only beyond this slack (rad).
+_WIDE_SLACK_RAD = 1e-9
+#: |cos(alpha_i)| above this many ANGLE_EPS_RAD: the twist is not +-pi/2.
+_TWIST_EPS_FACTOR = 1e3
+#: a_2 and a_3 closer than this fraction of their sum count as equal (L = 0 in eq. 4).
+_EQUAL_LENGTH_FRACTION = 1e-9
+
+
 @dataclass(frozen=True)
 class ExactModel:
-    """Constants of a supported chain (lengths mm, angles rad)."""
+    """Constants of a supported chain (lengths mm, angles rad), built by :func:`exact_model`."""
 
+    #: number of links
     n: int
-    a: tuple  # link lengths a_1..a_n
-    eps: tuple  # sin(alpha_i) = +-1 for the twists that matter
-    offset: tuple  # theta offsets
-    limits: np.ndarray  # (n, 2)
-    full_turn: bool  # every joint range holds [-pi, pi]: wrapped angles are always inside the limits
-    binding: bool  # some joint range is narrower than a full turn: limits restrict the solutions
-    wide: bool  # some joint range is wider than a full turn: several representatives inside
-    L: float  # 4 (a2^2 - a3^2)  (4 links)
-    umin: float  # a3 - a4, the smallest value of u = a3 + a4 cos(theta4)
-    umax: float  # a3 + a4
-    scale: float  # sum of |a|, the length scale for tolerances
+    #: link lengths a_1..a_n, mm
+    a: tuple[float, ...]
+    #: sin(alpha_i) = +-1 for the twists that matter
+    eps: tuple[float, ...]
+    #: theta offsets, rad
+    offset: tuple[float, ...]
+    #: joint ranges (n, 2), rad
+    limits: NDArray[np.float64]
+    #: every joint range holds [-pi, pi]: wrapped angles are always inside the limits
+    full_turn: bool
+    #: some joint range is narrower than a full turn: limits restrict the solutions
+    binding: bool
+    #: some joint range is wider than a full turn: several representatives inside
+    wide: bool
+    #: L = 4 (a2^2 - a3^2) of eq. 4, mm^2 (4 links; 0 for 2)
+    L: float
+    #: a3 - a4, the smallest value of u = a3 + a4 cos(theta4), mm
+    umin: float
+    #: a3 + a4, the largest value of u, mm
+    umax: float
+    #: sum of |a|, the length scale for tolerances, mm
+    scale: float
 
 
 _CACHE: weakref.WeakKeyDictionary[Robot, ExactModel] = weakref.WeakKeyDictionary()
-_LAST: list = [(None, None)]  # the last robot seen and its model
+_LAST: list[tuple[Robot | None, ExactModel | None]] = [(None, None)]  # the last robot seen and its model
+
+
+def unsupported_reason(robot: Robot) -> str | None:
+    """Why the exact solver refuses ``robot`` (the text of the ``ValueError`` it raises), or None.
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot.
+
+    Returns
+    -------
+    str or None
+        None when the robot has the supported form (2 or 4 links, ``d = 0``, twists
+        ``+-pi/2``, ``a_i >= 0``, ``a_2 > 0``; for 4 links ``a_4 > 0`` and ``a_2 != a_3``).
+    """
+    n = robot.n
+    if n not in (2, 4):
+        return f"{_SUPPORTED}; robot {robot.name!r} has {n} links"
+    if np.any(np.abs(robot.d) > LENGTH_EPS_MM):
+        return f"{_SUPPORTED}; robot {robot.name!r} has d = {robot.d.tolist()} mm"
+    if np.any(np.abs(np.cos(robot.alpha[: n - 1])) > _TWIST_EPS_FACTOR * ANGLE_EPS_RAD):
+        return f"{_SUPPORTED}; robot {robot.name!r} has twists {robot.alpha.tolist()} rad"
+    a = [float(v) for v in robot.a]
+    if min(a) < 0 or a[1] <= LENGTH_EPS_MM or (n == 4 and a[3] <= LENGTH_EPS_MM):
+        return f"{_SUPPORTED}; robot {robot.name!r} has a = {a} mm"
+    if n == 4 and abs(a[1] - a[2]) <= _EQUAL_LENGTH_FRACTION * (a[1] + a[2]):
+        return f"{_SUPPORTED}; robot {robot.name!r} has a_2 == a_3 = {a[1]} mm"
+    return None
 
 
 def exact_model(robot: Robot) -> ExactModel:
-    """Check ``robot`` against the supported form and return its constants (cached)."""
-    last = _LAST[0]  # one (robot, model) tuple: read and replaced atomically
-    if robot is last[0]:  # one-target calls repeat the same robot: skip the weakref lookup
-        return last[1]
-    hit = _CACHE.get(robot)
-    if hit is not None:
-        _LAST[0] = (robot, hit)
-    if hit is not None:
-        return hit
+    """Check ``robot`` against the supported form and return its constants (cached per robot).
+
+    Parameters
+    ----------
+    robot : Robot
+        A robot of the supported form.
+
+    Returns
+    -------
+    ExactModel
+        Its lengths (mm), twist signs, offsets and limits (rad), and the derived constants.
+
+    Raises
+    ------
+    ValueError
+        With the text of :func:`unsupported_reason` when the robot is not supported.
+    """
+    last_robot, last_model = _LAST[0]  # one (robot, model) tuple: read and replaced atomically
+    if robot is last_robot and last_model is not None:  # one-target calls repeat the same robot
+        return last_model
+    model = _CACHE.get(robot)
+    if model is None:
+        reason = unsupported_reason(robot)
+        if reason is not None:
+            raise ValueError(reason)
+        model = _build_model(robot)
+        _CACHE[robot] = model
+    _LAST[0] = (robot, model)
+    return model
+
+
+def _build_model(robot: Robot) -> ExactModel:
+    """The constants of a robot already checked by :func:`unsupported_reason`."""
     n = robot.n
-    if n not in (2, 4):
-        raise ValueError(f"{_SUPPORTED}; robot {robot.name!r} has {n} links")
-    if np.any(np.abs(robot.d) > LENGTH_EPS_MM):
-        raise ValueError(f"{_SUPPORTED}; robot {robot.name!r} has d = {robot.d.tolist()} mm")
-    twists = robot.alpha[: n - 1]
-    if np.any(np.abs(np.cos(twists)) > 1e3 * ANGLE_EPS_RAD):
-        raise ValueError(f"{_SUPPORTED}; robot {robot.name!r} has twists {robot.alpha.tolist()} rad")
     a = tuple(float(v) for v in robot.a)
-    if min(a) < 0 or a[1] <= LENGTH_EPS_MM or (n == 4 and a[3] <= LENGTH_EPS_MM):
-        raise ValueError(f"{_SUPPORTED}; robot {robot.name!r} has a = {list(a)} mm")
     L = umin = umax = 0.0
     if n == 4:
         L = 4.0 * (a[1] ** 2 - a[2] ** 2)
-        if abs(a[1] - a[2]) <= 1e-9 * (a[1] + a[2]):
-            raise ValueError(f"{_SUPPORTED}; robot {robot.name!r} has a_2 == a_3 = {a[1]} mm")
         umin, umax = a[2] - a[3], a[2] + a[3]
-    eps = tuple(1.0 if math.sin(t) > 0 else -1.0 for t in twists)
+    eps = tuple(1.0 if math.sin(t) > 0 else -1.0 for t in robot.alpha[: n - 1])
     lim = np.array(robot.limits, dtype=float)
-    full = bool(np.all((lim[:, 0] <= -math.pi + 1e-12) & (lim[:, 1] >= math.pi - 1e-12)))
-    binding = bool(np.any(lim[:, 1] - lim[:, 0] < 2 * math.pi - 1e-12))
-    wide = bool(np.any(lim[:, 1] - lim[:, 0] > 2 * math.pi + 1e-9))
-    model = ExactModel(
+    width = lim[:, 1] - lim[:, 0]
+    return ExactModel(
         n=n,
         a=a,
         eps=eps,
         offset=tuple(float(v) for v in robot.theta_offset),
         limits=lim,
-        full_turn=full,
-        binding=binding,
-        wide=wide,
+        full_turn=bool(
+            np.all(
+                (lim[:, 0] <= -math.pi + FULL_TURN_SLACK_RAD) & (lim[:, 1] >= math.pi - FULL_TURN_SLACK_RAD)
+            )
+        ),
+        binding=bool(np.any(width < TWO_PI - FULL_TURN_SLACK_RAD)),
+        wide=bool(np.any(width > TWO_PI + _WIDE_SLACK_RAD)),
         L=L,
         umin=umin,
         umax=umax,
         scale=float(sum(abs(v) for v in a)),
     )
-    _CACHE[robot] = model
-    _LAST[0] = (robot, model)
-    return model

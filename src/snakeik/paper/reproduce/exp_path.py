@@ -36,8 +36,7 @@ def _pairs_text(result: PathResult) -> str:
     if not pairs:
         return "none"
     return "; ".join(
-        f"{where}: " + ", ".join(f"link {link} × {name}" for link, name in v)
-        for where, v in pairs.items()
+        f"{where}: " + ", ".join(f"link {link} × {name}" for link, name in v) for where, v in pairs.items()
     )
 
 
