@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from snakeik.cli._common import dump_json, fmt_vec
+
+if TYPE_CHECKING:
+    from snakeik.model.robot import Robot
+    from snakeik.motion.follow import FollowMetrics, FollowPlan, FollowScene
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -49,17 +54,45 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     return p
 
 
+@dataclass(frozen=True)
+class _FollowRun:
+    """What one ``snakeik follow`` computed: the scene, the robot, its plan and the plan's metrics."""
+
+    follow_scene: FollowScene
+    robot: Robot
+    plan: FollowPlan
+    metrics: FollowMetrics
+    #: Scene name shown in titles and text: the scene's own name, else the argument.
+    label: str
+
+
 def run(args: argparse.Namespace) -> int:
+    result = _follow(args)
+    _save_figures(args, result)
+    if args.json:
+        print(dump_json(_as_json(args, result)))
+    else:
+        _print_text(args, result)
+    return 0
+
+
+def _robot(args: argparse.Namespace, fs: FollowScene) -> Robot:
+    """The scene's robot, or the ``--modules`` preset."""
     from snakeik.model.presets import preset
+
+    if args.modules is None:
+        return fs.scene.make_robot()
+    if args.modules < 1:
+        raise ValueError(f"--modules must be >= 1, got {args.modules}")
+    return preset(f"snake-{args.modules}module")
+
+
+def _follow(args: argparse.Namespace) -> _FollowRun:
+    """Load the scene, plan the motion and measure it (all library calls)."""
     from snakeik.motion.follow import follow_metrics, load_follow_scene, plan_follow
 
     fs = load_follow_scene(args.scene)
-    if args.modules is None:
-        robot = fs.scene.make_robot()
-    else:
-        if args.modules < 1:
-            raise ValueError(f"--modules must be >= 1, got {args.modules}")
-        robot = preset(f"snake-{args.modules}module")
+    robot = _robot(args, fs)
     plan = plan_follow(
         robot,
         fs.centerline,
@@ -74,60 +107,67 @@ def run(args: argparse.Namespace) -> int:
     met = follow_metrics(
         plan, obstacles=fs.obstacles, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius
     )
-    numbers = met.as_dict()
+    return _FollowRun(fs, robot, plan, met, label=fs.scene.name or args.scene)
+
+
+def _save_figures(args: argparse.Namespace, r: _FollowRun) -> None:
+    """Write ``--plot`` and ``--animate`` files."""
     if args.plot:
         from snakeik.plotting import plot_follow
 
         plot_follow(
-            plan,
+            r.plan,
             args.plot,
-            obstacles=fs.obstacles,
-            title=f"follow-the-lead: {robot.name} in {fs.scene.name or args.scene}",
+            obstacles=r.follow_scene.obstacles,
+            title=f"follow-the-lead: {r.robot.name} in {r.label}",
         )
     if args.animate:
         from snakeik.plotting import animate_follow
 
         animate_follow(
-            plan, args.animate, obstacles=fs.obstacles, title=f"{robot.name} in {fs.scene.name or args.scene}"
+            r.plan, args.animate, obstacles=r.follow_scene.obstacles, title=f"{r.robot.name} in {r.label}"
         )
-    if args.json:
-        print(
-            dump_json(
-                {
-                    "scene": fs.scene.name,
-                    "robot": robot.name,
-                    "modules": plan.n_modules,
-                    "module_length_mm": plan.module_length_mm,
-                    "lead_modules": plan.lead_modules,
-                    "interpolation": plan.interpolation,
-                    "method": plan.method,
-                    "stop_reason": plan.stop_reason,
-                    "metrics": numbers,
-                    "states": {
-                        "step": plan.step,
-                        "fraction": plan.fraction,
-                        "is_key": plan.is_key,
-                        "insertion_mm": plan.insertion,
-                        "q": plan.q,
-                        "tip": plan.tip,
-                        "tip_error_mm": met.tip_error_mm,
-                        "deviation_mm": met.deviation_mm,
-                        "deviation_mean_mm": met.deviation_mean_mm,
-                        "min_clearance_mm": met.min_clearance_mm,
-                        "ik_status": plan.status,
-                    },
-                    "pose_repeat_error_mm": met.pose_repeat_error_mm,
-                    "collisions": [vars(c) for c in met.collisions],
-                    "plot": args.plot,
-                    "animation": args.animate,
-                }
-            )
-        )
-        return 0
-    L = plan.robot_length_mm
+
+
+def _as_json(args: argparse.Namespace, r: _FollowRun) -> dict[str, Any]:
+    """The ``--json`` document: run description, metrics and per-state arrays."""
+    plan, met = r.plan, r.metrics
+    return {
+        "scene": r.follow_scene.scene.name,
+        "robot": r.robot.name,
+        "modules": plan.n_modules,
+        "module_length_mm": plan.module_length_mm,
+        "lead_modules": plan.lead_modules,
+        "interpolation": plan.interpolation,
+        "method": plan.method,
+        "stop_reason": plan.stop_reason,
+        "metrics": met.as_dict(),
+        "states": {
+            "step": plan.step,
+            "fraction": plan.fraction,
+            "is_key": plan.is_key,
+            "insertion_mm": plan.insertion,
+            "q": plan.q,
+            "tip": plan.tip,
+            "tip_error_mm": met.tip_error_mm,
+            "deviation_mm": met.deviation_mm,
+            "deviation_mean_mm": met.deviation_mean_mm,
+            "min_clearance_mm": met.min_clearance_mm,
+            "ik_status": plan.status,
+        },
+        "pose_repeat_error_mm": met.pose_repeat_error_mm,
+        "collisions": [vars(c) for c in met.collisions],
+        "plot": args.plot,
+        "animation": args.animate,
+    }
+
+
+def _print_text(args: argparse.Namespace, r: _FollowRun) -> None:
+    """The text report: header, one row per module step, the metrics' summary, files written."""
+    plan, met, robot = r.plan, r.metrics, r.robot
     print(
         f"follow-the-lead: {robot.name} ({plan.n_modules} modules, {robot.n} joints, "
-        f"module {plan.module_length_mm:.2f} mm, length {L:.2f} mm) in scene {fs.scene.name or args.scene}"
+        f"module {plan.module_length_mm:.2f} mm, length {plan.robot_length_mm:.2f} mm) in scene {r.label}"
     )
     print(
         f"  lead = last {plan.lead_modules} module(s); stage step "
@@ -148,4 +188,3 @@ def run(args: argparse.Namespace) -> int:
     for path, what in ((args.plot, "plot"), (args.animate, "animation")):
         if path:
             print(f"  {what}: {path}")
-    return 0

@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.cli._common import dump_json, fmt_vec
 from snakeik.ik.result import Status
+
+if TYPE_CHECKING:
+    from snakeik.model.robot import Robot
+    from snakeik.motion.path import PathResult
+    from snakeik.safety.scene import Scene
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -62,7 +68,30 @@ def _pairs(flags: NDArray[np.bool_], names: tuple[str, ...]) -> str:
     return ", ".join(pairs) if pairs else "-"
 
 
+@dataclass(frozen=True)
+class _PathRun:
+    """What one ``snakeik path`` computed: the scene, its robot and the path result."""
+
+    scene: Scene
+    robot: Robot
+    result: PathResult
+
+
 def run(args: argparse.Namespace) -> int:
+    r = _follow(args)
+    if args.plot:
+        _save_plot(args, r)
+    if args.json:
+        d = r.result.as_dict()
+        d.update(scene=r.scene.name, robot=r.robot.name)
+        print(dump_json(d))
+    else:
+        _print_text(args, r)
+    return 0 if (r.result.collision_free and not r.result.unreachable) else 1
+
+
+def _follow(args: argparse.Namespace) -> _PathRun:
+    """Load the scene and follow its via-points (library calls)."""
     from snakeik.motion.path import follow_scene
     from snakeik.safety.scene import load_scene
 
@@ -80,57 +109,69 @@ def run(args: argparse.Namespace) -> int:
         on_unreachable=args.on_unreachable,
         **opts,
     )
-    if args.plot:
-        from snakeik.plotting import plot_path_result
+    return _PathRun(scene, robot, res)
 
-        plot_path_result(
-            robot,
-            res,
-            args.plot,
-            obstacles=scene.obstacles,
-            path_points=scene.path.dense(),
-            title=f"{scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}",
-        )
-    if args.json:
-        d = res.as_dict()
-        d.update(scene=scene.name, robot=robot.name)
-        print(dump_json(d))
-    else:
-        names = res.obstacle_names
+
+def _save_plot(args: argparse.Namespace, r: _PathRun) -> None:
+    """Write the ``--plot`` figure."""
+    from snakeik.plotting import plot_path_result
+
+    plot_path_result(
+        r.robot,
+        r.result,
+        args.plot,
+        obstacles=r.scene.obstacles,
+        path_points=r.scene.path.dense(),
+        title=f"{r.scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}",
+    )
+
+
+def _print_text(args: argparse.Namespace, r: _PathRun) -> None:
+    """The text report: header, via-point table, transitions, unreachable/stopped notes, summary."""
+    res = r.result
+    print(
+        f"scene {r.scene.name} ({len(r.scene.obstacles)} obstacles), robot {r.robot.name}, "
+        f"method {args.method}, "
+        f"{'avoidance on' if args.avoid else 'no avoidance'}, detector {res.detector}, "
+        f"link radius {res.link_radius:g} mm, tolerance {res.tolerance_mm:g} mm"
+    )
+    _print_via_points(res)
+    _print_transitions(res)
+    if res.unreachable:
         print(
-            f"scene {scene.name} ({len(scene.obstacles)} obstacles), robot {robot.name}, "
-            f"method {args.method}, "
-            f"{'avoidance on' if args.avoid else 'no avoidance'}, detector {res.detector}, "
-            f"link radius {res.link_radius:g} mm, tolerance {res.tolerance_mm:g} mm"
+            f"unreachable via-points (not within {res.tolerance_mm:g} mm): "
+            + ", ".join(f"P{i + 1}" for i in res.unreachable)
         )
+    if res.stopped_at is not None:
         print(
-            f"{'P':>4} {'target (mm)':>26}  {'q (rad)':>34} {'err mm':>8} {'clear mm':>9}  "
-            f"{'status':<11} {'option':<16} collisions"
+            f"stopped at P{res.stopped_at + 1} (--on-unreachable stop); "
+            f"{len(res.targets) - len(res.q)} via-points not attempted"
         )
-        for i in range(len(res.q)):
-            print(
-                f"{'P' + str(i + 1):>4} {fmt_vec(res.targets[i], 2):>26}  {fmt_vec(res.q[i], 4):>34} "
-                f"{res.error_mm[i]:8.3g} {res.min_clearance_mm[i]:9.2f}  "
-                f"{Status(int(res.status[i])).name:<11} "
-                f"{res.option[i]:<16} {_pairs(res.collisions[i], names)}"
-            )
-        print("transitions (joint-space straight lines):")
-        for i in range(len(res.max_joint_step)):
-            print(
-                f"  P{i + 1}-P{i + 2}: max joint step {res.max_joint_step[i]:.3f} rad, "
-                f"{int(res.transition_steps[i]) + 1} samples, min clearance "
-                f"{res.transition_min_clearance_mm[i]:.2f} mm, "
-                f"collisions {_pairs(res.transition_collisions[i], names)}"
-            )
-        if res.unreachable:
-            print(
-                f"unreachable via-points (not within {res.tolerance_mm:g} mm): "
-                + ", ".join(f"P{i + 1}" for i in res.unreachable)
-            )
-        if res.stopped_at is not None:
-            print(
-                f"stopped at P{res.stopped_at + 1} (--on-unreachable stop); "
-                f"{len(res.targets) - len(res.q)} via-points not attempted"
-            )
-        print(res.summary())
-    return 0 if (res.collision_free and not res.unreachable) else 1
+    print(res.summary())
+
+
+def _print_via_points(res: PathResult) -> None:
+    """One row per via-point reached or attempted: target, q, error, clearance, status, collisions."""
+    print(
+        f"{'P':>4} {'target (mm)':>26}  {'q (rad)':>34} {'err mm':>8} {'clear mm':>9}  "
+        f"{'status':<11} {'option':<16} collisions"
+    )
+    for i in range(len(res.q)):
+        print(
+            f"{'P' + str(i + 1):>4} {fmt_vec(res.targets[i], 2):>26}  {fmt_vec(res.q[i], 4):>34} "
+            f"{res.error_mm[i]:8.3g} {res.min_clearance_mm[i]:9.2f}  "
+            f"{Status(int(res.status[i])).name:<11} "
+            f"{res.option[i]:<16} {_pairs(res.collisions[i], res.obstacle_names)}"
+        )
+
+
+def _print_transitions(res: PathResult) -> None:
+    """One line per joint-space transition between consecutive via-points."""
+    print("transitions (joint-space straight lines):")
+    for i in range(len(res.max_joint_step)):
+        print(
+            f"  P{i + 1}-P{i + 2}: max joint step {res.max_joint_step[i]:.3f} rad, "
+            f"{int(res.transition_steps[i]) + 1} samples, min clearance "
+            f"{res.transition_min_clearance_mm[i]:.2f} mm, "
+            f"collisions {_pairs(res.transition_collisions[i], res.obstacle_names)}"
+        )

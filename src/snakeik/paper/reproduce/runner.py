@@ -261,7 +261,35 @@ def _run_one(name: str, settings: Settings) -> Outcome:
 
 
 def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], total_s: float) -> None:
+    """Write ``README.md`` (machine, scope, one section per experiment) and ``summary.json``."""
     info = machine_info()
+    lines = _readme_header(settings, outcomes, info, total_s)
+    for o in outcomes:
+        lines += _readme_section(o)
+    (out / "README.md").write_text("\n".join(lines))
+    summary = _summary(settings, outcomes, info, total_s)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+#: Rows of the machine table at the top of ``README.md``, in order (keys of :func:`machine_info`).
+_README_MACHINE_KEYS = (
+    "date",
+    "cpu",
+    "cores",
+    "usable_cores",
+    "platform",
+    "python",
+    "numpy",
+    "matplotlib",
+    "snakeik",
+    "source",
+)
+
+
+def _readme_header(
+    settings: Settings, outcomes: Sequence[Outcome], info: dict[str, Any], total_s: float
+) -> list[str]:
+    """``README.md`` lines before the experiments: title, scope, command, machine table, caveats."""
     lines = [
         "# snakeik reproduction of Omisore et al. (2017)",
         "",
@@ -271,19 +299,7 @@ def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], to
         "| | |",
         "|---|---|",
     ]
-    for key in (
-        "date",
-        "cpu",
-        "cores",
-        "usable_cores",
-        "platform",
-        "python",
-        "numpy",
-        "matplotlib",
-        "snakeik",
-        "source",
-    ):
-        lines.append(f"| {key} | {info[key]} |")
+    lines += [f"| {key} | {info[key]} |" for key in _README_MACHINE_KEYS]
     lines.append(f"| total wall time | {total_s:.1f} s |")
     lines += [
         "",
@@ -294,28 +310,37 @@ def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], to
         "(its Tables 2–5, copied into the package as CSV).",
         "",
     ]
-    for o in outcomes:
-        state = "FAILED" if o.error else "ok"
-        lines += [f"## {o.title}", "", f"`{o.name}` — {state}, {o.seconds:.1f} s.", ""]
-        lines += list(o.summary)
-        if o.summary:
-            lines.append("")
-        md = [p for p in o.tables if p.suffix == ".md"]
-        if md:
-            lines.append(
-                "Tables: "
-                + ", ".join(f"[{p.stem}]({p.name}) ([csv]({p.with_suffix('.csv').name}))" for p in md)
-            )
-        if o.figures:
-            lines.append("")
-            lines += [f"![{p.stem}]({p.name})" for p in o.figures]
-        for p in md:  # the tables themselves, so a reader sees paper and ours without clicking
-            lines += ["", p.read_text().rstrip()]
-        if o.error:
-            lines += ["", "```", o.error.rstrip(), "```"]
+    return lines
+
+
+def _readme_section(o: Outcome) -> list[str]:
+    """``README.md`` lines of one experiment: headline, links, figures, its tables inline, any traceback."""
+    state = "FAILED" if o.error else "ok"
+    lines = [f"## {o.title}", "", f"`{o.name}` — {state}, {o.seconds:.1f} s.", ""]
+    lines += list(o.summary)
+    if o.summary:
         lines.append("")
-    (out / "README.md").write_text("\n".join(lines))
-    summary = {
+    md = [p for p in o.tables if p.suffix == ".md"]
+    if md:
+        lines.append(
+            "Tables: " + ", ".join(f"[{p.stem}]({p.name}) ([csv]({p.with_suffix('.csv').name}))" for p in md)
+        )
+    if o.figures:
+        lines.append("")
+        lines += [f"![{p.stem}]({p.name})" for p in o.figures]
+    for p in md:  # the tables themselves, so a reader sees paper and ours without clicking
+        lines += ["", p.read_text().rstrip()]
+    if o.error:
+        lines += ["", "```", o.error.rstrip(), "```"]
+    lines.append("")
+    return lines
+
+
+def _summary(
+    settings: Settings, outcomes: Sequence[Outcome], info: dict[str, Any], total_s: float
+) -> dict[str, Any]:
+    """The ``summary.json`` document: settings, machine, total time and one record per experiment."""
+    return {
         "settings": {
             "quick": settings.quick,
             "targets": settings.targets or WORKSPACE_SIZE,
@@ -337,7 +362,6 @@ def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], to
             for o in outcomes
         ],
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
 def _command(settings: Settings, outcomes: Sequence[Outcome]) -> str:
