@@ -62,6 +62,7 @@ def test_subpackages_are_lazy_attributes() -> None:
         "mods = [snakeik.model, snakeik.ik, snakeik.safety, snakeik.motion, snakeik.paper]\n"
         "assert snakeik.safety.collision.check_collisions\n"
         "assert snakeik.ik.exact.self_motion\n"
+        "assert snakeik.ik.method_info('virtual-points').name == 'paper'\n"
         "assert snakeik.paper.reproduce.reproduce\n"
         "print('ok')\n"
     )

@@ -9,11 +9,34 @@
 """
 
 from snakeik._lazy import lazy_submodules
-from snakeik.ik.registry import methods, register_method, solve
+from snakeik.ik.registry import describe_methods, method_info, methods, register_method, solve, specs
 from snakeik.ik.result import IKResult, Status
+from snakeik.ik.spec import MethodSpec, OptionSpec
 
-__all__ = ["IKResult", "Status", "methods", "register_method", "solve"]
+__all__ = [
+    "IKResult",
+    "MethodSpec",
+    "OptionSpec",
+    "Status",
+    "describe_methods",
+    "method_info",
+    "methods",
+    "register_method",
+    "solve",
+    "specs",
+]
 
 __getattr__, __dir__ = lazy_submodules(
-    __name__, ("registry", "result", "exact", "virtual_points", "iterative", "redundancy")
+    __name__,
+    (
+        "registry",
+        "result",
+        "spec",
+        "catalogue",
+        "frames",
+        "exact",
+        "virtual_points",
+        "iterative",
+        "redundancy",
+    ),
 )
