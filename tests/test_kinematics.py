@@ -15,7 +15,9 @@ from snakeik import fk, fk_frames, fk_joints, jacobian
 
 # the paper's Table 3 as printed (package data of snakeik.paper, read here without its parser)
 DATA = resources.files("snakeik.paper").joinpath("data")
-ROWS = list(csv.DictReader(DATA.joinpath("table3_arbitrary_points.csv").open()))
+ROWS = list(
+    csv.DictReader(DATA.joinpath("table3_arbitrary_points.csv").read_text(encoding="utf-8").splitlines())
+)
 #: Row 14's printed angles give a tip 0.763 mm from its printed "actual tip";
 #: no single-angle typo explains it (best single-angle fix leaves 0.32 mm).
 ROW14_OFFSET_MM = 0.7629

@@ -179,8 +179,13 @@ def save(fig: Figure, path: str | Path) -> None:
     path : str or Path
         Output file; its suffix picks the format.
     """
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    _plt().close(fig)
+    from snakeik.model.files import atomic_path
+
+    try:
+        with atomic_path(path) as tmp:  # a failed write leaves an existing ``path`` untouched
+            fig.savefig(tmp, dpi=120, bbox_inches="tight", format=Path(path).suffix[1:] or None)
+    finally:
+        _plt().close(fig)
 
 
 # ---------------------------------------------------------------- follow-the-lead
@@ -355,8 +360,13 @@ def animate_follow(
         return body, trace, label
 
     anim = FuncAnimation(fig, frame, frames=plan.n_states, interval=1000 // max(int(fps), 1), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=max(int(fps), 1)))
-    plt.close(fig)
+    from snakeik.model.files import atomic_path
+
+    try:
+        with atomic_path(path) as tmp:  # a failed write leaves an existing ``path`` untouched
+            anim.save(str(tmp), writer=PillowWriter(fps=max(int(fps), 1)))
+    finally:
+        plt.close(fig)
 
 
 # ---------------------------------------------------------------- via-point paths (snakeik.motion.path)

@@ -5,7 +5,9 @@ Each subcommand lives in its own module of this package with two functions:
 ``run(args) -> int``.  Add a subcommand by writing the module and naming it in
 ``COMMANDS``.  The commands stay thin: parse, call the library, print.
 
-Exit codes: 0 success, 2 bad input (argparse's code; the message goes to stderr),
+Exit codes: 0 success, 2 bad input or a file that cannot be read or written (argparse's
+code; one line goes to stderr, naming the file; output files are written atomically, so a
+failed write leaves an existing file as it was),
 141 (128 + SIGPIPE, what a shell reports for a program killed by a closed pipe)
 when the reader of stdout goes away early, e.g. ``snakeik robots | head -1``; that
 case prints nothing to stderr.
@@ -77,6 +79,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         _silence_stdout()
         return EXIT_BROKEN_PIPE
     except (ValueError, TypeError, FileNotFoundError, NotImplementedError, ModuleNotFoundError) as exc:
-        print(f"snakeik {args.command}: error: {exc}", file=sys.stderr)
+        print(f"snakeik {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # disk full, file-size limit, a directory where a file goes, ...
+        print(f"snakeik {args.command}: error: {_os_message(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"snakeik {args.command}: error: out of memory (use a smaller input)", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f"snakeik {args.command}: error: input nested too deeply", file=sys.stderr)
         return 2
     return code
+
+
+def _one_line(exc: BaseException) -> str:
+    """``exc``'s message on one line (multi-line messages joined with "; ")."""
+    text = str(exc) or type(exc).__name__
+    return "; ".join(part.strip() for part in text.splitlines() if part.strip())
+
+
+def _os_message(exc: OSError) -> str:
+    """``cannot write '/x': No space left on device`` style: the file and the reason, one line."""
+    reason = exc.strerror or _one_line(exc)
+    if exc.filename is None:
+        return _one_line(exc) if exc.strerror is None else reason
+    names = repr(os.fsdecode(exc.filename))
+    if exc.filename2 is not None:
+        names += f" -> {os.fsdecode(exc.filename2)!r}"
+    return f"{names}: {reason}"

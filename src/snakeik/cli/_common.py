@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -43,5 +45,54 @@ def _to_json(o: object) -> object:
 
 
 def dump_json(obj: object) -> str:
-    """``obj`` as indented JSON; numpy arrays and scalars become lists and numbers."""
-    return json.dumps(obj, indent=2, default=_to_json)
+    """``obj`` as indented, strictly valid JSON; numpy arrays and scalars become lists and numbers.
+
+    Raises
+    ------
+    ValueError
+        If ``obj`` holds a NaN or an infinity (JSON has no such numbers; never printed).
+    """
+    try:
+        return json.dumps(obj, indent=2, default=_to_json, allow_nan=False)
+    except ValueError:
+        raise ValueError(
+            "the result holds a non-finite number (NaN/inf), which JSON cannot represent"
+        ) from None
+
+
+#: A plain decimal numeral: optional sign, digits with an optional fraction, optional exponent.
+#: No underscores (Python's ``float("1_000")`` accepts them), no hex, no surrounding text.
+_NUMERAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_INTEGER = re.compile(r"[+-]?\d+")
+
+
+def parse_number(text: str, what: str) -> float:
+    """A finite number from ``text``, strictly: a plain decimal numeral (surrounding blanks allowed).
+
+    Parameters
+    ----------
+    text : str
+        The numeral.
+    what : str
+        The argument or cell, for the message.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what``, for anything else: ``1_000``, ``0x10``, ``true``, ``nan``, ``inf``, ``1e999``.
+    """
+    s = text.strip()
+    if not _NUMERAL.fullmatch(s):
+        raise ValueError(f"{what} must be a plain decimal number, got {text!r}")
+    value = float(s)
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, got {text!r}")
+    return value
+
+
+def number_arg(text: str) -> float:
+    """``argparse`` type for a finite number given as a plain decimal numeral."""
+    try:
+        return parse_number(text, "value")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

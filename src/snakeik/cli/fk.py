@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
+from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot, number_arg
 from snakeik.model.kinematics import fk_joints
 
 
@@ -13,7 +13,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     """Register ``snakeik fk``."""
     p = sub.add_parser("fk", help="forward kinematics: tip and joint positions (mm) of joint angles (rad)")
     add_robot_argument(p)
-    p.add_argument("q", nargs="+", type=float, help="joint angles q1 ... qn in rad")
+    p.add_argument("q", nargs="+", type=number_arg, help="joint angles q1 ... qn in rad")
     p.add_argument("--json", action="store_true", help='print {"tip": [x, y, z], "joints": [[x, y, z], ...]}')
     p.set_defaults(run=run)
     return p

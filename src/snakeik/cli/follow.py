@@ -6,7 +6,7 @@ import argparse
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from snakeik.cli._common import dump_json, fmt_vec
+from snakeik.cli._common import dump_json, fmt_vec, number_arg
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
@@ -28,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--step",
-        type=float,
+        type=number_arg,
         default=None,
         metavar="MM",
         help="stage advance per state in mm (default one module length, 64.12 mm)",

@@ -9,14 +9,24 @@ import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import IO, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from snakeik.cli._common import add_robot_argument, dump_json, fmt_vec, load_robot
+from snakeik.cli._common import (
+    _INTEGER,
+    _NUMERAL,
+    add_robot_argument,
+    dump_json,
+    fmt_vec,
+    load_robot,
+    number_arg,
+    parse_number,
+)
 from snakeik.ik.registry import describe_methods, methods, resolve_method, solve
 from snakeik.ik.result import Status
+from snakeik.model.files import atomic_output
 from snakeik.model.robot import Robot
 
 #: Rows solved per call in batch mode (one progress-bar step each).
@@ -29,7 +39,9 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         help="inverse kinematics: joint angles (rad) for tip targets (mm)",
         description="Solve position IK for one target (X Y Z) or for a CSV file of targets\n"
         "(--input, columns x,y,z; writes q1..qn,error_mm,success,status).\n"
-        "Exit status: 0 when every target is reached, 1 when any is not, 2 on bad input.",
+        "Exit status: 0 when every target is reached, 1 when any is not, 2 on bad input or a file\n"
+        "that cannot be read or written (--output is written atomically: a failed write leaves\n"
+        "an existing file as it was).",
         epilog=methods_text(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -42,7 +54,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         action="store_true",
         help="list every method with its summary, robots and options (name, type, default, doc), then exit",
     )
-    p.add_argument("xyz", nargs="*", type=float, metavar="X Y Z", help="one target in mm (world frame)")
+    p.add_argument("xyz", nargs="*", type=number_arg, metavar="X Y Z", help="one target in mm (world frame)")
     p.add_argument("--input", metavar="CSV", help="targets file with columns x,y,z (mm); header optional")
     p.add_argument("--output", metavar="CSV", help="solutions file (default: standard output)")
     p.add_argument(
@@ -75,25 +87,32 @@ def methods_text() -> str:
 
 
 def parse_value(text: str) -> bool | int | float | list[float] | str | None:
-    """Option value from text: bool, int, float, comma-separated floats, else the string."""
-    low = text.strip().lower()
+    """Option value from text: bool, int, float, comma-separated floats, else the string.
+
+    Numbers are plain decimal numerals (``1_000`` and ``0x10`` stay strings, so the method's
+    own check names the option); ``inf``/``nan`` parse as floats for the method to reject.
+    """
+    s = text.strip()
+    low = s.lower()
     if low in ("true", "yes", "on"):
         return True
     if low in ("false", "no", "off"):
         return False
     if low in ("none", "null"):
         return None
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    if "," in text:
-        try:
-            return [float(v) for v in text.split(",")]
-        except ValueError:
-            pass
+    if _INTEGER.fullmatch(s):
+        return int(s)
+    if _NUMERAL.fullmatch(s) or _is_special_float(low):
+        return float(s)
+    if "," in s:
+        parts = [v.strip() for v in s.split(",")]
+        if all(_NUMERAL.fullmatch(v) or _is_special_float(v.lower()) for v in parts):
+            return [float(v) for v in parts]
     return text
+
+
+def _is_special_float(low: str) -> bool:
+    return low.lstrip("+-") in ("inf", "infinity", "nan")
 
 
 def parse_options(items: Iterable[str]) -> dict[str, Any]:
@@ -111,33 +130,41 @@ def parse_options(items: Iterable[str]) -> dict[str, Any]:
 def read_targets(path: str | Path) -> NDArray[np.float64]:
     """Targets (N, 3) from a CSV file with columns x,y,z (any order, case-insensitive) or no header."""
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"--input {path}: is a directory, not a CSV file")
     if not path.is_file():
         raise FileNotFoundError(f"--input file not found: {path}")
-    rows = [
-        r
-        for r in csv.reader(io.StringIO(path.read_text(encoding="utf-8-sig")))
-        if r and any(c.strip() for c in r)
-    ]
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"--input {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
+    except csv.Error as exc:
+        raise ValueError(f"--input {path}: cannot parse CSV: {exc}") from None
     if not rows:
         raise ValueError(f"--input {path} has no targets (empty file)")
     head = [c.strip().lower() for c in rows[0]]
     cols: tuple[int, ...] = (0, 1, 2)
     if {"x", "y", "z"} <= set(head):
+        named = [c for c in head if c]
+        dups = sorted({c for c in named if named.count(c) > 1})
+        if dups:
+            raise ValueError(f"--input {path}: duplicate column(s) {', '.join(dups)} in the header {rows[0]}")
         cols = tuple(head.index(k) for k in ("x", "y", "z"))
         rows = rows[1:]
         if not rows:
             raise ValueError(f"--input {path} has no targets (only the header {head})")
-    else:
-        try:
-            [float(c) for c in rows[0][:3]]
-        except ValueError:
-            raise ValueError(f"--input {path}: header must name columns x, y, z, got {rows[0]}") from None
+    elif not all(_NUMERAL.fullmatch(c.strip()) for c in rows[0][:3]):
+        raise ValueError(f"--input {path}: header must name columns x, y, z, got {rows[0]}")
     out = np.empty((len(rows), 3))
     for i, r in enumerate(rows):
         try:
-            out[i] = [float(r[c]) for c in cols]
+            out[i] = [parse_number(r[c], "cell") for c in cols]
         except (ValueError, IndexError):
-            raise ValueError(f"--input {path}: data row {i + 1} is not three numbers x, y, z: {r}") from None
+            raise ValueError(
+                f"--input {path}: data row {i + 1} is not three finite decimal numbers x, y, z: {r}"
+            ) from None
     return out
 
 
@@ -193,7 +220,7 @@ def _file_summary(sol: FileSolution, robot: Robot, method: str) -> dict[str, Any
     }
 
 
-def _write_csv(stream: TextIO, sol: FileSolution) -> None:
+def _write_csv(stream: IO[str], sol: FileSolution) -> None:
     """Write ``q1..qn,error_mm,success,status``, one row per target, floats as ``repr``."""
     w = csv.writer(stream, lineterminator="\n")
     w.writerow([f"q{i + 1}" for i in range(sol.q.shape[1])] + ["error_mm", "success", "status"])
@@ -220,7 +247,7 @@ def _run_file(args: argparse.Namespace, robot: Robot, method: str, options: dict
         raise ValueError("give either X Y Z or --input, not both")
     sol = _solve_file(robot, method, read_targets(args.input), options, not args.no_progress)
     if args.output:
-        with open(args.output, "w", newline="") as fh:
+        with atomic_output(args.output, "w") as fh:  # a failed write leaves an old file untouched
             _write_csv(fh, sol)
         summary = _file_summary(sol, robot, method)
         if args.json:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from snakeik.cli._common import dump_json, fmt_vec
+from snakeik.cli._common import dump_json, fmt_vec, number_arg
 from snakeik.ik.result import Status
 
 if TYPE_CHECKING:
@@ -43,13 +43,13 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--link-radius",
-        type=float,
+        type=number_arg,
         default=None,
         metavar="MM",
         help="capsule radius of every link, mm (default: the scene's)",
     )
     p.add_argument(
-        "--margin", type=float, default=0.0, metavar="MM", help="required clearance, mm (default 0)"
+        "--margin", type=number_arg, default=0.0, metavar="MM", help="required clearance, mm (default 0)"
     )
     p.add_argument(
         "--on-unreachable",

@@ -108,7 +108,10 @@ def _iterative_options(*first: OptionSpec) -> tuple[OptionSpec, ...]:
             "stall_tol_mm", "float", ITERATIVE_STALL_TOL_MM, "improvement that resets the stall counter, mm"
         ),
         OptionSpec(
-            "clamp_limits", "bool", False, "clip iterates to robot.limits (default: wrap into [-pi, pi))"
+            "clamp_limits",
+            "bool",
+            False,
+            "clip iterates to robot.limits (default: wrap into [-pi, pi); q outside them is OUTSIDE_LIMITS)",
         ),
     )
 

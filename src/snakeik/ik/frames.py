@@ -12,9 +12,46 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from snakeik.ik.result import safe_norm
+from snakeik.model.robot import Robot
 from snakeik.safety.obstacles import Spheres
 
-__all__ = ["TO_BASE", "obstacles_to_base", "points_to_base", "points_to_world"]
+__all__ = [
+    "FAR_TARGET_FACTOR",
+    "TO_BASE",
+    "obstacles_to_base",
+    "points_to_base",
+    "points_to_world",
+    "pull_in_far_targets",
+]
+
+#: A target farther than ``FAR_TARGET_FACTOR`` times the robot's size (the sum of
+#: its ``|a|`` and ``|d|`` plus its base offset, at least 1 mm) is solved for the
+#: point on the same ray at that distance instead (``paper`` and the iterative
+#: methods): far beyond reach only the direction matters, and ``|t - p|^2`` of a
+#: target near 1e308 mm would overflow.  The result's ``error_mm`` is still measured
+#: to the real target (:func:`snakeik.ik.result.safe_norm`), so such a target is
+#: never a success.  Targets inside the bound are passed on unchanged (the same array).
+FAR_TARGET_FACTOR = 1e6
+
+
+def pull_in_far_targets(robot: Robot, targets: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``targets`` (N, 3) mm with each one beyond :data:`FAR_TARGET_FACTOR` x the robot's size
+    moved along its ray to that distance; ``targets`` itself where none is (the usual case)."""
+    size = float(np.sum(np.abs(robot.a)) + np.sum(np.abs(robot.d)) + np.linalg.norm(robot.base_pose[:3, 3]))
+    far = FAR_TARGET_FACTOR * max(size, 1.0)
+    big = np.abs(targets).max(axis=-1) > far / 2.0  # cheap pre-filter, no squares of huge numbers
+    if not big.any():
+        return targets
+    idx = np.flatnonzero(big)
+    idx = idx[safe_norm(targets[idx]) > far]
+    if not idx.size:
+        return targets
+    tb = targets[idx]
+    unit = tb / np.abs(tb).max(axis=-1, keepdims=True)  # largest component +-1: no overflow
+    out = targets.copy()
+    out[idx] = far * (unit / np.linalg.norm(unit, axis=-1, keepdims=True))
+    return out
 
 
 def points_to_base(points: ArrayLike, base_pose: NDArray[np.float64]) -> NDArray[np.float64]:

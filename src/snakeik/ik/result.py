@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["IKResult", "Status"]
+from snakeik.model.angles import TWO_PI
+
+__all__ = ["IKResult", "Status", "flag_outside_limits", "safe_norm"]
 
 
 class Status(IntEnum):
@@ -32,11 +34,137 @@ class Status(IntEnum):
     APPROXIMATE = 4
     #: Reachable, but no collision-free configuration was found.
     COLLISION = 5
+    #: The method's configuration puts the tip within tolerance but some joint angle
+    #: lies outside ``robot.limits`` (no equivalent angle ``q + 2 pi k`` lies inside):
+    #: ``success`` is False and ``q`` is that configuration, for inspection.  Only the
+    #: methods that do not enforce limits themselves (``paper`` and the iterative
+    #: ones with ``clamp_limits=False``) can return it.
+    OUTSIDE_LIMITS = 6
 
     CONVERGED = 0  # alias of REACHED for the iterative methods
 
     def __str__(self) -> str:
         return self.name
+
+
+#: Differences whose largest component exceeds this (mm) get the scaled norm of
+#: :func:`safe_norm`; below it the plain ``sqrt(x^2 + y^2 + z^2)`` cannot overflow.
+_SAFE_NORM_ABOVE_MM = 1e150
+
+
+_FLOAT_MAX = float(np.finfo(np.float64).max)
+
+
+def _plain_norm(v: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(v, axis=-1)
+
+
+def safe_norm(v: np.ndarray, plain: Callable[[np.ndarray], np.ndarray] = _plain_norm) -> np.ndarray:
+    """Euclidean norm along the last axis, without overflow or warnings for huge entries.
+
+    Rows whose largest ``|component|`` is at most ``1e150`` use ``plain`` (default
+    ``np.linalg.norm(v, axis=-1)``; a method passes its own norm so that ordinary
+    results stay bit for bit what they were); larger rows
+    are scaled by their largest component first, ``m * sqrt(sum((v / m)^2))``,
+    so every finite row gives a finite norm; a norm beyond the largest float64
+    (a row of three components near 1.8e308) saturates at ``1.797e308``.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    big = np.abs(v).max(axis=-1) > _SAFE_NORM_ABOVE_MM
+    if not big.any():
+        return plain(v)
+    out = np.empty(v.shape[:-1])
+    out[~big] = plain(v[~big])
+    vb = v[big]
+    m = np.abs(vb).max(axis=-1, keepdims=True)
+    with np.errstate(over="ignore"):
+        out[big] = np.minimum(m[..., 0] * np.sqrt(np.sum((vb / m) ** 2, axis=-1)), _FLOAT_MAX)
+    return out
+
+
+#: A successful angle at most this far outside its range (rad) is a rounding
+#: artefact of wrapping (e.g. ``-pi - 4e-16`` for limits ``[-pi, pi]``) and is moved
+#: onto the bound; farther ones are moved by whole turns where that fits.
+LIMIT_ROUNDING_RAD = 1e-9
+
+
+def flag_outside_limits(
+    q: np.ndarray,
+    limits: np.ndarray,
+    success: np.ndarray,
+    status: np.ndarray,
+    refresh: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    tip: np.ndarray,
+    error_mm: np.ndarray,
+    tol_mm: float,
+    miss: Status,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Enforce "a result outside ``robot.limits`` is never a success".
+
+    The policy of every method that does not enforce joint limits itself
+    (``paper``; the iterative methods with ``clamp_limits=False``).  Only the
+    successful targets are touched (a failure keeps its ``q`` as is, bit for bit):
+
+    * an angle at most :data:`LIMIT_ROUNDING_RAD` outside its range goes onto the bound;
+    * a farther one is replaced by its equivalent ``q + 2 pi k`` inside the range
+      where one exists (the same joint position);
+    * a target still outside its limits gets ``success=False`` and
+      ``Status.OUTSIDE_LIMITS``;
+    * the moved targets' ``tip`` and ``error_mm`` are recomputed, and one that no
+      longer meets ``tol_mm`` (a rounding-level change) becomes ``miss``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, n)
+        Joint angles, rad (finite).
+    limits : ndarray, shape (n, 2)
+        ``robot.limits`` (lower, upper), rad.
+    success, status : ndarray, shape (N,)
+        The method's verdict before the limit check (not modified).
+    refresh : callable
+        ``refresh(rows, q_rows) -> (tip_rows, error_rows)`` for the moved targets.
+    tip, error_mm : ndarray, shape (N, 3) and (N,)
+        The method's tip and error (not modified).
+    tol_mm : float
+        The success tolerance, mm.
+    miss : Status
+        The method's status for a target not within ``tol_mm``.
+
+    Returns
+    -------
+    q, tip, error_mm, success, status
+        The inputs themselves (the same objects) where no successful target is
+        outside its limits, always the case for limits containing [-pi, pi) and
+        angles wrapped into it exactly; otherwise updated copies.
+    """
+    lo, hi = limits[:, 0], limits[:, 1]
+    out = ((q < lo) | (q > hi)) & success[:, None]
+    if not out.any():
+        return q, tip, error_mm, success, status
+    rows, cols = np.nonzero(out)
+    v = q[rows, cols]
+    lo_c, hi_c = lo[cols], hi[cols]
+    below = v < lo_c
+    near = np.where(below, lo_c - v, v - hi_c) <= LIMIT_ROUNDING_RAD
+    new = np.where(near, np.where(below, lo_c, hi_c), v)
+    turn = np.flatnonzero(~near & np.isfinite(lo_c) & np.isfinite(hi_c))
+    if turn.size:
+        shifted = lo_c[turn] + np.mod(v[turn] - lo_c[turn], TWO_PI)
+        fits = shifted <= hi_c[turn]
+        new[turn[fits]] = shifted[fits]
+    q = q.copy()
+    q[rows, cols] = new
+    moved = np.unique(rows)
+    tip, error_mm = tip.copy(), error_mm.copy()
+    tip[moved], error_mm[moved] = refresh(moved, q[moved])
+    bad = np.zeros(success.shape, dtype=bool)
+    bad[moved] = ((q[moved] < lo) | (q[moved] > hi)).any(axis=-1)
+    status = status.copy()
+    status[bad] = int(Status.OUTSIDE_LIMITS)
+    lost = np.zeros(success.shape, dtype=bool)
+    lost[moved] = ~bad[moved] & (error_mm[moved] > tol_mm)
+    status[lost] = int(miss)
+    return q, tip, error_mm, success & ~bad & ~lost, status
 
 
 @dataclass(frozen=True, eq=False)

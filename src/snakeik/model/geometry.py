@@ -2,12 +2,54 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.model.tolerances import LENGTH_EPS_MM
 
-__all__ = ["capsule_sphere_clearance", "segment_point_distance"]
+__all__ = ["capsule_sphere_clearance", "norm_last", "segment_point_distance"]
+
+
+#: Coordinates (mm) above which squares would overflow float64: distances are then
+#: computed on inputs scaled by an exact power of two (results unchanged below it).
+_BIG = 2.0**500
+
+
+def _scale_of(*arrays: NDArray[np.float64]) -> float:
+    """1.0, or a power of two that brings every entry of ``arrays`` to at most 2 in magnitude."""
+    big = max((float(np.abs(x).max()) if x.size else 0.0) for x in arrays)
+    if not big > _BIG:  # also for NaN (the caller's finite checks name it)
+        return 1.0
+    return math.ldexp(1.0, min(math.ceil(math.log2(big)), 1023))  # entries then <= 2 in magnitude
+
+
+def _rescaled(value: NDArray[np.float64], scale: float) -> NDArray[np.float64]:
+    # a distance beyond the float range is inf, quietly (documented)
+    with np.errstate(over="ignore"):
+        out: NDArray[np.float64] = value * scale
+    return out
+
+
+def norm_last(x: ArrayLike) -> NDArray[np.float64]:
+    """Euclidean norm over the last axis without overflow for huge (finite) entries.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., k)
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Finite for finite ``x`` unless the norm itself exceeds the float range (then ``inf``).
+    """
+    v = np.asarray(x, float)
+    scale = _scale_of(v)
+    if scale == 1.0:
+        out: NDArray[np.float64] = np.linalg.norm(v, axis=-1)
+        return out
+    return _rescaled(np.linalg.norm(v / scale, axis=-1), scale)
 
 
 def segment_point_distance(a: ArrayLike, b: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
@@ -24,11 +66,25 @@ def segment_point_distance(a: ArrayLike, b: ArrayLike, p: ArrayLike) -> NDArray[
     -------
     dist : ndarray, shape (...)
         Distance, mm.  A segment shorter than ``LENGTH_EPS_MM`` counts as its point ``a``.
+        Scale-safe: finite for any finite input (coordinates up to the float range),
+        ``inf`` only where the distance itself exceeds it; no overflow warnings.
     """
     a, b, p = np.asarray(a, float), np.asarray(b, float), np.asarray(p, float)
+    scale = _scale_of(a, b, p)
+    if scale != 1.0:
+        # exact power-of-two scaling; lengths below LENGTH_EPS_MM keep their meaning
+        return _rescaled(
+            _segment_point_distance(a / scale, b / scale, p / scale, LENGTH_EPS_MM / scale), scale
+        )
+    return _segment_point_distance(a, b, p, LENGTH_EPS_MM)
+
+
+def _segment_point_distance(
+    a: NDArray[np.float64], b: NDArray[np.float64], p: NDArray[np.float64], eps: float
+) -> NDArray[np.float64]:
     ab = b - a
     denom = np.einsum("...i,...i->...", ab, ab)
-    long = denom > LENGTH_EPS_MM**2
+    long = denom > eps**2
     t = np.einsum("...i,...i->...", p - a, ab) / np.where(long, denom, 1.0)
     t = np.clip(np.where(long, t, 0.0), 0.0, 1.0)
     closest = a + t[..., None] * ab
@@ -55,12 +111,20 @@ def capsule_sphere_clearance(
     Returns
     -------
     clearance : ndarray, shape (..., n, m)
-        Distance between surfaces, mm; negative means penetration.
+        Distance between surfaces, mm; negative means penetration.  Finite for
+        finite input (an obstacle at 1e300 mm is 1e300 mm away); ``+-inf`` only
+        where the clearance itself exceeds the float range.  No overflow warnings.
     """
     pts = np.asarray(points, float)
     c = np.asarray(centers, float)
     r = np.asarray(radii, float)
     a = pts[..., :-1, None, :]
     b = pts[..., 1:, None, :]
-    dist = segment_point_distance(a, b, c)
-    return dist - r - float(link_radius)
+    rho = float(link_radius)
+    scale = _scale_of(pts, c, r, np.asarray(rho))
+    if scale == 1.0:
+        out: NDArray[np.float64] = _segment_point_distance(a, b, c, LENGTH_EPS_MM) - r - rho
+        return out
+    # huge coordinates or radii: the whole difference in scaled units, then back
+    dist = _segment_point_distance(a / scale, b / scale, c / scale, LENGTH_EPS_MM / scale)
+    return _rescaled(dist - r / scale - rho / scale, scale)

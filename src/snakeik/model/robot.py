@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from snakeik.model.bounds import MAX_LINKS
 from snakeik.model.tolerances import ROTATION_TOL
 from snakeik.model.validate import as_float_array, check_finite, check_int
 
@@ -68,13 +69,28 @@ def _check_limits(value: ArrayLike | None, n: int) -> Array:
         raise ValueError(
             f"limits must have shape ({n}, 2) (lower, upper in rad per joint), got shape {lim.shape}"
         )
-    if np.isnan(lim).any():
-        raise ValueError("limits must not contain NaN")
+    if not np.isfinite(lim).all():
+        j = int(np.argmax(~np.isfinite(lim).all(axis=1)))
+        raise ValueError(
+            f"limits[{j}] must be finite (lower, upper in rad), got {lim[j].tolist()}; "
+            "a revolute joint that turns freely is written [-pi, pi]"
+        )
     bad = lim[:, 0] > lim[:, 1]
     if bad.any():
         j = int(np.argmax(bad))
         raise ValueError(f"limits[{j}] has lower > upper: {lim[j].tolist()}")
     return lim
+
+
+def _has_bool(value: object, depth: int = 0) -> bool:
+    """Whether a (nested) file value holds a boolean, which is not a number (``true`` is not 1)."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind == "b"
+    if isinstance(value, (list, tuple)) and depth < 4:
+        return any(_has_bool(v, depth + 1) for v in value)
+    return False
 
 
 def _det3(r: list[list[float]]) -> float:
@@ -114,12 +130,25 @@ def _check_base(value: ArrayLike | None) -> Array:
 
 def _check_insertion(insertion: float, limits: ArrayLike | None) -> tuple[float, Array]:
     """Stage position (mm) and its travel ``(2,)`` mm; the position must lie inside."""
-    ins = float(insertion)
+    if isinstance(insertion, (bool, np.bool_, str, bytes)) or insertion is None:
+        raise TypeError(f"insertion must be a number (stage position in mm), got {insertion!r}")
+    try:
+        ins = float(insertion)
+    except OverflowError:
+        raise ValueError(f"insertion must be finite (mm), got {insertion!r}") from None
+    except (TypeError, ValueError):
+        raise TypeError(f"insertion must be a number (stage position in mm), got {insertion!r}") from None
     if not math.isfinite(ins):
         raise ValueError(f"insertion must be finite (mm), got {insertion!r}")
     if limits is None:
         ilim = np.array([-math.inf, math.inf])
     else:
+        if isinstance(limits, (list, tuple)) and len(limits) == 2:
+            # a saved file writes an unbounded side as null (JSON has no infinity)
+            limits = [
+                -math.inf if limits[0] is None else limits[0],
+                math.inf if limits[1] is None else limits[1],
+            ]
         ilim = as_float_array(limits, "insertion_limits")
         if ilim.shape != (2,) or np.isnan(ilim).any() or ilim[0] > ilim[1]:
             raise ValueError(f"insertion_limits must be (lower, upper) in mm, got {limits!r}")
@@ -207,6 +236,10 @@ class Robot:
             raise ValueError(
                 f"a must be a 1-D array with at least one link length (mm), got shape {a_arr.shape}"
             )
+        if a_arr.size > MAX_LINKS:
+            raise ValueError(
+                f"a has {a_arr.size} links; a robot has at most {MAX_LINKS} (snakeik.model.bounds.MAX_LINKS)"
+            )
         check_finite(a_arr, "a", last_axis=False)
         n = a_arr.size
         cols = {
@@ -279,12 +312,17 @@ class Robot:
         ValueError
             If ``link_lengths`` and ``twists`` differ in length or are empty.
         """
-        n_modules = check_int(n_modules, "n_modules", minimum=1)
+        n_modules = check_int(n_modules, "n_modules", minimum=1, maximum=MAX_LINKS)
         ll = as_float_array(link_lengths, "link_lengths").ravel()
         tw = as_float_array(twists, "twists").ravel()
         if ll.size == 0 or ll.shape != tw.shape:
             raise ValueError(
                 f"link_lengths and twists must have the same non-zero length, got {ll.size} and {tw.size}"
+            )
+        if n_modules * ll.size > MAX_LINKS:
+            raise ValueError(
+                f"n_modules * len(link_lengths) = {n_modules * ll.size} links; a robot has at most "
+                f"{MAX_LINKS} (snakeik.model.bounds.MAX_LINKS)"
             )
         return cls(
             a=np.tile(ll, n_modules),
@@ -321,6 +359,11 @@ class Robot:
         spec = dict(data)
         if isinstance(spec.get("robot"), Mapping) and "a" not in spec:
             spec = dict(spec["robot"])
+        for key, value in spec.items():
+            if key != "name" and _has_bool(value):
+                raise TypeError(f"robot key {key!r} must hold numbers, not booleans: {value!r}")
+            if key in ("insertion", "modules") and value is None:
+                raise TypeError(f"robot key {key!r} must be a number, got null/None")
         if "modules" in spec:
             n = spec.pop("modules")
             ll = spec.pop("link_lengths", (11.0, 53.12))
@@ -362,7 +405,10 @@ class Robot:
         if self.insertion != 0.0:
             out["insertion"] = self.insertion
         if np.isfinite(self.insertion_limits).any():
-            out["insertion_limits"] = self.insertion_limits.tolist()
+            # JSON has no infinity: an unbounded side is written as None (null)
+            out["insertion_limits"] = [
+                v if math.isfinite(v) else None for v in self.insertion_limits.tolist()
+            ]
         return out
 
     @classmethod
@@ -382,12 +428,18 @@ class Robot:
         ------
         FileNotFoundError
             If the file does not exist.
-        ValueError
-            Naming the file, for unparsable or malformed content.
+        ValueError, TypeError
+            Naming the file, for unparsable or malformed content (the message of
+            :meth:`from_dict` prefixed with the file name).
         """
         from snakeik.model.files import read_mapping
 
-        return cls.from_dict(read_mapping(path, "robot"))
+        data = read_mapping(path, "robot")
+        try:
+            return cls.from_dict(data)
+        except (TypeError, ValueError) as exc:  # same type, message prefixed with the file name
+            kind = TypeError if isinstance(exc, TypeError) else ValueError
+            raise kind(f"{Path(path).name}: {exc}") from None
 
     def save(self, path: str | Path) -> Path:
         """Write the robot to ``.json`` (stdlib) or ``.toml`` (needs ``tomli-w``).
@@ -405,23 +457,31 @@ class Robot:
         Raises
         ------
         ValueError
-            For infinite joint limits (JSON and TOML cannot hold them) or another suffix.
+            For another suffix.
+        OSError
+            If writing fails; an existing file at ``path`` is then left untouched
+            (the file is written to a temporary file and renamed).
         """
+        from snakeik.model.files import atomic_write
+
         path = Path(path)
         data = self.to_dict()
-        if not np.isfinite(self.limits).all():
-            raise ValueError("cannot save infinite joint limits; use finite bounds")
         suffix = path.suffix.lower()
         if suffix == ".json":
-            path.write_text(json.dumps(data, indent=2) + "\n")
+            # strict JSON: an unbounded insertion side is null, never Infinity
+            text = json.dumps(data, indent=2, allow_nan=False) + "\n"
         elif suffix == ".toml":
             try:
                 import tomli_w
             except ModuleNotFoundError:
                 raise ModuleNotFoundError("saving TOML needs tomli-w: pip install 'snakeik[toml]'") from None
-            path.write_text(tomli_w.dumps(data))
+            if "insertion_limits" in data:  # TOML has inf (and no null)
+                lo, hi = data["insertion_limits"]
+                data["insertion_limits"] = [-math.inf if lo is None else lo, math.inf if hi is None else hi]
+            text = tomli_w.dumps(data)
         else:
             raise ValueError(f"{path.name}: robot file must end in .toml or .json")
+        atomic_write(path, text)
         return path
 
     # ------------------------------------------------------------------ derived

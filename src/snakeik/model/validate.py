@@ -40,15 +40,28 @@ def as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
         If ``value`` is not numeric.
     """
     if isinstance(value, np.ndarray) and value.dtype == np.float64:
-        arr = value
-    else:
-        try:
-            arr = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise TypeError(
-                f"{name} must be numeric (array_like of float), got {type(value).__name__}: {exc}"
-            ) from None
-    return arr
+        return value
+    what = f"{name} must be numeric (array_like of float)"
+    if isinstance(value, (bool, np.bool_, str, bytes)) or value is None:
+        raise TypeError(f"{what}, got {type(value).__name__}: {value!r}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise TypeError(f"{what}, got {type(value).__name__}: {exc}") from None
+    # booleans, complex numbers and strings are not lengths or angles (true is not 1)
+    if raw.dtype.kind in "bcUSV" or (raw.dtype.kind == "O" and _has_non_real(raw)):
+        raise TypeError(f"{what}, got {raw.dtype} values: {value!r}")
+    try:
+        return np.asarray(raw, dtype=np.float64)
+    except OverflowError:  # a Python int beyond the float range (10**400)
+        raise ValueError(f"{name} must be finite (no NaN or inf): a value is too large for a float") from None
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{what}, got {type(value).__name__}: {exc}") from None
+
+
+def _has_non_real(raw: NDArray[np.object_]) -> bool:
+    # an object array (mixed input, huge Python ints): a bool, complex or str in it is not a number
+    return any(isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)) for v in raw.flat)
 
 
 def check_finite(arr: NDArray[np.float64], name: str, last_axis: bool = True) -> None:
@@ -191,8 +204,12 @@ def check_positive(value: SupportsFloat | SupportsIndex | str, name: str, allow_
     -------
     float
     """
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
     try:
         v = float(value)
+    except OverflowError:
+        raise ValueError(f"{name} must be finite, got an integer too large for a float") from None
     except (TypeError, ValueError):
         raise TypeError(f"{name} must be a number, got {value!r}") from None
     if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
@@ -201,7 +218,7 @@ def check_positive(value: SupportsFloat | SupportsIndex | str, name: str, allow_
     return v
 
 
-def check_int(value: object, name: str, minimum: int = 0) -> int:
+def check_int(value: object, name: str, minimum: int = 0, maximum: int | None = None) -> int:
     """Return ``value`` as int, raising unless it is an integer >= ``minimum``.
 
     Parameters
@@ -212,6 +229,8 @@ def check_int(value: object, name: str, minimum: int = 0) -> int:
         Argument name used in error messages.
     minimum : int
         Smallest accepted value.
+    maximum : int, optional
+        Largest accepted value (a size bound from :mod:`snakeik.model.bounds`).
 
     Returns
     -------
@@ -221,4 +240,6 @@ def check_int(value: object, name: str, minimum: int = 0) -> int:
         raise TypeError(f"{name} must be an integer, got {value!r}")
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name} must be <= {maximum} (a size bound, snakeik.model.bounds), got {value!r}")
     return int(value)

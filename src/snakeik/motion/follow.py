@@ -43,7 +43,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.result import Status
 from snakeik.model.angles import wrap_angle
-from snakeik.model.geometry import capsule_sphere_clearance
+from snakeik.model.bounds import MAX_FOLLOW_STATES
+from snakeik.model.geometry import capsule_sphere_clearance, norm_last
 from snakeik.model.kinematics import _check_robot, fk_frames, fk_joints
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM
@@ -514,7 +515,13 @@ def _sub_steps_per_step(step_mm: float | None, advance: float, k: int, L: float)
         raise ValueError(
             f"step_mm must be <= the lead length {advance:.4f} mm ({k} module(s) x {L:.4f} mm), got {step_mm}"
         )
-    return math.ceil(advance / step_mm - 1e-9)
+    m = advance / step_mm - 1e-9
+    if m > MAX_FOLLOW_STATES:
+        raise ValueError(
+            f"step_mm {step_mm} mm gives {m:.3g} states per module step; at most {MAX_FOLLOW_STATES} "
+            "(snakeik.model.bounds.MAX_FOLLOW_STATES): use a larger step_mm"
+        )
+    return math.ceil(m)
 
 
 def _start_insertion(robot: Robot, start: NDArray[np.float64], length_mm: float) -> float:
@@ -522,7 +529,7 @@ def _start_insertion(robot: Robot, start: NDArray[np.float64], length_mm: float)
     B = robot.base
     rel = start - B[:3, 3]
     x0 = float(rel @ B[:3, 0])
-    off = float(np.linalg.norm(rel - x0 * B[:3, 0]))
+    off = float(norm_last(rel - x0 * B[:3, 0]))
     if off > EXACT_TOL_MM:
         raise ValueError(
             f"path[0] must lie on the stage axis (base X) so the straight snake's tip can start there; "
@@ -563,7 +570,16 @@ def _follow_setup(
         raise ValueError("path has zero length")
     m = _sub_steps_per_step(step_mm, k * L, k, L)
     if max_steps is not None:
-        max_steps = check_int(max_steps, "max_steps", minimum=1)
+        max_steps = check_int(max_steps, "max_steps", minimum=1, maximum=MAX_FOLLOW_STATES)
+    # module steps until the lead has run the path (it stops at the path end), times states per step
+    steps = cum[-1] / (k * L) + 2.0
+    if max_steps is not None:
+        steps = min(steps, max_steps)
+    if steps * m > MAX_FOLLOW_STATES:
+        raise ValueError(
+            f"a {cum[-1]:.6g} mm path with step_mm {step_mm} mm needs about {steps * m:.3g} states; at most "
+            f"{MAX_FOLLOW_STATES} (snakeik.model.bounds.MAX_FOLLOW_STATES): use a larger step_mm or max_steps"
+        )
     s0 = _start_insertion(robot, pts[0], N * L)
     lead = robot.sub_chain(n - k * lpm, n)
     gap = surface_gap(lead) if k == 1 else chord_gap(LEAD_CHORD_FRACTION * k * L)
@@ -837,7 +853,7 @@ def _pose_repeat(plan: FollowPlan) -> _PoseRepeat:
         for j in range(N - k):
             now = J[b, j * lpm : (j + 1) * lpm + 1]
             before = J[a, (j + k) * lpm : (j + k + 1) * lpm + 1]
-            worst = max(worst, float(np.linalg.norm(now - before, axis=-1).max()))
+            worst = max(worst, float(norm_last(now - before).max()))
         rep.append(worst)
         exact.append(bool(np.all(np.abs(wrap_angle(plan.q[a, : k * lpm])) <= ANGLE_EPS_RAD)))
     return _PoseRepeat(error_mm=np.array(rep), exact=np.array(exact, dtype=bool))

@@ -33,6 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.result import Status
+from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_TRANSITION_STEPS
+from snakeik.model.geometry import norm_last
 from snakeik.model.kinematics import _check_robot, fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM, PAPER_TOL_MM, SWEEP_TOL_MM
@@ -96,7 +98,13 @@ def transition_steps(
     lengths = np.hypot(robot.a, robot.d)
     reach_beyond = np.cumsum(lengths[::-1])[::-1]  # R_j = sum_{k >= j} |link_k|
     speed = float(dq @ reach_beyond)
-    return max(1, math.ceil(speed / (2.0 * tol)))
+    steps = speed / (2.0 * tol)
+    if not steps <= MAX_TRANSITION_STEPS:
+        raise ValueError(
+            f"sweep_tol_mm {tol} mm needs {steps:.3g} steps for this transition; at most "
+            f"{MAX_TRANSITION_STEPS} (snakeik.model.bounds.MAX_TRANSITION_STEPS): use a larger sweep_tol_mm"
+        )
+    return max(1, math.ceil(steps))
 
 
 @dataclass(frozen=True, eq=False)
@@ -374,7 +382,7 @@ def _path_options(
         sweep_tol_mm=check_positive(sweep_tol_mm, "sweep_tol_mm"),
         tol_mm=check_positive(tol_mm if tol_mm is not None else default_tol, "tol_mm"),
         fractions=tuple(fractions),
-        samples=check_int(samples, "samples", minimum=1),
+        samples=check_int(samples, "samples", minimum=1, maximum=MAX_THETA1_SAMPLES),
     )
 
 
@@ -614,7 +622,7 @@ def _path_result(
     """Check the chosen configurations once more as a batch and pack the :class:`PathResult`."""
     q = np.array([v.q for v in chosen])
     tip = fk(robot, q)
-    err = np.linalg.norm(tip - pts[: len(q)], axis=-1)
+    err = norm_last(tip - pts[: len(q)])
     cap = check_collisions(
         robot, q, obstacles, detector="capsule", link_radius=opts.link_radius, margin_mm=opts.margin_mm
     )

@@ -40,6 +40,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import self_motion
 from snakeik.ik.result import IKResult, Status
+from snakeik.model.bounds import MAX_THETA1_SAMPLES
+from snakeik.model.geometry import norm_last
 from snakeik.model.kinematics import _check_robot, fk
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM, PAPER_TOL_MM
@@ -162,13 +164,18 @@ def exact_candidates(robot: Robot, target: ArrayLike, *, samples: int = FAMILY_S
     Candidates
         Empty when the target is unreachable.
     """
-    samples = check_int(samples, "samples", minimum=1)
+    samples = check_int(samples, "samples", minimum=1, maximum=MAX_THETA1_SAMPLES)
     tgt = as_points(target, "target").reshape(3)
+    if float(norm_last(tgt - robot.base_pose[:3, 3])) > 2.0 * robot.reach + 1.0:
+        # far beyond reach (reach bounds the tip's distance from joint 1): no family, and no
+        # huge numbers into the solver's arithmetic
+        empty = np.zeros((0, robot.n))
+        return Candidates(q=empty, error_mm=np.zeros(0), labels=(), tolerance_mm=EXACT_TOL_MM)
     fam = self_motion(robot, tgt, samples=samples)
     s_idx, b_idx = np.nonzero(fam.valid)
     q = fam.q[s_idx, b_idx].reshape(-1, robot.n)
     t1 = fam.theta1[s_idx]
-    err = np.linalg.norm(fk(robot, q) - tgt, axis=-1) if q.size else np.zeros(0)
+    err = norm_last(fk(robot, q) - tgt) if q.size else np.zeros(0)
     labels = tuple(f"theta1={t:.4f}" for t in t1)
     return Candidates(q=q.reshape(-1, robot.n), error_mm=err, labels=labels, tolerance_mm=EXACT_TOL_MM)
 
@@ -180,7 +187,9 @@ def _to_base(robot: Robot, target: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _paper_default_height(robot: Robot, target: NDArray[np.float64], lv: float) -> float:
-    lc = float(np.linalg.norm(_to_base(robot, target)))
+    lc = float(norm_last(_to_base(robot, target)))
+    if lc >= 2.0 * lv:  # the clamp below, without squaring a huge lc
+        return 0.0
     return math.sqrt(max((2.0 * lv) ** 2 - lc**2, 0.0) / 4.0)  # Eq. 7
 
 
@@ -326,7 +335,7 @@ def order_candidates(
     if reference is None:
         raise ValueError('selection="closest" needs a reference configuration')
     d_inf = np.abs(cands.q - reference).max(axis=-1)
-    d_two = np.linalg.norm(cands.q - reference, axis=-1)
+    d_two = norm_last(cands.q - reference)
     return np.lexsort((d_inf, d_two))
 
 
@@ -412,7 +421,7 @@ def _per_target(
     rows = [pick(robot, p, spheres) for p in pts]
     q = np.array([r.q for r in rows]).reshape(-1, robot.n)
     tip = fk(robot, q)
-    err = np.linalg.norm(tip - pts, axis=-1)
+    err = norm_last(tip - pts)
     status = np.array([r.status for r in rows], dtype=np.int8)
     out = IKResult(
         q=q,

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.model.geometry import capsule_sphere_clearance
+from snakeik.model.geometry import capsule_sphere_clearance, norm_last
 from snakeik.model.kinematics import _check_robot, fk_joints
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
@@ -171,7 +171,7 @@ def paper_poc(
 def _paper_margin(robot: Robot, q: ArrayLike, spheres: Spheres, center: str) -> NDArray[np.float64]:
     # |k - l'| - r_l - d_k (mm); Eq. 16 flags where this is <= 0
     circles = paper_circles(robot, q, center=center)
-    dist = np.linalg.norm(spheres.centers - circles.centers[..., :, None, :], axis=-1)
+    dist = norm_last(spheres.centers - circles.centers[..., :, None, :])
     margin: NDArray[np.float64] = dist - circles.radii[:, None] - spheres.radii
     return margin
 

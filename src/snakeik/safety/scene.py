@@ -51,7 +51,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.model.angles import TWO_PI
+from snakeik.model.bounds import MAX_CURVE_POINTS
 from snakeik.model.files import read_mapping
+from snakeik.model.geometry import norm_last
 from snakeik.model.tolerances import LENGTH_EPS_MM, LINK_RADIUS_MM
 from snakeik.safety.obstacles import Spheres
 
@@ -118,7 +120,10 @@ def _number(
 ) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         _fail(where, f"{field_name} must be a number (mm), got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # a JSON integer beyond the float range
+        _fail(where, f"{field_name} must be finite (no NaN or inf), got an integer too large for a float")
     if not math.isfinite(v):
         _fail(where, f"{field_name} must be finite (no NaN or inf), got {value!r}")
     if nonneg and v < 0:
@@ -134,11 +139,13 @@ def _vector(value: object, where: str, field_name: str) -> Vector:
     return np.array([_number(v, where, f"{field_name}[{i}]") for i, v in enumerate(value)])
 
 
-def _int(value: object, where: str, field_name: str, minimum: int) -> int:
+def _int(value: object, where: str, field_name: str, minimum: int, maximum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         _fail(where, f"{field_name} must be an integer, got {value!r}")
     if value < minimum:
         _fail(where, f"{field_name} must be >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        _fail(where, f"{field_name} must be <= {maximum} (a size bound, snakeik.model.bounds), got {value!r}")
     return int(value)
 
 
@@ -200,11 +207,11 @@ class PathSpec:
     points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
 
     def _basis(self) -> tuple[Vector, Vector]:
-        n = self.normal / np.linalg.norm(self.normal)
+        n = self.normal / norm_last(self.normal)
         u = self.start - (self.start @ n) * n
-        if np.linalg.norm(u) <= LENGTH_EPS_MM:
+        if norm_last(u) <= LENGTH_EPS_MM:
             raise SceneError("path: start must not be parallel to normal")
-        u = u / np.linalg.norm(u)
+        u = u / norm_last(u)
         return u, np.cross(n, u)
 
     def dense(self) -> NDArray[np.float64]:
@@ -318,10 +325,10 @@ class PathSpec:
             radius = math.sqrt(_number(data["radius_squared"], where, "radius_squared", positive=True))
         normal = _vector(data.get("normal", [0.0, 0.0, 1.0]), where, "normal")
         start = _vector(data.get("start", [1.0, 0.0, 0.0]), where, "start")
-        if np.linalg.norm(normal) <= LENGTH_EPS_MM:
+        if norm_last(normal) <= LENGTH_EPS_MM:
             _fail(where, f"normal must be a non-zero vector, got {normal.tolist()}")
         key = _aliased(data, "n_points", "samples", where) or "n_points"
-        n_points = _int(data.get(key, 100), where, key, 1)
+        n_points = _int(data.get(key, 100), where, key, 1, MAX_CURVE_POINTS)
         via = _int(data.get("via_points", 10), where, "via_points", 1)
         if via > n_points:
             _fail(where, f"via_points ({via}) must be <= {key} ({n_points})")
@@ -498,19 +505,24 @@ class Scene:
         ------
         ValueError
             If the suffix is neither ``.toml`` nor ``.json``.
+        OSError
+            If writing fails; an existing file at ``path`` is then left untouched.
         """
+        from snakeik.model.files import atomic_write
+
         p = Path(path)
         suffix = p.suffix.lower()
         if suffix == ".json":
-            p.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+            text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"  # strict JSON
         elif suffix == ".toml":
             try:
                 import tomli_w
             except ModuleNotFoundError:
                 raise ModuleNotFoundError("saving TOML needs tomli-w: pip install 'snakeik[toml]'") from None
-            p.write_text(tomli_w.dumps(self.to_dict()))
+            text = tomli_w.dumps(self.to_dict())
         else:
             raise ValueError(f"{p.name}: scene file must end in .toml or .json")
+        atomic_write(p, text)  # on failure an existing file is left untouched
         return p
 
     @classmethod

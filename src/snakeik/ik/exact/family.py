@@ -21,9 +21,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import batch as xb
-from snakeik.ik.exact.model import ExactModel, exact_model
+from snakeik.ik.exact.model import ExactModel, check_tol, exact_model
 from snakeik.ik.redundancy import limit_violation
 from snakeik.model.angles import TWO_PI, wrap_angle
+from snakeik.model.bounds import MAX_THETA1_SAMPLES
 from snakeik.model.kinematics import _check_robot
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM
@@ -308,15 +309,16 @@ def self_motion(
     ------
     ValueError
         For a robot the exact solver does not support, a target that is not one
-        finite point, ``samples < 1`` or a ``tol_mm`` that is not positive.
+        finite point, ``samples`` outside [1, ``MAX_THETA1_SAMPLES``] or a ``tol_mm`` that is
+        not finite or below the robot's float64 floor (``ExactModel.tol_floor_mm``).
 
     References
     ----------
     Eqs. 4-7 of ``docs/exact_solver.md``.
     """
-    samples = check_int(samples, "samples", minimum=1)
+    samples = check_int(samples, "samples", minimum=1, maximum=MAX_THETA1_SAMPLES)
     base = _base_target(robot, target)
-    tol = check_positive(tol_mm, "tol_mm")
+    tol = check_tol(base.model, tol_mm)
     m, p = base.model, base.point
     intervals = _feasible_intervals(base, tol)
     theta1 = _theta1_samples(intervals, samples)

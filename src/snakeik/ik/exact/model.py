@@ -16,11 +16,16 @@ from numpy.typing import NDArray
 
 from snakeik.model.angles import TWO_PI
 from snakeik.model.robot import Robot
-from snakeik.model.tolerances import ANGLE_EPS_RAD, LENGTH_EPS_MM
+from snakeik.model.tolerances import ANGLE_EPS_RAD, EXACT_TOL_MM, LENGTH_EPS_MM
+from snakeik.model.validate import check_positive
 
+#: Longest supported link, mm: the solver works with squares and products of lengths
+#: (mm^4 terms), which lose every digit near 1e70 mm; 1e20 mm keeps a wide margin.
+MAX_LENGTH_MM = 1e20
 _SUPPORTED = (
     "method 'exact' supports the paper's lead modules: 2- or 4-link chains with d = 0, "
-    "twists alpha_i = +-pi/2 (any signs; the last twist is free), link lengths a_i >= 0 with "
+    "twists alpha_i = +-pi/2 (any signs; the last twist is free), "
+    f"link lengths 0 <= a_i <= {MAX_LENGTH_MM:g} mm with "
     "a_2 > 0 (and a_4 > 0, a_2 != a_3 for 4 links)"
 )
 
@@ -31,6 +36,10 @@ FULL_TURN_SLACK_RAD = 1e-12
 _WIDE_SLACK_RAD = 1e-9
 #: |cos(alpha_i)| above this many ANGLE_EPS_RAD: the twist is not +-pi/2.
 _TWIST_EPS_FACTOR = 1e3
+#: Tolerance floor in float64 ulps of the robot's scale: ``tol_mm`` below
+#: ``TOL_FLOOR_ULPS * 2**-52 * max(scale, 1 mm)`` (about 9e-13 mm for "paper-4link",
+#: whose solutions reach ~1.5e-13 mm) cannot be certified in float64 and is rejected.
+TOL_FLOOR_ULPS = 32
 #: a_2 and a_3 closer than this fraction of their sum count as equal (L = 0 in eq. 4).
 _EQUAL_LENGTH_FRACTION = 1e-9
 
@@ -63,6 +72,14 @@ class ExactModel:
     umax: float
     #: sum of |a|, the length scale for tolerances, mm
     scale: float
+    #: smallest accepted ``tol_mm``: ``TOL_FLOOR_ULPS`` ulps of ``max(scale, 1)``, mm
+    tol_floor_mm: float
+    #: per joint, ``limits - (pi, -pi)``: a reference angle outside is reduced by whole turns
+    ref_lo: tuple[float, ...]
+    ref_hi: tuple[float, ...]
+    #: ``min(ref_lo)``, ``max(ref_hi)``: the single-target path's cheap pre-check
+    ref_min: float
+    ref_max: float
 
 
 _CACHE: weakref.WeakKeyDictionary[Robot, ExactModel] = weakref.WeakKeyDictionary()
@@ -81,7 +98,7 @@ def unsupported_reason(robot: Robot) -> str | None:
     -------
     str or None
         None when the robot has the supported form (2 or 4 links, ``d = 0``, twists
-        ``+-pi/2``, ``a_i >= 0``, ``a_2 > 0``; for 4 links ``a_4 > 0`` and ``a_2 != a_3``).
+        ``+-pi/2``, ``0 <= a_i <= MAX_LENGTH_MM``, ``a_2 > 0``; for 4 links ``a_4 > 0`` and ``a_2 != a_3``).
     """
     n = robot.n
     if n not in (2, 4):
@@ -92,6 +109,8 @@ def unsupported_reason(robot: Robot) -> str | None:
         return f"{_SUPPORTED}; robot {robot.name!r} has twists {robot.alpha.tolist()} rad"
     a = [float(v) for v in robot.a]
     if min(a) < 0 or a[1] <= LENGTH_EPS_MM or (n == 4 and a[3] <= LENGTH_EPS_MM):
+        return f"{_SUPPORTED}; robot {robot.name!r} has a = {a} mm"
+    if max(a) > MAX_LENGTH_MM:
         return f"{_SUPPORTED}; robot {robot.name!r} has a = {a} mm"
     if n == 4 and abs(a[1] - a[2]) <= _EQUAL_LENGTH_FRACTION * (a[1] + a[2]):
         return f"{_SUPPORTED}; robot {robot.name!r} has a_2 == a_3 = {a[1]} mm"
@@ -141,6 +160,7 @@ def _build_model(robot: Robot) -> ExactModel:
     eps = tuple(1.0 if math.sin(t) > 0 else -1.0 for t in robot.alpha[: n - 1])
     lim = np.array(robot.limits, dtype=float)
     width = lim[:, 1] - lim[:, 0]
+    scale = float(sum(abs(v) for v in a))
     return ExactModel(
         n=n,
         a=a,
@@ -157,5 +177,29 @@ def _build_model(robot: Robot) -> ExactModel:
         L=L,
         umin=umin,
         umax=umax,
-        scale=float(sum(abs(v) for v in a)),
+        scale=scale,
+        tol_floor_mm=TOL_FLOOR_ULPS * 2.0**-52 * max(scale, 1.0),
+        ref_lo=tuple(float(v) - math.pi for v in lim[:, 0]),
+        ref_hi=tuple(float(v) + math.pi for v in lim[:, 1]),
+        ref_min=float(lim[:, 0].min()) - math.pi,
+        ref_max=float(lim[:, 1].max()) + math.pi,
     )
+
+
+def check_tol(m: ExactModel, tol_mm: object) -> float:
+    """``tol_mm`` as float, raising ``ValueError`` unless finite and at least ``m.tol_floor_mm``.
+
+    float64 cannot certify a tip error below a few ulps of the robot's scale: a smaller
+    tolerance would turn reachable targets into UNREACHABLE ones, so it is refused.  The
+    default ``EXACT_TOL_MM`` (the very object, as the solvers' defaults pass it) is lifted
+    to the floor instead: it only binds on robots longer than ~140 km.
+    """
+    if tol_mm is EXACT_TOL_MM:  # the default, not a user's choice: lifted to the floor on huge robots
+        return max(EXACT_TOL_MM, m.tol_floor_mm)
+    tol = check_positive(tol_mm, "tol_mm")  # type: ignore[arg-type]
+    if tol < m.tol_floor_mm:
+        raise ValueError(
+            f"tol_mm must be >= {m.tol_floor_mm:.3g} mm for this robot (float64 cannot certify a tip "
+            f"error below {TOL_FLOOR_ULPS} * 2**-52 times its {m.scale:.6g} mm scale), got {tol!r}"
+        )
+    return tol

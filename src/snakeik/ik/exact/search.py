@@ -570,6 +570,9 @@ def _extended_search(
     todo = np.arange(N) if pick is None else pick.todo
     samples = opts.samples if not m.binding else max(opts.samples, DEFAULT_SAMPLES)
     chunk = _CHUNK if not m.binding else _CHUNK // 8
+    chunk = max(
+        1, chunk * DEFAULT_SAMPLES // max(samples, DEFAULT_SAMPLES)
+    )  # bounded memory for many samples
     nearest_only = pick is not None and samples == 0 and not m.binding
     for start in range(0, todo.size, chunk):
         idx = todo[start : start + chunk]

@@ -24,12 +24,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact.family import SelfMotion, feasible_theta1_intervals, self_motion
-from snakeik.ik.exact.model import ExactModel, exact_model
+from snakeik.ik.exact.model import ExactModel, check_tol, exact_model
 from snakeik.ik.exact.scalar import solve_one
 from snakeik.ik.exact.search import DEFAULT_SAMPLES, FAR_REACHES, Options, solve_batch
 from snakeik.ik.redundancy import CRITERIA, fit_into_limits, min_clearance
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.angles import TWO_PI
+from snakeik.model.bounds import MAX_THETA1_SAMPLES
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_joints, check_choice, check_int, check_positive
@@ -61,13 +62,14 @@ def _parse_options(
     link_radius: float,
     tol_mm: float,
 ) -> Options:
+    if not isinstance(criterion, str):
+        raise TypeError(f"criterion must be a str, one of {sorted(CRITERIA)}, got {type(criterion).__name__}")
     check_choice(criterion, CRITERIA, "criterion")
-    tol = check_positive(tol_mm, "tol_mm")
+    tol = check_tol(m, tol_mm)
     if reference is None:
         ref = np.zeros((N, m.n))
     else:
-        ref = as_joints(reference, m.n, "reference")
-        ref = ref.reshape(-1, m.n)
+        ref = reduce_reference(m, as_joints(reference, m.n, "reference").reshape(-1, m.n))
         if ref.shape[0] == 1:
             ref = np.broadcast_to(ref, (N, m.n))
         elif ref.shape[0] != N:
@@ -77,7 +79,7 @@ def _parse_options(
             )
     if samples is None:
         samples = 0 if criterion == "closest" else DEFAULT_SAMPLES
-    samples = check_int(samples, "samples", minimum=0)
+    samples = check_int(samples, "samples", minimum=0, maximum=MAX_THETA1_SAMPLES)
     rho = check_positive(link_radius, "link_radius", allow_zero=True)
     if obstacles is None:
         if criterion == "clearance":
@@ -89,6 +91,36 @@ def _parse_options(
         sp = Spheres.coerce(obstacles, "obstacles")
         centers, radii, has = sp.centers, sp.radii, True
     return Options(criterion, ref, samples, centers, radii, rho, tol, has)
+
+
+def reduce_reference(m: ExactModel, ref: Array) -> Array:
+    """``ref (N, n)`` with each angle outside ``[lo - pi, hi + pi]`` of its joint reduced by whole turns.
+
+    An angle above ``hi + pi`` moves into ``(hi - pi, hi + pi]``, one below ``lo - pi`` into
+    ``[lo - pi, lo + pi)``: the same angle, the same nearest representative inside the limits,
+    without the precision a huge angle (1e9 rad) loses.  Angles inside stay bit-identical;
+    :func:`_reduce_list` does the same in plain math.
+    """
+    lo, hi = np.array(m.ref_lo), np.array(m.ref_hi)
+    above, below = ref > hi, ref < lo
+    if not (above.any() or below.any()):
+        return ref
+    with np.errstate(invalid="ignore"):
+        up = ref - TWO_PI * np.ceil((ref - hi) / TWO_PI)
+        down = ref + TWO_PI * np.ceil((lo - ref) / TWO_PI)
+    return np.where(above, up, np.where(below, down, ref))
+
+
+def _reduce_list(m: ExactModel, ref: list[float]) -> list[float]:
+    """:func:`reduce_reference` of one reference as floats (the same operations, the same bits)."""
+    out = []
+    for v, lo, hi in zip(ref, m.ref_lo, m.ref_hi, strict=True):
+        if v > hi:
+            v = v - TWO_PI * math.ceil((v - hi) / TWO_PI)
+        elif v < lo:
+            v = v + TWO_PI * math.ceil((lo - v) / TWO_PI)
+        out.append(v)
+    return out
 
 
 def solve_exact(
@@ -120,12 +152,15 @@ def solve_exact(
         minimum clearance to ``obstacles``.
     reference : array_like, shape (n,) or (N, n), optional
         Reference configuration(s), rad (default zeros); per target when (N, n).
+        An angle beyond its joint's limits by more than pi is first reduced by whole
+        turns (:func:`reduce_reference`: same angle, no precision lost to 1e12 rad).
     samples : int, optional
         Extra theta1 values per target scored by the criterion, evenly spaced
         from the reference's theta1 (default 0 for ``"closest"``, 64 otherwise;
         two 4x finer zooms follow around the best).  With ``samples > 0``, and
         whenever the reference's theta1 reaches no exact solution, the exact end
-        points of the feasible theta1 set (eq. 7) are candidates too.
+        points of the feasible theta1 set (eq. 7) are candidates too.  At most
+        ``snakeik.model.bounds.MAX_THETA1_SAMPLES`` (else ``ValueError``).
     obstacles : Spheres or (centers (m, 3), radii (m,)), optional
         Spherical obstacles, mm (base frame here; :func:`snakeik.solve` maps
         world-frame obstacles).  Required for ``"clearance"``; when given, the
@@ -133,7 +168,9 @@ def solve_exact(
     link_radius : float
         Capsule radius of every link for clearances, mm.
     tol_mm : float
-        Tip error (mm) at or below which a target counts as reached.
+        Tip error (mm) at or below which a target counts as reached; at least the
+        robot's float64 floor ``TOL_FLOOR_ULPS * 2**-52 * max(sum |a|, 1 mm)``
+        (~9e-13 mm for "paper-4link"), else ``ValueError`` (the default is lifted to it).
 
     Returns
     -------
@@ -199,7 +236,7 @@ def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options
     err = _distance(tip, targets)
     success = err <= opts.tol_mm
     status = np.where(success, Status.REACHED, Status.UNREACHABLE).astype(np.int8)
-    extras = {"nearest_point": tip}
+    extras = {"nearest_point": tip.copy()}  # its own array: mutating one leaves the other
     if opts.has_obstacles:
         extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
     return IKResult(
@@ -259,14 +296,18 @@ def _fast_reference(
     the right length (one function: each Python call costs on this path).
     """
     if not (
-        criterion == "closest"
+        type(criterion) is str
+        and criterion == "closest"
         and (samples is None or (type(samples) is int and samples == 0))
         and obstacles is None
         and m.full_turn
         and not m.wide
         and type(tol_mm) is float
-        and 0.0 < tol_mm < math.inf
-        and (link_radius is LINK_RADIUS_MM or (type(link_radius) in (float, int) and link_radius >= 0))  # type: ignore[operator]
+        and m.tol_floor_mm <= tol_mm < math.inf
+        and (
+            link_radius is LINK_RADIUS_MM
+            or (type(link_radius) in (float, int) and 0 <= link_radius < math.inf)  # type: ignore[operator]
+        )
     ):
         return None
     if reference is None:
@@ -281,7 +322,11 @@ def _fast_reference(
         ref = [float(v) for v in reference]  # type: ignore[attr-defined]
     else:
         return None
-    return ref if math.isfinite(sum(ref)) else None
+    if not math.isfinite(sum(ref)):
+        return None
+    if min(ref) < m.ref_min or max(ref) > m.ref_max:
+        return _reduce_list(m, ref)
+    return ref
 
 
 def solve_exact_single(
@@ -351,7 +396,7 @@ def solve_exact_single(
                     _ONE,
                     "exact",
                     tol_mm,
-                    MappingProxyType({"nearest_point": tip}),
+                    MappingProxyType({"nearest_point": np.array(tip_mm)}),
                 )
     return _squeeze(
         solve_exact(

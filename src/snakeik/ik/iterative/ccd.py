@@ -101,6 +101,9 @@ def solve_ccd(
         See ``stall_iterations``, mm.
     clamp_limits : bool
         Clip each sweep's result to ``robot.limits`` (default: wrap into [-pi, pi)).
+        With ``clamp_limits=False`` a final ``q`` outside ``robot.limits`` (after
+        moving angles by whole turns into their ranges where possible) is never a
+        success: ``Status.OUTSIDE_LIMITS``, ``success=False``.
 
     Returns
     -------

@@ -13,6 +13,17 @@ owns everything else, so the five methods differ only in their step:
   last ``stall_iterations`` iterations; off by default, as in the paper), or
   ``Status.MAX_ITERATIONS``;
 * the iteration count (number of steps taken) and an amortized per-target time;
+* joint limits: with ``clamp_limits=True`` every iterate is clipped to
+  ``robot.limits``; otherwise (the default, the paper's setting) iterates are
+  wrapped into [-pi, pi) and a converged final ``q`` is checked: an angle outside
+  its range is moved onto the bound (a rounding-level excess) or by whole turns
+  into it where possible, and a target still outside the limits is never a
+  success (``Status.OUTSIDE_LIMITS``).  On robots whose limits contain [-pi, pi)
+  nothing changes;
+* scale safety: targets beyond :data:`snakeik.ik.frames.FAR_TARGET_FACTOR` times
+  the robot's size are iterated towards a proxy on the same ray and ``error_mm`` uses an
+  overflow-free norm, so even targets near 1e308 mm give finite results and no
+  floating-point warnings;
 * targets are processed in blocks of :data:`BLOCK` (cache-sized work arrays).
 
 It also holds a lean forward-kinematics recurrence (:func:`chain_frames`) that
@@ -36,7 +47,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.ik.result import IKResult, Status
+from snakeik.ik.frames import pull_in_far_targets
+from snakeik.ik.result import IKResult, Status, flag_outside_limits, safe_norm
 from snakeik.model.angles import wrap_angle
 from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
@@ -44,6 +56,7 @@ from snakeik.model.tolerances import LENGTH_EPS_MM
 from snakeik.model.validate import as_float_array, check_finite, check_int, check_positive
 
 __all__ = [
+    "MAX_ITERATIONS_BOUND",
     "Chain",
     "Frames",
     "IterationOptions",
@@ -60,6 +73,10 @@ StepFunction = Callable[["Chain", "Frames", np.ndarray, np.ndarray], "np.ndarray
 
 #: Targets processed together by the iteration loop (cache-sized work arrays).
 BLOCK = 8192
+
+#: Most iterations one target may be given (``max_iterations``; the paper uses 500).
+#: An unconverged target runs them all, 30-100 us each here: 100,000 take seconds.
+MAX_ITERATIONS_BOUND = 100_000
 
 
 @dataclass(frozen=True)
@@ -180,7 +197,10 @@ def _as_q0(q0: ArrayLike | None, robot: Robot, n_targets: int) -> np.ndarray:
     n = robot.n
     if q0 is None:
         return np.zeros((n_targets, n))
-    arr = as_float_array(q0, "q0")
+    try:
+        arr = as_float_array(q0, "q0")
+    except OverflowError as exc:  # a Python int beyond float64
+        raise ValueError(f"q0 must be finite joint angles in rad; a value overflows float64: {exc}") from exc
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape[-1] != n:
@@ -218,7 +238,7 @@ def check_options(
         Initial configuration(s), rad: one for all targets or one per target
         (leading size N); ``None`` or a scalar fills every joint.
     max_iterations : int
-        Steps allowed per target (>= 0).
+        Steps allowed per target, 0 to :data:`MAX_ITERATIONS_BOUND`.
     tol_mm : float
         Convergence tolerance on the tip error, mm (> 0).
     stall_iterations : int or None
@@ -229,8 +249,16 @@ def check_options(
     clamp_limits : bool
         Clip every iterate to ``robot.limits`` (otherwise angles are only wrapped
         into [-pi, pi)).
+        With ``clamp_limits=False`` a final ``q`` outside ``robot.limits`` (after
+        moving angles by whole turns into their ranges where possible) is never a
+        success: ``Status.OUTSIDE_LIMITS``, ``success=False``.
     """
     max_iterations = check_int(max_iterations, "max_iterations", minimum=0)
+    if max_iterations > MAX_ITERATIONS_BOUND:
+        raise ValueError(
+            f"max_iterations must be <= {MAX_ITERATIONS_BOUND} (a size bound, "
+            f"snakeik.ik.iterative.driver.MAX_ITERATIONS_BOUND), got {max_iterations}"
+        )
     tol_mm = check_positive(tol_mm, "tol_mm")
     if stall_iterations is not None:
         stall_iterations = check_int(stall_iterations, "stall_iterations", minimum=1)
@@ -346,6 +374,11 @@ def _advance(
     assert active.frames is not None  # _retire keeps the frames of every target that goes on
     stepped = step(chain, active.frames, active.q, active.targets)
     q, frames = stepped if isinstance(stepped, tuple) else (stepped, None)
+    if not np.isfinite(q).all():
+        # A step overflowed (e.g. a huge gain): those targets keep their last iterate,
+        # which is finite, and finish unconverged.
+        q = np.where(np.isfinite(q), q, active.q)
+        frames = None
     if options.clamp_limits:
         q = np.clip(q, robot.limits[:, 0, None], robot.limits[:, 1, None])
         frames = None  # the step's frames are of the unclipped angles
@@ -424,13 +457,14 @@ def iterate(
     """
     chain = Chain(robot)
     N = targets.shape[0]
+    work = pull_in_far_targets(robot, targets)  # huge targets: a proxy on the same ray
     out = _Outputs.start(options.q0)
     start = time.perf_counter()
     # Blocks of BLOCK targets keep the (3, m) work arrays cache-sized (about 2x faster
     # than one block of 194,481 here); targets are independent, so results do not change.
     for b0 in range(0, N, BLOCK):
         sl = slice(b0, min(b0 + BLOCK, N))
-        _iterate_block(chain, robot, targets[sl], step, options, out.block(sl), start)
+        _iterate_block(chain, robot, work[sl], step, options, out.block(sl), start)
     return _final_result(robot, targets, out, options, method=method, extras=extras)
 
 
@@ -446,12 +480,21 @@ def _final_result(
     """The :class:`IKResult` of the last iterates in ``out``, tip and error from :func:`snakeik.fk`."""
     q = np.ascontiguousarray(out.q.T)
     tip = fk(robot, q)
-    error = np.linalg.norm(tip - targets, axis=-1)
+    error = safe_norm(tip - targets)
     success = error <= options.tol_mm
     status = out.status
     # The final tip comes from snakeik.fk; reconcile the (rounding-level) edge cases.
     status[success] = int(Status.CONVERGED)
     status[~success & (status == int(Status.CONVERGED))] = int(Status.MAX_ITERATIONS)
+    if not options.clamp_limits:  # clamped iterates are inside the limits by construction
+
+        def refresh(rows: NDArray[np.intp], q_rows: NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+            t = fk(robot, q_rows)
+            return t, safe_norm(t - targets[rows])
+
+        q, tip, error, success, status = flag_outside_limits(
+            q, robot.limits, success, status, refresh, tip, error, options.tol_mm, Status.MAX_ITERATIONS
+        )
     all_extras = {"time_s": out.time_s, "finished_s": out.finished_s}
     all_extras.update(extras or {})
     return IKResult(

@@ -212,6 +212,9 @@ def solve_fabrik(
         See ``stall_iterations``, mm.
     clamp_limits : bool
         Clip each pass's angles to ``robot.limits`` (default: wrap into [-pi, pi)).
+        With ``clamp_limits=False`` a final ``q`` outside ``robot.limits`` (after
+        moving angles by whole turns into their ranges where possible) is never a
+        success: ``Status.OUTSIDE_LIMITS``, ``success=False``.
     match_axes : bool
         Backward pass matches the forward pass's hinge axes as well as its joint
         positions (default); ``False`` projects positions only (stalls on this

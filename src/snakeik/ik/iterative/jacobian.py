@@ -32,7 +32,51 @@ from snakeik.model.robot import Robot
 from snakeik.model.tolerances import ITERATIVE_STALL_TOL_MM, ITERATIVE_TOL_MM, LENGTH_EPS_MM
 from snakeik.model.validate import check_positive
 
-__all__ = ["position_jacobian", "solve_dls", "solve_jacobian_transpose", "solve_svd_dls"]
+__all__ = [
+    "MAX_DAMPING_MM",
+    "MAX_GAIN",
+    "position_jacobian",
+    "solve_dls",
+    "solve_jacobian_transpose",
+    "solve_svd_dls",
+]
+
+#: Largest accepted step gain alpha: beyond it ``alpha * J^T e`` can overflow float64.
+MAX_GAIN = 1e100
+#: Largest accepted damping lambda, mm: ``lambda^2`` must stay a finite float64.
+MAX_DAMPING_MM = 1e100
+
+
+def _check_gain(gain: float) -> float:
+    """The gain alpha as a float in (0, MAX_GAIN]; ``ValueError`` naming ``gain`` otherwise."""
+    alpha = check_positive(gain, "gain")
+    if alpha > MAX_GAIN:
+        raise ValueError(f"gain must be at most {MAX_GAIN:g} (the step would overflow), got {gain!r}")
+    return alpha
+
+
+def _check_damping(damping: float, *, allow_zero: bool) -> float:
+    """lambda^2 for the damping lambda in mm, at most MAX_DAMPING_MM; ``ValueError`` naming ``damping``."""
+    lam = check_positive(damping, "damping", allow_zero=allow_zero)
+    if lam > MAX_DAMPING_MM:
+        raise ValueError(f"damping must be at most {MAX_DAMPING_MM:g} mm, got {damping!r}")
+    return lam * lam
+
+
+def _svd_dls_dq(J: NDArray[np.float64], e: NDArray[np.float64], lam2: float) -> NDArray[np.float64]:
+    """The damped step ``sum_i sigma_i/(sigma_i^2 + lambda^2) v_i u_i^T e`` (n, m) (Buss Sec. 7).
+
+    ``J`` is (n, 3, m) as from :func:`position_jacobian`, ``e`` (3, m); singular values
+    with ``sigma^2 + lambda^2 <= LENGTH_EPS_MM`` are dropped (the pseudoinverse for
+    ``lambda = 0``).
+    """
+    Jm = np.transpose(J, (2, 1, 0))  # (m, 3, n)
+    U, s, Vt = np.linalg.svd(Jm, full_matrices=False)  # (m,3,k), (m,k), (m,k,n)
+    denom = s * s + lam2
+    ok = denom > LENGTH_EPS_MM
+    gain_i = np.where(ok, s / np.where(ok, denom, 1.0), 0.0)  # sigma_i / (sigma_i^2 + lambda^2)
+    ue = np.einsum("mki,km->mi", U, e)  # u_i^T e
+    return np.einsum("mi,min->nm", gain_i * ue, Vt)
 
 
 def position_jacobian(frames: Frames) -> np.ndarray:
@@ -65,7 +109,7 @@ def _gain_or_buss(gain: float | str) -> float | None:
         if gain != "buss":
             raise ValueError(f"gain must be a number > 0 or 'buss', got {gain!r}")
         return None
-    return check_positive(gain, "gain")
+    return _check_gain(gain)
 
 
 def solve_jacobian_transpose(
@@ -88,7 +132,7 @@ def solve_jacobian_transpose(
     targets : ndarray, shape (N, 3)
         Tip targets in mm (robot base frame).
     gain : float or "buss"
-        Step gain alpha in rad/mm^2 (paper: 1), or ``"buss"`` for Buss's
+        Step gain alpha in rad/mm^2 (paper: 1; at most ``MAX_GAIN``), or ``"buss"`` for Buss's
         per-iteration optimal ``alpha = <e, J J^T e> / |J J^T e|^2``.
     max_iterations : int
         Steps allowed per target (paper: 500).
@@ -103,6 +147,9 @@ def solve_jacobian_transpose(
         See ``stall_iterations``, mm.
     clamp_limits : bool
         Clip iterates to ``robot.limits`` (default: wrap into [-pi, pi) only).
+        With ``clamp_limits=False`` a final ``q`` outside ``robot.limits`` (after
+        moving angles by whole turns into their ranges where possible) is never a
+        success: ``Status.OUTSIDE_LIMITS``, ``success=False``.
 
     Returns
     -------
@@ -161,10 +208,12 @@ def solve_dls(
     targets : ndarray, shape (N, 3)
         Tip targets in mm (robot base frame).
     gain : float
-        Step gain alpha (paper: 1).
+        Step gain alpha (paper: 1), in (0, ``MAX_GAIN``].
     damping : float
-        Damping lambda in mm (paper: 1); must be > 0 (``svd-dls`` accepts 0, the
-        pseudoinverse).
+        Damping lambda in mm (paper: 1), in (0, ``MAX_DAMPING_MM``] (``svd-dls``
+        accepts 0, the pseudoinverse).  Where ``lambda^2`` is lost in rounding
+        against a singular ``J J^T`` (a tiny damping at a singular pose) the step
+        is computed through the SVD instead, the same step in exact arithmetic.
     max_iterations, tol_mm, q0, stall_iterations, stall_tol_mm, clamp_limits
         As in :func:`solve_jacobian_transpose`.
 
@@ -177,8 +226,8 @@ def solve_dls(
     ----------
     Buss (2004), Sec. 6, Eq. (11); the paper's Comparison section and Table 5.
     """
-    alpha = check_positive(gain, "gain")
-    lam2 = check_positive(damping, "damping") ** 2
+    alpha = _check_gain(gain)
+    lam2 = _check_damping(damping, allow_zero=False)
     opts = check_options(
         robot,
         targets.shape[0],
@@ -196,7 +245,13 @@ def solve_dls(
     ) -> NDArray[np.float64]:
         J, e = _jacobian_and_error(frames, t)
         A = np.einsum("ikm,ilm->mkl", J, J) + eye  # J J^T + lambda^2 I, (m, 3, 3), SPD
-        f = np.linalg.solve(A, e.T[..., None])[..., 0].T
+        try:
+            f = np.linalg.solve(A, e.T[..., None])[..., 0].T
+        except np.linalg.LinAlgError:  # lambda^2 lost in rounding against a singular J J^T
+            f = None
+        if f is None or not np.isfinite(f).all():
+            # The same step computed through the SVD (Buss Sec. 7), defined for every J.
+            return q + alpha * _svd_dls_dq(J, e, lam2)
         return q + alpha * dot(J, f)  # J^T f
 
     return iterate(robot, targets, step, opts, method="dls")
@@ -223,9 +278,9 @@ def solve_svd_dls(
     targets : ndarray, shape (N, 3)
         Tip targets in mm (robot base frame).
     gain : float
-        Step gain alpha (paper: 1).
+        Step gain alpha (paper: 1), in (0, ``MAX_GAIN``].
     damping : float
-        Damping lambda in mm (paper: 1); 0 gives the pseudoinverse, with
+        Damping lambda in mm (paper: 1), at most ``MAX_DAMPING_MM``; 0 gives the pseudoinverse, with
         singular values whose ``sigma^2 + lambda^2 <= LENGTH_EPS_MM`` dropped.
     max_iterations, tol_mm, q0, stall_iterations, stall_tol_mm, clamp_limits
         As in :func:`solve_jacobian_transpose`.
@@ -239,8 +294,8 @@ def solve_svd_dls(
     ----------
     Buss (2004), Sec. 7, Eq. (13); the paper's Comparison section and Table 5.
     """
-    alpha = check_positive(gain, "gain")
-    lam2 = check_positive(damping, "damping", allow_zero=True) ** 2
+    alpha = _check_gain(gain)
+    lam2 = _check_damping(damping, allow_zero=True)
     opts = check_options(
         robot,
         targets.shape[0],
@@ -256,12 +311,6 @@ def solve_svd_dls(
         chain: Chain, frames: Frames, q: NDArray[np.float64], t: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         J, e = _jacobian_and_error(frames, t)
-        J = np.transpose(J, (2, 1, 0))  # (m, 3, n)
-        U, s, Vt = np.linalg.svd(J, full_matrices=False)  # (m,3,k), (m,k), (m,k,n)
-        denom = s * s + lam2
-        ok = denom > LENGTH_EPS_MM
-        gain_i = np.where(ok, s / np.where(ok, denom, 1.0), 0.0)  # sigma_i / (sigma_i^2 + lambda^2)
-        ue = np.einsum("mki,km->mi", U, e)  # u_i^T e
-        return q + alpha * np.einsum("mi,min->nm", gain_i * ue, Vt)
+        return q + alpha * _svd_dls_dq(J, e, lam2)
 
     return iterate(robot, targets, step, opts, method="svd-dls")

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from snakeik.ik.result import IKResult, Status
+from snakeik.ik.frames import pull_in_far_targets
+from snakeik.ik.result import IKResult, Status, flag_outside_limits, safe_norm
 from snakeik.ik.virtual_points import construction as vp
 from snakeik.model.angles import wrap_angle
 from snakeik.model.kinematics import fk
@@ -40,6 +41,10 @@ __all__ = [
     "solve_paper",
     "unsupported_reason",
 ]
+
+#: Largest ``lv`` / ``bisector_height`` accepted, mm: Eq. 7 squares them, and 1e100 mm squared
+#: stays far inside float64 (issue #18: ``lv=1e154`` overflowed with a warning).
+MAX_VP_LENGTH_MM = 1e100
 
 #: Constructions of the mid virtual point VP_M.
 VP_M_CHOICES = ("eq8-9", "eq5-7")
@@ -354,7 +359,15 @@ def solve_paper(
     -------
     IKResult
         ``status`` is ``REACHED`` where ``error_mm <= tol_mm`` else ``APPROXIMATE``;
-        ``iterations`` is 1.  ``extras`` (each with leading shape (N,)):
+        ``iterations`` is 1.  Joint limits: the construction ignores
+        ``robot.limits``; in a result within ``tol_mm`` an angle outside its range
+        is moved onto the bound (a rounding-level excess) or by whole turns into it
+        where possible, and a target still outside the limits is never a success
+        (``Status.OUTSIDE_LIMITS``; see :func:`snakeik.ik.result.flag_outside_limits`).
+        A target beyond ``snakeik.ik.frames.FAR_TARGET_FACTOR`` times the robot's
+        size is constructed for the point at that distance on its ray, with
+        ``error_mm`` measured to the real target (finite up to 1e308 mm).
+        ``extras`` (each with leading shape (N,)):
 
         * two links: ``vp_1`` (N, 3) mm (= joint 1's tip), ``base_angle`` (N,) rad;
         * four links: ``vp_c1``, ``vp_m``, ``vp_c2`` (N, 3) mm as in Table 2
@@ -394,6 +407,7 @@ def solve_paper(
         tol_mm=tol_mm,
     )
     tp = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+    work = pull_in_far_targets(robot, tp)  # huge targets: a proxy on the same ray
     if robot.n == 2:
         given = opts.four_link_only()
         if given:
@@ -401,11 +415,11 @@ def solve_paper(
                 f"option(s) {given} apply to the four-link module only: the two-link "
                 f"module has a single VP_1 for each target (paper, 'Collision avoidance')"
             )
-        solution = _solve_two_link(robot, tp)
+        solution = _solve_two_link(robot, work)
     else:
         solution = _solve_four_link(
             robot,
-            tp,
+            work,
             lv=opts.lv,
             vp_m=opts.vp_m,
             base_angle=opts.base_angle,
@@ -456,19 +470,34 @@ def _check_options(
     tol_mm = check_positive(tol_mm, "tol_mm", allow_zero=True)
     lv_given = lv is not None
     lv_mm = check_positive(float(robot.a[0] + robot.a[1]) if lv is None else lv, "lv")
+    if lv_mm > MAX_VP_LENGTH_MM:
+        raise ValueError(f"lv must be at most {MAX_VP_LENGTH_MM:g} mm (Eq. 7 squares it), got {lv_mm!r}")
     if bisector_height is not None:
         bisector_height = check_positive(bisector_height, "bisector_height", allow_zero=True)
+        if bisector_height > MAX_VP_LENGTH_MM:
+            raise ValueError(
+                f"bisector_height must be at most {MAX_VP_LENGTH_MM:g} mm (Eq. 7 squares it), "
+                f"got {bisector_height!r}"
+            )
     return _PaperOptions(lv_mm, lv_given, vp_m, base_angle, bisector_height, bool(correction), tol_mm)
 
 
 def _result(robot: Robot, tp: NDArray[np.float64], solution: ModuleSolution, tol_mm: float) -> IKResult:
     """The :class:`IKResult` of ``solution``: honest ``error_mm = |fk(q) - tp|``, REACHED or APPROXIMATE."""
     tip = fk(robot, solution.q)
-    err = vp.norm(tip - tp)
+    err = safe_norm(tip - tp, vp.norm)
     success = err <= tol_mm
     status = np.where(success, Status.REACHED, Status.APPROXIMATE).astype(np.int8)
+
+    def refresh(rows: NDArray[np.intp], q_rows: NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+        t = fk(robot, q_rows)
+        return t, safe_norm(t - tp[rows], vp.norm)
+
+    q, tip, err, success, status = flag_outside_limits(
+        solution.q, robot.limits, success, status, refresh, tip, err, tol_mm, Status.APPROXIMATE
+    )
     return IKResult(
-        q=solution.q,
+        q=q,
         tip=tip,
         error_mm=err,
         success=success,

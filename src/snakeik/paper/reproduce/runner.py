@@ -22,6 +22,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from snakeik.model.files import atomic_write
 from snakeik.paper.reproduce.context import (
     FULL_TIMING_SAMPLES,
     QUICK_TARGETS,
@@ -266,9 +267,9 @@ def _write_readme(out: Path, settings: Settings, outcomes: Sequence[Outcome], to
     lines = _readme_header(settings, outcomes, info, total_s)
     for o in outcomes:
         lines += _readme_section(o)
-    (out / "README.md").write_text("\n".join(lines))
+    atomic_write(out / "README.md", "\n".join(lines))
     summary = _summary(settings, outcomes, info, total_s)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
 #: Rows of the machine table at the top of ``README.md``, in order (keys of :func:`machine_info`).

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from snakeik.model.files import atomic_write
+
 #: What a cell may hold: a number, a string, None (blank) or a short sequence.
 Cell = Any
 
@@ -177,6 +179,6 @@ def write_table(table: Table, out_dir: str | os.PathLike[str]) -> tuple[Path, Pa
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     md, cs = out_dir / f"{table.name}.md", out_dir / f"{table.name}.csv"
-    md.write_text(to_markdown(table))
-    cs.write_text(to_csv(table))
+    atomic_write(md, to_markdown(table))
+    atomic_write(cs, to_csv(table))
     return md, cs
