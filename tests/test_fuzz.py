@@ -992,10 +992,7 @@ def _found_huge_int_scene() -> None:
 
 # Still failing when this suite was written (01:50 UTC, issue #18): strict xfails, so CI passes and a fix
 # shows up as an XPASS (which fails until the entry is removed).  Never add a case that passes.
-KNOWN_XFAIL: dict[str, str] = {
-    "found-jt-batch-vs-loop-base": "issue #18 batch == loop: jacobian-transpose, 2-link robot, rotated base: "
-    "target 1 error 3.009 mm alone vs 2.677 mm in the batch",
-}
+KNOWN_XFAIL: dict[str, str] = {}
 
 
 def _known(case: Callable[[], None], name: str) -> Any:

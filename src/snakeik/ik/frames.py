@@ -54,6 +54,14 @@ def pull_in_far_targets(robot: Robot, targets: NDArray[np.float64]) -> NDArray[n
     return out
 
 
+def _rotate(p: NDArray[np.float64], rot: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``p @ rot.T`` written out per component, so each row's result does not depend on the
+    batch size (a matrix product may take another BLAS path for 1 row than for many, which
+    differs in the last bit; a diverging iterative method amplifies that, issue #18)."""
+    x, y, z = p[..., 0:1], p[..., 1:2], p[..., 2:3]
+    return x * rot[:, 0] + y * rot[:, 1] + z * rot[:, 2]
+
+
 def points_to_base(points: ArrayLike, base_pose: NDArray[np.float64]) -> NDArray[np.float64]:
     """World-frame points in the base frame of ``base_pose``.
 
@@ -69,12 +77,12 @@ def points_to_base(points: ArrayLike, base_pose: NDArray[np.float64]) -> NDArray
     ndarray, shape (..., 3)
         ``R^T (p - o)``, mm.
     """
-    return (np.asarray(points, dtype=np.float64) - base_pose[:3, 3]) @ base_pose[:3, :3]
+    return _rotate(np.asarray(points, dtype=np.float64) - base_pose[:3, 3], base_pose[:3, :3].T)
 
 
 def points_to_world(points: ArrayLike, base_pose: NDArray[np.float64]) -> NDArray[np.float64]:
     """Base-frame points (..., 3) in the world frame, ``R p + o``, mm (inverse of :func:`points_to_base`)."""
-    return np.asarray(points, dtype=np.float64) @ base_pose[:3, :3].T + base_pose[:3, 3]
+    return _rotate(np.asarray(points, dtype=np.float64), base_pose[:3, :3]) + base_pose[:3, 3]
 
 
 def obstacles_to_base(obstacles: object, base_pose: NDArray[np.float64]) -> Spheres:
