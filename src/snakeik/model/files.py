@@ -197,3 +197,52 @@ def atomic_write(path: str | Path, data: str | bytes, *, encoding: str = "utf-8"
     else:
         with atomic_output(path, "w", encoding=encoding) as fh:
             fh.write(data)
+
+
+def write_mapping(
+    path: str | Path, data: dict[str, Any], kind: str, *, toml_data: dict[str, Any] | None = None
+) -> Path:
+    """Write a robot or scene mapping to ``.json`` (strict) or ``.toml`` atomically.
+
+    The writing twin of :func:`read_mapping`.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; its suffix picks the format.
+    data : dict
+        The mapping, as :func:`read_mapping` reads it back.  JSON is strict
+        (``allow_nan=False``): a NaN or infinity raises ``ValueError``.
+    kind : str
+        What the file describes, for messages (``"robot"``, ``"scene"``).
+    toml_data : dict, optional
+        What to write instead of ``data`` for TOML (which has ``inf`` but no ``null``).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        For a suffix other than ``.toml`` or ``.json``.
+    ModuleNotFoundError
+        For ``.toml`` without ``tomli-w``.
+    OSError
+        If writing fails; an existing file at ``path`` is then left untouched.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    elif suffix == ".toml":
+        try:
+            import tomli_w
+        except ModuleNotFoundError:
+            raise ModuleNotFoundError("saving TOML needs tomli-w: pip install 'snakeik[toml]'") from None
+        text = tomli_w.dumps(data if toml_data is None else toml_data)
+    else:
+        raise ValueError(f"{p.name}: {kind} file must end in .toml or .json")
+    atomic_write(p, text)
+    return p

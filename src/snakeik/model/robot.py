@@ -9,7 +9,6 @@ Lengths are in millimetres, angles in radians.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -462,27 +461,15 @@ class Robot:
             If writing fails; an existing file at ``path`` is then left untouched
             (the file is written to a temporary file and renamed).
         """
-        from snakeik.model.files import atomic_write
+        from snakeik.model.files import write_mapping
 
-        path = Path(path)
+        # strict JSON: an unbounded insertion side is null, never Infinity; TOML has inf (and no null)
         data = self.to_dict()
-        suffix = path.suffix.lower()
-        if suffix == ".json":
-            # strict JSON: an unbounded insertion side is null, never Infinity
-            text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-        elif suffix == ".toml":
-            try:
-                import tomli_w
-            except ModuleNotFoundError:
-                raise ModuleNotFoundError("saving TOML needs tomli-w: pip install 'snakeik[toml]'") from None
-            if "insertion_limits" in data:  # TOML has inf (and no null)
-                lo, hi = data["insertion_limits"]
-                data["insertion_limits"] = [-math.inf if lo is None else lo, math.inf if hi is None else hi]
-            text = tomli_w.dumps(data)
-        else:
-            raise ValueError(f"{path.name}: robot file must end in .toml or .json")
-        atomic_write(path, text)
-        return path
+        toml_data = dict(data)
+        if "insertion_limits" in data:
+            lo, hi = data["insertion_limits"]
+            toml_data["insertion_limits"] = [-math.inf if lo is None else lo, math.inf if hi is None else hi]
+        return write_mapping(path, data, "robot", toml_data=toml_data)
 
     # ------------------------------------------------------------------ derived
     @property

@@ -39,7 +39,6 @@ In the paper's Fig. 9 scene this is the sphere of Eq. 18.
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from collections.abc import Collection, Mapping, Sequence
@@ -508,22 +507,9 @@ class Scene:
         OSError
             If writing fails; an existing file at ``path`` is then left untouched.
         """
-        from snakeik.model.files import atomic_write
+        from snakeik.model.files import write_mapping
 
-        p = Path(path)
-        suffix = p.suffix.lower()
-        if suffix == ".json":
-            text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"  # strict JSON
-        elif suffix == ".toml":
-            try:
-                import tomli_w
-            except ModuleNotFoundError:
-                raise ModuleNotFoundError("saving TOML needs tomli-w: pip install 'snakeik[toml]'") from None
-            text = tomli_w.dumps(self.to_dict())
-        else:
-            raise ValueError(f"{p.name}: scene file must end in .toml or .json")
-        atomic_write(p, text)  # on failure an existing file is left untouched
-        return p
+        return write_mapping(path, self.to_dict(), "scene")
 
     @classmethod
     def from_dict(cls, data: object, *, source: str = "scene", base_dir: str = "") -> Scene:
