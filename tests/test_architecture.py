@@ -99,7 +99,13 @@ LAYERS = {
     "model": {"model", "_lazy"},
     "ik": {"model", "ik", "_lazy", "safety.obstacles"},
     "safety": {"model", "ik", "safety", "_lazy"},
-    "motion": {"model", "ik", "safety", "motion", "_lazy"},
+    "motion": {"model", "ik", "safety", "motion", "dynamics", "_lazy", "_progress"},
+    # joint torques: numpy on the model (mass model, actuators), usable by motion and sweeps
+    "dynamics": {"model", "dynamics", "_lazy"},
+    # the MuJoCo twin: everything below it, never the viewer or sweeps
+    "sim": {"model", "ik", "safety", "motion", "dynamics", "sim", "_lazy", "_progress", "plotting"},
+    "viewer": {"model", "ik", "safety", "motion", "dynamics", "sim", "viewer", "_lazy"},
+    "sweep": {"model", "ik", "safety", "motion", "dynamics", "sweep", "_lazy", "_progress", "plotting"},
 }
 
 

@@ -46,6 +46,18 @@ __all__ = [
 ]
 
 #: Subpackages reachable as ``snakeik.<name>`` without an explicit import.
-SUBPACKAGES = ("model", "ik", "safety", "motion", "paper", "cli", "plotting")
+SUBPACKAGES = (
+    "model",
+    "ik",
+    "safety",
+    "motion",
+    "dynamics",
+    "sim",
+    "viewer",
+    "sweep",
+    "paper",
+    "cli",
+    "plotting",
+)
 
 __getattr__, __dir__ = lazy_submodules(__name__, SUBPACKAGES)

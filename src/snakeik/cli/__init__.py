@@ -24,7 +24,14 @@ from collections.abc import Sequence
 from snakeik import __version__
 
 #: Subcommand modules, in the order ``snakeik --help`` lists them.
-COMMANDS = ("robots", "fk", "ik", "path", "follow", "reproduce")
+COMMANDS = (
+    "robots",
+    "fk",
+    "ik",
+    "path",
+    "follow",
+    "reproduce",
+)
 
 #: Exit code when stdout's reader closes the pipe (128 + SIGPIPE).
 EXIT_BROKEN_PIPE = 141
