@@ -96,7 +96,7 @@ def test_import_snakeik_stays_light() -> None:
 
 #: Which top-level parts each part may import (docs/architecture.md, "Dependency rules").
 LAYERS = {
-    "model": {"model", "_lazy"},
+    "model": {"model", "_lazy", "_version"},
     "ik": {"model", "ik", "_lazy", "safety.obstacles"},
     "safety": {"model", "ik", "safety", "_lazy"},
     "motion": {"model", "ik", "safety", "motion", "dynamics", "_lazy", "_progress"},

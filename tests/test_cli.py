@@ -59,8 +59,12 @@ def test_module_subcommands_all_exist():
     # every name in COMMANDS is a module (the parser no longer skips missing ones)
     from snakeik.cli import COMMANDS, build_parser
 
+    # a module's command is its name with "_" as "-" (sweep_report -> sweep-report); import_urdf is `import`
+    # (a Python keyword cannot name a module)
     help_text = build_parser().format_help()
-    assert all(name in help_text for name in COMMANDS)
+    commands = ["import" if name == "import_urdf" else name.replace("_", "-") for name in COMMANDS]
+    missing = [name for name in commands if f"    {name} " not in help_text and f"    {name}\n" not in help_text]
+    assert missing == [], help_text
 
 
 @pytest.mark.skipif(shutil.which("head") is None, reason="needs the head command")

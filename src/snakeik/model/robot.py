@@ -471,6 +471,58 @@ class Robot:
             toml_data["insertion_limits"] = [-math.inf if lo is None else lo, math.inf if hi is None else hi]
         return write_mapping(path, data, "robot", toml_data=toml_data)
 
+    def to_urdf(self, path: str | Path | None = None, *, mass: Any = None, actuator: Any = None) -> str:
+        """The robot as URDF text (SI units); see :func:`snakeik.model.urdf.to_urdf`.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Also write the text there (atomically).
+        mass : snakeik.model.mass.MassModel, optional
+            Mass parameters of the inertials.
+        actuator : object, optional
+            Joint effort/velocity limits (e.g. ``snakeik.model.actuator.ActuatorModel``).
+
+        Returns
+        -------
+        str
+        """
+        from snakeik.model.urdf import to_urdf
+
+        return to_urdf(self, path, mass=mass, actuator=actuator)
+
+    def to_mjcf(
+        self,
+        path: str | Path | None = None,
+        *,
+        mass: Any = None,
+        actuator: Any = None,
+        gravity: bool = True,
+        **options: Any,
+    ) -> str:
+        """The robot as MJCF text (SI units); see :func:`snakeik.model.mjcf.to_mjcf`.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Also write the text there (atomically).
+        mass : snakeik.model.mass.MassModel, optional
+            Mass parameters of the inertials.
+        actuator : object, optional
+            Joint gains, limits and armature (e.g. ``snakeik.model.actuator.ActuatorModel``).
+        gravity : bool
+            Standard gravity along world -z (default) or none.
+        **options
+            ``timestep``, ``floor``, ``link_radius`` of :func:`~snakeik.model.mjcf.to_mjcf`.
+
+        Returns
+        -------
+        str
+        """
+        from snakeik.model.mjcf import to_mjcf
+
+        return to_mjcf(self, path, mass=mass, actuator=actuator, gravity=gravity, **options)
+
     # ------------------------------------------------------------------ derived
     @property
     def n(self) -> int:

@@ -1,0 +1,49 @@
+"""``snakeik import``: a serial chain of a URDF as a snakeik robot file (DH, mm)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from snakeik.cli._common import dump_json, number_arg
+
+
+def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
+    """Register ``snakeik import``."""
+    p = sub.add_parser("import", help="read a serial chain from a URDF into a snakeik robot (DH, mm)")
+    p.add_argument("urdf", metavar="FILE.urdf", help="the URDF file")
+    p.add_argument("--base-link", metavar="B", help="first link of the chain (default: the root link)")
+    p.add_argument("--tip-link", metavar="T", help="link whose origin is the tip (default: end of the chain)")
+    p.add_argument("--insertion", type=number_arg, metavar="MM", help="stage position (prismatic joint), mm")
+    p.add_argument(
+        "--links-per-module", type=int, default=2, metavar="K", help="links per module (default 2)"
+    )
+    p.add_argument(
+        "--output",
+        "-o",
+        metavar="FILE",
+        help="write the robot to a .toml/.json file (default: print it as JSON on stdout)",
+    )
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Import the chain; save or print it."""
+    from snakeik.model.urdf_import import from_urdf
+
+    robot = from_urdf(
+        args.urdf,
+        args.base_link,
+        args.tip_link,
+        insertion=args.insertion,
+        links_per_module=args.links_per_module,
+    )
+    if args.output:
+        robot.save(args.output)
+        print(f"wrote {args.output}: {robot.n} links", file=sys.stderr)
+        print(robot.dh_table(), file=sys.stderr)
+    else:
+        print(dump_json(robot.to_dict()))
+    return 0
