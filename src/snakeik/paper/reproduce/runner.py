@@ -43,6 +43,7 @@ EXPERIMENTS: dict[str, str] = {
     "comparison": "exp_comparison",
     "path": "exp_path",
     "follow": "exp_follow",
+    "fig10": "exp_fig10",
 }
 
 
