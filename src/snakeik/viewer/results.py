@@ -1,0 +1,398 @@
+"""What ``snakeik view ARG`` opens: a robot, a scene, or a saved result to play back.
+
+``ARG`` is read as, in order: a robot preset name; a built-in scene name; a file.
+A ``.json`` file is a ``snakeik path --json`` result (keys ``targets``, ``q``,
+``option``), a ``snakeik follow --json`` plan (key ``states``), a robot file (key
+``a``) or a scene file; a ``.toml`` file a scene or a robot; a ``.csv`` file a timed
+trajectory with a header ``t, q1..qn`` (any further columns, such as
+``qd1..qdn, qdd1..qddn, x, y, z``, are read and ignored except ``x, y, z``, drawn as the
+tip's trace).  A twin run saved in the same CSV form opens the same way.
+Lengths mm, angles rad, time s.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from snakeik.model.presets import preset, presets
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import LINK_RADIUS_MM
+from snakeik.model.validate import as_joints
+from snakeik.safety.obstacles import Spheres
+
+__all__ = ["PLAYBACK_KINDS", "Playback", "ViewerInput", "load_input", "playback_from_plan"]
+
+#: Kinds of playback: via-point path, follow-the-lead plan, timed trajectory (CSV).
+PLAYBACK_KINDS = ("path", "follow", "trajectory")
+#: Most rows of a trajectory CSV the viewer reads.
+MAX_TRAJECTORY_ROWS = 1_000_000
+#: Most points of a trajectory's tip trace drawn (the trace is subsampled to this).
+MAX_TRACE_POINTS = 2_000
+
+
+@dataclass(frozen=True, eq=False)
+class Playback:
+    """A motion to play: joint angles (and stage positions) against time.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`PLAYBACK_KINDS`.
+    t : ndarray, shape (T,)
+        Time of each state, s, increasing (via-point paths and follow plans: one
+        second per via-point / state).
+    q : ndarray, shape (T, n)
+        Joint angles, rad.
+    insertion : ndarray, shape (T,)
+        Stage position along base X, mm (zeros where the motion has none).
+    label : str
+        What it is, for the page.
+    targets : ndarray, shape (k, 3)
+        Points marked with it (via-points, the lead's targets), mm.
+    uses_insertion : bool
+        ``insertion`` moves the stage (follow plans, trajectories with an ``insertion`` column).
+    """
+
+    kind: str
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    insertion: NDArray[np.float64]
+    label: str
+    targets: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 3)))
+    uses_insertion: bool = False
+
+    @property
+    def duration(self) -> float:
+        """Last time minus first, s."""
+        return float(self.t[-1] - self.t[0])
+
+    def at(self, time_s: float) -> tuple[NDArray[np.float64], float]:
+        """Joint angles and insertion at ``time_s`` (clamped to the motion), linear between states.
+
+        Via-point transitions are joint-space straight lines (:mod:`snakeik.motion.path`
+        checks exactly these), so the linear interpolation is what the path result checked.
+
+        Returns
+        -------
+        q : ndarray, shape (n,)
+            rad.
+        insertion : float
+            mm.
+        """
+        t = self.t
+        s = min(max(float(time_s), float(t[0])), float(t[-1]))
+        k = int(np.searchsorted(t, s, side="right")) - 1
+        k = min(max(k, 0), len(t) - 1)
+        if k == len(t) - 1:
+            return self.q[k].copy(), float(self.insertion[k])
+        w = (s - t[k]) / (t[k + 1] - t[k])
+        q = (1.0 - w) * self.q[k] + w * self.q[k + 1]
+        return q, float((1.0 - w) * self.insertion[k] + w * self.insertion[k + 1])
+
+
+def _playback(
+    kind: str,
+    t: ArrayLike,
+    q: ArrayLike,
+    n: int,
+    label: str,
+    insertion: ArrayLike | None = None,
+    targets: ArrayLike | None = None,
+) -> Playback:
+    qa = as_joints(q, n, "q")
+    if qa.ndim != 2 or len(qa) < 1:
+        raise ValueError(f"{label}: expected joint angles of shape (T, {n}), got {qa.shape}")
+    ta = np.asarray(t, dtype=float).reshape(-1)
+    if ta.shape != (len(qa),) or not np.all(np.isfinite(ta)) or np.any(np.diff(ta) <= 0):
+        raise ValueError(f"{label}: times must be finite and strictly increasing, one per state")
+    ins = np.zeros(len(qa)) if insertion is None else np.asarray(insertion, dtype=float).reshape(-1)
+    if ins.shape != (len(qa),) or not np.all(np.isfinite(ins)):
+        raise ValueError(f"{label}: insertion must hold one finite value (mm) per state")
+    pts = np.empty((0, 3)) if targets is None else np.asarray(targets, dtype=float).reshape(-1, 3)
+    return Playback(kind, ta, qa, ins, label, pts[np.all(np.isfinite(pts), axis=1)], insertion is not None)
+
+
+def playback_from_plan(plan: object) -> Playback:
+    """A :class:`Playback` of a :class:`~snakeik.motion.follow.FollowPlan` or a
+    :class:`~snakeik.motion.path.PathResult` (one second per state).
+
+    Raises
+    ------
+    TypeError
+        For anything else.
+    """
+    from snakeik.motion.follow import FollowPlan
+    from snakeik.motion.path import PathResult
+
+    if isinstance(plan, FollowPlan):
+        T = plan.n_states
+        return _playback(
+            "follow",
+            np.arange(T, dtype=float),
+            plan.q,
+            plan.robot.n,
+            "follow-the-lead plan",
+            plan.insertion,
+            plan.target,
+        )
+    if isinstance(plan, PathResult):
+        q = np.asarray(plan.q)
+        return _playback(
+            "path", np.arange(len(q), dtype=float), q, q.shape[-1], "via-point path", targets=plan.targets
+        )
+    if isinstance(plan, Playback):
+        return plan
+    raise TypeError(f"plan must be a FollowPlan, PathResult or Playback, got {type(plan).__name__}")
+
+
+@dataclass(frozen=True, eq=False)
+class ViewerInput:
+    """What the viewer opens with.
+
+    Attributes
+    ----------
+    robot : Robot
+    obstacles : Spheres
+        Organs, mm (may be empty).
+    lines : tuple of ndarray, each shape (k, 3)
+        Polylines to draw (lumen centre-lines, paths), mm.
+    via_points : ndarray, shape (v, 3)
+        Points drawn as markers, mm.
+    link_radius : float
+        Capsule radius, mm.
+    playback : Playback or None
+    name : str
+    """
+
+    robot: Robot
+    obstacles: Spheres
+    lines: tuple[NDArray[np.float64], ...] = ()
+    via_points: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 3)))
+    link_radius: float = LINK_RADIUS_MM
+    playback: Playback | None = None
+    name: str = ""
+
+
+def _empty_spheres() -> Spheres:
+    return Spheres(np.empty((0, 3)), np.empty(0))
+
+
+def _from_scene(scene_arg: str | Path) -> ViewerInput:
+    from snakeik.safety.scene import load_scene
+
+    scene = load_scene(scene_arg)
+    lines: list[NDArray[np.float64]] = []
+    via = np.empty((0, 3))
+    if scene.path is not None:
+        lines.append(np.asarray(scene.path.dense(), dtype=float))
+        via = np.asarray(scene.via_points(), dtype=float)
+    try:  # a follow scene: draw the lumen's smoothed centre-line instead of its control points
+        from snakeik.motion.follow import load_follow_scene
+
+        fs = load_follow_scene(scene_arg)
+        lines = [np.asarray(fs.centerline, dtype=float)]
+    except (ValueError, TypeError):
+        pass
+    return ViewerInput(
+        robot=scene.make_robot(),
+        obstacles=scene.obstacles,
+        lines=tuple(lines),
+        via_points=via,
+        link_radius=float(scene.link_radius),
+        name=scene.name or str(scene_arg),
+    )
+
+
+def _preset_or_none(name: object) -> Robot | None:
+    """The preset called ``name`` (``snake-6module`` and the like included), else ``None``."""
+    if not isinstance(name, str):
+        return None
+    try:
+        return preset(name)
+    except (ValueError, TypeError, KeyError):
+        return None
+
+
+def _robot_named(name: object, where: str) -> Robot:
+    robot = _preset_or_none(name)
+    if robot is None:
+        raise ValueError(f"{where}: robot {name!r} is not a preset name ({', '.join(presets())})")
+    return robot
+
+
+def _from_path_json(data: dict[str, object], p: Path) -> ViewerInput:
+    base = _scene_or_robot(data, p)
+    q = np.asarray(data["q"], dtype=float)
+    pb = _playback(
+        "path",
+        np.arange(len(q), dtype=float),
+        q,
+        base.robot.n,
+        f"path result {p.name}",
+        targets=np.asarray(data.get("targets", []), dtype=float),
+    )
+    radius = data.get("link_radius_mm", base.link_radius)
+    lr = float(radius) if isinstance(radius, (int, float)) and math.isfinite(radius) else base.link_radius
+    return ViewerInput(base.robot, base.obstacles, base.lines, pb.targets, lr, pb, p.name)
+
+
+def _from_follow_json(data: dict[str, object], p: Path) -> ViewerInput:
+    base = _scene_or_robot(data, p)
+    states = data["states"]
+    if not isinstance(states, dict) or "q" not in states:
+        raise ValueError(f"{p.name}: a follow plan needs states.q")
+    q = np.asarray(states["q"], dtype=float)
+    ins = states.get("insertion_mm")
+    pb = _playback(
+        "follow",
+        np.arange(len(q), dtype=float),
+        q,
+        base.robot.n,
+        f"follow plan {p.name}",
+        insertion=None if ins is None else np.asarray(ins, dtype=float),
+        targets=np.asarray(states.get("tip", []), dtype=float),
+    )
+    return ViewerInput(base.robot, base.obstacles, base.lines, np.empty((0, 3)), base.link_radius, pb, p.name)
+
+
+def _scene_or_robot(data: dict[str, object], p: Path) -> ViewerInput:
+    """The scene a result names (built-in or next to the file), else just its robot."""
+    from snakeik.safety.scene import builtin_scenes
+
+    scene = data.get("scene")
+    if isinstance(scene, str):
+        if scene in builtin_scenes():
+            base = _from_scene(scene)
+        elif (p.parent / scene).is_file():
+            base = _from_scene(p.parent / scene)
+        else:
+            base = ViewerInput(_robot_named(data.get("robot"), p.name), _empty_spheres())
+        robot_name = data.get("robot")
+        named = _preset_or_none(robot_name) if robot_name != base.robot.name else None
+        if named is not None:
+            base = ViewerInput(named, base.obstacles, base.lines, base.via_points, base.link_radius)
+        return base
+    return ViewerInput(_robot_named(data.get("robot"), p.name), _empty_spheres())
+
+
+def _from_csv(p: Path, robot: Robot | None, scene: str | Path | None = None) -> ViewerInput:
+    with p.open(newline="", encoding="utf-8-sig") as fh:
+        try:
+            header = [h.strip() for h in next(csv.reader(fh))]
+        except StopIteration:
+            raise ValueError(f"{p.name}: empty CSV file") from None
+        qcols = [h for h in header if h.startswith("q") and h[1:].isdigit()]
+        n = len(qcols)
+        if "t" not in header or n == 0 or qcols != [f"q{i + 1}" for i in range(n)]:
+            raise ValueError(f"{p.name}: a trajectory CSV needs a header with t and q1..qn, got {header[:8]}")
+        try:
+            arr = np.loadtxt(fh, delimiter=",", ndmin=2, max_rows=MAX_TRAJECTORY_ROWS + 1)
+        except ValueError as exc:
+            raise ValueError(
+                f"{p.name}: a cell is not a number or a row has the wrong length: {exc}"
+            ) from None
+    if len(arr) > MAX_TRAJECTORY_ROWS:
+        raise ValueError(f"{p.name}: more than {MAX_TRAJECTORY_ROWS} rows")
+    if len(arr) == 0 or arr.shape[1] != len(header):
+        raise ValueError(f"{p.name}: every row needs {len(header)} cells")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{p.name}: every cell must be a finite number")
+    col = {h: i for i, h in enumerate(header)}
+    rob = robot if robot is not None else _default_robot(n)
+    if rob.n != n:
+        raise ValueError(f"{p.name}: {n} joint columns, but robot {rob.name} has {rob.n} joints")
+    tip = arr[:, [col["x"], col["y"], col["z"]]] if {"x", "y", "z"} <= set(col) else None
+    pb = _playback(
+        "trajectory",
+        arr[:, col["t"]],
+        arr[:, [col[c] for c in qcols]],
+        n,
+        f"trajectory {p.name}",
+        insertion=arr[:, col["insertion"]] if "insertion" in col else None,
+    )
+    lines = () if tip is None else (tip[:: max(1, len(tip) // MAX_TRACE_POINTS)],)
+    if scene is None:
+        return ViewerInput(rob, _empty_spheres(), lines, np.empty((0, 3)), LINK_RADIUS_MM, pb, p.name)
+    sc = _from_scene(scene)
+    return ViewerInput(rob, sc.obstacles, sc.lines + lines, sc.via_points, sc.link_radius, pb, p.name)
+
+
+def _default_robot(n: int) -> Robot:
+    if n == 4:
+        return preset("paper-4link")
+    if n == 2:
+        return preset("paper-2link")
+    if n % 2 == 0:
+        return preset(f"snake-{n // 2}module")
+    raise ValueError(f"no preset robot has {n} joints; pass the robot (--robot)")
+
+
+def load_input(
+    arg: str | Path | None, robot: Robot | None = None, scene: str | Path | None = None
+) -> ViewerInput:
+    """Read what ``snakeik view ARG`` opens (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    arg : str or Path or None
+        A preset name, a built-in scene name or a file; ``None``: ``paper_fig9``.
+    robot : Robot, optional
+        The robot of a trajectory CSV (default: the preset with as many joints).
+    scene : str or Path, optional
+        A scene whose organs and lines a trajectory CSV is drawn with (a CSV names none).
+
+    Raises
+    ------
+    FileNotFoundError
+        For a name that is neither a preset, a built-in scene nor a file.
+    ValueError
+        Naming the file, for content it cannot read.
+    """
+    from snakeik.safety.scene import builtin_scenes
+
+    if arg is None:
+        arg = "paper_fig9"
+    s = str(arg)
+    p = Path(s)
+    if not p.is_file():
+        named = _preset_or_none(s)
+        if named is not None:
+            return ViewerInput(named, _empty_spheres(), name=s)
+        if s in builtin_scenes():
+            return _from_scene(s)
+        raise FileNotFoundError(
+            f"{s!r} is not a file, a robot preset ({', '.join(presets())}) "
+            f"or a built-in scene ({', '.join(builtin_scenes())})"
+        )
+    suffix = p.suffix.lower()
+    if suffix == ".csv":
+        return _from_csv(p, robot, scene)
+    if suffix == ".json":
+        try:
+            data = json.loads(p.read_text(encoding="utf-8-sig"))
+        except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+            raise ValueError(f"{p.name}: cannot parse JSON: {exc}") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{p.name}: expected a JSON object at the top level")
+        if "states" in data:
+            return _from_follow_json(data, p)
+        if "q" in data and "targets" in data:
+            return _from_path_json(data, p)
+        if "a" in data:
+            return ViewerInput(Robot.load(p), _empty_spheres(), name=p.name)
+        return _from_scene(p)
+    if suffix == ".toml":
+        from snakeik.model.files import read_mapping
+
+        data = read_mapping(p, "scene or robot")
+        if "a" in data or "modules" in data:
+            return ViewerInput(Robot.load(p), _empty_spheres(), name=p.name)
+        return _from_scene(p)
+    raise ValueError(f"{p.name}: expected a .json, .toml or .csv file")
