@@ -7,10 +7,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from snakeik.cli._common import dump_json, fmt_vec, number_arg
+from snakeik.cli._timing import add_timing_arguments, limits_from, report, timing_options, wants_timing
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
     from snakeik.motion.follow import FollowMetrics, FollowPlan, FollowScene
+    from snakeik.motion.timing import TimedTrajectory
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -50,6 +52,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D plot of the body at every module step")
     p.add_argument("--animate", metavar="OUT.gif", help="save an animation of the motion (Pillow)")
     p.add_argument("--json", action="store_true", help="print the metrics and per-state data as JSON")
+    add_timing_arguments(p)
     p.set_defaults(run=run)
     return p
 
@@ -68,12 +71,38 @@ class _FollowRun:
 
 def run(args: argparse.Namespace) -> int:
     result = _follow(args)
+    traj = _timed(args, result) if wants_timing(args) else None
     _save_figures(args, result)
     if args.json:
-        print(dump_json(_as_json(args, result)))
+        d = _as_json(args, result)
+        if traj is not None:
+            d["trajectory"] = traj.as_dict()
+            d["trajectory"]["output"] = args.output
+        print(dump_json(d))
     else:
         _print_text(args, result)
+        if traj is not None:
+            report(traj, None)
+    if traj is not None and args.output:
+        traj.to_csv(args.output)
+        if not args.json:
+            print(f"  trajectory: {args.output} ({len(traj.t)} rows; insertion columns at the end)")
     return 0
+
+
+def _timed(args: argparse.Namespace, r: _FollowRun) -> TimedTrajectory:
+    """Time-parametrise the plan's states (joints and the insertion stage, straight lines between states)."""
+    from snakeik.motion.timing import time_parametrize
+
+    return time_parametrize(
+        r.robot,
+        r.plan.q,
+        insertion=r.plan.insertion,
+        limits=limits_from(args, r.robot.n),
+        obstacles=r.follow_scene.obstacles,
+        link_radius=r.follow_scene.link_radius,
+        **timing_options(args),  # type: ignore[arg-type]
+    )
 
 
 def _robot(args: argparse.Namespace, fs: FollowScene) -> Robot:

@@ -10,11 +10,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.cli._common import dump_json, fmt_vec, number_arg
+from snakeik.cli._timing import add_timing_arguments, limits_from, report, timing_options, wants_timing
 from snakeik.ik.result import Status
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
     from snakeik.motion.path import PathResult
+    from snakeik.motion.timing import TimedTrajectory
     from snakeik.safety.scene import Scene
 
 
@@ -59,6 +61,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     )
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D figure of postures, path and obstacles")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_timing_arguments(p)
     p.set_defaults(run=run)
     return p
 
@@ -79,15 +82,42 @@ class _PathRun:
 
 def run(args: argparse.Namespace) -> int:
     r = _follow(args)
+    traj = _timed(args, r) if wants_timing(args) else None
     if args.plot:
         _save_plot(args, r)
     if args.json:
         d = r.result.as_dict()
         d.update(scene=r.scene.name, robot=r.robot.name)
+        if traj is not None:
+            d["trajectory"] = traj.as_dict()
+            d["trajectory"]["output"] = args.output
         print(dump_json(d))
     else:
         _print_text(args, r)
-    return 0 if (r.result.collision_free and not r.result.unreachable) else 1
+        if traj is not None:
+            report(traj, None)
+    if traj is not None and args.output:
+        traj.to_csv(args.output)
+        if not args.json:
+            print(f"trajectory: {args.output} ({len(traj.t)} rows)")
+    ok = r.result.collision_free and not r.result.unreachable
+    if traj is not None:
+        ok = ok and (len(r.scene.obstacles) == 0 or traj.collision_free)
+    return 0 if ok else 1
+
+
+def _timed(args: argparse.Namespace, r: _PathRun) -> TimedTrajectory:
+    """Time-parametrise the via-point configurations (joint-space straight lines between them)."""
+    from snakeik.motion.timing import time_parametrize
+
+    return time_parametrize(
+        r.robot,
+        r.result.q,
+        limits=limits_from(args, r.robot.n),
+        obstacles=r.scene.obstacles,
+        link_radius=r.result.link_radius,
+        **timing_options(args),  # type: ignore[arg-type]
+    )
 
 
 def _follow(args: argparse.Namespace) -> _PathRun:

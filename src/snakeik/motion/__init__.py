@@ -1,6 +1,56 @@
 """Motion: via-point paths (:mod:`~snakeik.motion.path`), follow-the-lead (:mod:`~snakeik.motion.follow`,
-:mod:`~snakeik.motion.lead`) and curves (:mod:`~snakeik.motion.curves`)."""
+:mod:`~snakeik.motion.lead`), curves (:mod:`~snakeik.motion.curves`), and motion in time: time
+parametrisation (:mod:`~snakeik.motion.timing`), collision-free planning (:mod:`~snakeik.motion.planning`,
+:mod:`~snakeik.motion.cspace`, :mod:`~snakeik.motion.planner_snakeik`, :mod:`~snakeik.motion.planner_ompl`)
+and streaming IK for teleoperation (:mod:`~snakeik.motion.teleop`).
 
-from snakeik._lazy import lazy_submodules
+``snakeik.motion.plan``, ``Teleop``, ``time_parametrize`` and their result types are attributes of this
+package, imported on first access (so ``import snakeik.motion`` stays cheap).
+"""
 
-__getattr__, __dir__ = lazy_submodules(__name__, ("path", "follow", "lead", "curves"))
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_SUBMODULES = (
+    "path",
+    "follow",
+    "lead",
+    "curves",
+    "timing",
+    "planning",
+    "cspace",
+    "planner_snakeik",
+    "planner_ompl",
+    "teleop",
+)
+#: Names re-exported from the submodules, imported on first access.
+_EXPORTS = {
+    "plan": "planning",
+    "PlanResult": "planning",
+    "Tip": "planning",
+    "shortcut": "planning",
+    "time_parametrize": "timing",
+    "JointLimits": "timing",
+    "TimedTrajectory": "timing",
+    "Teleop": "teleop",
+    "TeleopStatus": "teleop",
+    "TeleopStep": "teleop",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SUBMODULES) | set(_EXPORTS))

@@ -1,0 +1,241 @@
+"""Benchmark of streaming IK for teleoperation: 60 s of a recorded-style target stream at 1 kHz.
+
+Run from the repository root::
+
+    python benchmarks/bench_teleop.py            # 60 s of stream (60,000 ticks), with and without organs
+    python benchmarks/bench_teleop.py --quick    # 10 s
+
+The stream (seeded) is what a hand on a haptic device produces: smooth random motion
+(sums of sines, 0.1-1.5 Hz, ~25 mm) around a reachable tip, sudden jumps (a re-clutch:
+a new 10-40 mm offset every 2-6 s) and excursions outside the workspace (the target
+pulled 2-3x away from the base for 0.5-2 s).  Each tick is one ``Teleop.step``; latency
+is measured per step both as wall time (``perf_counter_ns``: includes the host's
+preemptions -- on a shared machine these dominate the tail) and as the thread's CPU time
+(``thread_time_ns``: the cost of the step itself).  Limit violations are counted on the
+finite differences of the commands (|dq|/dt > v_max or |d2q|/dt^2 > a_max, relative
+slack 1e-9 for rounding).  Writes ``benchmarks/results/teleop.json`` and ``teleop.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import snakeik
+from snakeik.motion.teleop import Teleop, TeleopStatus
+
+OUT = Path(__file__).resolve().parent / "results"
+RATE = 1000.0
+
+
+def machine() -> dict[str, Any]:
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "cpus": os.cpu_count(),
+        "load_average_at_start": [round(v, 2) for v in load],
+        "note": "2-core shared host, noisy (7 helpers were running concurrently)",
+    }
+
+
+def make_stream(robot: snakeik.Robot, seconds: float, seed: int = 0) -> np.ndarray:
+    """Targets (N, 3) mm at RATE Hz: smooth motion + jumps + excursions outside the workspace."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * RATE)
+    t = np.arange(n) / RATE
+    centre = np.array([40.8, -30.5, -35.6])  # a tip whose 40 mm neighbourhood is reachable
+    p = np.tile(centre, (n, 1))
+    for _ in range(4):
+        f = rng.uniform(0.1, 1.5, 3)
+        ph = rng.uniform(0, 2 * np.pi, 3)
+        amp = rng.uniform(3.0, 12.0, 3)
+        p += amp * np.sin(2 * np.pi * f * t[:, None] + ph)
+    k, offset = 0, np.zeros(3)
+    while True:  # jumps (re-clutching): a new constant offset every 2-6 s
+        k2 = k + int(rng.uniform(2.0, 6.0) * RATE)
+        p[k:k2] += offset
+        if k2 >= n:
+            break
+        k = k2
+        offset = rng.normal(0.0, 1.0, 3) / math.sqrt(3) * rng.uniform(10.0, 40.0)
+    k = 0
+    while True:  # excursions outside the workspace, one every 5-12 s
+        k += int(rng.uniform(5.0, 12.0) * RATE)
+        if k >= n:
+            break
+        d = int(rng.uniform(0.5, 2.0) * RATE)
+        p[k : k + d] = p[k : k + d] * rng.uniform(2.0, 3.0)
+    return p
+
+
+def ik_share(robot: snakeik.Robot, targets: np.ndarray) -> dict[str, float]:
+    """CPU time of the IK call alone inside each step (the rest is the limiter and bookkeeping), us."""
+    tele = Teleop(robot, rate=RATE)
+    inner = tele._ik
+    tt = time.thread_time_ns
+    ik = np.empty(len(targets), dtype=np.int64)
+    total = np.empty(len(targets), dtype=np.int64)
+    k = [0]
+
+    def timed(x: float, y: float, z: float) -> tuple[list[float], float]:
+        a = tt()
+        out = inner(x, y, z)
+        ik[k[0]] = tt() - a
+        return out
+
+    tele._ik = timed  # type: ignore[method-assign]
+    for i, p in enumerate(targets):
+        k[0] = i
+        a = tt()
+        tele.step(p)
+        total[i] = tt() - a
+    return {
+        "ik_median": float(np.median(ik)) / 1e3,
+        "ik_p99": float(np.percentile(ik, 99)) / 1e3,
+        "rest_median": float(np.median(total - ik)) / 1e3,
+        "rest_p99": float(np.percentile(total - ik, 99)) / 1e3,
+    }
+
+
+def run(robot: snakeik.Robot, targets: np.ndarray, **kw: Any) -> dict[str, Any]:
+    tele = Teleop(robot, rate=RATE, **kw)
+    n = len(targets)
+    q = np.empty((n + 1, robot.n))
+    q[0] = tele.q
+    wall = np.empty(n, dtype=np.int64)
+    cpu = np.empty(n, dtype=np.int64)
+    status = np.empty(n, dtype=np.int8)
+    pc, tt = time.perf_counter_ns, time.thread_time_ns
+    step = tele.step
+    rows = [np.ascontiguousarray(r) for r in targets]
+    for i in range(n):
+        w0, c0 = pc(), tt()
+        qi = step(rows[i])
+        c1, w1 = tt(), pc()
+        wall[i], cpu[i] = w1 - w0, c1 - c0
+        q[i + 1] = qi
+        status[i] = tele.status
+    dt = 1.0 / RATE
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(q, 2, axis=0) / dt**2
+    vmax, amax = tele.limits.velocity, tele.limits.acceleration
+    v_viol = int(np.count_nonzero(np.abs(v) > vmax * (1 + 1e-9)))
+    a_viol = int(np.count_nonzero(np.abs(a) > amax * (1 + 1e-9)))
+    tip = snakeik.fk(robot, q)
+    unreach = status == TeleopStatus.UNREACHABLE
+    out: dict[str, Any] = {
+        "ticks": n,
+        "seconds": n / RATE,
+        "limits": tele.limits.as_dict(),
+        "latency_wall_us": {
+            "median": float(np.median(wall)) / 1e3,
+            "p99": float(np.percentile(wall, 99)) / 1e3,
+            "p999": float(np.percentile(wall, 99.9)) / 1e3,
+            "max": float(wall.max()) / 1e3,
+        },
+        "latency_cpu_us": {
+            "median": float(np.median(cpu)) / 1e3,
+            "p99": float(np.percentile(cpu, 99)) / 1e3,
+            "p999": float(np.percentile(cpu, 99.9)) / 1e3,
+            "max": float(cpu.max()) / 1e3,
+        },
+        "velocity_violations": v_viol,
+        "acceleration_violations": a_viol,
+        "max_velocity_ratio": float((np.abs(v) / vmax).max()),
+        "max_acceleration_ratio": float((np.abs(a) / amax).max()),
+        "max_joint_jump_per_tick_rad": float(np.abs(np.diff(q, axis=0)).max()),
+        "max_tip_jump_per_tick_mm": float(np.linalg.norm(np.diff(tip, axis=0), axis=1).max()),
+        "max_target_jump_per_tick_mm": float(np.linalg.norm(np.diff(targets, axis=0), axis=1).max()),
+        "time_unreachable_s": float(unreach.sum() / RATE),
+        "fraction_unreachable": float(unreach.mean()),
+        "status_counts": {s.name: int((status == s).sum()) for s in TeleopStatus},
+        "latency_cpu_us_by_status": {
+            s.name: float(np.median(cpu[status == s])) / 1e3 for s in TeleopStatus if (status == s).any()
+        },
+    }
+    if "obstacles" in kw:
+        from snakeik.safety.collision import check_collisions
+
+        clr = check_collisions(
+            robot, q, kw["obstacles"], link_radius=kw.get("link_radius", 3.0)
+        ).min_clearance_mm
+        out["min_clearance_mm"] = float(clr.min())
+    return out
+
+
+def markdown(rep: dict[str, Any]) -> str:
+    lines = [
+        "# Teleoperation benchmark (`python benchmarks/bench_teleop.py`)",
+        "",
+        f"Machine: {rep['machine']['note']}; {rep['machine']['platform']}, "
+        f"Python {rep['machine']['python']}, "
+        f"load average at start {rep['machine']['load_average_at_start']}.",
+        "",
+        "| case | ticks | wall median / p99 / p99.9 (us) | CPU median / p99 / p99.9 (us) | "
+        "violations v / a | "
+        "max joint jump / tick (rad) | max tip jump / tick (mm) | unreachable (s) | min clearance (mm) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in rep["cases"].items():
+        w, c = r["latency_wall_us"], r["latency_cpu_us"]
+        lines.append(
+            f"| {name} | {r['ticks']} | {w['median']:.1f} / {w['p99']:.1f} / {w['p999']:.0f} | "
+            f"{c['median']:.1f} / {c['p99']:.1f} / {c['p999']:.0f} | {r['velocity_violations']} / "
+            f"{r['acceleration_violations']} | {r['max_joint_jump_per_tick_rad']:.2e} | "
+            f"{r['max_tip_jump_per_tick_mm']:.3f} | {r['time_unreachable_s']:.2f} | "
+            f"{r.get('min_clearance_mm', float('nan')):.2f} |"
+        )
+    sp = rep.get("cpu_split_us")
+    if sp:
+        lines += [
+            "",
+            f"CPU time split (no obstacles): exact IK call median {sp['ik_median']:.1f} us (p99 "
+            f"{sp['ik_p99']:.1f}), the rest of the step (limiter, bookkeeping) median "
+            f"{sp['rest_median']:.1f} us "
+            f"(p99 {sp['rest_p99']:.1f}).",
+        ]
+    lines += [
+        "",
+        "Goal: median <= 50 us, p99 <= 150 us per step; 0 limit violations.  Wall time includes "
+        "the host's preemptions; CPU time is the step's own cost.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="10 s of stream instead of 60 s")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    robot = snakeik.preset("paper-4link")
+    seconds = 10.0 if args.quick else 60.0
+    targets = make_stream(robot, seconds, args.seed)
+    organs = ([[15.0, 55.0, 40.0], [60.0, -50.0, -30.0]], [8.0, 10.0])
+    rep: dict[str, Any] = {"machine": machine(), "rate_hz": RATE, "seed": args.seed, "cases": {}}
+    run(robot, targets[:2000])  # warm-up (imports, caches)
+    rep["cases"]["no obstacles"] = run(robot, targets)
+    rep["cases"]["two organs, guard on"] = run(robot, targets, obstacles=organs, link_radius=3.0)
+    rep["cases"]["no obstacles, reference=command"] = run(robot, targets, reference="command")
+    rep["cpu_split_us"] = ik_share(robot, targets)
+    stem = "teleop_quick" if args.quick else "teleop"
+    OUT.mkdir(exist_ok=True)
+    (OUT / f"{stem}.json").write_text(json.dumps(rep, indent=2) + "\n")
+    md = markdown(rep)
+    (OUT / f"{stem}.md").write_text(md)
+    print(md)
+    print(f"wrote {OUT / (stem + '.json')} and {OUT / (stem + '.md')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,87 @@
+"""Shared ``--timed`` options of ``snakeik path``, ``follow`` and ``plan``: time parametrisation flags."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+from snakeik.cli._common import number_arg
+
+if TYPE_CHECKING:
+    from snakeik.motion.timing import JointLimits, TimedTrajectory
+
+
+def add_timing_arguments(p: argparse.ArgumentParser, *, always: bool = False) -> None:
+    """Add ``--timed --rate --vmax --amax --jmax --timing --blend-tol --output`` to ``p``."""
+    if not always:
+        p.add_argument(
+            "--timed",
+            action="store_true",
+            help="time-parametrise the joint path under velocity/acceleration(/jerk) limits "
+            "(implied by --output)",
+        )
+    p.add_argument(
+        "--rate", type=number_arg, default=1000.0, metavar="HZ", help="samples per second (default 1000)"
+    )
+    for flag, unit, what in (
+        ("--vmax", "rad/s", "velocity"),
+        ("--amax", "rad/s^2", "acceleration"),
+        ("--jmax", "rad/s^3", "jerk (selects the ruckig generator)"),
+    ):
+        p.add_argument(
+            flag,
+            type=number_arg,
+            nargs="+",
+            default=None,
+            metavar="X",
+            help=f"joint {what} limit, {unit}: one value for all joints or one per joint "
+            "(default: the actuator model's)"
+            if flag != "--jmax"
+            else f"joint {what} limit, {unit}: one value or one per joint (default none)",
+        )
+    p.add_argument(
+        "--timing",
+        choices=("auto", "toppra", "ruckig"),
+        default="auto",
+        help="generator: toppra (time-optimal along the blended path), ruckig (jerk-limited, rest at "
+        "every via-point), auto (ruckig when --jmax is given; default)",
+    )
+    p.add_argument(
+        "--blend-tol",
+        type=number_arg,
+        default=None,
+        metavar="MM",
+        help="corner blend tolerance of toppra, mm (default 0.25): no point leaves the path's sweep by more",
+    )
+    p.add_argument(
+        "--output", metavar="TRAJ.csv", help="write the samples: t, q1..qn, qd1..qdn, qdd1..qddn, x, y, z"
+    )
+
+
+def wants_timing(args: argparse.Namespace) -> bool:
+    """``--timed`` or ``--output`` given."""
+    return bool(getattr(args, "timed", True) or args.output)
+
+
+def limits_from(args: argparse.Namespace, n: int) -> JointLimits:
+    """The joint limits of the flags (defaults: the actuator model's)."""
+    from snakeik.motion.timing import resolve_limits
+
+    return resolve_limits(n, None, vmax=args.vmax, amax=args.amax, jmax=args.jmax)
+
+
+def timing_options(args: argparse.Namespace) -> dict[str, object]:
+    """Keyword options of :func:`snakeik.motion.timing.time_parametrize` from the flags."""
+    opts: dict[str, object] = {"rate": args.rate, "method": args.timing}
+    if args.blend_tol is not None:
+        opts["tol_mm"] = args.blend_tol
+    return opts
+
+
+def report(traj: TimedTrajectory, output: str | None) -> None:
+    """Print the trajectory's summary line and write ``--output``."""
+    if output:
+        traj.to_csv(output)
+    print(traj.summary())
+    if output:
+        print(f"trajectory: {output} ({len(traj.t)} rows, columns {', '.join(traj.columns()[:2])}, ...)")

@@ -1,0 +1,312 @@
+"""Batched validity checks of configurations and joint-space edges, for the planners.
+
+One :class:`ConfigChecker` holds a robot, its spherical obstacles and the required
+clearance, and tests many configurations in one numpy pass: forward kinematics of
+the joint points for a batch ``(B, n)`` (standard DH, the chain of
+:func:`snakeik.fk_joints`, written for speed: a few array operations per link) and
+the capsule-sphere clearance of every link and obstacle (the ``"capsule"`` detector of
+:mod:`snakeik.safety.collision`).  Edges (joint-space straight lines) are sampled as
+:mod:`snakeik.motion.path` samples transitions: with ``K = ceil(V / (2 sweep_tol_mm))``
+steps, ``V = sum_j |dq_j| R_j``, no point of the chain is farther than ``sweep_tol_mm``
+from a sample, so an edge whose samples all have clearance >= ``c + sweep_tol_mm`` has
+clearance >= ``c`` everywhere (the clearance is 1-Lipschitz in the link end points).
+Many edges are checked in one pass as well (their samples stacked).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from snakeik.model.kinematics import _check_robot, fk_joints
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import LINK_RADIUS_MM, SWEEP_TOL_MM
+from snakeik.model.validate import check_positive
+from snakeik.safety.obstacles import ObstaclesLike, Spheres
+
+__all__ = ["MAX_EDGE_SAMPLES", "ConfigChecker"]
+
+Array = NDArray[np.float64]
+
+#: Most samples of one batched edge check (bounds memory: ~100 bytes per sample, link and obstacle).
+MAX_EDGE_SAMPLES = 2_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class ConfigChecker:
+    """Clearance and validity of configurations and edges against spheres.
+
+    Build with :meth:`build`.  A configuration is *valid* when it is inside the joint
+    limits and its minimum capsule clearance is ``>= required_mm``; an edge is valid when
+    every sample is (``required_mm + sweep_tol_mm`` at the samples, see the module docstring).
+
+    Attributes
+    ----------
+    robot : Robot
+    centers : ndarray, shape (m, 3)
+        Obstacle centers, mm (world frame).
+    radii : ndarray, shape (m,)
+        Obstacle radii plus the link radius, mm.
+    required_mm : float
+        Clearance a configuration must keep, mm.
+    sweep_tol_mm : float
+        Edge sampling tolerance, mm.
+    lo, hi : ndarray, shape (n,)
+        Joint limits, rad.
+    reach : ndarray, shape (n,)
+        ``R_j``, mm per rad.
+    """
+
+    robot: Robot
+    centers: Array
+    radii: Array
+    required_mm: float
+    sweep_tol_mm: float
+    lo: Array
+    hi: Array
+    reach: Array
+    _base_rot: Array
+    _base_pt: Array
+    _a: Array
+    _d: Array
+    _ca: Array
+    _sa: Array
+    _off: Array
+
+    @classmethod
+    def build(
+        cls,
+        robot: Robot,
+        obstacles: ObstaclesLike | None,
+        *,
+        link_radius: float = LINK_RADIUS_MM,
+        required_mm: float = 0.0,
+        sweep_tol_mm: float = SWEEP_TOL_MM,
+    ) -> ConfigChecker:
+        """A checker for ``robot`` among ``obstacles`` (mm; None or empty: everything is free).
+
+        Parameters
+        ----------
+        robot : Robot
+        obstacles : Spheres or (centers (m, 3), radii (m,)), optional
+        link_radius : float
+            Capsule radius of every link, mm (>= 0).
+        required_mm : float
+            Clearance a valid configuration keeps, mm (>= 0).
+        sweep_tol_mm : float
+            Edge sampling tolerance, mm (> 0).
+        """
+        robot = _check_robot(robot)
+        rho = check_positive(link_radius, "link_radius", allow_zero=True)
+        req = check_positive(required_mm, "required_mm", allow_zero=True)
+        tol = check_positive(sweep_tol_mm, "sweep_tol_mm")
+        sp = Spheres.coerce(obstacles) if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0))
+        z = np.zeros(robot.n)
+        pts = fk_joints(robot, z)
+        # base frame: rotation from the first DH frame at q = 0 with theta removed is the world base
+        base = np.asarray(robot.base, dtype=float)
+        lengths = np.hypot(robot.a, robot.d)
+        reach = np.maximum(np.cumsum(lengths[::-1])[::-1], 1e-9)
+        return cls(
+            robot=robot,
+            centers=sp.centers.copy(),
+            radii=sp.radii + rho,
+            required_mm=req,
+            sweep_tol_mm=tol,
+            lo=np.asarray(robot.limits, dtype=float)[:, 0].copy(),
+            hi=np.asarray(robot.limits, dtype=float)[:, 1].copy(),
+            reach=reach,
+            _base_rot=base[:3, :3].copy(),
+            _base_pt=pts[0].copy(),
+            _a=np.asarray(robot.a, dtype=float),
+            _d=np.asarray(robot.d, dtype=float),
+            _ca=np.cos(np.asarray(robot.alpha, dtype=float)),
+            _sa=np.sin(np.asarray(robot.alpha, dtype=float)),
+            _off=np.asarray(robot.theta_offset, dtype=float),
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.lo.size)
+
+    def joints(self, q: ArrayLike) -> Array:
+        """Joint points of configurations ``q (B, n)``: shape (B, n + 1, 3), mm (== ``fk_joints``).
+
+        Standard DH, frame ``i`` = ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` (Omisore et al.
+        2017, Eq. 14): all link rotations are built at once, then one matmul per link.
+        """
+        q = np.asarray(q, dtype=float).reshape(-1, self.n)
+        B, n = q.shape
+        th = q + self._off
+        ct, st = np.cos(th), np.sin(th)
+        M = np.empty((B, n, 3, 3))
+        M[..., 0, 0] = ct
+        M[..., 0, 1] = -st * self._ca
+        M[..., 0, 2] = st * self._sa
+        M[..., 1, 0] = st
+        M[..., 1, 1] = ct * self._ca
+        M[..., 1, 2] = -ct * self._sa
+        M[..., 2, 0] = 0.0
+        M[..., 2, 1] = self._sa
+        M[..., 2, 2] = self._ca
+        off = np.empty((B, n, 3, 1))
+        off[..., 0, 0] = self._a * ct
+        off[..., 1, 0] = self._a * st
+        off[..., 2, 0] = self._d
+        out = np.empty((B, n + 1, 3))
+        out[:, 0] = self._base_pt
+        R = np.broadcast_to(self._base_rot, (B, 3, 3))
+        p = out[:, 0]
+        for i in range(n):
+            p = p + (R @ off[:, i])[..., 0]
+            out[:, i + 1] = p
+            R = R @ M[:, i]
+        return out
+
+    def clearance(self, q: ArrayLike) -> Array:
+        """Minimum capsule clearance of configurations ``q (B, n)``, mm, shape (B,) (inf: no obstacles)."""
+        pts = self.joints(q)
+        return self.clearance_of_points(pts)
+
+    def clearance_of_points(self, pts: Array) -> Array:
+        """Minimum clearance of chains given by their joint points ``(B, n + 1, 3)``, mm."""
+        B = pts.shape[0]
+        if self.radii.size == 0:
+            return np.full(B, np.inf)
+        # one component at a time: fewer, larger numpy operations than einsum over (..., 3)
+        ax, ay, az = (pts[:, :-1, k, None] for k in range(3))
+        ux, uy, uz = (pts[:, 1:, k, None] - pts[:, :-1, k, None] for k in range(3))
+        cx, cy, cz = self.centers[:, 0], self.centers[:, 1], self.centers[:, 2]
+        wx, wy, wz = cx - ax, cy - ay, cz - az
+        L2 = ux * ux + uy * uy + uz * uz
+        t = np.minimum(np.maximum((wx * ux + wy * uy + wz * uz) / np.maximum(L2, 1e-300), 0.0), 1.0)
+        dx, dy, dz = wx - t * ux, wy - t * uy, wz - t * uz
+        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+        out: Array = (dist - self.radii).reshape(B, -1).min(axis=1)
+        return out
+
+    def in_limits(self, q: Array) -> NDArray[np.bool_]:
+        """Inside the joint limits, shape (B,)."""
+        out: NDArray[np.bool_] = np.all((q >= self.lo) & (q <= self.hi), axis=-1)
+        return out
+
+    def valid(self, q: ArrayLike) -> NDArray[np.bool_]:
+        """Valid configurations (limits and clearance >= ``required_mm``), shape (B,)."""
+        q = np.asarray(q, dtype=float).reshape(-1, self.n)
+        ok: NDArray[np.bool_] = self.in_limits(q) & (self.clearance(q) >= self.required_mm)
+        return ok
+
+    def edge_steps(self, a: Array, b: Array) -> NDArray[np.intp]:
+        """Sampling steps of edges ``a (E, n) -> b (E, n)`` (>= 1 each)."""
+        v = np.abs(b - a) @ self.reach
+        k: NDArray[np.intp] = np.maximum(1, np.ceil(v / (2.0 * self.sweep_tol_mm))).astype(np.intp)
+        return k
+
+    def edges_clearance(self, a: ArrayLike, b: ArrayLike, *, stride: int = 1) -> Array:
+        """Smallest sampled clearance along each edge ``a -> b`` (samples ``sweep_tol_mm`` apart), mm,
+        shape (E,); the true minimum is at least this minus ``sweep_tol_mm``.  For reports (the
+        planners certify edges with :meth:`edges_valid`).
+
+        ``stride > 1`` checks every ``stride``-th sample only (a cheap first pass; the end
+        points are always sampled).  The true clearance is at least this minus
+        ``sweep_tol_mm * stride``.
+        """
+        a = np.asarray(a, dtype=float).reshape(-1, self.n)
+        b = np.asarray(b, dtype=float).reshape(-1, self.n)
+        E = a.shape[0]
+        if E == 0:
+            return np.empty(0)
+        k = self.edge_steps(a, b)
+        m = np.maximum(1, -(-k // stride))  # samples per edge besides s = 0
+        total = int(m.sum()) + E
+        out = np.full(E, np.inf)
+        if total > MAX_EDGE_SAMPLES:  # split the batch
+            half = E // 2
+            if half == 0:
+                raise ValueError(
+                    f"an edge needs {total} samples, more than MAX_EDGE_SAMPLES = {MAX_EDGE_SAMPLES}"
+                )
+            out[:half] = self.edges_clearance(a[:half], b[:half], stride=stride)
+            out[half:] = self.edges_clearance(a[half:], b[half:], stride=stride)
+            return out
+        counts = m + 1
+        edge = np.repeat(np.arange(E), counts)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        j = np.arange(total) - np.repeat(starts, counts)
+        s = (j / np.repeat(m, counts))[:, None]
+        samples = a[edge] + s * (b[edge] - a[edge])
+        clr = self.clearance(samples)
+        res: Array = np.minimum.reduceat(clr, starts)
+        return res
+
+    def edges_valid(self, a: ArrayLike, b: ArrayLike, *, initial: int = 32) -> NDArray[np.bool_]:
+        """Edges ``a (E, n) -> b (E, n)`` whose every configuration keeps ``required_mm``, shape (E,).
+
+        Certified, not sampled: between two configurations of an edge whose points move at
+        most ``h`` mm apart, with clearances ``c0`` and ``c1`` at the ends, the clearance
+        stays >= ``(c0 + c1 - h) / 2`` (1-Lipschitz).  Each edge starts with ``initial``
+        intervals; intervals not yet certified are split in four, all edges in one numpy pass
+        per level, until every interval is certified or a sample is below ``required_mm``
+        (invalid).  Far from obstacles an edge costs a handful of samples.
+        """
+        a = np.asarray(a, dtype=float).reshape(-1, self.n)
+        b = np.asarray(b, dtype=float).reshape(-1, self.n)
+        E = a.shape[0]
+        ok = np.ones(E, dtype=bool)
+        if E == 0 or self.radii.size == 0:
+            ok &= self.in_limits(a) & self.in_limits(b)
+            return ok
+        ok &= self.in_limits(a) & self.in_limits(b)  # limits are boxes: the segment stays inside
+        req = self.required_mm
+        motion = np.abs(b - a) @ self.reach  # mm of point motion over the whole edge
+        k0 = np.maximum(1, np.minimum(initial, np.ceil(motion / max(req, self.sweep_tol_mm)).astype(np.intp)))
+        edge = np.repeat(np.arange(E), k0 + 1)
+        starts = np.concatenate([[0], np.cumsum(k0 + 1)[:-1]])
+        s = (np.arange(edge.size) - np.repeat(starts, k0 + 1)) / np.repeat(k0, k0 + 1)
+        c = self.clearance(a[edge] + s[:, None] * (b[edge] - a[edge]))
+        bad = c < req
+        if bad.any():
+            ok[np.unique(edge[bad])] = False
+        # intervals between consecutive samples of the same edge
+        same = edge[1:] == edge[:-1]
+        ie, s0, s1 = edge[:-1][same], s[:-1][same], s[1:][same]
+        c0, c1 = c[:-1][same], c[1:][same]
+        split = 4  # each interval not yet certified becomes `split` intervals per pass
+        fr = np.arange(1, split) / split
+        for _ in range(30):
+            keep = ok[ie] & (c0 + c1 - (s1 - s0) * motion[ie] < 2.0 * req)
+            if not keep.any():
+                break
+            ie, s0, s1, c0, c1 = ie[keep], s0[keep], s1[keep], c0[keep], c1[keep]
+            sm = s0[:, None] + fr * (s1 - s0)[:, None]  # (k, split - 1)
+            cm = self.clearance(a[ie, None] + sm[..., None] * (b[ie] - a[ie])[:, None]).reshape(sm.shape)
+            bad = (cm < req).any(axis=1)
+            if bad.any():
+                ok[np.unique(ie[bad])] = False
+            lo_s = np.concatenate([s0[:, None], sm], axis=1)
+            hi_s = np.concatenate([sm, s1[:, None]], axis=1)
+            lo_c = np.concatenate([c0[:, None], cm], axis=1)
+            hi_c = np.concatenate([cm, c1[:, None]], axis=1)
+            ie = np.repeat(ie, split)
+            s0, s1, c0, c1 = lo_s.ravel(), hi_s.ravel(), lo_c.ravel(), hi_c.ravel()
+        else:
+            ok[np.unique(ie)] = False  # not certified after 30 passes (4**-30 of the edge): touching
+        return ok
+
+    def path_clearance(self, path: ArrayLike) -> float:
+        """Smallest sampled clearance along the polyline ``path (K, n)``, mm."""
+        p = np.asarray(path, dtype=float).reshape(-1, self.n)
+        if len(p) == 1 or self.radii.size == 0:
+            return float(self.clearance(p)[0])
+        return float(self.edges_clearance(p[:-1], p[1:]).min())
+
+    def sample_uniform(self, rng: np.random.Generator, count: int) -> Array:
+        """``count`` uniform configurations inside the limits (infinite ranges: [-pi, pi])."""
+        lo = np.where(np.isfinite(self.lo), self.lo, -math.pi)
+        hi = np.where(np.isfinite(self.hi), self.hi, math.pi)
+        out: Array = rng.uniform(lo, hi, (count, self.n))
+        return out

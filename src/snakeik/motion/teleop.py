@@ -1,0 +1,393 @@
+"""Streaming IK for teleoperation: one joint command per tick, never a jump.
+
+:class:`Teleop` turns a stream of tip targets (a haptic device, a tracker) into joint
+commands at a fixed rate.  Each :meth:`Teleop.step`:
+
+1. solves the exact IK of the target with ``criterion="closest"`` (the exact solver's
+   single-target path, :func:`snakeik.ik.exact.solver.solve_exact_single`, called through its
+   plain-float core when the robot allows it).  The reference is the previous tick's IK
+   solution -- the posture the last command is heading for, equal to the last command once it
+   has caught up (``reference="goal"``, default) -- or the last command itself
+   (``reference="command"``).  Both pick the same branch of the self-motion except while the
+   command lags far behind; "command" then asks the solver for a theta1 where the target has no
+   branch, and its projection onto the feasible theta1 set costs more (115 against 88 us median
+   CPU per tick on the 2-core machine, ``benchmarks/bench_teleop.py``).  An unreachable target gives the
+   nearest reachable configuration, and the step says so (``status`` UNREACHABLE, ``error_mm``);
+2. moves every joint toward that configuration as fast as the limits allow: a discrete-time
+   exact clamp (our own, not ruckig: ruckig's online update costs more per tick than the whole
+   IK, and a velocity/acceleration clamp is exact in a few float operations per joint).  With
+   ``dt = 1 / rate`` the joint's next velocity is the largest one from which it can still stop
+   at the goal (and before a joint limit) under the acceleration limit,
+   ``v_stop(e) = a dt (sqrt(1/4 + 2 |e| / (a dt^2)) - 1/2)``, capped by the velocity limit, the
+   remaining distance ``|e| / dt`` and ``v +- a dt``.  So the *finite differences of the commands*
+   never exceed the limits: ``|q[k+1] - q[k]| <= v_max dt`` and
+   ``|q[k+1] - 2 q[k] + q[k-1]| <= a_max dt^2``;
+3. with ``obstacles``, keeps a collision-free way to stop: a command is accepted only if its
+   clearance exceeds ``clearance_mm`` plus the distance any point of the chain can travel while
+   braking from it (a bound from the reach beyond each joint); otherwise the joints brake along the
+   previous command's already-certified braking path (``status`` BLOCKED).  It stops, it does not
+   re-route: planning around an organ is :func:`snakeik.motion.plan.plan`'s job.
+
+Limits default to ``ActuatorModel.default()``'s (0.838 rad/s, 40 rad/s^2 per joint; see
+:func:`snakeik.motion.timing.default_limits`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from snakeik.model.kinematics import _check_robot, fk_joints
+from snakeik.model.robot import Robot
+from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
+from snakeik.model.validate import as_joints, check_positive
+from snakeik.motion.timing import JointLimits, resolve_limits
+from snakeik.safety.obstacles import ObstaclesLike, Spheres
+
+__all__ = ["Teleop", "TeleopStatus", "TeleopStep"]
+
+Array = NDArray[np.float64]
+
+
+class TeleopStatus(IntEnum):
+    """What a :meth:`Teleop.step` did."""
+
+    #: The command is at the target's IK solution.
+    TRACKING = 0
+    #: Moving toward the target's IK solution, limited by velocity/acceleration.
+    MOVING = 1
+    #: The target is out of reach: heading for (or at) the nearest reachable configuration.
+    UNREACHABLE = 2
+    #: The obstacle guard is braking (the next command could not keep a safe way to stop).
+    BLOCKED = 3
+
+
+@dataclass(frozen=True)
+class TeleopStep:
+    """One tick, as :attr:`Teleop.last` reports it.
+
+    Attributes
+    ----------
+    q : ndarray, shape (n,)
+        The command, rad.
+    qd : ndarray, shape (n,)
+        Its velocity ``(q - q_prev) * rate``, rad/s.
+    goal : ndarray, shape (n,)
+        The target's IK solution (nearest reachable configuration when unreachable), rad.
+    status : TeleopStatus
+    reachable : bool
+        The target is within the exact solver's tolerance of the workspace.
+    error_mm : float
+        Distance from the IK solution's tip to the target, mm (0 when reachable).
+    """
+
+    q: Array
+    qd: Array
+    goal: Array
+    status: TeleopStatus
+    reachable: bool
+    error_mm: float
+
+
+class Teleop:
+    """Streaming exact IK with velocity/acceleration-limited commands.
+
+    Parameters
+    ----------
+    robot : Robot
+        A chain the exact solver supports (the paper's 2- and 4-link modules).
+    rate : float
+        Ticks per second, Hz (> 0).
+    limits : JointLimits or actuator model, optional
+        Per-joint velocity (rad/s) and acceleration (rad/s^2) limits (default
+        :func:`~snakeik.motion.timing.default_limits`).
+    q0 : array_like, shape (n,), optional
+        Starting command, rad (default the home posture, all zeros), at rest.
+    obstacles : Spheres or (centers, radii), optional
+        Organs, mm, world frame: enables the braking guard (see the module docstring).
+    link_radius : float
+        Capsule radius of every link, mm.
+    clearance_mm : float
+        Clearance the guard keeps, mm (>= 0).
+    reference : {"goal", "command"}
+        IK reference: the previous tick's IK solution (default) or the last command.
+
+    Examples
+    --------
+    >>> import snakeik
+    >>> from snakeik.motion.teleop import Teleop
+    >>> t = Teleop(snakeik.preset("paper-4link"))
+    >>> q = t.step([120.0, 5.0, 0.0]); t.status.name
+    'MOVING'
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        rate: float = 1000.0,
+        limits: JointLimits | object | None = None,
+        q0: ArrayLike | None = None,
+        *,
+        obstacles: ObstaclesLike | None = None,
+        link_radius: float = LINK_RADIUS_MM,
+        clearance_mm: float = 0.0,
+        reference: str = "goal",
+    ) -> None:
+        from snakeik.ik.exact.model import exact_model
+        from snakeik.model.validate import check_choice
+
+        if not isinstance(reference, str):
+            raise TypeError(f"reference must be 'goal' or 'command', got {type(reference).__name__}")
+        self.reference = check_choice(reference, ("goal", "command"), "reference")
+
+        self.robot = _check_robot(robot)
+        self.rate = check_positive(rate, "rate")
+        if not math.isfinite(self.rate):
+            raise ValueError(f"rate must be finite, got {rate}")
+        self.dt = 1.0 / self.rate
+        self.limits = resolve_limits(self.robot.n, limits)
+        self._m = exact_model(self.robot)  # raises ValueError for a robot the exact solver cannot take
+        n = self.robot.n
+        q = np.zeros(n) if q0 is None else as_joints(q0, n, "q0").reshape(n)
+        lim = np.asarray(self.robot.limits, dtype=float)
+        if np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
+            raise ValueError(f"q0 must be inside the joint limits {lim.tolist()}, got {q.tolist()}")
+        self._lo = lim[:, 0].tolist()
+        self._hi = lim[:, 1].tolist()
+        self._vmax = self.limits.velocity.tolist()
+        self._amax = self.limits.acceleration.tolist()
+        self._adt = [a * self.dt for a in self._amax]
+        self._fast = bool(self._m.full_turn and not self._m.wide)
+        base = np.asarray(self.robot.base, dtype=float)
+        bp = fk_joints(self.robot, np.zeros(n))[0]
+        self._rot = base[:3, :3].T.tolist()  # world -> base
+        self._bp = bp.tolist()
+        self._far = 1e6 * max(self._m.scale, 1.0)
+        self._spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
+        self._guard = None
+        if self._spheres is not None and len(self._spheres):
+            from snakeik.motion.cspace import ConfigChecker
+
+            self._guard = ConfigChecker.build(
+                self.robot, self._spheres, link_radius=link_radius, required_mm=clearance_mm
+            )
+            self._reach = self._guard.reach.tolist()
+            g = self._guard
+            self._dh = list(
+                zip(
+                    g._a.tolist(), g._d.tolist(), g._ca.tolist(), g._sa.tolist(), g._off.tolist(), strict=True
+                )
+            )
+            self._spheres_f = list(zip(g.centers.tolist(), g.radii.tolist(), strict=True))
+            self._base_rows = g._base_rot.tolist()
+            self._base_pt_f = g._base_pt.tolist()
+            if float(self._guard.clearance(q[None])[0]) <= self._guard.required_mm:
+                raise ValueError("q0 collides with the obstacles (clearance below clearance_mm)")
+        self._q = q.tolist()
+        self._v = [0.0] * n
+        self._goal = list(self._q)
+        self.status = TeleopStatus.TRACKING
+        self.reachable = True
+        self.error_mm = 0.0
+        self.ticks = 0
+
+    # ------------------------------------------------------------------ state
+    @property
+    def q(self) -> Array:
+        """The last command, rad, shape (n,)."""
+        return np.array(self._q)
+
+    @property
+    def qd(self) -> Array:
+        """Its velocity, rad/s, shape (n,)."""
+        return np.array(self._v)
+
+    @property
+    def last(self) -> TeleopStep:
+        """The last tick as a :class:`TeleopStep`."""
+        return TeleopStep(
+            q=np.array(self._q),
+            qd=np.array(self._v),
+            goal=np.array(self._goal),
+            status=self.status,
+            reachable=self.reachable,
+            error_mm=self.error_mm,
+        )
+
+    def reset(self, q0: ArrayLike | None = None) -> None:
+        """Start again at rest at ``q0`` (default all zeros)."""
+        n = self.robot.n
+        q = np.zeros(n) if q0 is None else as_joints(q0, n, "q0").reshape(n)
+        if any(v < lo or v > hi for v, lo, hi in zip(q.tolist(), self._lo, self._hi, strict=True)):
+            raise ValueError("q0 must be inside the joint limits")
+        self._q, self._v, self._goal = q.tolist(), [0.0] * n, q.tolist()
+        self.status, self.reachable, self.error_mm, self.ticks = TeleopStatus.TRACKING, True, 0.0, 0
+
+    # ------------------------------------------------------------------ one tick
+    def _target(self, target: object) -> tuple[float, float, float]:
+        if type(target) is np.ndarray and target.shape == (3,) and target.dtype == np.float64:
+            x, y, z = target.tolist()
+        else:
+            try:
+                arr = np.asarray(target, dtype=float)
+            except (TypeError, ValueError):
+                raise TypeError(
+                    f"target must be 3 numbers (x, y, z in mm), got {type(target).__name__}"
+                ) from None
+            if arr.shape != (3,):
+                raise ValueError(f"target must have shape (3,) (x, y, z in mm), got shape {arr.shape}")
+            x, y, z = arr.tolist()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            raise ValueError(f"target must be finite, got {[x, y, z]}")
+        if abs(x) > self._far or abs(y) > self._far or abs(z) > self._far:
+            raise ValueError(f"target coordinates beyond {self._far:g} mm, got {[x, y, z]}")
+        # world -> base frame
+        x, y, z = x - self._bp[0], y - self._bp[1], z - self._bp[2]
+        r = self._rot
+        return (
+            r[0][0] * x + r[0][1] * y + r[0][2] * z,
+            r[1][0] * x + r[1][1] * y + r[1][2] * z,
+            r[2][0] * x + r[2][1] * y + r[2][2] * z,
+        )
+
+    def _ik(self, x: float, y: float, z: float) -> tuple[list[float], float]:
+        """(goal configuration, tip error mm) for a base-frame target."""
+        if self._fast:
+            from snakeik.ik.exact.scalar import solve_one
+
+            ref = self._goal if self.reference == "goal" else self._q
+            hit = solve_one(self._m, x, y, z, ref, EXACT_CANDIDATE_MM, EXACT_TOL_MM)
+            if hit is not None:
+                return hit[0], hit[2]
+        from snakeik.ik.exact.solver import solve_exact_single
+
+        ref = self._goal if self.reference == "goal" else self._q
+        res = solve_exact_single(self.robot, np.array([x, y, z]), reference=np.array(ref))
+        return res.q.tolist(), float(res.error_mm)
+
+    def step(self, target_xyz: ArrayLike) -> Array:
+        """The next command for ``target_xyz`` (mm, world frame).
+
+        Parameters
+        ----------
+        target_xyz : array_like, shape (3,)
+            Tip target, mm.
+
+        Returns
+        -------
+        q : ndarray, shape (n,)
+            Joint command, rad; :attr:`status`, :attr:`reachable`, :attr:`error_mm` and
+            :attr:`last` describe the tick.
+
+        Raises
+        ------
+        ValueError, TypeError
+            For a target that is not 3 finite numbers.
+        """
+        x, y, z = self._target(target_xyz)
+        goal, err = self._ik(x, y, z)
+        reachable = err <= EXACT_TOL_MM
+        q, v = self._q, self._v
+        dt = self.dt
+        new_q = []
+        new_v = []
+        limited = False
+        for i in range(len(q)):
+            qi, vi, gi = q[i], v[i], goal[i]
+            vm, adt = self._vmax[i], self._adt[i]
+            e = gi - qi
+            ae = abs(e)
+            # largest speed from which the joint still stops at the goal (discrete-time braking)
+            vs = adt * (math.sqrt(0.25 + 2.0 * ae / (adt * dt)) - 0.5) if ae > 0.0 else 0.0
+            vd = min(vm, vs, ae / dt)
+            vd = vd if e >= 0.0 else -vd
+            # ... and before the joint limit in the direction of motion
+            room = (self._hi[i] - qi) if vd > 0.0 else (qi - self._lo[i])
+            vl = adt * (math.sqrt(0.25 + 2.0 * max(room, 0.0) / (adt * dt)) - 0.5)
+            if abs(vd) > vl:
+                vd = vl if vd > 0.0 else -vl
+            vn = min(max(vd, vi - adt), vi + adt)
+            vn = min(max(vn, -vm), vm)
+            if vn != vd:
+                limited = True
+            qn = qi + vn * dt
+            if vn == vd and ae <= vm * dt and abs(vd) * dt >= ae:
+                qn = gi  # lands on the goal this tick (the same step, without rounding)
+            new_q.append(qn)
+            new_v.append((qn - qi) / dt)
+            if abs(qn - gi) > 1e-12:
+                limited = True
+        blocked = False
+        if self._guard is not None and not self._safe(new_q, new_v):
+            blocked = True
+            new_q, new_v = self._brake(q, v)
+        self._q, self._v, self._goal = new_q, new_v, goal
+        self.reachable = reachable
+        self.error_mm = 0.0 if reachable else err
+        if blocked:
+            self.status = TeleopStatus.BLOCKED
+        elif not reachable:
+            self.status = TeleopStatus.UNREACHABLE
+        else:
+            self.status = TeleopStatus.MOVING if limited else TeleopStatus.TRACKING
+        self.ticks += 1
+        return np.array(new_q)
+
+    # ------------------------------------------------------------------ obstacle guard
+    def _stop_motion(self, v: list[float]) -> float:
+        """Upper bound (mm) on how far any point of the chain moves while braking from speeds ``v``."""
+        d = 0.0
+        dt = self.dt
+        for vi, am, r in zip(v, self._amax, self._reach, strict=True):
+            d += (vi * vi / (2.0 * am) + abs(vi) * dt) * r
+        return d
+
+    def clearance_mm(self, q: list[float]) -> float:
+        """Minimum capsule clearance of one configuration, mm, in plain floats (the guard's test;
+        the same chain and capsules as :class:`~snakeik.motion.cspace.ConfigChecker`, Eq. 14's DH frames)."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._base_rows
+        px, py, pz = self._base_pt_f
+        pts = [(px, py, pz)]
+        cos, sin = math.cos, math.sin
+        for qi, (a, d, ca, sa, off) in zip(q, self._dh, strict=True):
+            c, s = cos(qi + off), sin(qi + off)
+            # new x = c x + s y, new y = -s x + c y (columns of R), origin += a new_x + d z
+            nx0, nx1, nx2 = c * r00 + s * r01, c * r10 + s * r11, c * r20 + s * r21
+            ny0, ny1, ny2 = -s * r00 + c * r01, -s * r10 + c * r11, -s * r20 + c * r21
+            px, py, pz = px + a * nx0 + d * r02, py + a * nx1 + d * r12, pz + a * nx2 + d * r22
+            pts.append((px, py, pz))
+            r00, r10, r20 = nx0, nx1, nx2
+            r01, r11, r21 = ca * ny0 + sa * r02, ca * ny1 + sa * r12, ca * ny2 + sa * r22
+            r02, r12, r22 = -sa * ny0 + ca * r02, -sa * ny1 + ca * r12, -sa * ny2 + ca * r22
+        best = math.inf
+        for (ax, ay, az), (bx, by, bz) in itertools.pairwise(pts):
+            ux, uy, uz = bx - ax, by - ay, bz - az
+            L2 = ux * ux + uy * uy + uz * uz
+            for (cx, cy, cz), r in self._spheres_f:
+                wx, wy, wz = cx - ax, cy - ay, cz - az
+                t = (wx * ux + wy * uy + wz * uz) / L2 if L2 > 0.0 else 0.0
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                dx, dy, dz = wx - t * ux, wy - t * uy, wz - t * uz
+                dist = math.sqrt(dx * dx + dy * dy + dz * dz) - r
+                if dist < best:
+                    best = dist
+        return best
+
+    def _safe(self, q: list[float], v: list[float]) -> bool:
+        assert self._guard is not None
+        return self.clearance_mm(q) > self._guard.required_mm + self._stop_motion(v)
+
+    def _brake(self, q: list[float], v: list[float]) -> tuple[list[float], list[float]]:
+        """One step of maximal braking from the previous command (its braking path is certified)."""
+        dt = self.dt
+        nq, nv = [], []
+        for qi, vi, adt in zip(q, v, self._adt, strict=True):
+            vn = vi - adt if vi > adt else (vi + adt if vi < -adt else 0.0)
+            nq.append(qi + vn * dt)
+            nv.append(vn)
+        return nq, nv
