@@ -47,6 +47,12 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         help="also run each error source switched off alone (7 runs, same seed) and write fig10_ablation",
     )
     p.add_argument("--no-figure", action="store_true", help="tables only")
+    p.add_argument(
+        "--save-runs",
+        action="store_true",
+        help="record the first trial of each posture (every 5 ms of simulated time) and write "
+        "run_<posture>.csv (+ .json sidecar) into --out; play one with `snakeik view OUT/run_row_13.csv`",
+    )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(run=run)
@@ -66,13 +72,23 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     show = False if args.no_progress else None
     t0 = time.perf_counter()
-    res = fig10_experiment(method=args.method, trials=args.trials, seed=args.seed, show_progress=show)
+    res = fig10_experiment(
+        method=args.method,
+        trials=args.trials,
+        seed=args.seed,
+        show_progress=show,
+        record_runs=args.save_runs,
+    )
     ablation = (
         run_ablation(method=args.method, trials=args.trials, seed=args.seed, show_progress=show)
         if (args.ablation)
         else None
     )
     paths = write_tables(res, out, ablation)
+    if args.save_runs:
+        from snakeik.paper.experiments.fig10 import write_runs
+
+        paths += write_runs(res, out)
     if not args.no_figure:
         fig, note = fig10_figure(res, out / "fig10_twin.png")
         paths.append(fig)

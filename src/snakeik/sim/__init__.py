@@ -7,11 +7,14 @@ Submodules: :mod:`~snakeik.sim.twin` (the MuJoCo model, gravity, backlash, encod
 quantisation, the PD settle loop), :mod:`~snakeik.sim.tracker` (Polaris-class optical tracker,
 fiducials), :mod:`~snakeik.sim.registration` (Arun / Kabsch-Umeyama fit, FLE/FRE/TRE,
 Fitzpatrick's TRE prediction), :mod:`~snakeik.sim.budget` (Monte Carlo error budget of a tip
-measurement), :mod:`~snakeik.sim.render` (offscreen pictures: EGL, else OSMesa).
+measurement), :mod:`~snakeik.sim.runs` (a recorded settle, saved as a trajectory CSV),
+:mod:`~snakeik.sim.render` (offscreen pictures: EGL, else OSMesa).
 """
 
 from snakeik._lazy import lazy_submodules
 
 __all__: list[str] = []
 
-__getattr__, __dir__ = lazy_submodules(__name__, ("twin", "tracker", "registration", "budget", "render"))
+__getattr__, __dir__ = lazy_submodules(
+    __name__, ("twin", "runs", "tracker", "registration", "budget", "render")
+)

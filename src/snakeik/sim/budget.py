@@ -34,6 +34,7 @@ from snakeik.model.mass import MassModel
 from snakeik.model.robot import Robot
 from snakeik.model.validate import as_float_array, as_joints, check_int, check_positive
 from snakeik.sim.registration import RigidTransform, fit_rigid, fre, tre
+from snakeik.sim.runs import TwinRun
 from snakeik.sim.tracker import TrackerModel, default_fiducials, random_tracker_pose
 from snakeik.sim.twin import Twin
 
@@ -119,6 +120,10 @@ class BudgetResult:
         Largest joint speed when the settle ended (settled: near 0).
     sources : ErrorSources
     seed : int
+    meta : dict of str to float
+    runs : tuple of TwinRun
+        The recorded first trial of each posture (empty unless ``run_budget`` was asked to
+        record).
     """
 
     targets: Array
@@ -133,6 +138,7 @@ class BudgetResult:
     sources: ErrorSources
     seed: int
     meta: dict[str, float] = field(default_factory=dict)
+    runs: tuple[TwinRun, ...] = ()
 
     @property
     def total(self) -> Array:
@@ -168,6 +174,7 @@ def run_budget(
     approach_deg: float = 0.5,
     settle_s: float = 0.8,
     show_progress: bool | None = None,
+    record_every_s: float | None = None,
 ) -> BudgetResult:
     """Monte Carlo error budget of postures ``q_ik`` aimed at ``targets``.
 
@@ -201,6 +208,9 @@ def run_budget(
         Simulated settling time per trial, s.
     show_progress : bool, optional
         Progress bar (default: on a terminal).
+    record_every_s : float, optional
+        Record the first trial of each posture (:attr:`BudgetResult.runs`), a sample every this
+        many seconds of simulated time.  Default ``None``: nothing is recorded.
 
     Returns
     -------
@@ -228,12 +238,23 @@ def run_budget(
     speeds = np.empty((p, nt))
     rng_mech = np.random.default_rng([seed, 1])
     disable = None if show_progress is None else not show_progress
+    runs: list[TwinRun] = []
     bar = _progress.progress(total=p * nt, desc="twin trials", disable=disable)
     for i in range(p):
         for t in range(nt):
             start = qs[i] + rng_mech.uniform(-approach, approach, robot.n)
             phase = rng_mech.uniform(-1.0, 1.0, robot.n)
-            res = twin.settle(qs[i], q_start=start, backlash_phase=phase, duration_s=settle_s)
+            record = record_every_s if t == 0 else None
+            res = twin.settle(
+                qs[i],
+                q_start=start,
+                backlash_phase=phase,
+                duration_s=settle_s,
+                record_every_s=record,
+                run_meta={"posture": i, "trial": 0, "target_mm": tg[i].tolist(), "seed": seed},
+            )
+            if res.run is not None:
+                runs.append(res.run)
             simulated[i, t] = res.tip_mm
             speeds[i, t] = res.speed_rad_s
             bar.update(1)
@@ -263,6 +284,7 @@ def run_budget(
             "fle_rms_mm": trk.measurement_rms_mm,
             "n_fiducials": float(fid.shape[0]),
         },
+        runs=tuple(runs),
     )
 
 

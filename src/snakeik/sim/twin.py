@@ -39,6 +39,7 @@ from snakeik.model.actuator import ActuatorModel
 from snakeik.model.mass import MassModel
 from snakeik.model.robot import Robot
 from snakeik.model.validate import as_float_array, as_joints, check_finite, check_positive
+from snakeik.sim.runs import TwinRun
 
 __all__ = ["SettleResult", "Twin", "import_mujoco"]
 
@@ -81,6 +82,8 @@ class SettleResult:
         Largest joint speed at the end (a settled twin is near 0).
     time_s : float
         Simulated time.
+    run : TwinRun or None
+        The recorded trajectory (only when :meth:`Twin.settle` was given ``record_every_s``).
     """
 
     tip_mm: Array
@@ -90,6 +93,7 @@ class SettleResult:
     torque_nm: Array
     speed_rad_s: float
     time_s: float
+    run: TwinRun | None = None
 
 
 def _slice(index: NDArray[np.int_]) -> slice | NDArray[np.int_]:
@@ -363,6 +367,8 @@ class Twin:
         q_start: ArrayLike | None = None,
         backlash_phase: ArrayLike | None = None,
         duration_s: float = 0.5,
+        record_every_s: float | None = None,
+        run_meta: dict[str, object] | None = None,
     ) -> SettleResult:
         """Command ``q_cmd`` and run the PD loop for ``duration_s``.
 
@@ -378,6 +384,13 @@ class Twin:
             default 0 (centred).  Ignored without backlash.
         duration_s : float
             Simulated time, s.
+        record_every_s : float, optional
+            Record the run (:class:`~snakeik.sim.runs.TwinRun` in ``SettleResult.run``): a
+            sample at t = 0, then every this many seconds of simulated time (rounded to whole
+            control periods, at least one), and the final state.  Default ``None``: no record
+            (recording does not change the simulation; it only reads the state).
+        run_meta : dict, optional
+            Extras stored in the run's sidecar (posture label, trial, ...).
 
         Returns
         -------
@@ -392,6 +405,11 @@ class Twin:
         if np.any(np.abs(phase) > 1.0):
             raise ValueError(f"backlash_phase must lie in [-1, 1], got {phase.tolist()}")
         steps = max(1, math.ceil(check_positive(duration_s, "duration_s") / self.control_period_s))
+        every = 0
+        if record_every_s is not None:
+            every = max(1, round(check_positive(record_every_s, "record_every_s") / self.control_period_s))
+        if run_meta is not None and not isinstance(run_meta, dict):
+            raise TypeError(f"run_meta must be a dict or None, got {type(run_meta).__name__}")
         self.set_state(q0, phase * 0.5 * self.actuator.backlash_rad)
         mj, m, d = self.mujoco, self.model, self.data
         act = self.actuator
@@ -402,7 +420,10 @@ class Twin:
         tau = np.zeros(n)
         inv_res = 1.0 / res if res > 0.0 else 0.0
         step = mj.mj_step
-        for _ in range(steps):  # the discrete-time drive loop (hot: kept to a few numpy calls)
+        samples: list[Array] = []
+        if every:
+            samples.append(self._sample())
+        for k in range(steps):  # the discrete-time drive loop (hot: kept to a few numpy calls)
             q = qpos[iq]
             if inv_res:
                 q = np.rint(q * inv_res) * res  # the encoder counts whole motor steps
@@ -410,6 +431,8 @@ class Twin:
             np.minimum(np.maximum(tau, -lim, out=tau), lim, out=tau)
             ctrl[ia] = tau
             step(m, d, sub)
+            if every and ((k + 1) % every == 0 or k + 1 == steps):
+                samples.append(self._sample())  # positions only: the next step recomputes all
         mj.mj_kinematics(m, d)
         q_motor = np.array(qpos[iq])
         q_slop = np.array(qpos[self._qpos_slop]) if self.has_backlash else np.zeros(n)
@@ -422,4 +445,37 @@ class Twin:
             torque_nm=np.array(tau),
             speed_rad_s=speed,
             time_s=float(d.time),
+            run=self._run(samples, qc, q0, phase, run_meta) if every else None,
+        )
+
+    def _sample(self) -> Array:
+        """One record row of the current state: ``t, q_link, qd_link, qdd_link, tip`` (rad, mm)."""
+        mj, m, d = self.mujoco, self.model, self.data
+        mj.mj_kinematics(m, d)
+        q = np.array(d.qpos[self._qpos_motor])
+        qd = np.array(d.qvel[self._dof_motor])
+        qdd = np.array(d.qacc[self._dof_motor])
+        if self.has_backlash:  # the link turns by the gear output plus its backlash hinge
+            q += d.qpos[self._qpos_slop]
+            qd += d.qvel[self._dof_slop]
+            qdd += d.qacc[self._dof_slop]
+        return np.concatenate([[float(d.time)], q, qd, qdd, self.tip_mm()])
+
+    def _run(
+        self, samples: list[Array], q_cmd: Array, q_start: Array, phase: Array, meta: dict[str, object] | None
+    ) -> TwinRun:
+        n = self.robot.n
+        arr = np.vstack(samples)
+        return TwinRun(
+            robot=self.robot.name,
+            t=arr[:, 0],
+            q=arr[:, 1 : 1 + n],
+            qd=arr[:, 1 + n : 1 + 2 * n],
+            qdd=arr[:, 1 + 2 * n : 1 + 3 * n],
+            tip=arr[:, 1 + 3 * n :],
+            q_cmd=np.array(q_cmd, dtype=float),
+            q_start=np.array(q_start, dtype=float),
+            backlash_phase=np.array(phase, dtype=float),
+            robot_model=self.robot.to_dict(),
+            meta=dict(meta or {}),
         )

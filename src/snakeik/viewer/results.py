@@ -6,7 +6,10 @@ A ``.json`` file is a ``snakeik path --json`` result (keys ``targets``, ``q``,
 ``a``) or a scene file; a ``.toml`` file a scene or a robot; a ``.csv`` file a timed
 trajectory with a header ``t, q1..qn`` (any further columns, such as
 ``qd1..qdn, qdd1..qddn, x, y, z``, are read and ignored except ``x, y, z``, drawn as the
-tip's trace).  A twin run saved in the same CSV form opens the same way.
+tip's trace).  A twin run (``snakeik experiment fig10 --save-runs``:
+:meth:`snakeik.sim.runs.TwinRun.to_csv`) is such a CSV with a JSON sidecar of the same stem;
+the sidecar names the robot, so ``snakeik view run_row_13.csv`` (or ``run_row_13.json``)
+plays it on that robot unless ``--robot`` says otherwise.
 Lengths mm, angles rad, time s.
 """
 
@@ -26,6 +29,7 @@ from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_joints
 from snakeik.safety.obstacles import Spheres
+from snakeik.sim.runs import read_sidecar, sidecar_path
 
 __all__ = ["PLAYBACK_KINDS", "Playback", "ViewerInput", "load_input", "playback_from_plan"]
 
@@ -282,7 +286,22 @@ def _scene_or_robot(data: dict[str, object], p: Path) -> ViewerInput:
     return ViewerInput(_robot_named(data.get("robot"), p.name), _empty_spheres())
 
 
+def _twin_run_robot(side: dict[str, object], where: str) -> Robot:
+    """The robot a twin-run sidecar describes (its full model, else its preset name)."""
+    model = side.get("robot_model")
+    if isinstance(model, dict) and model:
+        try:
+            return Robot.from_dict(model)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: the twin run's robot_model is not a robot: {exc}") from None
+    return _robot_named(side.get("robot"), where)
+
+
 def _from_csv(p: Path, robot: Robot | None, scene: str | Path | None = None) -> ViewerInput:
+    side = read_sidecar(sidecar_path(p))
+    what = "trajectory" if side is None else "twin run"
+    if side is not None and robot is None:
+        robot = _twin_run_robot(side, sidecar_path(p).name)
     with p.open(newline="", encoding="utf-8-sig") as fh:
         try:
             header = [h.strip() for h in next(csv.reader(fh))]
@@ -314,7 +333,7 @@ def _from_csv(p: Path, robot: Robot | None, scene: str | Path | None = None) -> 
         arr[:, col["t"]],
         arr[:, [col[c] for c in qcols]],
         n,
-        f"trajectory {p.name}",
+        f"{what} {p.name}",
         insertion=arr[:, col["insertion"]] if "insertion" in col else None,
     )
     lines = () if tip is None else (tip[:: max(1, len(tip) // MAX_TRACE_POINTS)],)
@@ -381,6 +400,12 @@ def load_input(
             raise ValueError(f"{p.name}: cannot parse JSON: {exc}") from None
         if not isinstance(data, dict):
             raise ValueError(f"{p.name}: expected a JSON object at the top level")
+        side = read_sidecar(p)
+        if side is not None:  # a twin run's sidecar: play its CSV
+            run_csv = p.parent / Path(str(side["csv"])).name
+            if not run_csv.is_file():
+                raise ValueError(f"{p.name}: the twin run's CSV {run_csv.name} is not next to it")
+            return _from_csv(run_csv, robot, scene)
         if "states" in data:
             return _from_follow_json(data, p)
         if "q" in data and "targets" in data:

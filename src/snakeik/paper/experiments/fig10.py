@@ -52,6 +52,8 @@ __all__ = [
     "main",
     "points_table",
     "run_ablation",
+    "run_file_name",
+    "write_runs",
     "write_tables",
 ]
 
@@ -59,6 +61,9 @@ Array = NDArray[np.float64]
 
 #: Table 2 rows the paper set on the prototype (its last three targets).
 FIG10_ROWS = (13, 14, 15)
+
+#: Sampling interval of a recorded twin run (``--save-runs``), s of simulated time.
+RUN_RECORD_EVERY_S = 5e-3
 
 #: Switch-off variants of the budget check: label -> the sources left on.
 ABLATIONS: dict[str, ErrorSources] = {
@@ -151,6 +156,7 @@ def fig10_experiment(
     mass: MassModel | None = None,
     tracker: TrackerModel | None = None,
     show_progress: bool | None = None,
+    record_runs: bool = False,
 ) -> Fig10Result:
     """Run the Fig. 10 experiment on the twin.
 
@@ -168,6 +174,9 @@ def fig10_experiment(
         Models (defaults: :meth:`ActuatorModel.default`, ``MassModel()``, ``TrackerModel()``).
     show_progress : bool, optional
         Progress bar (default: on a terminal).
+    record_runs : bool
+        Record the first trial of each posture (every :data:`RUN_RECORD_EVERY_S` of simulated
+        time) into ``result.budget.runs`` (see :func:`write_runs`).  Off by default.
 
     Returns
     -------
@@ -189,6 +198,7 @@ def fig10_experiment(
         mass=mass,
         tracker=trk,
         show_progress=show_progress,
+        record_every_s=RUN_RECORD_EVERY_S if record_runs else None,
     )
     seconds = time.perf_counter() - t0
     ik_err = np.linalg.norm(fk(robot, q) - targets, axis=-1)
@@ -318,6 +328,34 @@ def write_tables(
     paths: list[Path] = []
     for table in tables:
         paths += list(write_table(table, folder))
+    return paths
+
+
+def run_file_name(label: str) -> str:
+    """``run_<posture>.csv`` for a posture label (``"row 13"`` -> ``run_row_13.csv``)."""
+    return "run_" + "_".join(label.split()) + ".csv"
+
+
+def write_runs(result: Fig10Result, out: str | Path) -> list[Path]:
+    """Write each recorded twin run (first trial per posture) as ``out/run_<posture>.csv`` + ``.json``.
+
+    The CSV has a timed trajectory's columns, so ``snakeik view out/run_row_13.csv`` plays it;
+    the JSON sidecar says it is a twin run (robot, commanded q, settle error).
+
+    Raises
+    ------
+    ValueError
+        When the experiment was run without ``record_runs=True``.
+    """
+    runs = result.budget.runs
+    if len(runs) != len(result.labels):
+        raise ValueError("no twin runs were recorded: run fig10_experiment(..., record_runs=True)")
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    for label, run in zip(result.labels, runs, strict=True):
+        meta = {**run.meta, "label": label, "method": result.method, "experiment": "fig10"}
+        paths += list(replace(run, meta=meta).to_csv(folder / run_file_name(label)))
     return paths
 
 
