@@ -129,7 +129,28 @@ def case_names() -> list[str]:
     names = []
     for robot in ROBOTS:
         names += [f"batch/{robot}"] + [f"hard/{robot}/{h}" for h in HARD] + [f"latency/{robot}"]
+    names += ["latency_random/paper-4link", "latency_unreachable/paper-4link"]
     return names + [f"limits/{c}" for c in LIMIT_CRITERIA] + ["unreachable"]
+
+
+#: The issue's unreachable single targets (#16 item 5), mm.
+UNREACHABLE_TARGETS = [[300.0, 0.0, 0.0], [128.3, 0.0, 0.0], [0.0, 0.0, 140.0]]
+
+
+def random_targets(robot, n: int) -> np.ndarray:
+    """FK of ``n`` uniform random configurations (seeded): the single-call figure on random targets."""
+    rng = np.random.default_rng(zlib.crc32(f"{robot.name}/latency_random".encode()))
+    return snakeik.fk(robot, rng.uniform(-math.pi, math.pi, (n, robot.n)))
+
+
+def unreachable_targets(robot, n: int) -> np.ndarray:
+    """The issue's three unreachable targets, then random directions 1-2 reaches out (seeded)."""
+    rng = np.random.default_rng(zlib.crc32(f"{robot.name}/latency_unreachable".encode()))
+    far = rng.normal(size=(max(n - 3, 0), 3))
+    far *= rng.uniform(robot.reach + 0.05, 2 * robot.reach, (len(far), 1)) / np.linalg.norm(
+        far, axis=1, keepdims=True
+    )
+    return np.concatenate([np.array(UNREACHABLE_TARGETS), far])
 
 
 def hard_configurations(robot, case: str, n: int) -> np.ndarray:
@@ -164,6 +185,20 @@ def run_case(name: str, quick: bool, repeat: int, calls: int) -> dict:
         robot = snakeik.preset(rest)
         _, wt = paper_workspace(robot)
         return latency(robot, wt[subsample_indices(len(wt), calls, seed=7)])
+    if kind == "latency_random":
+        robot = snakeik.preset(rest)
+        return latency(robot, random_targets(robot, calls))
+    if kind == "latency_unreachable":
+        robot = snakeik.preset(rest)
+        out = latency(robot, unreachable_targets(robot, max(calls // 4, 3)))
+        for k, t in enumerate(UNREACHABLE_TARGETS):  # each issue target alone, 200 calls
+            ts = []
+            for _ in range(200):
+                t0 = time.perf_counter()
+                snakeik.solve(robot, np.array(t))
+                ts.append(time.perf_counter() - t0)
+            out[f"target_{k}_median_us"] = float(np.median(ts) * 1e6)
+        return out
     base = snakeik.preset("paper-4link")
     rng = np.random.default_rng(2017)
     if kind == "limits":
@@ -208,6 +243,10 @@ def assemble(results: dict[str, dict], quick: bool, snakeik_src: str) -> Report:
             report["rows"].append([rest.replace("/", " "), r])
         elif kind == "latency":
             report["latency"][rest] = r
+        elif kind == "latency_random":
+            report["latency"][f"{rest} random FK targets"] = r
+        elif kind == "latency_unreachable":
+            report["latency"][f"{rest} unreachable targets"] = r
         elif kind == "limits":
             report["hard_cases"][f"paper-4link limits +-1/{rest}"] = r
             report["rows"].append([f"paper-4link limits +-1 ({rest})", r])
@@ -372,6 +411,12 @@ def markdown(report: Report, command: str) -> str:
             f"| {name} | {lat['calls']} | {lat['median_us']:.1f} | {lat['p90_us']:.1f} | "
             f"{lat['p99_us']:.1f} | {b['median_us']:.1f} | {b['p99_us']:.1f} |"
         )
+    for name, lat in report["latency"].items():
+        if "target_0_median_us" in lat:
+            each = ", ".join(
+                f"{t} {lat[f'target_{k}_median_us']:.1f} us" for k, t in enumerate(UNREACHABLE_TARGETS)
+            )
+            md += ["", f"{name}, each issue target alone (200 calls, median): {each}."]
     u = report["unreachable"]
     md += [
         "",

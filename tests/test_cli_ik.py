@@ -141,7 +141,7 @@ def test_other_methods_through_the_registry(tmp_path, capsys):
         (["ik", "1", "2", "3", "--method", "magic"], "unknown method"),
         (["ik", "--input", "/nonexistent.csv"], "not found"),
         (["ik", "1", "2", "3", "--output", "x.csv"], "--output needs --input"),
-        (["ik", "--robot", "snake-3module", "1", "2", "3"], "supports the paper's lead modules"),
+        (["ik", "--robot", "table1-1module", "--method", "exact", "1", "2", "3", "-O", "q0=1"], "q0"),
     ],
 )
 def test_errors(capsys, argv, msg):
@@ -213,3 +213,13 @@ def test_obstacles_from_a_builtin_scene(capsys):
     assert np.isclose(data["extras"]["min_clearance_mm"], direct.extras["min_clearance_mm"])
     assert main(["ik", "1", "2", "3", "--obstacles", "nowhere_scene"]) == 2
     assert "scene file not found" in capsys.readouterr().err
+
+
+def test_unsupported_robot_file_is_one_line_error(tmp_path, capsys):
+    # a 3-link chain: exact solves 2m-link lead modules only, and says so
+    path = tmp_path / "three.json"
+    snakeik.Robot(a=[11, 53.12, 11], alpha=[-1.5707963267948966, 1.5707963267948966, 0.0]).save(path)
+    assert main(["ik", "--robot", str(path), "--method", "exact", "1", "2", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "supports the paper's lead modules" in err and "has 3 links" in err
+    assert len(err.strip().splitlines()) == 1

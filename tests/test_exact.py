@@ -254,7 +254,7 @@ def test_mirrored_twists_supported():
 @pytest.mark.parametrize(
     "robot, what",
     [
-        (snakeik.preset("snake-3module"), "6 links"),
+        (snakeik.Robot(a=[11, 53.12, 11], alpha=[-math.pi / 2, math.pi / 2, 0.0]), "has 3 links"),
         (snakeik.Robot(a=[11, 53.12], alpha=[0.3, 0.0]), "twists"),
         (snakeik.Robot(a=[11, 53.12], alpha=[-math.pi / 2, math.pi / 2], d=[1.0, 0.0]), "d ="),
         (snakeik.Robot(a=[11, 20, 20, 5], alpha=[-math.pi / 2, math.pi / 2] * 2), "a_2 == a_3"),

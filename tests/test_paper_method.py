@@ -384,7 +384,10 @@ def test_four_link_options_rejected_for_two_link():
 @pytest.mark.parametrize(
     "robot, msg",
     [
-        (snakeik.preset("snake-3module"), r"2-link and 4-link modules; robot 'snake-3module' has 6 links"),
+        (
+            snakeik.Robot(a=[11, 53.12, 11, 53.12, 11], alpha=[-math.pi / 2, math.pi / 2] * 2 + [0.0]),
+            r"has 5 links",
+        ),
         (snakeik.Robot(a=[11, 53.12], alpha=[0.0, 0.0]), r"twists alternating \+-pi/2"),
         (snakeik.Robot(a=[11, 53.12], alpha=[-math.pi / 2, math.pi / 2], d=[1.0, 0.0]), r"zero link offsets"),
         (

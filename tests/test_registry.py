@@ -101,9 +101,10 @@ def test_unsupported_robot_raises_the_spec_reason(method):
     spec = method_info(method)
     if spec.supports is None or not _has(spec.supports):
         pytest.skip(f"{spec.supports} not written yet")
-    robot = snakeik.preset("snake-3module")
+    # an odd chain: both methods solve 2m-link modules (m >= 1), never 3 links
+    robot = snakeik.Robot(a=[11, 53.12, 11], alpha=[-np.pi / 2, np.pi / 2, 0.0])
     reason = load_path(spec.supports)(robot)
-    assert isinstance(reason, str) and "6 links" in reason
+    assert isinstance(reason, str) and "has 3 links" in reason
     assert load_path(spec.supports)(P4) is None
     with pytest.raises(ValueError) as info:
         solve(robot, [50.0, 20.0, 5.0], method=method)

@@ -22,6 +22,7 @@ from snakeik._lazy import lazy_submodules
 from snakeik._version import __version__
 from snakeik.ik.registry import methods, register_method, solve
 from snakeik.ik.result import IKResult, Status
+from snakeik.ik.tracking import PathSolution, solve_path
 from snakeik.model.kinematics import fk, fk_frames, fk_joints, jacobian, link_transforms
 from snakeik.model.presets import preset, presets
 from snakeik.model.robot import Robot
@@ -29,6 +30,7 @@ from snakeik.safety.obstacles import Spheres
 
 __all__ = [
     "IKResult",
+    "PathSolution",
     "Robot",
     "Spheres",
     "Status",
@@ -43,6 +45,7 @@ __all__ = [
     "presets",
     "register_method",
     "solve",
+    "solve_path",
 ]
 
 #: Subpackages reachable as ``snakeik.<name>`` without an explicit import.

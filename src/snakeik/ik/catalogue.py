@@ -24,17 +24,21 @@ _EXACT = MethodSpec(
     name="exact",
     function="snakeik.ik.exact.solver:solve_exact",
     single="snakeik.ik.exact.solver:solve_exact_single",
-    supports="snakeik.ik.exact.model:unsupported_reason",
+    supports="snakeik.ik.exact.model:supports_reason",
     summary="exact, complete closed-form IK; redundancy resolved by a criterion",
-    robots="the paper's lead modules: 2 or 4 links, d = 0, twists +-pi/2 (a_2 != a_3 for 4 links)",
+    robots=(
+        "the paper's lead modules: 2 or 4 links (an even number >= 6 with snakeik.ik.exact.long), d = 0, "
+        "twists +-pi/2 within 1e-4 rad (typed twists: closed form, then Newton steps; a_2 != a_3 for 4 links)"
+    ),
     tol_mm=EXACT_TOL_MM,
     point_extras=("nearest_point",),
     options=(
         OptionSpec(
             "criterion",
-            "{'closest', 'limits', 'clearance'}",
+            "{'closest', 'limits', 'clearance', 'bending'}",
             "closest",
-            "redundancy resolution: nearest the reference, mid-range of the limits, or most clearance",
+            "redundancy resolution: nearest the reference, mid-range of the limits, most clearance, "
+            "or least total bending ('bending': lead modules of 6 or more links only)",
         ),
         OptionSpec(
             "reference",
@@ -58,6 +62,13 @@ _EXACT = MethodSpec(
         ),
         OptionSpec("link_radius", "float", LINK_RADIUS_MM, "capsule radius of every link for clearances, mm"),
         OptionSpec("tol_mm", "float", EXACT_TOL_MM, "tip error at or below which a target is reached, mm"),
+        OptionSpec(
+            "steps",
+            "int | None",
+            None,
+            "projected Gauss-Newton steps along the self-motion that improve the criterion "
+            "(lead modules of 6 or more links only; default 3 for 'closest', 6 for 'bending')",
+        ),
     ),
 )
 
@@ -67,9 +78,21 @@ _PAPER = MethodSpec(
     function="snakeik.ik.virtual_points.solver:solve_paper",
     supports="snakeik.ik.virtual_points.solver:unsupported_reason",
     summary="the paper's non-iterative virtual-point method (Omisore et al. 2017, Eqs. 1-17)",
-    robots="the paper's 2- or 4-link modules: twists alternating +-pi/2, d = 0, no joint offsets",
+    robots=(
+        "the paper's lead modules of 2m links (2, 4 as printed; 6, 8, ... by the n - 1 virtual points "
+        "of its conclusion): identical modules, twists alternating +-pi/2, d = 0, no joint offsets"
+    ),
     tol_mm=PAPER_TOL_MM,
-    point_extras=("vp_1", "vp_c1", "vp_m", "vp_c2", "vp_m_geometric"),
+    point_extras=(
+        "vp_1",
+        "vp_c1",
+        "vp_m",
+        "vp_c2",
+        "vp_m_geometric",
+        "vp_connecting",
+        "vp_module",
+        "vp_module_geometric",
+    ),
     options=(
         OptionSpec("lv", "float | None", None, "L_V1 = L_V2 of triangle BP-VP_M-TP, mm (default L1 + L2)"),
         OptionSpec("vp_m", "{'eq8-9', 'eq5-7'}", "eq8-9", "construction of the mid virtual point VP_M"),

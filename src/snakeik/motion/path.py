@@ -520,6 +520,7 @@ def follow_path(
     tol_mm: float | None = None,
     fractions: Sequence[float] = BISECTOR_FRACTIONS,
     samples: int = FAMILY_SAMPLES,
+    plan: str = "via-point",
 ) -> PathResult:
     """Solve a path of via-points one after the other, with collision checks.
 
@@ -562,12 +563,25 @@ def follow_path(
         Bisector-height fractions for the paper method's avoidance.
     samples : int
         theta1 samples of the exact family.
+    plan : {"via-point", "path"}
+        ``"via-point"`` (default): each via-point chosen after the previous one, as
+        above.  ``"path"``: the whole path planned at once by
+        :func:`snakeik.solve_path` (one continuous solution, its default ``samples``;
+        needs ``method="exact"`` and ``avoid=False``; collisions are checked and flagged,
+        not avoided);
+        ``option`` is ``"path"`` for every via-point.
 
     Returns
     -------
     PathResult
     """
     robot = _check_robot(robot)
+    if plan not in ("via-point", "path"):
+        raise ValueError(f"plan must be one of ['via-point', 'path'], got {plan!r}")
+    if plan == "path" and (method != "exact" or avoid):
+        raise ValueError(
+            "plan='path' needs method='exact' and avoid=False (snakeik.solve_path plans the IK only)"
+        )
     opts = _path_options(
         method=method,
         avoid=avoid,
@@ -595,8 +609,17 @@ def follow_path(
     transitions: list[TransitionCheck] = []
     unreachable: list[int] = []
     stopped = None
+    planned = None
+    if plan == "path":
+        from snakeik.ik.tracking import solve_path
+
+        planned = solve_path(robot, pts, reference=previous, tol_mm=opts.tol_mm).result  # its own samples
     for i, p in enumerate(pts):
-        via = _solve_via_point(robot, i, p, previous, spheres, opts)
+        if planned is None:
+            via = _solve_via_point(robot, i, p, previous, spheres, opts)
+        else:
+            ok = bool(planned.success[i])
+            via = _ViaPoint(q=planned.q[i].copy(), status=candidate_status(ok, True, "exact"), label="path")
         if via.status in (Status.UNREACHABLE, Status.APPROXIMATE):
             unreachable.append(i)
         if i > 0:

@@ -571,3 +571,73 @@ def nearest2(m: ExactModel, x: Array, y: Array, z: Array, t1_ref: Array) -> tupl
     t1 = np.stack([phi, phi + math.pi, t1_ref], axis=-1)
     th, d = branches2(m, t1, x[:, None], y[:, None], z[:, None])
     return th[..., 0, :], d[..., 0]
+
+
+def nearest4_closed(m: ExactModel, x: Array, y: Array, z: Array, t1_ref: Array) -> tuple[Array, Array]:
+    """Nearest boundary configuration of unreachable 4-link targets in closed form (eq. 8').
+
+    At fixed theta1 the boundary tori of eq. 8 are 2-link surfaces about joint 2's axis;
+    with ``c = cos(theta1 - phi)`` and ``w = r c - a1`` (``q_x = w``, ``q_y = e1 z``,
+    ``q_z^2 = r^2 (1 - c^2)`` by eq. 2), the squared distance of the target to the
+    meridian circle ``b`` of a torus is
+
+        g_b(w) = |p|^2 - a1^2 + a2^2 - 2 a1 w - 2 b a2 sqrt(w^2 + z^2),   w in [-r - a1, r - a1],
+
+    so the target misses the torus of radius ``|u|`` (u = umax, theta4 = 0; u = umin,
+    theta4 = pi) by ``|sqrt(g_b(w)) - |u||``.  For an unreachable target ``|u|`` lies
+    outside the range of ``sqrt(g_b)`` over the interval, so the minimum over theta1 is at
+    an extreme of ``g_b``: an end of the interval, the kink ``w = 0`` (z = 0), or the
+    stationary point ``w / sqrt(w^2 + z^2) = -b a1 / a2`` (when ``a1 < a2``).  Five
+    candidates per circle, no grid: the minimum over theta1 of eq. 8, exactly.  Of the two
+    theta1 = phi +- acos(c) the one nearer ``t1_ref`` is taken.
+
+    Parameters
+    ----------
+    m : ExactModel
+        A 4-link chain.
+    x, y, z : ndarray, shape (N,)
+        Targets, mm, base frame (unreachable ones: for a reachable target the result is a
+        boundary point, not necessarily the target).
+    t1_ref : ndarray, shape (N,)
+        DH theta1 of the reference, rad (the free theta1 on the base axis, and the side).
+
+    Returns
+    -------
+    theta : ndarray, shape (N, 4)
+        DH angles, rad.
+    dist : ndarray, shape (N,)
+        The torus distance of that configuration, mm (its tip's distance to the target).
+    """
+    a1, a2 = m.a[0], m.a[1]
+    r = np.hypot(x, y)
+    A = x * x + y * y + z * z - a1 * a1 + a2 * a2
+    wlo, whi = (-r - a1)[:, None], (r - a1)[:, None]
+    az = np.abs(z)[:, None]
+    cols = [wlo, whi, np.zeros_like(wlo)]
+    for b in (1.0, -1.0):
+        k = -b * a1 / a2
+        cols.append(np.full_like(wlo, k / math.sqrt(1.0 - k * k)) * az if abs(k) < 1.0 else wlo)
+    W = np.clip(np.concatenate(cols, axis=1), wlo, whi)  # (N, 5)
+    root = np.sqrt(W * W + az * az)
+    best = np.full(x.shape, np.inf)
+    best_w = np.zeros(x.shape)
+    best_k = np.zeros(x.shape, dtype=np.intp)
+    rows = np.arange(x.size)
+    for kb, b in enumerate((1.0, -1.0)):
+        s = np.sqrt(np.maximum(A[:, None] - 2.0 * a1 * W - 2.0 * b * a2 * root, 0.0))
+        for ku, u in enumerate((abs(m.umax), abs(m.umin))):
+            d = np.abs(s - u)
+            j = np.argmin(d, axis=1)
+            dj = d[rows, j]
+            better = dj < best
+            best = np.where(better, dj, best)
+            best_w = np.where(better, W[rows, j], best_w)
+            best_k = np.where(better, 2 * ku + kb, best_k)
+    phi = np.arctan2(y, x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.clip((best_w + a1) / r, -1.0, 1.0)
+    psi = np.arccos(np.where(r > 0.0, c, 1.0))
+    plus, minus = phi + psi, phi - psi
+    near_plus = np.abs(wrap_angle(plus - t1_ref)) <= np.abs(wrap_angle(minus - t1_ref))
+    t1 = np.where(r > 0.0, np.where(near_plus, plus, minus), t1_ref)
+    return _torus_configuration(m, t1, x, y, z, best_k), best

@@ -23,7 +23,20 @@ from numpy.typing import NDArray
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact import limits as xl
 from snakeik.ik.exact.model import ExactModel
-from snakeik.ik.exact.scalar import FOLD_OFFSETS, FOLD_STEPS, GAIN_MAX, REFINE_MAX_RAD, REFINE_MIN_SQ
+from snakeik.ik.exact.scalar import (
+    FOLD_OFFSETS,
+    FOLD_STEPS,
+    GAIN_MAX,
+    NEAREST_RADIUS,
+    NEAREST_SKIP,
+    REFINE_MAX_RAD,
+    REFINE_MIN_SQ,
+    joint_sq_distance,
+    near_singular,
+    nearest_member,
+    needs_nearest,
+    tip_gap,
+)
 from snakeik.ik.redundancy import criterion_cost, limit_violation, min_clearance
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.robot import Robot
@@ -59,6 +72,9 @@ class Options:
     link_radius: float  # mm
     tol_mm: float
     has_obstacles: bool
+    #: a reference was given: "closest" looks for the nearest member (docs/tracking.md); with the
+    #: default (zeros, no previous solution to stay near) the local answer is kept, as before
+    tracking: bool = True
 
 
 # ----------------------------------------------------------------------------- batch path
@@ -277,6 +293,7 @@ class _Stage1:
     ok: BoolArray  # (N,) it is valid
     past_end: BoolArray  # (N,) a branch not exact at theta1_ref is nearer: it ends just past it
     fast_turn: BoolArray  # (N,) the branch moves fast along theta1 (|q'|^2 > GAIN_MAX), choice not at ref
+    step_rejected: BoolArray  # (N,) the step lands where its branch does not reach (a fold within a step)
 
 
 def _stage1_closest(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: bool) -> _Stage1:
@@ -321,7 +338,8 @@ def _stage1_closest(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_
         ok = np.isfinite(cost[r, chosen])
     d_chosen = d_all[r, chosen]
     fast_turn = (gain > GAIN_MAX) & (d_chosen > REFINE_MIN_SQ)
-    return _Stage1(cand.theta[r, chosen], cand.err[r, chosen], ok, near < d_chosen, fast_turn)
+    step_rejected = (delta != 0.0) & ~(e1 <= opts.tol_mm)
+    return _Stage1(cand.theta[r, chosen], cand.err[r, chosen], ok, near < d_chosen, fast_turn, step_rejected)
 
 
 #: theta1 offsets (rad) tried on both sides of the choice when one step is not trusted (next to an
@@ -482,7 +500,7 @@ def _recheck(
 def _nearest_reachable(m: ExactModel, rows: _Rows) -> Array:
     """Joint angles (N, n) of the nearest reachable point (eq. 8 for 4 links, closed form for 2)."""
     if m.n == 4:
-        th, _ = xb.nearest4(m, rows.x, rows.y, rows.z)
+        th, _ = xb.nearest4_closed(m, rows.x, rows.y, rows.z, rows.t1_ref)
         return _to_joint(m, th)
     th, d = xb.nearest2(m, rows.x, rows.y, rows.z, rows.t1_ref)
     q = _to_joint(m, th)
@@ -509,13 +527,54 @@ class _Stage1Pick:
     found: BoolArray  # (N,) it is a valid exact candidate
     q: Array  # (N, 4) the answer where found (other rows undefined)
     todo: IntArray  # rows that still go through the extended candidates
+    #: (N,) the local answer is not trusted as the nearest member (see scalar.needs_nearest);
+    #: None: no nearest-member search (samples, binding limits)
+    flagged: BoolArray | None = None
 
 
 def _search(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: bool) -> _Search:
     """Stage 1 ("closest", 4 links: :func:`_stage1`), then the extended candidates of the rows
     stage 1 leaves (:func:`_extended_search`)."""
     pick = _stage1(m, robot, rows, opts, fk_errors) if opts.criterion == "closest" and m.n == 4 else None
-    return _extended_search(m, robot, rows, opts, fk_errors, pick)
+    search = _extended_search(m, robot, rows, opts, fk_errors, pick)
+    if pick is not None and pick.flagged is not None and not fk_errors and opts.tracking:
+        _nearest_members(m, rows, opts, search, pick.flagged)
+    return search
+
+
+def _nearest_members(m: ExactModel, rows: _Rows, opts: Options, search: _Search, flagged: BoolArray) -> None:
+    """Criterion "closest" (4 links, full-turn ranges, no samples): the rows whose choice may not be
+    the nearest member within ``NEAREST_RADIUS`` go through :func:`snakeik.ik.exact.scalar.nearest_member`,
+    one by one, as the single-target path does (the same decision:
+    :func:`~snakeik.ik.exact.scalar.needs_nearest`).
+    ``search.q`` is updated in place."""
+    q = search.q
+    d = wrap_angle(q - rows.ref)
+    cost = np.einsum("ij,ij->i", d, d)
+    lo = NEAREST_SKIP * NEAREST_SKIP
+    maybe = search.found & (cost > lo)
+    if maybe.any():  # the Lipschitz pre-check of needs_nearest, vectorised (with a hair of slack)
+        tip_ref = xb.fk_theta(m, rows.ref + np.asarray(m.offset))
+        gap = np.sqrt(
+            (tip_ref[:, 0] - rows.x) ** 2 + (tip_ref[:, 1] - rows.y) ** 2 + (tip_ref[:, 2] - rows.z) ** 2
+        )
+        lim = m.lipschitz_mm * np.minimum(np.sqrt(cost), NEAREST_RADIUS)
+        maybe &= gap < lim * (1.0 + 1e-9) + 1e-12
+    idx = np.flatnonzero(maybe)
+    if not idx.size:
+        return
+    exact_mm = min(EXACT_CANDIDATE_MM, opts.tol_mm)
+    off = m.offset
+    for i in idx.tolist():
+        ref = rows.ref[i].tolist()
+        best = q[i].tolist()
+        c = joint_sq_distance(best, ref)
+        shift = (ref[0] + off[0], ref[1] + off[1], ref[2] + off[2], ref[3] + off[3])
+        x, y, z = float(rows.x[i]), float(rows.y[i]), float(rows.z[i])
+        flag = bool(flagged[i]) or near_singular(m, shift[3]) or near_singular(m, best[3] + off[3])
+        how = needs_nearest(m, c, flag, tip_gap(m, x, y, z, shift))
+        if how:
+            q[i] = nearest_member(m, x, y, z, shift, best, c, exact_mm, opts.tol_mm, how == 2)[0]
 
 
 def _stage1(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: bool) -> _Stage1Pick:
@@ -540,7 +599,10 @@ def _stage1(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: 
     if refine.size and opts.samples == 0 and not m.binding:
         q[refine] = _to_joint(m, _refine_near_end(m, robot, rows.take(refine), s1, refine, opts, fk_errors))
     todo = all_rows if opts.samples > 0 else np.flatnonzero(~found)
-    return _Stage1Pick(s1.theta, s1.err, found, q, todo)
+    flagged = None
+    if opts.samples == 0 and not m.binding and m.full_turn:
+        flagged = ~found | s1.past_end | s1.fast_turn | s1.step_rejected
+    return _Stage1Pick(s1.theta, s1.err, found, q, todo, flagged)
 
 
 def _refine_near_end(

@@ -18,18 +18,27 @@ import math
 from collections.abc import Sequence
 from dataclasses import replace
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact.family import SelfMotion, feasible_theta1_intervals, self_motion
-from snakeik.ik.exact.model import ExactModel, check_tol, exact_model
+from snakeik.ik.exact.model import (
+    POLISH_STEPS,
+    ExactModel,
+    check_tol,
+    exact_model,
+    is_long,
+    model_or_none,
+    supports_reason,
+)
 from snakeik.ik.exact.scalar import solve_one
 from snakeik.ik.exact.search import DEFAULT_SAMPLES, FAR_REACHES, Options, solve_batch
 from snakeik.ik.redundancy import CRITERIA, fit_into_limits, min_clearance
 from snakeik.ik.result import IKResult, Status
-from snakeik.model.angles import TWO_PI
+from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.bounds import MAX_THETA1_SAMPLES
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
@@ -90,7 +99,7 @@ def _parse_options(
     else:
         sp = Spheres.coerce(obstacles, "obstacles")
         centers, radii, has = sp.centers, sp.radii, True
-    return Options(criterion, ref, samples, centers, radii, rho, tol, has)
+    return Options(criterion, ref, samples, centers, radii, rho, tol, has, reference is not None)
 
 
 def reduce_reference(m: ExactModel, ref: Array) -> Array:
@@ -133,6 +142,7 @@ def solve_exact(
     obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
+    steps: int | None = None,
 ) -> IKResult:
     """Exact position IK for the paper's 2- and 4-link lead modules.
 
@@ -199,6 +209,19 @@ def solve_exact(
     ----------
     ``docs/exact_solver.md``; Omisore et al. (2017), Eq. 14 and Table 4.
     """
+    if is_long(robot):
+        return _solve_long(
+            robot,
+            targets,
+            criterion=criterion,
+            reference=reference,
+            samples=samples,
+            obstacles=obstacles,
+            link_radius=link_radius,
+            tol_mm=tol_mm,
+            steps=steps,
+        )
+    _check_short_options(robot, criterion, steps)
     m = exact_model(robot)
     targets = np.asarray(targets, dtype=float).reshape(-1, 3)
     N = targets.shape[0]
@@ -216,7 +239,136 @@ def solve_exact(
         # ranges wider than a full turn: the representative nearest to the reference
         wide = (m.limits[:, 1] - m.limits[:, 0]) > TWO_PI + 1e-9
         q = np.where(wide, fit_into_limits(q, m.limits, reference=opts.reference), q)
+    if not m.nominal and N:
+        return _polished_result(m, robot, targets, q, opts)
     return _result(m, robot, targets, q, opts)
+
+
+#: Defaults of the options of :func:`solve_exact` (an option left at its default is not passed on).
+_LONG_DEFAULTS: dict[str, object] = {
+    "criterion": "closest",
+    "reference": None,
+    "samples": None,
+    "obstacles": None,
+    "link_radius": LINK_RADIUS_MM,
+    "tol_mm": EXACT_TOL_MM,
+    "steps": None,
+}
+
+#: Criteria and options only the 2n-link solver (6 or more links) has.
+_LONG_ONLY_CRITERIA = frozenset({"bending"})
+
+
+def _check_short_options(robot: Robot, criterion: object, steps: object) -> None:
+    """Refuse, for a 2- or 4-link robot, what only the 2n-link solver takes (named in the message)."""
+    if isinstance(criterion, str) and criterion in _LONG_ONLY_CRITERIA:
+        raise ValueError(
+            f"criterion {criterion!r} is for lead modules of 6 or more links (snakeik.ik.exact.long); "
+            f"robot {robot.name!r} has {robot.n} links: use one of {sorted(CRITERIA)}"
+        )
+    if steps is not None:
+        raise ValueError(
+            f"option 'steps' is for lead modules of 6 or more links (snakeik.ik.exact.long); "
+            f"robot {robot.name!r} has {robot.n} links, whose closed form needs no steps"
+        )
+
+
+def _solve_long(robot: Robot, targets: ArrayLike, **options: object) -> IKResult:
+    """``method="exact"`` for an even number >= 6 of links: ``snakeik.ik.exact.long.solve_long``.
+
+    The module is imported here, on first use; without it (or for a robot it refuses) the
+    ``ValueError`` of :func:`snakeik.ik.exact.model.supports_reason`.  Options left at their
+    defaults are not passed on; a set option that ``solve_long`` does not take is a ``TypeError``.
+    """
+    reason = supports_reason(robot)
+    if reason is not None:
+        raise ValueError(reason)
+    import inspect
+
+    from snakeik.ik.exact import long  # type: ignore[attr-defined,unused-ignore]
+
+    func = long.solve_long
+    params = inspect.signature(func).parameters
+    takes_all = any(v.kind is inspect.Parameter.VAR_KEYWORD for v in params.values())
+    passed: dict[str, Any] = {}
+    for key, val in options.items():
+        if takes_all or key in params:
+            if val is not _LONG_DEFAULTS[key]:
+                passed[key] = val
+        elif val is not _LONG_DEFAULTS[key]:
+            raise TypeError(
+                f"option {key!r} is not supported by the 2n-link exact solver (robot {robot.name!r})"
+            )
+    result: IKResult = func(robot, np.asarray(targets, dtype=float).reshape(-1, 3), **passed)
+    return result
+
+
+def _polish(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tuple[Array, NDArray[np.int64]]:
+    """Newton steps on the actual robot from the nominal closed-form ``q (N, n)``.
+
+    The closed form solves the nominal geometry (twists exactly +-pi/2); a robot with typed
+    twists (within ``TYPED_TWIST_TOL_RAD``) misses by about the twist error times its reach.
+    Each of ``POLISH_STEPS`` steps is the minimum-norm Gauss-Newton step
+    ``dq = J^T (J J^T + lambda I)^-1 (p - fk(q))`` (``lambda`` = 1e-12 of the trace: a
+    singular Jacobian stays finite), kept only where it lowers the tip error, so unreachable
+    targets move to the nearest point of the actual robot nearby.  Returns ``q`` and the
+    number of steps kept per target.
+    """
+    from snakeik.model.kinematics import fk, jacobian
+
+    steps = np.zeros(q.shape[0], dtype=np.int64)
+    err = _distance(fk(robot, q), targets)
+    eye = np.eye(3)
+    floor = m.tol_floor_mm / 32.0
+    for _ in range(POLISH_STEPS):
+        if not (err > floor).any():
+            break
+        e = targets - fk(robot, q)
+        J = jacobian(robot, q)
+        JJt = J @ np.swapaxes(J, -1, -2)
+        lam = 1e-12 * np.trace(JJt, axis1=-2, axis2=-1)[:, None, None] + 1e-300
+        with np.errstate(all="ignore"):
+            dq = np.einsum("nij,ni->nj", J, np.linalg.solve(JJt + lam * eye, e[..., None])[..., 0])
+        qn = q + np.where(np.isfinite(dq), dq, 0.0)
+        if m.full_turn:
+            qn = wrap_angle(qn) if not m.wide else qn
+        else:
+            qn = np.clip(qn, m.limits[:, 0], m.limits[:, 1])
+        errn = _distance(fk(robot, qn), targets)
+        better = (errn < err) & (err > floor)
+        if not better.any():
+            break
+        q = np.where(better[:, None], qn, q)
+        err = np.where(better, errn, err)
+        steps += better
+    return q, steps
+
+
+def _polished_result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options) -> IKResult:
+    """:func:`_result` for a robot with typed twists: Newton steps on it (:func:`_polish`), tip and
+    error by its own forward kinematics; ``iterations`` = 1 + the steps kept and
+    ``extras["polish_steps"]`` the steps (the closed form ran on the nominal geometry)."""
+    from snakeik.model.kinematics import fk
+
+    q, steps = _polish(m, robot, targets, q)
+    tip = fk(robot, q)
+    err = _distance(tip, targets)
+    success = err <= opts.tol_mm
+    status = np.where(success, Status.REACHED, Status.UNREACHABLE).astype(np.int8)
+    extras = {"nearest_point": tip.copy(), "polish_steps": steps.copy()}
+    if opts.has_obstacles:
+        extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
+    return IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=success,
+        status=status,
+        iterations=1 + steps,
+        method="exact",
+        tolerance_mm=opts.tol_mm,
+        extras=extras,
+    )
 
 
 def _distance(a: Array, b: Array) -> Array:
@@ -302,6 +454,7 @@ def _fast_reference(
         and obstacles is None
         and m.full_turn
         and not m.wide
+        and m.nominal
         and type(tol_mm) is float
         and m.tol_floor_mm <= tol_mm < math.inf
         and (
@@ -339,6 +492,7 @@ def solve_exact_single(
     obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
+    steps: int | None = None,
 ) -> IKResult:
     """:func:`solve_exact` for one target, returning 0-d arrays.
 
@@ -374,14 +528,32 @@ def solve_exact_single(
     hold [-pi, pi] and no wider, a reachable target) runs in plain ``math``
     (:mod:`snakeik.ik.exact.scalar`); everything else goes through the batch path.
     """
-    m = exact_model(robot)
+    m = model_or_none(robot)
+    if m is None:  # an even number >= 6 of links: the plain-math single path of the 2n-link solver
+        reason = supports_reason(robot)
+        if reason is not None:
+            raise ValueError(reason)
+        from snakeik.ik.exact.long_single import solve_long_single
+
+        return solve_long_single(
+            robot,
+            target,
+            criterion=criterion,
+            reference=reference,
+            steps=steps,
+            samples=samples,
+            obstacles=obstacles,
+            link_radius=link_radius,
+            tol_mm=tol_mm,
+        )
+    _check_short_options(robot, criterion, steps)
     ref = _fast_reference(m, reference, criterion, samples, obstacles, link_radius, tol_mm)
     if ref is not None:
         pts = target if type(target) is np.ndarray else np.asarray(target, dtype=float).reshape(3)
         x, y, z = pts.tolist()
         far = FAR_REACHES * max(m.scale, 1.0)
         if -far <= x <= far and -far <= y <= far and -far <= z <= far:
-            hit = solve_one(m, x, y, z, ref, min(EXACT_CANDIDATE_MM, tol_mm), tol_mm)
+            hit = solve_one(m, x, y, z, ref, min(EXACT_CANDIDATE_MM, tol_mm), tol_mm, reference is not None)
             if hit is not None:
                 q, tip_mm, err = hit
                 tip = np.array(tip_mm)

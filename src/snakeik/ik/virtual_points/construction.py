@@ -162,3 +162,54 @@ def connecting_vp(base: np.ndarray, toward: np.ndarray, sigma: np.ndarray, lengt
     base VP_M, toward TP).
     """
     return base + length * rotate_z(horizontal_unit(toward - base), sigma)
+
+
+# --------------------------------------------------------------------------- 2m links (extension)
+#: Bisection steps for the equal-chord arc angle of m >= 3 modules (2^-60 of 2 pi / m: float precision).
+ARC_BISECTIONS = 60
+
+
+def equal_chord_angle(lc: np.ndarray, lv: float, m: int) -> np.ndarray:
+    """Central angle ``beta`` (rad, (N,)) of the arc BP -> TP made of ``m`` equal chords ``lv``.
+
+    The paper's isosceles triangle BP-VP_M-TP (Eqs. 4-9: two equal sides L_V on the chord
+    L_c) extended to ``m`` modules: ``m`` equal chords ``lv`` inscribed in one circle through
+    BP and TP, ``L_c / L_V = sin(m beta / 2) / sin(beta / 2)``.  That ratio falls from ``m``
+    (beta = 0, straight) to 0 (beta = 2 pi / m, closed polygon); for ``m = 2`` it is
+    ``2 cos(beta / 2)``, i.e. ``beta / 2`` = Eq. 4's base angle.  Solved in closed form for
+    m = 2 and by :data:`ARC_BISECTIONS` bisection steps otherwise (a fixed amount of work);
+    ``L_c >= m L_V`` gives 0.
+    """
+    ratio = np.clip(np.asarray(lc, dtype=float) / lv, 0.0, float(m))
+    if m == 1:
+        return np.zeros_like(ratio)
+    if m == 2:
+        return 2.0 * np.arccos(ratio / 2.0)
+    lo = np.zeros_like(ratio)
+    hi = np.full_like(ratio, 2.0 * np.pi / m)
+    for _ in range(ARC_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        f = np.sin(m * mid / 2.0) / np.sin(mid / 2.0)  # decreasing on (0, 2 pi / m)
+        big = f > ratio
+        lo = np.where(big, mid, lo)
+        hi = np.where(big, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def module_end_vps(tp: np.ndarray, beta: np.ndarray, lv: float, m: int, sign: float = 1.0) -> np.ndarray:
+    """Module-end virtual points ``M_1 .. M_{m-1}`` (N, m - 1, 3) mm, by Eqs. 8-9 on the arc.
+
+    ``M_j`` is the arc's vertex j: the chord BP -> M_j has length
+    ``l_j = L_V sin(j beta / 2) / sin(beta / 2)`` and makes the inscribed angle
+    ``alpha_j = (m - j) beta / 2`` (times ``sign``: -1 is Eq. 17) with BP -> TP, and is placed
+    as Eqs. 8-9 place VP_M: ``l_j [dx c - dy s, dy c + dx s, dz c] / |d|`` with
+    ``c, s = cos, sin(alpha_j)`` (not re-normalised, as printed).  For m = 2 this is VP_M of
+    :func:`vp_mid_eq8_9` exactly.
+    """
+    out = np.empty((tp.shape[0], m - 1, 3))
+    sb = np.sin(beta / 2.0)
+    for j in range(1, m):
+        small = sb <= ANGLE_EPS_RAD
+        lj = np.where(small, j * lv, lv * np.sin(j * beta / 2.0) / np.where(small, 1.0, sb))
+        out[:, j - 1] = vp_mid_eq8_9(tp, sign * (m - j) * beta / 2.0, lj)
+    return out

@@ -4,7 +4,9 @@ Two-link module (Eqs. 1-3): one virtual point VP_1 on the tip circle of link 1,
 then both joint angles from Eq. 3.  Four-link module (Eqs. 4-15): a mid virtual
 point VP_M (Eqs. 4 and 8-9, or 5-7), connecting points VP_C1 and VP_C2 (Eqs.
 10-12), joint angles from Eq. 13 with VP_M recomputed by forward kinematics
-(Eq. 14) before the second half, and the Eq. 15 correction of theta_1.
+(Eq. 14) before the second half, and the Eq. 15 correction of theta_1.  Lead
+modules of 2m >= 6 links: the paper's n - 1 virtual points, module by module
+(:mod:`snakeik.ik.virtual_points.modules`, ``docs/long_modules.md``).
 
 The method is approximate: the result's ``error_mm`` is the honest distance
 ``|fk(q) - target|`` and the status is ``REACHED`` (error <= ``tol_mm``) or
@@ -58,11 +60,12 @@ _Z = np.array([0.0, 0.0, 1.0])
 def unsupported_reason(robot: Robot) -> str | None:
     """Why the paper's method cannot solve ``robot``, or ``None`` if it can.
 
-    It is defined for one or two of the paper's modules: 2 or 4 links, twists
-    alternating +-pi/2 (either sign first), zero link offsets ``d`` and zero joint
-    offsets, positive link lengths, and for four links two identical modules
-    (``a[0] == a[2]``, ``a[1] == a[3]``).  The presets ``paper-2link``,
-    ``paper-4link``, ``table1-1module`` and ``table1-2module`` qualify.
+    It is defined for lead modules of the paper's structure: an even number ``2m`` of links
+    (``m`` modules; the paper solves m = 1 and 2, and its conclusion states the method for
+    n-link modules with n - 1 virtual points), twists alternating +-pi/2 (either sign
+    first), zero link offsets ``d`` and zero joint offsets, positive link lengths, and for
+    ``m >= 2`` identical modules (``a[2i] == a[0]``, ``a[2i+1] == a[1]``).  The presets
+    ``paper-2link``, ``paper-4link``, ``table1-<m>module`` and ``snake-<m>module`` qualify.
 
     Parameters
     ----------
@@ -75,10 +78,10 @@ def unsupported_reason(robot: Robot) -> str | None:
         method and the robot (raised as is by :func:`snakeik.solve`).
     """
     n = robot.n
-    if n not in (2, 4):
+    if n < 2 or n % 2:
         return (
-            f"method 'paper' is defined for the paper's 2-link and 4-link modules; "
-            f"robot {robot.name!r} has {n} links"
+            f"method 'paper' is defined for lead modules of 2m links (the paper's 2- and 4-link "
+            f"modules and their extension to 2m links); robot {robot.name!r} has {n} links"
         )
     tw = np.asarray(robot.alpha)
     half = math.pi / 2
@@ -96,9 +99,11 @@ def unsupported_reason(robot: Robot) -> str | None:
         )
     if np.any(np.asarray(robot.a) <= 0):
         return f"method 'paper' needs positive link lengths a; robot {robot.name!r} has a={robot.a.tolist()}"
-    if n == 4 and not (robot.a[0] == robot.a[2] and robot.a[1] == robot.a[3]):
+    a = np.asarray(robot.a)
+    if n >= 4 and not (np.all(a[0::2] == a[0]) and np.all(a[1::2] == a[1])):
+        count = "two" if n == 4 else f"{n // 2}"
         return (
-            "method 'paper' needs two identical modules for 4 links (a[0]==a[2], a[1]==a[3]); "
+            f"method 'paper' needs {count} identical modules for {n} links (a[2i]==a[0], a[2i+1]==a[1]); "
             f"robot {robot.name!r} has a={robot.a.tolist()}"
         )
     return None
@@ -330,12 +335,14 @@ def solve_paper(
     Parameters
     ----------
     robot : Robot
-        The paper's 2-link or 4-link module at its origin (see :func:`check_paper_robot`).
+        The paper's 2-link or 4-link module, or a lead module of 2m identical modules, at its
+        origin (see :func:`check_paper_robot`).
     targets : ndarray, shape (N, 3)
         Tip targets in mm, base frame (the dispatcher's contract).
     lv : float, optional
         L_V1 = L_V2, the equal sides of the isosceles triangle BP-VP_M-TP, in mm
-        (four links only).  Default ``L1 + L2`` of the robot, 64.12 mm for the
+        (four links; for 2m links the equal chords of the module-end arc, one per module).
+        Default ``L1 + L2`` of the robot, 64.12 mm for the
         paper's module: the value the paper's tables were computed with (the text's
         "64 mm" is rounded).  With it Eq. 10's sigma is 0.
     vp_m : {"eq8-9", "eq5-7"}
@@ -416,7 +423,7 @@ def solve_paper(
                 f"module has a single VP_1 for each target (paper, 'Collision avoidance')"
             )
         solution = _solve_two_link(robot, work)
-    else:
+    elif robot.n == 4:
         solution = _solve_four_link(
             robot,
             work,
@@ -425,6 +432,18 @@ def solve_paper(
             base_angle=opts.base_angle,
             bisector_height=opts.bisector_height,
             correction=opts.correction,
+        )
+    else:
+        given = [k for k in ("vp_m", "bisector_height") if k in opts.four_link_only()]
+        if given:
+            raise ValueError(
+                f"option(s) {given} are defined for the four-link module only; the 2m-link "
+                "extension places its module-end virtual points by Eqs. 8-9 (docs/long_modules.md)"
+            )
+        from snakeik.ik.virtual_points.modules import solve_modules  # imports this module's helpers
+
+        solution = solve_modules(
+            robot, work, lv=opts.lv, base_angle=opts.base_angle, correction=opts.correction
         )
     return _result(robot, tp, solution, opts.tol_mm)
 
