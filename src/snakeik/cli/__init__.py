@@ -30,7 +30,16 @@ COMMANDS = (
     "ik",
     "path",
     "follow",
+    "plan",
+    "teleop",
     "reproduce",
+    "experiment",
+    "torques",
+    "export",
+    "import_urdf",
+    "view",
+    "sweep",
+    "sweep_report",
 )
 
 #: Exit code when stdout's reader closes the pipe (128 + SIGPIPE).
