@@ -63,7 +63,8 @@ def test_module_subcommands_all_exist():
     # (a Python keyword cannot name a module)
     help_text = build_parser().format_help()
     commands = ["import" if name == "import_urdf" else name.replace("_", "-") for name in COMMANDS]
-    missing = [name for name in commands if f"    {name} " not in help_text and f"    {name}\n" not in help_text]
+    listed = {line.split()[0] for line in help_text.splitlines() if line.startswith("    ") and line.split()}
+    missing = [name for name in commands if name not in listed]
     assert missing == [], help_text
 
 

@@ -84,7 +84,8 @@ def dist_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
         return Path(given)
     if os.environ.get("SNAKEIK_SLOW") != "1":
         pytest.skip(
-            "packaging: builds the sdist and wheel: set SNAKEIK_SLOW=1, or SNAKEIK_DIST=<folder of a built dist>"
+            "packaging: builds the sdist and wheel: set SNAKEIK_SLOW=1, "
+            "or SNAKEIK_DIST=<folder of a built dist>"
         )
     pytest.importorskip("build")
     out = tmp_path_factory.mktemp("dist")

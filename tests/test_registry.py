@@ -21,6 +21,18 @@ P2 = snakeik.preset("paper-2link")
 P4 = snakeik.preset("paper-4link")
 
 
+@pytest.fixture(autouse=True)
+def _restore_registry():
+    # methods registered by a test here stay out of other test files (the viewer lists every method)
+    from snakeik.ik import registry
+
+    saved = [(d, dict(d)) for d in (registry._SPECS, registry._ALIASES, registry._GIVEN, registry._BOUND)]
+    yield
+    for d, copy in saved:
+        d.clear()
+        d.update(copy)
+
+
 def _moved(robot: snakeik.Robot) -> snakeik.Robot:
     """``robot`` on a rotated and shifted base, with an insertion."""
     T = np.eye(4)

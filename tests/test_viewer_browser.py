@@ -213,15 +213,27 @@ def test_gizmo_drag_by_mouse(page: Any, fig9_viewer: Viewer) -> None:
         st = fig9_viewer.wait_for(lambda s: s["camera"] is not None and s["camera"]["width"] == 1280)
         before = np.array(st["target"] if st["target"] is not None else st["tip"])  # where the gizmo is
         ax = _pixel(st["camera"], before * 1e-3 + [0.6 * st["gizmo_scale"], 0.0, 0.0])
-        page.mouse.move(*ax)
-        page.mouse.down()
-        for k in range(1, 11):
-            page.mouse.move(ax[0] - 3 * k, ax[1] + k)
-            page.wait_for_timeout(30)
-        page.mouse.up()
-        st = fig9_viewer.wait_for(
-            lambda s: s["target"] is not None and abs(s["target"][0] - before[0]) > 0.5 and s["reached"]
-        )
+        # A loaded machine can drop the first grab (the page renders the resized canvas late, so the
+        # pointer-down misses the arrow): the same real drag is tried again, at most three times.
+        for attempt in range(3):
+            page.mouse.move(*ax)
+            page.wait_for_timeout(300 * (attempt + 1))  # hover: the gizmo's pick runs on a rendered frame
+            page.mouse.down()
+            for k in range(1, 11):
+                page.mouse.move(ax[0] - 3 * k, ax[1] + k, steps=2)
+                page.wait_for_timeout(30 * (attempt + 1))
+            page.mouse.up()
+            try:
+                st = fig9_viewer.wait_for(
+                    lambda s: (
+                        s["target"] is not None and abs(s["target"][0] - before[0]) > 0.5 and s["reached"]
+                    ),
+                    timeout=10 if attempt < 2 else 30,
+                )
+                break
+            except AssertionError:
+                if attempt == 2:
+                    raise
     finally:
         page.set_viewport_size(VIEWPORT)
     after = np.array(st["target"])
