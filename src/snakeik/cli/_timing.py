@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from snakeik.cli._common import number_arg
 
@@ -72,6 +75,11 @@ def limits_from(args: argparse.Namespace, n: int) -> JointLimits:
 
 def timing_options(args: argparse.Namespace) -> dict[str, object]:
     """Keyword options of :func:`snakeik.motion.timing.time_parametrize` from the flags."""
+    ruckig = args.timing == "ruckig" or (args.timing == "auto" and args.jmax is not None)
+    if args.timing == "toppra" and args.jmax is not None:
+        raise ValueError("--jmax is honoured by the ruckig generator only: drop it or use --timing ruckig")
+    if ruckig and args.blend_tol is not None:
+        raise ValueError("--blend-tol is toppra's corner blend: ruckig (--jmax) stops at every via-point")
     opts: dict[str, object] = {"rate": args.rate, "method": args.timing}
     if args.blend_tol is not None:
         opts["tol_mm"] = args.blend_tol
@@ -85,3 +93,20 @@ def report(traj: TimedTrajectory, output: str | None) -> None:
     print(traj.summary())
     if output:
         print(f"trajectory: {output} ({len(traj.t)} rows, columns {', '.join(traj.columns()[:2])}, ...)")
+
+
+def json_nulls(obj: object) -> object:
+    """``obj`` with every non-finite float replaced by ``None`` (JSON ``null``), recursively.
+
+    A scene without organs has an infinite clearance; JSON has no infinity, so it is written as
+    ``null`` ("no obstacle") instead of refusing the whole document.
+    """
+    if isinstance(obj, dict):
+        return {k: json_nulls(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_nulls(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_nulls(obj.tolist())
+    if isinstance(obj, (float, np.floating)) and not math.isfinite(float(obj)):
+        return None
+    return obj

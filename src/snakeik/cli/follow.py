@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from snakeik.cli._common import dump_json, fmt_vec, number_arg
-from snakeik.cli._timing import add_timing_arguments, limits_from, report, timing_options, wants_timing
+from snakeik.cli._timing import (
+    add_timing_arguments,
+    json_nulls,
+    limits_from,
+    report,
+    timing_options,
+    wants_timing,
+)
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
@@ -70,6 +78,9 @@ class _FollowRun:
 
 
 def run(args: argparse.Namespace) -> int:
+    for flag, path in (("--plot", args.plot), ("--animate", args.animate), ("--output", args.output)):
+        if path and Path(path).is_dir():  # refused before the plan is computed and a figure half-built
+            raise ValueError(f"{flag} {path!r} is a directory, not a file")
     result = _follow(args)
     traj = _timed(args, result) if wants_timing(args) else None
     _save_figures(args, result)
@@ -78,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         if traj is not None:
             d["trajectory"] = traj.as_dict()
             d["trajectory"]["output"] = args.output
-        print(dump_json(d))
+        print(dump_json(json_nulls(d)))
     else:
         _print_text(args, result)
         if traj is not None:

@@ -10,7 +10,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.cli._common import dump_json, fmt_vec, number_arg
-from snakeik.cli._timing import add_timing_arguments, limits_from, report, timing_options, wants_timing
+from snakeik.cli._timing import (
+    add_timing_arguments,
+    json_nulls,
+    limits_from,
+    report,
+    timing_options,
+    wants_timing,
+)
 from snakeik.ik.result import Status
 
 if TYPE_CHECKING:
@@ -91,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         if traj is not None:
             d["trajectory"] = traj.as_dict()
             d["trajectory"]["output"] = args.output
-        print(dump_json(d))
+        print(dump_json(json_nulls(d)))
     else:
         _print_text(args, r)
         if traj is not None:

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from snakeik.cli._common import dump_json, fmt_vec, number_arg
-from snakeik.cli._timing import add_timing_arguments, limits_from, timing_options
+from snakeik.cli._timing import add_timing_arguments, json_nulls, limits_from, timing_options
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         d = res.as_dict()
         d.update(scene=scene.name, robot=robot.name, output=args.output)
-        print(dump_json(d))
+        print(dump_json(json_nulls(d)))
     else:
         print(
             f"scene {scene.name} ({len(scene.obstacles)} organs), robot {robot.name}, link radius {rho:g} mm"

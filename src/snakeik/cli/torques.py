@@ -114,12 +114,20 @@ def run(args: argparse.Namespace) -> int:
     files = [out / "torque_map.csv"]
     profile = None
     if args.path:
-        from snakeik.motion.path import follow_scene
+        from snakeik.motion.path import follow_path
         from snakeik.safety.scene import load_scene
 
         scene = load_scene(args.path)
-        srobot = scene.make_robot()
-        res = follow_scene(scene, method="exact", avoid=True)
+        # the path of ROBOT (not of the scene's own robot, which the grid above does not describe)
+        srobot = robot
+        res = follow_path(
+            robot,
+            scene.via_points(),
+            scene.obstacles,
+            method="exact",
+            avoid=True,
+            link_radius=scene.link_radius,
+        )
         q_via = np.vstack([np.zeros(srobot.n), np.asarray(res.q)])
         traj = quintic_trajectory(
             q_via,
@@ -144,7 +152,9 @@ def run(args: argparse.Namespace) -> int:
         )
         files.append(out / "path_torques.csv")
         print(
-            f"path {scene.name}: {len(res.q)} via-points, {traj.t[-1]:.2f} s of quintic moves; max |static| "
+            f"path {scene.name}: {len(res.q)} via-points"
+            + (f" ({len(res.unreachable)} unreachable: nearest postures used)" if res.unreachable else "")
+            + f", {traj.t[-1]:.2f} s of quintic moves; max |static| "
             + ", ".join(f"{x:.5f}" for x in np.abs(static).max(axis=0))
             + " N·m; max |dynamic| "
             + ", ".join(f"{x:.5f}" for x in np.abs(dynamic).max(axis=0))

@@ -6,6 +6,7 @@ import argparse
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import Any
 
 from snakeik.cli._common import load_robot
@@ -56,11 +57,16 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port must be in [0, 65535], got {args.port}")
+    _check_paths(args)
     robot = None if args.robot is None else load_robot(args.robot)
     session = ViewerSession.from_input(load_input(args.source, robot=robot, scene=args.scene))
-    app = ViewerApp(
-        session, host=args.host, port=args.port, save_dir=args.save_dir, state_file=args.state_file
-    )
+    try:
+        app = ViewerApp(
+            session, host=args.host, port=args.port, save_dir=args.save_dir, state_file=args.state_file
+        )
+    except OSError as exc:  # unknown host name, port in use, address not on this machine
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        raise ValueError(f"cannot serve on --host {args.host!r} --port {args.port}: {reason}") from None
     app._write_state()
     print(
         f"snakeik view: {app.url}  ({session.name}, robot {session.robot.name}; Ctrl-C to stop)", flush=True
@@ -82,3 +88,23 @@ def run(args: argparse.Namespace) -> int:
         app.close()
         print("snakeik view: stopped", file=sys.stderr)
     return 0
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """Refuse, before the server starts, options the viewer would ignore or fail on later."""
+    if (args.robot is not None or args.scene is not None) and (
+        args.source is None or Path(args.source).suffix.lower() not in (".csv", ".json")
+    ):
+        given = "--robot" if args.robot is not None else "--scene"
+        raise ValueError(
+            f"{given} applies only to a trajectory CSV (or a twin run's .json), not to {args.source!r}"
+        )
+    save = Path(args.save_dir)
+    if save.exists() and not save.is_dir():
+        raise ValueError(f"--save-dir {args.save_dir!r} is not a directory")
+    if args.state_file is not None:
+        state = Path(args.state_file)
+        if state.is_dir():
+            raise ValueError(f"--state-file {args.state_file!r} is a directory, not a file")
+        if not state.parent.is_dir():
+            raise ValueError(f"--state-file {args.state_file!r}: folder {str(state.parent)!r} does not exist")

@@ -119,51 +119,58 @@ def inverse_dynamics(
     zeros = np.zeros(n)
     qda = zeros if qd is None else as_joints(qd, n, "qd")
     qdda = zeros if qdd is None else as_joints(qdd, n, "qdd")
-    shape = np.broadcast_shapes(qa.shape, qda.shape, qdda.shape)
+    try:
+        shape = np.broadcast_shapes(qa.shape, qda.shape, qdda.shape)
+    except ValueError:
+        raise ValueError(
+            f"q, qd and qdd must broadcast together, got shapes {qa.shape}, {qda.shape}, {qdda.shape}"
+        ) from None
     qa, qda, qdda = (np.broadcast_to(x, shape) for x in (qa, qda, qdda))
     g = _gravity(gravity_mm_s2)
     inert = link_inertials(robot, mass)
+    # huge but finite qd/qdd/gravity overflow: refused below instead of warning (python -W error)
+    with np.errstate(over="ignore", invalid="ignore"):
+        frames = fk_frames(robot, qa)  # (..., n + 1, 4, 4), mm
+        rot = frames[..., :3, :3]
+        origin = frames[..., :3, 3] * _M_PER_MM  # m
+        axis = rot[..., :n, :, 2]  # joint j turns about z of frame j - 1: (..., n, 3)
+        com = _matvec(rot[..., 1:, :, :], inert.com_mm * _M_PER_MM) + origin[..., 1:, :]  # (..., n, 3)
+        inertia_si = inert.inertia_kg_mm2 * (_M_PER_MM * _M_PER_MM)  # kg m², about the COM, frame j
+        world_inertia = rot[..., 1:, :, :] @ inertia_si @ np.swapaxes(rot[..., 1:, :, :], -1, -2)
 
-    frames = fk_frames(robot, qa)  # (..., n + 1, 4, 4), mm
-    rot = frames[..., :3, :3]
-    origin = frames[..., :3, 3] * _M_PER_MM  # m
-    axis = rot[..., :n, :, 2]  # joint j turns about z of frame j - 1: (..., n, 3)
-    com = _matvec(rot[..., 1:, :, :], inert.com_mm * _M_PER_MM) + origin[..., 1:, :]  # (..., n, 3)
-    inertia_si = inert.inertia_kg_mm2 * (_M_PER_MM * _M_PER_MM)  # kg m², about the COM, frame j
-    world_inertia = rot[..., 1:, :, :] @ inertia_si @ np.swapaxes(rot[..., 1:, :, :], -1, -2)
+        lead = shape[:-1]
+        omega = np.zeros((*lead, 3))
+        alpha = np.zeros((*lead, 3))
+        acc = np.broadcast_to(-g, (*lead, 3)).copy()  # acceleration of joint j's origin (gravity trick)
+        forces = np.empty((*lead, n, 3))
+        moments = np.empty((*lead, n, 3))
+        for j in range(n):  # forward pass: velocities and accelerations of link j
+            z = axis[..., j, :]
+            w_dot = qda[..., j, None] * z
+            alpha = alpha + qdda[..., j, None] * z + _cross(omega, w_dot)
+            omega = omega + w_dot
+            r_c = com[..., j, :] - origin[..., j, :]
+            a_c = acc + _cross(alpha, r_c) + _cross(omega, _cross(omega, r_c))
+            r_next = origin[..., j + 1, :] - origin[..., j, :]
+            acc = acc + _cross(alpha, r_next) + _cross(omega, _cross(omega, r_next))
+            i_w = world_inertia[..., j, :, :]
+            forces[..., j, :] = inert.mass_kg[j] * a_c
+            moments[..., j, :] = _matvec(i_w, alpha) + _cross(omega, _matvec(i_w, omega))
 
-    lead = shape[:-1]
-    omega = np.zeros((*lead, 3))
-    alpha = np.zeros((*lead, 3))
-    acc = np.broadcast_to(-g, (*lead, 3)).copy()  # acceleration of joint j's origin (gravity trick)
-    forces = np.empty((*lead, n, 3))
-    moments = np.empty((*lead, n, 3))
-    for j in range(n):  # forward pass: velocities and accelerations of link j
-        z = axis[..., j, :]
-        w_dot = qda[..., j, None] * z
-        alpha = alpha + qdda[..., j, None] * z + _cross(omega, w_dot)
-        omega = omega + w_dot
-        r_c = com[..., j, :] - origin[..., j, :]
-        a_c = acc + _cross(alpha, r_c) + _cross(omega, _cross(omega, r_c))
-        r_next = origin[..., j + 1, :] - origin[..., j, :]
-        acc = acc + _cross(alpha, r_next) + _cross(omega, _cross(omega, r_next))
-        i_w = world_inertia[..., j, :, :]
-        forces[..., j, :] = inert.mass_kg[j] * a_c
-        moments[..., j, :] = _matvec(i_w, alpha) + _cross(omega, _matvec(i_w, omega))
-
-    tau = np.empty(shape)
-    f = np.zeros((*lead, 3))
-    m = np.zeros((*lead, 3))  # moment about the origin of the joint below, of links j.. n-1
-    for j in range(n - 1, -1, -1):  # backward pass: wrench transmitted through joint j
-        r_next = origin[..., j + 1, :] - origin[..., j, :]
-        r_c = com[..., j, :] - origin[..., j, :]
-        m = moments[..., j, :] + _cross(r_c, forces[..., j, :]) + m + _cross(r_next, f)
-        f = forces[..., j, :] + f
-        tau[..., j] = np.einsum("...i,...i->...", axis[..., j, :], m)
+        tau = np.empty(shape)
+        f = np.zeros((*lead, 3))
+        m = np.zeros((*lead, 3))  # moment about the origin of the joint below, of links j.. n-1
+        for j in range(n - 1, -1, -1):  # backward pass: wrench transmitted through joint j
+            r_next = origin[..., j + 1, :] - origin[..., j, :]
+            r_c = com[..., j, :] - origin[..., j, :]
+            m = moments[..., j, :] + _cross(r_c, forces[..., j, :]) + m + _cross(r_next, f)
+            f = forces[..., j, :] + f
+            tau[..., j] = np.einsum("...i,...i->...", axis[..., j, :], m)
     if actuator is not None:
         if not isinstance(actuator, ActuatorModel):
             raise TypeError(f"actuator must be an ActuatorModel or None, got {type(actuator).__name__}")
         tau = tau + actuator.reflected_inertia_kg_m2 * qdda
+    _check_result(tau, "qd, qdd and gravity_mm_s2")
     return tau
 
 
@@ -221,4 +228,13 @@ def gravity_torques(
     lever = mc - m_tail[:, None] * origin[..., :n, :]  # sum_i m_i (c_i - o_j)
     z = frames[..., :n, :3, 2]
     # tau_j = -g . (z_j x lever_j) = -lever_j . (g x z_j)
-    return -np.einsum("...i,...i->...", lever, _cross(np.broadcast_to(g, z.shape), z))
+    with np.errstate(over="ignore", invalid="ignore"):
+        tau: Array = -np.einsum("...i,...i->...", lever, _cross(np.broadcast_to(g, z.shape), z))
+    _check_result(tau, "gravity_mm_s2")
+    return tau
+
+
+def _check_result(tau: Array, what: str) -> None:
+    """``ValueError`` naming ``what`` when finite but huge inputs overflowed the torques."""
+    if not np.all(np.isfinite(tau)):
+        raise ValueError(f"torques overflow (not finite): {what} too large")

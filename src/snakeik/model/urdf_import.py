@@ -168,6 +168,8 @@ def _parse_joint(el: ET.Element, links: dict[str, ET.Element], index: int) -> _J
 def _read_text(source: str | bytes | Path) -> str | bytes:
     if isinstance(source, bytes):
         return source
+    if isinstance(source, str) and not source.strip():
+        raise ValueError("source is empty: give a URDF file path or the URDF text")
     # text holds markup (or several lines); a file name never does
     if isinstance(source, Path) or (isinstance(source, str) and "<" not in source and "\n" not in source):
         p = Path(source)

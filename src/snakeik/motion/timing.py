@@ -52,6 +52,7 @@ __all__ = [
     "DEFAULT_ACCELERATION_RAD_S2",
     "DEFAULT_VELOCITY_RAD_S",
     "INSERTION_LIMITS",
+    "LIMIT_RANGE",
     "MAX_SAMPLES",
     "METHODS",
     "JointLimits",
@@ -81,6 +82,10 @@ MIN_MOVE_MM = 1e-9
 FALLBACK_JERK_PER_S = 1000.0
 #: Relative margin the final check keeps below every limit (the samples meet limit * (1 - LIMIT_MARGIN)).
 LIMIT_MARGIN = 1e-6
+#: Range every joint limit (velocity rad/s, acceleration rad/s^2, jerk rad/s^3) must lie in: below
+#: it the generators lose all precision (TOPP-RA returned a 0 s trajectory for vmax = 1e-300, ruckig
+#: raised), above it they are no limit at all; outside it ``ValueError``.
+LIMIT_RANGE = (1e-6, 1e9)
 #: Turning angle (rad) above which a corner is a reversal: the motion stops there.
 _REVERSAL_RAD = math.pi - 1e-3
 #: Grid points of TOPP-RA per section (plus the piece boundaries and arc resolution).
@@ -120,6 +125,7 @@ class JointLimits:
             check_finite(arr, name, last_axis=False)
             if arr.size == 0 or (arr <= 0).any():
                 raise ValueError(f"{name} limits must be > 0, got {arr.tolist()}")
+            _check_range(arr, f"{name} limits")
             if n is not None and arr.size != n:
                 raise ValueError(f"{name} limits must have {n} entries (one per joint), got {arr.size}")
             n = arr.size
@@ -188,7 +194,15 @@ def _per_joint(value: object, n: int, name: str) -> Array | None:
     check_finite(arr, name, last_axis=False)
     if (arr <= 0).any():
         raise ValueError(f"{name} must be > 0, got {arr.tolist()}")
+    _check_range(arr, name)
     return arr
+
+
+def _check_range(arr: Array, name: str) -> None:
+    """``ValueError`` naming ``name`` unless every entry lies in :data:`LIMIT_RANGE`."""
+    lo, hi = LIMIT_RANGE
+    if (arr < lo).any() or (arr > hi).any():
+        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], got {arr.tolist()}")
 
 
 def resolve_limits(
@@ -463,9 +477,16 @@ def _ruckig_segment(a: Array, b: Array, seg: int, lim_v: Array, lim_a: Array, li
     inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [vs], [as_], [js]
     traj = ruckig.Trajectory(1)
-    res = otg.calculate(inp, traj)
+    try:
+        res = otg.calculate(inp, traj)
+    except ruckig.RuckigError as exc:  # limits it cannot work with: one line, naming the segment
+        first = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), type(exc).__name__)
+        raise ValueError(
+            f"ruckig cannot time segment {seg} under these limits (velocity/acceleration/jerk of the "
+            f"path parameter {vs:.3g}, {as_:.3g}, {js:.3g}): {first}"
+        ) from None
     if res not in (ruckig.Result.Working, ruckig.Result.Finished):
-        raise RuntimeError(f"ruckig failed on segment {seg}: {res}")
+        raise ValueError(f"ruckig failed on segment {seg}: {res}")
     duration = float(traj.duration)
 
     def evaluate(t: Array) -> tuple[Array, Array, Array]:

@@ -41,11 +41,15 @@ from snakeik.model.robot import Robot
 from snakeik.model.validate import as_float_array, as_joints, check_finite, check_positive
 from snakeik.sim.runs import TwinRun
 
-__all__ = ["SettleResult", "Twin", "import_mujoco"]
+__all__ = ["MAX_SETTLE_STEPS", "SettleResult", "Twin", "import_mujoco"]
 
 Array = NDArray[np.float64]
 
 _MM_PER_M = 1000.0
+
+#: Most control periods one :meth:`Twin.settle` runs (1000 s of simulated time at the default 1 ms);
+#: a longer ``duration_s`` is refused (``ValueError``) rather than running for hours.
+MAX_SETTLE_STEPS = 1_000_000
 
 #: Viscous damping of a backlash hinge, N·m·s/rad (lubricated gear flanks; small against the drive).
 BACKLASH_DAMPING_NM_S_PER_RAD = 1e-3
@@ -405,6 +409,11 @@ class Twin:
         if np.any(np.abs(phase) > 1.0):
             raise ValueError(f"backlash_phase must lie in [-1, 1], got {phase.tolist()}")
         steps = max(1, math.ceil(check_positive(duration_s, "duration_s") / self.control_period_s))
+        if steps > MAX_SETTLE_STEPS:
+            raise ValueError(
+                f"duration_s={duration_s:g} s is {steps} control periods, more than "
+                f"MAX_SETTLE_STEPS = {MAX_SETTLE_STEPS}"
+            )
         every = 0
         if record_every_s is not None:
             every = max(1, round(check_positive(record_every_s, "record_every_s") / self.control_period_s))
