@@ -191,3 +191,15 @@ def test_guard_clearance_matches_check_collisions(q):
     tele = Teleop(ROBOT, obstacles=organs, link_radius=2.5)
     ref = float(check_collisions(ROBOT, np.array(q), organs, link_radius=2.5).min_clearance_mm)
     assert tele.clearance_mm(q) == pytest.approx(ref, abs=1e-9)
+
+
+def test_six_link_module_is_tracked_within_the_limits():
+    # a 2n-link lead module (n = 3) goes through the 2n-link exact solver's single-target path
+    robot = snakeik.preset("snake-3module")
+    tele = Teleop(robot)
+    goal = snakeik.fk(robot, np.full(robot.n, 0.1))
+    qs = np.array([tele.step(goal) for _ in range(3000)])
+    vmax = tele.limits.velocity
+    assert np.all(np.abs(np.diff(qs, axis=0)) <= vmax * tele.dt * (1 + 1e-9))
+    assert np.linalg.norm(snakeik.fk(robot, qs[-1]) - goal) <= 1e-6
+    assert tele.reachable

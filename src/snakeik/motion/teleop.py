@@ -138,7 +138,7 @@ class Teleop:
         clearance_mm: float = 0.0,
         reference: str = "goal",
     ) -> None:
-        from snakeik.ik.exact.model import exact_model
+        from snakeik.ik.exact.model import exact_model, is_long, supports_reason
         from snakeik.model.validate import check_choice
 
         if not isinstance(reference, str):
@@ -151,7 +151,13 @@ class Teleop:
             raise ValueError(f"rate must be finite, got {rate}")
         self.dt = 1.0 / self.rate
         self.limits = resolve_limits(self.robot.n, limits)
-        self._m = exact_model(self.robot)  # raises ValueError for a robot the exact solver cannot take
+        if is_long(self.robot):  # 2n links, n >= 3: the 2n-link solver's single-target path
+            reason = supports_reason(self.robot)
+            if reason is not None:
+                raise ValueError(reason)
+            self._m = None
+        else:
+            self._m = exact_model(self.robot)  # raises ValueError for a robot the exact solver cannot take
         n = self.robot.n
         q = np.zeros(n) if q0 is None else as_joints(q0, n, "q0").reshape(n)
         lim = np.asarray(self.robot.limits, dtype=float)
@@ -162,12 +168,13 @@ class Teleop:
         self._vmax = self.limits.velocity.tolist()
         self._amax = self.limits.acceleration.tolist()
         self._adt = [a * self.dt for a in self._amax]
-        self._fast = bool(self._m.full_turn and not self._m.wide)
+        self._fast = bool(self._m is not None and self._m.full_turn and not self._m.wide)
         base = np.asarray(self.robot.base, dtype=float)
         bp = fk_joints(self.robot, np.zeros(n))[0]
         self._rot = base[:3, :3].T.tolist()  # world -> base
         self._bp = bp.tolist()
-        self._far = 1e6 * max(self._m.scale, 1.0)
+        reach = float(np.sum(np.abs(self.robot.a)) + np.sum(np.abs(self.robot.d)))
+        self._far = 1e6 * max(self._m.scale if self._m is not None else reach, 1.0)
         self._spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
         self._guard = None
         if self._spheres is not None and len(self._spheres):
@@ -257,7 +264,7 @@ class Teleop:
 
     def _ik(self, x: float, y: float, z: float) -> tuple[list[float], float]:
         """(goal configuration, tip error mm) for a base-frame target."""
-        if self._fast:
+        if self._fast and self._m is not None:
             from snakeik.ik.exact.scalar import solve_one
 
             ref = self._goal if self.reference == "goal" else self._q

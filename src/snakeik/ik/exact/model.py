@@ -152,7 +152,10 @@ def unsupported_reason(robot: Robot) -> str | None:
     if n not in (2, 4):
         more = ""
         if n >= 6 and n % 2 == 0:
-            more = f" (even-link modules of 6 or more links need {_LONG_MODULE}, not installed)"
+            more = (
+                f" (even-link modules of 6 or more links are solved by {_LONG_MODULE}, through "
+                "snakeik.solve or snakeik.ik.exact.model.supports_reason, not by this 2/4-link model)"
+            )
         return f"{_SUPPORTED}; robot {name!r} has {n} links{more}; {_INSTEAD}"
     return _form_reason(robot)
 
