@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from snakeik.cli._common import number_arg
+from snakeik.cli._common import dump_json, number_arg
 
 if TYPE_CHECKING:
     from snakeik.motion.timing import JointLimits, TimedTrajectory
@@ -86,13 +87,33 @@ def timing_options(args: argparse.Namespace) -> dict[str, object]:
     return opts
 
 
-def report(traj: TimedTrajectory, output: str | None) -> None:
-    """Print the trajectory's summary line and write ``--output``."""
-    if output:
-        traj.to_csv(output)
-    print(traj.summary())
-    if output:
-        print(f"trajectory: {output} ({len(traj.t)} rows, columns {', '.join(traj.columns()[:2])}, ...)")
+def emit(
+    args: argparse.Namespace,
+    traj: TimedTrajectory | None,
+    as_dict: Callable[[], dict[str, Any]],
+    print_text: Callable[[], None],
+    rows_note: str,
+) -> None:
+    """The output of ``snakeik path`` / ``snakeik follow``, with their timed trajectory when there is one.
+
+    ``--json`` prints ``as_dict()`` with the trajectory under ``"trajectory"``, else ``print_text()``
+    and the trajectory's summary line; ``--output`` then gets the CSV, and the text output names it
+    (``rows_note``: ``{output}`` and ``{rows}`` are filled in).
+    """
+    if args.json:
+        d = as_dict()
+        if traj is not None:
+            d["trajectory"] = traj.as_dict()
+            d["trajectory"]["output"] = args.output
+        print(dump_json(json_nulls(d)))
+    else:
+        print_text()
+        if traj is not None:
+            print(traj.summary())
+    if traj is not None and args.output:
+        traj.to_csv(args.output)
+        if not args.json:
+            print(rows_note.format(output=args.output, rows=len(traj.t)))
 
 
 def json_nulls(obj: object) -> object:

@@ -7,12 +7,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from snakeik.cli._common import dump_json, fmt_vec, number_arg
+from snakeik.cli._common import fmt_vec, number_arg
 from snakeik.cli._timing import (
     add_timing_arguments,
-    json_nulls,
+    emit,
     limits_from,
-    report,
     timing_options,
     wants_timing,
 )
@@ -84,20 +83,13 @@ def run(args: argparse.Namespace) -> int:
     result = _follow(args)
     traj = _timed(args, result) if wants_timing(args) else None
     _save_figures(args, result)
-    if args.json:
-        d = _as_json(args, result)
-        if traj is not None:
-            d["trajectory"] = traj.as_dict()
-            d["trajectory"]["output"] = args.output
-        print(dump_json(json_nulls(d)))
-    else:
-        _print_text(args, result)
-        if traj is not None:
-            report(traj, None)
-    if traj is not None and args.output:
-        traj.to_csv(args.output)
-        if not args.json:
-            print(f"  trajectory: {args.output} ({len(traj.t)} rows; insertion columns at the end)")
+    emit(
+        args,
+        traj,
+        lambda: _as_json(args, result),
+        lambda: _print_text(args, result),
+        "  trajectory: {output} ({rows} rows; insertion columns at the end)",
+    )
     return 0
 
 

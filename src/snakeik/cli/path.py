@@ -9,12 +9,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from snakeik.cli._common import dump_json, fmt_vec, number_arg
+from snakeik.cli._common import fmt_vec, number_arg
 from snakeik.cli._timing import (
     add_timing_arguments,
-    json_nulls,
+    emit,
     limits_from,
-    report,
     timing_options,
     wants_timing,
 )
@@ -92,21 +91,13 @@ def run(args: argparse.Namespace) -> int:
     traj = _timed(args, r) if wants_timing(args) else None
     if args.plot:
         _save_plot(args, r)
-    if args.json:
-        d = r.result.as_dict()
-        d.update(scene=r.scene.name, robot=r.robot.name)
-        if traj is not None:
-            d["trajectory"] = traj.as_dict()
-            d["trajectory"]["output"] = args.output
-        print(dump_json(json_nulls(d)))
-    else:
-        _print_text(args, r)
-        if traj is not None:
-            report(traj, None)
-    if traj is not None and args.output:
-        traj.to_csv(args.output)
-        if not args.json:
-            print(f"trajectory: {args.output} ({len(traj.t)} rows)")
+    emit(
+        args,
+        traj,
+        lambda: {**r.result.as_dict(), "scene": r.scene.name, "robot": r.robot.name},
+        lambda: _print_text(args, r),
+        "trajectory: {output} ({rows} rows)",
+    )
     ok = r.result.collision_free and not r.result.unreachable
     if traj is not None:
         ok = ok and (len(r.scene.obstacles) == 0 or traj.collision_free)

@@ -11,7 +11,7 @@ import numpy as np
 
 from snakeik.model.angles import TWO_PI
 
-__all__ = ["IKResult", "Status", "flag_outside_limits", "safe_norm"]
+__all__ = ["IKResult", "Status", "flag_outside_limits", "safe_norm", "squeeze_one"]
 
 
 class Status(IntEnum):
@@ -285,3 +285,31 @@ class IKResult:
             f"{self.method}: {int(np.count_nonzero(self.success))}/{n} within {self.tolerance_mm:g} mm; "
             f"status {counts}; error mm max {err.max():.3g}, median {np.median(err):.3g}"
         )
+
+
+def squeeze_one(res: IKResult) -> IKResult:
+    """A one-target result (arrays of leading shape ``(1,)``) as 0-d arrays: ``q`` (n,), ``tip`` (3,)."""
+    return IKResult(
+        q=res.q[0],
+        tip=res.tip[0],
+        error_mm=res.error_mm.reshape(()),
+        success=res.success.reshape(()),
+        status=res.status.reshape(()),
+        iterations=res.iterations.reshape(()),
+        method=res.method,
+        tolerance_mm=res.tolerance_mm,
+        extras={k: v.reshape(v.shape[1:]) for k, v in res.extras.items()},
+    )
+
+
+def _frozen(value: object, dtype: type) -> np.ndarray:
+    arr: np.ndarray = np.array(value, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+#: Read-only 0-d fields that single-target fast paths hand to :meth:`IKResult.trusted` (shared, never copied).
+SCALAR_TRUE, SCALAR_FALSE = _frozen(True, bool), _frozen(False, bool)
+SCALAR_REACHED = _frozen(Status.REACHED, np.int8)
+SCALAR_UNREACHABLE = _frozen(Status.UNREACHABLE, np.int8)
+SCALAR_ONE = _frozen(1, np.int64)

@@ -26,7 +26,15 @@ from snakeik.ik.exact.branch import MATH, c_quadratics, k0, root_branches, roots
 from snakeik.ik.exact.long_model import LongModel, long_model
 from snakeik.ik.exact.long_tail import FAR_CANDIDATES, NEAR_OFFSETS_RAD, tail_select
 from snakeik.ik.exact.model import exact_model
-from snakeik.ik.result import IKResult, Status
+from snakeik.ik.result import (
+    SCALAR_FALSE,
+    SCALAR_ONE,
+    SCALAR_REACHED,
+    SCALAR_TRUE,
+    SCALAR_UNREACHABLE,
+    IKResult,
+    squeeze_one,
+)
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM
@@ -36,17 +44,6 @@ from snakeik.safety.obstacles import Spheres
 __all__ = ["solve_long_single"]
 
 Vec = tuple[float, float, float]
-
-
-def _const(value: object, dtype: type) -> np.ndarray:
-    arr: np.ndarray = np.array(value, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
-
-
-_TRUE, _FALSE = _const(True, bool), _const(False, bool)
-_REACHED, _UNREACHABLE = _const(Status.REACHED, np.int8), _const(Status.UNREACHABLE, np.int8)
-_ONE = _const(1, np.int64)
 
 
 def _walk(m: LongModel, theta: list[float], upto: int) -> tuple[list[Vec], list[Vec], Vec, Vec, Vec]:
@@ -471,8 +468,8 @@ def solve_long_single(
             x = y = z = math.nan
             ra = np.zeros(0)
         ref = ra.tolist() if ra.shape == (m.n,) and np.isfinite(ra).all() else None
-        r = math.hypot(x, y)
-        inside = math.hypot(r - m.a1, z) - m.reach1 <= tol_mm  # else: the batch path's anchor
+        gap = math.hypot(math.hypot(x, y) - m.a1, z) - m.reach1  # distance to the workspace, mm
+        inside = gap <= tol_mm  # else: the batch path's anchor
         if ref is not None and math.isfinite(x + y + z) and inside:
             ref = [wrap_angle(float(v)) for v in ref]
             tol = float(EXACT_TOL_MM if tol_mm is EXACT_TOL_MM else tol_mm)
@@ -483,15 +480,13 @@ def solve_long_single(
                 tip = pts[-1]
                 err = math.sqrt((tip[0] - x) ** 2 + (tip[1] - y) ** 2 + (tip[2] - z) ** 2)
                 ok = err <= tol
-                r = math.hypot(x, y)
-                gap = math.hypot(r - m.a1, z) - m.reach1
                 return IKResult.trusted(
                     np.array(q),
                     np.array(tip),
                     np.array(err),
-                    _TRUE if ok else _FALSE,
-                    _REACHED if ok else _UNREACHABLE,
-                    _ONE,
+                    SCALAR_TRUE if ok else SCALAR_FALSE,
+                    SCALAR_REACHED if ok else SCALAR_UNREACHABLE,
+                    SCALAR_ONE,
                     "exact",
                     tol,
                     MappingProxyType(
@@ -505,25 +500,16 @@ def solve_long_single(
     pt = as_points(target, "target")
     if pt.shape != (3,):
         raise ValueError(f"target must have shape (3,) (x, y, z in mm), got shape {pt.shape}")
-    res = lg.solve_long(
-        robot,
-        pt.reshape(1, 3),
-        criterion=criterion,
-        reference=reference,
-        steps=steps,
-        samples=samples,
-        obstacles=obstacles,
-        link_radius=link_radius,
-        tol_mm=tol_mm,
-    )
-    return IKResult(
-        q=res.q[0],
-        tip=res.tip[0],
-        error_mm=res.error_mm.reshape(()),
-        success=res.success.reshape(()),
-        status=res.status.reshape(()),
-        iterations=res.iterations.reshape(()),
-        method=res.method,
-        tolerance_mm=res.tolerance_mm,
-        extras={k: v.reshape(v.shape[1:]) for k, v in res.extras.items()},
+    return squeeze_one(
+        lg.solve_long(
+            robot,
+            pt.reshape(1, 3),
+            criterion=criterion,
+            reference=reference,
+            steps=steps,
+            samples=samples,
+            obstacles=obstacles,
+            link_radius=link_radius,
+            tol_mm=tol_mm,
+        )
     )

@@ -37,7 +37,16 @@ from snakeik.ik.exact.model import (
 from snakeik.ik.exact.scalar import solve_one
 from snakeik.ik.exact.search import DEFAULT_SAMPLES, FAR_REACHES, Options, solve_batch
 from snakeik.ik.redundancy import CRITERIA, fit_into_limits, min_clearance
-from snakeik.ik.result import IKResult, Status
+from snakeik.ik.result import (
+    SCALAR_FALSE,
+    SCALAR_ONE,
+    SCALAR_REACHED,
+    SCALAR_TRUE,
+    SCALAR_UNREACHABLE,
+    IKResult,
+    Status,
+    squeeze_one,
+)
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.bounds import MAX_THETA1_SAMPLES
 from snakeik.model.robot import Robot
@@ -405,31 +414,7 @@ def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options
 
 
 # ----------------------------------------------------------------------------- single-target path
-def _const(value: object, dtype: type) -> np.ndarray:
-    arr: np.ndarray = np.array(value, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
-
-
-_TRUE, _FALSE = _const(True, bool), _const(False, bool)
-_REACHED, _UNREACHABLE = _const(Status.REACHED, np.int8), _const(Status.UNREACHABLE, np.int8)
-_ONE = _const(1, np.int64)
 _ZEROS = {2: (0.0, 0.0), 4: (0.0, 0.0, 0.0, 0.0)}
-
-
-def _squeeze(res: IKResult) -> IKResult:
-    """A one-target (1,) result as 0-d arrays."""
-    return IKResult(
-        q=res.q[0],
-        tip=res.tip[0],
-        error_mm=res.error_mm.reshape(()),
-        success=res.success.reshape(()),
-        status=res.status.reshape(()),
-        iterations=res.iterations.reshape(()),
-        method=res.method,
-        tolerance_mm=res.tolerance_mm,
-        extras={k: v.reshape(v.shape[1:]) for k, v in res.extras.items()},
-    )
 
 
 def _fast_reference(
@@ -563,14 +548,14 @@ def solve_exact_single(
                     np.array(q),
                     tip,
                     np.array(err),
-                    _TRUE if ok else _FALSE,
-                    _REACHED if ok else _UNREACHABLE,
-                    _ONE,
+                    SCALAR_TRUE if ok else SCALAR_FALSE,
+                    SCALAR_REACHED if ok else SCALAR_UNREACHABLE,
+                    SCALAR_ONE,
                     "exact",
                     tol_mm,
                     MappingProxyType({"nearest_point": np.array(tip_mm)}),
                 )
-    return _squeeze(
+    return squeeze_one(
         solve_exact(
             robot,
             np.asarray(target, dtype=float).reshape(1, 3),
