@@ -86,7 +86,8 @@ def test_import_snakeik_stays_light() -> None:
         "heavy = ('matplotlib', 'tomli_w', 'tqdm', 'argparse', 'snakeik.plotting', 'snakeik.cli',\n"
         "         'snakeik.safety.scene', 'snakeik.safety.collision', 'snakeik.motion',\n"
         "         'snakeik.ik.exact.solver', 'snakeik.ik.exact.batch', 'snakeik.ik.exact.scalar',\n"
-        "         'snakeik.ik.virtual_points.solver', 'snakeik.ik.iterative.driver')\n"
+        "         'snakeik.ik.virtual_points.solver', 'snakeik.ik.iterative.driver',\n"
+        "         'snakeik.ik.tracking', 'snakeik.model.mass')\n"
         "print(sorted(m for m in heavy if m in sys.modules))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)

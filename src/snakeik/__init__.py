@@ -18,15 +18,19 @@ never imports).  Every subpackage is an attribute of ``snakeik``, imported on
 first access.
 """
 
+from typing import TYPE_CHECKING
+
 from snakeik._lazy import lazy_submodules
 from snakeik._version import __version__
 from snakeik.ik.registry import methods, register_method, solve
 from snakeik.ik.result import IKResult, Status
-from snakeik.ik.tracking import PathSolution, solve_path
 from snakeik.model.kinematics import fk, fk_frames, fk_joints, jacobian, link_transforms
 from snakeik.model.presets import preset, presets
 from snakeik.model.robot import Robot
 from snakeik.safety.obstacles import Spheres
+
+if TYPE_CHECKING:  # imported on first access (see __getattr__ below)
+    from snakeik.ik.tracking import PathSolution, solve_path
 
 __all__ = [
     "IKResult",
@@ -63,4 +67,6 @@ SUBPACKAGES = (
     "plotting",
 )
 
-__getattr__, __dir__ = lazy_submodules(__name__, SUBPACKAGES)
+__getattr__, __dir__ = lazy_submodules(
+    __name__, SUBPACKAGES, {"PathSolution": "ik.tracking", "solve_path": "ik.tracking"}
+)

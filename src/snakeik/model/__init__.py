@@ -12,13 +12,15 @@ Submodules: :mod:`~snakeik.model.robot`, :mod:`~snakeik.model.presets`,
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from snakeik._lazy import lazy_submodules
 from snakeik.model.kinematics import fk, fk_frames, fk_joints, jacobian, link_transforms
-from snakeik.model.mass import LinkInertials, MassModel, link_inertials
 from snakeik.model.presets import preset, presets
 from snakeik.model.robot import Robot
+
+if TYPE_CHECKING:  # imported on first access (see __getattr__ below)
+    from snakeik.model.mass import LinkInertials, MassModel, link_inertials
 
 __all__ = [
     "LinkInertials",
@@ -80,4 +82,5 @@ __getattr__, __dir__ = lazy_submodules(
         "mjcf",
         "urdf_import",
     ),
+    {"LinkInertials": "mass", "MassModel": "mass", "link_inertials": "mass"},
 )

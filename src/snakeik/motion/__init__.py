@@ -10,8 +10,7 @@ package, imported on first access (so ``import snakeik.motion`` stays cheap).
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from snakeik._lazy import lazy_submodules
 
 _SUBMODULES = (
     "path",
@@ -42,15 +41,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
-        globals()[name] = value
-        return value
-    if name in _SUBMODULES:
-        return importlib.import_module(f"{__name__}.{name}")
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_SUBMODULES) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_submodules(__name__, _SUBMODULES, _EXPORTS)
