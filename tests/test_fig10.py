@@ -94,6 +94,23 @@ def test_same_seed_same_numbers():
     assert np.array_equal(a.budget.measured, b.budget.measured)
 
 
+def test_experiment_and_reproduce_share_one_seed(tmp_path, capsys):
+    # the README's Fig. 10 numbers come from docs/results (reproduce); `snakeik experiment fig10`
+    # without --seed must give the same draws, so both default to the reproduction's seed
+    from snakeik.paper.experiments.fig10 import DEFAULT_SEED, DEFAULT_TRIALS
+    from snakeik.paper.reproduce.context import Settings
+    from snakeik.paper.reproduce.exp_fig10 import FULL_TRIALS
+
+    assert DEFAULT_SEED == Settings(out=tmp_path).seed == snakeik.paper.workspace.QUICK_SEED
+    assert FULL_TRIALS == DEFAULT_TRIALS
+    assert fig10_experiment(trials=1, show_progress=False).budget.seed == DEFAULT_SEED
+    out = tmp_path / "f10"
+    argv = ["experiment", "fig10", "--trials", "1", "--no-figure", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    assert f"1 trials, seed {DEFAULT_SEED})" in (out / "fig10_budget.md").read_text()
+
+
 def test_cli_experiment_fig10_writes_tables_and_figure(tmp_path, capsys):
     out = tmp_path / "f10"
     assert (

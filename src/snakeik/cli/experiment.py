@@ -40,7 +40,9 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     p.add_argument("name", choices=("fig10",), help="experiment")
     p.add_argument("--method", choices=("paper", "exact"), default="paper", help="IK method (default paper)")
     p.add_argument("--trials", type=_trials, default=200, help="Monte Carlo trials per posture (default 200)")
-    p.add_argument("--seed", type=_seed, default=0, help="seed (default 0)")
+    p.add_argument(
+        "--seed", type=_seed, help="seed (default 20170101, the seed of `snakeik reproduce`: same numbers)"
+    )
     p.add_argument(
         "--ablation",
         action="store_true",

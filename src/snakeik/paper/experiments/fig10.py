@@ -37,11 +37,14 @@ from snakeik.model.presets import preset
 from snakeik.model.robot import Robot
 from snakeik.paper import printed_tables
 from snakeik.paper.reproduce.tables import Table, to_markdown, write_table
+from snakeik.paper.workspace import QUICK_SEED
 from snakeik.sim.budget import TERMS, BudgetResult, ErrorSources, run_budget
 from snakeik.sim.tracker import TrackerModel
 
 __all__ = [
     "ABLATIONS",
+    "DEFAULT_SEED",
+    "DEFAULT_TRIALS",
     "FIG10_ROWS",
     "Fig10Result",
     "ablation_table",
@@ -61,6 +64,13 @@ Array = NDArray[np.float64]
 
 #: Table 2 rows the paper set on the prototype (its last three targets).
 FIG10_ROWS = (13, 14, 15)
+
+#: Seed of the Monte Carlo when none is given: the seed of ``snakeik reproduce``
+#: (:data:`snakeik.paper.workspace.QUICK_SEED`), so ``snakeik experiment fig10`` and the
+#: reproduction (hence the README's Fig. 10 numbers, generated from docs/results) agree.
+DEFAULT_SEED = QUICK_SEED
+#: Monte Carlo trials per posture of ``snakeik experiment fig10`` and of a full reproduction.
+DEFAULT_TRIALS = 200
 
 #: Sampling interval of a recorded twin run (``--save-runs``), s of simulated time.
 RUN_RECORD_EVERY_S = 5e-3
@@ -149,8 +159,8 @@ def fig10_postures(method: str = "paper", robot: Robot | None = None) -> tuple[t
 def fig10_experiment(
     *,
     method: str = "paper",
-    trials: int = 200,
-    seed: int = 0,
+    trials: int = DEFAULT_TRIALS,
+    seed: int | None = None,
     sources: ErrorSources | None = None,
     actuator: ActuatorModel | None = None,
     mass: MassModel | None = None,
@@ -166,8 +176,8 @@ def fig10_experiment(
         IK method giving the commanded joint angles.
     trials : int
         Monte Carlo trials per posture (noise, backlash phase, registration).
-    seed : int
-        Seed (the run is reproducible).
+    seed : int, optional
+        Seed (the run is reproducible); default :data:`DEFAULT_SEED`, the reproduction's.
     sources : ErrorSources, optional
         Error sources on (default all).
     actuator, mass, tracker : optional
@@ -192,7 +202,7 @@ def fig10_experiment(
         targets,
         q,
         trials=trials,
-        seed=seed,
+        seed=DEFAULT_SEED if seed is None else int(seed),
         sources=sources,
         actuator=act,
         mass=mass,
@@ -206,9 +216,10 @@ def fig10_experiment(
 
 
 def run_ablation(
-    *, method: str = "paper", trials: int = 50, seed: int = 0, show_progress: bool | None = None
+    *, method: str = "paper", trials: int = 50, seed: int | None = None, show_progress: bool | None = None
 ) -> dict[str, Fig10Result]:
-    """:func:`fig10_experiment` once per :data:`ABLATIONS` variant (same seed: same draws)."""
+    """:func:`fig10_experiment` once per :data:`ABLATIONS` variant (same seed: same draws; default
+    :data:`DEFAULT_SEED`)."""
     return {
         label: fig10_experiment(
             method=method, trials=trials, seed=seed, sources=src, show_progress=show_progress
@@ -450,8 +461,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m snakeik.paper.experiments.fig10``: print the error budget."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--method", choices=("paper", "exact"), default="paper")
-    parser.add_argument("--trials", type=_positive_int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--trials", type=_positive_int, default=DEFAULT_TRIALS)
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
     args = parser.parse_args(argv)
     res = fig10_experiment(method=args.method, trials=args.trials, seed=args.seed)
     print(to_markdown(budget_table(res)))

@@ -16,9 +16,9 @@ from snakeik.paper.reproduce.context import Report, Settings
 NAME = "fig10"
 TITLE = "Fig. 10: prototype experiment on the digital twin (error budget)"
 
-#: Monte Carlo trials per posture in a quick / full run.
+#: Monte Carlo trials per posture in a quick / full run (full: as ``snakeik experiment fig10``).
 QUICK_TRIALS = 20
-FULL_TRIALS = 200
+FULL_TRIALS = 200  # == snakeik.paper.experiments.fig10.DEFAULT_TRIALS (not imported: that pulls in the twin)
 
 
 def run(settings: Settings) -> Report:
