@@ -15,6 +15,7 @@ import snakeik
 from snakeik.cli import main
 from snakeik.paper import printed_tables as paper_data
 from snakeik.paper.reproduce import EXPERIMENTS, Table, reproduce
+from snakeik.paper.reproduce.runner import ScopeMismatch
 from snakeik.paper.reproduce.sweep import bin_counts, convergence_curve
 from snakeik.paper.reproduce.tables import fmt, to_csv, to_markdown
 
@@ -434,3 +435,63 @@ def test_table2_paper_columns_are_the_papers(run):
             assert np.linalg.norm(vp) == pytest.approx(11.0, abs=1e-9) and vp[2] == pytest.approx(
                 0.0, abs=1e-9
             )
+
+
+# ------------------------------------------------------------- --only into a folder with an earlier run
+_SMALL = {"quick": True, "targets": 30, "timing_samples": 2, "figures": False, "show_progress": False}
+
+
+def test_only_run_merges_into_a_run_of_the_same_scope(tmp_path):
+    reproduce(tmp_path, only="table3,path", **_SMALL)
+    first = json.loads((tmp_path / "summary.json").read_text())
+    table3_tips = (tmp_path / "table3_tips.md").read_text()
+    reproduce(tmp_path, only="path", **_SMALL)
+    merged = json.loads((tmp_path / "summary.json").read_text())
+    # both experiments are still listed, in run order; table3's record is the first run's, untouched
+    assert [e["name"] for e in merged["experiments"]] == ["table3", "path"]
+    assert merged["experiments"][0] == first["experiments"][0]
+    assert merged["settings"] == first["settings"]
+    assert (tmp_path / "table3_tips.md").read_text() == table3_tips
+    readme = (tmp_path / "README.md").read_text()
+    assert "## Tables 2–3 / Fig. 8" in readme and "## Fig. 9" in readme
+    assert readme.count("kept from the run of") == 1  # the table3 section says where it comes from
+    assert "this run: path" in readme and "table3 kept from earlier runs of the same scope" in readme
+    assert "--only table3,path" in readme  # the command that makes this folder
+
+
+def test_only_run_onto_another_scope_is_refused_and_changes_nothing(tmp_path, capsys):
+    reproduce(tmp_path, only="table3", **_SMALL)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.raises(
+        ScopeMismatch, match=re.escape("holds a run of scope (quick, 30 targets, 2 timed calls")
+    ):
+        reproduce(tmp_path, only="table3", **(_SMALL | {"targets": 40}))
+    # the CLI: a full-scope run onto the quick folder is one line, exit 2, before any experiment runs
+    assert main(["reproduce", "--only", "path", "--no-figures", "--no-progress", "--out", str(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert err.count("\n") == 0 and err.startswith("snakeik reproduce: error: out:")
+    assert "this run asks for (full, 194,481 targets, 500 timed calls, seed 20170101)" in err
+    assert "use another --out" in err and "path:" not in captured.out
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_only_run_onto_an_unmergeable_summary_is_refused(tmp_path):
+    # a summary.json from before per-experiment records (what docs/results held up to 0.2)
+    old = {
+        "settings": {
+            "quick": True,
+            "targets": 30,
+            "timing_samples": 2,
+            "seed": snakeik.paper.workspace.QUICK_SEED,
+        },
+        "experiments": [
+            {"name": "table3", "title": "t", "ok": True, "seconds": 1.0, "tables": [], "figures": []}
+        ],
+    }
+    (tmp_path / "summary.json").write_text(json.dumps(old))
+    with pytest.raises(ScopeMismatch, match="older snakeik whose records cannot be merged"):
+        reproduce(tmp_path, only="path", **_SMALL)
+    (tmp_path / "summary.json").write_text("{not json")
+    with pytest.raises(ScopeMismatch, match="is not a readable reproduce summary"):
+        reproduce(tmp_path, only="path", **_SMALL)

@@ -6,6 +6,12 @@ CSV), collects its figures, and writes a summary ``README.md`` (with the machine
 versions, date and scope) and ``summary.json`` into the output folder.  An
 experiment that raises is recorded as failed (with its traceback) and the others
 still run.
+
+A run of some experiments (``only``) into a folder that holds an earlier run of the
+same scope (quick or full, targets, timed calls, seed) merges into it: the other
+experiments' records are kept, and ``README.md`` lists every experiment, each with
+the run it comes from.  A folder holding another scope is refused
+(:class:`ScopeMismatch`), so quick and full results never mix.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from snakeik.paper.reproduce.context import (
 from snakeik.paper.reproduce.tables import write_table
 from snakeik.paper.workspace import QUICK_SEED
 
-__all__ = ["EXPERIMENTS", "Outcome", "machine_info", "parse_only", "reproduce"]
+__all__ = ["EXPERIMENTS", "Outcome", "ScopeMismatch", "machine_info", "parse_only", "reproduce"]
 
 #: Experiment name -> module of this package, in run order.
 EXPERIMENTS: dict[str, str] = {
@@ -62,6 +68,9 @@ class Outcome:
         Wall time of the experiment (timing).
     error : str or None
         Traceback when the experiment raised.
+    run : dict or None
+        ``date``, ``source`` and ``cpu`` of the earlier run this outcome was kept from (a
+        merged ``--only`` run); ``None`` for an experiment of this run.
     """
 
     name: str
@@ -71,6 +80,11 @@ class Outcome:
     summary: tuple[str, ...]
     seconds: float
     error: str | None = None
+    run: dict[str, Any] | None = None
+
+
+class ScopeMismatch(ValueError):
+    """The output folder holds a reproduction of another scope than the one asked for."""
 
 
 def parse_only(only: str | Iterable[str] | None) -> list[str]:
@@ -168,7 +182,9 @@ def reproduce(
     Parameters
     ----------
     out : path-like
-        Output folder (created).
+        Output folder (created).  When it holds an earlier run (its ``summary.json``) of the
+        same scope, a run of some experiments replaces theirs and keeps the others; another
+        scope raises :class:`ScopeMismatch`.
     quick : bool
         Seeded subsample of the workspaces (``QUICK_TARGETS`` targets) and few timed calls.
     only : str or sequence of str, optional
@@ -189,9 +205,16 @@ def reproduce(
     Returns
     -------
     list of Outcome
+        This run's experiments (not those kept from an earlier run).
+
+    Raises
+    ------
+    ScopeMismatch
+        ``out`` holds a run of another scope, or one this run cannot merge into.
     """
     names = parse_only(only)
     settings = _settings(Path(out), quick, targets, timing_samples, seed, figures, show_progress)
+    kept = _kept_outcomes(settings, names)
     outcomes = []
     t_all = time.perf_counter()
     for name in names:
@@ -201,8 +224,85 @@ def reproduce(
             log(f"{name}: {'FAILED' if outcome.error else 'ok'} in {outcome.seconds:.1f} s")
             if outcome.error:
                 log(outcome.error.rstrip().splitlines()[-1])
-    _write_readme(settings.out, settings, outcomes, time.perf_counter() - t_all)
+    listed = [*outcomes, *kept.values()]
+    listed.sort(key=lambda o: list(EXPERIMENTS).index(o.name))
+    _write_readme(settings.out, settings, listed, time.perf_counter() - t_all)
     return outcomes
+
+
+def _scope(settings: Settings) -> dict[str, Any]:
+    """What makes two runs' results comparable (``summary.json``'s ``settings``)."""
+    return {
+        "quick": settings.quick,
+        "targets": settings.targets or WORKSPACE_SIZE,
+        "timing_samples": settings.timing_samples,
+        "seed": settings.seed,
+    }
+
+
+def _scope_text(scope: dict[str, Any]) -> str:
+    """``quick, 2,000 targets, 25 timed calls, seed 20170101`` (for messages)."""
+    try:
+        return (
+            f"{'quick' if scope['quick'] else 'full'}, {int(scope['targets']):,} targets, "
+            f"{int(scope['timing_samples']):,} timed calls, seed {scope['seed']}"
+        )
+    except (KeyError, TypeError, ValueError):
+        return repr(scope)
+
+
+def _kept_outcomes(settings: Settings, names: Sequence[str]) -> dict[str, Outcome]:
+    """The earlier run's outcomes in ``settings.out`` that this run keeps (the experiments it skips).
+
+    Raises
+    ------
+    ScopeMismatch
+        The folder's ``summary.json`` is unreadable, has another scope, or lacks what a merge needs.
+    """
+    path = settings.out / "summary.json"
+    if not path.is_file():
+        return {}
+    how = f"use another --out, or delete {path} to start the folder afresh"
+    try:
+        prev = json.loads(path.read_text(encoding="utf-8"))
+        found = prev["settings"]
+        records = {str(r["name"]): r for r in prev["experiments"]}
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
+        raise ScopeMismatch(f"out: {path} is not a readable reproduce summary ({exc}); {how}") from None
+    asked = _scope(settings)
+    if found != asked:
+        raise ScopeMismatch(
+            f"out: {settings.out} holds a run of scope ({_scope_text(found)}), this run asks for "
+            f"({_scope_text(asked)}); rerun with the folder's scope to update it, or {how}"
+        )
+    kept: dict[str, Outcome] = {}
+    for name in EXPERIMENTS:
+        if name in names or name not in records:
+            continue
+        r = records[name]
+        if "summary" not in r or "run" not in r:
+            raise ScopeMismatch(
+                f"out: {path} comes from an older snakeik whose records cannot be merged (experiment "
+                f"{name!r}); rerun every experiment into it (no --only), or {how}"
+            )
+        files = [settings.out / str(f) for f in (*r["tables"], *r["figures"])]
+        missing = [f.name for f in files if not f.is_file()]
+        if missing:
+            raise ScopeMismatch(
+                f"out: {settings.out} lacks {missing[0]} of experiment {name!r} listed in {path.name}; "
+                f"add {name} to --only to rerun it, or {how}"
+            )
+        kept[name] = Outcome(
+            name=name,
+            title=str(r["title"]),
+            tables=tuple(settings.out / str(f) for f in r["tables"]),
+            figures=tuple(settings.out / str(f) for f in r["figures"]),
+            summary=tuple(str(line) for line in r["summary"]),
+            seconds=float(r["seconds"]),
+            error=r.get("error"),
+            run=dict(r["run"]),
+        )
+    return kept
 
 
 def _settings(
@@ -302,7 +402,16 @@ def _readme_header(
         "|---|---|",
     ]
     lines += [f"| {key} | {info[key]} |" for key in _README_MACHINE_KEYS]
-    lines.append(f"| total wall time | {total_s:.1f} s |")
+    kept = [o for o in outcomes if o.run is not None]
+    if kept:
+        ran = [o.name for o in outcomes if o.run is None]
+        total = total_s + sum(o.seconds for o in kept)
+        lines.append(
+            f"| total wall time | {total:.1f} s (this run: {', '.join(ran)}, {total_s:.1f} s; "
+            f"{', '.join(o.name for o in kept)} kept from earlier runs of the same scope) |"
+        )
+    else:
+        lines.append(f"| total wall time | {total_s:.1f} s |")
     lines += [
         "",
         "Every number except the timing columns is deterministic (seeded subsamples, "
@@ -318,7 +427,10 @@ def _readme_header(
 def _readme_section(o: Outcome) -> list[str]:
     """``README.md`` lines of one experiment: headline, links, figures, its tables inline, any traceback."""
     state = "FAILED" if o.error else "ok"
-    lines = [f"## {o.title}", "", f"`{o.name}` — {state}, {o.seconds:.1f} s.", ""]
+    origin = ""
+    if o.run is not None:
+        origin = f" (kept from the run of {o.run.get('date')}, {o.run.get('source')}, {o.run.get('cpu')})"
+    lines = [f"## {o.title}", "", f"`{o.name}` — {state}, {o.seconds:.1f} s{origin}.", ""]
     lines += list(o.summary)
     if o.summary:
         lines.append("")
@@ -342,15 +454,11 @@ def _summary(
     settings: Settings, outcomes: Sequence[Outcome], info: dict[str, Any], total_s: float
 ) -> dict[str, Any]:
     """The ``summary.json`` document: settings, machine, total time and one record per experiment."""
+    this_run = {key: info[key] for key in ("date", "source", "cpu")}
     return {
-        "settings": {
-            "quick": settings.quick,
-            "targets": settings.targets or WORKSPACE_SIZE,
-            "timing_samples": settings.timing_samples,
-            "seed": settings.seed,
-        },
+        "settings": _scope(settings),
         "machine": info,
-        "total_s": total_s,
+        "total_s": total_s + sum(o.seconds for o in outcomes if o.run is not None),
         "experiments": [
             {
                 "name": o.name,
@@ -360,6 +468,8 @@ def _summary(
                 "tables": [p.name for p in o.tables],
                 "figures": [p.name for p in o.figures],
                 "error": o.error,
+                "summary": list(o.summary),
+                "run": this_run if o.run is None else o.run,
             }
             for o in outcomes
         ],
