@@ -1,0 +1,166 @@
+// snakeik._core: the nanobind bindings of the C++ core (cpp/).  Declarations only: each function checks the
+// shapes it is given (so no call can read or write outside its arrays), releases the GIL and calls the core.
+// Validation of values (NaN, limits, options) stays in Python (snakeik.model.validate).
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include "snakeik/exact_batch.hpp"
+#include "snakeik/exact_short.hpp"
+#include "snakeik/kinematics.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+
+using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+template <class T>
+using Out = nb::ndarray<nb::numpy, T>;
+
+// A new numpy array of `size` values of T, shaped `shape`, owned by Python.
+template <class T>
+Out<T> new_array(std::initializer_list<std::size_t> shape) {
+    std::size_t size = 1;
+    for (std::size_t s : shape) size *= s;
+    T* data = new T[size > 0 ? size : 1];
+    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
+    return Out<T>(data, shape.size(), shape.begin(), owner);
+}
+
+void need_columns(const In2& a, std::size_t cols, const char* name) {
+    if (a.shape(1) != cols)
+        throw std::invalid_argument(std::string(name) + " must have " + std::to_string(cols) + " columns, got " +
+                                    std::to_string(a.shape(1)));
+}
+
+using BatchFn = void (*)(const snakeik::Chain&, std::size_t, const double*, double*, std::size_t);
+
+template <BatchFn fn>
+Out<double> kinematics(const snakeik::Chain& chain, const In2& q, std::size_t per_row, std::size_t threads,
+                       std::initializer_list<std::size_t> row_shape) {
+    need_columns(q, chain.n(), "q");
+    const std::size_t count = q.shape(0);
+    std::size_t size_check = 1;
+    for (std::size_t s : row_shape) size_check *= s;
+    if (size_check != per_row) throw std::logic_error("row shape");
+    Out<double> out = row_shape.size() == 1   ? new_array<double>({count, row_shape.begin()[0]})
+                      : row_shape.size() == 2 ? new_array<double>({count, row_shape.begin()[0], row_shape.begin()[1]})
+                                              : new_array<double>({count, row_shape.begin()[0], row_shape.begin()[1],
+                                                                   row_shape.begin()[2]});
+    {
+        nb::gil_scoped_release release;
+        fn(chain, count, q.data(), out.data(), threads);
+    }
+    return out;
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+    m.doc() = "The compiled core of snakeik (C++17): kinematics and the exact IK solvers.";
+
+    nb::enum_<snakeik::Status>(m, "Status")
+        .value("REACHED", snakeik::Status::Reached)
+        .value("UNREACHABLE", snakeik::Status::Unreachable)
+        .value("COLLISION", snakeik::Status::Collision)
+        .value("OUTSIDE_LIMITS", snakeik::Status::OutsideLimits);
+
+    nb::class_<snakeik::Chain>(m, "Chain", "A DH chain: columns a, alpha, d, theta_offset, lower, upper; base 4x4.")
+        .def(nb::init<>())
+        .def_rw("a", &snakeik::Chain::a)
+        .def_rw("alpha", &snakeik::Chain::alpha)
+        .def_rw("d", &snakeik::Chain::d)
+        .def_rw("theta_offset", &snakeik::Chain::theta_offset)
+        .def_rw("lower", &snakeik::Chain::lower)
+        .def_rw("upper", &snakeik::Chain::upper)
+        .def_rw("base", &snakeik::Chain::base)
+        .def_prop_ro("n", &snakeik::Chain::n);
+
+    m.def(
+        "fk_tip",
+        [](const snakeik::Chain& c, const In2& q, std::size_t threads) {
+            return kinematics<snakeik::fk_tip_batch>(c, q, 3, threads, {3});
+        },
+        "chain"_a, "q"_a, "threads"_a = 1, "Tips (N, 3) mm of configurations q (N, n) rad.");
+    m.def(
+        "fk_points",
+        [](const snakeik::Chain& c, const In2& q, std::size_t threads) {
+            return kinematics<snakeik::fk_points_batch>(c, q, 3 * (c.n() + 1), threads, {c.n() + 1, 3});
+        },
+        "chain"_a, "q"_a, "threads"_a = 1, "Base, joint origins and tip (N, n + 1, 3) mm.");
+    m.def(
+        "fk_frames",
+        [](const snakeik::Chain& c, const In2& q, std::size_t threads) {
+            return kinematics<snakeik::fk_frames_batch>(c, q, 16 * (c.n() + 1), threads, {c.n() + 1, 4, 4});
+        },
+        "chain"_a, "q"_a, "threads"_a = 1, "Frames (N, n + 1, 4, 4), mm.");
+    m.def(
+        "jacobian",
+        [](const snakeik::Chain& c, const In2& q, std::size_t threads) {
+            return kinematics<snakeik::jacobian_batch>(c, q, 3 * c.n(), threads, {3, c.n()});
+        },
+        "chain"_a, "q"_a, "threads"_a = 1, "Position Jacobians (N, 3, n) mm/rad.");
+
+    // ------------------------------------------------------------------ the 2-/4-link exact solver
+    nb::class_<snakeik::ShortModel>(m, "ShortModel", "Constants of a 2- or 4-link lead module (ExactModel).")
+        .def_ro("n", &snakeik::ShortModel::n)
+        .def_ro("full_turn", &snakeik::ShortModel::full_turn)
+        .def_ro("binding", &snakeik::ShortModel::binding)
+        .def_ro("wide", &snakeik::ShortModel::wide)
+        .def_ro("L", &snakeik::ShortModel::L)
+        .def_ro("umin", &snakeik::ShortModel::umin)
+        .def_ro("umax", &snakeik::ShortModel::umax)
+        .def_ro("scale", &snakeik::ShortModel::scale)
+        .def_ro("tol_floor_mm", &snakeik::ShortModel::tol_floor_mm)
+        .def_ro("lipschitz_mm", &snakeik::ShortModel::lipschitz_mm);
+    m.def(
+        "short_model",
+        [](const snakeik::Chain& c) {
+            snakeik::ShortModel model;
+            if (!snakeik::make_short_model(c, model))
+                throw std::invalid_argument("chain is not a supported 2- or 4-link lead module");
+            return model;
+        },
+        "chain"_a, "The exact solver's constants of a 2- or 4-link chain (ValueError if unsupported).");
+    m.def(
+        "solve_short_closest",
+        [](const snakeik::ShortModel& model, const In2& targets, const In2& reference, double tol_mm, bool tracking,
+           std::size_t threads) {
+            const auto n = static_cast<std::size_t>(model.n);
+            need_columns(targets, 3, "targets");
+            need_columns(reference, n, "reference");
+            const std::size_t count = targets.shape(0);
+            if (reference.shape(0) != 1 && reference.shape(0) != count)
+                throw std::invalid_argument("reference must have 1 row or one row per target");
+            auto q = new_array<double>({count, n});
+            auto tip = new_array<double>({count, 3});
+            auto err = new_array<double>({count});
+            auto status = new_array<std::int8_t>({count});
+            snakeik::BatchIO io;
+            io.targets = targets.data();
+            io.reference = reference.data();
+            io.ref_rows = reference.shape(0);
+            io.q = q.data();
+            io.tip = tip.data();
+            io.error_mm = err.data();
+            io.status = status.data();
+            snakeik::ClosestOptions opt;
+            opt.tol_mm = tol_mm;
+            opt.tracking = tracking;
+            {
+                nb::gil_scoped_release release;
+                snakeik::solve_short_closest_batch(model, count, io, opt, threads);
+            }
+            return nb::make_tuple(q, tip, err, status);
+        },
+        "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "tracking"_a, "threads"_a = 1,
+        "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).");
+}

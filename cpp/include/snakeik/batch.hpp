@@ -1,0 +1,45 @@
+// The batch: a loop over the one-target function, optionally split over threads.
+//
+// A batch of N items is cut into `threads` contiguous blocks, one std::thread each (the calling thread
+// takes the first block); each item is processed by exactly the one-item function, so item i of a batch
+// equals a call on item i alone, bit for bit, whatever the thread count.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <thread>
+#include <vector>
+
+namespace snakeik {
+
+// Items per thread below which extra threads are not started (a thread start costs ~20-50 us).
+inline constexpr std::size_t kMinItemsPerThread = 2048;
+
+// Threads to use for `count` items when `threads` were asked for (0: one per hardware thread).
+inline std::size_t thread_count(std::size_t count, std::size_t threads) noexcept {
+    if (threads == 0) threads = std::max<std::size_t>(1, std::thread::hardware_concurrency());
+    const std::size_t useful = std::max<std::size_t>(1, count / kMinItemsPerThread);
+    return std::max<std::size_t>(1, std::min(threads, useful));
+}
+
+// Calls body(i) for every i in [0, count).  `body` must not throw and must only write item i's outputs.
+template <class Body>
+void parallel_for(std::size_t count, std::size_t threads, const Body& body) {
+    const std::size_t t = thread_count(count, threads);
+    if (t <= 1) {
+        for (std::size_t i = 0; i < count; ++i) body(i);
+        return;
+    }
+    const std::size_t block = (count + t - 1) / t;
+    auto run = [&body, count, block](std::size_t k) {
+        const std::size_t lo = k * block, hi = std::min(count, lo + block);
+        for (std::size_t i = lo; i < hi; ++i) body(i);
+    };
+    std::vector<std::thread> pool;
+    pool.reserve(t - 1);
+    for (std::size_t k = 1; k < t; ++k) pool.emplace_back(run, k);
+    run(0);
+    for (auto& th : pool) th.join();
+}
+
+}  // namespace snakeik

@@ -1,0 +1,125 @@
+"""
+The compiled core of snakeik (C++17): kinematics and the exact IK solvers.
+"""
+
+from collections.abc import Sequence
+import enum
+from typing import Annotated
+
+import numpy
+from numpy.typing import NDArray
+
+
+class Status(enum.Enum):
+    REACHED = 0
+
+    UNREACHABLE = 1
+
+    COLLISION = 5
+
+    OUTSIDE_LIMITS = 6
+
+class Chain:
+    """A DH chain: columns a, alpha, d, theta_offset, lower, upper; base 4x4."""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def a(self) -> list[float]: ...
+
+    @a.setter
+    def a(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def alpha(self) -> list[float]: ...
+
+    @alpha.setter
+    def alpha(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def d(self) -> list[float]: ...
+
+    @d.setter
+    def d(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def theta_offset(self) -> list[float]: ...
+
+    @theta_offset.setter
+    def theta_offset(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def lower(self) -> list[float]: ...
+
+    @lower.setter
+    def lower(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def upper(self) -> list[float]: ...
+
+    @upper.setter
+    def upper(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def base(self) -> list[float]: ...
+
+    @base.setter
+    def base(self, arg: Sequence[float], /) -> None: ...
+
+    @property
+    def n(self) -> int: ...
+
+def fk_tip(chain: Chain, q: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
+    """Tips (N, 3) mm of configurations q (N, n) rad."""
+
+def fk_points(chain: Chain, q: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
+    """Base, joint origins and tip (N, n + 1, 3) mm."""
+
+def fk_frames(chain: Chain, q: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
+    """Frames (N, n + 1, 4, 4), mm."""
+
+def jacobian(chain: Chain, q: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
+    """Position Jacobians (N, 3, n) mm/rad."""
+
+class ShortModel:
+    """Constants of a 2- or 4-link lead module (ExactModel)."""
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def full_turn(self) -> bool: ...
+
+    @property
+    def binding(self) -> bool: ...
+
+    @property
+    def wide(self) -> bool: ...
+
+    @property
+    def L(self) -> float: ...
+
+    @property
+    def umin(self) -> float: ...
+
+    @property
+    def umax(self) -> float: ...
+
+    @property
+    def scale(self) -> float: ...
+
+    @property
+    def tol_floor_mm(self) -> float: ...
+
+    @property
+    def lipschitz_mm(self) -> float: ...
+
+def short_model(chain: Chain) -> ShortModel:
+    """
+    The exact solver's constants of a 2- or 4-link chain (ValueError if unsupported).
+    """
+
+def solve_short_closest(model: ShortModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], tol_mm: float, tracking: bool, threads: int = 1) -> tuple:
+    """
+    Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
+    """
