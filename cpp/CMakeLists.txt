@@ -23,6 +23,7 @@ find_package(Threads REQUIRED)
 
 add_library(snakeik_core STATIC
     src/kinematics.cpp
+    src/exact_branch.cpp
     src/exact_short.cpp
     src/exact_batch.cpp
 )
@@ -39,6 +40,8 @@ if(MSVC)
     target_compile_options(snakeik_core PRIVATE /W4 /WX /permissive-)
 else()
     target_compile_options(snakeik_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+    # no fused multiply-add: the exact solvers keep numpy's rounding (the same answers as the Python solver)
+    target_compile_options(snakeik_core PRIVATE -ffp-contract=off)
 endif()
 
 if(SNAKEIK_SANITIZE)

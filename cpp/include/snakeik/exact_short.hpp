@@ -30,6 +30,7 @@ struct ShortModel {
     double tol_floor_mm = 0;    // TOL_FLOOR_ULPS ulps of max(scale, 1)
     double ref_lo[4] = {}, ref_hi[4] = {};
     double lipschitz_mm = 0;    // bound on |d tip / d q|, mm/rad
+    bool nominal = true;        // every twist that moves the tip is +-pi/2 to float precision (|cos| <= 1e-15)
 };
 
 // Fills `out` from a chain of the supported form; false (and `out` untouched) otherwise.  The Python layer
