@@ -31,6 +31,33 @@ def load_robot(spec: str) -> Robot:
     return preset(spec)
 
 
+def check_output_file(path: str | None, flag: str) -> None:
+    """Refuse, before any work, an output file that cannot be written: a directory, or in a missing folder.
+
+    Parameters
+    ----------
+    path : str or None
+        The file the command will write (``None``: nothing to check).
+    flag : str
+        The argument, for the message (``--output``).
+
+    Raises
+    ------
+    ValueError
+        One line naming ``flag`` and ``path``.
+    """
+    if not path:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{flag} {path!r} is a directory, not a file")
+    folder = p.parent
+    if not folder.exists():
+        raise ValueError(f"{flag} {path!r}: folder {str(folder)!r} does not exist")
+    if not folder.is_dir():
+        raise ValueError(f"{flag} {path!r}: {str(folder)!r} is not a folder")
+
+
 def fmt_vec(v: ArrayLike, digits: int = 4) -> str:
     """``(x, y, z)`` with ``digits`` decimals."""
     return "(" + ", ".join(f"{x:.{digits}f}" for x in np.asarray(v, dtype=float).ravel()) + ")"

@@ -55,7 +55,11 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         help="record the first trial of each posture (every 5 ms of simulated time) and write "
         "run_<posture>.csv (+ .json sidecar) into --out; play one with `snakeik view OUT/run_row_13.csv`",
     )
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (default: a bar on a terminal, else a line every 5 s)",
+    )
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(run=run)
     return p

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from snakeik.cli._common import load_robot, number_arg
+from snakeik.cli._common import check_output_file, load_robot, number_arg
 
 #: Output suffix -> format, when ``--format`` is not given.
 _SUFFIX_FORMAT = {".urdf": "urdf", ".xml": "mjcf", ".mjcf": "mjcf"}
@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         fmt = _SUFFIX_FORMAT.get(Path(args.output).suffix.lower(), "urdf") if args.output else "urdf"
     if args.no_gravity and fmt != "mjcf":
         raise ValueError("--no-gravity applies to --format mjcf only")
+    check_output_file(args.output, "--output")
     robot = load_robot(args.robot)
     if args.insertion is not None:
         robot = robot.with_insertion(args.insertion)

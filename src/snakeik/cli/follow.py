@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from snakeik.cli._common import fmt_vec, number_arg
+from snakeik.cli._common import check_output_file, fmt_vec, number_arg
 from snakeik.cli._timing import (
     add_timing_arguments,
     emit,
@@ -78,8 +77,7 @@ class _FollowRun:
 
 def run(args: argparse.Namespace) -> int:
     for flag, path in (("--plot", args.plot), ("--animate", args.animate), ("--output", args.output)):
-        if path and Path(path).is_dir():  # refused before the plan is computed and a figure half-built
-            raise ValueError(f"{flag} {path!r} is a directory, not a file")
+        check_output_file(path, flag)  # refused before the plan is computed and a figure half-built
     result = _follow(args)
     traj = _timed(args, result) if wants_timing(args) else None
     _save_figures(args, result)

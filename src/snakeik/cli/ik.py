@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from snakeik.cli._common import (
     _INTEGER,
     _NUMERAL,
     add_robot_argument,
+    check_output_file,
     dump_json,
     fmt_vec,
     load_robot,
@@ -41,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "(--input, columns x,y,z; writes q1..qn,error_mm,success,status).\n"
         "Exit status: 0 when every target is reached, 1 when any is not, 2 on bad input or a file\n"
         "that cannot be read or written (--output is written atomically: a failed write leaves\n"
-        "an existing file as it was).",
+        "an existing file as it was), 130 after Ctrl-C (nothing written).",
         epilog=methods_text(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -52,7 +54,8 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     p.add_argument(
         "--list-methods",
         action="store_true",
-        help="list every method with its summary, robots and options (name, type, default, doc), then exit",
+        help="list every method with its summary, robots and options (name, type, default, doc), then exit "
+        "(as JSON with --json)",
     )
     p.add_argument("xyz", nargs="*", type=number_arg, metavar="X Y Z", help="one target in mm (world frame)")
     p.add_argument("--input", metavar="CSV", help="targets file with columns x,y,z (mm); header optional")
@@ -74,16 +77,54 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "method's obstacles option (e.g. with -O criterion=clearance)",
     )
     p.add_argument(
-        "--json", action="store_true", help="print the result (one target) or a summary (file) as JSON"
+        "--json",
+        action="store_true",
+        help="print the result as JSON: one target's; with --input, every target's (summary + results), "
+        "or only the summary when --output gets the CSV",
     )
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar in batch mode")
-    p.set_defaults(run=run)
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr in batch mode (default: a bar on a terminal, else a line every 5 s)",
+    )
+    p.set_defaults(run=run, interrupt_note=_interrupt_note)
     return p
+
+
+def _interrupt_note(args: argparse.Namespace) -> str | None:
+    """After Ctrl-C: ``--output`` is written only when every target is solved."""
+    return f"nothing written to {args.output}" if args.input and args.output else None
 
 
 def methods_text() -> str:
     """Every registered method (summary, robots, tolerance, options), as ``--help`` lists them."""
     return "methods (-O NAME=VALUE sets an option):\n\n" + describe_methods()
+
+
+def methods_json() -> list[dict[str, Any]]:
+    """Every registered method as ``--list-methods --json`` prints it (a default JSON cannot hold: repr)."""
+    from snakeik.ik.registry import specs
+
+    def value(v: object) -> object:
+        try:
+            json.dumps(v, allow_nan=False)
+        except (TypeError, ValueError):
+            return repr(v)
+        return v
+
+    return [
+        {
+            "name": s.name,
+            "aliases": list(s.aliases),
+            "summary": s.summary,
+            "robots": s.robots,
+            "tol_mm": s.tol_mm,
+            "options": [
+                {"name": o.name, "kind": o.kind, "default": value(o.default), "doc": o.doc} for o in s.options
+            ],
+        }
+        for s in specs()
+    ]
 
 
 def parse_value(text: str) -> bool | int | float | list[float] | str | None:
@@ -241,12 +282,33 @@ def _method_options(args: argparse.Namespace) -> dict[str, Any]:
     return options
 
 
+def _batch_json(sol: FileSolution, targets: NDArray[np.float64], robot: Robot, method: str) -> dict[str, Any]:
+    """``--input CSV --json`` without ``--output``: the summary and one record per target."""
+    names = [Status(int(s)).name for s in sol.status.tolist()]
+    rows = zip(
+        targets.tolist(), sol.q.tolist(), sol.error_mm.tolist(), sol.success.tolist(), names, strict=True
+    )
+    return {
+        **_file_summary(sol, robot, method),
+        "results": [
+            {"target": t, "q": q, "error_mm": e, "success": s, "status": st} for t, q, e, s, st in rows
+        ],
+    }
+
+
 def _run_file(args: argparse.Namespace, robot: Robot, method: str, options: dict[str, Any]) -> int:
-    """``--input CSV``: solve every row, write the CSV, print a summary where the CSV went to a file."""
+    """``--input CSV``: solve every row, write the CSV, print a summary where the CSV went to a file.
+
+    With ``--json``: the summary as JSON after ``--output``, else the whole batch as JSON on stdout.
+    """
     if args.xyz:
         raise ValueError("give either X Y Z or --input, not both")
-    sol = _solve_file(robot, method, read_targets(args.input), options, not args.no_progress)
-    if args.output:
+    check_output_file(args.output, "--output")  # refused before the (possibly long) solve
+    targets = read_targets(args.input)
+    sol = _solve_file(robot, method, targets, options, not args.no_progress)
+    if args.json and not args.output:
+        print(dump_json(_batch_json(sol, targets, robot, method)))
+    elif args.output:
         with atomic_output(args.output, "w") as fh:  # a failed write leaves an old file untouched
             _write_csv(fh, sol)
         summary = _file_summary(sol, robot, method)
@@ -294,7 +356,9 @@ def _run_one(args: argparse.Namespace, robot: Robot, method: str, options: dict[
 def run(args: argparse.Namespace) -> int:
     """Run ``snakeik ik``; exit status 0 when every target is reached, else 1."""
     if args.list_methods:
-        print(methods_text())
+        if args.xyz or args.input or args.output:
+            raise ValueError("--list-methods lists the methods and exits: give it without targets")
+        print(dump_json(methods_json()) if args.json else methods_text())
         return 0
     robot = load_robot(args.robot)
     method = resolve_method(args.method)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from snakeik.cli._common import dump_json, number_arg
+from snakeik.cli._common import check_output_file, dump_json, number_arg
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
     """Import the chain; save or print it."""
     from snakeik.model.urdf_import import from_urdf
 
+    check_output_file(args.output, "--output")
     robot = from_urdf(
         args.urdf,
         args.base_link,

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from snakeik.cli._common import fmt_vec, number_arg
+from snakeik.cli._common import check_output_file, fmt_vec, number_arg
 from snakeik.cli._timing import (
     add_timing_arguments,
     emit,
@@ -87,6 +87,8 @@ class _PathRun:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output_file(args.output, "--output")  # refused before the path is computed
+    check_output_file(args.plot, "--plot")
     r = _follow(args)
     traj = _timed(args, r) if wants_timing(args) else None
     if args.plot:

@@ -41,9 +41,18 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "--seed", type=int, help="seed of the subsamples (default snakeik.paper.workspace.QUICK_SEED)"
     )
     p.add_argument("--no-figures", action="store_true", help="tables only (no matplotlib needed)")
-    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
-    p.set_defaults(run=run)
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (default: bars on a terminal, else a line every 5 s)",
+    )
+    p.set_defaults(run=run, interrupt_note=_interrupt_note)
     return p
+
+
+def _interrupt_note(args: argparse.Namespace) -> str:
+    """After Ctrl-C: the finished experiments' files stay; the index is not rewritten."""
+    return f"the finished experiments' tables and figures are in {args.out} (README.md not updated)"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         figures=not args.no_figures,
         show_progress=False if args.no_progress else None,
-        log=print,
+        log=lambda line: print(line, flush=True),  # one line per experiment, also in a log
     )
     print(f"results: {Path(args.out) / 'README.md'}")
     return 1 if any(o.error for o in outcomes) else 0

@@ -51,10 +51,17 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "--progress",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="progress bar (default: on a terminal)",
+        help="progress on stderr: a bar on a terminal, else a line every 5 s (default on)",
     )
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, interrupt_note=_interrupt_note)
     return p
+
+
+def _interrupt_note(args: argparse.Namespace) -> str | None:
+    """After Ctrl-C: finished rows stay in the result directory, and a rerun resumes."""
+    if args.check:
+        return None
+    return f"finished rows are in {args.out}: rerun the same command to resume"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,11 +101,5 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    except KeyboardInterrupt:
-        print(
-            f"snakeik sweep: interrupted; finished rows are in {args.out}: rerun the same command to resume",
-            file=sys.stderr,
-        )
-        return 130
     print(result.summary())
     return 0

@@ -110,6 +110,23 @@ def _fail(where: str, msg: str) -> NoReturn:
     raise SceneError(f"{where}: {msg}")
 
 
+def _check_robot(spec: str, where: str, base_dir: str) -> None:
+    """Refuse, at load time, a ``robot`` that is neither a preset nor an existing robot file."""
+    if spec.endswith((".json", ".toml")):
+        p = Path(spec)
+        if not p.is_absolute() and base_dir:
+            p = Path(base_dir) / p
+        if not p.is_file():
+            _fail(where, f"robot: robot file {str(p)!r} not found")
+        return
+    from snakeik.model.presets import preset
+
+    try:
+        preset(spec)
+    except ValueError as exc:
+        _fail(where, f"robot: {exc}")
+
+
 def _deprecated_key(where: str, old: str, new: str) -> None:
     warnings.warn(f"{where}: key {old!r} is deprecated, use {new!r}", DeprecationWarning, stacklevel=4)
 
@@ -537,6 +554,7 @@ class Scene:
         name = _string(data, "name", Path(source).stem if source != "scene" else "", source, "a string")
         desc = _string(data, "description", "", source, "a string")
         robot = _string(data, "robot", "paper-4link", source, "a preset name or a robot file")
+        _check_robot(robot, source, base_dir)
         rho = _number(data.get("link_radius_mm", LINK_RADIUS_MM), source, "link_radius_mm", nonneg=True)
         path = PathSpec.from_dict(data["path"], where=f"{source}: path")
         return cls(
