@@ -37,31 +37,36 @@ def _subpackages() -> list[str]:
     return sorted(str(p.parent.relative_to(SRC.parent).as_posix()) for p in SRC.rglob("__init__.py"))
 
 
+#: The data files the package must ship (scikit-build-core ships the whole src/snakeik folder).
+_DATA_GLOBS = ("py.typed", "_core.pyi", "paper/data/*.csv", "data/scenes/*.toml")
+
+
 def _package_data() -> list[str]:
-    """The files package-data must ship, relative to src (``snakeik/paper/data/table2.csv``)."""
-    globs = _pyproject()["tool"]["setuptools"]["package-data"]["snakeik"]
-    return sorted(p.relative_to(SRC.parent).as_posix() for g in globs for p in SRC.glob(g))
+    """The files the package must ship besides modules, relative to src (``snakeik/paper/data/table2.csv``)."""
+    return sorted(p.relative_to(SRC.parent).as_posix() for g in _DATA_GLOBS for p in SRC.glob(g))
 
 
 def test_every_folder_with_python_is_a_package() -> None:
-    # setuptools' find_packages only ships folders with an __init__.py
+    # every folder of modules is a regular package (importable subpackage, listed in the API reference)
     folders = {p.parent for p in SRC.rglob("*.py") if "__pycache__" not in p.parts}
     missing = sorted(str(f.relative_to(SRC)) for f in folders if not (f / "__init__.py").exists())
     assert missing == []
 
 
 def test_package_data_globs_match_files() -> None:
-    globs = _pyproject()["tool"]["setuptools"]["package-data"]["snakeik"]
-    assert {"py.typed", "paper/data/*.csv", "data/scenes/*.toml"} <= set(globs)
-    for g in globs:
-        assert list(SRC.glob(g)), f"package-data glob {g!r} matches no file under src/snakeik"
+    assert _pyproject()["tool"]["scikit-build"]["wheel"]["packages"] == ["src/snakeik"]
+    for g in _DATA_GLOBS:
+        assert list(SRC.glob(g)), f"data glob {g!r} matches no file under src/snakeik"
     assert (SRC / "py.typed").is_file()
 
 
 def test_version_defined_once() -> None:
     meta = _pyproject()
     assert "version" in meta["project"]["dynamic"]
-    assert meta["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "snakeik._version.__version__"}
+    assert meta["tool"]["scikit-build"]["metadata"]["version"] == {
+        "provider": "scikit_build_core.metadata.regex",
+        "input": "src/snakeik/_version.py",
+    }
     from snakeik._version import __version__
 
     assert snakeik.__version__ == __version__
@@ -105,9 +110,12 @@ def _one(folder: Path, pattern: str) -> Path:
 
 
 def test_wheel_contents(dist_dir: Path) -> None:
-    wheel = _one(dist_dir, f"snakeik-{snakeik.__version__}-py3-none-any.whl")
+    wheel = _one(dist_dir, f"snakeik-{snakeik.__version__}-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "snakeik/py.typed" in names
+    # the compiled core, and no build or cache debris
+    assert [n for n in names if n.startswith("snakeik/_core.") and n.endswith((".so", ".pyd"))]
+    assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
     assert [n for n in names if n.startswith("snakeik/paper/data/") and n.endswith(".csv")]
     assert [n for n in names if n.startswith("snakeik/data/scenes/") and n.endswith(".toml")]
     missing = [f for f in _package_data() if f not in names]
@@ -121,7 +129,9 @@ def test_sdist_contents(dist_dir: Path) -> None:
     prefix = f"snakeik-{snakeik.__version__}/"
     with tarfile.open(sdist) as tar:
         names = {n.removeprefix(prefix) for n in tar.getnames()}
-    required = ["pyproject.toml", "README.md", "LICENSE"]
+    required = ["pyproject.toml", "README.md", "LICENSE", "CMakeLists.txt", "cpp/CMakeLists.txt"]
+    required += ["bindings/core.cpp", "cpp/include/snakeik/kinematics.hpp", "cpp/src/kinematics.cpp"]
     required += [f"src/{f}" for f in _package_data()]
     required += [f"src/{p}/__init__.py" for p in _subpackages()]
     assert [f for f in required if f not in names] == []
+    assert not [n for n in names if n.startswith(("build/", ".venv/", "results/"))]
