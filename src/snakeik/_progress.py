@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -34,6 +35,9 @@ Mode = Literal["terminal", "auto", "off"]
 _MODES = ("terminal", "auto", "off")
 _mode: Mode = "terminal"
 
+#: A plain decimal numeral (no ``1_0``, ``0x10``, ``inf``).
+_NUMERAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
 
 def interval_s() -> float:
     """Seconds between two progress lines: ``$SNAKEIK_PROGRESS_INTERVAL``, else :data:`DEFAULT_INTERVAL_S`.
@@ -47,7 +51,7 @@ def interval_s() -> float:
     if not text:
         return DEFAULT_INTERVAL_S
     try:
-        value = float(text)
+        value = float(text) if _NUMERAL.fullmatch(text) else math.nan
     except ValueError:
         value = math.nan
     if not (math.isfinite(value) and value > 0):
@@ -178,11 +182,14 @@ class _Lines:
     def update(self, n: int = 1) -> None:
         """Count ``n`` more items done; print a line when ``every_s`` has passed since the last one."""
         self.n += n
-        if self.total and self.n >= self.total and self.printed:
-            self.close()  # the last line now, not once more at close()
+        if self.closed:
             return
         now = time.monotonic()
-        if not self.closed and now - self.last >= self.every_s:
+        due = now - self.last >= self.every_s
+        if self.total and self.n >= self.total:
+            self.printed = self.printed or due
+            self.close()  # the last line now (where one is due), not a second one at close()
+        elif due:
             self.last = now
             self._print(now)
 
