@@ -70,20 +70,72 @@ def test_planners_find_certified_paths(queries, planner):
         )
 
 
-def test_tip_goal_takes_the_self_motion_member_with_most_clearance():
+def test_tip_goal_takes_the_nearest_valid_self_motion_member():
+    """The stated rule (tip_choice="nearest", default): among the self-motion members that are
+    valid (limits, clearance >= clearance_mm + tol_mm), the one nearest the start in joint space."""
     from snakeik.ik.exact import self_motion
     from snakeik.safety.scene import load_scene
 
     scene = load_scene("paper_fig9")
     target = scene.path.dense()[40]
-    res = plan(ROBOT, np.zeros(4), Tip(target), scene.obstacles, link_radius=3.0, timed=False)
+    start = np.zeros(4)
+    res = plan(ROBOT, start, Tip(target), scene.obstacles, link_radius=3.0, timed=False)
     np.testing.assert_allclose(snakeik.fk(ROBOT, res.goal), target, atol=1e-6)
     fam = self_motion(ROBOT, target, samples=181)
-    clr = check_collisions(ROBOT, fam.q[fam.valid], scene.obstacles, link_radius=3.0).min_clearance_mm
-    assert res.goal_clearance_mm >= clr.max() - 1e-9
+    members = fam.q[fam.valid]
+    clr = check_collisions(ROBOT, members, scene.obstacles, link_radius=3.0).min_clearance_mm
+    ok = clr >= 0.25 - 1e-9  # clearance_mm 0 + tol_mm 0.25
+    assert ok.any() and res.goal_clearance_mm >= 0.25 - 1e-9
+    dist = np.linalg.norm(members - start, axis=1)
+    assert np.linalg.norm(res.goal - start) <= dist[ok].min() + 1e-9
+    info = res.extras["tip_choice"]["goal"]
+    assert info["rule"] == "nearest" and info["distance_rad"] == pytest.approx(
+        np.linalg.norm(res.goal - start)
+    )
+    assert "nearest valid self-motion member" in res.summary()
+    # the old rule on request: the member with the most clearance
+    most = plan(
+        ROBOT, start, Tip(target), scene.obstacles, link_radius=3.0, timed=False, tip_choice="clearance"
+    )
+    assert most.goal_clearance_mm >= clr.max() - 1e-9
+    assert np.linalg.norm(res.goal - start) <= np.linalg.norm(most.goal - start) + 1e-9
     # a length-3 array on a 4-joint robot is a tip as well
-    res2 = plan(ROBOT, np.zeros(4), target, scene.obstacles, link_radius=3.0, timed=False)
+    res2 = plan(ROBOT, start, target, scene.obstacles, link_radius=3.0, timed=False)
     np.testing.assert_array_equal(res2.goal, res.goal)
+    with pytest.raises(ValueError, match="tip_choice"):
+        plan(ROBOT, start, Tip(target), timed=False, tip_choice="farthest")
+
+
+def test_cli_home_to_tip_is_a_short_joint_move():
+    """Issue #26: `plan paper_fig9 --goal 40 40 30` took the most-clearance member, 3.94 rad of travel."""
+    from snakeik.safety.scene import load_scene
+
+    scene = load_scene("paper_fig9")
+    near = plan(ROBOT, np.zeros(4), Tip([40.0, 40.0, 30.0]), scene.obstacles, timed=False)
+    most = plan(
+        ROBOT, np.zeros(4), Tip([40.0, 40.0, 30.0]), scene.obstacles, timed=False, tip_choice="clearance"
+    )
+    assert near.success and most.success
+    assert near.path_length_rad < most.path_length_rad - 1.0, (near.path_length_rad, most.path_length_rad)
+
+
+def test_tip_start_is_resolved_toward_the_goal():
+    goal = np.array([0.3, 0.4, -0.2, 0.5])
+    tip = snakeik.fk(ROBOT, np.array([0.1, 0.5, 0.0, 0.4]))
+    res = plan(ROBOT, Tip(tip), goal, None, timed=False)
+    assert res.success
+    from snakeik.ik.exact import self_motion
+
+    fam = self_motion(ROBOT, tip, samples=181)
+    assert np.linalg.norm(res.start - goal) <= np.linalg.norm(fam.q[fam.valid] - goal, axis=1).min() + 1e-9
+    assert res.extras["tip_choice"]["start"]["rule"] == "nearest"
+
+
+def test_start_or_goal_outside_the_joint_limits_is_refused():
+    with pytest.raises(ValueError, match=r"start joint 2 = 4 rad is outside its limits"):
+        plan(ROBOT, [0.0, 4.0, 0.0, 0.0], [0.1, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"goal joint 4 = -3\.2 rad"):
+        plan(ROBOT, np.zeros(4), [0.1, 0.0, 0.0, -3.2])
 
 
 def test_fig9_query_both_planners_same_goal():
@@ -175,3 +227,30 @@ def test_many_random_queries_both_planners():
             if res.success:
                 assert dense_path_clearance(ROBOT, res.path, qy.obstacles, 3.0) >= 0.25 - 1e-9
                 assert res.trajectory is not None and res.trajectory.min_clearance_mm >= 0.0
+
+
+def test_cli_plan_tip_choice_is_reported(capsys):
+    import json
+
+    from snakeik.cli import main
+
+    lengths = {}
+    for rule in ("nearest", "clearance"):
+        args = [
+            "plan",
+            "paper_fig9",
+            "--goal",
+            "40",
+            "40",
+            "30",
+            "--json",
+            "--tip-choice",
+            rule,
+            "--rate",
+            "100",
+        ]
+        assert main(args) == 0
+        d = json.loads(capsys.readouterr().out)
+        assert d["tip_choice"]["goal"]["rule"] == rule and "start" not in d["tip_choice"]
+        lengths[rule] = d["path_length_rad"]
+    assert lengths["nearest"] < lengths["clearance"]

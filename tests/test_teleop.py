@@ -91,6 +91,44 @@ def test_unreachable_stops_at_the_nearest_reachable_point():
     assert step.status == TeleopStatus.UNREACHABLE and step.error_mm > 0
 
 
+def test_tip_error_is_the_commanded_tips_distance():
+    tele = Teleop(ROBOT)
+    assert math.isnan(tele.tip_error_mm) and math.isnan(tele.last.tip_error_mm)
+    target = snakeik.fk(ROBOT, [0.4, 0.3, -0.5, 0.6])
+    for k in range(400):
+        q = tele.step(target)
+        if k in (0, 50, 399):
+            d = float(np.linalg.norm(snakeik.fk(ROBOT, q) - target))
+            assert tele.tip_error_mm == pytest.approx(d, abs=1e-9)
+            np.testing.assert_allclose(tele.tip, snakeik.fk(ROBOT, q), atol=1e-9)
+            assert tele.last.tip_error_mm == tele.tip_error_mm
+            # the goal is reachable: its IK error is 0 while the arm is still on its way
+            assert tele.goal_error_mm == tele.error_mm == tele.last.goal_error_mm == 0.0
+    assert tele.tip_error_mm > 1.0  # 0.4 s at 0.838 rad/s is not enough to get there
+    tele.reset()
+    assert math.isnan(tele.tip_error_mm)
+
+
+@pytest.mark.parametrize(
+    "target",
+    [[True, 0.0, 0.0], (60.0, True, 10.0), [np.True_, 0.0, 0.0], np.array([True, False, True]), True],
+)
+def test_bool_targets_are_refused_as_solve_refuses_them(target):
+    tele = Teleop(ROBOT)
+    with pytest.raises(TypeError, match="target"):
+        tele.step(target)
+    assert tele.ticks == 0
+
+
+def test_scalar_joint_limits():
+    """Issue #26: JointLimits(velocity=0.8, acceleration=40.0) failed later with "limits are for 1 joints"."""
+    tele = Teleop(ROBOT, limits=JointLimits(velocity=0.8, acceleration=40.0))
+    np.testing.assert_array_equal(tele.limits.velocity, [0.8] * 4)
+    np.testing.assert_array_equal(tele.limits.acceleration, [40.0] * 4)
+    q, _ = run(tele, stream(300, 5))
+    check_limits(q, tele.limits, tele.rate)
+
+
 def test_q0_and_actuator_limits():
     class Act:
         velocity_limit_rad_s = 0.3
@@ -124,8 +162,19 @@ def test_cli_teleop_stdin(monkeypatch, capsys, tmp_path):
     assert main(["teleop", "--rate", "1000"]) == 0
     out = capsys.readouterr()
     lines = out.out.strip().splitlines()
-    assert lines[0] == "tick,t,q1,q2,q3,q4,status,error_mm" and len(lines) == 4
-    assert lines[-1].split(",")[-2] == "UNREACHABLE"
+    assert lines[0] == "tick,t,q1,q2,q3,q4,status,error_mm,goal_error_mm" and len(lines) == 4
+    assert lines[-1].split(",")[-3] == "UNREACHABLE"
+    # error_mm is the commanded tip's distance from the target (issue #26), goal_error_mm the IK goal's
+    targets = np.array([[120.0, 5.0, 0.0], [120.0, 5.0, 1.0], [900.0, 0.0, 0.0]])
+    for line, target in zip(lines[1:], targets, strict=True):
+        cells = line.split(",")
+        q = np.array(cells[2:6], dtype=float)
+        assert float(cells[-2]) == pytest.approx(np.linalg.norm(snakeik.fk(ROBOT, q) - target), rel=1e-5)
+    assert (
+        float(lines[1].split(",")[-1]) == 0.0 and float(lines[1].split(",")[-2]) > 1.0
+    )  # reachable, not there
+    res = snakeik.solve(ROBOT, targets[2], method="exact")
+    assert float(lines[-1].split(",")[-1]) == pytest.approx(float(res.error_mm), rel=1e-5)
     assert "3 ticks" in out.err
     src = tmp_path / "t.csv"
     src.write_text("x,y,z\n100,0,0\n")

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import snakeik
-from snakeik.motion.timing import JointLimits, TimedTrajectory, resolve_limits, time_parametrize
+from snakeik.motion.timing import END_MERGE, JointLimits, TimedTrajectory, resolve_limits, time_parametrize
 from snakeik.safety.collision import check_collisions
 
 ROBOT = snakeik.preset("paper-4link")
@@ -61,9 +61,18 @@ def check_trajectory(
     """The evidence of issue #15 for one trajectory (independent of the generator)."""
     t, q = traj.t, traj.q
     dt = 1.0 / traj.rate
-    assert np.allclose(np.diff(t), dt, rtol=0, atol=1e-9)
-    v = np.diff(q, axis=0) / dt
-    a = np.diff(q, 2, axis=0) / dt**2
+    # samples k / rate, the last one at the exact end of the motion (at most (1 + END_MERGE) dt after the one
+    # before it, at least END_MERGE dt)
+    h = np.diff(t)
+    assert np.allclose(h[:-1], dt, rtol=0, atol=1e-9)
+    if len(h):
+        low = END_MERGE * dt * (1 - 1e-9) if len(h) > 1 else 0.0
+        assert low < h[-1] <= (1 + END_MERGE) * dt * (1 + 1e-9), h[-1] / dt
+    # joint values inside the robot's limits at every sample
+    assert np.all(q >= robot.limits[:, 0]) and np.all(q <= robot.limits[:, 1])
+    # divided differences at the sample times (2 q[t0, t1, t2] = q'' somewhere in [t0, t2])
+    v = np.diff(q, axis=0) / h[:, None]
+    a = 2.0 * np.diff(v, axis=0) / (h[1:] + h[:-1])[:, None]
     assert np.all(np.abs(v) <= limits.velocity * (1 + LIMIT_TOL)), np.abs(v).max(axis=0)
     assert np.all(np.abs(a) <= limits.acceleration * (1 + LIMIT_TOL)), np.abs(a).max(axis=0)
     # the generator's own derivative columns agree with the limits too
@@ -75,8 +84,8 @@ def check_trajectory(
     assert np.all(traj.qd[0] == 0) and np.all(traj.qd[-1] == 0)
     if len(q) == 1:
         return
-    assert np.all(np.abs(v[0]) <= limits.acceleration * dt * (1 + LIMIT_TOL))
-    assert np.all(np.abs(v[-1]) <= limits.acceleration * dt * (1 + LIMIT_TOL))
+    assert np.all(np.abs(v[0]) <= limits.acceleration * h[0] * (1 + LIMIT_TOL))
+    assert np.all(np.abs(v[-1]) <= limits.acceleration * h[-1] * (1 + LIMIT_TOL))
     # tip on the geometric path
     tip = snakeik.fk(robot, q)
     np.testing.assert_allclose(tip, traj.tip, atol=1e-9)
@@ -188,10 +197,11 @@ def test_follow_plan_timed_with_insertion():
         link_radius=fs.link_radius,
     )
     assert traj.columns()[-3:] == ["insertion", "insertion_d", "insertion_dd"]
-    dt = 1.0 / traj.rate
-    assert np.all(np.abs(np.diff(traj.insertion) / dt) <= 10.0 * (1 + LIMIT_TOL))
-    assert np.all(np.abs(np.diff(traj.insertion, 2) / dt**2) <= 100.0 * (1 + LIMIT_TOL))
-    assert np.all(np.abs(np.diff(traj.q, axis=0) / dt) <= lim.velocity * (1 + LIMIT_TOL))
+    h = np.diff(traj.t)
+    vi = np.diff(traj.insertion) / h
+    assert np.all(np.abs(vi) <= 10.0 * (1 + LIMIT_TOL))
+    assert np.all(np.abs(2.0 * np.diff(vi) / (h[1:] + h[:-1])) <= 100.0 * (1 + LIMIT_TOL))
+    assert np.all(np.abs(np.diff(traj.q, axis=0) / h[:, None]) <= lim.velocity * (1 + LIMIT_TOL))
     # the tip is the whole snake's at the sampled insertion
     for k in (0, len(traj.t) // 2, len(traj.t) - 1):
         tip = snakeik.fk(robot.with_insertion(float(traj.insertion[k])), traj.q[k])
@@ -289,8 +299,8 @@ def test_cli_follow_timed(tmp_path):
     rows = list(csv.reader(out.read_text().splitlines()))
     assert rows[0][-3:] == ["insertion", "insertion_d", "insertion_dd"]
     data = np.array(rows[1:], dtype=float)
-    dt = np.diff(data[:, 0]).mean()
+    h = np.diff(data[:, 0])
     n = (len(rows[0]) - 4 - 3) // 3
-    v = np.abs(np.diff(data[:, 1 : 1 + n], axis=0)) / dt
+    v = np.abs(np.diff(data[:, 1 : 1 + n], axis=0)) / h[:, None]
     assert v.max() <= resolve_limits(n).velocity[0] * (1 + LIMIT_TOL)
-    assert np.abs(np.diff(data[:, -3]) / dt).max() <= 10.0 * (1 + LIMIT_TOL)
+    assert np.abs(np.diff(data[:, -3]) / h).max() <= 10.0 * (1 + LIMIT_TOL)

@@ -17,8 +17,10 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         help="plan a collision-free timed motion among a scene's organs (start/goal postures or tips)",
         description="Plan a joint-space path between --start and --goal that keeps every link capsule "
         "clear of the scene's spherical organs, shortcut it and time-parametrise it. --start/--goal take "
-        "n joint angles (rad) or 3 tip coordinates (mm; the posture with the most clearance of the exact "
-        "self-motion family is used). Exit status 0 when a path is found, 1 when not, 2 for bad input.",
+        "n joint angles (rad, inside the robot's limits) or 3 tip coordinates (mm; the collision-free "
+        "posture of the exact self-motion family nearest the other end in joint space is used, or with "
+        "--tip-choice clearance the one with the most clearance). Exit status 0 when a path is found, 1 "
+        "when not, 2 for bad input.",
     )
     p.add_argument("scene", metavar="SCENE_FILE", help="scene .toml/.json file, or a built-in scene name")
     p.add_argument(
@@ -57,6 +59,13 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         metavar="MM",
         help="capsule radius (default: the scene's)",
     )
+    p.add_argument(
+        "--tip-choice",
+        choices=("nearest", "clearance"),
+        default="nearest",
+        help="which self-motion posture a tip --start/--goal becomes: the collision-free one nearest the "
+        "other end in joint space (default), or the one with the most clearance",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_timing_arguments(p, always=True)
     p.set_defaults(run=run)
@@ -82,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         clearance_mm=args.clearance,
         timeout_s=args.timeout,
         seed=args.seed,
+        tip_choice=args.tip_choice,
         limits=limits_from(args, robot.n),
         rate=opts["rate"],  # type: ignore[arg-type]
         method=opts["method"],  # type: ignore[arg-type]

@@ -18,8 +18,9 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         description="Feed tip targets x,y,z (mm) one per line -- from --input FILE or stdin -- through "
         "snakeik.motion.Teleop: exact IK closest to the last command, then limited to the joint "
         "velocity/acceleration bounds. One command row per target: tick, t, q1..qn, status, error_mm "
-        "(status UNREACHABLE: the target is out of reach and the command heads for the nearest reachable "
-        "point).",
+        "(the commanded tip's distance from the target, mm: large while the limited command catches up), "
+        "goal_error_mm (the IK goal's distance from the target: 0 when reachable; status UNREACHABLE: "
+        "the target is out of reach and the command heads for the nearest reachable point).",
     )
     add_robot_argument(p)
     p.add_argument(
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         from snakeik.cli.ik import read_targets
 
         targets = (tuple(row) for row in read_targets(args.input).tolist())
-    header = ["tick", "t"] + [f"q{i + 1}" for i in range(robot.n)] + ["status", "error_mm"]
+    header = ["tick", "t"] + [f"q{i + 1}" for i in range(robot.n)] + ["status", "error_mm", "goal_error_mm"]
     counts = {s: 0 for s in TeleopStatus}
 
     def emit(out: IO[str], flush: bool) -> None:
@@ -94,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
             w.writerow(
                 [k, repr(k / tele.rate)]
                 + [repr(v) for v in q.tolist()]
-                + [tele.status.name, f"{tele.error_mm:.6g}"]
+                + [tele.status.name, f"{tele.tip_error_mm:.6g}", f"{tele.goal_error_mm:.6g}"]
             )
             if flush:
                 out.flush()

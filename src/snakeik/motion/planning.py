@@ -3,11 +3,18 @@
 :func:`plan` follows the pipeline MoveIt made standard -- plan a geometric path, check
 it, shortcut it, then time-parametrise it -- each a separate step:
 
-* start and goal are joint configurations ``(n,)`` or tip targets (a :class:`Tip`, or a
-  length-3 array for a robot with ``n != 3``).  A tip is turned into the configuration
-  with the largest clearance of the exact solver's whole self-motion family
-  (:func:`snakeik.ik.exact.self_motion`, every branch, theta1 sampled over the feasible
-  intervals);
+* start and goal are joint configurations ``(n,)`` (inside the joint limits: one outside is a
+  ``ValueError`` naming the joint) or tip targets (a :class:`Tip`, or a length-3 array for a
+  robot with ``n != 3``).  A tip is turned into one member of the exact solver's whole
+  self-motion family (:func:`snakeik.ik.exact.self_motion`, every branch, theta1 sampled over
+  the feasible intervals) by a stated rule, ``tip_choice``: ``"nearest"`` (default) takes,
+  among the members that are valid (inside the limits, clearance at least the path's
+  required clearance), the one nearest in joint space (Euclidean, rad) to the other end of
+  the motion -- a tip goal to the start, a tip start to the goal configuration (to the home
+  posture, all zeros, when both are tips; the goal is then resolved against the resolved
+  start); ``"clearance"`` takes the member with the largest clearance.  Nearest keeps a short
+  tip move a short joint move (the most-clearance member cost 3.94 rad of travel for a 100 mm
+  tip move); the result's ``extras["tip_choice"]`` says what was chosen;
 * ``planner="snakeik"`` (:mod:`snakeik.motion.planner_snakeik`: batched, lazy and
   self-motion aware) or ``planner="ompl-rrtconnect"`` (:mod:`snakeik.motion.planner_ompl`,
   the established baseline), both against the same :class:`~snakeik.motion.cspace.ConfigChecker`;
@@ -30,8 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.model.kinematics import _check_robot
-from snakeik.model.robot import Robot
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM, SWEEP_TOL_MM
 from snakeik.model.validate import as_float_array, check_choice, check_finite, check_int, check_positive
 from snakeik.motion.cspace import ConfigChecker
@@ -39,7 +45,7 @@ from snakeik.motion.planner_snakeik import SearchResult, plan_snakeik
 from snakeik.motion.timing import JointLimits, TimedTrajectory, time_parametrize
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
 
-__all__ = ["PLANNERS", "PlanResult", "Tip", "plan", "shortcut"]
+__all__ = ["PLANNERS", "TIP_CHOICES", "PlanResult", "Tip", "plan", "shortcut"]
 
 Array = NDArray[np.float64]
 
@@ -47,6 +53,8 @@ Array = NDArray[np.float64]
 PLANNERS = ("snakeik", "ompl-rrtconnect")
 #: theta1 samples of the self-motion family when a tip goal is resolved.
 GOAL_SAMPLES = 181
+#: Rules :func:`plan` turns a tip start/goal into a configuration by.
+TIP_CHOICES = ("nearest", "clearance")
 
 
 @dataclass(frozen=True)
@@ -117,10 +125,15 @@ class PlanResult:
         if not self.success:
             return f"{self.planner}: no path ({self.message}) after {self.planning_time_s * 1e3:.3g} ms"
         dur = f", trajectory {self.trajectory.duration:.3g} s" if self.trajectory is not None else ""
+        tips = ""
+        for end, other in (("start", "goal"), ("goal", "start")):
+            info = self.extras.get("tip_choice", {}).get(end)
+            if info:
+                tips += f"; {end} tip: {info['chosen']}, {info['distance_rad']:.3f} rad from the {other}"
         return (
             f"{self.planner}: path of {len(self.path)} configurations ({self.message}) in "
             f"{self.planning_time_s * 1e3:.3g} ms (+{self.shortcut_time_s * 1e3:.3g} ms shortcut), "
-            f"length {self.path_length_rad:.3f} rad, min clearance {self.min_clearance_mm:.3f} mm{dur}"
+            f"length {self.path_length_rad:.3f} rad, min clearance {self.min_clearance_mm:.3f} mm{dur}{tips}"
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -139,6 +152,7 @@ class PlanResult:
             "min_clearance_mm": self.min_clearance_mm if math.isfinite(self.min_clearance_mm) else None,
             "goal_clearance_mm": self.goal_clearance_mm if math.isfinite(self.goal_clearance_mm) else None,
             "trajectory": None if self.trajectory is None else self.trajectory.as_dict(),
+            "tip_choice": self.extras.get("tip_choice", {}),
         }
 
 
@@ -149,22 +163,27 @@ def path_length(path: Array) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
 
-def _resolve(robot: Robot, value: object, checker: ConfigChecker, name: str) -> tuple[Array | None, str]:
-    """A configuration for ``value`` (joints or a tip), or None with the reason."""
+def _parse_end(robot: Robot, value: object, name: str) -> tuple[Array | None, Array | None]:
+    """``(configuration, None)`` or ``(None, tip)`` for a start/goal argument (checked)."""
+    from snakeik.motion.timing import check_in_limits
+
     if isinstance(value, Tip):
-        tip: Array = np.array(value.xyz)
-    else:
-        arr = as_float_array(value, name).reshape(-1)  # type: ignore[arg-type]
-        check_finite(arr, name, last_axis=False)
-        if arr.size == robot.n:
-            return arr, ""
-        if arr.size == 3:
-            tip = arr
-        else:
-            raise ValueError(
-                f"{name} must be a configuration ({robot.n},) rad or a tip target (3,) mm, "
-                f"got shape {arr.shape}"
-            )
+        return None, np.array(value.xyz)
+    arr = as_float_array(value, name).reshape(-1)  # type: ignore[arg-type]
+    check_finite(arr, name, last_axis=False)
+    if arr.size == robot.n:
+        return check_in_limits(robot, arr, name), None
+    if arr.size == 3:
+        return None, arr
+    raise ValueError(
+        f"{name} must be a configuration ({robot.n},) rad or a tip target (3,) mm, got shape {arr.shape}"
+    )
+
+
+def _resolve_tip(
+    robot: Robot, tip: Array, checker: ConfigChecker, name: str, toward: Array, rule: str
+) -> tuple[Array | None, str, dict[str, Any]]:
+    """The self-motion member of ``tip`` chosen by ``rule`` (see :func:`plan`), or None with the reason."""
     from snakeik.ik.exact import self_motion
 
     # beyond the chain's total length no configuration reaches: say so without the family's arithmetic
@@ -175,14 +194,30 @@ def _resolve(robot: Robot, value: object, checker: ConfigChecker, name: str) -> 
         return (
             None,
             f"{name} tip {tip.tolist()} is unreachable (farther than the chain's length {reach:g} mm)",
+            {},
         )
     fam = self_motion(robot, tip, samples=GOAL_SAMPLES)
     if not fam.reachable:
-        return None, f"{name} tip {tip.tolist()} is unreachable"
+        return None, f"{name} tip {tip.tolist()} is unreachable", {}
     cand = fam.q[fam.valid]
     clr = checker.clearance(cand)
-    best = int(np.argmax(clr))
-    return cand[best], ""
+    ok = checker.valid(cand)
+    dist = np.linalg.norm(cand - toward, axis=1)
+    if rule == "nearest" and ok.any():
+        best = int(np.argmin(np.where(ok, dist, np.inf)))
+        how = "nearest valid self-motion member"
+    else:
+        best = int(np.argmax(clr))
+        how = "most-clearance self-motion member" + ("" if rule == "clearance" else " (none valid)")
+    info = {
+        "rule": rule,
+        "chosen": how,
+        "members": len(cand),
+        "valid_members": int(ok.sum()),
+        "distance_rad": float(dist[best]),
+        "clearance_mm": float(clr[best]),
+    }
+    return cand[best], "", info
 
 
 def shortcut(
@@ -251,6 +286,7 @@ def plan(
     limits: JointLimits | object | None = None,
     rate: float = 1000.0,
     method: str = "auto",
+    tip_choice: str = "nearest",
 ) -> PlanResult:
     """Plan a collision-free joint motion from ``start`` to ``goal`` among spheres.
 
@@ -259,8 +295,8 @@ def plan(
     robot : Robot
         The chain.
     start, goal : array_like of shape (n,) (rad) or (3,) (mm, a tip target), or Tip
-        Configurations or tip targets; a tip becomes the self-motion member with the most
-        clearance (use :class:`Tip` when ``n == 3``).
+        Configurations (inside ``robot.limits``) or tip targets; a tip becomes the self-motion
+        member chosen by ``tip_choice`` (use :class:`Tip` when ``n == 3``).
     obstacles : Spheres or (centers (m, 3), radii (m,)), optional
         Organs, mm (world frame).
     link_radius : float
@@ -282,6 +318,13 @@ def plan(
         Time-parametrise the result (:func:`~snakeik.motion.timing.time_parametrize`).
     limits, rate, method
         Passed to :func:`~snakeik.motion.timing.time_parametrize`.
+    tip_choice : {"nearest", "clearance"}
+        Which self-motion member a tip start/goal becomes: ``"nearest"`` (default), the valid
+        member (inside the limits, clearance >= ``clearance_mm + tol_mm``) nearest in joint
+        space to the other end (a tip goal: the start; a tip start: the goal configuration,
+        or the home posture when both are tips), else, when none is valid, the one with the
+        most clearance; ``"clearance"``: the one with the most clearance.  Reported in
+        ``extras["tip_choice"]``.
 
     Returns
     -------
@@ -292,9 +335,10 @@ def plan(
     Raises
     ------
     ValueError, TypeError
-        For bad arguments (naming the argument).
+        For bad arguments (naming the argument), a start/goal configuration outside the joint
+        limits (naming the joint) included.
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     if not isinstance(planner, str):
         raise TypeError(f"planner must be a str, one of {list(PLANNERS)}, got {type(planner).__name__}")
     check_choice(planner, PLANNERS, "planner")
@@ -305,14 +349,26 @@ def plan(
         raise ValueError(f"timeout_s must be finite, got {timeout_s}")
     if seed is not None:
         seed = check_int(seed, "seed", minimum=0)
+    if not isinstance(tip_choice, str):
+        raise TypeError(
+            f"tip_choice must be a str, one of {list(TIP_CHOICES)}, got {type(tip_choice).__name__}"
+        )
+    check_choice(tip_choice, TIP_CHOICES, "tip_choice")
+    qs_given, tip_s = _parse_end(robot, start, "start")
+    qg_given, tip_g = _parse_end(robot, goal, "goal")
     spheres = Spheres.coerce(obstacles, "obstacles") if obstacles is not None else None
     checker = ConfigChecker.build(
         robot, spheres, link_radius=link_radius, required_mm=clr + tol, sweep_tol_mm=SWEEP_TOL_MM
     )
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    q_start, why_s = _resolve(robot, start, checker, "start")
-    q_goal, why_g = _resolve(robot, goal, checker, "goal")
+    q_start, q_goal, why_s, why_g = qs_given, qg_given, "", ""
+    choice: dict[str, Any] = {}
+    if tip_s is not None:
+        toward = qg_given if qg_given is not None else np.clip(np.zeros(robot.n), checker.lo, checker.hi)
+        q_start, why_s, choice["start"] = _resolve_tip(robot, tip_s, checker, "start", toward, tip_choice)
+    if tip_g is not None and q_start is not None:
+        q_goal, why_g, choice["goal"] = _resolve_tip(robot, tip_g, checker, "goal", q_start, tip_choice)
     empty = np.empty((0, robot.n))
 
     def fail(
@@ -336,6 +392,7 @@ def plan(
             math.nan,
             None,
             gc,
+            {"tip_choice": choice},
         )
 
     if q_start is None or q_goal is None:
@@ -397,5 +454,5 @@ def plan(
         min_clearance_mm=checker.path_clearance(path),
         trajectory=traj,
         goal_clearance_mm=float(checker.clearance(q_goal[None])[0]),
-        extras={"configurations_checked": res.configurations_checked},
+        extras={"configurations_checked": res.configurations_checked, "tip_choice": choice},
     )

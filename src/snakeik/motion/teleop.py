@@ -42,10 +42,10 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.model.kinematics import _check_robot, fk_joints
-from snakeik.model.robot import Robot
+from snakeik.model.kinematics import fk_joints
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.model.validate import as_joints, check_positive
+from snakeik.model.validate import as_float_array, as_joints, check_positive
 from snakeik.motion.timing import JointLimits, resolve_limits
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
 
@@ -83,7 +83,11 @@ class TeleopStep:
     reachable : bool
         The target is within the exact solver's tolerance of the workspace.
     error_mm : float
-        Distance from the IK solution's tip to the target, mm (0 when reachable).
+        Distance from the IK solution's (the goal's) tip to the target, mm (0 when reachable);
+        the same as :attr:`goal_error_mm`.
+    tip_error_mm : float
+        Distance from the *command's* tip to the target, mm: how far the arm is from where it
+        is asked to be this tick (large while it is still moving there; NaN before any target).
     """
 
     q: Array
@@ -92,6 +96,12 @@ class TeleopStep:
     status: TeleopStatus
     reachable: bool
     error_mm: float
+    tip_error_mm: float = math.nan
+
+    @property
+    def goal_error_mm(self) -> float:
+        """Distance from the goal's (the IK solution's) tip to the target, mm (= :attr:`error_mm`)."""
+        return self.error_mm
 
 
 class Teleop:
@@ -145,7 +155,7 @@ class Teleop:
             raise TypeError(f"reference must be 'goal' or 'command', got {type(reference).__name__}")
         self.reference = check_choice(reference, ("goal", "command"), "reference")
 
-        self.robot = _check_robot(robot)
+        self.robot = check_robot(robot)
         self.rate = check_positive(rate, "rate")
         if not math.isfinite(self.rate):
             raise ValueError(f"rate must be finite, got {rate}")
@@ -176,23 +186,22 @@ class Teleop:
         reach = float(np.sum(np.abs(self.robot.a)) + np.sum(np.abs(self.robot.d)))
         self._far = 1e6 * max(self._m.scale if self._m is not None else reach, 1.0)
         self._spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
-        self._guard = None
-        if self._spheres is not None and len(self._spheres):
-            from snakeik.motion.cspace import ConfigChecker
+        from snakeik.motion.cspace import ConfigChecker
 
-            self._guard = ConfigChecker.build(
-                self.robot, self._spheres, link_radius=link_radius, required_mm=clearance_mm
-            )
+        guarded = self._spheres is not None and len(self._spheres) > 0
+        g = ConfigChecker.build(
+            self.robot, self._spheres if guarded else None, link_radius=link_radius, required_mm=clearance_mm
+        )
+        # the chain in plain floats: the guard's clearance and the command's tip (tip_error_mm)
+        self._dh = list(
+            zip(g._a.tolist(), g._d.tolist(), g._ca.tolist(), g._sa.tolist(), g._off.tolist(), strict=True)
+        )
+        self._base_rows = g._base_rot.tolist()
+        self._base_pt_f = g._base_pt.tolist()
+        self._guard = g if guarded else None
+        if self._guard is not None:
             self._reach = self._guard.reach.tolist()
-            g = self._guard
-            self._dh = list(
-                zip(
-                    g._a.tolist(), g._d.tolist(), g._ca.tolist(), g._sa.tolist(), g._off.tolist(), strict=True
-                )
-            )
             self._spheres_f = list(zip(g.centers.tolist(), g.radii.tolist(), strict=True))
-            self._base_rows = g._base_rot.tolist()
-            self._base_pt_f = g._base_pt.tolist()
             if float(self._guard.clearance(q[None])[0]) <= self._guard.required_mm:
                 raise ValueError("q0 collides with the obstacles (clearance below clearance_mm)")
         self._q = q.tolist()
@@ -202,6 +211,7 @@ class Teleop:
         self.reachable = True
         self.error_mm = 0.0
         self.ticks = 0
+        self._target_w: tuple[float, float, float] | None = None
 
     # ------------------------------------------------------------------ state
     @property
@@ -224,7 +234,30 @@ class Teleop:
             status=self.status,
             reachable=self.reachable,
             error_mm=self.error_mm,
+            tip_error_mm=self.tip_error_mm,
         )
+
+    @property
+    def goal_error_mm(self) -> float:
+        """Distance from the goal's (the last IK solution's) tip to the last target, mm (= :attr:`error_mm`:
+        0 when reachable, the distance to the nearest reachable point when not)."""
+        return self.error_mm
+
+    @property
+    def tip(self) -> Array:
+        """Tip of the last command, mm, world frame, shape (3,)."""
+        return np.array(self._chain_points(self._q)[-1])
+
+    @property
+    def tip_error_mm(self) -> float:
+        """Distance from the last command's tip to the last target, mm (NaN before the first step).
+
+        Unlike :attr:`error_mm` (the IK goal's error, 0 for any reachable target) this is how far
+        the arm is from where it was asked to be: large while the limited command catches up.
+        """
+        if self._target_w is None:
+            return math.nan
+        return math.dist(self._chain_points(self._q)[-1], self._target_w)
 
     def reset(self, q0: ArrayLike | None = None) -> None:
         """Start again at rest at ``q0`` (default all zeros)."""
@@ -234,18 +267,18 @@ class Teleop:
             raise ValueError("q0 must be inside the joint limits")
         self._q, self._v, self._goal = q.tolist(), [0.0] * n, q.tolist()
         self.status, self.reachable, self.error_mm, self.ticks = TeleopStatus.TRACKING, True, 0.0, 0
+        self._target_w = None
 
     # ------------------------------------------------------------------ one tick
     def _target(self, target: object) -> tuple[float, float, float]:
         if type(target) is np.ndarray and target.shape == (3,) and target.dtype == np.float64:
             x, y, z = target.tolist()
         else:
-            try:
-                arr = np.asarray(target, dtype=float)
-            except (TypeError, ValueError):
-                raise TypeError(
-                    f"target must be 3 numbers (x, y, z in mm), got {type(target).__name__}"
-                ) from None
+            # as solve() does: booleans, strings and complex numbers are not coordinates (True is not 1 mm);
+            # numpy turns [True, 0.0, 0.0] into floats, so a list or tuple is looked at element by element
+            if isinstance(target, (list, tuple)) and any(isinstance(v, (bool, np.bool_)) for v in target):
+                raise TypeError(f"target must be 3 numbers (x, y, z in mm), got a bool in {target!r:.60}")
+            arr = as_float_array(target, "target")  # type: ignore[arg-type]
             if arr.shape != (3,):
                 raise ValueError(f"target must have shape (3,) (x, y, z in mm), got shape {arr.shape}")
             x, y, z = arr.tolist()
@@ -253,6 +286,7 @@ class Teleop:
             raise ValueError(f"target must be finite, got {[x, y, z]}")
         if abs(x) > self._far or abs(y) > self._far or abs(z) > self._far:
             raise ValueError(f"target coordinates beyond {self._far:g} mm, got {[x, y, z]}")
+        self._target_w = (x, y, z)
         # world -> base frame
         x, y, z = x - self._bp[0], y - self._bp[1], z - self._bp[2]
         r = self._rot
@@ -294,7 +328,7 @@ class Teleop:
         Raises
         ------
         ValueError, TypeError
-            For a target that is not 3 finite numbers.
+            For a target that is not 3 finite numbers (a bool is not a number: ``TypeError``).
         """
         x, y, z = self._target(target_xyz)
         goal, err = self._ik(x, y, z)
@@ -354,9 +388,9 @@ class Teleop:
             d += (vi * vi / (2.0 * am) + abs(vi) * dt) * r
         return d
 
-    def clearance_mm(self, q: list[float]) -> float:
-        """Minimum capsule clearance of one configuration, mm, in plain floats (the guard's test;
-        the same chain and capsules as :class:`~snakeik.motion.cspace.ConfigChecker`, Eq. 14's DH frames)."""
+    def _chain_points(self, q: list[float]) -> list[tuple[float, float, float]]:
+        """Joint points (base point first, tip last) of one configuration, mm, world frame, in plain
+        floats (the chain of :class:`~snakeik.motion.cspace.ConfigChecker`, Eq. 14's DH frames)."""
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._base_rows
         px, py, pz = self._base_pt_f
         pts = [(px, py, pz)]
@@ -371,6 +405,14 @@ class Teleop:
             r00, r10, r20 = nx0, nx1, nx2
             r01, r11, r21 = ca * ny0 + sa * r02, ca * ny1 + sa * r12, ca * ny2 + sa * r22
             r02, r12, r22 = -sa * ny0 + ca * r02, -sa * ny1 + ca * r12, -sa * ny2 + ca * r22
+        return pts
+
+    def clearance_mm(self, q: list[float]) -> float:
+        """Minimum capsule clearance of one configuration, mm, in plain floats (the guard's test;
+        the same chain and capsules as :class:`~snakeik.motion.cspace.ConfigChecker`)."""
+        if self._guard is None:
+            return math.inf
+        pts = self._chain_points(q)
         best = math.inf
         for (ax, ay, az), (bx, by, bz) in itertools.pairwise(pts):
             ux, uy, uz = bx - ax, by - ay, bz - az

@@ -25,7 +25,9 @@ generators, each made for its job:
 TOPP-RA enforces its constraints at grid points, so between them a limit can be passed by
 a little; every trajectory is therefore checked on its own samples (finite differences
 of the sampled positions and the analytic derivatives) and slowed down uniformly in time
-until every limit holds.  The result also carries, per sample, the tip's distance to the
+until every limit holds.  Waypoints outside the robot's joint limits are refused before
+anything is timed, and the last sample is the exact end of the motion (the samples are
+``k / rate`` before it).  The result also carries, per sample, the tip's distance to the
 geometric path's tip curve and the minimum capsule clearance.
 """
 
@@ -42,8 +44,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.model.files import atomic_output
-from snakeik.model.kinematics import _check_robot, fk_joints
-from snakeik.model.robot import Robot
+from snakeik.model.kinematics import fk_joints
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM, SWEEP_TOL_MM
 from snakeik.model.validate import as_float_array, check_choice, check_finite, check_positive
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
@@ -51,12 +53,15 @@ from snakeik.safety.obstacles import ObstaclesLike, Spheres
 __all__ = [
     "DEFAULT_ACCELERATION_RAD_S2",
     "DEFAULT_VELOCITY_RAD_S",
+    "END_MERGE",
     "INSERTION_LIMITS",
     "LIMIT_RANGE",
     "MAX_SAMPLES",
     "METHODS",
     "JointLimits",
     "TimedTrajectory",
+    "check_in_limits",
+    "check_insertion_in_limits",
     "default_limits",
     "resolve_limits",
     "time_parametrize",
@@ -78,6 +83,9 @@ MAX_SAMPLES = 10_000_000
 #: Waypoints whose point motion (``sum_j R_j |dq_j|``, mm) from the previous kept one is at most
 #: this are dropped (a move below it is not a motion; the last waypoint is kept exact).
 MIN_MOVE_MM = 1e-9
+#: Relative gap (of ``1 / rate``) below which the last grid time before the end of a trajectory is
+#: dropped, so that the last interval (to the exact end) is never a rounding-sized sliver.
+END_MERGE = 1e-3
 #: Jerk limit (per second times the acceleration limit) of the rest-to-rest fallback when TOPP-RA fails.
 FALLBACK_JERK_PER_S = 1000.0
 #: Relative margin the final check keeps below every limit (the samples meet limit * (1 - LIMIT_MARGIN)).
@@ -101,14 +109,30 @@ _ARC_MIN_STEPS = 16
 class JointLimits:
     """Per-joint kinematic limits.
 
+    Each limit is one value per joint, or one value for every joint: a scalar (or an
+    array of one entry) beside per-joint arrays is repeated to their length, and limits
+    that are all single values apply to a robot of any number of joints
+    (:meth:`for_joints` repeats them when they are used).
+
     Parameters
     ----------
-    velocity : array_like, shape (n,)
+    velocity : float or array_like, shape (n,)
         Largest absolute joint velocity, rad/s (> 0).
-    acceleration : array_like, shape (n,)
+    acceleration : float or array_like, shape (n,)
         Largest absolute joint acceleration, rad/s^2 (> 0).
-    jerk : array_like, shape (n,), optional
+    jerk : float or array_like, shape (n,), optional
         Largest absolute joint jerk, rad/s^3 (> 0); None: unlimited.
+
+    Raises
+    ------
+    ValueError
+        Naming the limit: a non-positive, non-finite or out-of-range value
+        (:data:`LIMIT_RANGE`), or per-joint arrays of different lengths.
+
+    Examples
+    --------
+    >>> JointLimits(velocity=0.8, acceleration=40.0).for_joints(4).velocity.tolist()
+    [0.8, 0.8, 0.8, 0.8]
     """
 
     velocity: Array
@@ -116,7 +140,7 @@ class JointLimits:
     jerk: Array | None = None
 
     def __post_init__(self) -> None:
-        n = None
+        arrays: dict[str, Array] = {}
         for name in ("velocity", "acceleration", "jerk"):
             value = getattr(self, name)
             if value is None:
@@ -126,17 +150,43 @@ class JointLimits:
             if arr.size == 0 or (arr <= 0).any():
                 raise ValueError(f"{name} limits must be > 0, got {arr.tolist()}")
             _check_range(arr, f"{name} limits")
-            if n is not None and arr.size != n:
-                raise ValueError(f"{name} limits must have {n} entries (one per joint), got {arr.size}")
-            n = arr.size
-            arr = arr.copy()
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
+            arrays[name] = arr
+        n = max(a.size for a in arrays.values())
+        for name, arr in arrays.items():
+            if arr.size not in (1, n):
+                sizes = {k: v.size for k, v in arrays.items()}
+                raise ValueError(
+                    f"{name} limits must have one value or one per joint ({n}), got {arr.size} "
+                    f"(sizes {sizes})"
+                )
+            out = np.full(n, arr[0]) if arr.size == 1 else arr.copy()
+            out.setflags(write=False)
+            object.__setattr__(self, name, out)
 
     @property
     def n(self) -> int:
-        """Number of joints."""
+        """Number of joints (1 for limits given as single values: see :attr:`per_joint`)."""
         return int(self.velocity.size)
+
+    @property
+    def per_joint(self) -> bool:
+        """The limits are for :attr:`n` joints (False: one value each, for any number of joints)."""
+        return self.n > 1
+
+    def for_joints(self, n: int) -> JointLimits:
+        """These limits for ``n`` joints: single values repeated, per-joint ones checked.
+
+        Raises
+        ------
+        ValueError
+            When the limits are per joint for another number of joints.
+        """
+        if self.n == n:
+            return self
+        if self.n != 1:
+            raise ValueError(f"limits are for {self.n} joints, the path has {n}")
+        j = None if self.jerk is None else np.full(n, self.jerk[0])
+        return JointLimits(np.full(n, self.velocity[0]), np.full(n, self.acceleration[0]), j)
 
     @classmethod
     def uniform(cls, n: int, velocity: float, acceleration: float, jerk: float | None = None) -> JointLimits:
@@ -205,6 +255,63 @@ def _check_range(arr: Array, name: str) -> None:
         raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], got {arr.tolist()}")
 
 
+def check_in_limits(robot: Robot, q: ArrayLike, name: str) -> Array:
+    """Configurations inside ``robot.limits``, or a one-line ``ValueError`` naming the first one outside.
+
+    Parameters
+    ----------
+    robot : Robot
+        The chain whose ``limits`` (rad) apply.
+    q : array_like, shape (n,) or (K, n)
+        Configurations, rad (finite; shape checked by the caller).
+    name : str
+        The argument, for the message (``"waypoints"``, ``"start"``, ...): row ``k`` of a
+        ``(K, n)`` array is named ``name[k]``.
+
+    Returns
+    -------
+    ndarray, shape of ``q``
+        ``q`` with values at most :data:`~snakeik.ik.result.LIMIT_ROUNDING_RAD` outside their
+        range moved onto the bound (rounding, e.g. ``-pi - 4e-16``); a copy only when one moved.
+
+    Raises
+    ------
+    ValueError
+        ``"waypoints[3] joint 2 = 2 rad is outside its limits [-0.5, 0.5] rad (5 values outside in all)"``.
+    """
+    from snakeik.ik.result import LIMIT_ROUNDING_RAD
+
+    arr = np.asarray(q, dtype=float)
+    lim = np.asarray(robot.limits, dtype=float)
+    lo, hi = lim[:, 0], lim[:, 1]
+    over = np.maximum(lo - arr, arr - hi)
+    bad = over > LIMIT_ROUNDING_RAD
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        j = idx[-1]
+        where = name if arr.ndim == 1 else f"{name}[{idx[0]}]"
+        count = int(bad.sum())
+        more = f" ({count} values outside in all)" if count > 1 else ""
+        raise ValueError(
+            f"{where} joint {j + 1} = {arr[idx]:.6g} rad is outside its limits "
+            f"[{lo[j]:.6g}, {hi[j]:.6g}] rad{more}"
+        )
+    if (over > 0.0).any():
+        arr = np.clip(arr, lo, hi)
+    return arr
+
+
+def check_insertion_in_limits(robot: Robot, insertion: Array, name: str = "insertion") -> None:
+    """``ValueError`` naming the first stage position (mm) outside ``robot.insertion_limits``."""
+    lo, hi = (float(v) for v in robot.insertion_limits)
+    bad = (insertion < lo) | (insertion > hi)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(
+            f"{name}[{k}] = {insertion[k]:.6g} mm is outside the robot's insertion_limits [{lo:g}, {hi:g}] mm"
+        )
+
+
 def resolve_limits(
     n: int,
     limits: JointLimits | object | None = None,
@@ -235,8 +342,7 @@ def resolve_limits(
         base = limits
     else:
         base = JointLimits.from_actuator(limits, n)
-    if base.n != n:
-        raise ValueError(f"limits are for {base.n} joints, the path has {n}")
+    base = base.for_joints(n)
     v = _per_joint(vmax, n, "vmax")
     a = _per_joint(amax, n, "amax")
     j = _per_joint(jmax, n, "jmax")
@@ -340,7 +446,9 @@ def _blend_sections(pts: Array, delta: float) -> list[_Pieces]:
 
     for i in range(1, len(pts) - 1):
         u1, u2 = dirs[i - 1], dirs[i]
-        alpha = math.acos(min(1.0, max(-1.0, float(u1 @ u2))))
+        # turning angle, accurate near 0 and pi (acos of a dot product near 1 gave 1.5e-8 rad for
+        # collinear segments, and then a blend with a zero-length bisector: NaN)
+        alpha = 2.0 * math.atan2(float(np.linalg.norm(u2 - u1)), float(np.linalg.norm(u2 + u1)))
         if alpha > _REVERSAL_RAD:
             line_to(pts[i], i - 1)
             close()
@@ -509,7 +617,9 @@ class TimedTrajectory:
     Attributes
     ----------
     t : ndarray, shape (T,)
-        Sample times, s (``t[k] = k / rate``; the last is the duration).
+        Sample times, s: ``t[k] = k / rate`` except the last, which is the exact end of the
+        motion (the duration, not rounded to the grid): the last interval is in
+        ``[END_MERGE / rate, (1 + END_MERGE) / rate)``.
     q, qd, qdd : ndarray, shape (T, n)
         Joint angles (rad), velocities (rad/s), accelerations (rad/s^2) from the generator.
     tip : ndarray, shape (T, 3)
@@ -673,15 +783,41 @@ def _point_polyline_distance(p: Array, curve: Array) -> Array:
     return out
 
 
-def _fd_scale(q: Array, qd: Array, qdd: Array, dt: float, lim: Array, alim: Array) -> float:
-    """Factor by which time must stretch so that sampled velocities/accelerations (finite
-    differences of ``q`` and the analytic ``qd``, ``qdd``) meet the limits."""
+def _sample_times(duration: float, rate: float) -> Array:
+    """Sample times, s: ``k / rate`` for every grid time before ``duration``, then ``duration`` itself.
+
+    The last interval is the rest of the motion, at most ``1 / rate``; a grid time within
+    :data:`END_MERGE` ``/ rate`` of the end is dropped (the last interval is then at most
+    ``(1 + END_MERGE) / rate``), so no interval is a rounding-sized sliver.
+    """
+    if duration <= 0.0:
+        return np.zeros(1)
+    m = math.ceil(duration * rate - 1e-9)  # intervals: grid times 0 .. m-1, then the end
+    if m + 1 > MAX_SAMPLES:
+        raise ValueError(
+            f"the trajectory lasts {duration:.4g} s: {m + 1} samples at {rate:g} Hz, more than "
+            f"MAX_SAMPLES = {MAX_SAMPLES}; use a lower rate"
+        )
+    grid = np.arange(m, dtype=np.float64) / rate
+    if m > 1 and duration - grid[-1] < END_MERGE / rate:
+        grid = grid[:-1]
+    t: Array = np.append(grid, duration)
+    return t
+
+
+def _fd_scale(q: Array, qd: Array, qdd: Array, t: Array, lim: Array, alim: Array) -> float:
+    """Factor by which time must stretch so that sampled velocities/accelerations (divided
+    differences of ``q`` at the sample times ``t`` and the analytic ``qd``, ``qdd``) meet the limits."""
     rv = float(np.max(np.abs(qd) / lim)) if len(qd) else 0.0
     ra = float(np.max(np.abs(qdd) / alim)) if len(qdd) else 0.0
     if len(q) >= 2:
-        rv = max(rv, float(np.max(np.abs(np.diff(q, axis=0)) / dt / lim)))
-    if len(q) >= 3:
-        ra = max(ra, float(np.max(np.abs(np.diff(q, 2, axis=0)) / dt**2 / alim)))
+        h = np.diff(t)[:, None]
+        v = np.diff(q, axis=0) / h
+        rv = max(rv, float(np.max(np.abs(v) / lim)))
+        if len(q) >= 3:
+            # second divided difference: 2 q[t0, t1, t2] = q''(xi) for some xi in [t0, t2]
+            a = 2.0 * np.diff(v, axis=0) / (h[1:] + h[:-1])
+            ra = max(ra, float(np.max(np.abs(a) / alim)))
     return max(1.0, rv, math.sqrt(ra))
 
 
@@ -732,15 +868,26 @@ def time_parametrize(
     Returns
     -------
     TimedTrajectory
-        Starts and ends at rest; every sampled velocity and acceleration within the limits.
+        Starts and ends at rest, the last sample at the exact end of the motion; every sample
+        inside the joint limits, every sampled velocity and acceleration within the limits.
 
     Raises
     ------
     ValueError
-        For bad shapes, non-finite values, non-positive limits/rate/tolerance, an unknown
-        method, or a trajectory of more than :data:`MAX_SAMPLES` samples.
+        For bad shapes, non-finite values, a waypoint outside ``robot.limits`` or an insertion
+        outside ``robot.insertion_limits`` (the first one named: ``waypoints[k] joint j``),
+        non-positive limits/rate/tolerance, an unknown method, or a trajectory of more than
+        :data:`MAX_SAMPLES` samples.
+
+    Notes
+    -----
+    Limits are checked before time: the joint limits are a box, so the straight segment
+    between two waypoints inside them stays inside, and so do the corner blends (each lies in
+    the triangle of its corner); no step between waypoints inside the limits is a motion the
+    robot cannot make once timed.  A waypoint outside them is refused rather than clipped
+    (clipping would change the path the caller checked).
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     if not isinstance(method, str):
         raise TypeError(f"method must be a str, one of {list(METHODS)}, got {type(method).__name__}")
     check_choice(method, METHODS, "method")
@@ -751,6 +898,8 @@ def time_parametrize(
     if wp.ndim != 2 or wp.shape[1] != robot.n or wp.shape[0] < 1:
         raise ValueError(f"waypoints must have shape (K, {robot.n}) with K >= 1, got shape {wp.shape}")
     check_finite(wp, "waypoints")
+    # limits checked before time: a trajectory is never built through a configuration the robot cannot take
+    wp = check_in_limits(robot, wp, "waypoints")
     lim = resolve_limits(robot.n, limits)
     spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
     weights = _reach_beyond(robot)
@@ -764,6 +913,7 @@ def time_parametrize(
                 f"insertion must have shape ({wp.shape[0]},) (one per waypoint), got {ins.shape}"
             )
         check_finite(ins, "insertion", last_axis=False)
+        check_insertion_in_limits(robot, ins)
         il = np.asarray(insertion_limits, dtype=float).reshape(-1)
         if il.size != 3 or not np.all(np.isfinite(il)) or (il <= 0).any():
             raise ValueError(f"insertion_limits must be 3 positive numbers, got {list(insertion_limits)}")
@@ -807,29 +957,23 @@ def time_parametrize(
                     _ruckig_segment(y[i], y[i + 1], i, vlim * weights, alim * weights, jlim * weights)
                 )
     raw = sum(p.duration for p in profiles)
-    dt = 1.0 / rate
     scale = 1.0
     for _ in range(12):
-        N = max(1, math.ceil(raw * scale * rate - 1e-9)) if raw > 0 else 0
-        if N + 1 > MAX_SAMPLES:
-            raise ValueError(
-                f"the trajectory lasts {raw * scale:.4g} s: {N + 1} samples at {rate:g} Hz, more than "
-                f"MAX_SAMPLES = {MAX_SAMPLES}; use a lower rate"
-            )
-        k = (N / rate) / raw if raw > 0 else 1.0  # final stretch: duration exactly N / rate
-        t: Array = np.arange(N + 1, dtype=np.float64) * dt
-        Y, Yd, Ydd, where = _sample(profiles, t / k, y[0])
-        Yd, Ydd = Yd / k, Ydd / k**2
+        t = _sample_times(raw * scale, rate)
+        Y, Yd, Ydd, where = _sample(profiles, t / scale, y[0])
+        Yd, Ydd = Yd / scale, Ydd / scale**2
         q, qd, qdd = Y / weights, Yd / weights, Ydd / weights
-        need = _fd_scale(q, qd, qdd, dt, vlim * (1 - LIMIT_MARGIN), alim * (1 - LIMIT_MARGIN))
+        need = _fd_scale(q, qd, qdd, t, vlim * (1 - LIMIT_MARGIN), alim * (1 - LIMIT_MARGIN))
         if need <= 1.0:
             break
-        scale = k * need * (1.0 + 1e-4)
+        scale *= need * (1.0 + 1e-4)
     else:  # pragma: no cover - the stretch converges in one or two rounds
         raise RuntimeError("time parametrisation could not meet the limits on the samples")
     q[0], q[-1] = wp_unique[0], wp_unique[-1]
     qd[0] = qd[-1] = 0.0
     qdd[0] = qdd[-1] = 0.0
+    # the blends stay in the convex hull of their corners, so inside the limits (a box) up to rounding
+    q[:, : robot.n] = check_in_limits(robot, q[:, : robot.n], "the sampled trajectory (internal error)")
     joints_of = _joints_function(robot, ins is not None)
     joints = joints_of(q)
     tip = joints[:, -1]
@@ -852,7 +996,7 @@ def time_parametrize(
         path_deviation_mm=dev,
         clearance_mm=clr,
         tol_mm=tol,
-        time_scale=float(k * raw / max(raw, 1e-300)) if raw > 0 else 1.0,
+        time_scale=scale if raw > 0 else 1.0,
         insertion=None if ins is None else q[:, n].copy(),
         insertion_d=None if ins is None else qd[:, n].copy(),
         insertion_dd=None if ins is None else qdd[:, n].copy(),

@@ -58,7 +58,9 @@ class ViewerHandle:
 
     def set_target(self, target: ArrayLike, *, wait: bool = True) -> View:
         """Solve for tip target (3,) mm with the page's method and show it."""
-        self._app.submit("target", list(np.asarray(target, dtype=float).reshape(-1)))
+        # the elements as given (a float conversion here made True 1 mm): the page's checks refuse bools
+        value = list(target) if isinstance(target, (list, tuple)) else list(np.asarray(target).reshape(-1))
+        self._app.submit("target", value)
         if wait:
             self._app.wait_idle()
         return self.view

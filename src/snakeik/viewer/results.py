@@ -6,16 +6,27 @@ A ``.json`` file is a ``snakeik path --json`` result (keys ``targets``, ``q``,
 ``a``) or a scene file; a ``.toml`` file a scene or a robot; a ``.csv`` file a timed
 trajectory with a header ``t, q1..qn`` (any further columns, such as
 ``qd1..qdn, qdd1..qddn, x, y, z``, are read and ignored except ``x, y, z``, drawn as the
-tip's trace).  A twin run (``snakeik experiment fig10 --save-runs``:
-:meth:`snakeik.sim.runs.TwinRun.to_csv`) is such a CSV with a JSON sidecar of the same stem;
-the sidecar names the robot, so ``snakeik view run_row_13.csv`` (or ``run_row_13.json``)
-plays it on that robot unless ``--robot`` says otherwise.
-Lengths mm, angles rad, time s.
+tip's trace, and ``qd1..qdn``, the velocities the file states, used by the jump check).
+
+Every motion is checked before it is played (:func:`check_playback`): a joint value outside
+the robot's limits, a stage position outside its ``insertion_limits``, and -- for a timed
+trajectory -- a *jump* are refused in one line naming the sample and the joint.  A jump is a
+step between consecutive samples larger than :data:`JUMP_FACTOR` times ``v dt``, where ``dt``
+is the time between them and ``v`` the larger of the actuator's rated joint speed
+(:func:`snakeik.motion.timing.default_limits`, 0.838 rad/s; the insertion stage's 10 mm/s) and
+the fastest velocity the file itself states for that joint (its ``qd`` column,
+``insertion_d`` for the stage): a CSV cannot ask for a 100 rad step in one millisecond.
+
+A twin run (``snakeik experiment fig10 --save-runs``: :meth:`snakeik.sim.runs.TwinRun.to_csv`)
+is such a CSV with a JSON sidecar of the same stem; the sidecar names the robot, so
+``snakeik view run_row_13.csv`` (or ``run_row_13.json``) plays it on that robot unless
+``--robot`` says otherwise.  Lengths mm, angles rad, time s.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -31,7 +42,15 @@ from snakeik.model.validate import as_joints
 from snakeik.safety.obstacles import Spheres
 from snakeik.sim.runs import read_sidecar, sidecar_path
 
-__all__ = ["PLAYBACK_KINDS", "Playback", "ViewerInput", "load_input", "playback_from_plan"]
+__all__ = [
+    "JUMP_FACTOR",
+    "PLAYBACK_KINDS",
+    "Playback",
+    "ViewerInput",
+    "check_playback",
+    "load_input",
+    "playback_from_plan",
+]
 
 #: Kinds of playback: via-point path, follow-the-lead plan, timed trajectory (CSV).
 PLAYBACK_KINDS = ("path", "follow", "trajectory")
@@ -39,6 +58,11 @@ PLAYBACK_KINDS = ("path", "follow", "trajectory")
 MAX_TRAJECTORY_ROWS = 1_000_000
 #: Most points of a trajectory's tip trace drawn (the trace is subsampled to this).
 MAX_TRACE_POINTS = 2_000
+#: A step between consecutive samples of a timed trajectory larger than this many times ``v dt`` is a
+#: jump (``v``: the larger of the rated joint speed and the file's own fastest ``qd`` for the joint).  The
+#: factor covers the speed between two samples exceeding both sampled velocities (a twin run's backlash
+#: impacts reach 1.27 x its sampled maximum); a jump the check is for is orders of magnitude above.
+JUMP_FACTOR = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,6 +86,10 @@ class Playback:
         Points marked with it (via-points, the lead's targets), mm.
     uses_insertion : bool
         ``insertion`` moves the stage (follow plans, trajectories with an ``insertion`` column).
+    qd : ndarray, shape (T, n), optional
+        Joint velocities the source states, rad/s (a trajectory CSV's ``qd`` columns), for the jump check.
+    insertion_d : ndarray, shape (T,), optional
+        Stage velocities the source states, mm/s (``insertion_d``).
     """
 
     kind: str
@@ -71,6 +99,8 @@ class Playback:
     label: str
     targets: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 3)))
     uses_insertion: bool = False
+    qd: NDArray[np.float64] | None = None
+    insertion_d: NDArray[np.float64] | None = None
 
     @property
     def duration(self) -> float:
@@ -121,6 +151,77 @@ def _playback(
         raise ValueError(f"{label}: insertion must hold one finite value (mm) per state")
     pts = np.empty((0, 3)) if targets is None else np.asarray(targets, dtype=float).reshape(-1, 3)
     return Playback(kind, ta, qa, ins, label, pts[np.all(np.isfinite(pts), axis=1)], insertion is not None)
+
+
+def check_playback(pb: Playback, robot: Robot) -> Playback:
+    """``pb`` if ``robot`` can make it, else a one-line ``ValueError`` naming the sample and joint.
+
+    Refused: joint angles outside ``robot.limits`` (values within
+    :data:`~snakeik.ik.result.LIMIT_ROUNDING_RAD` of a bound are moved onto it), stage positions
+    outside ``robot.insertion_limits`` (when the motion moves the stage), and for a timed
+    trajectory (``kind == "trajectory"``) jumps: a step ``|q[k+1] - q[k]|`` larger than
+    ``JUMP_FACTOR * v * (t[k+1] - t[k])`` (+ rounding), ``v`` the larger of the rated joint speed
+    (:func:`~snakeik.motion.timing.default_limits`) and the largest ``|qd|`` the source states
+    for the joint (see the module docstring).
+
+    Parameters
+    ----------
+    pb : Playback
+    robot : Robot
+        The robot it is played on.
+
+    Returns
+    -------
+    Playback
+        ``pb``, or a copy with rounding-sized limit excursions moved onto the bounds.
+    """
+    from snakeik.ik.result import LIMIT_ROUNDING_RAD
+    from snakeik.motion.timing import INSERTION_LIMITS, check_in_limits, default_limits
+
+    if pb.q.ndim != 2 or pb.q.shape[1] != robot.n:
+        raise ValueError(
+            f"{pb.label}: the motion has {pb.q.shape[-1]} joints, robot {robot.name} has {robot.n}"
+        )
+    q = check_in_limits(robot, pb.q, f"{pb.label}: sample")
+    if pb.uses_insertion:
+        lo, hi = (float(v) for v in robot.insertion_limits)
+        bad = (pb.insertion < lo - 1e-9) | (pb.insertion > hi + 1e-9)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(
+                f"{pb.label}: sample[{k}] insertion = {pb.insertion[k]:.6g} mm is outside the robot's "
+                f"insertion_limits [{lo:g}, {hi:g}] mm"
+            )
+    if pb.kind == "trajectory" and len(q) > 1:
+        h = np.diff(pb.t)
+        rated = default_limits(robot.n).velocity
+        v = rated if pb.qd is None else np.maximum(rated, np.abs(pb.qd).max(axis=0))
+        step = np.abs(np.diff(q, axis=0))
+        allowed = JUMP_FACTOR * v * h[:, None] + LIMIT_ROUNDING_RAD
+        jump = step > allowed
+        if jump.any():
+            k, j = (int(i) for i in np.argwhere(jump)[0])
+            raise ValueError(
+                f"{pb.label}: a jump the robot cannot make between samples {k} and {k + 1} "
+                f"(t = {pb.t[k]:.6g} to {pb.t[k + 1]:.6g} s): joint {j + 1} moves {step[k, j]:.4g} rad, "
+                f"more than {JUMP_FACTOR:g} x {v[j]:.4g} rad/s x {h[k]:.4g} s (the larger of the rated joint "
+                f"speed and the file's fastest qd{j + 1})"
+            )
+        if pb.uses_insertion:
+            vi = INSERTION_LIMITS[0]
+            if pb.insertion_d is not None:
+                vi = max(vi, float(np.abs(pb.insertion_d).max()))
+            istep = np.abs(np.diff(pb.insertion))
+            ijump = istep > JUMP_FACTOR * vi * h + 1e-9
+            if ijump.any():
+                k = int(np.argmax(ijump))
+                raise ValueError(
+                    f"{pb.label}: a jump the stage cannot make between samples {k} and {k + 1}: the "
+                    f"insertion moves {istep[k]:.4g} mm in {h[k]:.4g} s, more than {JUMP_FACTOR:g} x "
+                    f"{vi:.4g} mm/s (the larger of the stage's rated speed and the file's fastest "
+                    "insertion_d)"
+                )
+    return pb if q is pb.q else dataclasses.replace(pb, q=q)
 
 
 def playback_from_plan(plan: object) -> Playback:
@@ -242,6 +343,7 @@ def _from_path_json(data: dict[str, object], p: Path) -> ViewerInput:
         f"path result {p.name}",
         targets=np.asarray(data.get("targets", []), dtype=float),
     )
+    pb = check_playback(pb, base.robot)
     radius = data.get("link_radius_mm", base.link_radius)
     lr = float(radius) if isinstance(radius, (int, float)) and math.isfinite(radius) else base.link_radius
     return ViewerInput(base.robot, base.obstacles, base.lines, pb.targets, lr, pb, p.name)
@@ -263,6 +365,7 @@ def _from_follow_json(data: dict[str, object], p: Path) -> ViewerInput:
         insertion=None if ins is None else np.asarray(ins, dtype=float),
         targets=np.asarray(states.get("tip", []), dtype=float),
     )
+    pb = check_playback(pb, base.robot)
     return ViewerInput(base.robot, base.obstacles, base.lines, np.empty((0, 3)), base.link_radius, pb, p.name)
 
 
@@ -336,6 +439,12 @@ def _from_csv(p: Path, robot: Robot | None, scene: str | Path | None = None) -> 
         f"{what} {p.name}",
         insertion=arr[:, col["insertion"]] if "insertion" in col else None,
     )
+    qd_cols = [f"qd{i + 1}" for i in range(n)]
+    if set(qd_cols) <= set(col):
+        pb = dataclasses.replace(pb, qd=arr[:, [col[c] for c in qd_cols]])
+    if "insertion_d" in col:
+        pb = dataclasses.replace(pb, insertion_d=arr[:, col["insertion_d"]])
+    pb = check_playback(pb, rob)
     lines = () if tip is None else (tip[:: max(1, len(tip) // MAX_TRACE_POINTS)],)
     if scene is None:
         return ViewerInput(rob, _empty_spheres(), lines, np.empty((0, 3)), LINK_RADIUS_MM, pb, p.name)

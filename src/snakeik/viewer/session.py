@@ -38,7 +38,7 @@ from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_joints
 from snakeik.safety.collision import check_collisions
 from snakeik.safety.obstacles import Spheres
-from snakeik.viewer.results import Playback, ViewerInput
+from snakeik.viewer.results import Playback, ViewerInput, check_playback
 from snakeik.viewer.validate import RefusedValue, check_choice, check_number, check_target, target_bound_mm
 
 __all__ = ["BRANCHES", "GHOST_POSTURES", "View", "ViewerSession"]
@@ -208,7 +208,8 @@ class ViewerSession:
         self.via_points = (
             np.empty((0, 3)) if via_points is None else np.asarray(via_points, float).reshape(-1, 3)
         )
-        self.playback = playback
+        self._playback: Playback | None = None
+        self.playback = playback  # checked against the robot (limits, jumps): see the property
         self.name = name or robot.name
         self.insertion = float(robot.insertion)
         self.q = np.zeros(robot.n) if q is None else as_joints(q, robot.n, "q").astype(float).copy()
@@ -230,6 +231,17 @@ class ViewerSession:
         if "exact" not in self._chains:
             self.method = self.methods[0]
         self.view = self.set_q(self.q)
+
+    @property
+    def playback(self) -> Playback | None:
+        """The motion the player plays (None: nothing loaded)."""
+        return self._playback
+
+    @playback.setter
+    def playback(self, pb: Playback | None) -> None:
+        # limits checked before the player moves anything: joint values outside the robot's limits and
+        # jumps it cannot make are refused (snakeik.viewer.results.check_playback)
+        self._playback = None if pb is None else check_playback(pb, self.robot)
 
     @classmethod
     def from_input(cls, vi: ViewerInput) -> ViewerSession:
@@ -364,7 +376,8 @@ class ViewerSession:
 
     # ------------------------------------------------------------------ the interactive loop
     def set_target(self, value: object) -> View:
-        """Solve for a new tip target (validated: three finite numbers within the scene bound, mm)."""
+        """Solve for a new tip target (validated: three finite numbers within the scene bound, mm; a bool
+        is not a number, as in :func:`snakeik.solve`)."""
         target = check_target(value, self.target_bound_mm)
         self.target = target
         chain, start = self._lead_chain()
@@ -420,7 +433,9 @@ class ViewerSession:
         return self.view
 
     def set_q(self, q: ArrayLike, insertion: float | None = None) -> View:
-        """Show a configuration (from code or playback): joint angles (n,) rad, stage mm."""
+        """Show a configuration (from code or playback): joint angles (n,) rad, stage mm (bools refused)."""
+        if isinstance(q, (list, tuple)) and any(isinstance(v, (bool, np.bool_)) for v in q):
+            raise RefusedValue(f"q must be {self.robot.n} numbers (rad), got a bool in {q!r:.60}")
         qa = as_joints(q, self.robot.n, "q")
         if qa.shape != (self.robot.n,):
             raise ValueError(f"q must have shape ({self.robot.n},), got {qa.shape}")
