@@ -11,19 +11,26 @@ origin (any point can be reached by ``Rz(theta_offset) Tz(d) Tx(a)``), and its `
 DH frame ``n``'s z axis onto the tip link's z axis where that is possible.  What lies before
 joint 1 (the base link's pose, fixed joints, the stage) goes into ``Robot.base``.
 
-FK of the imported robot equals the URDF's tip position at every configuration (the tip's
-orientation too where DH frame ``n`` can hold it: always for files from
-:func:`snakeik.model.urdf.to_urdf`).  Lengths are converted from m to mm.  Parsed with the
-standard library's :mod:`xml.etree.ElementTree`; every malformed input raises ``ValueError``
-naming the element.
+Every import is checked: the robot's FK is compared with the plain product of the URDF's
+transforms (:mod:`snakeik.model.urdf_chain`) at 300 configurations (random stage values too) at
+every joint origin and the tip, and refused (one line, the first joint where it shows) when it is
+more than ``tol_mm`` (1e-6 mm) off.  The DH parameters are computed in 60-digit decimal
+arithmetic from the parsed transforms (:mod:`snakeik.model.urdf_dh`), so nearly parallel axes
+(CAD noise) import exactly, their common normal far along the axis (a warning says so, and
+which ``tol_mm`` takes them as parallel with bounded ``d``).  The tip's orientation is
+reproduced where DH frame ``n`` can hold it (always for files from
+:func:`snakeik.model.urdf.to_urdf`).  Lengths are converted from m to mm.  Parsed with expat,
+DTDs and entity declarations refused by the parser whatever the encoding; every malformed input
+raises ``ValueError`` naming the element.
 """
 
 from __future__ import annotations
 
 import math
 import re
+import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+import xml.parsers.expat as expat
 from decimal import Decimal
 from pathlib import Path
 
@@ -31,39 +38,37 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.model.robot import Robot
+from snakeik.model.urdf_chain import AXIS_POINT_MM, CHECK_CONFIGS, UrdfJoint, import_mismatch
+from snakeik.model.urdf_dh import DHColumns, Vec, along, as_unit, compose, dh_columns, world_axis
 
-__all__ = ["PARALLEL_TOL", "from_urdf"]
+__all__ = ["IMPORT_TOL_MM", "PARALLEL_TOL", "PLAUSIBLE_LENGTH_MM", "URDFImportWarning", "from_urdf"]
 
 Array = NDArray[np.float64]
 
-#: ``|sin|`` of the angle below which two joint axes are treated as parallel (their common
-#: normal is then taken through the previous frame's origin, ``d = 0``).  The DH common normal
-#: of nearly parallel axes is ill-conditioned: the skew construction loses ~1e-15 L / sin, the
-#: parallel one ~sin² L (L the link lengths); 1e-6 is where the two meet for links of tens of
-#: mm (measured FK mismatch at most 6e-9 mm, near sin = 2e-6; below 1e-9 mm away from
-#: 1e-6 < sin < 1e-5; docs/interop.md).
+#: ``|cos|`` of the angle between the insertion stage's axis and joint 1's above which the stage is
+#: refused as not perpendicular (snakeik's stage moves along base X, joint 1 turns about base Z).
 PARALLEL_TOL = 1e-6
-#: Lengths (mm) below which two axes are treated as intersecting / a point as on an axis.
-_LENGTH_TOL_MM = 1e-12
-#: Distance (mm) within which the tip counts as lying on the tip frame's x axis (its DH frame).
-_ON_AXIS_TOL_MM = 1e-10
+#: Default ``tol_mm`` of :func:`from_urdf`: the largest FK mismatch (mm) an import may have.
+IMPORT_TOL_MM = 1e-6
+#: A joint origin farther (mm) from its parent link than this, or a longer stage travel, draws a
+#: warning: a snake's links are mm to cm; 11,000 mm is a file written in mm, not m.
+PLAUSIBLE_LENGTH_MM = 2000.0
+#: Constructions tried for nearly parallel axes, in order, until one passes the FK check
+#: (:func:`snakeik.model.urdf_dh.dh_columns`).
+_MODES = ("bounded", "auto", "exact")
 #: Largest joint origin offset accepted, mm (1000 km): keeps every product of a long chain finite.
 _MAX_OFFSET_MM = 1e9
+
+
+class URDFImportWarning(UserWarning):
+    """An import that is exact but most likely not what the file meant (one line, the joint named)."""
+
 
 _NUMERAL = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s*")
 _KNOWN_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
 
-@dataclass(frozen=True)
-class _Joint:
-    name: str
-    kind: str
-    parent: str
-    child: str
-    origin: Array  # (4, 4), mm
-    axis: Array  # (3,), unit
-    limits: tuple[float, float] | None  # rad or mm
-    mimic: bool  # follows another joint (<mimic>): not a snakeik joint
+_Joint = UrdfJoint
 
 
 def _err(what: str, message: str) -> ValueError:
@@ -146,6 +151,7 @@ def _parse_joint(el: ET.Element, links: dict[str, ET.Element], index: int) -> _J
     if math.isfinite(norm) and norm > 0.0:
         axis = axis / norm
     limits = None
+    missing: tuple[str, ...] = ()
     if kind in ("revolute", "prismatic"):
         lims = el.findall("limit")
         if len(lims) != 1:
@@ -153,6 +159,7 @@ def _parse_joint(el: ET.Element, links: dict[str, ET.Element], index: int) -> _J
         mm = kind == "prismatic"
         lo = _numbers(lims[0].get("lower"), 1, what, "<limit lower>", (0.0,), to_mm=mm)[0]
         hi = _numbers(lims[0].get("upper"), 1, what, "<limit upper>", (0.0,), to_mm=mm)[0]
+        missing = tuple(side for side in ("lower", "upper") if lims[0].get(side) is None)
         if lo > hi:
             raise _err(
                 what,
@@ -162,7 +169,7 @@ def _parse_joint(el: ET.Element, links: dict[str, ET.Element], index: int) -> _J
     elif kind == "continuous":
         limits = (-math.pi, math.pi)
     mimic = el.find("mimic") is not None and kind != "fixed"
-    return _Joint(name, kind, ends[0], ends[1], origin, axis, limits, mimic)
+    return _Joint(name, kind, ends[0], ends[1], origin, axis, limits, mimic, missing)
 
 
 def _read_text(source: str | bytes | Path) -> str | bytes:
@@ -183,16 +190,57 @@ def _read_text(source: str | bytes | Path) -> str | bytes:
     raise TypeError(f"source must be a URDF file path or the URDF text, got {type(source).__name__}")
 
 
-def _parse(source: str | bytes | Path) -> tuple[str, dict[str, ET.Element], list[_Joint]]:
-    text = _read_text(source)
-    if ("<!ENTITY" if isinstance(text, str) else b"<!ENTITY") in text:  # type: ignore[operator]
-        raise ValueError("URDF: <!ENTITY> declarations are not supported (no entity expansion)")
+class _Refused(Exception):
+    """A DTD or entity declaration met by the XML parser (turned into a one-line ValueError)."""
+
+
+def _refuse_doctype(name: str, system_id: str | None, public_id: str | None, internal: int) -> None:
+    if internal or system_id or public_id:
+        raise _Refused(f"<!DOCTYPE {name}> with a DTD")
+
+
+def _refuse_entity(name: str, *_: object) -> None:
+    raise _Refused(f"<!ENTITY {name}>")
+
+
+def _qname(name: str) -> str:
+    # expat gives "uri}local" for a namespaced name; ElementTree writes "{uri}local"
+    return "{" + name if "}" in name else name
+
+
+def _parse_xml(text: str | bytes) -> ET.Element:
+    """The element tree of ``text``; DTDs and entity declarations refused by the parser itself.
+
+    expat reads the document's own encoding (UTF-8, UTF-16 LE/BE with or without BOM, or the
+    XML declaration's), so the refusal holds whatever the bytes look like; an entity reference
+    without a declaration is then "undefined entity", a well-formedness error.
+    """
+    builder = ET.TreeBuilder()
+    parser = expat.ParserCreate(None, "}")
+    parser.buffer_text = True
+    parser.StartDoctypeDeclHandler = _refuse_doctype
+    parser.EntityDeclHandler = _refuse_entity
+    parser.UnparsedEntityDeclHandler = _refuse_entity
+    parser.StartElementHandler = lambda tag, attrs: builder.start(
+        _qname(tag), {_qname(k): v for k, v in attrs.items()}
+    )
+    parser.EndElementHandler = lambda tag: builder.end(_qname(tag))
+    parser.CharacterDataHandler = builder.data
     try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
+        parser.Parse(text, True)
+    except _Refused as exc:
+        raise ValueError(
+            f"URDF: {exc} is not supported (no DTDs, no <!ENTITY> declarations: no entity expansion)"
+        ) from None
+    except expat.ExpatError as exc:
         raise ValueError(f"URDF is not well-formed XML: {exc}") from None
     except (UnicodeError, LookupError) as exc:
         raise ValueError(f"URDF cannot be decoded: {exc}") from None
+    return builder.close()
+
+
+def _parse(source: str | bytes | Path) -> tuple[str, dict[str, ET.Element], list[_Joint]]:
+    root = _parse_xml(_read_text(source))
     if root.tag != "robot":
         raise ValueError(f"URDF root element must be <robot>, got <{root.tag}>")
     links: dict[str, ET.Element] = {}
@@ -269,13 +317,47 @@ def _chain(
     return path[::-1]
 
 
-def _unit(v: Array) -> Array:
-    return v / float(np.linalg.norm(v))
+def _warn(message: str) -> None:
+    warnings.warn(message, URDFImportWarning, stacklevel=3)
 
 
-def _angle_about(u: Array, v: Array, axis: Array) -> float:
-    """Angle turning ``u`` onto ``v`` about ``axis`` (all unit, ``u, v`` perpendicular to ``axis``)."""
-    return math.atan2(float(np.cross(u, v) @ axis), float(u @ v))
+def _check_tol(tol_mm: object) -> float:
+    if isinstance(tol_mm, (bool, np.bool_)) or not isinstance(tol_mm, (int, float, np.integer, np.floating)):
+        raise TypeError(f"tol_mm must be a number (mm), got {type(tol_mm).__name__}")
+    tol = float(tol_mm)
+    if not (math.isfinite(tol) and tol > 0.0):
+        raise ValueError(f"tol_mm must be a positive finite length (mm), got {tol_mm!r}")
+    return tol
+
+
+def _length(joint: _Joint) -> float:
+    return float(np.linalg.norm(joint.origin[:3, 3]))
+
+
+def _plausibility(chain: list[_Joint], arm: list[_Joint]) -> None:
+    """One-line warnings for what imports but is most likely a mistake in the file."""
+    for j in chain:
+        if j.defaulted and j.kind != "fixed":
+            unit = "mm" if j.kind == "prismatic" else "rad"
+            lo, hi = j.limits or (0.0, 0.0)
+            state = "locked" if lo == hi else "with a range"
+            _warn(
+                f"URDF joint {j.name!r}: <limit> has no {' or '.join(j.defaulted)}; imported {state} at "
+                f"[{lo:g}, {hi:g}] {unit} (the URDF default 0): give both to let it move"
+            )
+    long = [j for j in arm if _length(j) > PLAUSIBLE_LENGTH_MM]
+    if long:
+        more = f" (and {len(long) - 1} more)" if len(long) > 1 else ""
+        _warn(
+            f"URDF joint {long[0].name!r}: origin is {_length(long[0]):.6g} mm from its parent link{more}, "
+            f"more than {PLAUSIBLE_LENGTH_MM:g} mm: is the file in mm? URDF lengths are metres"
+        )
+    for j in chain:
+        if j.kind == "prismatic" and j.limits and j.limits[1] - j.limits[0] > PLAUSIBLE_LENGTH_MM:
+            _warn(
+                f"URDF joint {j.name!r}: stage travel is {j.limits[1] - j.limits[0]:.6g} mm, more than "
+                f"{PLAUSIBLE_LENGTH_MM:g} mm: is the file in mm? URDF lengths are metres"
+            )
 
 
 def from_urdf(
@@ -286,8 +368,9 @@ def from_urdf(
     insertion: float | None = None,
     links_per_module: int = 2,
     name: str | None = None,
+    tol_mm: float = IMPORT_TOL_MM,
 ) -> Robot:
-    """A snakeik robot from the serial chain ``base_link -> tip_link`` of a URDF.
+    """A snakeik robot from the serial chain ``base_link -> tip_link`` of a URDF, exact or refused.
 
     Parameters
     ----------
@@ -305,6 +388,12 @@ def from_urdf(
         Links per module of the returned robot (default 2).
     name : str, optional
         Robot name (default the URDF's ``<robot name>``).
+    tol_mm : float
+        Largest distance (mm) accepted between the imported robot's and the URDF's joint origins
+        and tip, checked at :data:`~snakeik.model.urdf_chain.CHECK_CONFIGS` configurations
+        (default :data:`IMPORT_TOL_MM`, 1e-6 mm).  A larger value lets nearly parallel axes whose
+        exact DH common normal lies far away be taken as parallel (bounded ``d``), when that
+        stays within it.
 
     Returns
     -------
@@ -317,13 +406,23 @@ def from_urdf(
     FileNotFoundError
         If ``source`` names a file that does not exist.
     ValueError
-        One line naming the element: not well-formed XML, a joint without parent/child, an
-        unknown or unsupported joint type (``floating``, ``planar``, ``mimic``), a missing
-        link, a link with two parents, a branching tree without ``tip_link``, non-numeric or
-        non-finite ``xyz``/``rpy``/limits, a zero axis, a second prismatic joint or one after
-        a revolute joint, or an insertion axis not perpendicular to joint 1's axis.
+        One line naming the element: not well-formed XML, a DTD or entity declaration, a joint
+        without parent/child, an unknown or unsupported joint type (``floating``, ``planar``,
+        ``mimic``), a missing link, a link with two parents, a branching tree without
+        ``tip_link``, non-numeric or non-finite ``xyz``/``rpy``/limits, a zero axis, a second
+        prismatic joint or one after a revolute joint, an insertion axis not perpendicular to
+        joint 1's axis; or, naming the first joint where it appears, an imported robot whose FK
+        is more than ``tol_mm`` off the URDF's.
     TypeError
-        If ``source`` is not a path or text.
+        If ``source`` is not a path or text, or ``tol_mm`` not a number.
+
+    Warns
+    -----
+    URDFImportWarning
+        One line each: a revolute or prismatic ``<limit>`` without ``lower``/``upper`` (imported
+        as the URDF default 0, a locked joint); a joint origin or stage travel over
+        :data:`PLAUSIBLE_LENGTH_MM` (a file in mm); nearly parallel axes imported exactly with a
+        DH frame far from the arm (FK exact, but capsules and drawings use the frame origins).
 
     Examples
     --------
@@ -338,11 +437,9 @@ def from_urdf(
     for arg, value in (("base_link", base_link), ("tip_link", tip_link), ("name", name)):
         if value is not None and not isinstance(value, str):
             raise TypeError(f"{arg} must be a link name (str) or None, got {type(value).__name__}")
+    tol = _check_tol(tol_mm)
     robot_name, links, joints = _parse(source)
     chain = _chain(links, joints, base_link, tip_link)
-    # every joint's frame in the base link's frame at the zero configuration (mm)
-    pose = np.eye(4)
-    moving: list[tuple[_Joint, Array]] = []
     for j in chain:
         if j.kind in ("floating", "planar"):
             raise _err(f"joint {j.name!r}", f"type {j.kind!r} is not supported in a snakeik chain")
@@ -350,112 +447,134 @@ def from_urdf(
             raise _err(
                 f"joint {j.name!r}", "<mimic> joints are not supported (each snakeik joint moves on its own)"
             )
-        pose = pose @ j.origin
-        if j.kind != "fixed":
-            moving.append((j, pose))
-    tip_pose = pose
-    stage = [(j, p) for j, p in moving if j.kind == "prismatic"]
-    revolute = [(j, p) for j, p in moving if j.kind != "prismatic"]
+    at = [k for k, j in enumerate(chain) if j.kind != "fixed"]  # chain indices of the moving joints
+    stage = [k for k in at if chain[k].kind == "prismatic"]
+    revolute = [k for k in at if chain[k].kind != "prismatic"]
     if len(stage) > 1:
         raise _err(
-            f"joint {stage[1][0].name!r}", "is a second prismatic joint; snakeik has one insertion stage"
+            f"joint {chain[stage[1]].name!r}", "is a second prismatic joint; snakeik has one insertion stage"
         )
-    if stage and moving[0][0].kind != "prismatic":
+    if stage and stage[0] != at[0]:
         raise _err(
-            f"joint {stage[0][0].name!r}",
+            f"joint {chain[stage[0]].name!r}",
             "prismatic joint after a revolute joint; only an insertion stage before joint 1 is supported",
         )
     if not revolute:
         raise ValueError(
             f"URDF chain {chain[0].parent if chain else base_link!r} -> tip has no revolute joint"
         )
-    z0 = revolute[0][1][:3, :3] @ revolute[0][0].axis
-    z0 = _unit(z0)
-    p0 = revolute[0][1][:3, 3]
+    arm = chain[revolute[0] + 1 :]
+    _plausibility(chain, arm)
+    poses = compose([j.origin for j in chain])  # exact pose of each joint's frame at q = 0
+    points = [poses[k][1] for k in revolute]
+    axes = [world_axis(poses[k][0], chain[k].axis) for k in revolute]
+    z0 = np.array([float(c) for c in axes[0]])
     if stage:
-        x0 = stage[0][1][:3, :3] @ stage[0][0].axis
-        if abs(float(x0 @ z0)) > PARALLEL_TOL:
+        x_stage = np.array([float(c) for c in world_axis(poses[stage[0]][0], chain[stage[0]].axis)])
+        if abs(float(x_stage @ z0)) > PARALLEL_TOL:
             raise _err(
-                f"joint {stage[0][0].name!r}",
-                f"insertion axis is at {math.degrees(math.acos(min(1.0, abs(float(x0 @ z0))))):.6g} deg "
-                f"to the axis of joint {revolute[0][0].name!r}; snakeik's stage moves along base X, "
+                f"joint {chain[stage[0]].name!r}",
+                f"insertion axis is at {math.degrees(math.acos(min(1.0, abs(float(x_stage @ z0))))):.6g} deg "
+                f"to the axis of joint {chain[revolute[0]].name!r}; snakeik's stage moves along base X, "
                 "perpendicular to joint 1",
             )
-        lo, hi = stage[0][0].limits or (0.0, 0.0)
+        lo, hi = chain[stage[0]].limits or (0.0, 0.0)
+        x0 = x_stage
     else:
         # no stage: base x from the base link's x axis (y if that is near joint 1's axis);
         # joint 1's frame origin is on its axis, so it is the base origin
         x0 = np.array([1.0, 0.0, 0.0]) if abs(z0[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         lo = hi = 0.0
-    x0 = _unit(x0 - float(x0 @ z0) * z0)
-    base = np.eye(4)
-    base[:3, 0], base[:3, 1], base[:3, 2], base[:3, 3] = x0, np.cross(z0, x0), z0, p0
-    n = len(revolute)
-    a, alpha, d, offset = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    o, x, z = p0, x0, z0
-    for i in range(n):
-        if i + 1 < n:
-            jp = revolute[i + 1][1]
-            p, w = jp[:3, 3], _unit(jp[:3, :3] @ revolute[i + 1][0].axis)
-            c = np.cross(z, w)
-            sin = float(np.linalg.norm(c))
-            r = p - o
-            if sin > PARALLEL_TOL:
-                cn = c / sin
-                # closest points o + t z and p + s w of the two axes; |z x w|^2 rather than
-                # 1 - (z.w)^2, which cancels catastrophically for nearly parallel axes
-                t = float(np.cross(r, w) @ c) / (sin * sin)
-                s = float(np.cross(r, z) @ c) / (sin * sin)
-                gap = float((p + s * w - o - t * z) @ cn)
-                xi = cn if gap >= 0.0 else -cn
-                d[i], a[i] = t, abs(gap)
-                o_next = p + s * w
-            else:
-                v = r - float(r @ w) * w  # perpendicular from o to the parallel axis
-                v = v - float(v @ z) * z
-                dist = float(np.linalg.norm(v))
-                xi = v / dist if dist > _LENGTH_TOL_MM else x
-                a[i] = dist if dist > _LENGTH_TOL_MM else 0.0
-                o_next = o + a[i] * xi
-            alpha[i] = _angle_about(z, w, xi)
-            offset[i] = _angle_about(x, xi, z)
-            o, x, z = o_next, xi, w
-        else:
-            rot = np.column_stack([x, np.cross(z, x), z])
-            local = rot.T @ (tip_pose[:3, 3] - o)
-            zt = rot.T @ tip_pose[:3, 2]
-            xt = rot.T @ tip_pose[:3, 0]
-            d[i] = local[2]
-            # theta_offset from the tip frame's x axis when it is perpendicular to z_{n-1} and
-            # the tip lies on it (then DH frame N is the tip frame: exports always), else from
-            # the tip's position (a short last link's direction is noisy, its x axis is not)
-            th = math.atan2(xt[1], xt[0])
-            along = local[0] * math.cos(th) + local[1] * math.sin(th)
-            across = -local[0] * math.sin(th) + local[1] * math.cos(th)
-            if abs(xt[2]) <= PARALLEL_TOL and abs(across) <= _ON_AXIS_TOL_MM:
-                offset[i], a[i] = th, along
-            elif math.hypot(local[0], local[1]) > _LENGTH_TOL_MM:
-                offset[i], a[i] = math.atan2(local[1], local[0]), math.hypot(local[0], local[1])
-            else:
-                offset[i] = th if math.hypot(xt[0], xt[1]) > PARALLEL_TOL else 0.0
-            co, so = math.cos(offset[i]), math.sin(offset[i])
-            y_comp = -so * zt[0] + co * zt[1]  # tip z along the turned frame's y axis
-            alpha[i] = math.atan2(-y_comp, zt[2]) if math.hypot(y_comp, zt[2]) > PARALLEL_TOL else 0.0
-    limits = np.array([j.limits for j, _ in revolute], dtype=float)
+    x0 = x0 - float(x0 @ z0) * z0
+    sizes = [_length(j) for j in chain]
+    beyond = [float(sum(sizes[k + 1 :])) for k in revolute]
+    limits = np.array([chain[k].limits for k in revolute], dtype=float)
     if insertion is None:
         insertion = min(max(0.0, lo), hi)
-    for arr, label in ((a, "a"), (d, "d"), (base, "base")):
-        if not np.isfinite(arr).all():
-            raise ValueError(f"URDF chain gives a non-finite {label}: lengths too large")
-    return Robot(
-        a=a,
-        alpha=alpha,
-        d=d,
-        theta_offset=offset,
-        limits=limits,
-        base=base,
-        insertion=insertion,
-        insertion_limits=[lo, hi],
-        links_per_module=links_per_module,
-        name=robot_name if name is None else name,
+    tried: list[tuple[float, Robot, DHColumns, Array]] = []
+    for mode in _MODES:
+        cols = dh_columns(points, axes, poses[-1], as_unit(x0), beyond, beyond[0], mode)
+        for arr, label in ((cols.a, "a"), (cols.d, "d"), (cols.base, "base")):
+            if not np.isfinite(arr).all():
+                raise ValueError(f"URDF chain gives a non-finite {label}: lengths too large")
+        robot = Robot(
+            a=cols.a,
+            alpha=cols.alpha,
+            d=cols.d,
+            theta_offset=cols.theta_offset,
+            limits=limits,
+            base=cols.base,
+            insertion=insertion,
+            insertion_limits=[lo, hi],
+            links_per_module=links_per_module,
+            name=robot_name if name is None else name,
+        )
+        err = _mismatch(robot, chain, cols, points, axes, (lo, hi))
+        worst = float(err.max()) if not np.isnan(err).any() else math.inf
+        tried.append((worst, robot, cols, err))
+        if worst <= tol or not any(cols.limit_mm < pair.far_mm < math.inf for pair in cols.pairs):
+            break  # accepted, or no other construction to try
+    worst, robot, cols, err = min(tried, key=lambda t: t[0])  # the first of the best
+    if not worst <= tol:
+        raise _refusal(err, tol, chain, revolute, stage, cols)
+    far = [p for p in cols.pairs if not p.parallel and cols.limit_mm < p.far_mm < math.inf]
+    if far:
+        p = far[0]
+        first, second = chain[revolute[p.index]].name, chain[revolute[p.index + 1]].name
+        _warn(
+            f"URDF joint {second!r}: axis {p.sin:.2g} rad from parallel to the axis "
+            f"of joint {first!r}, so their exact DH common normal is at d = "
+            f"{robot.d[p.index]:.6g} mm: FK matches the URDF, but DH frame origins (link capsules, "
+            f"drawings) lie far from the arm; tol_mm={_round_up(tried[0][0])} takes such axes as "
+            "parallel (FK within that)"
+        )
+    return robot
+
+
+def _round_up(x: float) -> str:
+    """``x`` rounded up to one significant digit, as text (``3.2e-4`` -> ``'0.0004'``)."""
+    if not (math.isfinite(x) and x > 0.0):
+        return "1e-06"
+    e = math.floor(math.log10(x))
+    return f"{math.ceil(x / 10.0**e - 1e-9) * 10.0**e:.1g}"
+
+
+def _mismatch(
+    robot: Robot,
+    chain: list[_Joint],
+    cols: DHColumns,
+    points: list[Vec],
+    axes: list[Vec],
+    travel: tuple[float, float],
+) -> Array:
+    """Per-link FK mismatch (mm) of ``robot`` against the URDF chain (``import_mismatch``)."""
+    local = np.empty((robot.n, 2, 3))
+    for k, (frame, p, w) in enumerate(zip(cols.frames, points, axes, strict=True)):
+        local[k, 0] = frame.local(p)
+        local[k, 1] = frame.local(along(p, w, AXIS_POINT_MM))
+    return import_mismatch(robot, chain, local, travel)
+
+
+def _refusal(
+    err: Array, tol: float, chain: list[_Joint], revolute: list[int], stage: list[int], cols: DHColumns
+) -> ValueError:
+    """One line naming the first joint whose check point is off, the error, and the likely cause."""
+    n = err.size - 1
+    k = int(np.argmax(~(err <= tol)))  # the first check point off (NaN counts as off)
+    culprit = chain[revolute[k - 1]] if k >= 1 else chain[stage[0] if stage else revolute[0]]
+    where = "the tip" if k == n else f"the origin of joint {chain[revolute[k]].name!r}"
+    hint = ""
+    near = [pair for pair in cols.pairs[: max(k, 1)] if pair.sin < 1e-3]
+    if near:
+        pair = min(near, key=lambda pair: pair.sin)
+        first, second = chain[revolute[pair.index]].name, chain[revolute[pair.index + 1]].name
+        hint = (
+            f"; the axes of joints {first!r} and {second!r} are {pair.sin:.2g} rad from parallel: exact DH "
+            f"needs d = {pair.far_mm:.3g} mm, taken as parallel they are up to {pair.bound_mm:.2g} mm off "
+            "(fix the axes, or give tol_mm)"
+        )
+    return _err(
+        f"joint {culprit.name!r}",
+        f"the imported DH robot is {float(err[k]):.3g} mm off the URDF at {where} (tol_mm = {tol:g} mm; "
+        f"{float(np.nanmax(err)):.3g} mm at worst over {CHECK_CONFIGS} configurations){hint}",
     )
