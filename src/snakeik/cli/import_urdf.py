@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from typing import Any
 
 from snakeik.cli._common import check_output_file, dump_json, number_arg
@@ -20,6 +21,14 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "--links-per-module", type=int, default=2, metavar="K", help="links per module (default 2)"
     )
     p.add_argument(
+        "--tol-mm",
+        type=number_arg,
+        default=None,
+        metavar="MM",
+        help="largest FK mismatch accepted against the URDF (default 1e-6 mm); a larger one lets nearly "
+        "parallel axes be taken as parallel (bounded d)",
+    )
+    p.add_argument(
         "--output",
         "-o",
         metavar="FILE",
@@ -30,17 +39,27 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Import the chain; save or print it."""
-    from snakeik.model.urdf_import import from_urdf
+    """Import the chain; save or print it (the import's warnings as one ``warning:`` line each)."""
+    from snakeik.model.urdf_import import IMPORT_TOL_MM, URDFImportWarning, from_urdf
 
     check_output_file(args.output, "--output")
-    robot = from_urdf(
-        args.urdf,
-        args.base_link,
-        args.tip_link,
-        insertion=args.insertion,
-        links_per_module=args.links_per_module,
-    )
+    if args.tol_mm is not None and not args.tol_mm > 0.0:
+        raise ValueError(f"--tol-mm must be a positive length (mm), got {args.tol_mm:g}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", URDFImportWarning)
+        robot = from_urdf(
+            args.urdf,
+            args.base_link,
+            args.tip_link,
+            insertion=args.insertion,
+            links_per_module=args.links_per_module,
+            tol_mm=IMPORT_TOL_MM if args.tol_mm is None else args.tol_mm,
+        )
+    for w in caught:
+        if issubclass(w.category, URDFImportWarning):
+            print(f"warning: {w.message}", file=sys.stderr)
+        else:  # not ours: hand it on unchanged
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     if args.output:
         robot.save(args.output)
         print(f"wrote {args.output}: {robot.n} links", file=sys.stderr)
