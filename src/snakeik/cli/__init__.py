@@ -189,8 +189,11 @@ def _os_message(
     if exc.filename2 is not None:
         names += f" -> {os.fsdecode(exc.filename2)!r}"
     folder = os.path.dirname(name)
-    if exc.errno == errno.ENOENT and exc.filename2 is None and folder and not os.path.isdir(folder):
-        reason = f"folder {folder!r} does not exist"
+    if exc.filename2 is None and folder and not os.path.isdir(folder):
+        if exc.errno == errno.ENOENT and not os.path.exists(folder):
+            reason = f"folder {folder!r} does not exist"
+        elif exc.errno == errno.ENOTDIR:
+            reason = f"{folder!r} is not a folder"
     flag = _argument_of(name, args, parser)
     return f"{flag} {names}: {reason}" if flag else f"{names}: {reason}"
 

@@ -9,7 +9,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from snakeik.cli._common import load_robot
+from snakeik.cli._common import check_output_file, load_robot
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -102,9 +102,4 @@ def _check_paths(args: argparse.Namespace) -> None:
     save = Path(args.save_dir)
     if save.exists() and not save.is_dir():
         raise ValueError(f"--save-dir {args.save_dir!r} is not a directory")
-    if args.state_file is not None:
-        state = Path(args.state_file)
-        if state.is_dir():
-            raise ValueError(f"--state-file {args.state_file!r} is a directory, not a file")
-        if not state.parent.is_dir():
-            raise ValueError(f"--state-file {args.state_file!r}: folder {str(state.parent)!r} does not exist")
+    check_output_file(args.state_file, "--state-file")
