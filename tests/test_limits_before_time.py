@@ -290,3 +290,25 @@ def test_viewer_refuses_bool_targets():
         assert v.reached
         with pytest.raises(RefusedValue, match="got a bool"):
             h.session.set_q([True, 0.0, 0.0, 0.0])
+
+
+def test_cli_follow_timed_refuses_states_outside_the_limits(monkeypatch, capsys, tmp_path):
+    """`snakeik follow --timed` times the plan's states (joints and the stage) through the same check."""
+    import snakeik.cli.follow as cli_follow
+    from snakeik.cli import main
+
+    real = cli_follow._follow
+
+    def bent(args):
+        r = real(args)
+        q = np.array(r.plan.q, dtype=float)
+        q[1, 0] = -4.0
+        return dataclasses.replace(r, plan=dataclasses.replace(r.plan, q=q))
+
+    monkeypatch.setattr(cli_follow, "_follow", bent)
+    out = tmp_path / "f.csv"
+    code = main(["follow", "lumen_demo", "--timed", "--output", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "waypoints[1] joint 1 = -4 rad is outside its limits" in err
+    assert not out.exists()

@@ -60,8 +60,8 @@ MAX_TRAJECTORY_ROWS = 1_000_000
 MAX_TRACE_POINTS = 2_000
 #: A step between consecutive samples of a timed trajectory larger than this many times ``v dt`` is a
 #: jump (``v``: the larger of the rated joint speed and the file's own fastest ``qd`` for the joint).  The
-#: factor covers the speed between two samples exceeding both sampled velocities (a twin run's backlash
-#: impacts reach 1.27 x its sampled maximum); a jump the check is for is orders of magnitude above.
+#: factor covers the speed between two samples exceeding both sampled velocities (in 23 MuJoCo twin runs,
+#: sampled every 1-20 ms, it reached 1.05 x that bound); a jump the check is for is orders of magnitude above.
 JUMP_FACTOR = 2.0
 
 
