@@ -31,8 +31,7 @@ from snakeik.ik.catalogue import BUILTIN
 from snakeik.ik.frames import TO_BASE, points_to_base, points_to_world
 from snakeik.ik.result import IKResult
 from snakeik.ik.spec import MethodSpec, OptionSpec, load_path, options_from_signature
-from snakeik.model.kinematics import _check_robot
-from snakeik.model.robot import Robot
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.validate import as_points
 
 __all__ = [
@@ -317,7 +316,7 @@ def solve(robot: Robot, targets: ArrayLike, method: str = "exact", **options: An
     >>> bool(res.success)
     True
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     bound = _BOUND.get(method) if type(method) is str else None
     if bound is None:
         bound = _bind(method)

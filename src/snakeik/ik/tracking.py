@@ -39,8 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.angles import wrap_angle
 from snakeik.model.bounds import MAX_THETA1_SAMPLES
-from snakeik.model.kinematics import _check_robot
-from snakeik.model.robot import Robot
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM
 from snakeik.model.validate import as_joints, as_points, check_int, check_positive
 
@@ -254,7 +253,7 @@ def solve_path(
     """
     from snakeik.ik.registry import solve
 
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     pts = as_points(targets, "targets")
     if pts.ndim != 2:
         raise ValueError(f"targets must have shape (T, 3) (x, y, z in mm), got shape {pts.shape}")

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from snakeik._lazy import lazy_submodules
 from snakeik.model.kinematics import fk, fk_frames, fk_joints, jacobian, link_transforms
 from snakeik.model.presets import preset, presets
-from snakeik.model.robot import Robot
+from snakeik.model.robot import Robot, register_writer
 
 if TYPE_CHECKING:  # imported on first access (see __getattr__ below)
     from snakeik.model.mass import LinkInertials, MassModel, link_inertials
@@ -62,6 +62,25 @@ def from_urdf(
     from snakeik.model.urdf_import import from_urdf as _from_urdf
 
     return _from_urdf(source, base_link, tip_link, **options)
+
+
+# The writers behind Robot.to_urdf / Robot.to_mjcf.  They are wired here, in the package that stands
+# above robot.py and the writers, because the writers import robot.py: robot.py names none of them,
+# and the XML code is imported on the first export.
+def _to_urdf(robot: Robot, path: str | Path | None = None, **options: Any) -> str:
+    from snakeik.model.urdf import to_urdf
+
+    return to_urdf(robot, path, **options)
+
+
+def _to_mjcf(robot: Robot, path: str | Path | None = None, **options: Any) -> str:
+    from snakeik.model.mjcf import to_mjcf
+
+    return to_mjcf(robot, path, **options)
+
+
+register_writer("urdf", _to_urdf)
+register_writer("mjcf", _to_mjcf)
 
 
 __getattr__, __dir__ = lazy_submodules(

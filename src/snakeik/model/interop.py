@@ -49,6 +49,7 @@ __all__ = [
     "ActuatorLike",
     "Drive",
     "ExportChain",
+    "check_masses",
     "export_chain",
 ]
 
@@ -330,6 +331,31 @@ def export_chain(
         link_radius_m=radius / MM_PER_M,
         drive=drive,
     )
+
+
+def check_masses(chain: ExportChain) -> None:
+    """Refuse a massless moving body: loaders (MuJoCo, pinocchio's ABA) need every one to have mass.
+
+    Parameters
+    ----------
+    chain : ExportChain
+        The chain both writers export.
+
+    Raises
+    ------
+    ValueError
+        Naming the first massless link, or the insertion carriage.
+    """
+    bad = np.flatnonzero(~(chain.inertials.mass_kg > 0.0))
+    if bad.size:
+        raise ValueError(
+            f"mass model gives link{int(bad[0]) + 1} no mass; simulators need every moving link to "
+            "have mass (raise MassModel.actuator_kg / tip_kg)"
+        )
+    if not chain.carriage_kg > 0.0 or not math.isfinite(chain.carriage_kg):
+        raise ValueError(
+            "mass model gives the insertion carriage no mass (MassModel.carriage_kg must be > 0)"
+        )
 
 
 # ---------------------------------------------------------------------- numbers and rotations

@@ -37,6 +37,7 @@ from snakeik.model.interop import (
     INSERTION_EFFORT_N,
     INSERTION_GAIN_N_PER_M,
     ExportChain,
+    check_masses,
     export_chain,
     header,
     is_zero_length,
@@ -49,7 +50,6 @@ from snakeik.model.interop import (
 from snakeik.model.mass import MassModel
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
-from snakeik.model.urdf import check_masses
 
 __all__ = ["GRAVITY_M_S2", "MAX_TIMESTEP_S", "STEPS_PER_PERIOD", "auto_timestep", "to_mjcf"]
 

@@ -10,7 +10,7 @@ Lengths are in millimetres, angles in radians.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,13 @@ from snakeik.model.bounds import MAX_LINKS
 from snakeik.model.tolerances import ROTATION_TOL
 from snakeik.model.validate import as_float_array, check_finite, check_int
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "check_robot", "register_writer"]
+
+#: Robot-file writers by format name, each ``writer(robot, path, **options) -> str``.
+#: :mod:`snakeik.model` (the package, which stands above this module and the writers) registers
+#: ``"urdf"`` (:func:`snakeik.model.urdf.to_urdf`) and ``"mjcf"`` (:func:`snakeik.model.mjcf.to_mjcf`),
+#: so that this module, which every writer imports, imports none of them.
+_WRITERS: dict[str, Callable[..., str]] = {}
 
 _FILE_KEYS = {
     "name",
@@ -487,9 +493,7 @@ class Robot:
         -------
         str
         """
-        from snakeik.model.urdf import to_urdf
-
-        return to_urdf(self, path, mass=mass, actuator=actuator)
+        return _writer("urdf")(self, path, mass=mass, actuator=actuator)
 
     def to_mjcf(
         self,
@@ -519,9 +523,7 @@ class Robot:
         -------
         str
         """
-        from snakeik.model.mjcf import to_mjcf
-
-        return to_mjcf(self, path, mass=mass, actuator=actuator, gravity=gravity, **options)
+        return _writer("mjcf")(self, path, mass=mass, actuator=actuator, gravity=gravity, **options)
 
     # ------------------------------------------------------------------ derived
     @property
@@ -662,3 +664,53 @@ class Robot:
             f"Robot(name={self.name!r}, n={self.n}, a={self.a.tolist()}, "
             f"alpha={np.round(self.alpha, 4).tolist()})"
         )
+
+
+def check_robot(robot: object) -> Robot:
+    """``robot`` itself if it is a :class:`Robot`, for the API boundary of every function that takes one.
+
+    Parameters
+    ----------
+    robot : object
+        The argument to check.
+
+    Returns
+    -------
+    Robot
+        The same object.
+
+    Raises
+    ------
+    TypeError
+        If ``robot`` is not a :class:`Robot` (one line, naming the argument and what came).
+    """
+    if not isinstance(robot, Robot):
+        raise TypeError(
+            f"robot must be a snakeik.Robot (e.g. snakeik.preset('paper-4link')), got {type(robot).__name__}"
+        )
+    return robot
+
+
+def register_writer(fmt: str, writer: Callable[..., str]) -> None:
+    """Make ``writer`` the robot-file writer behind ``Robot.to_<fmt>`` (``"urdf"``, ``"mjcf"``).
+
+    Parameters
+    ----------
+    fmt : str
+        Format name.
+    writer : callable
+        ``writer(robot, path=None, **options) -> str``: the file's text, also written to ``path``.
+    """
+    if not callable(writer):
+        raise TypeError(f"writer must be callable, got {type(writer).__name__}")
+    _WRITERS[str(fmt)] = writer
+
+
+def _writer(fmt: str) -> Callable[..., str]:
+    try:
+        return _WRITERS[fmt]
+    except KeyError:
+        raise RuntimeError(
+            f"no {fmt} writer is registered (importing snakeik.model registers them); "
+            f"registered: {sorted(_WRITERS)}"
+        ) from None

@@ -12,7 +12,6 @@ from :func:`snakeik.model.mass.link_inertials`.  Standard library and numpy only
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from snakeik.model.interop import (
     INSERTION_EFFORT_N,
     INSERTION_VELOCITY_M_S,
     ExportChain,
+    check_masses,
     export_chain,
     header,
     is_zero_length,
@@ -141,20 +141,6 @@ def urdf_element(robot: Robot, chain: ExportChain) -> ET.Element:
     _joint(root, "tip_joint", "fixed", parent, "tip", pose)
     ET.SubElement(root, "link", name="tip")
     return root
-
-
-def check_masses(chain: ExportChain) -> None:
-    """Loaders (MuJoCo, pinocchio's ABA) need every moving body to have mass."""
-    bad = np.flatnonzero(~(chain.inertials.mass_kg > 0.0))
-    if bad.size:
-        raise ValueError(
-            f"mass model gives link{int(bad[0]) + 1} no mass; simulators need every moving link to "
-            "have mass (raise MassModel.actuator_kg / tip_kg)"
-        )
-    if not chain.carriage_kg > 0.0 or not math.isfinite(chain.carriage_kg):
-        raise ValueError(
-            "mass model gives the insertion carriage no mass (MassModel.carriage_kg must be > 0)"
-        )
 
 
 def to_urdf(

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.model.kinematics import _check_robot, fk_joints
-from snakeik.model.robot import Robot
+from snakeik.model.kinematics import fk_joints
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM, SWEEP_TOL_MM
 from snakeik.model.validate import check_positive
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
@@ -99,7 +99,7 @@ class ConfigChecker:
         sweep_tol_mm : float
             Edge sampling tolerance, mm (> 0).
         """
-        robot = _check_robot(robot)
+        robot = check_robot(robot)
         rho = check_positive(link_radius, "link_radius", allow_zero=True)
         req = check_positive(required_mm, "required_mm", allow_zero=True)
         tol = check_positive(sweep_tol_mm, "sweep_tol_mm")

@@ -37,8 +37,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.model.geometry import capsule_sphere_clearance, norm_last
-from snakeik.model.kinematics import _check_robot, fk_joints
-from snakeik.model.robot import Robot
+from snakeik.model.kinematics import fk_joints
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_joints, check_choice, check_positive
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
@@ -87,7 +87,7 @@ def link_clearance(
     clearance_mm : ndarray, shape (..., n, m)
         Surface-to-surface distance, mm; negative means the link enters the obstacle.
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     spheres = Spheres.coerce(obstacles)
     rho = check_positive(link_radius, "link_radius", allow_zero=True)
     pts = fk_joints(robot, q)
@@ -131,7 +131,7 @@ def paper_circles(robot: Robot, q: ArrayLike, *, center: str = "joint") -> Paper
     ----------
     Omisore et al. (2017), Eq. 16.
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     check_choice(center, PAPER_CENTERS, "center")
     pts = fk_joints(robot, q)
     c = pts[..., :-1, :] if center == "joint" else 0.5 * (pts[..., :-1, :] + pts[..., 1:, :])
@@ -313,7 +313,7 @@ def check_collisions(
     >>> rep.pairs(), float(rep.min_clearance_mm)
     ([(2, 'obstacle1')], -8.0)
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     check_choice(detector, DETECTORS, "detector")
     check_choice(center, PAPER_CENTERS, "center")
     margin = check_positive(margin_mm, "margin_mm", allow_zero=True)
