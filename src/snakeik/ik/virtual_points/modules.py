@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.ik.virtual_points import construction as vp
-from snakeik.ik.virtual_points.solver import ModuleSolution, _eq15_gamma, _link, _signed_angle
+from snakeik.ik.virtual_points.chain import ModuleSolution, dh_link, eq15_gamma, signed_angle
 from snakeik.model.angles import wrap_angle
 from snakeik.model.robot import Robot
 
@@ -80,17 +80,17 @@ def solve_modules(
         conn[:, i] = c
         if i == 0:
             ep = np.broadcast_to(np.array([a[0], 0.0, 0.0]), (N, 3))  # EP: default tip of link 1
-            th = _signed_angle(ep, c, R[:, :, 2])  # Eq. 13, k = 1
+            th = signed_angle(ep, c, R[:, :, 2])  # Eq. 13, k = 1
         else:
-            th = _signed_angle(R[:, :, 0], c - o, R[:, :, 2])  # Eq. 13, k = 2i - 1
-        R, o = _link(R, o, th, a[2 * i], tw[2 * i])
+            th = signed_angle(R[:, :, 0], c - o, R[:, :, 2])  # Eq. 13, k = 2i - 1
+        R, o = dh_link(R, o, th, a[2 * i], tw[2 * i])
         q[:, 2 * i] = th
-        th = _signed_angle(R[:, :, 0], toward - o, R[:, :, 2])  # Eq. 13, k = 2i
-        R, o = _link(R, o, th, a[2 * i + 1], tw[2 * i + 1])  # Eq. 14: the module end by FK
+        th = signed_angle(R[:, :, 0], toward - o, R[:, :, 2])  # Eq. 13, k = 2i
+        R, o = dh_link(R, o, th, a[2 * i + 1], tw[2 * i + 1])  # Eq. 14: the module end by FK
         q[:, 2 * i + 1] = th
         if i < m - 1:
             mods[:, i] = o
-    gamma = _eq15_gamma(robot, q, tp, lc) if correction else np.zeros(N)
+    gamma = eq15_gamma(robot, q, tp, lc) if correction else np.zeros(N)
     qc = q.copy()
     qc[:, 0] = wrap_angle(q[:, 0] + gamma)
     alpha1 = sign * (m - 1) * beta / 2.0

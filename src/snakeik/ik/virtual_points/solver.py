@@ -29,16 +29,17 @@ from numpy.typing import NDArray
 from snakeik.ik.frames import pull_in_far_targets
 from snakeik.ik.result import IKResult, Status, flag_outside_limits, safe_norm
 from snakeik.ik.virtual_points import construction as vp
+from snakeik.ik.virtual_points.chain import ModuleSolution, dh_link, eq15_gamma, signed_angle
+from snakeik.ik.virtual_points.modules import solve_modules
 from snakeik.model.angles import wrap_angle
 from snakeik.model.kinematics import fk
 from snakeik.model.robot import Robot
-from snakeik.model.tolerances import LENGTH_EPS_MM, PAPER_TOL_MM
+from snakeik.model.tolerances import PAPER_TOL_MM
 from snakeik.model.validate import check_choice, check_positive
 
 __all__ = [
     "BASE_ANGLE_CHOICES",
     "VP_M_CHOICES",
-    "ModuleSolution",
     "check_paper_robot",
     "solve_paper",
     "unsupported_reason",
@@ -119,57 +120,7 @@ def check_paper_robot(robot: Robot) -> None:
         raise ValueError(reason)
 
 
-# --------------------------------------------------------------------------- chain helpers
-def _link(
-    R: np.ndarray, o: np.ndarray, theta: np.ndarray, a: float, alpha: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Append one standard-DH link (Eq. 14) to frames ``(R (N,3,3), o (N,3))``."""
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    # Rz(theta) Rx(alpha) (d = 0), and the link vector a * (cos, sin, 0) in the previous frame.
-    local = np.zeros((*theta.shape, 3, 3))
-    local[:, 0, 0], local[:, 0, 1], local[:, 0, 2] = ct, -st * ca, st * sa
-    local[:, 1, 0], local[:, 1, 1], local[:, 1, 2] = st, ct * ca, -ct * sa
-    local[:, 2, 1], local[:, 2, 2] = sa, ca
-    o_new = o + a * (R[:, :, 0] * ct[:, None] + R[:, :, 1] * st[:, None])
-    return R @ local, o_new
-
-
-def _signed_angle(
-    initial: np.ndarray, final: np.ndarray, axis: np.ndarray, projected: bool = False
-) -> np.ndarray:
-    """Eq. 13: ``atan2(|L x L'|, L . L')``, signed by ``(L x L') . axis``, rad, shape (N,).
-
-    The magnitude is the full 3-D angle between the link's initial (default) and
-    final directions, not the angle after projecting onto the joint's plane: the
-    paper's Table 3 angles are reproduced only this way.  ``projected=True`` gives
-    the projected angle ``atan2((L x L') . axis, L . L')`` (kept to document that).
-    """
-    c = np.cross(initial, final)
-    if projected:
-        return np.arctan2(np.einsum("ni,ni->n", c, axis), np.einsum("ni,ni->n", initial, final))
-    mag = np.arctan2(vp.norm(c), np.einsum("ni,ni->n", initial, final))
-    return np.where(np.einsum("ni,ni->n", c, axis) >= 0.0, mag, -mag)
-
-
 # --------------------------------------------------------------------------- the two modules
-@dataclass(frozen=True)
-class ModuleSolution:
-    """Joint angles from one module's construction, with the virtual points behind them.
-
-    Attributes
-    ----------
-    q : ndarray, shape (N, n)
-        Joint angles, rad.
-    extras : dict of str to ndarray
-        Virtual points (mm) and angles (rad), each with leading shape (N,); the keys
-        are listed under ``Returns`` in :func:`solve_paper`.
-    """
-
-    q: NDArray[np.float64]
-    extras: dict[str, NDArray[np.float64]]
-
-
 def _solve_two_link(robot: Robot, tp: NDArray[np.float64], *, _snap: bool = True) -> ModuleSolution:
     l1 = float(robot.a[0])
     l2 = float(robot.a[1])
@@ -178,9 +129,9 @@ def _solve_two_link(robot: Robot, tp: NDArray[np.float64], *, _snap: bool = True
     vp1 = vp.two_link_vp1(tp, alpha, l1)  # Eq. 2
     R0, o0 = np.broadcast_to(np.eye(3), (N, 3, 3)), np.zeros((N, 3))
     ep = np.broadcast_to(np.array([l1, 0.0, 0.0]), (N, 3))  # EP: default tip of link 1
-    th1 = _signed_angle(ep, vp1, R0[:, :, 2])  # Eq. 3, first line
-    R1, o1 = _link(R0, o0, th1, l1, float(robot.alpha[0]))
-    th2 = _signed_angle(R1[:, :, 0], tp - o1, R1[:, :, 2])  # Eq. 3, second line
+    th1 = signed_angle(ep, vp1, R0[:, :, 2])  # Eq. 3, first line
+    R1, o1 = dh_link(R0, o0, th1, l1, float(robot.alpha[0]))
+    th2 = signed_angle(R1[:, :, 0], tp - o1, R1[:, :, 2])  # Eq. 3, second line
     q = np.stack([th1, th2], axis=-1)
     return ModuleSolution(q, {"vp_1": vp1, "base_angle": alpha})
 
@@ -249,34 +200,15 @@ def _four_link_angles(
 
     R0 = np.broadcast_to(np.eye(3), (N, 3, 3))
     ep = np.broadcast_to(np.array([a[0], 0.0, 0.0]), (N, 3))  # EP: default tip of link 1
-    th1 = _signed_angle(ep, vpc1, R0[:, :, 2])  # Eq. 13, k = 1
-    R1, o1 = _link(R0, origin, th1, a[0], tw[0])  # o1 == VP_C1
-    th2 = _signed_angle(R1[:, :, 0], mid.vp_m - o1, R1[:, :, 2])  # Eq. 13, k = 2
-    R2, vpm = _link(R1, o1, th2, a[1], tw[1])  # Eq. 14: VP_M recomputed by FK
+    th1 = signed_angle(ep, vpc1, R0[:, :, 2])  # Eq. 13, k = 1
+    R1, o1 = dh_link(R0, origin, th1, a[0], tw[0])  # o1 == VP_C1
+    th2 = signed_angle(R1[:, :, 0], mid.vp_m - o1, R1[:, :, 2])  # Eq. 13, k = 2
+    R2, vpm = dh_link(R1, o1, th2, a[1], tw[1])  # Eq. 14: VP_M recomputed by FK
     vpc2 = vp.connecting_vp(vpm, tp, sigma2, a[2])  # Eq. 12, from the recomputed VP_M
-    th3 = _signed_angle(R2[:, :, 0], vpc2 - vpm, R2[:, :, 2], projected)  # Eq. 13, k = 3
-    R3, o3 = _link(R2, vpm, th3, a[2], tw[2])
-    th4 = _signed_angle(R3[:, :, 0], tp - o3, R3[:, :, 2], projected)  # Eq. 13, k = 4
+    th3 = signed_angle(R2[:, :, 0], vpc2 - vpm, R2[:, :, 2], projected)  # Eq. 13, k = 3
+    R3, o3 = dh_link(R2, vpm, th3, a[2], tw[2])
+    th4 = signed_angle(R3[:, :, 0], tp - o3, R3[:, :, 2], projected)  # Eq. 13, k = 4
     return _FourLinkAngles(np.stack([th1, th2, th3, th4], axis=-1), vpc1, vpm, vpc2)
-
-
-def _eq15_gamma(
-    robot: Robot, q0: NDArray[np.float64], tp: NDArray[np.float64], lc: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """The Eq. 15 change of theta_1, rad (N,): +-gamma where it brings the tip closer, else 0.
-
-    ``theta_1' = theta_1 +- gamma``, ``gamma = asin(e / |TP - BP|)``.  Joint 1 turns the
-    whole chain about the base z axis, so the candidate tips are the tip rotated by +-gamma.
-    """
-    tip0 = fk(robot, q0)
-    e0 = vp.norm(tip0 - tp)
-    ok = lc > LENGTH_EPS_MM
-    g = np.arcsin(np.clip(np.where(ok, e0 / np.where(ok, lc, 1.0), 0.0), 0.0, 1.0))
-    e_plus = vp.norm(vp.rotate_z(tip0, g) - tp)
-    e_minus = vp.norm(vp.rotate_z(tip0, -g) - tp)
-    best = np.where(e_plus <= e_minus, g, -g)
-    # "only applicable when [it] is closer to the actual target point" than theta_1.
-    return np.where(np.minimum(e_plus, e_minus) < e0, best, 0.0)
 
 
 def _solve_four_link(
@@ -303,7 +235,7 @@ def _solve_four_link(
     )
     angles = _four_link_angles(robot, tp, mid, projected=_projected)
     q0 = angles.q
-    gamma = _eq15_gamma(robot, q0, tp, mid.lc) if correction else np.zeros(tp.shape[0])
+    gamma = eq15_gamma(robot, q0, tp, mid.lc) if correction else np.zeros(tp.shape[0])
     q = q0.copy()
     q[:, 0] = wrap_angle(q0[:, 0] + gamma)
     extras = {
@@ -440,8 +372,6 @@ def solve_paper(
                 f"option(s) {given} are defined for the four-link module only; the 2m-link "
                 "extension places its module-end virtual points by Eqs. 8-9 (docs/long_modules.md)"
             )
-        from snakeik.ik.virtual_points.modules import solve_modules  # imports this module's helpers
-
         solution = solve_modules(
             robot, work, lv=opts.lv, base_angle=opts.base_angle, correction=opts.correction
         )

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from snakeik.ik.registry import solve
 from snakeik.ik.result import IKResult
-from snakeik.ik.virtual_points.solver import ModuleSolution
+from snakeik.ik.virtual_points.chain import ModuleSolution
 from snakeik.model.kinematics import fk, fk_frames
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LENGTH_EPS_MM, PAPER_THRESHOLDS_MM
