@@ -582,3 +582,19 @@ def test_fuzz_app_messages(fuzz_app: object, kind: str, value: object) -> None:
     v = fuzz_app.session.view
     assert np.all(np.isfinite(v.q)) and np.all(np.isfinite(v.joints_mm))
     assert not fuzz_app.message.startswith("refused: internal error"), fuzz_app.message
+
+
+def test_gizmo_and_handle_refuse_bool_positions(fuzz_app: object) -> None:
+    """Issue #26: the viewer applied x = True as 1 mm (a float conversion before the page's checks)."""
+    from types import SimpleNamespace
+
+    from snakeik.viewer.app import ViewerApp
+
+    assert isinstance(fuzz_app, ViewerApp)
+    before = fuzz_app.session.target
+    event = SimpleNamespace(client=object(), target=SimpleNamespace(position=(True, 0.0, 0.0)))
+    fuzz_app._on_gizmo(event)
+    assert "got a bool" in fuzz_app.message
+    fuzz_app.wait_idle()
+    t = fuzz_app.session.target
+    assert (t is None and before is None) or np.array_equal(t, before)

@@ -392,7 +392,10 @@ class ViewerApp:
         if getattr(event, "client", None) is None:
             return
         try:
-            pos = np.asarray(event.target.position, dtype=float)
+            raw = event.target.position
+            if any(isinstance(v, (bool, np.bool_)) for v in raw):  # True is not 1 mm (issue #26)
+                raise RefusedValue(f"gizmo position must be three numbers, got a bool in {raw!r:.60}")
+            pos = np.asarray(raw, dtype=float)
             self.submit("target", pos / MM_TO_SCENE, source="gizmo")
         except (RefusedValue, TypeError, ValueError) as exc:
             self._refuse(exc)
