@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik.cli import main
+from snakeik.ik.avoidance import avoid_exact, avoid_paper, exact_candidates
 from snakeik.ik.exact import self_motion
 from snakeik.ik.result import Status
 from snakeik.motion.path import (
@@ -24,7 +25,6 @@ from snakeik.motion.path import (
     transition_steps,
 )
 from snakeik.paper.fig9 import fig9_experiment
-from snakeik.safety.avoidance import avoid_exact, avoid_paper, exact_candidates
 from snakeik.safety.collision import check_collisions
 from snakeik.safety.obstacles import Spheres
 from snakeik.safety.scene import builtin_scene

@@ -299,7 +299,7 @@ def test_complex_and_int_overflow_options(R: Robot) -> None:
 @pytest.mark.parametrize("method", ["exact", "paper"])
 @pytest.mark.parametrize("scale", [1e154, 1e300])
 def test_follow_path_huge_via_point_unreachable_no_warning(R: Robot, method: str, scale: float) -> None:
-    from snakeik.safety.avoidance import exact_candidates
+    from snakeik.ik.avoidance import exact_candidates
 
     pts = np.array([snakeik.fk(R, [0.1, 0.2, 0.3, 0.1]), [scale, -scale, scale]])
     with warnings.catch_warnings():

@@ -10,9 +10,9 @@ Start with::
 Units: millimetres and radians throughout.
 
 The library is laid out by what each part holds (see ``docs/architecture.md``):
-:mod:`snakeik.model` (robot, presets, kinematics), :mod:`snakeik.ik` (registry,
-results, one subpackage per method family), :mod:`snakeik.safety` (obstacles,
-collisions, avoidance), :mod:`snakeik.motion` (paths, follow-the-lead) and
+:mod:`snakeik.model` (robot, presets, kinematics), :mod:`snakeik.safety` (obstacles,
+scenes, collisions), :mod:`snakeik.ik` (registry, results, one subpackage per method
+family, collision avoidance), :mod:`snakeik.motion` (paths, follow-the-lead) and
 :mod:`snakeik.paper` (the reproduction of Omisore et al. 2017, which the library
 never imports).  Every subpackage is an attribute of ``snakeik``, imported on
 first access.

@@ -5,7 +5,8 @@
 * :mod:`~snakeik.ik.exact` -- the exact, complete solver for 2- and 4-link modules;
 * :mod:`~snakeik.ik.virtual_points` -- the paper's virtual-point method (``method="paper"``);
 * :mod:`~snakeik.ik.iterative` -- J-transpose, DLS, SVD-DLS, CCD, FABRIK;
-* :mod:`~snakeik.ik.redundancy` -- criteria that pick one member of a self-motion family.
+* :mod:`~snakeik.ik.redundancy` -- criteria that pick one member of a self-motion family;
+* :mod:`~snakeik.ik.avoidance` -- collision avoidance: the solutions that keep the links off obstacles.
 """
 
 from snakeik._lazy import lazy_submodules
@@ -38,5 +39,6 @@ __getattr__, __dir__ = lazy_submodules(
         "virtual_points",
         "iterative",
         "redundancy",
+        "avoidance",
     ),
 )

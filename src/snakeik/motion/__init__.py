@@ -1,5 +1,5 @@
-"""Motion: via-point paths (:mod:`~snakeik.motion.path`), follow-the-lead (:mod:`~snakeik.motion.follow`,
-:mod:`~snakeik.motion.lead`), curves (:mod:`~snakeik.motion.curves`), and motion in time: time
+"""Motion: via-point paths (:mod:`~snakeik.motion.path`), follow-the-lead (:mod:`~snakeik.motion.follow`:
+plan, lead, metrics, scenes), curves (:mod:`~snakeik.motion.curves`), and motion in time: time
 parametrisation (:mod:`~snakeik.motion.timing`), collision-free planning (:mod:`~snakeik.motion.planning`,
 :mod:`~snakeik.motion.cspace`, :mod:`~snakeik.motion.planner_snakeik`, :mod:`~snakeik.motion.planner_ompl`)
 and streaming IK for teleoperation (:mod:`~snakeik.motion.teleop`).
@@ -15,7 +15,6 @@ from snakeik._lazy import lazy_submodules
 _SUBMODULES = (
     "path",
     "follow",
-    "lead",
     "curves",
     "timing",
     "planning",

@@ -6,10 +6,10 @@ collision-free candidates), and checks each transition: the joint-space segment
 ``q(s) = q_a + s (q_b - q_a)``, ``s`` in [0, 1], sampled finely enough that no point
 of the chain moves more than ``2 sweep_tol_mm`` between samples.
 
-The choice at each via-point is :mod:`snakeik.safety.avoidance`'s
-(:func:`~snakeik.safety.avoidance.score_candidates`,
-:func:`~snakeik.safety.avoidance.order_candidates`,
-:func:`~snakeik.safety.avoidance.choose_candidate`); the path adds the preference
+The choice at each via-point is :mod:`snakeik.ik.avoidance`'s
+(:func:`~snakeik.ik.avoidance.score_candidates`,
+:func:`~snakeik.ik.avoidance.order_candidates`,
+:func:`~snakeik.ik.avoidance.choose_candidate`); the path adds the preference
 for a candidate whose transition from the previous via-point is collision-free.
 
 Transition sampling bound.  A point on link ``l`` moves, per unit ``s``, by at most
@@ -32,14 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.ik.result import Status
-from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_TRANSITION_STEPS
-from snakeik.model.geometry import norm_last
-from snakeik.model.kinematics import _check_robot, fk
-from snakeik.model.robot import Robot
-from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM, PAPER_TOL_MM, SWEEP_TOL_MM
-from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
-from snakeik.safety.avoidance import (
+from snakeik.ik.avoidance import (
     BISECTOR_FRACTIONS,
     FAMILY_SAMPLES,
     SELECTIONS,
@@ -52,6 +45,13 @@ from snakeik.safety.avoidance import (
     paper_candidates,
     score_candidates,
 )
+from snakeik.ik.result import Status
+from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_TRANSITION_STEPS
+from snakeik.model.geometry import norm_last
+from snakeik.model.kinematics import fk
+from snakeik.model.robot import Robot, check_robot
+from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM, PAPER_TOL_MM, SWEEP_TOL_MM
+from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
 from snakeik.safety.collision import DETECTORS, check_collisions
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
 from snakeik.safety.scene import Scene
@@ -419,7 +419,7 @@ def _plain_candidate(
 
 
 def _avoid_candidates(robot: Robot, target: NDArray[np.float64], opts: _PathOptions) -> Candidates:
-    """The alternatives avoidance chooses from (:mod:`snakeik.safety.avoidance`)."""
+    """The alternatives avoidance chooses from (:mod:`snakeik.ik.avoidance`)."""
     if opts.method == "paper":
         return paper_candidates(robot, target, fractions=opts.fractions, tol_mm=opts.tol_mm)
     c = exact_candidates(robot, target, samples=opts.samples)
@@ -575,7 +575,7 @@ def follow_path(
     -------
     PathResult
     """
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     if plan not in ("via-point", "path"):
         raise ValueError(f"plan must be one of ['via-point', 'path'], got {plan!r}")
     if plan == "path" and (method != "exact" or avoid):

@@ -39,11 +39,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import self_motion
+from snakeik.ik.registry import solve
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.bounds import MAX_THETA1_SAMPLES
 from snakeik.model.geometry import norm_last
-from snakeik.model.kinematics import _check_robot, fk
-from snakeik.model.robot import Robot
+from snakeik.model.kinematics import fk
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM, PAPER_TOL_MM
 from snakeik.model.validate import as_points, check_choice, check_int, check_positive
 from snakeik.safety.collision import DETECTORS, check_collisions
@@ -224,8 +225,6 @@ def paper_candidates(
     -------
     Candidates
     """
-    from snakeik.ik.registry import solve
-
     tgt = as_points(target, "target").reshape(3)
     fr = [check_positive(f, "fractions") for f in fractions]
     tol = check_positive(tol_mm, "tol_mm")
@@ -412,7 +411,7 @@ def _per_target(
 ) -> IKResult:
     """Validate, call ``pick(robot, target (3,), obstacles)`` for each target and pack
     the picks as one IKResult (0-d for one target (3,))."""
-    robot = _check_robot(robot)
+    robot = check_robot(robot)
     check_choice(detector, DETECTORS, "detector")
     spheres = Spheres.coerce(obstacles)
     pts = as_points(targets, "targets")
@@ -517,8 +516,6 @@ def avoid_exact(
         )
         if chosen is not None:
             return chosen
-        from snakeik.ik.registry import solve
-
         res = solve(robot, p, method="exact")
         q = np.asarray(res.q, float)
         sc = score_candidates(
