@@ -129,6 +129,18 @@ def test_tip_start_is_resolved_toward_the_goal():
     fam = self_motion(ROBOT, tip, samples=181)
     assert np.linalg.norm(res.start - goal) <= np.linalg.norm(fam.q[fam.valid] - goal, axis=1).min() + 1e-9
     assert res.extras["tip_choice"]["start"]["rule"] == "nearest"
+    assert res.extras["tip_choice"]["start"]["distance_from"] == "goal"
+    # both tips: the start toward the home posture, the goal toward the resolved start
+    other = snakeik.fk(ROBOT, goal)
+    both = plan(ROBOT, Tip(tip), Tip(other), None, timed=False)
+    info = both.extras["tip_choice"]
+    assert info["start"]["distance_from"] == "home posture" and info["goal"]["distance_from"] == "start"
+    assert info["start"]["distance_rad"] == pytest.approx(np.linalg.norm(both.start))
+    assert info["goal"]["distance_rad"] == pytest.approx(np.linalg.norm(both.goal - both.start))
+    assert (
+        "start tip: nearest valid self-motion member" in both.summary()
+        and "from the home posture" in both.summary()
+    )
 
 
 def test_start_or_goal_outside_the_joint_limits_is_refused():

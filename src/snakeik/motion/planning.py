@@ -126,10 +126,11 @@ class PlanResult:
             return f"{self.planner}: no path ({self.message}) after {self.planning_time_s * 1e3:.3g} ms"
         dur = f", trajectory {self.trajectory.duration:.3g} s" if self.trajectory is not None else ""
         tips = ""
-        for end, other in (("start", "goal"), ("goal", "start")):
+        for end in ("start", "goal"):
             info = self.extras.get("tip_choice", {}).get(end)
             if info:
-                tips += f"; {end} tip: {info['chosen']}, {info['distance_rad']:.3f} rad from the {other}"
+                away = f"{info['distance_rad']:.3f} rad from the {info['distance_from']}"
+                tips += f"; {end} tip: {info['chosen']}, {away}"
         return (
             f"{self.planner}: path of {len(self.path)} configurations ({self.message}) in "
             f"{self.planning_time_s * 1e3:.3g} ms (+{self.shortcut_time_s * 1e3:.3g} ms shortcut), "
@@ -181,7 +182,7 @@ def _parse_end(robot: Robot, value: object, name: str) -> tuple[Array | None, Ar
 
 
 def _resolve_tip(
-    robot: Robot, tip: Array, checker: ConfigChecker, name: str, toward: Array, rule: str
+    robot: Robot, tip: Array, checker: ConfigChecker, name: str, toward: Array, toward_name: str, rule: str
 ) -> tuple[Array | None, str, dict[str, Any]]:
     """The self-motion member of ``tip`` chosen by ``rule`` (see :func:`plan`), or None with the reason."""
     from snakeik.ik.exact import self_motion
@@ -215,6 +216,7 @@ def _resolve_tip(
         "members": len(cand),
         "valid_members": int(ok.sum()),
         "distance_rad": float(dist[best]),
+        "distance_from": toward_name,
         "clearance_mm": float(clr[best]),
     }
     return cand[best], "", info
@@ -365,10 +367,15 @@ def plan(
     q_start, q_goal, why_s, why_g = qs_given, qg_given, "", ""
     choice: dict[str, Any] = {}
     if tip_s is not None:
-        toward = qg_given if qg_given is not None else np.clip(np.zeros(robot.n), checker.lo, checker.hi)
-        q_start, why_s, choice["start"] = _resolve_tip(robot, tip_s, checker, "start", toward, tip_choice)
+        home = np.clip(np.zeros(robot.n), checker.lo, checker.hi)
+        toward, toward_name = (qg_given, "goal") if qg_given is not None else (home, "home posture")
+        q_start, why_s, choice["start"] = _resolve_tip(
+            robot, tip_s, checker, "start", toward, toward_name, tip_choice
+        )
     if tip_g is not None and q_start is not None:
-        q_goal, why_g, choice["goal"] = _resolve_tip(robot, tip_g, checker, "goal", q_start, tip_choice)
+        q_goal, why_g, choice["goal"] = _resolve_tip(
+            robot, tip_g, checker, "goal", q_start, "start", tip_choice
+        )
     empty = np.empty((0, robot.n))
 
     def fail(
