@@ -19,7 +19,15 @@ from numpy.typing import NDArray
 from snakeik.model.kinematics import fk_frames
 from snakeik.model.robot import Robot
 
-__all__ = ["AXIS_POINT_MM", "CHECK_CONFIGS", "UrdfJoint", "chain_points", "import_mismatch"]
+__all__ = [
+    "AXIS_POINT_MM",
+    "CHECK_CONFIGS",
+    "Reference",
+    "UrdfJoint",
+    "chain_points",
+    "import_mismatch",
+    "reference",
+]
 
 Array = NDArray[np.float64]
 
@@ -97,30 +105,54 @@ def chain_points(chain: Sequence[UrdfJoint], q: Array, s: Array) -> tuple[Array,
     return points, pos
 
 
-def import_mismatch(
-    robot: Robot,
+@dataclass(frozen=True)
+class Reference:
+    """The URDF chain's check points at the configurations an import is compared at."""
+
+    q: Array  # (m, n), rad
+    s: Array  # (m,), mm
+    points: Array  # (m, n, 2, 3), mm
+    tip: Array  # (m, 3), mm
+
+
+def reference(
     chain: Sequence[UrdfJoint],
-    local: Array,
+    n: int,
     travel: tuple[float, float],
+    insertion: float,
     *,
     configs: int = CHECK_CONFIGS,
-) -> Array:
+) -> Reference:
+    """:func:`chain_points` at ``q = 0`` and random ``q`` in ``[-pi, pi]`` (fixed seed).
+
+    The joint limits are ignored on purpose: the geometry must hold at every angle.  Stage values
+    (mm): ``insertion``, both ends of ``travel`` (clipped to +-100 mm when open) and 5 random ones
+    inside it, in turn.
+    """
+    rng = np.random.default_rng(20261224)
+    q = rng.uniform(-np.pi, np.pi, (configs, n))
+    q[0] = 0.0
+    lo, hi = travel
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        lo, hi = max(lo, -_OPEN_TRAVEL_MM), min(hi, _OPEN_TRAVEL_MM)
+    stages = np.unique(np.r_[insertion, lo, hi, rng.uniform(lo, hi, 5)]) if hi > lo else np.r_[insertion]
+    s = stages[np.arange(configs) % stages.size]
+    points, tip = chain_points(chain, q, s)
+    return Reference(q, s, points, tip)
+
+
+def import_mismatch(robot: Robot, local: Array, ref: Reference) -> Array:
     """How far the imported ``robot`` is from the URDF chain, per link (mm).
 
     Parameters
     ----------
     robot : Robot
         The import, ``n`` links.
-    chain : sequence of UrdfJoint
-        The URDF chain it was made from.
     local : ndarray, shape (n, 2, 3)
         The check points of :func:`chain_points` at the zero configuration, in the coordinates of
         DH frame ``k`` (frame 0: the base pose), mm.
-    travel : (float, float)
-        Stage travel, mm (``(0, 0)`` without a stage); stage values are drawn inside it.
-    configs : int
-        Configurations compared: ``q = 0`` and random ``q`` in ``[-pi, pi]`` (whatever the
-        limits: the geometry must hold everywhere), with random stage values.
+    ref : Reference
+        The URDF chain's check points (:func:`reference`).
 
     Returns
     -------
@@ -129,21 +161,11 @@ def import_mismatch(
         points of joint ``k + 1`` (rigid in link ``k``) for ``k < n``; ``err[n]``: of the tip.
     """
     n = robot.n
-    rng = np.random.default_rng(20261224)
-    q = rng.uniform(-np.pi, np.pi, (configs, n))
-    q[0] = 0.0
-    lo, hi = travel
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        lo, hi = max(lo, -_OPEN_TRAVEL_MM), min(hi, _OPEN_TRAVEL_MM)
-    # a few stage values, each with a share of the configurations (one Robot per value)
-    stages = np.unique(np.r_[robot.insertion, lo, hi, rng.uniform(lo, hi, 5)]) if hi > lo else np.r_[lo]
-    s = stages[np.arange(configs) % stages.size]
-    want, want_tip = chain_points(chain, q, s)
     err = np.zeros(n + 1)
-    for value in stages:
-        rows = s == value
-        frames = fk_frames(robot.with_insertion(float(value)), q[rows])  # (r, n + 1, 4, 4)
+    for value in np.unique(ref.s):
+        rows = ref.s == value
+        frames = fk_frames(robot.with_insertion(float(value)), ref.q[rows])  # (r, n + 1, 4, 4)
         got = (frames[:, :n, None, :3, :3] @ local[None, :, :, :, None])[..., 0] + frames[:, :n, None, :3, 3]
-        err[:n] = np.maximum(err[:n], np.abs(got - want[rows]).max(axis=(0, 2, 3)))
-        err[n] = max(err[n], float(np.abs(frames[:, n, :3, 3] - want_tip[rows]).max()))
+        err[:n] = np.maximum(err[:n], np.abs(got - ref.points[rows]).max(axis=(0, 2, 3)))
+        err[n] = max(err[n], float(np.abs(frames[:, n, :3, 3] - ref.tip[rows]).max()))
     return err

@@ -34,7 +34,19 @@ from decimal import Context, Decimal, localcontext
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["DHColumns", "Frame", "Pair", "Vec", "along", "as_unit", "compose", "dh_columns", "world_axis"]
+__all__ = [
+    "FAR_FACTOR",
+    "SKEW_FK_RTOL",
+    "DHColumns",
+    "Frame",
+    "Pair",
+    "Vec",
+    "along",
+    "as_unit",
+    "compose",
+    "dh_columns",
+    "world_axis",
+]
 
 Array = NDArray[np.float64]
 Vec = tuple[Decimal, Decimal, Decimal]

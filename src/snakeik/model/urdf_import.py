@@ -38,8 +38,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.model.robot import Robot
-from snakeik.model.urdf_chain import AXIS_POINT_MM, CHECK_CONFIGS, UrdfJoint, import_mismatch
-from snakeik.model.urdf_dh import DHColumns, Vec, along, as_unit, compose, dh_columns, world_axis
+from snakeik.model.urdf_chain import (
+    AXIS_POINT_MM,
+    CHECK_CONFIGS,
+    Reference,
+    UrdfJoint,
+    import_mismatch,
+    reference,
+)
+from snakeik.model.urdf_dh import (
+    SKEW_FK_RTOL,
+    DHColumns,
+    Vec,
+    along,
+    as_unit,
+    compose,
+    dh_columns,
+    world_axis,
+)
 
 __all__ = ["IMPORT_TOL_MM", "PARALLEL_TOL", "PLAUSIBLE_LENGTH_MM", "URDFImportWarning", "from_urdf"]
 
@@ -491,6 +507,7 @@ def from_urdf(
     limits = np.array([chain[k].limits for k in revolute], dtype=float)
     if insertion is None:
         insertion = min(max(0.0, lo), hi)
+    ref = reference(chain, len(revolute), (lo, hi), insertion)
     tried: list[tuple[float, Robot, DHColumns, Array]] = []
     for mode in _MODES:
         cols = dh_columns(points, axes, poses[-1], as_unit(x0), beyond, beyond[0], mode)
@@ -509,7 +526,7 @@ def from_urdf(
             links_per_module=links_per_module,
             name=robot_name if name is None else name,
         )
-        err = _mismatch(robot, chain, cols, points, axes, (lo, hi))
+        err = _mismatch(robot, cols, points, axes, ref)
         worst = float(err.max()) if not np.isnan(err).any() else math.inf
         tried.append((worst, robot, cols, err))
         if worst <= tol or not any(cols.limit_mm < pair.far_mm < math.inf for pair in cols.pairs):
@@ -539,20 +556,13 @@ def _round_up(x: float) -> str:
     return f"{math.ceil(x / 10.0**e - 1e-9) * 10.0**e:.1g}"
 
 
-def _mismatch(
-    robot: Robot,
-    chain: list[_Joint],
-    cols: DHColumns,
-    points: list[Vec],
-    axes: list[Vec],
-    travel: tuple[float, float],
-) -> Array:
+def _mismatch(robot: Robot, cols: DHColumns, points: list[Vec], axes: list[Vec], ref: Reference) -> Array:
     """Per-link FK mismatch (mm) of ``robot`` against the URDF chain (``import_mismatch``)."""
     local = np.empty((robot.n, 2, 3))
     for k, (frame, p, w) in enumerate(zip(cols.frames, points, axes, strict=True)):
         local[k, 0] = frame.local(p)
         local[k, 1] = frame.local(along(p, w, AXIS_POINT_MM))
-    return import_mismatch(robot, chain, local, travel)
+    return import_mismatch(robot, local, ref)
 
 
 def _refusal(
@@ -564,9 +574,9 @@ def _refusal(
     culprit = chain[revolute[k - 1]] if k >= 1 else chain[stage[0] if stage else revolute[0]]
     where = "the tip" if k == n else f"the origin of joint {chain[revolute[k]].name!r}"
     hint = ""
-    near = [pair for pair in cols.pairs[: max(k, 1)] if pair.sin < 1e-3]
-    if near:
-        pair = min(near, key=lambda pair: pair.sin)
+    near = [pair for pair in cols.pairs[: max(k, 1)] if cols.limit_mm < pair.far_mm < math.inf]
+    if near:  # the far pair with the largest error either way
+        pair = max(near, key=lambda pair: min(pair.bound_mm, SKEW_FK_RTOL * pair.far_mm))
         first, second = chain[revolute[pair.index]].name, chain[revolute[pair.index + 1]].name
         hint = (
             f"; the axes of joints {first!r} and {second!r} are {pair.sin:.2g} rad from parallel: exact DH "
