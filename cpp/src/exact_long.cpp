@@ -8,6 +8,7 @@
 #include <limits>
 #include <vector>
 
+#include "snakeik/batch.hpp"
 #include "snakeik/exact_branch.hpp"
 
 namespace snakeik {
@@ -709,6 +710,20 @@ LongAnswer solve_long_closest(const LongModel& m, const double* target, const do
     ans.error_mm = err;
     ans.status = err <= tol ? Status::Reached : Status::Unreachable;
     return ans;
+}
+
+void solve_long_closest_batch(const LongModel& m, std::size_t count, const BatchIO& io, const ClosestOptions& opt,
+                              std::size_t threads, double* gap_mm, std::uint8_t* polished, int steps) {
+    const auto n = static_cast<std::size_t>(m.n);
+    parallel_for(count, threads, [&](std::size_t i) {
+        const double* ref = io.reference == nullptr ? nullptr : io.reference + (io.ref_rows == 1 ? 0 : i * n);
+        const LongAnswer ans = solve_long_closest(m, io.targets + 3 * i, ref, opt, io.q + i * n, steps);
+        for (std::size_t r = 0; r < 3; ++r) io.tip[3 * i + r] = ans.tip[r];
+        io.error_mm[i] = ans.error_mm;
+        io.status[i] = static_cast<std::int8_t>(ans.status);
+        if (gap_mm != nullptr) gap_mm[i] = ans.workspace_gap_mm;
+        if (polished != nullptr) polished[i] = ans.polished ? 1 : 0;
+    });
 }
 
 }  // namespace snakeik

@@ -2,6 +2,7 @@
 // reach, folded poses, targets on the base axis, just-outside-reach targets with their exact distance,
 // other link lengths / twist signs / offsets, and the model's refusals.  Tolerances in mm (tip) and rad.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -266,9 +267,52 @@ void typed_twists() {
     CHECK(polished > 0);
 }
 
+// The batch is the loop over the one-target call: equal to it bit for bit, with 1 or 3 threads.
+void batch_equals_single_calls() {
+    const snakeik::Chain c = snake(8);
+    snakeik::LongModel m;
+    CHECK(snakeik::make_long_model(c, m));
+    const std::size_t count = 5000;  // > 2 * kMinItemsPerThread: the threads really split it
+    std::mt19937_64 rng(21u);
+    std::uniform_real_distribution<double> angle(-kPi, kPi), unit(0.0, 1.0);
+    std::vector<double> p(3 * count), ref(8 * count), q(8);
+    for (std::size_t i = 0; i < count; ++i) {
+        for (int j = 0; j < 8; ++j) q[j] = angle(rng);
+        snakeik::fk_tip(c, q.data(), &p[3 * i]);
+        if (i % 7 == 0)
+            for (int r = 0; r < 3; ++r) p[3 * i + r] *= 3.0;  // some beyond reach
+        for (int j = 0; j < 8; ++j) ref[8 * i + j] = angle(rng);
+    }
+    bool same = true;
+    for (std::size_t threads : {std::size_t{1}, std::size_t{3}}) {
+        std::vector<double> bq(8 * count), tip(3 * count), err(count), gap(count);
+        std::vector<std::int8_t> st(count);
+        std::vector<std::uint8_t> pol(count);
+        snakeik::BatchIO io;
+        io.targets = p.data();
+        io.reference = ref.data();
+        io.ref_rows = count;
+        io.q = bq.data();
+        io.tip = tip.data();
+        io.error_mm = err.data();
+        io.status = st.data();
+        snakeik::solve_long_closest_batch(m, count, io, snakeik::ClosestOptions{}, threads, gap.data(), pol.data());
+        for (std::size_t i = 0; i < count; i += 13) {
+            double one[8];
+            const snakeik::LongAnswer a =
+                snakeik::solve_long_closest(m, &p[3 * i], &ref[8 * i], snakeik::ClosestOptions{}, one);
+            for (int j = 0; j < 8; ++j) same = same && one[j] == bq[8 * i + j];
+            same = same && a.error_mm == err[i] && static_cast<std::int8_t>(a.status) == st[i] &&
+                   a.workspace_gap_mm == gap[i] && (a.polished ? 1 : 0) == pol[i] && a.tip[0] == tip[3 * i];
+        }
+    }
+    CHECK(same);
+}
+
 }  // namespace
 
 int main() {
+    batch_equals_single_calls();
     fk_round_trips(6, 700, 106u);
     fk_round_trips(8, 700, 108u);
     fk_round_trips(12, 700, 112u);

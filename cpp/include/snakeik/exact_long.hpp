@@ -13,8 +13,10 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 
 #include "snakeik/chain.hpp"
+#include "snakeik/exact_batch.hpp"
 #include "snakeik/exact_short.hpp"
 #include "snakeik/status.hpp"
 
@@ -81,5 +83,12 @@ struct LongAnswer {
 // projected Gauss-Newton steps (0..1000).
 LongAnswer solve_long_closest(const LongModel& m, const double* target, const double* reference,
                               const ClosestOptions& opt, double* q_out, int steps = kLongClosestSteps) noexcept;
+
+// solve_long_closest for every row of `io` (io.reference may be nullptr: zeros), split over `threads`
+// (0: one per hardware thread) by snakeik/batch.hpp, so row i equals a call on target i alone, bit for bit.
+// gap_mm (count) and polished (count) receive LongAnswer's workspace_gap_mm and polished where not nullptr.
+void solve_long_closest_batch(const LongModel& m, std::size_t count, const BatchIO& io, const ClosestOptions& opt,
+                              std::size_t threads, double* gap_mm = nullptr, std::uint8_t* polished = nullptr,
+                              int steps = kLongClosestSteps);
 
 }  // namespace snakeik
