@@ -199,7 +199,7 @@ def test_reproduce_out_not_a_directory():
     proc = _run_cli("reproduce", "--out", "/dev/null/x", "--quick", "--no-figures", "--no-progress")
     assert proc.returncode == 2
     line = _one_error_line(proc.stderr)
-    assert "/dev/null/x" in line and "Not a directory" in line
+    assert line == "snakeik reproduce: error: --out '/dev/null/x': '/dev/null' is not a folder"  # issue #26
 
 
 @pytest.mark.skipif(shutil.which("head") is None, reason="needs the head command")
