@@ -1,8 +1,8 @@
 """Which path a single target takes (issue #16 item 5) -- behaviour, not timing.
 
-An unreachable target used to fall back to the batch path (3-4 ms for one call); now the
-single-target path answers it in plain floats with the closed-form nearest boundary point
-(eq. 8' of docs/exact_solver.md), which the batch path uses too, so both give the same answer.
+An unreachable target used to fall back to the numpy batch path (3-4 ms for one call); since the
+compiled core (issue #22) one target is a batch of one through the same C++ function, with the
+closed-form nearest boundary point (eq. 8' of docs/exact_solver.md).
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from hypothesis import strategies as st
 import snakeik
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact import scalar as sc
-from snakeik.ik.exact import solver as sv
 from snakeik.ik.exact.model import exact_model
 
 P4 = snakeik.preset("paper-4link")
@@ -26,17 +25,13 @@ ISSUE_TARGETS = [[300.0, 0.0, 0.0], [128.3, 0.0, 0.0], [0.0, 0.0, 140.0]]
 
 
 @pytest.mark.parametrize("target", ISSUE_TARGETS)
-def test_unreachable_single_target_skips_the_batch_path(target, monkeypatch):
+def test_unreachable_single_target_is_its_row_of_the_batch(target):
+    # one target is a batch of one through the same compiled function: the same answer, bit for bit
     batch = snakeik.solve(P4, np.array([target]))
-
-    def no_batch(*args, **kwargs):
-        raise AssertionError("the batch path ran for one unreachable target")
-
-    monkeypatch.setattr(sv, "solve_exact", no_batch)
     one = snakeik.solve(P4, np.array(target))
     assert one.status == snakeik.Status.UNREACHABLE and not bool(one.success)
-    np.testing.assert_allclose(one.q, batch.q[0], atol=1e-12)
-    np.testing.assert_allclose(one.error_mm, batch.error_mm[0], rtol=1e-12)
+    assert np.array_equal(one.q, batch.q[0])
+    assert np.array_equal(one.error_mm, batch.error_mm[0])
     np.testing.assert_allclose(one.extras["nearest_point"], one.tip)
     np.testing.assert_allclose(snakeik.fk(P4, one.q), one.tip, atol=1e-9)
 
@@ -68,16 +63,14 @@ def test_closed_form_nearest_point_is_never_worse_than_the_grid(robot):
         np.testing.assert_allclose(err, err_closed[k], atol=1e-9)
 
 
-def test_two_link_unreachable_single_equals_batch(monkeypatch):
+def test_two_link_unreachable_single_equals_batch():
     robot = snakeik.preset("paper-2link")
     targets = np.array([[100.0, 0.0, 0.0], [0.0, 0.0, 80.0], [30.0, 20.0, 1.0]])
     batch = snakeik.solve(robot, targets)
-    monkeypatch.setattr(sv, "solve_exact", lambda *a, **k: (_ for _ in ()).throw(AssertionError("batch")))
     for p, q, e in zip(targets, batch.q, batch.error_mm, strict=True):
         one = snakeik.solve(robot, p)
         assert not bool(one.success)
-        np.testing.assert_allclose(one.q, q, atol=1e-12)
-        np.testing.assert_allclose(one.error_mm, e, rtol=1e-12)
+        assert np.array_equal(one.q, q) and np.array_equal(one.error_mm, e)  # the same compiled call
 
 
 @settings(max_examples=80, deadline=None)

@@ -42,7 +42,7 @@ _DATA_GLOBS = ("py.typed", "_core.pyi", "paper/data/*.csv", "data/scenes/*.toml"
 
 
 def _package_data() -> list[str]:
-    """The files the package must ship besides modules, relative to src (``snakeik/paper/data/table2.csv``)."""
+    """Files to ship besides the modules, relative to src (``snakeik/paper/data/table2.csv``)."""
     return sorted(p.relative_to(SRC.parent).as_posix() for g in _DATA_GLOBS for p in SRC.glob(g))
 
 

@@ -1,6 +1,7 @@
 """Inverse kinematics: the method registry, :class:`IKResult`, one subpackage per family.
 
 * :mod:`~snakeik.ik.registry` -- :func:`solve`, :func:`methods`, :func:`register_method`;
+* :mod:`~snakeik.ik.bound_solver` -- :class:`Solver`: ``solve`` bound to one robot, method and options;
 * :mod:`~snakeik.ik.result` -- :class:`IKResult` and :class:`Status`;
 * :mod:`~snakeik.ik.exact` -- the exact, complete solver for 2- and 4-link modules;
 * :mod:`~snakeik.ik.virtual_points` -- the paper's virtual-point method (``method="paper"``);
@@ -10,6 +11,7 @@
 """
 
 from snakeik._lazy import lazy_submodules
+from snakeik.ik.bound_solver import Solver
 from snakeik.ik.registry import describe_methods, method_info, methods, register_method, solve, specs
 from snakeik.ik.result import IKResult, Status
 from snakeik.ik.spec import MethodSpec, OptionSpec
@@ -18,6 +20,7 @@ __all__ = [
     "IKResult",
     "MethodSpec",
     "OptionSpec",
+    "Solver",
     "Status",
     "describe_methods",
     "method_info",
@@ -31,6 +34,7 @@ __getattr__, __dir__ = lazy_submodules(
     __name__,
     (
         "registry",
+        "bound_solver",
         "result",
         "spec",
         "catalogue",

@@ -69,6 +69,13 @@ _EXACT = MethodSpec(
             "projected Gauss-Newton steps along the self-motion that improve the criterion "
             "(lead modules of 6 or more links only; default 3 for 'closest', 6 for 'bending')",
         ),
+        OptionSpec(
+            "threads",
+            "int",
+            1,
+            "threads the compiled core splits a batch over (1: the calling thread, 0: one per hardware "
+            "thread); each target is solved alone, so the answers do not depend on it",
+        ),
     ),
 )
 

@@ -33,3 +33,6 @@ MAX_TRANSITION_STEPS = 1_000_000
 #: Most theta1 samples of a self-motion search (``samples`` of path planning and
 #: collision avoidance).
 MAX_THETA1_SAMPLES = 100_000
+
+#: Most threads one call of the compiled core may split a batch over (``threads`` of method "exact").
+MAX_THREADS = 1024

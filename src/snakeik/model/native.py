@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import weakref
 
-from snakeik import _core
+import snakeik._core as _core
 from snakeik.model.robot import Robot
 
 __all__ = ["core_chain"]

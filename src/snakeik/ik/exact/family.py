@@ -25,8 +25,7 @@ from snakeik.ik.exact.model import ExactModel, check_tol, exact_model
 from snakeik.ik.redundancy import limit_violation
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.bounds import MAX_THETA1_SAMPLES
-from snakeik.model.kinematics import _check_robot
-from snakeik.model.robot import Robot
+from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM
 from snakeik.model.validate import as_points, check_int, check_positive
 
@@ -49,7 +48,7 @@ class _BaseTarget:
 
 def _base_target(robot: object, target: ArrayLike) -> _BaseTarget:
     """Check ``robot`` (a supported module) and ``target`` (one point, mm), and move it to the base frame."""
-    rob = _check_robot(robot)
+    rob = check_robot(robot)
     p = as_points(target, "target")
     if p.shape != (3,):
         raise ValueError(f"target must be one point of shape (3,) (x, y, z in mm), got shape {p.shape}")

@@ -75,6 +75,8 @@ class Options:
     #: a reference was given: "closest" looks for the nearest member (docs/tracking.md); with the
     #: default (zeros, no previous solution to stay near) the local answer is kept, as before
     tracking: bool = True
+    #: threads of the compiled core for a batch (0: one per hardware thread)
+    threads: int = 1
 
 
 # ----------------------------------------------------------------------------- batch path

@@ -14,16 +14,14 @@ Omisore et al. (2017), Eq. 14 (DH transforms), Table 1 (the module), Table 4
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from dataclasses import replace
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import batch as xb
+from snakeik.ik.exact import native
 from snakeik.ik.exact.family import SelfMotion, feasible_theta1_intervals, self_motion
 from snakeik.ik.exact.model import (
     POLISH_STEPS,
@@ -34,23 +32,17 @@ from snakeik.ik.exact.model import (
     model_or_none,
     supports_reason,
 )
-from snakeik.ik.exact.scalar import solve_one
-from snakeik.ik.exact.search import DEFAULT_SAMPLES, FAR_REACHES, Options, solve_batch
+from snakeik.ik.exact.search import DEFAULT_SAMPLES, Options, solve_batch
 from snakeik.ik.redundancy import CRITERIA, fit_into_limits, min_clearance
 from snakeik.ik.result import (
-    SCALAR_FALSE,
-    SCALAR_ONE,
-    SCALAR_REACHED,
-    SCALAR_TRUE,
-    SCALAR_UNREACHABLE,
     IKResult,
     Status,
     squeeze_one,
 )
 from snakeik.model.angles import TWO_PI, wrap_angle
-from snakeik.model.bounds import MAX_THETA1_SAMPLES
+from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.robot import Robot
-from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
+from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_joints, check_choice, check_int, check_positive
 from snakeik.safety.obstacles import Spheres
 
@@ -70,16 +62,23 @@ _BATCH_ROWS = 65536
 _EMPTY = np.empty((0, 3))
 
 
-def _parse_options(
+def parse_options(
     m: ExactModel,
     N: int,
-    criterion: str,
-    reference: ArrayLike | None,
-    samples: int | None,
-    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None,
-    link_radius: float,
-    tol_mm: float,
+    *,
+    criterion: str = "closest",
+    reference: ArrayLike | None = None,
+    samples: int | None = None,
+    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+    link_radius: float = LINK_RADIUS_MM,
+    tol_mm: float = EXACT_TOL_MM,
+    threads: int = 1,
 ) -> Options:
+    """The options of :func:`solve_exact` for ``N`` targets of model ``m``, validated once into one value.
+
+    Parameters are those of :func:`solve_exact` (``steps`` is refused for 2/4 links before this).
+    Returns the :class:`~snakeik.ik.exact.search.Options` (``reference`` of shape (N, n), reduced).
+    """
     if not isinstance(criterion, str):
         raise TypeError(f"criterion must be a str, one of {sorted(CRITERIA)}, got {type(criterion).__name__}")
     check_choice(criterion, CRITERIA, "criterion")
@@ -108,7 +107,8 @@ def _parse_options(
     else:
         sp = Spheres.coerce(obstacles, "obstacles")
         centers, radii, has = sp.centers, sp.radii, True
-    return Options(criterion, ref, samples, centers, radii, rho, tol, has, reference is not None)
+    nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
+    return Options(criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads)
 
 
 def reduce_reference(m: ExactModel, ref: Array) -> Array:
@@ -116,8 +116,7 @@ def reduce_reference(m: ExactModel, ref: Array) -> Array:
 
     An angle above ``hi + pi`` moves into ``(hi - pi, hi + pi]``, one below ``lo - pi`` into
     ``[lo - pi, lo + pi)``: the same angle, the same nearest representative inside the limits,
-    without the precision a huge angle (1e9 rad) loses.  Angles inside stay bit-identical;
-    :func:`_reduce_list` does the same in plain math.
+    without the precision a huge angle (1e9 rad) loses.  Angles inside stay bit-identical.
     """
     lo, hi = np.array(m.ref_lo), np.array(m.ref_hi)
     above, below = ref > hi, ref < lo
@@ -127,18 +126,6 @@ def reduce_reference(m: ExactModel, ref: Array) -> Array:
         up = ref - TWO_PI * np.ceil((ref - hi) / TWO_PI)
         down = ref + TWO_PI * np.ceil((lo - ref) / TWO_PI)
     return np.where(above, up, np.where(below, down, ref))
-
-
-def _reduce_list(m: ExactModel, ref: list[float]) -> list[float]:
-    """:func:`reduce_reference` of one reference as floats (the same operations, the same bits)."""
-    out = []
-    for v, lo, hi in zip(ref, m.ref_lo, m.ref_hi, strict=True):
-        if v > hi:
-            v = v - TWO_PI * math.ceil((v - hi) / TWO_PI)
-        elif v < lo:
-            v = v + TWO_PI * math.ceil((lo - v) / TWO_PI)
-        out.append(v)
-    return out
 
 
 def solve_exact(
@@ -152,6 +139,7 @@ def solve_exact(
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
     steps: int | None = None,
+    threads: int = 1,
 ) -> IKResult:
     """Exact position IK for the paper's 2- and 4-link lead modules.
 
@@ -190,6 +178,12 @@ def solve_exact(
         Tip error (mm) at or below which a target counts as reached; at least the
         robot's float64 floor ``TOL_FLOOR_ULPS * 2**-52 * max(sum |a|, 1 mm)``
         (~9e-13 mm for "paper-4link"), else ``ValueError`` (the default is lifted to it).
+    steps : int, optional
+        Lead modules of 6 or more links only (``ValueError`` here).
+    threads : int
+        Threads the compiled core splits a batch over (1, the default: the calling thread; 0: one per
+        hardware thread; at most ``snakeik.model.bounds.MAX_THREADS``).  Each target is solved alone, so
+        the answers do not depend on it.
 
     Returns
     -------
@@ -229,13 +223,30 @@ def solve_exact(
             link_radius=link_radius,
             tol_mm=tol_mm,
             steps=steps,
+            threads=threads,
         )
     _check_short_options(robot, criterion, steps)
     m = exact_model(robot)
     targets = np.asarray(targets, dtype=float).reshape(-1, 3)
     N = targets.shape[0]
-    opts = _parse_options(m, N, criterion, reference, samples, obstacles, link_radius, tol_mm)
-    if N == 0:
+    opts = parse_options(
+        m,
+        N,
+        criterion=criterion,
+        reference=reference,
+        samples=samples,
+        obstacles=obstacles,
+        link_radius=link_radius,
+        tol_mm=tol_mm,
+        threads=threads,
+    )
+    if N and native.handles(m, opts):  # the compiled core: one target at a time, the batch a loop over it
+        q, tip, err, status = native.solve_closest(
+            robot, targets, opts.reference, opts.tol_mm, opts.tracking, opts.threads
+        )
+        if m.nominal and not m.wide:
+            return _native_result(q, tip, err, status, opts)
+    elif N == 0:
         q = np.empty((0, m.n))
     elif N <= _BATCH_ROWS:
         q = solve_batch(m, targets, opts, robot).q
@@ -262,6 +273,7 @@ _LONG_DEFAULTS: dict[str, object] = {
     "link_radius": LINK_RADIUS_MM,
     "tol_mm": EXACT_TOL_MM,
     "steps": None,
+    "threads": 1,
 }
 
 #: Criteria and options only the 2n-link solver (6 or more links) has.
@@ -301,6 +313,9 @@ def _solve_long(robot: Robot, targets: ArrayLike, **options: object) -> IKResult
     takes_all = any(v.kind is inspect.Parameter.VAR_KEYWORD for v in params.values())
     passed: dict[str, Any] = {}
     for key, val in options.items():
+        if key == "threads" and not (takes_all or key in params):
+            check_int(val, "threads", minimum=0, maximum=MAX_THREADS)  # a batch of one thread's work there
+            continue
         if takes_all or key in params:
             if val is not _LONG_DEFAULTS[key]:
                 passed[key] = val
@@ -392,6 +407,21 @@ def _distance(a: Array, b: Array) -> Array:
     return err
 
 
+def _native_result(q: Array, tip: Array, err: Array, status: NDArray[np.int8], opts: Options) -> IKResult:
+    """The core's answer as an :class:`IKResult` (its arrays are this call's own: nothing is copied)."""
+    return IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=status == Status.REACHED,
+        status=status,
+        iterations=np.ones(q.shape[0], dtype=np.int64),
+        method="exact",
+        tolerance_mm=opts.tol_mm,
+        extras={"nearest_point": tip.copy()},
+    )
+
+
 def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options) -> IKResult:
     tip = xb.fk_theta(m, q + np.asarray(m.offset))
     err = _distance(tip, targets)
@@ -414,59 +444,6 @@ def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options
 
 
 # ----------------------------------------------------------------------------- single-target path
-_ZEROS = {2: (0.0, 0.0), 4: (0.0, 0.0, 0.0, 0.0)}
-
-
-def _fast_reference(
-    m: ExactModel,
-    reference: object,
-    criterion: str,
-    samples: object,
-    obstacles: object,
-    link_radius: object,
-    tol_mm: object,
-) -> Sequence[float] | None:
-    """``reference`` as floats when the plain-math path handles these options, else None.
-
-    That path takes criterion "closest" without samples or obstacles, joint ranges that
-    hold [-pi, pi] and no wider, a float ``tol_mm`` in (0, inf) and a finite reference of
-    the right length (one function: each Python call costs on this path).
-    """
-    if not (
-        type(criterion) is str
-        and criterion == "closest"
-        and (samples is None or (type(samples) is int and samples == 0))
-        and obstacles is None
-        and m.full_turn
-        and not m.wide
-        and m.nominal
-        and type(tol_mm) is float
-        and m.tol_floor_mm <= tol_mm < math.inf
-        and (
-            link_radius is LINK_RADIUS_MM
-            or (type(link_radius) in (float, int) and 0 <= link_radius < math.inf)  # type: ignore[operator]
-        )
-    ):
-        return None
-    if reference is None:
-        return _ZEROS[m.n]
-    if type(reference) is np.ndarray:
-        if reference.shape != (m.n,) or reference.dtype != np.float64:
-            return None
-        ref = reference.tolist()
-    elif type(reference) in (list, tuple) and len(reference) == m.n:  # type: ignore[arg-type]
-        if not all(type(v) in (float, int) for v in reference):  # type: ignore[attr-defined]
-            return None
-        ref = [float(v) for v in reference]  # type: ignore[attr-defined]
-    else:
-        return None
-    if not math.isfinite(sum(ref)):
-        return None
-    if min(ref) < m.ref_min or max(ref) > m.ref_max:
-        return _reduce_list(m, ref)
-    return ref
-
-
 def solve_exact_single(
     robot: Robot,
     target: ArrayLike,
@@ -478,6 +455,7 @@ def solve_exact_single(
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
     steps: int | None = None,
+    threads: int = 1,
 ) -> IKResult:
     """:func:`solve_exact` for one target, returning 0-d arrays.
 
@@ -509,9 +487,8 @@ def solve_exact_single(
 
     Notes
     -----
-    The common case (criterion "closest", no samples, no obstacles, joint ranges that
-    hold [-pi, pi] and no wider, a reachable target) runs in plain ``math``
-    (:mod:`snakeik.ik.exact.scalar`); everything else goes through the batch path.
+    One target is a batch of one: :func:`solve_exact` on ``target[None]``, squeezed, so a single
+    call equals its row of a batch (bit for bit where the compiled core answers).
     """
     m = model_or_none(robot)
     if m is None:  # an even number >= 6 of links: the plain-math single path of the 2n-link solver
@@ -531,30 +508,6 @@ def solve_exact_single(
             link_radius=link_radius,
             tol_mm=tol_mm,
         )
-    _check_short_options(robot, criterion, steps)
-    ref = _fast_reference(m, reference, criterion, samples, obstacles, link_radius, tol_mm)
-    if ref is not None:
-        pts = target if type(target) is np.ndarray else np.asarray(target, dtype=float).reshape(3)
-        x, y, z = pts.tolist()
-        far = FAR_REACHES * max(m.scale, 1.0)
-        if -far <= x <= far and -far <= y <= far and -far <= z <= far:
-            hit = solve_one(m, x, y, z, ref, min(EXACT_CANDIDATE_MM, tol_mm), tol_mm, reference is not None)
-            if hit is not None:
-                q, tip_mm, err = hit
-                tip = np.array(tip_mm)
-                ok = err <= tol_mm
-                # fields: q, tip, error_mm, success, status, iterations, method, tolerance_mm, extras
-                return IKResult.trusted(
-                    np.array(q),
-                    tip,
-                    np.array(err),
-                    SCALAR_TRUE if ok else SCALAR_FALSE,
-                    SCALAR_REACHED if ok else SCALAR_UNREACHABLE,
-                    SCALAR_ONE,
-                    "exact",
-                    tol_mm,
-                    MappingProxyType({"nearest_point": np.array(tip_mm)}),
-                )
     return squeeze_one(
         solve_exact(
             robot,
@@ -565,5 +518,6 @@ def solve_exact_single(
             obstacles=obstacles,
             link_radius=link_radius,
             tol_mm=tol_mm,
+            threads=threads,
         )
     )
