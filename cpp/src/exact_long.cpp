@@ -327,12 +327,13 @@ TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, con
                 if (!std::isfinite(v)) v = kInf;
             }
             vmin = std::fmin(vmin, v);
-            double cost = 0.0;
+            double d[4];
             for (int c = 0; c < 4; ++c) {
-                double d = (br.theta[j][c] - tm.offset[c]) - ref[c];
-                d = d - exact::kTwoPi * std::nearbyint(d / exact::kTwoPi);
-                cost += d * d;
+                d[c] = (br.theta[j][c] - tm.offset[c]) - ref[c];
+                d[c] = d[c] - exact::kTwoPi * std::nearbyint(d[c] / exact::kTwoPi);  // wrapped difference
             }
+            // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
+            const double cost = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);
             const double key = v <= kCand ? cost : 1e6 + v;
             if (!have || key < best_key) {  // argmin: the first smallest
                 have = true;
