@@ -267,6 +267,38 @@ void typed_twists() {
     CHECK(polished > 0);
 }
 
+// Fed back as reference along a straight joint-space path, "closest" moves no joint more per step than
+// twice the path's own per-step change (tests/test_exact_long.py's tracking test, same bound).
+void tracks_a_path(unsigned seed) {
+    const snakeik::Chain c = snake(8);
+    snakeik::LongModel m;
+    CHECK(snakeik::make_long_model(c, m));
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> angle(-1.5, 1.5);
+    double q0[8], q1[8], prev[8], now[8], path[8];
+    for (int j = 0; j < 8; ++j) {
+        q0[j] = angle(rng);
+        q1[j] = angle(rng);
+        prev[j] = q0[j];
+    }
+    double step = 0.0, worst = 0.0;
+    for (int j = 0; j < 8; ++j) step = std::fmax(step, std::fabs(q1[j] - q0[j]) / 299.0);
+    bool reached = true;
+    for (int t = 0; t < 300; ++t) {
+        for (int j = 0; j < 8; ++j) path[j] = q0[j] + (t / 299.0) * (q1[j] - q0[j]);
+        double p[3];
+        snakeik::fk_tip(c, path, p);
+        const snakeik::LongAnswer ans = snakeik::solve_long_closest(m, p, prev, snakeik::ClosestOptions{}, now);
+        reached = reached && ans.status == snakeik::Status::Reached;
+        for (int j = 0; j < 8; ++j) {
+            worst = std::fmax(worst, std::fabs(std::remainder(now[j] - prev[j], 2 * kPi)));
+            prev[j] = now[j];
+        }
+    }
+    CHECK(reached);
+    CHECK(worst > 0.0 && worst < 2.0 * step);
+}
+
 // The batch is the loop over the one-target call: equal to it bit for bit, with 1 or 3 threads.
 void batch_equals_single_calls() {
     const snakeik::Chain c = snake(8);
@@ -321,6 +353,7 @@ int main() {
         just_outside(links);
         reference_that_solves(links);
     }
+    for (unsigned seed : {11u, 12u, 13u}) tracks_a_path(seed);
     other_robots();
     refusals();
     typed_twists();
