@@ -3,9 +3,10 @@
 :class:`Teleop` turns a stream of tip targets (a haptic device, a tracker) into joint
 commands at a fixed rate.  Each :meth:`Teleop.step`:
 
-1. solves the exact IK of the target with ``criterion="closest"`` (the exact solver's
-   single-target path, :func:`snakeik.ik.exact.solver.solve_exact_single`, called through its
-   plain-float core when the robot allows it).  The reference is the previous tick's IK
+1. solves the exact IK of the target with ``criterion="closest"`` through a
+   :class:`snakeik.ik.Solver` bound once to the robot (for a 2- or 4-link module with full-turn
+   ranges a call goes straight to the compiled core; each answer is what :func:`snakeik.solve`
+   returns for the target and reference).  The reference is the previous tick's IK
    solution -- the posture the last command is heading for, equal to the last command once it
    has caught up (``reference="goal"``, default) -- or the last command itself
    (``reference="command"``).  Both pick the same branch of the self-motion except while the
@@ -42,9 +43,8 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot, check_robot
-from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
+from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_float_array, as_joints, check_positive
 from snakeik.motion.timing import JointLimits, resolve_limits
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
@@ -148,6 +148,7 @@ class Teleop:
         clearance_mm: float = 0.0,
         reference: str = "goal",
     ) -> None:
+        from snakeik.ik.bound_solver import Solver
         from snakeik.ik.exact.model import exact_model, is_long, supports_reason
         from snakeik.model.validate import check_choice
 
@@ -178,11 +179,8 @@ class Teleop:
         self._vmax = self.limits.velocity.tolist()
         self._amax = self.limits.acceleration.tolist()
         self._adt = [a * self.dt for a in self._amax]
-        self._fast = bool(self._m is not None and self._m.full_turn and not self._m.wide)
-        base = np.asarray(self.robot.base, dtype=float)
-        bp = fk_joints(self.robot, np.zeros(n))[0]
-        self._rot = base[:3, :3].T.tolist()  # world -> base
-        self._bp = bp.tolist()
+        # the exact solver bound once (robot and options checked here, not on every tick)
+        self._solver = Solver(self.robot, "exact", criterion="closest", tol_mm=EXACT_TOL_MM)
         reach = float(np.sum(np.abs(self.robot.a)) + np.sum(np.abs(self.robot.d)))
         self._far = 1e6 * max(self._m.scale if self._m is not None else reach, 1.0)
         self._spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
@@ -270,7 +268,8 @@ class Teleop:
         self._target_w = None
 
     # ------------------------------------------------------------------ one tick
-    def _target(self, target: object) -> tuple[float, float, float]:
+    def _target(self, target: object) -> Array:
+        """The validated world-frame target, shape (3,), mm (also kept for :attr:`tip_error_mm`)."""
         if type(target) is np.ndarray and target.shape == (3,) and target.dtype == np.float64:
             x, y, z = target.tolist()
         else:
@@ -287,28 +286,12 @@ class Teleop:
         if abs(x) > self._far or abs(y) > self._far or abs(z) > self._far:
             raise ValueError(f"target coordinates beyond {self._far:g} mm, got {[x, y, z]}")
         self._target_w = (x, y, z)
-        # world -> base frame
-        x, y, z = x - self._bp[0], y - self._bp[1], z - self._bp[2]
-        r = self._rot
-        return (
-            r[0][0] * x + r[0][1] * y + r[0][2] * z,
-            r[1][0] * x + r[1][1] * y + r[1][2] * z,
-            r[2][0] * x + r[2][1] * y + r[2][2] * z,
-        )
+        return np.array((x, y, z))
 
-    def _ik(self, x: float, y: float, z: float) -> tuple[list[float], float]:
-        """(goal configuration, tip error mm) for a base-frame target."""
-        if self._fast and self._m is not None:
-            from snakeik.ik.exact.scalar import solve_one
-
-            ref = self._goal if self.reference == "goal" else self._q
-            hit = solve_one(self._m, x, y, z, ref, EXACT_CANDIDATE_MM, EXACT_TOL_MM)
-            if hit is not None:
-                return hit[0], hit[2]
-        from snakeik.ik.exact.solver import solve_exact_single
-
+    def _ik(self, target_w: Array) -> tuple[list[float], float]:
+        """(goal configuration, tip error mm) for a world-frame target ``(3,)`` mm."""
         ref = self._goal if self.reference == "goal" else self._q
-        res = solve_exact_single(self.robot, np.array([x, y, z]), reference=np.array(ref))
+        res = self._solver(target_w, reference=np.array(ref))
         return res.q.tolist(), float(res.error_mm)
 
     def step(self, target_xyz: ArrayLike) -> Array:
@@ -330,8 +313,7 @@ class Teleop:
         ValueError, TypeError
             For a target that is not 3 finite numbers (a bool is not a number: ``TypeError``).
         """
-        x, y, z = self._target(target_xyz)
-        goal, err = self._ik(x, y, z)
+        goal, err = self._ik(self._target(target_xyz))
         reachable = err <= EXACT_TOL_MM
         q, v = self._q, self._v
         dt = self.dt
