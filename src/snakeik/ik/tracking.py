@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +43,9 @@ from snakeik.model.bounds import MAX_THETA1_SAMPLES
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM
 from snakeik.model.validate import as_joints, as_points, check_int, check_positive
+
+if TYPE_CHECKING:
+    from snakeik.ik.bound_solver import Solver
 
 __all__ = ["PathSolution", "solve_path"]
 
@@ -270,13 +274,16 @@ def solve_path(
     if T == 0:
         empty = solve(robot, np.empty((0, 3)), tol_mm=tol_mm)
         return PathSolution(empty, np.zeros(0), np.zeros(0, np.int64), (), np.zeros(0), "dp", max_step)
+    from snakeik.ik.bound_solver import Solver
+
+    ik = Solver(robot, "exact", tol_mm=tol_mm)  # robot and options checked once for the T solves below
     planned = n in (2, 4)
     # the base frame: the family is taken in the world frame by self_motion itself
     nodes: list[Array] = []
     spacing: list[Array] = []
     unreachable = np.zeros(T, dtype=bool)
     if planned:
-        greedy = _greedy(robot, pts, ref, tol_mm)  # a node at every step: the DP keeps it where it is best
+        greedy = _greedy(ik, pts, ref)  # a node at every step: the DP keeps it where it is best
         for t in range(T):
             qn, gap = _family_nodes(robot, pts[t], samples, tol_mm)
             if not len(qn):  # unreachable: the solver's nearest configuration is the only node
@@ -309,13 +316,13 @@ def solve_path(
         guess = prev
         if planned and prev is not None and t > 0:
             guess = prev + wrap_angle(star[t] - star[t - 1])  # follow the DP path's motion from prev
-        res = solve(robot, pts[t], reference=guess, tol_mm=tol_mm) if guess is not None else None
+        res = ik(pts[t], reference=guess) if guess is not None else None
         q = None if res is None else np.asarray(res.q, dtype=float)
         if planned:
             if q is None or float(np.linalg.norm(wrap_angle(q - star[t]))) > rho[t]:
-                q = np.asarray(solve(robot, pts[t], reference=star[t], tol_mm=tol_mm).q, dtype=float)
+                q = np.asarray(ik(pts[t], reference=star[t]).q, dtype=float)
         elif q is None:
-            q = np.asarray(solve(robot, pts[t], tol_mm=tol_mm).q, dtype=float)
+            q = np.asarray(ik(pts[t]).q, dtype=float)
         qs[t] = q
         prev = q
     result = _stacked(robot, pts, qs, tol_mm)
@@ -338,14 +345,13 @@ def solve_path(
     )
 
 
-def _greedy(robot: Robot, pts: Array, ref: Array | None, tol_mm: float) -> Array:
-    """Target by target, criterion "closest", reference = the previous solution (first: ``ref``)."""
-    from snakeik.ik.registry import solve
-
-    out = np.empty((pts.shape[0], robot.n))
+def _greedy(ik: Solver, pts: Array, ref: Array | None) -> Array:
+    """Target by target with the bound exact solver ``ik`` (criterion "closest"), reference = the previous
+    solution (first: ``ref``, or none)."""
+    out = np.empty((pts.shape[0], ik.robot.n))
     prev = ref
     for t in range(pts.shape[0]):
-        prev = np.asarray(solve(robot, pts[t], reference=prev, tol_mm=tol_mm).q, dtype=float)
+        prev = np.asarray(ik(pts[t], reference=prev).q, dtype=float)
         out[t] = prev
     return out
 
