@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -28,6 +29,9 @@ from snakeik.ik.registry import solve
 from snakeik.model.robot import Robot
 from snakeik.motion.curves import point_at
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
+
+if TYPE_CHECKING:
+    from snakeik.ik.bound_solver import Solver
 
 __all__ = [
     "GapFunction",
@@ -218,14 +222,15 @@ def solve_lead(
     criterion: str,
     obstacles: Spheres | None,
     link_radius: float,
+    ik: Solver | None = None,
 ) -> LeadSolution:
     """Exact lead IK (:func:`snakeik.solve`) in the lead's base frame ``T_base``.
 
     ``lead`` is at its origin: the target (and, for the ``"clearance"`` criterion, the
     obstacles) are moved into the lead's base frame here rather than by giving the lead
     ``T_base`` as its base, because building a Robot per call costs more than the solve.
-    Only ``"clearance"`` reads the obstacles, so the others take the solver's
-    single-target fast path.
+    Only ``"clearance"`` reads the obstacles; for the others a caller that solves many
+    states passes ``ik``, the exact solver bound once to ``lead`` and ``criterion``.
 
     Parameters
     ----------
@@ -243,6 +248,9 @@ def solve_lead(
         Obstacles, mm, world frame.
     link_radius : float
         Capsule radius, mm.
+    ik : snakeik.ik.Solver, optional
+        ``Solver(lead, "exact", criterion=criterion)``, built once by the caller; used whenever the
+        obstacles are not read (the answer is the same as without it).
 
     Returns
     -------
@@ -251,15 +259,19 @@ def solve_lead(
     R, o = T_base[:3, :3], T_base[:3, 3]
     opts: dict[str, object] = {}
     if criterion == "clearance" and obstacles is not None and len(obstacles):
+        # the obstacles move with the lead's base each call: a bound solver cannot hold them
         opts.update(obstacles=spheres_in_frame(obstacles, T_base), link_radius=link_radius)
-    res = solve(
-        lead,
-        (target - o) @ R,
-        method="exact",
-        criterion=criterion,
-        reference=np.asarray(reference, float),
-        **opts,
-    )
+    if ik is not None and not opts:
+        res = ik((target - o) @ R, reference=np.asarray(reference, float))
+    else:
+        res = solve(
+            lead,
+            (target - o) @ R,
+            method="exact",
+            criterion=criterion,
+            reference=np.asarray(reference, float),
+            **opts,
+        )
     return LeadSolution(
         q=np.asarray(res.q, float).reshape(-1), error_mm=float(res.error_mm), status=int(res.status)
     )

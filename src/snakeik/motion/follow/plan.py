@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from snakeik.ik.bound_solver import Solver
 from snakeik.ik.result import Status
 from snakeik.model.bounds import MAX_FOLLOW_STATES
 from snakeik.model.geometry import norm_last
@@ -181,6 +182,7 @@ class _FollowSetup:
     obstacles: Spheres | None
     link_radius: float
     max_steps: int | None
+    lead_ik: Solver | None  # the lead's exact solver, bound once (None for "clearance": it reads obstacles)
 
     @property
     def advance_mm(self) -> float:
@@ -211,6 +213,7 @@ class _FollowSetup:
             criterion=self.criterion,
             obstacles=self.obstacles,
             link_radius=self.link_radius,
+            ik=self.lead_ik,
         )
 
 
@@ -314,6 +317,8 @@ def _follow_setup(
     s0 = _start_insertion(robot, pts[0], N * L)
     lead = robot.sub_chain(n - k * lpm, n)
     gap = surface_gap(lead) if k == 1 else chord_gap(LEAD_CHORD_FRACTION * k * L)
+    # "clearance" reads the obstacles in the lead's moving base frame: solve_lead solves it call by call
+    lead_ik = None if criterion == "clearance" else Solver(lead, "exact", criterion=criterion)
     return _FollowSetup(
         robot=robot,
         path=pts,
@@ -330,6 +335,7 @@ def _follow_setup(
         obstacles=spheres,
         link_radius=link_radius,
         max_steps=max_steps,
+        lead_ik=lead_ik,
     )
 
 
