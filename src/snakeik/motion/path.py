@@ -45,7 +45,8 @@ from snakeik.ik.avoidance import (
     paper_candidates,
     score_candidates,
 )
-from snakeik.ik.result import Status
+from snakeik.ik.bound_solver import Solver
+from snakeik.ik.result import IKResult, Status
 from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_TRANSITION_STEPS
 from snakeik.model.geometry import norm_last
 from snakeik.model.kinematics import fk
@@ -387,13 +388,28 @@ def _path_options(
 
 
 # --------------------------------------------------------------------------- candidates
+class _Solvers:
+    """The registry solvers of one :func:`follow_path` call, each a :class:`snakeik.ik.Solver` bound to the
+    robot on its first use (robot and options checked once, not at every via-point)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._bound: dict[tuple[str, tuple[tuple[str, Any], ...]], Solver] = {}
+
+    def solve(self, target: NDArray[np.float64], method: str, **options: Any) -> IKResult:
+        """``snakeik.solve(robot, target, method, **options)`` through the bound solver of these options."""
+        key = (method, tuple(sorted(options.items())))
+        ik = self._bound.get(key)
+        if ik is None:
+            ik = self._bound[key] = Solver(self.robot, method, **options)
+        return ik(target)
+
+
 def _solver_candidate(
-    robot: Robot, target: NDArray[np.float64], method: str, label: str, **options: Any
+    solvers: _Solvers, target: NDArray[np.float64], method: str, label: str, **options: Any
 ) -> Candidates:
     """The registry solver's one solution as a candidate (its own tolerance)."""
-    from snakeik.ik.registry import solve
-
-    res = solve(robot, target, method=method, **options)
+    res = solvers.solve(target, method, **options)
     return Candidates(
         q=np.asarray(res.q, float).reshape(1, -1),
         error_mm=np.atleast_1d(np.asarray(res.error_mm, float)),
@@ -403,22 +419,28 @@ def _solver_candidate(
 
 
 def _plain_candidate(
-    robot: Robot, target: NDArray[np.float64], previous: NDArray[np.float64], opts: _PathOptions
+    robot: Robot,
+    target: NDArray[np.float64],
+    previous: NDArray[np.float64],
+    opts: _PathOptions,
+    solvers: _Solvers,
 ) -> Candidates:
     """The ordinary solution: Eq. 4 (paper), or the family member closest to ``previous`` (exact)."""
     if opts.method == "paper":
-        return _solver_candidate(robot, target, "paper", "plain", tol_mm=opts.tol_mm)
+        return _solver_candidate(solvers, target, "paper", "plain", tol_mm=opts.tol_mm)
     # the same preference as with avoidance, without the collision filter
     c = exact_candidates(robot, target, samples=opts.samples)
     if not len(c):
-        return _solver_candidate(robot, target, "exact", "plain")
+        return _solver_candidate(solvers, target, "exact", "plain")
     i = int(order_candidates(c, np.zeros(len(c)), previous, "closest")[0])
     return Candidates(
         q=c.q[i : i + 1], error_mm=c.error_mm[i : i + 1], labels=("plain",), tolerance_mm=c.tolerance_mm
     )
 
 
-def _avoid_candidates(robot: Robot, target: NDArray[np.float64], opts: _PathOptions) -> Candidates:
+def _avoid_candidates(
+    robot: Robot, target: NDArray[np.float64], opts: _PathOptions, solvers: _Solvers
+) -> Candidates:
     """The alternatives avoidance chooses from (:mod:`snakeik.ik.avoidance`)."""
     if opts.method == "paper":
         return paper_candidates(robot, target, fractions=opts.fractions, tol_mm=opts.tol_mm)
@@ -426,7 +448,7 @@ def _avoid_candidates(robot: Robot, target: NDArray[np.float64], opts: _PathOpti
     if len(c):
         return c
     # family empty on the grid: let the exact solver decide
-    sol = _solver_candidate(robot, target, "exact", "exact-solver")
+    sol = _solver_candidate(solvers, target, "exact", "exact-solver")
     return Candidates(q=sol.q, error_mm=sol.error_mm, labels=sol.labels, tolerance_mm=EXACT_TOL_MM)
 
 
@@ -462,12 +484,13 @@ def _solve_via_point(
     previous: NDArray[np.float64],
     obstacles: Spheres,
     opts: _PathOptions,
+    solvers: _Solvers,
 ) -> _ViaPoint:
     """Candidates of one via-point, scored and chosen as avoidance does, preferring a clean transition."""
     if opts.avoid:
-        cands = _avoid_candidates(robot, target, opts)
+        cands = _avoid_candidates(robot, target, opts, solvers)
     else:
-        cands = _plain_candidate(robot, target, previous, opts)
+        cands = _plain_candidate(robot, target, previous, opts, solvers)
     scores = score_candidates(
         robot,
         cands.q,
@@ -614,9 +637,10 @@ def follow_path(
         from snakeik.ik.tracking import solve_path
 
         planned = solve_path(robot, pts, reference=previous, tol_mm=opts.tol_mm).result  # its own samples
+    solvers = _Solvers(robot)
     for i, p in enumerate(pts):
         if planned is None:
-            via = _solve_via_point(robot, i, p, previous, spheres, opts)
+            via = _solve_via_point(robot, i, p, previous, spheres, opts, solvers)
         else:
             ok = bool(planned.success[i])
             via = _ViaPoint(q=planned.q[i].copy(), status=candidate_status(ok, True, "exact"), label="path")
