@@ -13,6 +13,7 @@
 #include <string>
 
 #include "snakeik/exact_batch.hpp"
+#include "snakeik/exact_long.hpp"
 #include "snakeik/exact_short.hpp"
 #include "snakeik/kinematics.hpp"
 
@@ -66,6 +67,7 @@ Out<double> kinematics(const snakeik::Chain& chain, const In2& q, std::size_t pe
 
 NB_MODULE(_core, m) {
     m.doc() = "The compiled core of snakeik (C++17): kinematics and the exact IK solvers.";
+    m.attr("NEAREST_RADIUS") = snakeik::kNearestRadius;
 
     nb::enum_<snakeik::Status>(m, "Status")
         .value("REACHED", snakeik::Status::Reached)
@@ -163,4 +165,56 @@ NB_MODULE(_core, m) {
         },
         "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "tracking"_a, "threads"_a = 1,
         "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).");
+    // ------------------------------------------------------------------ the 2n-link exact solver
+    nb::class_<snakeik::LongModel>(m, "LongModel", "Constants of a 2n-link lead module, 2n >= 6 (LongModel).")
+        .def_ro("n", &snakeik::LongModel::n)
+        .def_ro("full_turn", &snakeik::LongModel::full_turn)
+        .def_ro("typed", &snakeik::LongModel::typed)
+        .def_ro("scale", &snakeik::LongModel::scale)
+        .def_ro("tol_floor_mm", &snakeik::LongModel::tol_floor_mm);
+    m.def(
+        "long_model",
+        [](const snakeik::Chain& c) {
+            snakeik::LongModel model;
+            if (!snakeik::make_long_model(c, model))
+                throw std::invalid_argument("chain is not a supported lead module of 2n >= 6 links");
+            return model;
+        },
+        "chain"_a, "The 2n-link exact solver's constants of a chain (ValueError if unsupported).");
+    m.def(
+        "solve_long_closest",
+        [](const snakeik::LongModel& model, const In2& targets, const In2& reference, double tol_mm, int steps,
+           std::size_t threads) {
+            if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
+            const auto n = static_cast<std::size_t>(model.n);
+            need_columns(targets, 3, "targets");
+            need_columns(reference, n, "reference");
+            const std::size_t count = targets.shape(0);
+            if (reference.shape(0) != 1 && reference.shape(0) != count)
+                throw std::invalid_argument("reference must have 1 row or one row per target");
+            auto q = new_array<double>({count, n});
+            auto tip = new_array<double>({count, 3});
+            auto err = new_array<double>({count});
+            auto status = new_array<std::int8_t>({count});
+            auto gap = new_array<double>({count});
+            auto polished = new_array<std::uint8_t>({count});
+            snakeik::BatchIO io;
+            io.targets = targets.data();
+            io.reference = reference.data();
+            io.ref_rows = reference.shape(0);
+            io.q = q.data();
+            io.tip = tip.data();
+            io.error_mm = err.data();
+            io.status = status.data();
+            snakeik::ClosestOptions opt;
+            opt.tol_mm = tol_mm;
+            {
+                nb::gil_scoped_release release;
+                snakeik::solve_long_closest_batch(model, count, io, opt, threads, gap.data(), polished.data(), steps);
+            }
+            return nb::make_tuple(q, tip, err, status, gap, polished);
+        },
+        "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps, "threads"_a = 1,
+        "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, "
+        "workspace_gap_mm (N,), polished (N,) uint8).");
 }

@@ -88,7 +88,7 @@ def test_import_snakeik_stays_light() -> None:
         "import sys, snakeik\n"
         "heavy = ('matplotlib', 'tomli_w', 'tqdm', 'argparse', 'snakeik.plotting', 'snakeik.cli',\n"
         "         'snakeik.safety.scene', 'snakeik.safety.collision', 'snakeik.motion',\n"
-        "         'snakeik.ik.exact.solver', 'snakeik.ik.exact.batch', 'snakeik.ik.exact.scalar',\n"
+        "         'snakeik.ik.exact.solver', 'snakeik.ik.exact.batch', 'snakeik.ik.exact.long',\n"
         "         'snakeik.ik.virtual_points.solver', 'snakeik.ik.iterative.driver',\n"
         "         'snakeik.ik.tracking', 'snakeik.model.mass')\n"
         "print(sorted(m for m in heavy if m in sys.modules))\n"
@@ -245,10 +245,8 @@ def test_no_import_circles() -> None:
 
 
 def test_one_two_pi_and_one_wrap() -> None:
-    # snakeik.model.angles holds THE TWO_PI and THE wrap_angle; the one exception is the
-    # single-target path's float wrap, which the exact solver's generator inlines into its
-    # hot loop (ik/exact/scalar.py, documented there as wrap_angle for a float).
-    exceptions = {("ik/exact/scalar.py", "_wrap")}
+    # snakeik.model.angles holds THE TWO_PI and THE wrap_angle (the compiled core has its own, in C++)
+    exceptions: set[tuple[str, str]] = set()
     found = []
     for path in SRC.rglob("*.py"):
         rel = str(path.relative_to(SRC))

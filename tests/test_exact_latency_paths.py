@@ -16,7 +16,6 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik.ik.exact import batch as xb
-from snakeik.ik.exact import scalar as sc
 from snakeik.ik.exact.model import exact_model
 
 P4 = snakeik.preset("paper-4link")
@@ -58,9 +57,9 @@ def test_closed_form_nearest_point_is_never_worse_than_the_grid(robot):
     err_closed = np.linalg.norm(xb.fk_theta(m, th_closed) - P[un], axis=1)
     assert (err_closed <= err_grid + 1e-9).all()
     np.testing.assert_allclose(d_closed, err_closed, atol=1e-9)  # the torus distance is the tip's
-    for k in range(0, x.size, 50):  # the float version is the same computation
-        _q, _tip, err = sc.nearest4(m, float(x[k]), float(y[k]), float(z[k]), 0.0)
-        np.testing.assert_allclose(err, err_closed[k], atol=1e-9)
+    # the compiled core (what snakeik.solve answered) computes the same closed form, one target at a time
+    np.testing.assert_allclose(res.error_mm[un], err_closed, atol=1e-9)
+    assert (res.error_mm[un] <= err_grid + 1e-9).all()
 
 
 def test_two_link_unreachable_single_equals_batch():

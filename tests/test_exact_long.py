@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 import snakeik
 from snakeik.ik.exact.long import solve_long
 from snakeik.ik.exact.long_model import long_model, long_unsupported_reason
-from snakeik.ik.exact.long_single import solve_long_single
+from snakeik.ik.exact.solver import solve_exact_single as solve_long_single
 from snakeik.model.angles import wrap_angle
 
 MODULES = {6: "snake-3module", 8: "snake-4module", 12: "snake-6module"}
@@ -120,16 +120,48 @@ def test_unreachable_targets_flagged_with_exact_distance(links: int) -> None:
 
 @pytest.mark.parametrize("links", [6, 8])
 def test_batch_equals_loop_of_single_calls(links: int) -> None:
+    # one target is a batch of one through the same compiled function: row i, bit for bit
     robot = snakeik.preset(MODULES[links])
     p, _ = _targets(robot, 120, seed=3 * links)
     rng = np.random.default_rng(links)
     ref = rng.uniform(-1.0, 1.0, (p.shape[0], robot.n))
     batch = solve_long(robot, p, reference=ref)
+    threaded = solve_long(robot, p, reference=ref, threads=2)
+    np.testing.assert_array_equal(threaded.q, batch.q)
     for i in range(p.shape[0]):
         one = solve_long_single(robot, p[i], reference=ref[i])
         assert one.q.shape == (robot.n,) and one.error_mm.shape == ()
         assert bool(one.success) == bool(batch.success[i])
-        assert np.abs(wrap_angle(one.q - batch.q[i])).max() < 1e-5, i
+        np.testing.assert_array_equal(one.q, batch.q[i])
+
+
+@pytest.mark.parametrize("links", [6, 8, 12])
+def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
+    # two implementations of one algorithm: the compiled core (criterion "closest", what solve_long
+    # calls) and the numpy rows of snakeik.ik.exact.long (what serves the other criteria), compared at
+    # tolerances, not bit for bit (their sin/cos/atan2 come from different libraries).  Same status
+    # everywhere; the same configuration to 1e-9 rad except at a tie of the criterion (two members
+    # equally near the reference), where both must reach the target equally near.
+    from snakeik.ik.exact import long as lg
+
+    robot = snakeik.preset(MODULES[links])
+    p, q0 = _targets(robot, 1500, seed=40 + links)
+    rng = np.random.default_rng(links)
+    p = np.concatenate([p, p[:200] * 1.3])  # and unreachable ones
+    ref = rng.uniform(-math.pi, math.pi, (p.shape[0], robot.n))  # far references ...
+    near = q0.shape[0] // 2
+    ref[:near] = wrap_angle(q0[:near] + rng.normal(0.0, 0.3, (near, robot.n)))  # ... and near ones
+    core = solve_long(robot, p, reference=ref)
+    m = long_model(robot)
+    opts = lg.parse_options(m, p.shape[0], reference=ref, tol_mm=TOL_MM)
+    numpy = lg._result(m, p, lg._solve_rows(m, p, opts), opts)
+    np.testing.assert_array_equal(core.status, numpy.status)
+    np.testing.assert_allclose(core.error_mm, numpy.error_mm, atol=1e-9)
+    dq = np.abs(wrap_angle(core.q - numpy.q)).max(axis=1)
+    tie = dq > 1e-9
+    assert tie.sum() <= p.shape[0] // 1000, f"{tie.sum()} configurations differ"
+    dist = lambda q: np.linalg.norm(wrap_angle(q - ref), axis=1)  # noqa: E731
+    np.testing.assert_allclose(dist(core.q)[tie], dist(numpy.q)[tie], atol=1e-9)
 
 
 @settings(max_examples=25, deadline=None)
@@ -327,31 +359,19 @@ def test_property_reached_exactly_when_inside_the_closed_form_workspace(p: list[
     assert bool(one.success) == bool(res.success[0])
 
 
-def test_single_call_uses_the_long_single_path_and_equals_batch():
-    # snakeik.solve on one target of an 8-link module goes through solve_long_single (plain math)
-    # and gives the batch's answer; options only the 2n-link solver has are refused on 4 links
-    import snakeik.ik.exact.long_single as ls
-
+def test_single_call_equals_its_batch_row_through_snakeik_solve():
+    # snakeik.solve on one target of an 8-link module is a batch of one (steps passed through);
+    # options only the 2n-link solver has are refused on 4 links
     robot = snakeik.preset("snake-4module")
     rng = np.random.default_rng(5)
     targets = snakeik.fk(robot, rng.uniform(-1.0, 1.0, (20, robot.n)))
-    calls = []
-    original = ls.solve_long_single
-
-    def spy(*args, **kwargs):
-        calls.append(1)
-        return original(*args, **kwargs)
-
-    ls.solve_long_single = spy
-    try:
-        singles = [snakeik.solve(robot, p, steps=2) for p in targets]
-    finally:
-        ls.solve_long_single = original
-    assert len(calls) == len(targets)
+    singles = [snakeik.solve(robot, p, steps=2) for p in targets]
     batch = snakeik.solve(robot, targets, steps=2)
+    three = snakeik.solve(robot, targets, steps=3)
+    assert not np.array_equal(three.q, batch.q)  # steps reached the solver
     for i, res in enumerate(singles):
         assert float(res.error_mm) <= 1e-6
-        assert np.allclose(res.q, batch.q[i], atol=1e-6)
+        np.testing.assert_array_equal(res.q, batch.q[i])
     four = snakeik.preset("paper-4link")
     with pytest.raises(ValueError, match="'steps' is for lead modules of 6 or more links"):
         snakeik.solve(four, [50.0, 0.0, 0.0], steps=2)

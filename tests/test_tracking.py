@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import snakeik
 from snakeik.ik.exact import self_motion
-from snakeik.ik.exact.scalar import NEAREST_RADIUS
+from snakeik.ik.exact.native import NEAREST_RADIUS
 from snakeik.model.angles import wrap_angle
 
 P4 = snakeik.preset("paper-4link")

@@ -49,7 +49,6 @@ constexpr double fold_offset(int i) noexcept {
     return i < 12 ? -v : v;
 }
 // The nearest member (scalar.nearest_member)
-constexpr double kNearestRadius = 0.125;  // NEAREST_RADIUS, rad
 constexpr double kNearestSkip = 1e-4;     // NEAREST_SKIP, rad
 constexpr int kWindowSamples = 8;
 constexpr double kChordRad = 0.002;

@@ -10,6 +10,8 @@ import numpy
 from numpy.typing import NDArray
 
 
+NEAREST_RADIUS: float = 0.125
+
 class Status(enum.Enum):
     REACHED = 0
 
@@ -122,4 +124,32 @@ def short_model(chain: Chain) -> ShortModel:
 def solve_short_closest(model: ShortModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], tol_mm: float, tracking: bool, threads: int = 1) -> tuple:
     """
     Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
+    """
+
+class LongModel:
+    """Constants of a 2n-link lead module, 2n >= 6 (LongModel)."""
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def full_turn(self) -> bool: ...
+
+    @property
+    def typed(self) -> bool: ...
+
+    @property
+    def scale(self) -> float: ...
+
+    @property
+    def tol_floor_mm(self) -> float: ...
+
+def long_model(chain: Chain) -> LongModel:
+    """
+    The 2n-link exact solver's constants of a chain (ValueError if unsupported).
+    """
+
+def solve_long_closest(model: LongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3, threads: int = 1) -> tuple:
+    """
+    Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).
     """

@@ -46,6 +46,10 @@ struct ShortAnswer {
 };
 
 // Options of criterion "closest" (the redundancy resolution nearest to the reference).
+// Criterion "closest" with a reference (tracking) returns the nearest member of the self-motion among those
+// within this joint distance (rad, wrapped Euclidean) of the reference (docs/tracking.md: NEAREST_RADIUS).
+inline constexpr double kNearestRadius = 0.125;
+
 struct ClosestOptions {
     double tol_mm = 1e-6;   // reached at or below this tip error, mm (>= model.tol_floor_mm)
     bool tracking = true;   // a reference was given: look for the nearest member (docs/tracking.md)

@@ -4,8 +4,8 @@
 the options on every call; in a loop (a teleoperation tick, a path, a sweep) that is the same work each
 time.  ``Solver(robot, method, **options)`` does it once; calling it with targets returns what
 ``snakeik.solve`` returns for the same input.  For the exact solver with criterion ``"closest"`` (the
-default) on a 2- or 4-link module, a call goes straight to the compiled core: the targets (and a
-per-call reference) are validated, nothing else.
+default) on full-turn joint ranges -- 2-, 4- and 2n-link modules -- a call goes straight to the compiled
+core: the targets (and a per-call reference) are validated, nothing else.
 """
 
 from __future__ import annotations
@@ -18,9 +18,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.frames import points_to_base, points_to_world
 from snakeik.ik.registry import solve
-from snakeik.ik.result import SCALAR_ONE, IKResult, Status
+from snakeik.ik.result import SCALAR_ONE, IKResult, Status, squeeze_one
+from snakeik.model.angles import wrap_angle
+from snakeik.model.bounds import MAX_THREADS
 from snakeik.model.robot import Robot, check_robot
-from snakeik.model.validate import as_joints, as_points
+from snakeik.model.validate import as_joints, as_points, check_int
 
 __all__ = ["Solver"]
 
@@ -85,9 +87,11 @@ class Solver:
         else:
             ref = _reference_rows(native, reference, lead, rows.shape[0])
             tracking = True
+        if native.long:
+            return _long_result(native, robot, rows, ref, lead)
         from snakeik.ik.exact.native import solve_closest
 
-        q, tip, err, status = solve_closest(robot, rows, ref, native.tol_mm, tracking)
+        q, tip, err, status = solve_closest(robot, rows, ref, native.tol_mm, tracking, native.threads)
         if not robot._base_is_identity:
             tip = points_to_world(tip, robot.base_pose)
         if not lead:  # one target: 0-d fields, built directly (the fields are this call's own arrays)
@@ -123,13 +127,52 @@ class Solver:
 class _Native:
     """What a call into the compiled core needs, fixed at construction."""
 
-    __slots__ = ("m", "reference", "tol_mm", "tracking")
+    __slots__ = ("long", "m", "n", "reference", "steps", "threads", "tol_mm", "tracking")
 
-    def __init__(self, m: Any, reference: Array, tol_mm: float, tracking: bool) -> None:
-        self.m = m
+    def __init__(
+        self,
+        m: Any,
+        n: int,
+        reference: Array,
+        tol_mm: float,
+        tracking: bool,
+        threads: int,
+        long: bool = False,
+        steps: int = 0,
+    ) -> None:
+        self.m = m  # ExactModel (2, 4 links) or LongModel (2n links)
+        self.n = n
         self.reference = reference
         self.tol_mm = tol_mm
         self.tracking = tracking
+        self.long = long
+        self.steps = steps
+        self.threads = threads
+
+
+def _long_result(native: _Native, robot: Robot, rows: Array, ref: Array, lead: tuple[int, ...]) -> IKResult:
+    """The 2n-link core's answer as ``snakeik.solve`` gives it (extras workspace_gap_mm, polished)."""
+    from snakeik.ik.exact.native import solve_long_closest
+
+    q, tip, err, status, gap, polished = solve_long_closest(
+        robot, rows, ref, native.tol_mm, native.steps, native.threads
+    )
+    if not robot._base_is_identity:
+        tip = points_to_world(tip, robot.base_pose)
+    res = IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=status == _REACHED,
+        status=status,
+        iterations=np.ones(q.shape[0], dtype=np.int64),
+        method="exact",
+        tolerance_mm=native.tol_mm,
+        extras={"nearest_point": tip.copy(), "workspace_gap_mm": gap, "polished": polished},
+    )
+    if not lead:
+        return squeeze_one(res)
+    return res if res.shape == lead else res.reshape(lead)
 
 
 def _probe_target(robot: Robot) -> Array:
@@ -140,36 +183,61 @@ def _probe_target(robot: Robot) -> Array:
 
 
 def _native_setup(robot: Robot, method: str, options: dict[str, Any]) -> _Native | None:
-    """The core's fixed inputs when it answers these options (see snakeik.ik.exact.native.handles)."""
-    if method != "exact" or robot.n not in (2, 4):
+    """The core's fixed inputs when it answers these options (see snakeik.ik.exact.native.handles):
+    method "exact", criterion "closest", full-turn ranges, no samples, no obstacles."""
+    if method != "exact":
         return None
-    from snakeik.ik.exact.model import exact_model
-    from snakeik.ik.exact.native import handles
-    from snakeik.ik.exact.solver import parse_options
+    if robot.n in (2, 4):
+        from snakeik.ik.exact.model import exact_model
+        from snakeik.ik.exact.native import handles
+        from snakeik.ik.exact.solver import parse_options
 
-    m = exact_model(robot)
-    if options.get("steps") is not None:
+        m = exact_model(robot)
+        if options.get("steps") is not None:
+            return None
+        opts = parse_options(m, 1, **{k: v for k, v in options.items() if k != "steps"})
+        if not (handles(m, opts.criterion, opts.samples) and m.nominal and not m.wide) or opts.has_obstacles:
+            return None
+        return _Native(
+            m, m.n, np.ascontiguousarray(opts.reference[:1]), opts.tol_mm, opts.tracking, opts.threads
+        )
+    from snakeik.ik.exact.model import is_long
+
+    if not is_long(robot):
         return None
-    opts = parse_options(m, 1, **{k: v for k, v in options.items() if k != "steps"})
-    if not (handles(m, opts) and m.nominal and not m.wide):
+    from snakeik.ik.exact import long as lg
+    from snakeik.ik.exact import native
+    from snakeik.ik.exact.long_model import long_model
+
+    lm = long_model(robot)
+    lopts = lg.parse_options(lm, 1, **{k: v for k, v in options.items() if k != "threads"})
+    if (
+        lopts.criterion != "closest"
+        or lopts.samples
+        or lopts.has_obstacles
+        or not native.long_model(robot).full_turn
+    ):
         return None
-    ref = np.ascontiguousarray(opts.reference[:1])
-    return _Native(m, ref, opts.tol_mm, opts.tracking)
+    ref = np.ascontiguousarray(lopts.reference[:1])
+    threads = check_int(options.get("threads", 1), "threads", minimum=0, maximum=MAX_THREADS)
+    return _Native(lm, lm.n, ref, lopts.tol_mm, True, threads, long=True, steps=lopts.steps)
 
 
 def _reference_rows(native: _Native, reference: ArrayLike, lead: tuple[int, ...], count: int) -> Array:
     """A per-call reference as reduced rows ``(1, n)`` or ``(count, n)``, its shape checked."""
-    from snakeik.ik.exact.solver import reduce_reference
-
-    m = native.m
-    ref = as_joints(reference, m.n, "reference")
+    n = native.n
+    ref = as_joints(reference, n, "reference")
     if ref.ndim == 1:
-        rows = ref.reshape(1, m.n)
+        rows = ref.reshape(1, n)
     elif ref.shape[:-1] == lead:
-        rows = ref.reshape(count, m.n)
+        rows = ref.reshape(count, n)
     else:
         raise ValueError(
-            f"reference must have shape ({m.n},) or the targets' leading shape {lead} + ({m.n},), "
+            f"reference must have shape ({n},) or the targets' leading shape {lead} + ({n},), "
             f"got shape {ref.shape}"
         )
-    return reduce_reference(m, rows)
+    if native.long:
+        return wrap_angle(rows)
+    from snakeik.ik.exact.solver import reduce_reference
+
+    return reduce_reference(native.m, rows)

@@ -11,49 +11,20 @@ and theta2 follows by atan2 (eq. 5): up to four branches per theta1.  The
 derivative of a branch along theta1 (implicit differentiation of eqs. 2-5) gives
 the Gauss-Newton step of eq. 9.
 
-One text, two specializations
------------------------------
-Each formula below is written once, as a *template*: a function whose first
-argument ``ops`` supplies the few operations that are spelled differently for
-arrays and for floats (``ops.where(c, a, b)``, ``ops.sqrt``, ...): :func:`roots`
-(eqs. 2, 4), :func:`root_terms`, :func:`theta3` and :func:`theta2` (eqs. 3, 5; both
-signs of a root: :func:`root_branches`), :func:`gn_step` (eq. 9), :func:`violation_at_c` (eq. 7).
+The formulas for numpy arrays
+----------------------------
+Each formula below takes as its first argument ``ops``, the few array operations it
+needs (``ops.where(c, a, b)``, ``ops.sqrt``, ...; :data:`NUMPY`), with every other
+argument an ndarray broadcasting over leading axes: :func:`roots` (eqs. 2, 4),
+:func:`root_terms`, :func:`theta3` and :func:`theta2` (eqs. 3, 5; both signs of a root:
+:func:`root_branches`), :func:`gn_step` (eq. 9), :func:`violation_at_c` (eq. 7).  The batch
+path of the criteria "limits" and "clearance", of samples and of binding limits
+(:mod:`snakeik.ik.exact.batch`, :mod:`snakeik.ik.exact.search`) calls them.  Criterion
+"closest" on full-turn ranges runs the same formulas compiled, one target at a time
+(``cpp/src/exact_branch.cpp``, bound in :mod:`snakeik._core`).
 
-* The batch path (:mod:`snakeik.ik.exact.batch`) calls the templates with
-  :data:`NUMPY`: every argument an ndarray broadcasting over leading axes.
-* The single-target path (:mod:`snakeik.ik.exact.scalar`) calls the same templates
-  with :data:`MATH` from functions decorated with :func:`inline_templates`.  At
-  import time the decorator parses the caller's source, rewrites every ``ops.*``
-  call into the inline float expression (``ops.where(c, a, b)`` -> ``(a if c else
-  b)``, ``ops.sqrt`` -> ``math.sqrt``, ``&``/``|`` of conditions -> ``and``/``or``,
-  ...), writes the body of each template it calls into it (a Python call per
-  formula would cost more than the formula; :mod:`snakeik.ik.exact.specialize`),
-  reads the model's constants once (``m.a[1]`` -> a local) and compiles the result.
-  Undecorated, the same function computes the same through the templates and
-  :data:`MATH`; ``tests/test_exact_scalar.py`` checks that both agree bit for bit,
-  and that the float version of each template (``*_f``: :func:`roots_f`, ...) gives
-  the template's numpy values.  The generated source is registered with
-  :mod:`linecache`, so tracebacks show it (``inspect.getsource(f.__wrapped__)`` is
-  the written function).
-
-Why generated, measured by in-process A/B runs against the hand-inlined code of
-the previous release (the two packages imported side by side, calls interleaved,
-median over 1,000 workspace targets of each target's best of 7 calls, on the
-loaded shared 2-core machine): calling the templates with a float ``Ops`` -- one
-Python call per ``ops.where``/``ops.sign``/... and per template -- made one target
-through :func:`snakeik.solve` about 35 % slower (32 us against 23 us); calling
-float versions of the templates without inlining them, still 10-14 % slower; with
-the templates inlined the single-target path runs at the old speed (ratio
-new / old 0.94-1.01 for ``scalar.solve_one``, ``solve_exact_single`` and
-:func:`snakeik.solve`, 2 and 4 links).  ``tests/test_exact_single_vs_batch.py``
-compares the two solver paths on more than 100,000 targets.
-
-Templates use only what both specializations understand: arithmetic, ``abs``,
-comparisons, ``&``/``|`` between conditions, tuple results and the ``ops``
-operations; a Python ``if`` only on arguments that are never arrays (such as
-``t3_ref is None``).  Small results are plain tuples on purpose: these run
-several times per target on the single-target path, where building a dataclass
-would cost more than the formula.  Lengths mm, angles rad.
+A Python ``if`` appears only on arguments that are never arrays (such as
+``t3_ref is None``).  Small results are plain tuples.  Lengths mm, angles rad.
 """
 
 from __future__ import annotations
@@ -66,9 +37,8 @@ from typing import Any
 import numpy as np
 
 from snakeik.ik.exact.model import ExactModel
-from snakeik.ik.exact.specialize import Specializer
 
-#: A float (the single-target path) or an ndarray (the :data:`NUMPY` path).
+#: An ndarray (or a float where a formula takes a constant).
 Val = Any
 
 #: |u| (mm) below which theta3 is free (tip on joint 3's axis, u = 0): any theta3 moves the tip
@@ -78,11 +48,8 @@ U_FREE_MM = 1e-10
 
 @dataclass(frozen=True)
 class Ops:
-    """The few operations whose spelling differs between floats and arrays.
-
-    For floats the template's calls are rewritten inline (:mod:`snakeik.ik.exact.specialize`); the
-    float column of each field's comment is that inline form.
-    """
+    """The few array operations the formulas use (:data:`NUMPY`); each field's comment gives its
+    meaning for one value."""
 
     cos: Callable[[Val], Val]  # math.cos
     sin: Callable[[Val], Val]  # math.sin
@@ -119,25 +86,6 @@ def _bad_a(v: Val) -> Val:
     return ~np.isfinite(v)
 
 
-def _where_f(cond: bool, a: float, b: float) -> float:
-    return a if cond else b
-
-
-#: Python floats through plain calls: the templates run as written (slowly; the ``*_f``
-#: functions are their inline versions).  Also the ``ops`` to pass to a ``*_f`` function.
-MATH = Ops(
-    cos=math.cos,
-    sin=math.sin,
-    atan2=math.atan2,
-    sqrt=math.sqrt,
-    copysign=math.copysign,
-    maximum=max,
-    where=_where_f,
-    nonzero=lambda v: v if v != 0.0 else 1.0,
-    sign=lambda v: -1.0 if v < 0.0 else 1.0,
-    clip1=lambda v: -1.0 if v < -1.0 else (1.0 if v > 1.0 else v),
-    bad=lambda v: not math.isfinite(v),
-)
 #: numpy arrays broadcasting over leading axes (batches).
 NUMPY = Ops(
     cos=np.cos,
@@ -161,7 +109,7 @@ def frame1(ops: Ops, m: ExactModel, t1: Val, x: Val, y: Val, z: Val) -> tuple[Va
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     t1 : float or ndarray, shape (...)
@@ -186,7 +134,7 @@ def u_roots(ops: Ops, m: ExactModel, K: Val, h: Val) -> tuple[Val, Val, Val]:
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     K : float or ndarray, shape (...)
@@ -224,7 +172,7 @@ def roots(
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     x, y, z : float or ndarray, broadcastable to (...)
@@ -256,7 +204,7 @@ def violation(ops: Ops, m: ExactModel, u: Val, miss: Val) -> Val:
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     u, miss : float or ndarray, shape (...)
@@ -276,7 +224,7 @@ def root_terms(ops: Ops, m: ExactModel, K: Val, u: Val) -> tuple[Val, Val, Val, 
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     K : float or ndarray, shape (...)
@@ -305,7 +253,7 @@ def theta3(ops: Ops, m: ExactModel, qz: Val, u: Val, uc3: Val, t3_ref: Val | Non
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     qz, u, uc3 : float or ndarray, shape (...)
@@ -331,7 +279,7 @@ def theta2(ops: Ops, m: ExactModel, at_q: Val, s4: Val, wx: Val) -> Val:
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     at_q : float or ndarray, shape (...)
@@ -357,7 +305,7 @@ def root_branches(
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     K, qz, at_q, u, miss : float or ndarray, shape (...)
@@ -408,7 +356,7 @@ def gn_step(
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     qx, qy, qz, K : float or ndarray, shape (...)
@@ -583,7 +531,7 @@ def violation_at_c(ops: Ops, m: ExactModel, c: Val, r: Val, K0: Val) -> Val:
     Parameters
     ----------
     ops : Ops
-        :data:`NUMPY` for arrays (the float versions ignore it: pass :data:`MATH`).
+        :data:`NUMPY`.
     m : ExactModel
         The chain.
     c : float or ndarray, shape (...)
@@ -602,42 +550,3 @@ def violation_at_c(ops: Ops, m: ExactModel, c: Val, r: Val, K0: Val) -> Val:
     v1 = violation(ops, m, u1, 0.0)
     v2 = violation(ops, m, u2, 0.0)
     return ops.where(v1 <= v2, v1, v2) + miss
-
-
-# ----------------------------------------------------------------------------- float specializations
-#: The templates, in the order they are compiled for floats (a template may call the ones before it);
-#: tip4 and tip2 need no ``ops`` (plain arithmetic) but are listed to be inlined too.
-_TEMPLATES = (
-    frame1,
-    u_roots,
-    roots,
-    violation,
-    root_terms,
-    theta3,
-    theta2,
-    root_branches,
-    gn_step,
-    violation_at_c,
-    tip4,
-    tip2,
-)
-
-_SPECIALIZER = Specializer(_TEMPLATES, globals())
-
-
-#: Float versions of the templates, compiled on first access as :func:`inline_templates` compiles
-#: its callers (their ``ops`` argument is ignored: pass :data:`MATH`); for tests and other callers.
-_FLOAT_VERSIONS = {f"{fn.__name__}_f": fn for fn in (frame1, roots, root_branches, gn_step, violation_at_c)}
-
-
-def __getattr__(name: str) -> Callable[..., Any]:
-    """``frame1_f``, ``roots_f``, ``root_branches_f``, ``gn_step_f``, ``violation_at_c_f``."""
-    if name in _FLOAT_VERSIONS:
-        return _SPECIALIZER.float_version(_FLOAT_VERSIONS[name])
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-#: Decorators of the single-target path (:mod:`snakeik.ik.exact.specialize`): compile a float
-#: function with the bodies of the templates it calls written in; mark a float helper inlinable too.
-inline_templates = _SPECIALIZER.inline_templates
-inlinable = _SPECIALIZER.inlinable

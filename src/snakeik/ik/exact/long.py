@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from snakeik.ik.exact import native
 from snakeik.ik.exact.long_chain import anchor_theta, chain, jacobian_from_chain, outer_frame, workspace_gap
 from snakeik.ik.exact.long_model import LongModel, long_model, long_unsupported_reason
 from snakeik.ik.exact.long_tail import tail_reachable, tail_select
@@ -34,13 +35,13 @@ from snakeik.ik.exact.model import exact_model
 from snakeik.ik.redundancy import fit_into_limits, min_clearance
 from snakeik.ik.result import IKResult, Status, safe_norm
 from snakeik.model.angles import wrap_angle
-from snakeik.model.bounds import MAX_THETA1_SAMPLES
+from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
 from snakeik.safety.obstacles import Spheres
 
-__all__ = ["LONG_CRITERIA", "long_unsupported_reason", "solve_long"]
+__all__ = ["LONG_CRITERIA", "LongOptions", "long_unsupported_reason", "parse_options", "solve_long"]
 
 Array = NDArray[np.float64]
 
@@ -71,7 +72,9 @@ _MAX_ROWS = 65536
 
 
 @dataclass(frozen=True)
-class _Options:
+class LongOptions:
+    """The options of :func:`solve_long`, validated once (:func:`parse_options`)."""
+
     criterion: str
     reference: Array  # (N, n) rad
     centre: Array  # (N, n) rad: the quadratic criterion's centre
@@ -85,17 +88,34 @@ class _Options:
     tol_mm: float
 
 
-def _parse(
+def parse_options(
     m: LongModel,
     N: int,
-    criterion: object,
-    reference: ArrayLike | None,
-    steps: object,
-    samples: object,
-    obstacles: object,
-    link_radius: object,
-    tol_mm: object,
-) -> _Options:
+    criterion: object = "closest",
+    reference: ArrayLike | None = None,
+    steps: object = None,
+    samples: object = None,
+    obstacles: object = None,
+    link_radius: object = LINK_RADIUS_MM,
+    tol_mm: object = EXACT_TOL_MM,
+) -> LongOptions:
+    """The options of :func:`solve_long` for ``N`` targets, validated (one-line errors naming each).
+
+    Parameters
+    ----------
+    m : LongModel
+        The chain's constants (:func:`snakeik.ik.exact.long_model.long_model`).
+    N : int
+        Number of targets (a per-target reference must have N rows).
+    criterion, reference, steps, samples, obstacles, link_radius, tol_mm
+        As for :func:`solve_long`.
+
+    Returns
+    -------
+    LongOptions
+        ``reference`` and ``centre`` (N, n) rad (wrapped), ``tol_mm`` lifted to the float64 floor
+        where left at its default.
+    """
     if not isinstance(criterion, str):
         raise TypeError(
             f"criterion must be a str, one of {list(LONG_CRITERIA)}, got {type(criterion).__name__}"
@@ -145,7 +165,7 @@ def _parse(
         weight = np.ones(m.n)
     else:
         centre, weight = ref, np.ones(m.n)
-    return _Options(criterion, ref, centre, weight, nsteps, samples, centers, radii, rho, has, tol)
+    return LongOptions(criterion, ref, centre, weight, nsteps, samples, centers, radii, rho, has, tol)
 
 
 def _to_joint(m: LongModel, q: Array) -> Array:
@@ -153,7 +173,7 @@ def _to_joint(m: LongModel, q: Array) -> Array:
     return wrap_angle(q) if m.full_turn else fit_into_limits(q, m.limits)
 
 
-def _cost(m: LongModel, opts: _Options, q: Array, rows: NDArray[np.intp]) -> Array:
+def _cost(m: LongModel, opts: LongOptions, q: Array, rows: NDArray[np.intp]) -> Array:
     """The criterion's cost of configurations ``q (R, n)`` for target rows ``rows``."""
     d = wrap_angle(q - opts.centre[rows])
     quad = np.einsum("ij,j,ij->i", d, opts.weight, d)
@@ -183,7 +203,7 @@ def _solve_tail(
     p: Array,
     tail_ref: Array,
     criterion: str,
-    opts: _Options,
+    opts: LongOptions,
 ) -> tuple[Array, Array]:
     """Full configurations ``(R, n)`` with the given outer joints and the exact tail, and their tip errors."""
     local = _tail_local(m, q_outer, p)  # R^T (p - o): the target in frame k
@@ -225,7 +245,7 @@ def _tail_feasible(m: LongModel, local: Array) -> NDArray[np.bool_]:
     return out.reshape(shp)
 
 
-def _outer_start(m: LongModel, opts: _Options) -> Array:
+def _outer_start(m: LongModel, opts: LongOptions) -> Array:
     return np.array(opts.centre[:, : m.k], dtype=float)
 
 
@@ -236,7 +256,7 @@ def _clip_outer(m: LongModel, q_outer: Array) -> Array:
     return np.clip(fit_into_limits(q_outer, lim), lim[:, 0], lim[:, 1])
 
 
-def _refine(m: LongModel, opts: _Options, p: Array, q: Array, cost: Array, ok: NDArray[np.bool_]) -> Array:
+def _refine(m: LongModel, opts: LongOptions, p: Array, q: Array, cost: Array, ok: NDArray[np.bool_]) -> Array:
     """Projected Gauss-Newton steps on the quadratic criterion along the self-motion (in place on a copy).
 
     Each step ``dq = -(I - W^-1 J^T (J W^-1 J^T)^-1 J) (q - c)`` (first-order on the solution
@@ -283,7 +303,7 @@ def _refine(m: LongModel, opts: _Options, p: Array, q: Array, cost: Array, ok: N
 
 
 def _pull(
-    m: LongModel, opts: _Options, p: Array, q: Array, err: Array, ok: NDArray[np.bool_], cost: Array
+    m: LongModel, opts: LongOptions, p: Array, q: Array, err: Array, ok: NDArray[np.bool_], cost: Array
 ) -> None:
     """The first start: :data:`PULL_STEPS` minimum-norm Newton steps from the criterion's centre.
 
@@ -315,12 +335,12 @@ def _pull(
     q[idx], err[idx], ok[idx] = qc[okc], ec[okc], True
 
 
-def _take(opts: _Options, idx: NDArray[np.intp] | slice) -> _Options:
+def _take(opts: LongOptions, idx: NDArray[np.intp] | slice) -> LongOptions:
     """``opts`` for the target rows ``idx``."""
     return replace(opts, reference=opts.reference[idx], centre=opts.centre[idx])
 
 
-def _anchor_rows(m: LongModel, p: Array, opts: _Options) -> Array:
+def _anchor_rows(m: LongModel, p: Array, opts: LongOptions) -> Array:
     """The planar anchor (R, n) for targets ``p (R, 3)``: theta1 = phi, or the reference's on the axis."""
     r = np.hypot(p[:, 0], p[:, 1])
     t1 = np.where(
@@ -329,7 +349,7 @@ def _anchor_rows(m: LongModel, p: Array, opts: _Options) -> Array:
     return _to_joint(m, anchor_theta(m, p, t1) - m.offset)
 
 
-def _solve_rows(m: LongModel, p: Array, opts: _Options) -> Array:
+def _solve_rows(m: LongModel, p: Array, opts: LongOptions) -> Array:
     """Configurations ``(N, n)`` for targets ``p (N, 3)`` in the base frame.
 
     A target outside the workspace (closed form) gets the anchor, the straight pose aimed at
@@ -363,7 +383,7 @@ def _solve_rows(m: LongModel, p: Array, opts: _Options) -> Array:
     return q
 
 
-def _solve_inside(m: LongModel, p: Array, opts: _Options) -> Array:
+def _solve_inside(m: LongModel, p: Array, opts: LongOptions) -> Array:
     """Configurations ``(N, n)`` for targets ``p (N, 3)`` inside (or on) the workspace."""
     N = p.shape[0]
     rows = np.arange(N)
@@ -428,7 +448,7 @@ def _inside(m: LongModel, q: Array) -> NDArray[np.bool_]:
 
 def _limited_search(
     m: LongModel,
-    opts: _Options,
+    opts: LongOptions,
     p: Array,
     q: Array,
     err: Array,
@@ -463,7 +483,7 @@ def _limited_search(
 
 
 def _clearance_search(
-    m: LongModel, opts: _Options, p: Array, q: Array, cost: Array, ok: NDArray[np.bool_]
+    m: LongModel, opts: LongOptions, p: Array, q: Array, cost: Array, ok: NDArray[np.bool_]
 ) -> tuple[Array, Array]:
     """Score ``CLEARANCE_SAMPLES`` seeded perturbations of the outer joints (near-optimal, sampled)."""
     rng = np.random.default_rng(0)
@@ -509,6 +529,7 @@ def solve_long(
     obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
+    threads: int = 1,
 ) -> IKResult:
     """Exact position IK for a lead module of ``2n >= 6`` links (6, 8, 10, 12, ... links).
 
@@ -541,6 +562,9 @@ def solve_long(
         Capsule radius of every link for clearances, mm.
     tol_mm : float
         Tip error (mm) at or below which a target is reached (default 1e-6 mm).
+    threads : int
+        Threads the compiled core splits a batch over (1, the default: the calling thread; 0: one per
+        hardware thread; at most ``snakeik.model.bounds.MAX_THREADS``); the answers do not depend on it.
 
     Returns
     -------
@@ -561,14 +585,17 @@ def solve_long(
     m = long_model(robot)
     p = as_points(targets, "targets").reshape(-1, 3)
     N = p.shape[0]
-    opts = _parse(m, N, criterion, reference, steps, samples, obstacles, link_radius, tol_mm)
+    opts = parse_options(m, N, criterion, reference, steps, samples, obstacles, link_radius, tol_mm)
+    nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
+    if N and opts.criterion == "closest" and not opts.samples and native.long_model(robot).full_turn:
+        return _native_result(m, robot, p, opts, nthreads)  # the compiled core: one target at a time
     if N == 0:
         q = np.empty((0, m.n))
     else:
         q = np.empty((N, m.n))
         for s in range(0, N, _MAX_ROWS):
             sl = slice(s, s + _MAX_ROWS)
-            sub = _Options(
+            sub = LongOptions(
                 opts.criterion,
                 opts.reference[sl],
                 opts.centre[sl],
@@ -585,7 +612,34 @@ def solve_long(
     return _result(m, p, q, opts)
 
 
-def _result(m: LongModel, p: Array, q: Array, opts: _Options) -> IKResult:
+def _native_result(m: LongModel, robot: Robot, p: Array, opts: LongOptions, threads: int) -> IKResult:
+    """Criterion "closest" on full-turn ranges from the compiled core (``cpp/src/exact_long.cpp``): the
+    steps of :func:`_solve_rows` and :func:`_result` for one target at a time (obstacles do not change
+    the answer of "closest": their clearances are computed here)."""
+    q, tip, err, status, gap, polished = native.solve_long_closest(
+        robot, p, opts.reference, opts.tol_mm, opts.steps, threads
+    )
+    extras: dict[str, np.ndarray] = {
+        "nearest_point": tip.copy(),
+        "workspace_gap_mm": gap,
+        "polished": polished,
+    }
+    if opts.has_obstacles:
+        extras["min_clearance_mm"] = min_clearance(m.origin, q, opts.centers, opts.radii, opts.link_radius)
+    return IKResult(
+        q=q,
+        tip=tip,
+        error_mm=err,
+        success=status == Status.REACHED,
+        status=status,
+        iterations=np.ones(p.shape[0], dtype=np.int64),
+        method="exact",
+        tolerance_mm=opts.tol_mm,
+        extras=extras,
+    )
+
+
+def _result(m: LongModel, p: Array, q: Array, opts: LongOptions) -> IKResult:
     N = p.shape[0]
     polished = np.zeros(N, dtype=bool)
     if N:

@@ -1,9 +1,11 @@
-"""The exact solver's calls into the compiled core (:mod:`snakeik._core`, ``cpp/src/exact_short.cpp``).
+"""The exact solvers' calls into the compiled core (:mod:`snakeik._core`: ``cpp/src/exact_short.cpp``,
+``cpp/src/exact_long.cpp``).
 
 The core solves criterion ``"closest"`` on full-turn joint ranges without samples or obstacles for 2- and
-4-link modules: one target at a time, the batch a loop over it with the GIL released.  This module holds the
-robot's :class:`snakeik._core.ShortModel` (built once per robot) and the one call; the options are the ones
-:func:`snakeik.ik.exact.solver.solve_exact` has already validated.
+4-link modules and for modules of 2n >= 6 links: one target at a time, the batch a loop over it with the GIL
+released.  This module holds the robot's :class:`snakeik._core.ShortModel` or :class:`snakeik._core.LongModel`
+(built once per robot) and the calls; the options are the ones :func:`snakeik.ik.exact.solver.solve_exact` and
+:func:`snakeik.ik.exact.long.solve_long` have already validated.
 """
 
 from __future__ import annotations
@@ -20,13 +22,17 @@ from snakeik.model.robot import Robot
 
 if TYPE_CHECKING:
     from snakeik.ik.exact.model import ExactModel
-    from snakeik.ik.exact.search import Options
 
-__all__ = ["handles", "short_model", "solve_closest"]
+__all__ = ["NEAREST_RADIUS", "handles", "long_model", "short_model", "solve_closest", "solve_long_closest"]
 
 Array = NDArray[np.float64]
 
+#: Criterion "closest" with a reference returns the nearest member of the self-motion among those within
+#: this joint distance (rad) of the reference (``docs/tracking.md``; the core's ``kNearestRadius``).
+NEAREST_RADIUS: float = _core.NEAREST_RADIUS
+
 _MODELS: weakref.WeakKeyDictionary[Robot, _core.ShortModel] = weakref.WeakKeyDictionary()
+_LONG_MODELS: weakref.WeakKeyDictionary[Robot, _core.LongModel] = weakref.WeakKeyDictionary()
 
 
 def short_model(robot: Robot) -> _core.ShortModel:
@@ -38,10 +44,20 @@ def short_model(robot: Robot) -> _core.ShortModel:
     return model
 
 
-def handles(m: ExactModel, opts: Options) -> bool:
-    """Whether the core solves these options: criterion "closest", ranges that hold [-pi, pi], no samples,
-    no obstacles (ranges wider than a full turn are mapped to their representative afterwards)."""
-    return opts.criterion == "closest" and m.full_turn and opts.samples == 0 and not opts.has_obstacles
+def long_model(robot: Robot) -> _core.LongModel:
+    """The core's constants of a module of 2n >= 6 links (cached per robot; the robot's form is checked
+    first by :func:`snakeik.ik.exact.long_model.long_model`)."""
+    model = _LONG_MODELS.get(robot)
+    if model is None:
+        model = _LONG_MODELS[robot] = _core.long_model(core_chain(robot))
+    return model
+
+
+def handles(m: ExactModel, criterion: str, samples: int) -> bool:
+    """Whether the core solves these options: criterion "closest", ranges that hold [-pi, pi], no samples
+    (ranges wider than a full turn are mapped to their representative afterwards; obstacles do not change
+    the answer of "closest", their clearances are computed afterwards)."""
+    return criterion == "closest" and m.full_turn and samples == 0
 
 
 def solve_closest(
@@ -79,3 +95,44 @@ def solve_closest(
         bool(tracking),
         int(threads),
     )
+
+
+def solve_long_closest(
+    robot: Robot, targets: Array, reference: Array, tol_mm: float, steps: int, threads: int = 1
+) -> tuple[Array, Array, Array, NDArray[np.int8], Array, NDArray[np.bool_]]:
+    """Criterion "closest" of the 2n-link solver in the core for ``targets (N, 3)`` mm (base frame).
+
+    Parameters
+    ----------
+    robot : Robot
+        A module of 2n >= 6 links of the supported form whose joint ranges all hold [-pi, pi]
+        (:attr:`snakeik._core.LongModel.full_turn`).
+    targets : ndarray, shape (N, 3)
+        Finite targets, mm, base frame.
+    reference : ndarray, shape (1, n) or (N, n)
+        Reference(s), rad, wrapped (a broadcast view is passed as its one row).
+    tol_mm : float
+        Reached at or below this tip error, mm.
+    steps : int
+        Projected Gauss-Newton steps along the self-motion (0..1000).
+    threads : int
+        Threads for the batch (1: the calling thread; 0: one per hardware thread).
+
+    Returns
+    -------
+    q, tip, error_mm, status, workspace_gap_mm, polished : ndarray
+        ``(N, n)`` rad, ``(N, 3)`` mm, ``(N,)`` mm, ``(N,)`` :class:`snakeik.Status` codes (int8),
+        ``(N,)`` mm (signed distance to the workspace) and ``(N,)`` bool (Newton steps on the robot's
+        own twists kept).
+    """
+    if reference.shape[0] > 1 and reference.strides[0] == 0:
+        reference = reference[:1]
+    q, tip, err, status, gap, polished = _core.solve_long_closest(
+        long_model(robot),
+        np.ascontiguousarray(targets, dtype=np.float64),
+        np.ascontiguousarray(reference, dtype=np.float64),
+        float(tol_mm),
+        int(steps),
+        int(threads),
+    )
+    return q, tip, err, status, gap, polished.view(np.bool_)

@@ -7,9 +7,11 @@ extended candidates (the end points of the feasible theta1 set, eq. 7, and
 eq. 10), ranked by the criterion; the nearest reachable point for unreachable
 targets (eq. 8); and a recheck by true tip errors.  Each step is a named function
 that returns an array or a small frozen dataclass.  The branch formulas are those of
-:mod:`snakeik.ik.exact.branch` through :mod:`snakeik.ik.exact.batch`; the
-single-target path (:mod:`snakeik.ik.exact.scalar`) ranks the same candidates in
-the same order.  Lengths mm, angles rad.
+:mod:`snakeik.ik.exact.branch` through :mod:`snakeik.ik.exact.batch`.  Criterion
+"closest" on full-turn ranges without samples is solved by the compiled core instead
+(:mod:`snakeik.ik.exact.native`, ``cpp/src/exact_short.cpp``: the same steps for one
+target, plus the nearest member of the self-motion, ``docs/tracking.md``); this search
+serves the other criteria, samples and binding limits.  Lengths mm, angles rad.
 """
 
 from __future__ import annotations
@@ -22,22 +24,10 @@ from numpy.typing import NDArray
 
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact import limits as xl
+from snakeik.ik.exact import native
 from snakeik.ik.exact.model import ExactModel
-from snakeik.ik.exact.scalar import (
-    FOLD_OFFSETS,
-    FOLD_STEPS,
-    GAIN_MAX,
-    NEAREST_RADIUS,
-    NEAREST_SKIP,
-    REFINE_MAX_RAD,
-    REFINE_MIN_SQ,
-    joint_sq_distance,
-    near_singular,
-    nearest_member,
-    needs_nearest,
-    tip_gap,
-)
 from snakeik.ik.redundancy import criterion_cost, limit_violation, min_clearance
+from snakeik.ik.result import Status
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM
@@ -45,6 +35,19 @@ from snakeik.model.tolerances import EXACT_CANDIDATE_MM
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
+
+#: Largest theta1 step (rad) of the "closest" refinement (eq. 9).
+REFINE_MAX_RAD = 0.5
+#: |dq/dtheta1|^2 above which the one step is not trusted (the branch turns fast: u ~ 0 or a fold) ...
+GAIN_MAX = 1000.0
+#: ... unless the choice is already this near to the reference (squared joint distance, rad^2).
+REFINE_MIN_SQ = 1e-12
+#: theta1 offsets (rad) tried on both sides of the choice when one step is not trusted (next to an
+#: end point the branches move like a square root of the offset), then up to FOLD_STEPS Gauss-Newton
+#: steps (the compiled core's kFoldOffsets / kFoldSteps, cpp/src/exact_short.cpp, are the same).
+_OFFS = [0.2 * 4.0**-k for k in range(12)]
+FOLD_OFFSETS = tuple([-v for v in _OFFS] + _OFFS[::-1])
+FOLD_STEPS = 3
 
 #: theta1 samples used by the "limits" and "clearance" criteria when ``samples`` is not given.
 DEFAULT_SAMPLES = 64
@@ -529,54 +532,13 @@ class _Stage1Pick:
     found: BoolArray  # (N,) it is a valid exact candidate
     q: Array  # (N, 4) the answer where found (other rows undefined)
     todo: IntArray  # rows that still go through the extended candidates
-    #: (N,) the local answer is not trusted as the nearest member (see scalar.needs_nearest);
-    #: None: no nearest-member search (samples, binding limits)
-    flagged: BoolArray | None = None
 
 
 def _search(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: bool) -> _Search:
     """Stage 1 ("closest", 4 links: :func:`_stage1`), then the extended candidates of the rows
     stage 1 leaves (:func:`_extended_search`)."""
     pick = _stage1(m, robot, rows, opts, fk_errors) if opts.criterion == "closest" and m.n == 4 else None
-    search = _extended_search(m, robot, rows, opts, fk_errors, pick)
-    if pick is not None and pick.flagged is not None and not fk_errors and opts.tracking:
-        _nearest_members(m, rows, opts, search, pick.flagged)
-    return search
-
-
-def _nearest_members(m: ExactModel, rows: _Rows, opts: Options, search: _Search, flagged: BoolArray) -> None:
-    """Criterion "closest" (4 links, full-turn ranges, no samples): the rows whose choice may not be
-    the nearest member within ``NEAREST_RADIUS`` go through :func:`snakeik.ik.exact.scalar.nearest_member`,
-    one by one, as the single-target path does (the same decision:
-    :func:`~snakeik.ik.exact.scalar.needs_nearest`).
-    ``search.q`` is updated in place."""
-    q = search.q
-    d = wrap_angle(q - rows.ref)
-    cost = np.einsum("ij,ij->i", d, d)
-    lo = NEAREST_SKIP * NEAREST_SKIP
-    maybe = search.found & (cost > lo)
-    if maybe.any():  # the Lipschitz pre-check of needs_nearest, vectorised (with a hair of slack)
-        tip_ref = xb.fk_theta(m, rows.ref + np.asarray(m.offset))
-        gap = np.sqrt(
-            (tip_ref[:, 0] - rows.x) ** 2 + (tip_ref[:, 1] - rows.y) ** 2 + (tip_ref[:, 2] - rows.z) ** 2
-        )
-        lim = m.lipschitz_mm * np.minimum(np.sqrt(cost), NEAREST_RADIUS)
-        maybe &= gap < lim * (1.0 + 1e-9) + 1e-12
-    idx = np.flatnonzero(maybe)
-    if not idx.size:
-        return
-    exact_mm = min(EXACT_CANDIDATE_MM, opts.tol_mm)
-    off = m.offset
-    for i in idx.tolist():
-        ref = rows.ref[i].tolist()
-        best = q[i].tolist()
-        c = joint_sq_distance(best, ref)
-        shift = (ref[0] + off[0], ref[1] + off[1], ref[2] + off[2], ref[3] + off[3])
-        x, y, z = float(rows.x[i]), float(rows.y[i]), float(rows.z[i])
-        flag = bool(flagged[i]) or near_singular(m, shift[3]) or near_singular(m, best[3] + off[3])
-        how = needs_nearest(m, c, flag, tip_gap(m, x, y, z, shift))
-        if how:
-            q[i] = nearest_member(m, x, y, z, shift, best, c, exact_mm, opts.tol_mm, how == 2)[0]
+    return _extended_search(m, robot, rows, opts, fk_errors, pick)
 
 
 def _stage1(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: bool) -> _Stage1Pick:
@@ -589,7 +551,11 @@ def _stage1(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: 
     exact_mm = min(EXACT_CANDIDATE_MM, opts.tol_mm)
     all_rows = np.arange(rows.x.size)
     if opts.samples > 0 and not m.binding:
-        plain = _solve_reachable(m, robot, rows, replace(opts, samples=0), fk_errors)
+        if m.full_turn:  # criterion "closest" without samples: the compiled core's answer
+            q0, _, _, status = native.solve_closest(robot, rows.targets, rows.ref, opts.tol_mm, opts.tracking)
+            plain = Solution(q0, status == Status.REACHED)
+        else:
+            plain = _solve_reachable(m, robot, rows, replace(opts, samples=0), fk_errors)
         theta = np.where(plain.found[:, None], plain.q, 0.0) + np.asarray(m.offset)
         err = np.where(plain.found, _fk_error(m, theta[:, None], rows)[:, 0], np.inf)
         return _Stage1Pick(theta, err, plain.found & (err <= exact_mm), plain.q, all_rows)
@@ -601,10 +567,7 @@ def _stage1(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_errors: 
     if refine.size and opts.samples == 0 and not m.binding:
         q[refine] = _to_joint(m, _refine_near_end(m, robot, rows.take(refine), s1, refine, opts, fk_errors))
     todo = all_rows if opts.samples > 0 else np.flatnonzero(~found)
-    flagged = None
-    if opts.samples == 0 and not m.binding and m.full_turn:
-        flagged = ~found | s1.past_end | s1.fast_turn | s1.step_rejected
-    return _Stage1Pick(s1.theta, s1.err, found, q, todo, flagged)
+    return _Stage1Pick(s1.theta, s1.err, found, q, todo)
 
 
 def _refine_near_end(

@@ -29,7 +29,6 @@ from snakeik.ik.exact.model import (
     check_tol,
     exact_model,
     is_long,
-    model_or_none,
     supports_reason,
 )
 from snakeik.ik.exact.search import DEFAULT_SAMPLES, Options, solve_batch
@@ -43,7 +42,7 @@ from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.model.validate import as_joints, check_choice, check_int, check_positive
+from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
 from snakeik.safety.obstacles import Spheres
 
 __all__ = [
@@ -227,7 +226,7 @@ def solve_exact(
         )
     _check_short_options(robot, criterion, steps)
     m = exact_model(robot)
-    targets = np.asarray(targets, dtype=float).reshape(-1, 3)
+    targets = as_points(targets, "targets").reshape(-1, 3)
     N = targets.shape[0]
     opts = parse_options(
         m,
@@ -240,12 +239,14 @@ def solve_exact(
         tol_mm=tol_mm,
         threads=threads,
     )
-    if N and native.handles(m, opts):  # the compiled core: one target at a time, the batch a loop over it
+    if N and native.handles(
+        m, opts.criterion, opts.samples
+    ):  # the compiled core: one target at a time, the batch a loop over it
         q, tip, err, status = native.solve_closest(
             robot, targets, opts.reference, opts.tol_mm, opts.tracking, opts.threads
         )
         if m.nominal and not m.wide:
-            return _native_result(q, tip, err, status, opts)
+            return _native_result(robot, q, tip, err, status, opts)
     elif N == 0:
         q = np.empty((0, m.n))
     elif N <= _BATCH_ROWS:
@@ -407,8 +408,13 @@ def _distance(a: Array, b: Array) -> Array:
     return err
 
 
-def _native_result(q: Array, tip: Array, err: Array, status: NDArray[np.int8], opts: Options) -> IKResult:
+def _native_result(
+    robot: Robot, q: Array, tip: Array, err: Array, status: NDArray[np.int8], opts: Options
+) -> IKResult:
     """The core's answer as an :class:`IKResult` (its arrays are this call's own: nothing is copied)."""
+    extras = {"nearest_point": tip.copy()}
+    if opts.has_obstacles:
+        extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
     return IKResult(
         q=q,
         tip=tip,
@@ -418,7 +424,7 @@ def _native_result(q: Array, tip: Array, err: Array, status: NDArray[np.int8], o
         iterations=np.ones(q.shape[0], dtype=np.int64),
         method="exact",
         tolerance_mm=opts.tol_mm,
-        extras={"nearest_point": tip.copy()},
+        extras=extras,
     )
 
 
@@ -488,36 +494,22 @@ def solve_exact_single(
     Notes
     -----
     One target is a batch of one: :func:`solve_exact` on ``target[None]``, squeezed, so a single
-    call equals its row of a batch (bit for bit where the compiled core answers).
+    call equals its row of a batch (2, 4 and 2n links alike).
     """
-    m = model_or_none(robot)
-    if m is None:  # an even number >= 6 of links: the plain-math single path of the 2n-link solver
-        reason = supports_reason(robot)
-        if reason is not None:
-            raise ValueError(reason)
-        from snakeik.ik.exact.long_single import solve_long_single
-
-        return solve_long_single(
-            robot,
-            target,
-            criterion=criterion,
-            reference=reference,
-            steps=steps,
-            samples=samples,
-            obstacles=obstacles,
-            link_radius=link_radius,
-            tol_mm=tol_mm,
-        )
+    point = as_points(target, "target")
+    if point.shape != (3,):
+        raise ValueError(f"target must have shape (3,) (x, y, z in mm), got shape {point.shape}")
     return squeeze_one(
         solve_exact(
             robot,
-            np.asarray(target, dtype=float).reshape(1, 3),
+            point.reshape(1, 3),
             criterion=criterion,
             reference=reference,
             samples=samples,
             obstacles=obstacles,
             link_radius=link_radius,
             tol_mm=tol_mm,
+            steps=steps,
             threads=threads,
         )
     )
