@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from snakeik.ik.bound_solver import Solver
 from snakeik.ik.exact import feasible_theta1_intervals, self_motion
 from snakeik.ik.redundancy import CRITERIA, joint_distance
 from snakeik.ik.registry import method_info, methods, solve
@@ -222,6 +223,9 @@ class ViewerSession:
         self.lead_only = False
         self._family: _Family | None = None
         self._lead_cache: tuple[bytes, Robot] | None = None
+        #: (chain, method, options but the reference, the bound solver) of the last solve
+        self._ik: tuple[Robot, str, dict[str, object], Solver] | None = None
+        self._now_cache: tuple[float, Robot] | None = None  # (insertion, the robot there): robot_now
         base_point = fk_joints(robot, np.zeros(robot.n))[0]
         self.target_bound_mm = target_bound_mm(float(np.sum(np.hypot(robot.a, robot.d))), base_point)
         self._chains = self._method_chains()
@@ -316,7 +320,10 @@ class ViewerSession:
         """The robot at the current stage position."""
         if self.insertion == float(self.robot.insertion):
             return self.robot
-        return self.robot.with_insertion(self.insertion)
+        # the same Robot while the stage stays put, so the bound solver of the chain is kept
+        if self._now_cache is None or self._now_cache[0] != self.insertion:
+            self._now_cache = (self.insertion, self.robot.with_insertion(self.insertion))
+        return self._now_cache[1]
 
     def exact_available(self) -> bool:
         """The current method is the exact solver on a 2- or 4-link chain (slider, branches, ghosts).
@@ -382,8 +389,12 @@ class ViewerSession:
         self.target = target
         chain, start = self._lead_chain()
         opts = self._options(chain, start)
+        ik = self._bound_solver(chain, opts)
         t0 = time.perf_counter()
-        res = solve(chain, target, method=self.method, **opts)
+        if ik is None:
+            res = solve(chain, target, method=self.method, **opts)
+        else:
+            res = ik(target, reference=self.q[start:] if "reference" in opts else None)
         solve_us = (time.perf_counter() - t0) * 1e6
         q_lead = np.asarray(res.q, dtype=float).reshape(-1)
         if not np.all(np.isfinite(q_lead)):
@@ -471,6 +482,25 @@ class ViewerSession:
             if "link_radius" in names:
                 opts["link_radius"] = self.link_radius
         return opts
+
+    def _bound_solver(self, chain: Robot, opts: dict[str, object]) -> Solver | None:
+        """The :class:`snakeik.ik.Solver` of ``chain``, the method and ``opts`` but the reference (the same
+        one while none of them changes); None for a method seeded by ``q0`` (which changes every call)."""
+        if "q0" in opts:
+            return None
+        fixed = {k: v for k, v in opts.items() if k != "reference"}
+        last = self._ik
+        if (
+            last is not None
+            and last[0] is chain
+            and last[1] == self.method
+            and last[2].keys() == fixed.keys()
+            and all(_same_option(last[2][k], v) for k, v in fixed.items())
+        ):
+            return last[3]
+        ik = Solver(chain, self.method, **fixed)
+        self._ik = (chain, self.method, fixed, ik)
+        return ik
 
     def _family_of(self, chain: Robot, target: NDArray[np.float64]) -> _Family:
         key = target.tobytes() + chain.base_pose.tobytes()
@@ -616,3 +646,8 @@ class ViewerSession:
         else:
             raise ValueError(f"path must end in .json or .csv, got {p.name!r}")
         return p
+
+
+def _same_option(a: object, b: object) -> bool:
+    """The same option value: the same object (obstacles), or an equal string or number."""
+    return a is b or (not isinstance(a, Spheres) and type(a) is type(b) and a == b)
