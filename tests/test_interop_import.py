@@ -321,10 +321,17 @@ _EXACT_ALPHAS = (0.0, math.pi / 2, -math.pi / 2, math.pi, -math.pi)
 
 
 def _alpha() -> st.SearchStrategy[float]:
-    # exactly parallel / orthogonal twists, or twists at least 1e-3 rad from parallel: the DH
-    # common normal of nearly parallel axes is ill-conditioned (see test_nearly_parallel_axes)
-    general = st.floats(-math.pi, math.pi).filter(lambda x: abs(math.sin(x)) >= 1e-3)
-    return st.one_of(st.sampled_from(_EXACT_ALPHAS), general)
+    # exactly parallel / orthogonal twists, general ones, and nearly parallel ones (1e-12..1e-3
+    # rad off 0 or pi: the DH common normal is ill-conditioned there; the import computes it in
+    # 60-digit decimals, issue #26)
+    general = st.floats(-math.pi, math.pi)
+    tiny = st.builds(
+        lambda e, k, sign: sign * (k * math.pi + 10.0**e),
+        st.floats(-12.0, -3.0),
+        st.sampled_from([0, 1]),
+        st.sampled_from([-1.0, 1.0]),
+    )
+    return st.one_of(st.sampled_from(_EXACT_ALPHAS), general, tiny)
 
 
 @st.composite
@@ -385,7 +392,8 @@ def test_round_trip_reproduces_fk(robot: Robot, seed: int) -> None:
 
 @pytest.mark.parametrize("sin", [1e-12, 1e-9, 1e-7, 1e-6, 3e-6, 1e-5, 1e-4, 1e-3])
 def test_nearly_parallel_axes(sin: float) -> None:
-    # the ill-conditioned band: documented bound 1e-8 mm (measured worst 6e-9 mm near sin = 2e-6)
+    # the ill-conditioned band: was 1e-8 mm (float64 construction, worst 6e-9 mm near sin = 2e-6);
+    # in decimals it is float64 FK's own rounding (measured worst 5.7e-14 mm over 1e-12..0.1)
     rng = np.random.default_rng(5)
     eps = math.asin(sin)
     robot = Robot(
@@ -393,7 +401,29 @@ def test_nearly_parallel_axes(sin: float) -> None:
     )
     back = from_urdf(robot.to_urdf())
     q = rng.uniform(-math.pi, math.pi, (500, 4))
-    assert np.abs(snakeik.fk(back, q) - snakeik.fk(robot, q)).max() <= 1e-8
+    assert np.abs(snakeik.fk(back, q) - snakeik.fk(robot, q)).max() <= 1e-11
+
+
+@pytest.mark.parametrize("tilt", [1e-12, 1e-9, 1e-6])
+def test_half_turn_then_nearly_parallel_axes(tilt: float) -> None:
+    # found by hypothesis (long profile): alpha = pi leaves axes sin(pi) = 1.2e-16 apart; taking
+    # that pair as parallel keeps a z 1.2e-16 rad off joint 2's axis, which moves the next, nearly
+    # parallel pair's common normal by ~|r| 1.2e-16 / tilt**2 (206 mm for tilt 1e-9, a = 2 mm),
+    # and the bounded construction then left the tip turned 8e-10 rad; the exact import is 3e-17
+    robot = Robot(
+        a=[2.0, 2.0, 0.0, 0.0, 0.0, 0.0],
+        alpha=[math.pi, tilt, 0.0, 0.0, 0.0, 0.0],
+        d=[0.0] * 6,
+        theta_offset=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        limits=[[0.0, 0.0], [0.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]],
+        name="hyp",
+    )
+    back = from_urdf(robot.to_urdf(), insertion=0.0)
+    q = np.random.default_rng(0).uniform(robot.limits[:, 0], robot.limits[:, 1], (50, robot.n))
+    want = snakeik.fk_frames(robot, q)[..., -1, :, :]
+    got = snakeik.fk_frames(back, q)[..., -1, :, :]
+    assert np.abs(got[..., :3, 3] - want[..., :3, 3]).max() <= TOL_MM
+    assert np.abs(got[..., :3, :3] - want[..., :3, :3]).max() <= 1e-12
 
 
 def test_presets_round_trip_exactly_in_dh() -> None:

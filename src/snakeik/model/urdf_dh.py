@@ -60,6 +60,10 @@ SKEW_FK_RTOL = 32 * 2.0**-52
 FAR_FACTOR = 10.0
 #: ``|sin|`` (rad) below which the tip frame's axes count as perpendicular/parallel to z.
 _ANGLE_TOL = 1e-6
+#: ``|sin|`` of two axes below which they are parallel: the 60-digit cross product's rounding
+#: (~1e-60) leaves the common normal's direction good to 1e-20 there; the parallel
+#: construction is off by ``2 sin R`` < 1e-39 R mm.
+_DECIMAL_SIN = 1e-40
 #: Lengths (mm) below which a point counts as on an axis.
 _ON_AXIS_TOL_MM = 1e-10
 _LENGTH_TOL_MM = 1e-12
@@ -210,7 +214,8 @@ def dh_columns(
     x0 : 3 Decimals
         Unit x axis of DH frame 0, perpendicular to ``axes[0]``.
     beyond_mm : sequence of float, n
-        Length of the chain beyond each joint's origin (sum of the URDF offsets), mm.
+        Length of the chain beyond each joint's origin (sum of the URDF offsets, plus how far
+        along an axis its direction is checked), mm: a tilt of ``sin`` moves that by ``sin`` x it.
     chain_mm : float
         Length of the whole chain, mm (scales "far").
     mode : {"bounded", "auto", "exact"}
@@ -251,7 +256,11 @@ def dh_columns(
                 parallel = far > far_limit and bound < SKEW_FK_RTOL * far
             else:  # "exact": the common normal unless the axes are exactly parallel
                 parallel = False
-            parallel = parallel or s2 == 0
+            # parallel also below the decimals' own resolution: the common normal's direction
+            # (c / sin) is only good to 1e-60 / sin.  Not at float64's resolution (sin(pi) =
+            # 1.2e-16): the kept z is then that far off joint i+1's axis, and the next pair's
+            # common normal, if nearly parallel too, moves by |r| sin / sin_next**2 (issue #26)
+            parallel = parallel or sin <= _DECIMAL_SIN
             if parallel:
                 # common normal through joint i+1's origin: d = the origin's height along z
                 d[i] = float(_dot(r, z))

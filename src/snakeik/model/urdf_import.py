@@ -503,7 +503,8 @@ def from_urdf(
         lo = hi = 0.0
     x0 = x0 - float(x0 @ z0) * z0
     sizes = [_length(j) for j in chain]
-    beyond = [float(sum(sizes[k + 1 :])) for k in revolute]
+    # what a tilted axis moves: the chain beyond the joint, and the check point along each axis
+    beyond = [float(sum(sizes[k + 1 :])) + AXIS_POINT_MM for k in revolute]
     limits = np.array([chain[k].limits for k in revolute], dtype=float)
     if insertion is None:
         insertion = min(max(0.0, lo), hi)
