@@ -12,7 +12,8 @@ commands at a fixed rate.  Each :meth:`Teleop.step`:
    (``reference="command"``).  Both pick the same branch of the self-motion except while the
    command lags far behind; "command" then asks the solver for a theta1 where the target has no
    branch, and its projection onto the feasible theta1 set costs more (115 against 88 us median
-   CPU per tick on the 2-core machine, ``benchmarks/bench_teleop.py``).  An unreachable target gives the
+   CPU per tick on the 2-core machine, ``benchmarks/bench_teleop.py``, measured on the plain-float path
+   that preceded the compiled core).  An unreachable target gives the
    nearest reachable configuration, and the step says so (``status`` UNREACHABLE, ``error_mm``);
 2. moves every joint toward that configuration as fast as the limits allow: a discrete-time
    exact clamp (our own, not ruckig: ruckig's online update costs more per tick than the whole
