@@ -288,3 +288,75 @@ def test_sigint_to_sweep_keeps_finished_rows(tmp_path):
     ], lines
     assert list(out.glob("part-*.parquet"))  # finished rows kept
     assert not list(out.glob(".part-*")) and not (out / "_lock").exists()
+
+
+def test_sigint_on_a_terminal_clears_the_bar_before_the_line(tmp_path):
+    """stderr a terminal (a pty of 100 columns): tqdm's bar is closed, the message has its own line."""
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    big = _big_csv(tmp_path / "big.csv", 60_000)
+    out = tmp_path / "out.csv"
+    argv = [
+        sys.executable,
+        "-m",
+        "snakeik",
+        "ik",
+        "--input",
+        str(big),
+        "--output",
+        str(out),
+        "--method",
+        "ccd",
+    ]
+    pid, fd = pty.fork()
+    if pid == 0:  # the child: a window size, else tqdm draws a bar of 0 columns
+        try:
+            fcntl.ioctl(0, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+            os.execv(sys.executable, argv)
+        finally:
+            os._exit(127)  # never back into pytest in the forked child
+    got = b""
+    deadline = time.monotonic() + 120
+    try:
+        while b"ik ccd:" not in got:  # the bar is drawn: it is solving
+            assert time.monotonic() < deadline, got
+            if select.select([fd], [], [], 0.5)[0]:
+                got += os.read(fd, 4096)
+        os.kill(pid, signal.SIGINT)
+        while True:
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:  # EIO: the child has gone
+                break
+            if not chunk:
+                break
+            got += chunk
+    finally:
+        _, status = os.waitpid(pid, 0)
+        os.close(fd)
+    assert os.waitstatus_to_exitcode(status) == 130
+    text = got.decode()
+    assert "Traceback" not in text
+    message = f"snakeik ik: interrupted; nothing written to {out}"
+    before, _, after = text.rpartition(message)
+    assert before and after.strip() == "", text
+    assert before.endswith("\r") or before.endswith("\n"), text  # on a line of its own, the bar erased
+    assert not out.exists()
+
+
+def test_close_all_closes_every_open_bar():
+    """In process: two bars left open (as an interrupted loop leaves them) are closed."""
+    import io
+
+    from tqdm import tqdm
+
+    bars = [tqdm(total=10, file=io.StringIO()) for _ in range(2)]
+    bars[0].update(3)
+    assert all(b in tqdm._instances for b in bars)
+    _progress.close_all()
+    assert not any(b in tqdm._instances for b in bars)
+    assert all(b.disable for b in bars)  # tqdm marks a closed bar disabled
+    _progress.close_all()  # nothing open: nothing happens

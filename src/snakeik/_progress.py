@@ -137,6 +137,29 @@ def progress(
     return _Lines(iterable, total=total, desc=desc, every_s=interval_s())
 
 
+def close_all() -> None:
+    """Close every open tqdm bar, so that the next line on the terminal starts on a line of its own.
+
+    For the command line after Ctrl-C: an interrupted loop leaves its bar drawn (tqdm closes it
+    only when the bar is garbage-collected), and the one-line message would follow it.
+    """
+    std = sys.modules.get("tqdm.std")  # nothing to do when tqdm was never imported
+    if std is None:
+        return
+    bars = list(getattr(std.tqdm, "_instances", ()))
+    for bar in bars:
+        with contextlib.suppress(Exception):  # a bar that cannot close must not hide the message
+            bar.close()
+    if bars and _stderr_is_terminal():
+        # a bar interrupted inside tqdm's own code may not clear itself: blank the line as tqdm does
+        import shutil
+
+        width = max(1, shutil.get_terminal_size().columns - 1)
+        with contextlib.suppress(OSError, ValueError):
+            sys.stderr.write("\r" + " " * width + "\r")
+            sys.stderr.flush()
+
+
 def _stderr_is_terminal() -> bool:
     try:
         return bool(sys.stderr.isatty())

@@ -108,6 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if argv is None and _main_thread():
             # the program is ending: a second Ctrl-C must not print a traceback from the shutdown
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+        _progress.close_all()  # a bar left on the terminal would run into the message
         print(_interrupted_message(args), file=sys.stderr)
         return EXIT_INTERRUPTED
 
