@@ -188,3 +188,92 @@ def test_figure_falls_back_to_matplotlib_and_says_so(tmp_path, monkeypatch):
     path, note = fig10_figure(res, tmp_path / "fallback.png")
     assert path.stat().st_size > 0
     assert note.startswith("MuJoCo offscreen rendering unavailable") and note.endswith("matplotlib fallback")
+
+
+# ---------------------------------------------------------------------------------- the figure
+@pytest.fixture(scope="module")
+def small_result():
+    return fig10_experiment(trials=TRIALS, show_progress=False)
+
+
+@pytest.mark.parametrize("rendered", [False, True])
+def test_figure_axes_are_labelled_and_the_offsets_visible(small_result, rendered):
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    from snakeik.paper.experiments.fig10_plot import SCALE_BAR_MM, Pictures, build_fig10, offset_axes
+    from snakeik.plotting import _plt, text_overlaps, unlabelled_axes
+
+    res = small_result
+    # a stand-in picture: 90 px wide, 0.5 px per mm (so a 180 mm wide view)
+    pictures = Pictures([np.full((60, 90, 3), 230, np.uint8)] * 4, "test", (0.5,) * 4) if rendered else None
+    fig = build_fig10(res, pictures)
+    try:
+        assert unlabelled_axes(fig) == [] and text_overlaps(fig, pad_px=1.0) == []
+        assert len(fig.axes) == 4 + 4 + 2  # postures, offsets per posture, histogram, budget
+        posture_axes = [ax for ax in fig.axes if "target (" in ax.get_title()]
+        assert len(posture_axes) == 4
+        assert all(not ax.axison for ax in posture_axes) == rendered  # pictures have no axes
+        offset_axes_ = [ax for ax in fig.axes if "the scale of (" in ax.get_title()]
+        assert [ax.get_title()[:4] for ax in offset_axes_] == ["(e) ", "(f) ", "(g) ", "(h) "]
+        robot = snakeik.preset("paper-4link")
+        width_in = fig.get_figwidth()
+        for i, ax in enumerate(offset_axes_):
+            # every trial's offset (measured - FK(q_IK)) across the arm and vertically, in mm
+            frame = offset_axes(snakeik.model.kinematics.fk_joints(robot, res.budget.q_ik[i]))
+            drawn = ax.collections[0].get_offsets()
+            np.testing.assert_allclose(drawn, (res.budget.offset[i] @ frame.T)[:, :2], atol=1e-12)
+            assert "(mm)" in ax.get_xlabel() and "(mm)" in ax.get_ylabel()
+            # magnified: sub-millimetre offsets span a visible part of a few-mm window, all inside it
+            lo, hi = ax.get_xlim()
+            assert 1.0 < hi - lo < 6.0 and np.abs(drawn).max() <= hi
+            # a scale bar of SCALE_BAR_MM, labelled in mm, drawn in data units
+            bars = [a for a in ax.artists if isinstance(a, AnchoredSizeBar)]
+            assert len(bars) == 1 and bars[0].txt_label.get_text() == f"{SCALE_BAR_MM:g} mm"
+            # the title's magnification: inch per mm here over inch per mm in the posture panel,
+            # recomputed from the drawn boxes (a picture: its width / 90 px * 0.5 px/mm)
+            pic = posture_axes[i]
+            here = ax.get_position().width * width_in / (hi - lo)
+            there = (
+                pic.get_position().width * width_in / 90 * 0.5
+                if rendered
+                else pic.get_position().width * width_in / np.ptp(pic.get_xlim())
+            )
+            zoom = int(ax.get_title().split("\u00d7")[1].split()[0])
+            assert abs(zoom - here / there) <= 0.5 and zoom > 10
+            # the mean offset vector, in mm, as the title says
+            norm = np.linalg.norm(res.budget.offset[i].mean(axis=0))
+            assert f"mean vector {norm:.2f} mm" in ax.get_title()
+        hist = next(ax for ax in fig.axes if "offset magnitudes" in ax.get_title())
+        assert "(mm)" in hist.get_xlabel() and "no values" in hist.get_title()
+        # one step histogram per posture over every trial's |offset|, its mean in the legend
+        assert len(hist.patches) == 4
+        means = np.linalg.norm(res.budget.offset, axis=-1).mean(axis=1)
+        legend = [t.get_text() for t in hist.get_legend().get_texts()]
+        assert legend == [f"{lab}: mean {m:.2f} mm" for lab, m in zip(res.labels, means, strict=True)]
+        assert (
+            fig._suptitle.get_text().startswith("Fig. 10")
+            and f"seed {res.budget.seed}" in fig._suptitle.get_text()
+        )
+    finally:
+        _plt().close(fig)
+
+
+def test_rendered_postures_fill_their_pictures_without_a_dark_band(small_result):
+    from snakeik.paper.experiments.fig10_plot import PICTURE_ASPECT, render_fitted
+
+    pictures = render_fitted(small_result)
+    if pictures.images is None:  # no OpenGL on this machine: the figure draws top views and says so
+        assert "unavailable" in pictures.note
+        return
+    assert len(pictures.images) == 4 and pictures.note.startswith("rendered by MuJoCo")
+    for im, px_per_mm in zip(pictures.images, pictures.px_per_mm, strict=True):
+        top = im[: max(im.shape[0] // 20, 1)]
+        assert top.mean() > 150  # the floor, not the dark sky, behind the top of the picture
+        assert abs(im.shape[1] / im.shape[0] - PICTURE_ASPECT) < 0.02  # one shape for all four
+        floor = np.median(im.reshape(-1, 3), axis=0)
+        ys, xs = np.nonzero(np.abs(im.astype(float) - floor).sum(axis=-1) > 60)
+        # the robot and its shadow span most of the (cropped) picture
+        assert np.ptp(np.percentile(xs, [1, 99])) > 0.7 * im.shape[1]
+        assert np.ptp(np.percentile(ys, [1, 99])) > 0.5 * im.shape[0]
+        # the 128 mm robot is some 50-150 mm across in the picture (foreshortened, not cropped away)
+        assert 40 < im.shape[1] / px_per_mm < 250

@@ -7,6 +7,7 @@ import functools
 import json
 import re
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -67,7 +68,38 @@ def solve_calls():
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory, solve_calls):
+def figure_checks():
+    """What each figure of the module's reproduce run looks like as matplotlib objects, by file name.
+
+    Every figure is saved through ``snakeik.plotting.save``; the wrapper inspects the figure
+    (axis labels, overlapping texts, title, 3-D panels) before saving it.
+    """
+    import snakeik.paper.reproduce.figures as figures
+    import snakeik.plotting as plotting
+
+    checks = {}
+    real = plotting.save
+
+    def checking(fig, path):
+        suptitle = getattr(fig, "_suptitle", None)
+        checks[Path(path).name] = {
+            "unlabelled": plotting.unlabelled_axes(fig),
+            "overlaps": plotting.text_overlaps(fig, pad_px=1.0),
+            "panels": plotting.panel_overlaps(fig),
+            "title": suptitle.get_text() if suptitle is not None else fig.axes[0].get_title(),
+            "axes3d": sum(hasattr(ax, "get_zlabel") for ax in fig.axes),
+            "axes": len(fig.axes),
+        }
+        real(fig, path)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plotting, "save", checking)
+        mp.setattr(figures, "save", checking)
+        yield checks
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, solve_calls, figure_checks):
     out = tmp_path_factory.mktemp("reproduce")
     outcomes = reproduce(out, quick=True, targets=N_TARGETS, timing_samples=N_TIMED, show_progress=False)
     return out, {o.name: o for o in outcomes}
@@ -495,3 +527,67 @@ def test_only_run_onto_an_unmergeable_summary_is_refused(tmp_path):
     (tmp_path / "summary.json").write_text("{not json")
     with pytest.raises(ScopeMismatch, match="is not a readable reproduce summary"):
         reproduce(tmp_path, only="path", **_SMALL)
+
+
+# ------------------------------------------------------------------------------ figures for a paper
+def test_every_figure_has_labelled_axes_legible_texts_and_a_title(run, figure_checks):
+    _, outcomes = run
+    pngs = sorted(p.name for o in outcomes.values() for p in o.figures)
+    assert len(pngs) == 8 and sorted(figure_checks) == pngs  # every figure went through the check
+    for name, check in figure_checks.items():
+        assert check["unlabelled"] == [], name  # every data panel: x, y (and z) labelled
+        assert check["overlaps"] == [], name  # no two labels (e.g. via-points) or titles overlap
+        assert check["panels"] == [], name  # no 3-D box, tick label or z label runs into a neighbour
+        assert check["title"].startswith(("Fig. ", "Follow-the-lead")), name
+
+
+def test_fig8_and_fig9_panels(run, figure_checks):
+    assert figure_checks["fig8_postures.png"]["axes3d"] == 15  # one 3-D panel per Table 3 row
+    fig9 = figure_checks["fig9_path.png"]
+    # every run of the path experiment is drawn (the exact method's plain run was missing),
+    # plus the via-points from above and the clearance per via-point
+    from snakeik.paper.reproduce.exp_path import RUNS
+
+    assert fig9["axes3d"] == len(RUNS) == 4 and fig9["axes"] == len(RUNS) + 2
+
+
+def test_figure_checks_catch_overlapping_labels_and_missing_axis_labels():
+    from snakeik.plotting import _plt, new_3d_axes, panel_overlaps, text_overlaps, unlabelled_axes
+
+    plt = _plt()
+    fig, ax = plt.subplots()
+    ax.text(0.5, 0.5, "P1")
+    ax.text(0.51, 0.5, "P2")
+    ax.text(0.1, 0.1, "far")
+    assert text_overlaps(fig) == [("P1", "P2")]
+    assert unlabelled_axes(fig) == ["(untitled): missing x", "(untitled): missing y"]
+    plt.close(fig)
+    # the old Fig. 9: ten via-point labels on a 5.7 mm circle in a 90 mm 3-D view
+    fig, ax = new_3d_axes("via-points")
+    t = np.linspace(0, 2 * np.pi, 10, endpoint=False)
+    for i, (x, y) in enumerate(zip(30 + 5.7 * np.cos(t), 25 + 5.7 * np.sin(t), strict=True)):
+        ax.text(x, y, 55.0, f"P{i + 1}", fontsize=6)
+    ax.set_xlim(-30, 60), ax.set_ylim(-30, 60), ax.set_zlim(-10, 80)
+    assert unlabelled_axes(fig) == [] and len(text_overlaps(fig)) >= 3
+    plt.close(fig)
+    # a 3-D axes without its labels is unlabelled (its `axison` is always False)
+    fig, ax = new_3d_axes("bare")
+    ax.set_xlabel(""), ax.set_ylabel(""), ax.set_zlabel("")
+    assert unlabelled_axes(fig) == ["bare: missing x", "bare: missing y", "bare: missing z"]
+    plt.close(fig)
+    # an enlarged 3-D box runs into the panels beside it; its z label into the next y label
+    fig = plt.figure(figsize=(8, 4))
+    grid = fig.add_gridspec(1, 3, wspace=0.0)
+    for i in range(2):
+        ax = fig.add_subplot(grid[0, i], projection="3d", title=f"3-D {i}")
+        ax.set_box_aspect((1, 1, 1), zoom=1.3)
+        ax.set_zlabel("z (mm)")
+    fig.add_subplot(grid[0, 2], title="2-D", ylabel="y (mm)")
+    assert panel_overlaps(fig) == [("3-D 0", "3-D 1"), ("3-D 1", "2-D")]
+    plt.close(fig)
+    fig = plt.figure(figsize=(8, 4))
+    grid = fig.add_gridspec(1, 3, wspace=0.5)
+    for i in range(3):  # titles wider than their panels are text_overlaps' business, not this one's
+        fig.add_subplot(grid[0, i], title=f"{i}: a title much wider than its own panel", ylabel="y (mm)")
+    assert panel_overlaps(fig) == []
+    plt.close(fig)

@@ -169,6 +169,60 @@ def set_equal_3d(ax: Axes3D, points: ArrayLike) -> None:
     ax.set_zlim(mid[2] - half, mid[2] + half)
 
 
+def fit_3d(
+    ax: Axes3D, points: ArrayLike, *, pad: float = 0.04, min_fraction: float = 0.3, zoom: float = 1.0
+) -> None:
+    """Equal scale on every axis, with the box shaped like the points so they fill the panel.
+
+    :func:`set_equal_3d` puts the points in a cube, so a flat or long scene fills a fraction of
+    it; here each axis spans the points' own range (plus ``pad``), and the box aspect follows
+    the ranges, so 1 mm is as long on every axis.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        The axes.
+    points : array_like, shape (..., 3)
+        Points that must be in view, mm.
+    pad : float
+        Margin on each side, as a fraction of the largest range.
+    min_fraction : float
+        No axis gets less than this fraction of the largest range (a flat scene keeps some depth).
+    zoom : float
+        Size of the 3-D box in its panel (matplotlib's ``set_box_aspect`` zoom; 1 leaves
+        room for the axis labels in any view, about 1.2 fills the panel).
+    """
+    p = np.asarray(points, float).reshape(-1, 3)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    largest = max(float((hi - lo).max()), 1e-9)  # 1e-9 mm: one point still gets a view
+    span = np.maximum(hi - lo, min_fraction * largest) + 2 * pad * largest
+    mid = (lo + hi) / 2
+    ax.set_xlim(mid[0] - span[0] / 2, mid[0] + span[0] / 2)
+    ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
+    ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
+    ax.set_box_aspect(tuple(float(v) for v in span), zoom=zoom)
+
+
+def label_3d(ax: Axes3D, size: int = 8, nbins: int = 4) -> None:
+    """Label the axes of a 3-D panel ``x (mm)``, ``y (mm)``, ``z (mm)``, with at most ``nbins`` ticks each.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        The axes.
+    size : int
+        Label font size, points (tick labels two points smaller).
+    nbins : int
+        Most tick intervals per axis (a narrow axis stays legible).
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    for name in ("x", "y", "z"):
+        getattr(ax, f"set_{name}label")(f"{name} (mm)", fontsize=size, labelpad=1)
+        getattr(ax, f"{name}axis").set_major_locator(MaxNLocator(nbins=nbins))
+    ax.tick_params(labelsize=max(size - 2, 5), pad=0)
+
+
 def save(fig: Figure, path: str | Path) -> None:
     """Save a figure (120 dpi, tight) and close it.
 
@@ -186,6 +240,142 @@ def save(fig: Figure, path: str | Path) -> None:
             fig.savefig(tmp, dpi=120, bbox_inches="tight", format=Path(path).suffix[1:] or None)
     finally:
         _plt().close(fig)
+
+
+def _axes_on(ax: Any) -> bool:
+    """Whether an axes draws its axis lines (a 3-D axes keeps that in ``_axis3don``, its
+    ``axison`` is always False)."""
+    return bool(getattr(ax, "_axis3don", ax.axison))
+
+
+def unlabelled_axes(fig: Figure) -> list[str]:
+    """Axes of a figure that show data but lack an axis label (for tests of paper figures).
+
+    An axes counts when its axis lines are on (a picture with ``set_axis_off`` does not); it
+    needs a non-empty x and y label, and a z label when it is 3-D.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+
+    Returns
+    -------
+    list of str
+        ``"<axes title>: missing x"``-style entries; empty when every axes is labelled.
+    """
+    missing = []
+    for ax in fig.axes:
+        if not _axes_on(ax) or ax.get_label() == "<colorbar>":
+            continue
+        names = ("x", "y", "z") if hasattr(ax, "get_zlabel") else ("x", "y")
+        for name in names:
+            if not getattr(ax, f"get_{name}label")().strip():
+                missing.append(f"{ax.get_title() or '(untitled)'}: missing {name}")
+    return missing
+
+
+def text_overlaps(fig: Figure, *, pad_px: float = 0.0) -> list[tuple[str, str]]:
+    """Pairs of texts that overlap on the canvas (for tests that labels stay legible).
+
+    Checked: the free texts of each axes (``ax.text``, e.g. via-point labels) among
+    themselves, and every axes title and axis label (x, y and z) against every other title
+    and axis label of the figure and the figure's suptitle.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Drawn here (Agg) to know where its texts land.
+    pad_px : float
+        Extra margin around each text box, pixels.
+
+    Returns
+    -------
+    list of (str, str)
+        The overlapping texts; empty when none overlap.
+    """
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+
+    def extent(t: Any) -> Any:
+        if not hasattr(t, "get_position_3d"):
+            return t.get_window_extent(renderer)
+        # a 3-D text is placed at its projection only while it is drawn: project it here
+        from mpl_toolkits.mplot3d import proj3d
+
+        x, y, z = t.get_position_3d()
+        x2, y2, _ = proj3d.proj_transform(x, y, z, t.axes.get_proj())
+        old = t.get_position()
+        t.set_position((x2, y2))
+        try:
+            return t.get_window_extent(renderer)
+        finally:
+            t.set_position(old)
+
+    def boxes(texts: Sequence[Any]) -> list[tuple[str, Any]]:
+        return [
+            (t.get_text(), extent(t).padded(pad_px))
+            for t in texts
+            if t.get_visible() and t.get_text().strip()
+        ]
+
+    def pairs(items: list[tuple[str, Any]]) -> list[tuple[str, str]]:
+        return [
+            (a, b)
+            for i, (a, box_a) in enumerate(items)
+            for b, box_b in items[i + 1 :]
+            if box_a.overlaps(box_b)
+        ]
+
+    found = []
+    for ax in fig.axes:
+        found += pairs(boxes(ax.texts))
+    titles = [ax.title for ax in fig.axes]
+    for ax in fig.axes:
+        if _axes_on(ax):
+            titles += [getattr(ax, f"{n}axis").label for n in ("x", "y", "z") if hasattr(ax, f"{n}axis")]
+    suptitle = getattr(fig, "_suptitle", None)  # matplotlib keeps it private
+    if suptitle is not None:
+        titles.append(suptitle)
+    found += pairs(boxes(titles))
+    return found
+
+
+def panel_overlaps(fig: Figure, *, pad_px: float = 0.0) -> list[tuple[str, str]]:
+    """Pairs of axes whose drawn extents (box, axis lines, ticks, tick labels, axis labels) overlap.
+
+    A 3-D box, its tick labels or its z label spilling into the next panel shows here.  Titles
+    are left to :func:`text_overlaps` (a title wider than its panel would otherwise count
+    against the next panel's y label beside it, which it does not touch).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Drawn here (Agg).
+    pad_px : float
+        Extra margin around each extent, pixels.
+
+    Returns
+    -------
+    list of (str, str)
+        The overlapping axes, by title (or ``"axes <i>"``); empty when none overlap.
+    """
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    from matplotlib.transforms import Bbox
+
+    def extent(ax: Any) -> Any:
+        parts = [ax.get_window_extent(renderer)]
+        for name in ("x", "y", "z"):
+            axis = getattr(ax, f"{name}axis", None)
+            box = axis.get_tightbbox(renderer) if axis is not None and _axes_on(ax) else None
+            if box is not None and box.width > 0 and box.height > 0:
+                parts.append(box)
+        return Bbox.union(parts).padded(pad_px)
+
+    boxes = [(ax.get_title() or f"axes {i}", extent(ax)) for i, ax in enumerate(fig.axes) if ax.get_visible()]
+    return [
+        (a, b) for i, (a, box_a) in enumerate(boxes) for b, box_b in boxes[i + 1 :] if box_a.overlaps(box_b)
+    ]
 
 
 # ---------------------------------------------------------------- follow-the-lead

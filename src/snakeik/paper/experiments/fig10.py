@@ -22,7 +22,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -36,9 +36,10 @@ from snakeik.model.mass import MassModel
 from snakeik.model.presets import preset
 from snakeik.model.robot import Robot
 from snakeik.paper import printed_tables
+from snakeik.paper.experiments.fig10_result import Fig10Result
 from snakeik.paper.reproduce.tables import Table, to_markdown, write_table
 from snakeik.paper.workspace import QUICK_SEED
-from snakeik.sim.budget import TERMS, BudgetResult, ErrorSources, run_budget
+from snakeik.sim.budget import TERMS, ErrorSources, run_budget
 from snakeik.sim.tracker import TrackerModel
 
 __all__ = [
@@ -94,35 +95,6 @@ _TERM_LABEL = {
     "offset": "offset vs model",
     "total": "total vs target",
 }
-
-
-@dataclass(frozen=True)
-class Fig10Result:
-    """The experiment's outcome.
-
-    Attributes
-    ----------
-    method : str
-        IK method (``"paper"`` or ``"exact"``).
-    labels : tuple of str
-        ``"default"``, ``"row 13"``, ``"row 14"``, ``"row 15"``.
-    budget : BudgetResult
-        Every trial's points and error vectors.
-    ik_error_mm : ndarray, shape (4,)
-        The IK's own error per posture.
-    seconds : float
-        Wall time of the Monte Carlo (twin + tracker), s.
-    actuator : ActuatorModel
-    tracker : TrackerModel
-    """
-
-    method: str
-    labels: tuple[str, ...]
-    budget: BudgetResult
-    ik_error_mm: Array
-    seconds: float
-    actuator: ActuatorModel
-    tracker: TrackerModel
 
 
 def fig10_postures(method: str = "paper", robot: Robot | None = None) -> tuple[tuple[str, ...], Array, Array]:
@@ -372,7 +344,12 @@ def write_runs(result: Fig10Result, out: str | Path) -> list[Path]:
 
 # ---------------------------------------------------------------------------------- figure
 def fig10_figure(result: Fig10Result, out: str | Path, *, render: bool = True) -> tuple[Path, str]:
-    """Four postures in the spirit of Fig. 10a-d, with the error offsets annotated.
+    """The figure in the spirit of Fig. 10a-d, with the offsets made visible.
+
+    Each posture rendered by MuJoCo (the robot filling its panel), each trial's offset from
+    the model tip in mm (magnified about 40 times relative to the picture, with a scale bar),
+    the offsets' histogram per posture and the error budget; see
+    :mod:`snakeik.paper.experiments.fig10_plot`.
 
     Parameters
     ----------
@@ -387,66 +364,11 @@ def fig10_figure(result: Fig10Result, out: str | Path, *, render: bool = True) -
     -------
     path : Path
     note : str
-        How the panels were made.
+        How the posture panels were made.
     """
-    from snakeik.model.files import atomic_path
-    from snakeik.plotting import _plt
+    from snakeik.paper.experiments.fig10_plot import fig10_plot
 
-    plt = _plt()
-    b = result.budget
-    robot = preset("paper-4link")
-    images = None
-    note = "matplotlib drawing (rendering not requested)"
-    if render:
-        from snakeik.sim.render import render_postures
-        from snakeik.sim.twin import Twin
-
-        twin = Twin(robot, actuator=replace(result.actuator, backlash_deg=0.0))
-        qpos = twin.qpos(b.q_ik)
-        markers = np.stack([b.targets, b.measured.mean(axis=1)], axis=1) / 1000.0
-        rendering = render_postures(
-            twin.xml, qpos, markers_m=markers, marker_rgba=[[0.85, 0.1, 0.1, 1.0], [0.1, 0.6, 0.1, 1.0]]
-        )
-        images, note = rendering.images, rendering.note
-    fig = plt.figure(figsize=(12, 10))
-    for i, label in enumerate(result.labels):
-        s = b.stats(i)
-        text = (
-            f"offset vs model {s['offset'].mean:.2f} mm (p95 {s['offset'].p95:.2f})\n"
-            f"IK {s['ik'].mean:.3f} | mech {s['mechanism'].mean:.3f} | "
-            f"tracker {s['tracker'].mean:.3f} | reg {s['registration'].mean:.3f} mm"
-        )
-        title = f"({'abcd'[i] if i < 4 else i}) {label}: target {np.round(b.targets[i], 1).tolist()}"
-        if images is not None:
-            ax = fig.add_subplot(2, 2, i + 1)
-            ax.imshow(images[i])
-            ax.set_axis_off()
-        else:
-            from snakeik.model.kinematics import fk_joints
-
-            ax = fig.add_subplot(2, 2, i + 1, projection="3d")
-            pts = fk_joints(robot, b.q_ik[i])
-            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", color="0.4", lw=3, ms=3)
-            ax.scatter(*b.targets[i], color="tab:red", s=30, label="target")
-            ax.scatter(*b.measured[i].mean(axis=0), color="tab:green", s=30, label="measured (mean)")
-            ax.set_xlabel("x (mm)")
-            ax.set_ylabel("y (mm)")
-            ax.set_zlabel("z (mm)")
-            if i == 0:
-                ax.legend(loc="upper left", fontsize=8)
-        ax.set_title(title, fontsize=9)
-        put_text = ax.text if images is not None else ax.text2D
-        put_text(0.02, 0.02, text, transform=ax.transAxes, color="tab:red", fontsize=8, va="bottom")
-    fig.suptitle(
-        f"Fig. 10 on the digital twin ({result.method} IK, {b.simulated.shape[1]} trials): "
-        "red = target, green = measured tip (mean)\n" + note,
-        fontsize=10,
-    )
-    path = Path(out)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    return path, note
+    return fig10_plot(result, out, render=render)
 
 
 # ---------------------------------------------------------------------------------- main

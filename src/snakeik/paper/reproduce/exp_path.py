@@ -120,8 +120,13 @@ def _figures(runs: dict[str, PathResult], scene: Scene, path: Any, settings: Set
     from snakeik.paper.reproduce.figures import fig9_path
 
     panels = [
-        {"title": RUNS[k][0], "q": runs[k].q, "collides": runs[k].collisions.any(axis=(-2, -1))}
-        for k in ("paper_plain", "paper_avoid", "exact_avoid")
+        {
+            "title": RUNS[k][0],
+            "q": runs[k].q,
+            "collides": runs[k].collisions.any(axis=(-2, -1)),
+            "clearance": runs[k].min_clearance_mm,
+        }
+        for k in RUNS  # every run: plain and with avoidance, for both methods
     ]
     targets = next(iter(runs.values())).targets
     out = settings.out / "fig9_path.png"

@@ -229,7 +229,7 @@ def _figures(t: _Table3, settings: Settings) -> tuple[Path, ...]:
         ]
         panels.append(
             {
-                "title": f"row {int(t.ids[i])} ({int(t.links[i])}-link)",
+                "title": f"Table 3 row {int(t.ids[i])} ({int(t.links[i])}-link module)",
                 "robot": t.robots[int(t.links[i])],
                 "configs": configs,
                 "target": t.targets[i],

@@ -138,7 +138,9 @@ def _figures(runs: _Runs, settings: Settings) -> tuple[Path, ...]:
             }
             for n in LINKS
         ]
-        figures.append(fig11_scatter(panels, settings.out / f"fig11_reach_{m}.png", seed=settings.seed))
+        title = f"Fig. 11 — Table 4 workspace targets reached within 1 mm, {label}"
+        path = settings.out / f"fig11_reach_{m}.png"
+        figures.append(fig11_scatter(panels, path, seed=settings.seed, title=title))
     return tuple(figures)
 
 

@@ -7,15 +7,29 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from snakeik.plotting import _plt, draw_robot, save, set_equal_3d
+from snakeik.plotting import _plt, draw_robot, fit_3d, label_3d, save
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from snakeik.model.robot import Robot
     from snakeik.safety.obstacles import Spheres
 
-__all__ = ["fig8_postures", "fig9_path", "fig11_scatter", "fig12_accuracy", "fig13_convergence", "fig_follow"]
+__all__ = [
+    "build_fig8",
+    "build_fig9",
+    "fig8_postures",
+    "fig9_path",
+    "fig11_scatter",
+    "fig12_accuracy",
+    "fig13_convergence",
+    "fig_follow",
+]
+
+#: How much of its panel a 3-D box of Fig. 9 fills (see :func:`snakeik.plotting.fit_3d`).
+FIG9_ZOOM = 1.1
 
 #: One panel of a figure: a dict of named parts (see each function).
 Panel = Mapping[str, Any]
@@ -37,10 +51,16 @@ def fig8_postures(panels: Sequence[Panel], path: PathLike) -> Path:
         ``(q (n,), color, label)``, drawn first widest.
     path : path-like
     """
+    save(build_fig8(panels), path)
+    return Path(path)
+
+
+def build_fig8(panels: Sequence[Panel]) -> Figure:
+    """The Fig. 8 figure (see :func:`fig8_postures`), not saved."""
     plt = _plt()
     cols = 5
     rows = -(-len(panels) // cols)
-    fig = plt.figure(figsize=(3.2 * cols, 3.0 * rows))
+    fig = plt.figure(figsize=(3.5 * cols, 3.5 * rows))
     handles = {}
     for k, panel in enumerate(panels):
         ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
@@ -52,23 +72,30 @@ def fig8_postures(panels: Sequence[Panel], path: PathLike) -> Path:
             )
             handles[label] = ax.lines[-1]
             pts.append(p)
-        ax.scatter(*panel["target"], marker="*", s=60, color="tab:red")
-        set_equal_3d(ax, np.concatenate(pts))
-        ax.set_title(panel["title"], fontsize=9)
-        ax.tick_params(labelsize=6)
+        handles["target"] = ax.scatter(*panel["target"], marker="*", s=70, color="tab:red", depthshade=False)
+        base = pts[2][0]  # the first posture's first joint point
+        handles["base"] = ax.scatter(*base, marker="s", s=28, color="k", depthshade=False)
+        fit_3d(ax, np.concatenate(pts), min_fraction=0.5)
+        ax.set_title(panel["title"], fontsize=10, pad=0)
+        label_3d(ax, size=8)
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=len(handles), fontsize=9)
-    fig.suptitle("Fig. 8 — postures for the 15 targets of Table 3 (red star: target; mm)")
-    save(fig, path)
-    return Path(path)
+    fig.suptitle("Fig. 8 — postures for the 15 targets of Table 3 (axes in mm)")
+    fig.subplots_adjust(left=0.02, right=0.96, bottom=0.07, top=0.93, wspace=0.18, hspace=0.3)
+    return fig
 
 
-def fig11_scatter(panels: Sequence[Panel], path: PathLike, *, seed: int = 0) -> Path:
+def fig11_scatter(panels: Sequence[Panel], path: PathLike, *, seed: int = 0, title: str = "") -> Path:
     """Fig. 11: workspace targets coloured reached / unreached, one 3-D panel each.
 
     Parameters
     ----------
     panels : list of dict
         Keys ``title``, ``targets (N, 3)`` mm, ``reached (N,)`` bool.
+    path : path-like
+    seed : int
+        Seed of the subsample drawn when a panel has more than :data:`SCATTER_REACHED_MAX` points.
+    title : str
+        Figure title (none if empty).
     """
     plt = _plt()
     rng = np.random.default_rng(seed)
@@ -100,12 +127,12 @@ def fig11_scatter(panels: Sequence[Panel], path: PathLike, *, seed: int = 0) -> 
             alpha=0.6,
             label=f"not reached: {int((~ok).sum()):,}",
         )
-        set_equal_3d(ax, t)
-        ax.set_title(panel["title"], fontsize=9)
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_zlabel("z (mm)")
-        ax.legend(loc="upper left", fontsize=7, markerscale=4)
+        fit_3d(ax, t)
+        ax.set_title(panel["title"], fontsize=10)
+        label_3d(ax, size=9, nbins=5)
+        ax.legend(loc="upper left", fontsize=8, markerscale=4)
+    if title:
+        fig.suptitle(title, fontsize=11)
     save(fig, path)
     return Path(path)
 
@@ -135,6 +162,7 @@ def fig12_accuracy(
             xi, 1 if np.isnan(v) else v + 1, "n/a" if np.isnan(v) else f"{v:.1f}", ha="center", fontsize=7
         )
     ax.set_xticks(x, labels, rotation=20, fontsize=8)
+    ax.set_xlabel("IK method")
     ax.set_ylabel(f"targets within {threshold_mm:g} mm (%)")
     ax.set_ylim(0, 110)
     ax.set_title(f"Fig. 12 — accuracy at {threshold_mm:g} mm, four-link workspace")
@@ -182,6 +210,10 @@ def fig9_path(
 ) -> Path:
     """Fig. 9: the path, its via-points, the obstacles and the posture at each via-point.
 
+    One 3-D panel per run (the paper's Fig. 9a/9b and ours), then the via-points seen from
+    above with their labels (they sit on a circle too small to label in 3-D), and each run's
+    clearance per via-point.
+
     Parameters
     ----------
     robot : Robot
@@ -191,36 +223,108 @@ def fig9_path(
     obstacles : Spheres
         The scene's obstacles (the paper's organs).
     panels : list of dict
-        Keys ``title``, ``q (k, n)``, ``collides (k,)`` bool (drawn red).
+        Keys ``title``, ``q (k, n)``, ``collides (k,)`` bool (drawn red) and
+        ``clearance (k,)`` mm (smallest capsule clearance per via-point).
+    path : path-like
     """
+    save(build_fig9(robot, path_points, via_points, obstacles, panels), path)
+    return Path(path)
+
+
+def build_fig9(
+    robot: Robot,
+    path_points: ArrayLike,
+    via_points: ArrayLike,
+    obstacles: Spheres,
+    panels: Sequence[Panel],
+) -> Figure:
+    """The Fig. 9 figure (see :func:`fig9_path`), not saved."""
+    from snakeik.model.kinematics import fk_joints
     from snakeik.plotting import draw_spheres
 
     plt = _plt()
-    fig = plt.figure(figsize=(5.2 * len(panels), 5.0))
     path_points = np.asarray(path_points, float)
-    via_points = np.asarray(via_points, float)
+    via = np.asarray(via_points, float)
+    n = len(panels)
+    rows = 2
+    cols = -(-n // rows) + 1  # the runs, then a column for the top view and the clearances
+    fig = plt.figure(figsize=(5.2 * cols, 5.0 * rows))
+    grid = fig.add_gridspec(
+        rows, cols, width_ratios=(1.0,) * (cols - 1) + (0.8,), wspace=0.4, hspace=0.2, top=0.9, bottom=0.06
+    )
+    scene = [
+        path_points,
+        np.zeros((1, 3)),
+        obstacles.centers + obstacles.radii[:, None],
+        obstacles.centers - obstacles.radii[:, None],
+    ]
+    for panel in panels:  # one view for every run, so the panels compare
+        scene.append(fk_joints(robot, np.asarray(panel["q"], float)).reshape(-1, 3))
+    view = np.concatenate(scene)
     for k, panel in enumerate(panels):
-        ax = fig.add_subplot(1, len(panels), k + 1, projection="3d")
+        ax = fig.add_subplot(grid[k % rows, k // rows], projection="3d")
         draw_spheres(ax, obstacles.centers, obstacles.radii, names=obstacles.names)
-        ax.plot(*path_points.T, color="0.4", lw=0.8)
-        ax.scatter(*via_points.T, color="k", s=10)
+        ax.plot(*path_points.T, color="0.3", lw=0.9)
+        ax.scatter(*via.T, color="k", s=8, depthshade=False)
+        ax.text(*(via[0] + [0.0, 0.0, 4.0]), "P1", fontsize=7)
+        collides = np.asarray(panel["collides"], bool)
         # a run that stopped early has fewer postures than via-points
-        for i, (p, q) in enumerate(zip(via_points, panel["q"], strict=False)):
-            ax.text(*p, f"P{i + 1}", fontsize=6)
-            draw_robot(ax, robot, q, color="tab:red" if panel["collides"][i] else "C0", lw=1.2, alpha=0.7)
-        pts = [
-            path_points,
-            np.zeros((1, 3)),
-            obstacles.centers + obstacles.radii[:, None],
-            obstacles.centers - obstacles.radii[:, None],
-        ]
-        set_equal_3d(ax, np.concatenate(pts))
-        ax.set_title(panel["title"] + " (red: collides)", fontsize=9)
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_zlabel("z (mm)")
-    save(fig, path)
-    return Path(path)
+        for i, q in enumerate(panel["q"]):
+            draw_robot(ax, robot, q, color="tab:red" if collides[i] else "C0", lw=1.2, alpha=0.7)
+        fit_3d(ax, view, min_fraction=0.5, zoom=FIG9_ZOOM)
+        label_3d(ax, size=8)
+        hits = int(collides[: len(panel["q"])].sum())
+        ax.set_title(
+            f"({'abcdefgh'[k]}) {panel['title']}: {hits} of {len(via)} via-points collide (red)",
+            fontsize=9,
+        )
+    _via_top_view(fig.add_subplot(grid[0, cols - 1]), path_points, via, "abcdefgh"[n])
+    ax = fig.add_subplot(grid[1, cols - 1])
+    for k, panel in enumerate(panels):
+        c = np.asarray(panel["clearance"], float)
+        ax.plot(
+            np.arange(1, len(c) + 1), c, "o-", ms=3.5, lw=1.1, label=f"({'abcdefgh'[k]}) {panel['title']}"
+        )
+    ax.axhline(0.0, color="tab:red", lw=0.9, ls="--")
+    ax.set_xticks(np.arange(1, len(via) + 1), [f"P{i + 1}" for i in range(len(via))], fontsize=7)
+    ax.set_xlabel("via-point")
+    ax.set_ylabel("smallest link-organ clearance (mm)")
+    ax.tick_params(axis="y", labelsize=7)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"({'abcdefgh'[n + 1]}) clearance per via-point (below 0: collision)", fontsize=9)
+    fig.suptitle("Fig. 9 — path with obstacles: plain IK and IK with collision avoidance", fontsize=11)
+    return fig
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``v / |v|``, or the x axis for a vector shorter than 1e-9 mm."""
+    norm = float(np.linalg.norm(v))
+    return v / norm if norm > 1e-9 else np.array([-1.0, 0.0, 0.0])
+
+
+def _via_top_view(ax: Any, path_points: NDArray[np.float64], via: NDArray[np.float64], letter: str) -> None:
+    """The via-points from above (x-y, mm), labelled outward from the path's centre."""
+    centre = via.mean(axis=0)
+    radius = float(np.linalg.norm(via[:, :2] - centre[:2], axis=1).max())
+    closed = np.vstack([path_points, path_points[:1]])
+    ax.plot(closed[:, 0], closed[:, 1], color="0.3", lw=1.0)
+    ax.scatter(via[:, 0], via[:, 1], color="k", s=14, zorder=3)
+    for i, p in enumerate(via):
+        d = p[:2] - centre[:2]
+        norm = float(np.linalg.norm(d))
+        u = d / norm if norm > 1e-9 else np.array([1.0, 0.0])  # 1e-9 mm: a via-point at the centre
+        q = p[:2] + 0.28 * radius * u
+        ax.text(q[0], q[1], f"P{i + 1}", fontsize=8, ha="center", va="center")
+    reach = 1.6 * radius  # room for the labels outside the circle
+    ax.set_xlim(centre[0] - reach, centre[0] + reach)
+    ax.set_ylim(centre[1] - reach, centre[1] + reach)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.tick_params(labelsize=7)
+    z = via[:, 2]
+    where = f"z = {z.mean():.0f} mm" if float(np.ptp(z)) < 1e-6 else f"z {z.min():.0f}–{z.max():.0f} mm"
+    ax.set_title(f"({letter}) via-points P1–P{len(via)} from above ({where})", fontsize=9)
 
 
 def fig_follow(
@@ -230,6 +334,7 @@ def fig_follow(
     path: PathLike,
     *,
     max_bodies: int = 10,
+    behind_mm: float = 60.0,
 ) -> Path:
     """Follow-the-lead: the lumen center-line, the obstacles and the body in several states.
 
@@ -238,13 +343,25 @@ def fig_follow(
     panels : list of dict
         Keys ``title``, ``plan`` (:class:`snakeik.motion.follow.FollowPlan`) and ``keys_only``
         (draw module steps only, or every state including the sub-steps).
+    max_bodies : int
+        Most bodies drawn per panel.
+    behind_mm : float
+        How much of the stage axis behind the lumen's entry stays in view, mm.
     """
     from snakeik.plotting import draw_spheres
 
     plt = _plt()
-    fig = plt.figure(figsize=(6.2 * len(panels), 5.4))
+    from snakeik.plotting import _clip_kw
+
+    clip = _clip_kw()
+    fig = plt.figure(figsize=(6.4 * len(panels), 6.0))
     c = np.asarray(centerline, float)
     cmap = plt.get_cmap("viridis")
+    organ_extent = (
+        [obstacles.centers - obstacles.radii[:, None], obstacles.centers + obstacles.radii[:, None]]
+        if len(obstacles.radii)
+        else []
+    )
     for k, panel in enumerate(panels):
         plan = panel["plan"]
         ax = fig.add_subplot(1, len(panels), k + 1, projection="3d")
@@ -263,14 +380,19 @@ def fig_follow(
                 color=col,
                 lw=1.8,
                 label=f"state {int(t)} (step {int(plan.step[t])})" if j in (0, len(idx) - 1) else None,
+                **clip,
             )
-            ax.scatter(*pts[-1], color=col, s=12)
-        set_equal_3d(ax, np.concatenate([c, plan.joints[idx].reshape(-1, 3)]))
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_zlabel("z (mm)")
-        ax.set_title(panel["title"], fontsize=9)
-        ax.legend(fontsize=7)
-    fig.suptitle("Follow-the-lead: a snake on its insertion stage entering a lumen", fontsize=10)
+            ax.scatter(*pts[-1], color=col, s=14, depthshade=False)
+        # the lumen fills the panel; the retracted body on the stage axis behind it is clipped
+        behind = c[0] + behind_mm * _unit(plan.joints[0][0] - c[0])
+        fit_3d(ax, np.concatenate([c, behind[None], *organ_extent]), min_fraction=0.35)
+        label_3d(ax, size=9, nbins=5)
+        ax.set_title(f"({'abcdefgh'[k]}) {panel['title']}", fontsize=10)
+        ax.legend(fontsize=8, loc="upper left")
+    fig.suptitle(
+        f"Follow-the-lead: a snake on its insertion stage entering a lumen (the stage axis is clipped "
+        f"{behind_mm:g} mm behind the entry)",
+        fontsize=11,
+    )
     save(fig, path)
     return Path(path)
