@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from snakeik.ik.redundancy import CRITERIA
 from snakeik.model.files import atomic_write
+from snakeik.viewer.frames import quiet_bad_messages
 from snakeik.viewer.geometry import (
     MM_TO_SCENE,
     capsule_instances,
@@ -126,6 +127,7 @@ class ViewerApp:
         self.save_dir = Path(save_dir)
         self.state_file = None if state_file is None else Path(state_file)
         self.server = viser.ViserServer(host=host, port=port, label=label, verbose=False)
+        quiet_bad_messages(self.server)  # a malformed websocket frame: one line, no traceback
         self.queue = LatestQueue()
         #: (kind, seconds from queueing to the update sent) of the latest requests applied
         self.latencies_s: deque[tuple[str, float]] = deque(maxlen=10_000)
