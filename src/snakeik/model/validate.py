@@ -6,8 +6,9 @@ first offending index (the style of scipy's rigid-transform errors).
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Collection
+from collections.abc import Collection, Iterable
 from typing import SupportsFloat, SupportsIndex
 
 import numpy as np
@@ -50,13 +51,41 @@ def as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
         raise TypeError(f"{what}, got {type(value).__name__}: {exc}") from None
     # booleans, complex numbers and strings are not lengths or angles (true is not 1)
     if raw.dtype.kind in "bcUSV" or (raw.dtype.kind == "O" and _has_non_real(raw)):
-        raise TypeError(f"{what}, got {raw.dtype} values: {value!r}")
+        raise TypeError(f"{what}, got {raw.dtype} values: {value!r:.80}")
+    if isinstance(value, (list, tuple)) and raw.dtype.kind in "iuf" and _has_bool(value):
+        # numpy makes [True, 0, 50] an int array and [1.5, True] a float one: True would be 1
+        raise TypeError(f"{what}, got a bool in {type(value).__name__} {value!r:.80}")
     try:
         return np.asarray(raw, dtype=np.float64)
     except OverflowError:  # a Python int beyond the float range (10**400)
         raise ValueError(f"{name} must be finite (no NaN or inf): a value is too large for a float") from None
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{what}, got {type(value).__name__}: {exc}") from None
+
+
+def _has_bool(value: list[object] | tuple[object, ...]) -> bool:
+    """Whether a (nested) list or tuple holds a bool or a bool array anywhere.
+
+    One nesting level at a time, by the set of element types (C loops): a 100,000 x 3 list of
+    floats takes a fraction of what ``np.asarray`` takes to convert it.
+    """
+    level: Iterable[object] = value
+    while True:
+        items = list(level)
+        types = set(map(type, items))
+        if bool in types or np.bool_ in types:
+            return True
+        if any(issubclass(t, np.ndarray) for t in types) and any(
+            isinstance(v, np.ndarray) and v.dtype.kind == "b" for v in items
+        ):
+            return True
+        nested = [t for t in types if issubclass(t, (list, tuple))]
+        if not nested:
+            return False
+        if len(nested) == len(types):  # every element a list or tuple (rows of points)
+            level = itertools.chain.from_iterable(items)  # type: ignore[arg-type]
+        else:
+            level = itertools.chain.from_iterable(v for v in items if isinstance(v, (list, tuple)))
 
 
 def _has_non_real(raw: NDArray[np.object_]) -> bool:
@@ -164,6 +193,45 @@ def as_joints(value: ArrayLike, n: int, name: str = "q") -> NDArray[np.float64]:
     ndarray, shape (..., n)
     """
     return as_vectors(value, n, name, f"{n} joint angles in rad")
+
+
+def as_per_target_joints(value: ArrayLike, n: int, count: int, name: str) -> NDArray[np.float64]:
+    """Joint vectors for ``count`` targets: one configuration, or one row per target.
+
+    For options such as ``reference``: shape ``(n,)`` (or any shape of ``n`` values with leading
+    ones, e.g. ``(1, n)``) is one configuration for every target; ``(count, n)`` is one per
+    target.  Any other shape is refused, even of the right size: ``(2, 3, n)`` for 6 targets
+    would otherwise be paired row by row with targets it was not laid out for (issue #26).
+
+    Parameters
+    ----------
+    value : array_like, shape (n,) or (count, n)
+        Joint angles, rad.
+    n : int
+        Number of joints.
+    count : int
+        Number of targets (the targets flattened to ``(count, 3)``).
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (1, n) or (count, n)
+
+    Raises
+    ------
+    ValueError
+        One line naming ``name``, the shapes accepted and the shape given.
+    """
+    arr = as_joints(value, n, name)
+    if arr.size == n:
+        return arr.reshape(1, n)
+    if arr.shape == (count, n):
+        return arr
+    raise ValueError(
+        f"{name} must have shape ({n},) or one row per target ({count}, {n}), got shape {arr.shape} "
+        "(another shape of that size is not paired with the targets row by row)"
+    )
 
 
 def check_choice(value: str, choices: Collection[str], name: str) -> str:
