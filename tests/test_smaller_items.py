@@ -89,10 +89,6 @@ def _refused(fn, **kwargs):
     return str(info.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="as_per_target_joints not yet called by ik/exact/options.py and long.py (the lead's files)",
-)
 def test_solve_refuses_a_reference_of_another_shape_but_the_same_size():
     """6 targets and a (2, 3, 4) reference: it was reshaped to (6, 4) and paired row by row."""
     rng = np.random.default_rng(0)

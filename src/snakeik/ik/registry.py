@@ -395,12 +395,6 @@ def _result_to_world(result: IKResult, point_extras: tuple[str, ...], T: NDArray
     )
 
 
-_ORIGIN: weakref.WeakKeyDictionary[Robot, Robot] = weakref.WeakKeyDictionary()
-
-
 def _at_origin(robot: Robot) -> Robot:
-    """``robot.at_origin()``, cached per robot (building a Robot costs tens of microseconds)."""
-    hit = _ORIGIN.get(robot)
-    if hit is None:
-        hit = _ORIGIN[robot] = robot.at_origin()
-    return hit
+    """``robot.at_origin()`` (cached by the robot itself)."""
+    return robot.at_origin()

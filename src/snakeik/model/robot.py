@@ -45,8 +45,6 @@ _FILE_KEYS = {
 _MODULE_KEYS = {"modules", "link_lengths", "twists"}
 
 Array = NDArray[np.float64]
-#: One row per link for the scalar code paths: ``(a, d, cos alpha, sin alpha, theta_offset)``.
-ScalarRow = tuple[float, float, float, float, float]
 
 
 def _readonly(arr: ArrayLike) -> Array:
@@ -221,7 +219,6 @@ class Robot:
     name: str
     _base_is_identity: bool = field(init=False, repr=False)
     _pose: Array = field(init=False, repr=False)
-    _scalar_rows: tuple[ScalarRow, ...] = field(init=False, repr=False)
 
     def __init__(
         self,
@@ -265,20 +262,13 @@ class Robot:
         self._derive()
 
     def _derive(self) -> None:
-        """Cached pose and scalar rows (set once, at construction)."""
+        """Cached pose (set once, at construction)."""
         base = self.base
         ins = self.insertion
         object.__setattr__(self, "_base_is_identity", bool(ins == 0.0 and np.array_equal(base, np.eye(4))))
         pose = np.array(base)
         pose[:3, 3] += ins * pose[:3, 0]
         object.__setattr__(self, "_pose", _readonly(pose))
-        # per-link (a, d, cos alpha, sin alpha, offset) as floats for scalar code paths
-        a, d, alpha, off = self.a, self.d, self.alpha, self.theta_offset
-        rows = tuple(
-            (float(a[i]), float(d[i]), math.cos(alpha[i]), math.sin(alpha[i]), float(off[i]))
-            for i in range(a.size)
-        )
-        object.__setattr__(self, "_scalar_rows", rows)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -602,11 +592,15 @@ class Robot:
         Returns
         -------
         Robot
-            ``self`` when it is already at the origin.
+            ``self`` when it is already at the origin; built once per robot (a robot never changes).
         """
         if self._base_is_identity:
             return self
-        return self._replaced(base=None, insertion=0.0, insertion_limits=None)
+        hit: Robot | None = self.__dict__.get("_origin")
+        if hit is None:
+            hit = self._replaced(base=None, insertion=0.0, insertion_limits=None)
+            object.__setattr__(self, "_origin", hit)
+        return hit
 
     def sub_chain(self, start: int, stop: int, *, name: str | None = None) -> Robot:
         """Links ``start:stop`` as a robot of their own (at the origin).

@@ -38,7 +38,7 @@ from snakeik.model.angles import wrap_angle
 from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
+from snakeik.model.validate import as_per_target_joints, as_points, check_choice, check_int, check_positive
 from snakeik.safety.obstacles import Spheres
 
 __all__ = ["LONG_CRITERIA", "LongOptions", "long_unsupported_reason", "parse_options", "solve_long"]
@@ -131,14 +131,9 @@ def parse_options(
     if reference is None:
         ref = np.zeros((N, m.n))
     else:
-        ref = as_joints(reference, m.n, "reference").reshape(-1, m.n)
+        ref = as_per_target_joints(reference, m.n, N, "reference")
         if ref.shape[0] == 1:
             ref = np.broadcast_to(ref, (N, m.n))
-        elif ref.shape[0] != N:
-            raise ValueError(
-                f"reference must have shape ({m.n},) or one row per target ({N}, {m.n}), "
-                f"got shape {np.shape(reference)}"
-            )
         ref = wrap_angle(ref) if m.full_turn else fit_into_limits(ref, m.limits)
     if steps is None:
         steps = DEFAULT_STEPS[criterion]

@@ -14,6 +14,7 @@ Omisore et al. (2017), Eq. 14 (DH transforms), Table 1 (the module), Table 4
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import replace
 from typing import Any
 
@@ -22,15 +23,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import batch as xb
 from snakeik.ik.exact import native
+from snakeik.ik.exact.core_call import CoreCall
 from snakeik.ik.exact.family import SelfMotion, feasible_theta1_intervals, self_motion
 from snakeik.ik.exact.model import (
     POLISH_STEPS,
     ExactModel,
-    check_tol,
     exact_model,
     is_long,
     supports_reason,
 )
+from snakeik.ik.exact.options import parse_options, reduce_reference
 from snakeik.ik.exact.search import DEFAULT_SAMPLES, Options, solve_batch
 from snakeik.ik.redundancy import CRITERIA, fit_into_limits, min_clearance
 from snakeik.ik.result import (
@@ -39,16 +41,18 @@ from snakeik.ik.result import (
     squeeze_one,
 )
 from snakeik.model.angles import TWO_PI, wrap_angle
-from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
+from snakeik.model.bounds import MAX_THREADS
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
+from snakeik.model.validate import as_points, check_int
 from snakeik.safety.obstacles import Spheres
 
 __all__ = [
     "DEFAULT_SAMPLES",
     "SelfMotion",
     "feasible_theta1_intervals",
+    "parse_options",
+    "reduce_reference",
     "self_motion",
     "solve_exact",
     "solve_exact_single",
@@ -56,75 +60,12 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
+#: Per robot, the core's call with the default options (None: the core does not answer them).
+_DEFAULT_CALLS: weakref.WeakKeyDictionary[Robot, CoreCall | None] = weakref.WeakKeyDictionary()
+_UNSET = object()
+
 #: Targets per call of the batch core (bounds memory: a few hundred bytes per target and candidate).
 _BATCH_ROWS = 65536
-_EMPTY = np.empty((0, 3))
-
-
-def parse_options(
-    m: ExactModel,
-    N: int,
-    *,
-    criterion: str = "closest",
-    reference: ArrayLike | None = None,
-    samples: int | None = None,
-    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
-    link_radius: float = LINK_RADIUS_MM,
-    tol_mm: float = EXACT_TOL_MM,
-    threads: int = 1,
-) -> Options:
-    """The options of :func:`solve_exact` for ``N`` targets of model ``m``, validated once into one value.
-
-    Parameters are those of :func:`solve_exact` (``steps`` is refused for 2/4 links before this).
-    Returns the :class:`~snakeik.ik.exact.search.Options` (``reference`` of shape (N, n), reduced).
-    """
-    if not isinstance(criterion, str):
-        raise TypeError(f"criterion must be a str, one of {sorted(CRITERIA)}, got {type(criterion).__name__}")
-    check_choice(criterion, CRITERIA, "criterion")
-    tol = check_tol(m, tol_mm)
-    if reference is None:
-        ref = np.zeros((N, m.n))
-    else:
-        ref = reduce_reference(m, as_joints(reference, m.n, "reference").reshape(-1, m.n))
-        if ref.shape[0] == 1:
-            ref = np.broadcast_to(ref, (N, m.n))
-        elif ref.shape[0] != N:
-            raise ValueError(
-                f"reference must have shape ({m.n},) or one row per target ({N}, {m.n}), "
-                f"got shape {np.shape(reference)}"
-            )
-    if samples is None:
-        samples = 0 if criterion == "closest" else DEFAULT_SAMPLES
-    samples = check_int(samples, "samples", minimum=0, maximum=MAX_THETA1_SAMPLES)
-    rho = check_positive(link_radius, "link_radius", allow_zero=True)
-    if obstacles is None:
-        if criterion == "clearance":
-            raise ValueError(
-                "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
-            )
-        centers, radii, has = _EMPTY, np.empty(0), False
-    else:
-        sp = Spheres.coerce(obstacles, "obstacles")
-        centers, radii, has = sp.centers, sp.radii, True
-    nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
-    return Options(criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads)
-
-
-def reduce_reference(m: ExactModel, ref: Array) -> Array:
-    """``ref (N, n)`` with each angle outside ``[lo - pi, hi + pi]`` of its joint reduced by whole turns.
-
-    An angle above ``hi + pi`` moves into ``(hi - pi, hi + pi]``, one below ``lo - pi`` into
-    ``[lo - pi, lo + pi)``: the same angle, the same nearest representative inside the limits,
-    without the precision a huge angle (1e9 rad) loses.  Angles inside stay bit-identical.
-    """
-    lo, hi = np.array(m.ref_lo), np.array(m.ref_hi)
-    above, below = ref > hi, ref < lo
-    if not (above.any() or below.any()):
-        return ref
-    with np.errstate(invalid="ignore"):
-        up = ref - TWO_PI * np.ceil((ref - hi) / TWO_PI)
-        down = ref + TWO_PI * np.ceil((lo - ref) / TWO_PI)
-    return np.where(above, up, np.where(below, down, ref))
 
 
 def solve_exact(
@@ -211,6 +152,7 @@ def solve_exact(
     ----------
     ``docs/exact_solver.md``; Omisore et al. (2017), Eq. 14 and Table 4.
     """
+    robot = robot.at_origin()  # targets, obstacles and answers are in the base frame
     if is_long(robot):
         return _solve_long(
             robot,
@@ -499,6 +441,23 @@ def solve_exact_single(
     point = as_points(target, "target")
     if point.shape != (3,):
         raise ValueError(f"target must have shape (3,) (x, y, z in mm), got shape {point.shape}")
+    if (
+        type(criterion) is str
+        and criterion == "closest"
+        and samples is None
+        and obstacles is None
+        and link_radius is LINK_RADIUS_MM
+        and tol_mm is EXACT_TOL_MM
+        and steps is None
+        and type(threads) is int
+        and threads == 1
+    ):  # the default options (a reference aside): parsed once per robot
+        core = _DEFAULT_CALLS.get(robot, _UNSET)
+        if core is _UNSET:
+            core = _DEFAULT_CALLS[robot] = CoreCall.setup(robot.at_origin(), "exact", {})
+        if core is not None:
+            assert isinstance(core, CoreCall)
+            return core.one(point, None if reference is None else core.reference_rows(reference, (), 1))
     return squeeze_one(
         solve_exact(
             robot,

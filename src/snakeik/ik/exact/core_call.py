@@ -1,0 +1,169 @@
+"""Criterion "closest" in the compiled core with the robot and options fixed: :class:`CoreCall`.
+
+The exact solver's keyword options are parsed once (:func:`snakeik.ik.exact.options.parse_options`,
+:func:`snakeik.ik.exact.long.parse_options`) into what a call of the core needs -- its model of the chain,
+the tolerance, the default reference row, threads and steps -- so that a call validates only its targets
+(and a per-call reference).  :class:`snakeik.ik.Solver` keeps one per solver; ``snakeik.solve`` on one target
+with default options keeps one per robot.  Targets and answers are in the robot's base frame.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import snakeik._core as _core
+from snakeik.ik.exact import native
+from snakeik.ik.exact.model import exact_model, is_long
+from snakeik.ik.result import SCALAR_ONE, IKResult, Status
+from snakeik.model.angles import wrap_angle
+from snakeik.model.robot import Robot
+from snakeik.model.validate import as_joints, as_per_target_joints
+
+__all__ = ["CoreCall"]
+
+Array = NDArray[np.float64]
+
+_REACHED = int(Status.REACHED)
+
+
+class CoreCall:
+    """One robot's criterion "closest" in the core, options fixed (see :meth:`setup`).
+
+    Attributes
+    ----------
+    n : int
+        Joints.
+    long : bool
+        The 2n-link solver (else the 2-/4-link one).
+    reference : ndarray, shape (1, n)
+        The bound reference row, rad (reduced or wrapped as the solver does).
+    tracking : bool
+        A reference was bound (the 2-/4-link solver then looks for the nearest member).
+    tol_mm : float
+        Reached at or below this tip error, mm.
+    """
+
+    __slots__ = ("_m", "_model", "long", "n", "reference", "steps", "threads", "tol_mm", "tracking")
+
+    def __init__(
+        self,
+        m: Any,
+        model: Any,
+        reference: Array,
+        tol_mm: float,
+        tracking: bool,
+        threads: int,
+        long: bool,
+        steps: int,
+    ) -> None:
+        self._m = m  # ExactModel (2, 4 links) or LongModel (2n links): how a reference is reduced
+        self._model = model  # the core's ShortModel or LongModel
+        self.n = int(m.n)
+        self.reference = reference
+        self.tol_mm = float(tol_mm)
+        self.tracking = bool(tracking)
+        self.threads = int(threads)
+        self.long = long
+        self.steps = int(steps)
+
+    @classmethod
+    def setup(cls, robot: Robot, method: str, options: dict[str, Any]) -> CoreCall | None:
+        """The core's fixed inputs when it answers ``method`` with ``options`` on ``robot``, else None.
+
+        The core answers method "exact", criterion "closest", full-turn joint ranges, no samples and no
+        obstacles (2/4 links: nominal twists and ranges no wider than a full turn; 2n links: any twists).
+        The options are validated as the solver validates them (its one-line errors).
+        """
+        if method != "exact":
+            return None
+        if robot.n in (2, 4):
+            from snakeik.ik.exact.options import parse_options
+
+            m = exact_model(robot)
+            if options.get("steps") is not None:
+                return None
+            opts = parse_options(m, 1, **options)
+            if not native.handles(m, opts.criterion, opts.samples) or opts.has_obstacles:
+                return None
+            if not m.nominal or m.wide:
+                return None
+            ref = np.ascontiguousarray(opts.reference[:1])
+            return cls(m, native.short_model(robot), ref, opts.tol_mm, opts.tracking, opts.threads, False, 0)
+        if not is_long(robot):
+            return None
+        from snakeik.ik.exact import long as lg
+        from snakeik.ik.exact.long_model import long_model
+        from snakeik.model.bounds import MAX_THREADS
+        from snakeik.model.validate import check_int
+
+        lm = long_model(robot)
+        lopts = lg.parse_options(lm, 1, **{k: v for k, v in options.items() if k != "threads"})
+        threads = check_int(options.get("threads", 1), "threads", minimum=0, maximum=MAX_THREADS)
+        if lopts.criterion != "closest" or lopts.samples or lopts.has_obstacles:
+            return None
+        model = native.long_model(robot)
+        if not model.full_turn:
+            return None
+        ref = np.ascontiguousarray(lopts.reference[:1])
+        return cls(lm, model, ref, lopts.tol_mm, True, threads, True, lopts.steps)
+
+    def reference_rows(self, reference: ArrayLike, lead: tuple[int, ...], count: int) -> Array:
+        """A per-call reference ``(n,)`` or ``lead + (n,)`` as rows ``(1, n)`` or ``(count, n)``, reduced."""
+        n = self.n
+        ref = as_joints(reference, n, "reference")
+        if ref.shape[:-1] == lead and lead:
+            rows = ref.reshape(count, n)
+        else:
+            rows = as_per_target_joints(ref, n, count, "reference")
+        if self.long:
+            return wrap_angle(rows)
+        from snakeik.ik.exact.options import reduce_reference
+
+        return reduce_reference(self._m, rows)
+
+    def solve(self, rows: Array, reference: Array, tracking: bool) -> tuple[Array, Array, Array, Any, dict]:
+        """``rows (N, 3)`` mm (base frame) with reference rows ``(1, n)`` or ``(N, n)``.
+
+        Returns ``q (N, n)``, ``tip (N, 3)``, ``error_mm (N,)``, ``status (N,)`` int8 and the extras
+        (``workspace_gap_mm``, ``polished`` for 2n links; the caller adds ``nearest_point``).
+        """
+        targets = np.ascontiguousarray(rows, dtype=np.float64)
+        if self.long:
+            q, tip, err, status, gap, polished = _core.solve_long_closest(
+                self._model, targets, reference, self.tol_mm, self.steps, self.threads
+            )
+            return q, tip, err, status, {"workspace_gap_mm": gap, "polished": polished.view(np.bool_)}
+        q, tip, err, status = _core.solve_short_closest(
+            self._model, targets, reference, self.tol_mm, tracking, self.threads
+        )
+        return q, tip, err, status, {}
+
+    def one(self, point: Array, reference: Array | None) -> IKResult:
+        """One target ``point (3,)`` mm (base frame, finite): the 0-d result ``snakeik.solve`` gives.
+
+        ``reference``: rows from :meth:`reference_rows`, or None for the bound one.
+        """
+        if reference is None:
+            ref, tracking = self.reference, self.tracking
+        else:
+            ref, tracking = reference, True
+        q, tip, err, status, extra = self.solve(point.reshape(1, 3), ref, tracking)
+        st = status.reshape(())
+        extras = {"nearest_point": tip[0].copy()}
+        for key, val in extra.items():
+            extras[key] = val.reshape(())
+        return IKResult.trusted(
+            q[0],
+            tip[0],
+            err.reshape(()),
+            st == _REACHED,
+            st,
+            SCALAR_ONE,
+            "exact",
+            self.tol_mm,
+            MappingProxyType(extras),
+        )
