@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 import snakeik._core as _core
 from snakeik.ik.exact import native
 from snakeik.ik.exact.model import exact_model, is_long
-from snakeik.ik.result import SCALAR_ONE, IKResult, Status
+from snakeik.ik.result import SCALAR_FALSE, SCALAR_ONE, SCALAR_REACHED, SCALAR_TRUE, IKResult, Status
 from snakeik.model.angles import wrap_angle
 from snakeik.model.robot import Robot
 from snakeik.model.validate import as_joints, as_per_target_joints
@@ -151,17 +151,28 @@ class CoreCall:
             ref, tracking = self.reference, self.tracking
         else:
             ref, tracking = reference, True
-        q, tip, err, status, extra = self.solve(point.reshape(1, 3), ref, tracking)
-        st = status.reshape(())
-        extras = {"nearest_point": tip[0].copy()}
-        for key, val in extra.items():
-            extras[key] = val.reshape(())
+        target = point.reshape(1, 3)  # finite float64 (validated by the caller), contiguous
+        if self.long:
+            q, tip, err, status, gap, polished = _core.solve_long_closest(
+                self._model, target, ref, self.tol_mm, self.steps, self.threads
+            )
+            extras = {
+                "nearest_point": tip[0].copy(),
+                "workspace_gap_mm": gap.reshape(()),
+                "polished": polished.view(np.bool_).reshape(()),
+            }
+        else:
+            q, tip, err, status = _core.solve_short_closest(
+                self._model, target, ref, self.tol_mm, tracking, self.threads
+            )
+            extras = {"nearest_point": tip[0].copy()}
+        reached = int(status[0]) == _REACHED  # shared read-only 0-d fields (cheaper than numpy's ==)
         return IKResult.trusted(
             q[0],
             tip[0],
             err.reshape(()),
-            st == _REACHED,
-            st,
+            SCALAR_TRUE if reached else SCALAR_FALSE,
+            SCALAR_REACHED if reached else status.reshape(()),
             SCALAR_ONE,
             "exact",
             self.tol_mm,
