@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from agreement import ITERATIVE_Q_RAD, PROBE_RAD, angle_gap, one_ulp_up
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -225,18 +226,37 @@ def test_max_iterations_zero_returns_start(method):
     assert res.iterations == 0 and res.status == Status.MAX_ITERATIONS
 
 
-@pytest.mark.parametrize("method", METHODS)
-def test_batch_equals_loop(method):
+@pytest.mark.parametrize(
+    ("method", "options"),
+    [*((m, {}) for m in METHODS), ("jacobian-transpose", {"gain": "buss"})],
+    ids=[*METHODS, "jacobian-transpose-buss"],
+)
+def test_batch_equals_loop(method, options):
     robot = snakeik.preset("paper-4link")
     rng = np.random.default_rng(7)
     t = snakeik.fk(robot, rng.uniform(-3, 3, (6, 4)))
     q0 = rng.uniform(-1, 1, (6, 4))
-    batch = snakeik.solve(robot, t, method=method, q0=q0, max_iterations=25)
+    batch = snakeik.solve(robot, t, method=method, q0=q0, max_iterations=25, **options)
+    compared = 0
     for i in range(6):
-        one = snakeik.solve(robot, t[i], method=method, q0=q0[i], max_iterations=25)
-        np.testing.assert_allclose(one.q, batch.q[i], atol=1e-9)
-        assert one.iterations == batch.iterations[i]
-        assert one.status == batch.status[i]
+        one = snakeik.solve(robot, t[i], method=method, q0=q0[i], max_iterations=25, **options)
+        # A batch and its row run the same numpy code on arrays of other lengths, which numpy
+        # may give to other SIMD kernels: not bit for bit (tests/agreement.py).  Where the
+        # answer is well posed (a target one ulp away gives q within PROBE_RAD) q agrees to
+        # ITERATIVE_Q_RAD; the transpose at unit gain diverges here and is chaotic (one ulp
+        # moves its q by 1.9-3.1 rad on all six targets), so there only its honest error is
+        # checked, and the transpose with Buss's gain (one-ulp response <= 1.5e-14 rad) is compared.
+        probe = snakeik.solve(robot, one_ulp_up(t[i]), method=method, q0=q0[i], max_iterations=25, **options)
+        if angle_gap(probe.q, one.q) <= PROBE_RAD:
+            compared += 1
+            assert angle_gap(one.q, batch.q[i]) <= ITERATIVE_Q_RAD
+            assert one.iterations == batch.iterations[i]
+            assert one.status == batch.status[i]
+        err = np.linalg.norm(snakeik.fk(robot, one.q) - t[i])
+        assert float(one.error_mm) == pytest.approx(err, rel=1e-12, abs=1e-12)
+        assert bool(one.success) == (float(one.error_mm) <= float(one.tolerance_mm))
+    if (method, options) != ("jacobian-transpose", {}):  # well posed: one-ulp responses <= 1e-10 rad
+        assert compared == 6
 
 
 @pytest.mark.parametrize("shape", [(), (5,), (2, 3)])

@@ -89,7 +89,11 @@ def test_torque_map_is_the_brute_force_maximum():
     assert np.array_equal(m.max_abs_nm, tau.max(axis=0))
     assert np.allclose(m.rms_nm, np.sqrt((tau**2).mean(axis=0)))
     for j in range(4):
-        assert np.abs(gravity_torques(robot, m.q_at_max[j]))[j] == m.max_abs_nm[j]
+        # one configuration against a row of the 2,401: the same numpy code on arrays of other
+        # lengths, which numpy may give to other SIMD kernels (tests/agreement.py), so equal to
+        # rounding of the few dozen products and sums of the RNEA, not bit for bit
+        one = np.abs(gravity_torques(robot, m.q_at_max[j]))[j]
+        assert one == pytest.approx(m.max_abs_nm[j], rel=1e-12, abs=1e-15)
     assert m.max_abs_nm[0] == 0.0  # joint 1 turns about the vertical: gravity has no moment on it
     with pytest.raises(ValueError, match="per_joint"):
         joint_grid(robot, 10_000)

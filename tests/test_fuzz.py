@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from agreement import ITERATIVE_Q_RAD, PROBE_RAD, TIP_MM, angle_gap, one_ulp_up
 from fuzz_strategies import (
     ADVERSARIAL_FLOATS,
     PROFILE,
@@ -266,10 +267,20 @@ def test_batch_equals_loop_and_deterministic(case: tuple[Robot, str, np.ndarray]
             warnings.simplefilter("error")
             one = snakeik.solve(robot, t, method=method)
         check_ik(robot, t, one)
+        # One target is a batch of one, but not always the same arithmetic as its row: numpy
+        # code on arrays of other lengths may get other SIMD kernels (tests/agreement.py), so
+        # not bit for bit.  An answer can be chaotic or discontinuous (a target one ulp away
+        # moves q by radians: an iterative method's, or the exact solver's at a jump between
+        # members of the self-motion): there only the invariants (check_ik) hold, and the
+        # answers are compared where the answer is well posed.
+        probe = snakeik.solve(robot, one_ulp_up(t), method=method)
+        moved_mm = abs(float(probe.error_mm) - float(one.error_mm))
+        if angle_gap(probe.q, one.q) > PROBE_RAD or moved_mm > TIP_MM / 10 or probe.status != one.status:
+            continue
         assert one.status == batch.status[i] and one.success == batch.success[i], (method, i)
-        assert abs(float(one.error_mm) - float(batch.error_mm[i])) <= 1e-9
-        dq = np.angle(np.exp(1j * (one.q - batch.q[i])))
-        assert np.abs(dq).max() <= 1e-6, f"{method} target {i}: batch q {batch.q[i]} != single q {one.q}"
+        assert abs(float(one.error_mm) - float(batch.error_mm[i])) <= TIP_MM
+        dq = angle_gap(one.q, batch.q[i])
+        assert dq <= ITERATIVE_Q_RAD, f"{method} target {i}: batch q {batch.q[i]} != single q {one.q}"
 
 
 test_batch_equals_loop_and_deterministic_slow = test_batch_equals_loop_and_deterministic.long_twin
@@ -787,7 +798,11 @@ SUBPROCESS_CASES = [
 def test_cli_subprocess(cmd: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         shell = f"set -o pipefail; {cmd.format(py=sys.executable, tmp=tmp)}"
-        env = {**os.environ, "PYTHONWARNINGS": "error"}
+        # Warnings are errors, except numpy's own about a NPY_DISABLE_CPU_FEATURES name it does not
+        # dispatch on (a setting of the test run, e.g. the AVX2 of issue #26 on numpy >= 2.4,
+        # which calls it X86_V3; see docs/reliability.md), raised at numpy's import.
+        warn = "error,ignore:During parsing environment variable:ImportWarning"
+        env = {**os.environ, "PYTHONWARNINGS": warn}
         proc = subprocess.run(["bash", "-c", shell], capture_output=True, text=True, timeout=120, env=env)
         err = proc.stderr
         assert "Traceback" not in err, f"{cmd}: traceback\n{err}"

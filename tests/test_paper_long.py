@@ -1,6 +1,6 @@
 """The paper's virtual-point method extended to 2m-link lead modules (snakeik.ik.virtual_points.modules).
 
-The extension must reduce to the printed 4-link method for m = 2 (checked bit for bit against
+The extension must reduce to the printed 4-link method for m = 2 (checked to rounding, 1e-12 rad, against
 the four-link code, which tests/test_paper_method.py pins to the paper's Tables 2-3), use
 n - 1 virtual points for n links, and report its error honestly.
 """
@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from agreement import Q_RAD, TIP_MM, angle_gap
 
 import snakeik
 from snakeik.ik.virtual_points import construction as vp
@@ -117,4 +118,7 @@ def test_batch_equals_loop() -> None:
     batch = snakeik.solve(robot, p, method="paper")
     for i in range(50):
         one = snakeik.solve(robot, p[i], method="paper")
-        assert np.array_equal(one.q, batch.q[i])
+        # one target and a batch run the same numpy code on arrays of other lengths, which
+        # numpy may give to other SIMD kernels: equal to rounding (tests/agreement.py)
+        assert angle_gap(one.q, batch.q[i]) <= Q_RAD
+        assert abs(float(one.error_mm) - float(batch.error_mm[i])) <= TIP_MM

@@ -13,6 +13,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+from agreement import Q_RAD, TIP_MM, angle_gap
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -241,10 +242,16 @@ def test_batch_equals_loop(shape, robot):
     for i, t in enumerate(flat_t):
         one = solve(robot, t, method="paper")
         idx = np.unravel_index(i, shape) if shape else ()
-        np.testing.assert_array_equal(batch.q[idx], one.q)
-        np.testing.assert_array_equal(batch.error_mm[idx], one.error_mm)
+        # the same numpy code on arrays of other lengths, which numpy may give to other SIMD
+        # kernels: equal to rounding, not bit for bit (tests/agreement.py); the extras are
+        # angles (rad, compared wrapped) and virtual points (mm) of the same closed form
+        assert angle_gap(batch.q[idx], one.q) <= Q_RAD
+        np.testing.assert_allclose(batch.error_mm[idx], one.error_mm, rtol=0, atol=TIP_MM)
         for k, v in one.extras.items():
-            np.testing.assert_array_equal(batch.extras[k][idx], v, err_msg=k)
+            if k in ("base_angle", "gamma", "q_uncorrected"):
+                assert angle_gap(np.atleast_1d(batch.extras[k][idx]), np.atleast_1d(v)) <= Q_RAD, k
+            else:
+                np.testing.assert_allclose(batch.extras[k][idx], v, rtol=0, atol=TIP_MM, err_msg=k)
 
 
 def test_base_pose_moves_virtual_points_to_world():

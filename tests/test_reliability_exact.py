@@ -12,6 +12,7 @@ import warnings
 
 import numpy as np
 import pytest
+from agreement import Q_RAD, angle_gap, assert_same_configuration, one_ulp_down, one_ulp_up
 
 import snakeik
 from snakeik.ik.exact import self_motion
@@ -72,10 +73,17 @@ def test_tolerance_at_the_floor_reaches_200_targets_single_and_batch() -> None:
     floor = exact_model(R).tol_floor_mm
     batch = snakeik.solve(R, targets, tol_mm=floor)
     assert batch.success.all() and (batch.error_mm <= floor).all()
+    probes = np.stack(
+        [snakeik.solve(R, move(targets), tol_mm=floor).q for move in (one_ulp_up, one_ulp_down)]
+    )
     for i, t in enumerate(targets):
         one = snakeik.solve(R, t, tol_mm=floor)
         assert bool(one.success)
-        np.testing.assert_array_equal(one.q, batch.q[i])
+        # one target is a batch of one; compared as the same solution to rounding, scaled by the
+        # answer's one-ulp response (tests/agreement.py), so that this holds whichever path serves it
+        assert_same_configuration(
+            R, one.q, batch.q[i], t, reference=np.zeros(4), tol_mm=floor, probes=probes[:, i]
+        )
 
 
 def test_self_motion_refuses_tiny_tol() -> None:
@@ -108,10 +116,18 @@ def test_huge_reference_still_reaches_200_targets(theta1: float) -> None:
     batch = snakeik.solve(R, targets, reference=ref)
     assert batch.success.all()
     assert (np.abs(batch.q) <= np.pi).all()
+    near = reduce_reference(exact_model(R), np.array([ref]))[0]  # the reference the solver ranks by
+    probes = np.stack(
+        [snakeik.solve(R, move(targets), reference=ref).q for move in (one_ulp_up, one_ulp_down)]
+    )
     for i in range(0, 200, 20):
         one = snakeik.solve(R, targets[i], reference=ref)
         assert bool(one.success)
-        np.testing.assert_array_equal(one.q, batch.q[i])
+        # the same solution to rounding, scaled by the answer's one-ulp response (at a fold
+        # theta4 = 0 q moves like the square root of the last bits; tests/agreement.py)
+        assert_same_configuration(
+            R, one.q, batch.q[i], targets[i], reference=near, tol_mm=EXACT_TOL_MM, probes=probes[:, i]
+        )
     for crit in ("limits",):
         assert snakeik.solve(R, targets[:20], reference=ref, criterion=crit).success.all()
 
@@ -186,7 +202,9 @@ def test_single_and_batch_accept_the_same_options(name: str, value: object) -> N
     """#18 item 10: accepted values give the same answer for one target and a batch."""
     one = snakeik.solve(R, _T1, **{name: value})
     two = snakeik.solve(R, np.stack([_T1, _T1]), **{name: value})
-    np.testing.assert_array_equal(one.q, two.q[0])
+    # one target is a batch of one (all these go to the compiled core, which solves each target
+    # alone); equal to rounding (tests/agreement.py), whichever path serves an option
+    assert angle_gap(one.q, two.q[0]) <= Q_RAD
     assert bool(one.success) and two.success.all()
 
 

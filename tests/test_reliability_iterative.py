@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
+from agreement import ITERATIVE_Q_RAD, PROBE_RAD, angle_gap, one_ulp_up
 
 import snakeik
 from snakeik.ik.result import Status, flag_outside_limits, safe_norm
@@ -77,7 +78,13 @@ def test_single_target_outside_limits_is_flagged(method: str) -> None:
     assert one.shape == ()
     assert int(one.status) == Status.OUTSIDE_LIMITS
     assert not bool(one.success)
-    np.testing.assert_array_equal(one.q, batch.q[i])
+    # a batch and its row run the same numpy code on arrays of other lengths, which numpy may
+    # give to other SIMD kernels, and an iteration can amplify a last-bit difference
+    # (tests/agreement.py): where the answer is well posed (a target one ulp away gives q
+    # within PROBE_RAD), the same answer to ITERATIVE_Q_RAD, not bit for bit
+    probe = _solve_quiet(LIMITED, one_ulp_up(targets[i]), method, **_options(method))
+    if angle_gap(probe.q, one.q) <= PROBE_RAD:
+        assert angle_gap(one.q, batch.q[i]) <= ITERATIVE_Q_RAD
 
 
 def test_whole_turn_equivalent_inside_limits_is_used() -> None:
@@ -174,8 +181,18 @@ def test_huge_targets_batch_equals_loop(method: str) -> None:
     batch = _solve_quiet(R, targets, method, **FAST)
     for i, t in enumerate(targets):
         one = _solve_quiet(R, t, method, **FAST)
-        np.testing.assert_array_equal(one.q, batch.q[i])
-        assert float(one.error_mm) == float(batch.error_mm[i])
+        # Not bit for bit (tests/agreement.py): a huge target's error is |target| to within the
+        # reach whatever q, hence rel 1e-12; the iteration towards it is chaotic (a target one
+        # ulp away moves q by radians), so q is compared only where it is well posed (q of the
+        # target one ulp away within PROBE_RAD)
+        assert np.isfinite(one.q).all() and (np.abs(one.q) <= np.pi).all()
+        if np.abs(t).max() > 1e100:
+            assert not bool(one.success) and not bool(batch.success[i])
+            assert float(one.error_mm) == pytest.approx(float(batch.error_mm[i]), rel=1e-12)
+        probe = _solve_quiet(R, one_ulp_up(t), method, **FAST)
+        if angle_gap(probe.q, one.q) <= PROBE_RAD:
+            assert angle_gap(one.q, batch.q[i]) <= ITERATIVE_Q_RAD
+            assert bool(one.success) == bool(batch.success[i])
 
 
 def test_safe_norm_matches_plain_norm_and_survives_overflow() -> None:

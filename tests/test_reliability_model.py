@@ -226,7 +226,10 @@ def test_polyline_distance_chunked_equals_direct() -> None:
     line = rng.normal(size=(300, 3)) * 20
     pts = rng.normal(size=(5000, 3)) * 20  # 1.5e6 pairs: more than one chunk
     direct = segment_point_distance(line[None, :-1], line[None, 1:], pts[:, None]).min(axis=1)
-    assert np.array_equal(polyline_distance(pts, line), direct)
+    # chunks are the same numpy code on arrays of other shapes, which numpy may give to other
+    # SIMD kernels (tests/agreement.py): equal to rounding of distances <= ~200 mm (ulp 2.8e-14
+    # mm, a dozen operations), not bit for bit
+    np.testing.assert_allclose(polyline_distance(pts, line), direct, rtol=0, atol=1e-12)
     assert polyline_distance(np.zeros((0, 3)), line).shape == (0,)
 
 
