@@ -21,6 +21,8 @@ from hypothesis import strategies as st
 from snakeik.cli import build_parser, main
 from snakeik.model.presets import preset
 
+_NUMPY_CPU_NAMES = "ignore:During parsing environment variable:ImportWarning"
+
 
 def _error_line(capsys: pytest.CaptureFixture[str], code: int, command: str) -> str:
     err = capsys.readouterr().err
@@ -236,8 +238,10 @@ def test_new_subcommands_bad_input_under_w_error(tmp_path: Path) -> None:
         ["plan", "paper_fig9", "--goal", "0.1", "0.2", "0.3", "0.4", "--amax", "1e-300"],
         ["export", "paper-4link", "-o", str(tmp_path)],
     ):
+        # warnings are errors, except numpy's own about a NPY_DISABLE_CPU_FEATURES name it does not
+        # dispatch on (a setting of the test run; see docs/reliability.md), raised at numpy's import
         p = subprocess.run(
-            [sys.executable, "-W", "error", "-m", "snakeik", *argv],
+            [sys.executable, "-W", "error", "-W", _NUMPY_CPU_NAMES, "-m", "snakeik", *argv],
             capture_output=True,
             text=True,
             timeout=60,

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from agreement import assert_same_configuration, one_ulp_down, one_ulp_up
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -139,9 +140,9 @@ def test_batch_equals_loop_of_single_calls(links: int) -> None:
 def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
     # two implementations of one algorithm: the compiled core (criterion "closest", what solve_long
     # calls) and the numpy rows of snakeik.ik.exact.long (what serves the other criteria), compared at
-    # tolerances, not bit for bit (their sin/cos/atan2 come from different libraries).  Same status
-    # everywhere; the same configuration to 1e-9 rad except at a tie of the criterion (two members
-    # equally near the reference), where both must reach the target equally near.
+    # the tolerances of tests/agreement.py, not bit for bit (their sin/cos/atan2 may come from different
+    # libraries): the same status everywhere, the same distance for unreachable targets, and for reached
+    # ones the same configuration to max(1e-9 rad, 100 x the row's one-ulp response) or a counted tie.
     from snakeik.ik.exact import long as lg
 
     robot = snakeik.preset(MODULES[links])
@@ -157,11 +158,12 @@ def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
     numpy = lg._result(m, p, lg._solve_rows(m, p, opts), opts)
     np.testing.assert_array_equal(core.status, numpy.status)
     np.testing.assert_allclose(core.error_mm, numpy.error_mm, atol=1e-9)
-    dq = np.abs(wrap_angle(core.q - numpy.q)).max(axis=1)
-    tie = dq > 1e-9
-    assert tie.sum() <= p.shape[0] // 1000, f"{tie.sum()} configurations differ"
-    dist = lambda q: np.linalg.norm(wrap_angle(q - ref), axis=1)  # noqa: E731
-    np.testing.assert_allclose(dist(core.q)[tie], dist(numpy.q)[tie], atol=1e-9)
+    ok = core.success
+    probes = tuple(solve_long(robot, f(p[ok]), reference=ref[ok]).q for f in (one_ulp_up, one_ulp_down))
+    ties = assert_same_configuration(
+        robot, core.q[ok], numpy.q[ok], p[ok], reference=ref[ok], tol_mm=TOL_MM, probes=probes
+    )
+    assert ties <= ok.sum() // 1000, f"{ties} ties"
 
 
 @settings(max_examples=25, deadline=None)
