@@ -12,8 +12,10 @@ module and each method that accepts the robot (``snakeik.methods()`` filtered by
 method's own ``supports`` check) it reports the share of targets reached within
 1 mm / 0.01 mm / 1e-6 mm by one batch call, the batch time per target, and the median
 and p99 of single calls ``snakeik.solve(robot, p, method=...)`` (one call per target,
-after one warm-up call).  Methods run with their defaults (the iterative ones with the
-paper's profile: 500 iterations, q0 = 0, tolerance 1e-3 mm).
+after one warm-up call); for the exact solver on 6 or more links also the single calls of a
+``snakeik.ik.Solver(robot, method="exact")`` bound once (robot and options checked once).
+Methods run with their defaults (the iterative ones with the paper's profile: 500
+iterations, q0 = 0, tolerance 1e-3 mm).
 
 The published anchor: Omisore et al. (2018), DL-DLS on their 8-link lead module, 91.59 %
 of targets within 0.01 mm at 9.2 ms per target (their Matlab implementation, their
@@ -102,14 +104,13 @@ def run_method(robot: snakeik.Robot, method: str, targets: np.ndarray, calls: in
         single_p99_us=float(np.percentile(us, 99)),
     )
     if method == "exact" and robot.n >= 6:
-        # the long-module solver's own single-target entry, in case the dispatch runs its batch path
-        from snakeik.ik.exact.long_single import solve_long_single
-
-        solve_long_single(robot, targets[0])
+        # one target through a solver bound once (no per-call robot and option checks)
+        ik = snakeik.ik.Solver(robot, method=method)
+        ik(targets[0])
         ts = []
         for x in targets[:n_calls]:
             t = time.perf_counter()
-            solve_long_single(robot, x)
+            ik(x)
             ts.append(time.perf_counter() - t)
         us = np.array(ts) * 1e6
         row.update(
@@ -188,7 +189,7 @@ def markdown(report: dict[str, Any], command: str) -> str:
     for r in report["rows"]:
         if "direct_single_median_us" in r:
             lines.append(
-                f"| {r['links']} | exact via `solve_long_single` | | | | | "
+                f"| {r['links']} | exact via `snakeik.ik.Solver` | | | | | "
                 f"| {r['direct_single_median_us']:.1f} | {r['direct_single_p99_us']:.1f} |"
             )
     a = report["anchor"]
@@ -232,7 +233,6 @@ def _hard_targets(robot: snakeik.Robot, n: int, seed: int) -> np.ndarray:
 def evidence(n_targets: int, seed: int) -> list[str]:
     """Accuracy, completeness, exact gaps, limits and tracking of ``solve_long`` (lines of Markdown)."""
     from snakeik.ik.exact.long import solve_long
-    from snakeik.ik.exact.long_single import solve_long_single
     from snakeik.model.angles import wrap_angle
 
     out = ["# Exact IK of lead modules: evidence", "", f"`{' '.join(['python', *sys.argv])}`", ""]
@@ -269,6 +269,7 @@ def evidence(n_targets: int, seed: int) -> list[str]:
             f"{res.success.mean() * 100:.2f} % reached, q inside the limits: {inside}"
         )
     robot = snakeik.preset("snake-4module")
+    ik = snakeik.ik.Solver(robot)  # one target per step, as a tracking loop calls it
     rng = np.random.default_rng(seed)
     jumps, big = [], 0
     for _ in range(6):
@@ -277,7 +278,7 @@ def evidence(n_targets: int, seed: int) -> list[str]:
         path = np.stack([np.interp(s, np.arange(5), ctrl[:, j]) for j in range(8)], axis=-1)
         prev = path[0]
         for i, x in enumerate(snakeik.fk(robot, path)):
-            r = solve_long_single(robot, x, reference=prev)
+            r = ik(x, reference=prev)
             j = float(np.abs(wrap_angle(r.q - prev)).max())
             own = float(np.abs(path[i] - path[max(i - 1, 0)]).max())
             big += j > 10 * max(own, 1e-3)

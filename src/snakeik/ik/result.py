@@ -223,8 +223,9 @@ class IKResult:
     ) -> IKResult:
         """Build a result from fields a solver has already checked, skipping ``__init__``.
 
-        For single-target fast paths, where the frozen-dataclass ``__init__`` costs
-        more than the solve.  ``extras`` must already be read-only (a
+        For one-target results of the compiled core (``snakeik.ik.exact.core_call.CoreCall.one``,
+        :class:`snakeik.ik.Solver`), where the frozen-dataclass ``__init__`` and its copy of
+        ``extras`` are a sizeable part of the call.  ``extras`` must already be read-only (a
         ``MappingProxyType``); nothing is copied or validated.
         """
         res = object.__new__(cls)
@@ -308,8 +309,7 @@ def _frozen(value: object, dtype: type) -> np.ndarray:
     return arr
 
 
-#: Read-only 0-d fields that single-target fast paths hand to :meth:`IKResult.trusted` (shared, never copied).
+#: Read-only 0-d fields that one-target results hand to :meth:`IKResult.trusted` (shared, never copied).
 SCALAR_TRUE, SCALAR_FALSE = _frozen(True, bool), _frozen(False, bool)
 SCALAR_REACHED = _frozen(Status.REACHED, np.int8)
-SCALAR_UNREACHABLE = _frozen(Status.UNREACHABLE, np.int8)
 SCALAR_ONE = _frozen(1, np.int64)
