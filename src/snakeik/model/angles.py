@@ -26,8 +26,8 @@ def wrap_angle(angle: float | ArrayLike) -> float | NDArray[np.float64]:
     Parameters
     ----------
     angle : float or array_like, shape (...)
-        Angles, rad.  A Python ``float`` gives a ``float`` (plain-math path for the
-        single-target solvers); anything else gives a float64 array of the same shape.
+        Angles, rad.  A Python ``float`` gives a ``float`` (for scalar callers); anything
+        else gives a float64 array of the same shape.
 
     Returns
     -------

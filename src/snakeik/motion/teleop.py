@@ -163,7 +163,7 @@ class Teleop:
             raise ValueError(f"rate must be finite, got {rate}")
         self.dt = 1.0 / self.rate
         self.limits = resolve_limits(self.robot.n, limits)
-        if is_long(self.robot):  # 2n links, n >= 3: the 2n-link solver's single-target path
+        if is_long(self.robot):  # 2n links, n >= 3: the 2n-link solver, one target
             reason = supports_reason(self.robot)
             if reason is not None:
                 raise ValueError(reason)

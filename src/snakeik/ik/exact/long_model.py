@@ -78,14 +78,6 @@ class LongModel:
     glen: tuple[float, float, float]
     #: sum of |a|, mm
     scale: float
-    #: plain-float copies for the single-target path: a, (cos, sin) of the nominal twists,
-    #: offsets, the tail's a
-    a_list: tuple[float, ...] = ()
-    alpha_list: tuple[tuple[float, float], ...] = ()
-    off_list: tuple[float, ...] = ()
-    tail_list: tuple[float, ...] = ()
-    group_list: tuple[int, ...] = ()
-    sense_list: tuple[float, ...] = ()
 
 
 _CACHE: weakref.WeakKeyDictionary[Robot, LongModel] = weakref.WeakKeyDictionary()
@@ -243,12 +235,6 @@ def long_model(robot: Robot) -> LongModel:
         group=group,
         glen=(glen[0], glen[1], glen[2]),
         scale=float(np.abs(a).sum()),
-        a_list=tuple(float(v) for v in a),
-        alpha_list=tuple((math.cos(v), math.sin(v)) for v in alpha),
-        off_list=tuple(float(v) for v in robot.theta_offset),
-        tail_list=tuple(float(v) for v in a[n - 4 :]),
-        group_list=tuple(int(v) for v in group),
-        sense_list=tuple(float(v) for v in sense),
     )
     _CACHE[robot] = model
     return model

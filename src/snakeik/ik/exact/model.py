@@ -92,9 +92,6 @@ class ExactModel:
     #: per joint, ``limits - (pi, -pi)``: a reference angle outside is reduced by whole turns
     ref_lo: tuple[float, ...]
     ref_hi: tuple[float, ...]
-    #: ``min(ref_lo)``, ``max(ref_hi)``: the single-target path's cheap pre-check
-    ref_min: float
-    ref_max: float
     #: every twist that moves the tip is +-pi/2 to float precision (|cos| <= NOMINAL_COS): the
     #: closed form is exact on the robot itself; False: it solves the nominal geometry and
     #: :data:`POLISH_STEPS` Newton steps on the robot follow (robots with typed twists)
@@ -323,8 +320,6 @@ def _build_model(robot: Robot) -> ExactModel:
         tol_floor_mm=TOL_FLOOR_ULPS * 2.0**-52 * max(scale, 1.0),
         ref_lo=tuple(float(v) - math.pi for v in lim[:, 0]),
         ref_hi=tuple(float(v) + math.pi for v in lim[:, 1]),
-        ref_min=float(lim[:, 0].min()) - math.pi,
-        ref_max=float(lim[:, 1].max()) + math.pi,
         lipschitz_mm=math.sqrt(sum(sum(abs(v) for v in a[i:]) ** 2 for i in range(n))),
         nominal=bool(np.all(np.abs(np.cos(np.asarray(robot.alpha[: n - 1], dtype=float))) <= NOMINAL_COS)),
     )

@@ -1,7 +1,8 @@
 """The options of the 2-/4-link exact solver, validated once into one value (:func:`parse_options`).
 
 :func:`snakeik.ik.exact.solver.solve_exact` parses its keyword options here for every call;
-:class:`snakeik.ik.Solver` and the single-target path parse them once and keep the value.
+:class:`snakeik.ik.Solver` and ``solve_exact_single``'s per-robot ``CoreCall`` parse them once and
+keep the value.
 """
 
 from __future__ import annotations

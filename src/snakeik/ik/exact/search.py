@@ -363,7 +363,8 @@ def _fold_refine(
     end point -- or the branch turns fast along theta1 (u ~ 0).  The branches at
     ``_FOLD_OFFSETS`` from the chosen theta1 are candidates, then ``FOLD_STEPS``
     Gauss-Newton steps (eq. 9) along the best one; all are ranked together
-    (:func:`snakeik.ik.exact.scalar._fold_refine` is the same for one target).
+    (the compiled core's fold refinement, ``kFoldOffsets`` in ``cpp/src/exact_short.cpp``, is the
+    same for one target).
     Returns DH angles (N, 4).
     """
     r = np.arange(rows.x.size)

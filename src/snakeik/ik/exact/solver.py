@@ -391,7 +391,7 @@ def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options
     )
 
 
-# ----------------------------------------------------------------------------- single-target path
+# ----------------------------------------------------------------------------- one target
 def solve_exact_single(
     robot: Robot,
     target: ArrayLike,
