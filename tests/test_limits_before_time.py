@@ -233,11 +233,12 @@ def test_viewer_refuses_a_trajectory_with_a_jump(tmp_path):
     over[:, 0] = np.clip(np.arange(len(t)) * 1.01 * JUMP_FACTOR * rated * 1e-3, -math.pi, math.pi)
     with pytest.raises(ValueError, match="a jump the robot cannot make"):
         load_input(_write_csv(tmp_path / "over.csv", t, over))
-    # ... or the file's own stated velocities when faster (a trajectory timed with --vmax 3)
+    # ... or the file's own stated velocities when faster (a trajectory timed with --vmax 5)
+    assert 5.0 > JUMP_FACTOR * rated
     fast = np.zeros_like(q)
-    fast[:, 0] = np.clip(3.0 * t, -math.pi, math.pi)
+    fast[:, 0] = np.clip(5.0 * t, -math.pi, math.pi)
     qd = np.zeros_like(q)
-    qd[:, 0] = 3.0
+    qd[:, 0] = 5.0
     with pytest.raises(ValueError, match="a jump"):
         load_input(_write_csv(tmp_path / "fast_no_qd.csv", t, fast))
     assert load_input(_write_csv(tmp_path / "fast.csv", t, fast, qd)).playback is not None

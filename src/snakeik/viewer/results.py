@@ -60,9 +60,11 @@ MAX_TRAJECTORY_ROWS = 1_000_000
 MAX_TRACE_POINTS = 2_000
 #: A step between consecutive samples of a timed trajectory larger than this many times ``v dt`` is a
 #: jump (``v``: the larger of the rated joint speed and the file's own fastest ``qd`` for the joint).  The
-#: factor covers the speed between two samples exceeding both sampled velocities (in 23 MuJoCo twin runs,
-#: sampled every 1-20 ms, it reached 1.05 x that bound); a jump the check is for is orders of magnitude above.
-JUMP_FACTOR = 2.0
+#: factor covers the speed between two samples exceeding both sampled velocities: the MuJoCo twin's PD step
+#: response runs faster than the rated speed between 5 ms samples (48 twin runs of `snakeik experiment fig10`,
+#: seeds 0-11, first trial of each posture: up to 2.36 x that bound; tests/test_twin_runs.py plays such runs);
+#: a jump the check is for (a wrapped or corrupted angle) is orders of magnitude above.
+JUMP_FACTOR = 4.0
 
 
 @dataclass(frozen=True, eq=False)
