@@ -4,6 +4,8 @@
 // two agree to the last bits of their elementary functions.
 #include "snakeik/exact_branch.hpp"
 
+#include "branch_inline.hpp"
+
 #include <cmath>
 #include <limits>
 
@@ -13,36 +15,18 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInvTwoPi = 1.0 / kTwoPi;
 
-// numpy's maximum: NaN when either is NaN.
-inline double nmax(double a, double b) noexcept {
-    if (a != a) return a;
-    if (b != b) return b;
-    return a > b ? a : b;
-}
-// numpy's clip into [-1, 1] (NaN stays NaN).
-inline double clip1(double v) noexcept { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
-// A safe divisor: zeros replaced by 1 (the result is masked where it was zero).
-inline double nonzero(double v) noexcept { return v != 0.0 ? v : 1.0; }
-inline double sign(double v) noexcept { return v < 0.0 ? -1.0 : 1.0; }
+using detail::clip1;
+using detail::nmax;
 
 }  // namespace
 
-double wrap_angle(double a) noexcept { return a - kTwoPi * std::floor((a + kPi) * kInvTwoPi); }
+// The hot kernels are inline in branch_inline.hpp (the same operations, inlined into the solvers).
+double wrap_angle(double a) noexcept { return detail::wrap_angle(a); }
 
-void to_joint(const ShortModel& m, const double* theta, double* q) noexcept {
-    for (int i = 0; i < m.n; ++i) q[i] = wrap_angle(theta[i] - m.offset[i]);
-}
+void to_joint(const ShortModel& m, const double* theta, double* q) noexcept { detail::to_joint(m, theta, q); }
 
-Quadratic quadratic_roots(double a, double b, double c) noexcept {
-    Quadratic out;
-    out.disc = b * b - 4.0 * a * c;
-    const double s = -0.5 * (b + std::copysign(std::sqrt(nmax(out.disc, 0.0)), b));
-    out.r1 = s / a;
-    out.r2 = (s != 0.0 && out.disc > 0.0) ? c / s : out.r1;
-    return out;
-}
+Quadratic quadratic_roots(double a, double b, double c) noexcept { return detail::quadratic_roots(a, b, c); }
 
 RealRoots real_roots(double a, double b, double c) noexcept {
     RealRoots out;
@@ -52,7 +36,7 @@ RealRoots real_roots(double a, double b, double c) noexcept {
     b /= scale;
     c /= scale;
     if (std::fabs(a) > 1e-13) {
-        const Quadratic q = quadratic_roots(a, b, c);
+        const Quadratic q = detail::quadratic_roots(a, b, c);
         if (q.disc >= -1e-12) {  // a double root shows up with a tiny negative discriminant: keep it
             out.r1 = q.r1;
             out.r2 = q.r2;
@@ -66,91 +50,47 @@ RealRoots real_roots(double a, double b, double c) noexcept {
 }
 
 Vec3 frame1(const ShortModel& m, double t1, double x, double y, double z) noexcept {
-    const double c1 = std::cos(t1), s1 = std::sin(t1), e1 = m.eps[0];
-    return {x * c1 + y * s1 - m.a[0], e1 * z, -e1 * (y * c1 - x * s1)};
+    return detail::frame1(m, t1, x, y, z);
 }
 
-URoots u_roots(const ShortModel& m, double K, double h) noexcept {
-    const double a2 = m.a[1], L = m.L;
-    const double B = 4.0 * m.a[2] * K;
-    const double C0 = -(K * K + 4.0 * a2 * a2 * h * h);
-    const Quadratic q = quadratic_roots(L, B, C0);
-    URoots out{q.r1, q.r2, 0.0};
-    // f(u_re) = -disc / (4 L) = 4 a2^2 (u^2 - |(u c3, u s3)|^2)
-    if (q.disc < 0.0) out.miss = -q.disc / (32.0 * std::fabs(L) * a2 * a2 * nmax(std::fabs(q.r1), 1e-300));
-    return out;
-}
+URoots u_roots(const ShortModel& m, double K, double h) noexcept { return detail::u_roots(m, K, h); }
 
 Roots roots(const ShortModel& m, double x, double y, double z, double t1) noexcept {
-    const double a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
-    const Vec3 q = frame1(m, t1, x, y, z);
-    Roots out;
-    out.qx = q.x;
-    out.qy = q.y;
-    out.qz = q.z;
-    out.K = q.x * q.x + q.y * q.y + q.z * q.z - a2 * a2 - a4 * a4 + a3 * a3;
-    const URoots u = u_roots(m, out.K, q.z);
-    out.at_q = std::atan2(q.y, q.x);
-    out.u1 = u.u1;
-    out.u2 = u.u2;
-    out.miss = u.miss;
-    return out;
+    return detail::roots(m, x, y, z, t1);
 }
 
-double violation(const ShortModel& m, double u, double miss) noexcept {
-    return nmax(nmax(m.umin - u, u - m.umax), 0.0) + miss;
-}
+double violation(const ShortModel& m, double u, double miss) noexcept { return detail::violation(m, u, miss); }
 
-RootTerms root_terms(const ShortModel& m, double K, double u) noexcept {
-    const double a2 = m.a[1], a3 = m.a[2];
-    RootTerms out;
-    out.c4 = clip1((u - a3) / m.a[3]);
-    out.uc3 = (K - 2.0 * a3 * u) / (2.0 * a2);
-    out.s4 = std::sqrt(1.0 - out.c4 * out.c4);
-    out.wx = a2 + out.uc3;
-    return out;
-}
+RootTerms root_terms(const ShortModel& m, double K, double u) noexcept { return detail::root_terms(m, K, u); }
 
 double theta3(const ShortModel& m, double qz, double u, double uc3, const double* t3_ref) noexcept {
-    if (t3_ref != nullptr && std::fabs(u) <= kUFreeMm) return *t3_ref;
-    const double su = sign(u);
-    return std::atan2(su * m.eps[1] * qz, su * uc3);
+    return detail::theta3(m, qz, u, uc3, t3_ref);
 }
 
 double theta2(const ShortModel& m, double at_q, double s4, double wx) noexcept {
-    return at_q - std::atan2(-m.eps[1] * m.eps[2] * m.a[3] * s4, wx);
+    return detail::theta2(m, at_q, s4, wx);
 }
 
 void branches4(const ShortModel& m, double t1, double x, double y, double z, const double* t3_ref,
                Branches4& out) noexcept {
-    const Roots r = roots(m, x, y, z, t1);
-    for (int k = 0; k < 2; ++k) {
-        const double u = k == 0 ? r.u1 : r.u2;
-        const RootTerms t = root_terms(m, r.K, u);
-        const double t3 = theta3(m, r.qz, u, t.uc3, t3_ref);
-        const double viol = violation(m, u, r.miss);
-        for (int s = 0; s < 2; ++s) {
-            const int j = 2 * k + s;
-            const double s4 = s == 0 ? t.s4 : -t.s4;
-            out.theta[j][0] = t1;
-            out.theta[j][1] = theta2(m, r.at_q, s4, t.wx);
-            out.theta[j][2] = t3;
-            out.theta[j][3] = std::atan2(s4, t.c4);
-            out.viol[j] = viol;
-        }
+    detail::Eval4 e;
+    detail::eval4(m, t1, x, y, z, t3_ref, e);
+    for (int j = 0; j < 4; ++j) {
+        detail::eval4_theta(e, t1, j, out.theta[j]);
+        out.viol[j] = e.viol[j / 2];
     }
 }
 
 BranchState branch_state(const ShortModel& m, double t1, double x, double y, double z, int j, bool by_size,
                          const double* t3_ref) noexcept {
-    const Roots r = roots(m, x, y, z, t1);
+    const Roots r = detail::roots(m, x, y, z, t1);
     double u;
     if (by_size) {
         u = j < 2 ? nmax(r.u1, r.u2) : -nmax(-r.u1, -r.u2);
     } else {
         u = j < 2 ? r.u1 : r.u2;
     }
-    const RootTerms t = root_terms(m, r.K, u);
+    const RootTerms t = detail::root_terms(m, r.K, u);
     BranchState out;
     out.qx = r.qx;
     out.qy = r.qy;
@@ -160,78 +100,42 @@ BranchState branch_state(const ShortModel& m, double t1, double x, double y, dou
     out.c4 = t.c4;
     out.s4 = j % 2 == 0 ? t.s4 : -t.s4;
     out.uc3 = t.uc3;
-    out.viol = violation(m, u, r.miss);
+    out.viol = detail::violation(m, u, r.miss);
     out.theta[0] = t1;
-    out.theta[1] = theta2(m, r.at_q, out.s4, t.wx);
-    out.theta[2] = theta3(m, r.qz, u, t.uc3, t3_ref);
+    out.theta[1] = detail::theta2(m, r.at_q, out.s4, t.wx);
+    out.theta[2] = detail::theta3(m, r.qz, u, t.uc3, t3_ref);
     out.theta[3] = std::atan2(out.s4, t.c4);
     return out;
 }
 
 Step gn_step(const ShortModel& m, double qx, double qy, double qz, double K, double u, double c4, double s4,
              double uc3, double d1, double d2, double d3, double d4) noexcept {
-    const double a1 = m.a[0], a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
-    const double e1 = m.eps[0], e2 = m.eps[1], e3 = m.eps[2];
-    const double dqx = -e1 * qz;
-    const double dqz = e1 * (qx + a1);
-    const double dK = 2.0 * e1 * a1 * qz;
-    const double fu = 2.0 * m.L * u + 4.0 * a3 * K;
-    const double du = -((4.0 * a3 * u - 2.0 * K) * dK - 8.0 * a2 * a2 * qz * dqz) / nonzero(fu);
-    const double dt4 = -du / (a4 * nonzero(s4));
-    const double duc3 = (dK - 2.0 * a3 * du) / (2.0 * a2);
-    const double n3 = uc3 * uc3 + qz * qz;
-    const double dt3 = n3 > 0.0 ? (uc3 * e2 * dqz - e2 * qz * duc3) / n3 : 0.0;
-    const double nq = qx * qx + qy * qy;
-    const double dA = nq > 0.0 ? -qy * dqx / nq : 0.0;
-    const double wx = a2 + uc3;
-    const double wy = -e2 * e3 * a4 * s4;
-    const double nw = wx * wx + wy * wy;
-    const double dB = nw > 0.0 ? (wx * (-e2 * e3 * a4 * c4 * dt4) - wy * duc3) / nw : 0.0;
-    const double dt2 = dA - dB;
-    const double H = 1.0 + dt2 * dt2 + dt3 * dt3 + dt4 * dt4;
-    const double step = -(d1 + d2 * dt2 + d3 * dt3 + d4 * dt4) / H;
-    if (fu == 0.0 || s4 == 0.0 || !std::isfinite(step)) return {0.0, kInf};
-    return {step, H};
+    return detail::gn_step(m, qx, qy, qz, K, u, c4, s4, uc3, d1, d2, d3, d4);
 }
 
 Step branch_gn_step(const ShortModel& m, double t1, double x, double y, double z, int j,
                     const double* shift) noexcept {
     const BranchState st = branch_state(m, t1, x, y, z, j, false, nullptr);
-    double d[4];
-    for (int i = 0; i < 4; ++i) {  // joint angles minus the reference, wrapped as batch.gn_step wraps them
-        d[i] = wrap_angle(wrap_angle(st.theta[i] - m.offset[i]) - (shift[i] - m.offset[i]));
-    }
-    return gn_step(m, st.qx, st.qy, st.qz, st.K, st.u, st.c4, st.s4, st.uc3, d[0], d[1], d[2], d[3]);
+    const Roots r{st.qx, st.qy, st.qz, st.K, 0.0, 0.0, 0.0, 0.0};
+    RootTerms t;
+    t.c4 = st.c4;
+    t.uc3 = st.uc3;
+    return detail::gn_step_of(m, r, st.u, t, st.s4, st.theta, shift);
 }
 
 Vec3 tip4(const ShortModel& m, double c1, double s1, double c2, double s2, double c3, double s3, double c4,
           double s4) noexcept {
-    const double a1 = m.a[0], a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
-    const double e1 = m.eps[0], e2 = m.eps[1], e3 = m.eps[2];
-    const double u = a3 + a4 * c4;
-    const double wx = a2 + u * c3;
-    const double wy = -e2 * e3 * a4 * s4;
-    const double px = a1 + (c2 * wx - s2 * wy);
-    const double py = -e1 * (e2 * u * s3);
-    const double pz = e1 * (s2 * wx + c2 * wy);
-    return {c1 * px - s1 * py, s1 * px + c1 * py, pz};
+    return detail::tip4(m, c1, s1, c2, s2, c3, s3, c4, s4);
 }
 
 Vec3 tip2(const ShortModel& m, double c1, double s1, double c2, double s2) noexcept {
-    const double px = m.a[0] + m.a[1] * c2;
-    return {c1 * px, s1 * px, m.eps[0] * m.a[1] * s2};
+    return detail::tip2(m, c1, s1, c2, s2);
 }
 
-Vec3 fk_theta(const ShortModel& m, const double* theta) noexcept {
-    if (m.n == 2) return tip2(m, std::cos(theta[0]), std::sin(theta[0]), std::cos(theta[1]), std::sin(theta[1]));
-    return tip4(m, std::cos(theta[0]), std::sin(theta[0]), std::cos(theta[1]), std::sin(theta[1]),
-                std::cos(theta[2]), std::sin(theta[2]), std::cos(theta[3]), std::sin(theta[3]));
-}
+Vec3 fk_theta(const ShortModel& m, const double* theta) noexcept { return detail::fk_theta(m, theta); }
 
 double fk_error(const ShortModel& m, const double* theta, double x, double y, double z) noexcept {
-    const Vec3 t = fk_theta(m, theta);
-    const double dx = t.x - x, dy = t.y - y, dz = t.z - z;
-    return std::sqrt(dx * dx + dy * dy + dz * dz);
+    return detail::fk_error(m, theta, x, y, z);
 }
 
 double k0(const ShortModel& m, double P2) noexcept {
@@ -257,8 +161,8 @@ void c_quadratics(const ShortModel& m, double r, double K0, CQuad out[3]) noexce
 double violation_at_c(const ShortModel& m, double c, double r, double K0) noexcept {
     const double K = K0 - 2.0 * m.a[0] * r * c;
     const double h = r * std::sqrt(nmax(1.0 - c * c, 0.0));
-    const URoots u = u_roots(m, K, h);
-    const double v1 = violation(m, u.u1, 0.0), v2 = violation(m, u.u2, 0.0);
+    const URoots u = detail::u_roots(m, K, h);
+    const double v1 = detail::violation(m, u.u1, 0.0), v2 = detail::violation(m, u.u2, 0.0);
     return (v1 <= v2 ? v1 : v2) + u.miss;
 }
 
@@ -296,7 +200,7 @@ void feasible_points(const ShortModel& m, double x, double y, double z, Feasible
 
 void branches2(const ShortModel& m, double t1, double x, double y, double z, double theta[2],
                double& dist) noexcept {
-    const Vec3 q = frame1(m, t1, x, y, z);
+    const Vec3 q = detail::frame1(m, t1, x, y, z);
     theta[0] = t1;
     theta[1] = std::atan2(q.y, q.x);
     const double w = std::hypot(q.x, q.y) - m.a[1];
@@ -355,10 +259,10 @@ Nearest4 nearest4_closed(const ShortModel& m, double x, double y, double z, doub
         const double phi = std::atan2(y, x);
         const double psi = std::acos(clip1((best_w + a1) / r));
         const double plus = phi + psi, minus = phi - psi;
-        t1 = std::fabs(wrap_angle(plus - t1_ref)) <= std::fabs(wrap_angle(minus - t1_ref)) ? plus : minus;
+        t1 = std::fabs(detail::wrap_angle(plus - t1_ref)) <= std::fabs(detail::wrap_angle(minus - t1_ref)) ? plus : minus;
     }
     // the nearest point of boundary torus best_k at t1 (batch._torus_configuration)
-    const Vec3 q = frame1(m, t1, x, y, z);
+    const Vec3 q = detail::frame1(m, t1, x, y, z);
     const double bb = best_k % 2 == 0 ? 1.0 : -1.0;
     const double ue = best_k < 2 ? m.umax : m.umin;
     const double su = ue >= 0 ? 1.0 : -1.0;

@@ -10,15 +10,56 @@
 // Candidates are ranked in the order, and with the cost formulas, of the Python batch path, so that
 // both choose the same member; no allocation (fixed-size arrays on the stack), no exception.
 #include <cmath>
+#include <cstring>
 #include <limits>
 
-#include "snakeik/exact_branch.hpp"
 #include "snakeik/exact_short.hpp"
+
+#include "branch_inline.hpp"
+#include "snakeik/exact_branch.hpp"
 
 namespace snakeik {
 namespace {
 
-using namespace exact;
+using exact::kExactCandidateMm;
+using exact::kFarReaches;
+using exact::kPi;
+using exact::kTwoPi;
+using exact::kUFreeMm;
+using exact::Branches4;
+using exact::CQuad;
+using exact::FeasiblePoints;
+using exact::Nearest2;
+using exact::Nearest4;
+using exact::RealRoots;
+using exact::Roots;
+using exact::RootTerms;
+using exact::Step;
+using exact::Vec3;
+using exact::c_quadratics;
+using exact::feasible_points;
+using exact::k0;
+using exact::nearest2;
+using exact::nearest4_closed;
+using exact::real_roots;
+using exact::violation_at_c;
+// the hot kernels, inline (branch_inline.hpp: the same operations as the public functions)
+using exact::detail::Eval4;
+using exact::detail::eval4;
+using exact::detail::eval4_gn_step;
+using exact::detail::eval4_theta;
+using exact::detail::fk_error;
+using exact::detail::fk_theta;
+using exact::detail::gn_step;
+using exact::detail::gn_step_of;
+using exact::detail::root_terms;
+using exact::detail::roots;
+using exact::detail::theta2;
+using exact::detail::theta2_term;
+using exact::detail::theta3;
+using exact::detail::to_joint;
+using exact::detail::violation;
+using exact::detail::wrap_angle;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kInvTwoPi = 1.0 / kTwoPi;
@@ -93,10 +134,11 @@ inline double distance3(const Vec3& a, double x, double y, double z) noexcept {
     return s * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
 }
 
-// One candidate: DH angles and its error measure (violation measure, or the true tip error), mm.
+// One candidate: DH angles and its error measure (violation measure, or the true tip error), mm.  No member
+// initializers: the candidate arrays below are written before they are read.
 struct Cand {
-    double th[4] = {};
-    double err = kInf;
+    double th[4];
+    double err;
 };
 
 // One target of a 4-link search.
@@ -114,23 +156,46 @@ inline double err_of(const Ctx& c, const double* th, double viol) noexcept {
     return c.fk_errors ? fk_error(c.m, th, c.x, c.y, c.z) : viol;
 }
 
-// The four branches at t1 as candidates (search._branches_with_error).
-void cands_at(const Ctx& c, double t1, Cand* out) noexcept {
-    Branches4 b;
-    branches4(c.m, t1, c.x, c.y, c.z, &c.t3_ref, b);
+// The same double, bit for bit (t1 + 0.0 is not t1 where t1 = -0.0).
+inline bool same_bits(double a, double b) noexcept { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+
+// The four branches at t1 as candidates (search._branches_with_error); `e` receives their terms.
+inline void cands_at(const Ctx& c, double t1, Cand* out, Eval4& e) noexcept {
+    eval4(c.m, t1, c.x, c.y, c.z, &c.t3_ref, e);
     for (int j = 0; j < 4; ++j) {
-        for (int i = 0; i < 4; ++i) out[j].th[i] = b.theta[j][i];
-        out[j].err = err_of(c, b.theta[j], b.viol[j]);
+        eval4_theta(e, t1, j, out[j].th);
+        out[j].err = err_of(c, out[j].th, e.viol[j / 2]);
     }
 }
+inline void cands_at(const Ctx& c, double t1, Cand* out) noexcept {
+    Eval4 e;
+    cands_at(c, t1, out, e);
+}
 
-// Branch j at t1 as a candidate (batch.branch4_one).
-Cand cand_one(const Ctx& c, double t1, int j) noexcept {
-    const BranchState st = branch_state(c.m, t1, c.x, c.y, c.z, j, false, &c.t3_ref);
-    Cand out;
-    for (int i = 0; i < 4; ++i) out.th[i] = st.theta[i];
-    out.err = err_of(c, st.theta, st.viol);
-    return out;
+// Branch j at t1 as a candidate (batch.branch4_one), with the terms of its Gauss-Newton step.
+struct One4 {
+    Cand cand;
+    Roots r;
+    RootTerms t;
+    double u, s4;
+};
+inline void one_at(const Ctx& c, double t1, int j, One4& o) noexcept {
+    o.r = roots(c.m, c.x, c.y, c.z, t1);
+    o.u = j < 2 ? o.r.u1 : o.r.u2;
+    o.t = root_terms(c.m, o.r.K, o.u);
+    o.s4 = j % 2 == 0 ? o.t.s4 : -o.t.s4;
+    const double viol = violation(c.m, o.u, o.r.miss);
+    o.cand.th[0] = t1;
+    o.cand.th[1] = theta2(c.m, o.r.at_q, o.s4, o.t.wx);
+    o.cand.th[2] = theta3(c.m, o.r.qz, o.u, o.t.uc3, &c.t3_ref);
+    o.cand.th[3] = std::atan2(o.s4, o.t.c4);
+    o.cand.err = err_of(c, o.cand.th, viol);
+}
+// branch_gn_step of the branch of a One4 at its theta1 (theta3 by atan2 where the candidate took t3_ref).
+inline Step one_gn_step(const Ctx& c, const One4& o) noexcept {
+    double th[4] = {o.cand.th[0], o.cand.th[1], o.cand.th[2], o.cand.th[3]};
+    if (std::fabs(o.u) <= kUFreeMm) th[2] = theta3(c.m, o.r.qz, o.u, o.t.uc3, nullptr);
+    return gn_step_of(c.m, o.r, o.u, o.t, o.s4, th, c.shift);
 }
 
 // search._select, criterion "closest" on full-turn ranges: the first candidate of least cost
@@ -159,7 +224,8 @@ struct Stage1 {
 
 Stage1 stage1_closest(const Ctx& c) noexcept {
     Cand cand[5];
-    cands_at(c, c.t1_ref, cand);
+    Eval4 e;
+    cands_at(c, c.t1_ref, cand, e);
     double d_all[5];
     int j_exact = 0;
     double d_best = kInf, near = kInf;
@@ -174,10 +240,18 @@ Stage1 stage1_closest(const Ctx& c) noexcept {
             near = d_all[j];
         }
     }
-    const Step st = branch_gn_step(c.m, c.t1_ref, c.x, c.y, c.z, j_exact, c.shift);
+    // the step of branch j_exact at theta1_ref, from the branches' own terms
+    const Step st = eval4_gn_step(c.m, e, c.t1_ref, j_exact, c.shift);
     double delta = clamp_step(st.step);
     if (!std::isfinite(d_best)) delta = 0.0;  // no exact branch at theta1_ref: no step
-    cand[4] = cand_one(c, c.t1_ref + delta, j_exact);
+    const double t1 = c.t1_ref + delta;
+    if (same_bits(t1, c.t1_ref)) {
+        cand[4] = cand[j_exact];  // no step: the branch itself
+    } else {
+        One4 o;
+        one_at(c, t1, j_exact, o);
+        cand[4] = o.cand;
+    }
     d_all[4] = sq_dist(cand[4].th, c.shift, 4);
     int chosen = 0;
     double best = kInf;
@@ -202,16 +276,22 @@ Stage1 stage1_closest(const Ctx& c) noexcept {
 // search._fold_refine: the branches at FOLD_OFFSETS from the choice, then FOLD_STEPS Gauss-Newton steps.
 Cand fold_refine(const Ctx& c, const Cand& best) noexcept {
     Cand cand[1 + 4 * kFoldCount];
+    Eval4 ev[kFoldCount];
     cand[0] = best;
-    for (int i = 0; i < kFoldCount; ++i) cands_at(c, best.th[0] + fold_offset(i), cand + 1 + 4 * i);
+    for (int i = 0; i < kFoldCount; ++i) cands_at(c, best.th[0] + fold_offset(i), cand + 1 + 4 * i, ev[i]);
     const int j = select(c, cand, 1 + 4 * kFoldCount);
     Cand cur = cand[j];
-    const int bj = (j - 1 > 0 ? j - 1 : 0) % 4;  // branch of the choice (column 0: no step)
+    // column 0 (the choice itself) takes no step: its stepped candidate has error inf, so it stays
+    if (j == 0) return cur;
+    const int bj = (j - 1) % 4;  // branch of the choice
+    Step st = eval4_gn_step(c.m, ev[(j - 1) / 4], cur.th[0], bj, c.shift);
     for (int s = 0; s < kFoldSteps; ++s) {
-        const double delta = clamp_step(branch_gn_step(c.m, cur.th[0], c.x, c.y, c.z, bj, c.shift).step);
-        Cand pair[2] = {cur, cand_one(c, cur.th[0] + delta, bj)};
-        if (j == 0) pair[1].err = kInf;
-        cur = pair[select(c, pair, 2)];
+        One4 o;
+        one_at(c, cur.th[0] + clamp_step(st.step), bj, o);
+        const Cand pair[2] = {cur, o.cand};
+        if (select(c, pair, 2) == 0) break;  // cur stays, so every later step repeats this one
+        cur = o.cand;
+        if (s + 1 < kFoldSteps) st = one_gn_step(c, o);
     }
     return cur;
 }
@@ -219,6 +299,8 @@ Cand fold_refine(const Ctx& c, const Cand& best) noexcept {
 // search._refine_near_end: every exact end point of the feasible set where a branch ends just past
 // theta1 of the reference, then the fold refinement.
 Cand refine_near_end(const Ctx& c, const Stage1& s1) noexcept {
+    // no branch ends past theta1_ref: every end-point candidate has error inf and the choice stays
+    if (!s1.past_end) return fold_refine(c, s1.chosen);
     Cand cand[1 + 4 * 31];
     cand[0] = s1.chosen;
     FeasiblePoints fp;
@@ -230,12 +312,7 @@ Cand refine_near_end(const Ctx& c, const Stage1& s1) noexcept {
         t1s[1 + k] = fp.phi + psi;
         t1s[16 + k] = fp.phi - psi;
     }
-    for (int i = 0; i < 31; ++i) {
-        cands_at(c, t1s[i], cand + 1 + 4 * i);
-        if (!s1.past_end) {
-            for (int j = 0; j < 4; ++j) cand[1 + 4 * i + j].err = kInf;
-        }
-    }
+    for (int i = 0; i < 31; ++i) cands_at(c, t1s[i], cand + 1 + 4 * i);
     return fold_refine(c, cand[select(c, cand, 1 + 4 * 31)]);
 }
 
@@ -246,16 +323,21 @@ double nearest_theta1(const Ctx& c) noexcept {
     const double psi_ref = wrap_angle(c.t1_ref - fp.phi);
     const double apsi = std::fabs(psi_ref);
     const double exact_c = c.exact_mm;  // min(EXACT_CANDIDATE_MM, thr) with thr = tol
-    double best_gap = kInf, best_psi = std::acos(clip1(fp.c[0]));
+    double best_gap = kInf, best_psi = 0.0;
+    bool have = false;
     for (int k = 0; k < 15; ++k) {
+        const bool exact = fp.viol[k] <= exact_c;
+        if (!exact && !(fp.viol[k] <= c.tol)) continue;  // gap inf: never taken
         const double psi = std::acos(clip1(fp.c[k]));
         double gap = std::fabs(psi - apsi);
-        if (!(fp.viol[k] <= exact_c)) gap = fp.viol[k] <= c.tol ? gap + 10.0 : kInf;
+        if (!exact) gap = gap + 10.0;
         if (gap < best_gap) {
             best_gap = gap;
             best_psi = psi;
+            have = true;
         }
     }
+    if (!have) best_psi = std::acos(clip1(fp.c[0]));
     return fp.phi + (psi_ref < 0 ? -best_psi : best_psi);
 }
 
@@ -307,11 +389,12 @@ int needs_nearest(const ShortModel& m, double cost, bool flagged, double gap_mm)
 }
 
 // One theta1 sample of the window: the four branches (larger root first), their costs.
+// (No member initializers: members() writes every field, and the window keeps hundreds of these.)
 struct Sample {
-    double t = 0;
-    double viol[4] = {}, t2[4] = {}, t3[4] = {}, t4[4] = {};
-    bool swapped = false;
-    double dist[4] = {};
+    double t;
+    double viol[4], t2[4], t3[4], t4[4];
+    bool swapped;
+    double dist[4];
 };
 
 struct Member {
@@ -335,13 +418,14 @@ struct Member {
             const RootTerms rt = root_terms(m, r.K, u);
             const double t3 = theta3(m, r.qz, u, rt.uc3, &shift[2]);
             const double viol = violation(m, u, r.miss);
+            // the two signs of sin(theta4) share their atan2 calls (atan2 is odd in y: branch_inline.hpp)
+            const double A = theta2_term(m, rt.s4, rt.wx), B = std::atan2(rt.s4, rt.c4);
             for (int sgn = 0; sgn < 2; ++sgn) {
                 const int j = 2 * k + sgn;
-                const double s4 = sgn == 0 ? rt.s4 : -rt.s4;
                 s.viol[j] = viol;
-                s.t2[j] = theta2(m, r.at_q, s4, rt.wx);
+                s.t2[j] = sgn == 0 ? r.at_q - A : r.at_q - (-A);
                 s.t3[j] = t3;
-                s.t4[j] = std::atan2(s4, rt.c4);
+                s.t4[j] = sgn == 0 ? B : -B;
                 if (viol > tol) {
                     s.dist[j] = kInf;
                     continue;
@@ -674,8 +758,24 @@ void nearest_members(const Ctx& c, Search& s) noexcept {
 }
 
 // ----------------------------------------------------------------------------- the two solvers
-void solve4(const ShortModel& m, double x, double y, double z, const double* ref, const ClosestOptions& opt,
-            double* q) noexcept {
+// A lower bound (mm) of the distance from (x, y, z) to every tip of the nominal 4-link module, less a slack for
+// rounding.  The tip lies within [rho_min, a2 + a3 + a4] of O1 = (a1 cos theta1, a1 sin theta1, 0): |tip - O1|^2
+// = a2^2 + a3^2 + a4^2 + 2 a2 u cos(theta3) + 2 a3 a4 cos(theta4) with u = a3 + a4 cos(theta4), extreme at
+// cos(theta4) = +-1, cos(theta3) = -+sign(u); and |p - O1| lies within [hypot(r - a1, z), hypot(r + a1, z)].
+double unreachable_by(const ShortModel& m, double x, double y, double z) noexcept {
+    const double a1 = m.a[0], a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
+    const double r = std::hypot(x, y);
+    const double outer = std::hypot(r - a1, z) - (a2 + a3 + a4);
+    const double rho_min = std::fmin(std::fabs(a2 - a3 - a4), std::fabs(a2 - std::fabs(a3 - a4)));
+    const double inner = rho_min - std::hypot(r + a1, z);
+    const double big = std::fmax(std::fmax(std::fabs(x), std::fabs(y)), std::fabs(z));
+    const double slack = 1e-9 * std::fmax(m.scale, 1.0) + 1e-12 * big;  // rounding: ~1e-15 of these
+    return std::fmax(outer, inner) - slack;
+}
+
+// solve4's answer q (joint angles) and, where `tip_valid`, its tip fk_theta(q + offset).
+bool solve4(const ShortModel& m, double x, double y, double z, const double* ref, const ClosestOptions& opt,
+            double* q, Vec3& tip_out) noexcept {
     Ctx c{m, x, y, z, ref, {}, 0.0, 0.0, opt.tol_mm, std::fmin(kExactCandidateMm, opt.tol_mm), false};
     for (int i = 0; i < 4; ++i) c.shift[i] = m.offset[i] + ref[i];
     c.t1_ref = ref[0] + m.offset[0];
@@ -689,16 +789,22 @@ void solve4(const ShortModel& m, double x, double y, double z, const double* ref
     // the recheck by true tip errors (search._recheck)
     double th[4];
     for (int i = 0; i < 4; ++i) th[i] = s.q[i] + m.offset[i];
-    const Vec3 tip = fk_theta(m, th);
-    const double dx = tip.x - x, dy = tip.y - y, dz = tip.z - z;
-    if (std::sqrt(dx * dx + dy * dy + dz * dz) > opt.tol_mm) {
+    tip_out = fk_theta(m, th);
+    bool tip_valid = true;
+    const double dx = tip_out.x - x, dy = tip_out.y - y, dz = tip_out.z - z;
+    // The second search (true tip errors) replaces an unreached answer only where it finds a candidate within
+    // tol_mm: none exists where every tip is farther than that (each candidate's error is a tip distance).
+    if (std::sqrt(dx * dx + dy * dy + dz * dz) > opt.tol_mm &&
+        !(s.unreached && unreachable_by(m, x, y, z) > opt.tol_mm)) {
         c.fk_errors = true;
         const Search again = search4(c);
         if (again.found || !s.unreached) {
             for (int i = 0; i < 4; ++i) s.q[i] = again.q[i];
+            tip_valid = false;
         }
     }
     for (int i = 0; i < 4; ++i) q[i] = s.q[i];
+    return tip_valid;
 }
 
 void solve2(const ShortModel& m, double x, double y, double z, const double* ref, const ClosestOptions& opt,
@@ -812,18 +918,22 @@ ShortAnswer solve_short_closest(const ShortModel& m, const double* target, const
     const double* ref = reference != nullptr ? reference : kZeros;
     const double far = kFarReaches * std::fmax(m.scale, 1.0);
     const double big = std::fmax(std::fmax(std::fabs(x), std::fabs(y)), std::fabs(z));
+    Vec3 tip;
+    bool tip_valid = false;  // solve4 returns the tip of its answer
     if (!(big <= far)) {
         // beyond FAR_REACHES reaches (the squares of eqs. 4-8 would overflow): the straight pose aimed at it
         double th[4] = {std::atan2(y, x), std::atan2(m.eps[0] * z, std::hypot(x, y)), 0.0, 0.0};
         to_joint(m, th, ans.q);
     } else if (m.n == 4) {
-        solve4(m, x, y, z, ref, opt, ans.q);
+        tip_valid = solve4(m, x, y, z, ref, opt, ans.q, tip);
     } else {
         solve2(m, x, y, z, ref, opt, ans.q);
     }
-    double th[4] = {};
-    for (int i = 0; i < m.n; ++i) th[i] = ans.q[i] + m.offset[i];
-    const Vec3 tip = fk_theta(m, th);
+    if (!tip_valid) {
+        double th[4] = {};
+        for (int i = 0; i < m.n; ++i) th[i] = ans.q[i] + m.offset[i];
+        tip = fk_theta(m, th);
+    }
     ans.tip[0] = tip.x;
     ans.tip[1] = tip.y;
     ans.tip[2] = tip.z;
