@@ -10,14 +10,16 @@
 //        fk     FK targets of uniform random configurations, zero reference, no tracking
 //        ref    FK targets with a uniform random reference (tracking)
 //        track  FK targets with a reference within 0.05 rad of the configuration (tracking)
-//        far    unreachable: random directions 1.0005-2 reaches out from the base, random reference (tracking)
+//        far    unreachable: random directions 1.0005-2 reaches out from the base, zero reference, no tracking
+//        farref the same with a uniform random reference (tracking)
 //        hard   straight snakes (theta1 random), joints at 0 / +-pi/2 / pi plus 1e-9 rad noise, zero reference
-//        mixed  the six above, COUNT / 6 each (the equality check's set)
+//        mixed  the seven above, COUNT / 7 each (the equality check's set)
 // COUNT  targets (the first COUNT of the set; the grid is cut at COUNT)
 //
 // Solves the whole set with the batch function (or, with --single, one call of the one-target function per
 // target) `--repeat` times (default 1) and prints the best pass: targets, seconds, targets/s, REACHED and
-// UNREACHABLE counts.  --dump FILE writes, per target, n joint angles, the tip error (mm) and the status as
+// UNREACHABLE counts, and the same per CPU second of the process (std::clock: what a shared machine's load does
+// not add).  --dump FILE writes, per target, n joint angles, the tip error (mm) and the status as
 // float64 (row-major, COUNT x (n + 2)), so that two builds can be compared on the same inputs.
 //
 // Instruction counts: valgrind --tool=callgrind --toggle-collect='snakeik::solve_*_batch*' bench_exact ... counts
@@ -29,6 +31,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -41,6 +44,12 @@
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+// CPU seconds of this process (all threads): on a shared machine a pass may wait for a core, which wall time
+// counts and CPU time does not.
+double process_cpu_seconds() {
+    return static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
+}
 
 [[noreturn]] void fail(const std::string& msg) {
     std::fprintf(stderr, "bench_exact: %s\n", msg.c_str());
@@ -163,13 +172,16 @@ void make(const snakeik::Chain& c, const std::string& kind, std::size_t count, s
             }
             snakeik::fk_tip(c, q.data(), p);
             push(p, ref.data(), true);
-        } else if (kind == "far") {
+        } else if (kind == "far" || kind == "farref") {
             double d[3] = {gauss(rng), gauss(rng), gauss(rng)};
             const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
             const double R = reach(c) * (unit(rng) < 0.5 ? 1.0005 + 0.01 * unit(rng) : 1.0 + unit(rng));
             for (double& v : d) v *= R / len;
             for (auto& v : ref) v = angle(rng);
-            push(d, ref.data(), true);
+            if (kind == "far")
+                push(d, zero.data(), false);
+            else
+                push(d, ref.data(), true);
         } else if (kind == "hard") {
             const double special[4] = {0.0, kPi / 2, -kPi / 2, kPi};
             if (k % 2 == 0) {
@@ -224,8 +236,8 @@ int main(int argc, char** argv) {
     std::mt19937_64 rng(seed);
     Set set;
     if (set_name == "mixed") {
-        const char* kinds[6] = {"grid", "fk", "ref", "track", "far", "hard"};
-        for (int k = 0; k < 6; ++k) make(chain, kinds[k], count / 6 + (static_cast<std::size_t>(k) < count % 6), rng, set);
+        const char* kinds[7] = {"grid", "fk", "ref", "track", "far", "farref", "hard"};
+        for (std::size_t k = 0; k < 7; ++k) make(chain, kinds[k], count / 7 + (k < count % 7), rng, set);
     } else {
         make(chain, set_name, count, rng, set);
     }
@@ -277,22 +289,25 @@ int main(int argc, char** argv) {
             lo = hi;
         }
     };
-    double best = 1e300;
+    double best = 1e300, best_cpu = 1e300;
     for (int r = 0; r < repeat; ++r) {
+        const double c0 = process_cpu_seconds();
         const auto t0 = std::chrono::steady_clock::now();
         run();
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         best = std::min(best, s);
+        best_cpu = std::min(best_cpu, process_cpu_seconds() - c0);
     }
     std::size_t reached = 0, unreachable = 0;
     for (std::int8_t v : status) {
         reached += v == static_cast<std::int8_t>(snakeik::Status::Reached);
         unreachable += v == static_cast<std::int8_t>(snakeik::Status::Unreachable);
     }
-    std::printf("%s %s: %zu targets, best of %d: %.4f s, %.0f targets/s (%s, %zu thread(s)); reached %zu, "
-                "unreachable %zu\n",
+    std::printf("%s %s: %zu targets, best of %d: %.4f s, %.0f targets/s (%s, %zu thread(s); CPU time %.4f s, "
+                "%.0f targets per CPU second); reached %zu, unreachable %zu\n",
                 robot_name.c_str(), set_name.c_str(), count, repeat, best, static_cast<double>(count) / best,
-                single ? "one-target calls" : "batch", threads, reached, unreachable);
+                single ? "one-target calls" : "batch", threads, best_cpu, static_cast<double>(count) / best_cpu,
+                reached, unreachable);
     if (dump != nullptr) {
         std::FILE* f = std::fopen(dump, "wb");
         if (f == nullptr) fail(std::string("cannot write ") + dump);

@@ -59,7 +59,8 @@ inline URoots u_roots(const ShortModel& m, double K, double h) noexcept {
     return out;
 }
 
-inline Roots roots(const ShortModel& m, double x, double y, double z, double t1) noexcept {
+// roots() without at_q (left 0): what the violations need.
+inline Roots roots_only(const ShortModel& m, double x, double y, double z, double t1) noexcept {
     const double a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
     const Vec3 q = frame1(m, t1, x, y, z);
     Roots out;
@@ -68,10 +69,15 @@ inline Roots roots(const ShortModel& m, double x, double y, double z, double t1)
     out.qz = q.z;
     out.K = q.x * q.x + q.y * q.y + q.z * q.z - a2 * a2 - a4 * a4 + a3 * a3;
     const URoots u = u_roots(m, out.K, q.z);
-    out.at_q = std::atan2(q.y, q.x);
     out.u1 = u.u1;
     out.u2 = u.u2;
     out.miss = u.miss;
+    return out;
+}
+
+inline Roots roots(const ShortModel& m, double x, double y, double z, double t1) noexcept {
+    Roots out = roots_only(m, x, y, z, t1);
+    out.at_q = std::atan2(out.qy, out.qx);
     return out;
 }
 
@@ -118,16 +124,22 @@ struct Eval4 {
     double t3[2] = {};      // per root, DH (t3_ref where theta3 is free)
 };
 
-inline void eval4(const ShortModel& m, double t1, double x, double y, double z, const double* t3_ref,
-                  Eval4& e) noexcept {
-    e.r = roots(m, x, y, z, t1);
+// First the roots and the violations (no atan2), then the angles: eval4 = eval4_roots + eval4_angles.
+inline void eval4_roots(const ShortModel& m, double t1, double x, double y, double z, Eval4& e) noexcept {
+    e.r = roots_only(m, x, y, z, t1);
     for (int k = 0; k < 2; ++k) {
-        const double u = k == 0 ? e.r.u1 : e.r.u2;
+        e.u[k] = k == 0 ? e.r.u1 : e.r.u2;
+        e.viol[k] = violation(m, e.u[k], e.r.miss);
+    }
+}
+
+inline void eval4_angles(const ShortModel& m, const double* t3_ref, Eval4& e) noexcept {
+    e.r.at_q = std::atan2(e.r.qy, e.r.qx);
+    for (int k = 0; k < 2; ++k) {
+        const double u = e.u[k];
         const RootTerms t = root_terms(m, e.r.K, u);
-        e.u[k] = u;
         e.rt[k] = t;
         e.t3[k] = theta3(m, e.r.qz, u, t.uc3, t3_ref);
-        e.viol[k] = violation(m, u, e.r.miss);
         const double A = theta2_term(m, t.s4, t.wx);
         const double B = std::atan2(t.s4, t.c4);
         e.t2[2 * k] = e.r.at_q - A;
@@ -135,6 +147,12 @@ inline void eval4(const ShortModel& m, double t1, double x, double y, double z, 
         e.t4[2 * k] = B;
         e.t4[2 * k + 1] = -B;
     }
+}
+
+inline void eval4(const ShortModel& m, double t1, double x, double y, double z, const double* t3_ref,
+                  Eval4& e) noexcept {
+    eval4_roots(m, t1, x, y, z, e);
+    eval4_angles(m, t3_ref, e);
 }
 
 // The DH angles of branch j of an Eval4 at t1.

@@ -7,6 +7,7 @@
 #include "branch_inline.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace snakeik {
@@ -18,6 +19,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using detail::clip1;
 using detail::nmax;
+
+// The same double, bit for bit.
+inline bool same_bits(double a, double b) noexcept { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 
 }  // namespace
 
@@ -194,7 +198,17 @@ void feasible_points(const ShortModel& m, double x, double y, double z, Feasible
     c_breakpoints(m, r, P2, out.c);
     for (int k = 0; k < 7; ++k) out.c[8 + k] = 0.5 * (out.c[k + 1] + out.c[k]);
     const double K0 = k0(m, P2);
-    for (int k = 0; k < 15; ++k) out.viol[k] = violation_at_c(m, out.c[k], r, K0);
+    // absent roots repeat -1 (and a midpoint of two equal breakpoints equals them): one evaluation per value
+    for (int k = 0; k < 8; ++k)
+        out.viol[k] = k > 0 && same_bits(out.c[k], out.c[k - 1]) ? out.viol[k - 1] : violation_at_c(m, out.c[k], r, K0);
+    for (int k = 8; k < 15; ++k) {
+        if (same_bits(out.c[k], out.c[k - 8]))
+            out.viol[k] = out.viol[k - 8];
+        else if (k > 8 && same_bits(out.c[k], out.c[k - 1]))
+            out.viol[k] = out.viol[k - 1];
+        else
+            out.viol[k] = violation_at_c(m, out.c[k], r, K0);
+    }
     out.phi = std::atan2(y, x);
 }
 

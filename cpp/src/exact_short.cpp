@@ -222,10 +222,13 @@ struct Stage1 {
     bool ok = false, past_end = false, fast_turn = false, step_rejected = false;
 };
 
-Stage1 stage1_closest(const Ctx& c) noexcept {
+// Stage 1 from the four branches at theta1_ref (`e`, evaluated with their angles).
+Stage1 stage1_closest(const Ctx& c, const Eval4& e) noexcept {
     Cand cand[5];
-    Eval4 e;
-    cands_at(c, c.t1_ref, cand, e);
+    for (int j = 0; j < 4; ++j) {
+        eval4_theta(e, c.t1_ref, j, cand[j].th);
+        cand[j].err = err_of(c, cand[j].th, e.viol[j / 2]);
+    }
     double d_all[5];
     int j_exact = 0;
     double d_best = kInf, near = kInf;
@@ -348,9 +351,50 @@ struct Search {
     bool flagged = true;  // stage 1's flag (the local answer is not trusted as the nearest member)
 };
 
+// The extended candidates of search4 where stage 1 found no exact branch: `first` (stage 1's choice) and the
+// branches at the nearest feasible theta1.
+void extended(const Ctx& c, const Cand& first, Search& out) noexcept {
+    Cand cand[5];
+    cand[0] = first;
+    const double t1 = nearest_theta1(c);
+    Eval4 e;
+    eval4_roots(c.m, t1, c.x, c.y, c.z, e);
+    if (!c.fk_errors && !(first.err <= c.tol) && !(e.viol[0] <= c.tol) && !(e.viol[1] <= c.tol)) {
+        // no candidate within tol: select takes the first, the target is unreached (its angles are not needed)
+        to_joint(c.m, first.th, out.q);
+        out.found = false;
+        out.unreached = true;
+        return;
+    }
+    eval4_angles(c.m, &c.t3_ref, e);
+    for (int j = 0; j < 4; ++j) {
+        eval4_theta(e, t1, j, cand[1 + j].th);
+        cand[1 + j].err = err_of(c, cand[1 + j].th, e.viol[j / 2]);
+    }
+    const int j = select(c, cand, 5);
+    to_joint(c.m, cand[j].th, out.q);
+    out.found = cand[j].err <= c.tol;
+    bool kin_any = false;
+    for (const Cand& k : cand) kin_any = kin_any || k.err <= c.tol;
+    out.unreached = !out.found && !kin_any;
+}
+
 Search search4(const Ctx& c) noexcept {
     Search out;
-    const Stage1 s1 = stage1_closest(c);
+    Eval4 e;
+    eval4_roots(c.m, c.t1_ref, c.x, c.y, c.z, e);
+    if (!c.fk_errors && !(e.viol[0] <= c.tol) && !(e.viol[1] <= c.tol)) {
+        // No branch at theta1_ref within tol (violation measure): stage 1 finds nothing and takes branch 0 at
+        // theta1_ref, which the extended candidates keep only where none of them is within tol either: then the
+        // target is unreached and solve4 answers the nearest reachable point.  So its angles are not needed.
+        Cand none;
+        for (double& v : none.th) v = 0.0;
+        none.err = kInf;
+        extended(c, none, out);
+        return out;
+    }
+    eval4_angles(c.m, &c.t3_ref, e);
+    const Stage1 s1 = stage1_closest(c, e);
     const bool found = s1.ok && s1.chosen.err <= c.exact_mm;
     out.flagged = !found || s1.past_end || s1.fast_turn || s1.step_rejected;
     if (found) {
@@ -359,16 +403,7 @@ Search search4(const Ctx& c) noexcept {
         out.found = true;
         return out;
     }
-    // the extended candidates: the stage-1 choice and the branches at the nearest feasible theta1
-    Cand cand[5];
-    cand[0] = s1.chosen;
-    cands_at(c, nearest_theta1(c), cand + 1);
-    const int j = select(c, cand, 5);
-    to_joint(c.m, cand[j].th, out.q);
-    out.found = cand[j].err <= c.tol;
-    bool kin_any = false;
-    for (const Cand& k : cand) kin_any = kin_any || k.err <= c.tol;
-    out.unreached = !out.found && !kin_any;
+    extended(c, s1.chosen, out);
     return out;
 }
 
