@@ -11,16 +11,18 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <limits>
 #include <vector>
 
 #include "snakeik/batch.hpp"
+#include "branch_inline.hpp"
 #include "snakeik/exact_branch.hpp"
 
 namespace snakeik {
 namespace {
 
-using exact::wrap_angle;
+using exact::detail::wrap_angle;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kHalfPi = exact::kPi / 2;
@@ -314,29 +316,44 @@ struct TailPick {
     double err = kInf;
 };
 
-// long_tail._rank over the branches of the theta1 candidates t1[0..count): the first candidate with the
+// The branches of one theta1 candidate of the tail (evaluated once: the rankings below share them).
+struct TailCand {
+    double t1 = 0;
+    exact::Branches4 br;
+};
+inline void tail_cand(const ShortModel& tm, const exact::Vec3& w, double t3_ref, double t1, TailCand& out) noexcept {
+    out.t1 = t1;
+    exact::detail::Eval4 e;
+    exact::detail::eval4(tm, t1, w.x, w.y, w.z, &t3_ref, e);
+    for (int j = 0; j < 4; ++j) {
+        exact::detail::eval4_theta(e, t1, j, out.br.theta[j]);
+        out.br.viol[j] = e.viol[j / 2];
+    }
+}
+// The same double, bit for bit (t1 + 0.0 is not t1 where t1 = -0.0).
+inline bool same_bits(double a, double b) noexcept { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+
+// long_tail._rank over the branches of the theta1 candidates c[0..count): the first candidate with the
 // smallest key (wrapped joint distance to ref among exact ones, else 1e6 + violation).
-TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, const double* t1, int count,
+TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, const TailCand* const* c, int count,
               bool use_fk, double& vmin) noexcept {
-    const double t3_ref = ref[2] + tm.offset[2];
     double best_key = kInf, best_th[4] = {};
     bool have = false;
     vmin = kInf;
     for (int s = 0; s < count; ++s) {
-        exact::Branches4 br;
-        exact::branches4(tm, t1[s], w.x, w.y, w.z, &t3_ref, br);
+        const exact::Branches4& br = c[s]->br;
         for (int j = 0; j < 4; ++j) {
             double v = br.viol[j];
             if (v != v) v = kInf;
             if (use_fk) {
-                v = exact::fk_error(tm, br.theta[j], w.x, w.y, w.z);
+                v = exact::detail::fk_error(tm, br.theta[j], w.x, w.y, w.z);
                 if (!std::isfinite(v)) v = kInf;
             }
             vmin = std::fmin(vmin, v);
             double d[4];
-            for (int c = 0; c < 4; ++c) {
-                d[c] = (br.theta[j][c] - tm.offset[c]) - ref[c];
-                d[c] = d[c] - exact::kTwoPi * std::nearbyint(d[c] / exact::kTwoPi);  // wrapped difference
+            for (int k = 0; k < 4; ++k) {
+                d[k] = (br.theta[j][k] - tm.offset[k]) - ref[k];
+                d[k] = d[k] - exact::kTwoPi * std::nearbyint(d[k] / exact::kTwoPi);  // wrapped difference
             }
             // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
             const double cost = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);
@@ -344,31 +361,34 @@ TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, con
             if (!have || key < best_key) {  // argmin: the first smallest
                 have = true;
                 best_key = key;
-                for (int c = 0; c < 4; ++c) best_th[c] = br.theta[j][c];
+                for (int k = 0; k < 4; ++k) best_th[k] = br.theta[j][k];
             }
         }
     }
     TailPick out;
-    for (int c = 0; c < 4; ++c) out.q[c] = wrap_angle(best_th[c] - tm.offset[c]);
-    const double err = exact::fk_error(tm, best_th, w.x, w.y, w.z);
+    for (int k = 0; k < 4; ++k) out.q[k] = wrap_angle(best_th[k] - tm.offset[k]);
+    const double err = exact::detail::fk_error(tm, best_th, w.x, w.y, w.z);
     out.err = std::isfinite(err) && std::isfinite(best_key) ? err : kInf;
     return out;
 }
 
 // long_tail._select: rank by violation, re-rank by true tip errors where the choice misses.
-TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, const double* t1, int count) noexcept {
+TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, const TailCand* const* c,
+                int count) noexcept {
     double vmin = kInf, unused = kInf;
-    TailPick q = rank(tm, w, ref, t1, count, false, vmin);
-    if (!(q.err <= kCand) && vmin <= kCand) q = rank(tm, w, ref, t1, count, true, unused);
+    TailPick q = rank(tm, w, ref, c, count, false, vmin);
+    if (!(q.err <= kCand) && vmin <= kCand) q = rank(tm, w, ref, c, count, true, unused);
     return q;
 }
 
 // long_tail.tail_far (samples = 0): near candidates and the feasible-set points nearest the reference.
-TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref) noexcept {
+// `known` (3): the candidates tail_select evaluated already (theta1_ref and theta1_ref -+ NEAR_OFFSET).
+TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref, const TailCand* known) noexcept {
     exact::FeasiblePoints fp;
     exact::feasible_points(tm, w.x, w.y, w.z, fp);
     double pts[30], gap[30];
     const double t1f = ref[0] + tm.offset[0];
+    const double t3_ref = ref[2] + tm.offset[2];
     for (int i = 0; i < 15; ++i) {
         const double ac = std::acos(std::fmin(1.0, std::fmax(-1.0, fp.c[i])));
         pts[i] = fp.phi + ac;
@@ -385,16 +405,36 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref)
         }
         order[j] = i;
     }
-    double cand[3 + kFarCandidates];
-    cand[0] = t1f + 0.0;
-    cand[1] = t1f + -kNearOffset;
-    cand[2] = t1f + kNearOffset;
-    for (int i = 0; i < kFarCandidates; ++i) cand[3 + i] = pts[order[i]];
+    // candidates t1f + 0.0, t1f - NEAR, t1f + NEAR, then pts[order[0..3]]: each theta1 evaluated once
+    TailCand own[1 + 30];
+    const TailCand* cand[3 + kFarCandidates];
+    const double t0 = t1f + 0.0;
+    if (same_bits(t0, known[0].t1)) {
+        cand[0] = &known[0];
+    } else {
+        tail_cand(tm, w, t3_ref, t0, own[0]);
+        cand[0] = &own[0];
+    }
+    cand[1] = &known[1];
+    cand[2] = &known[2];
+    const TailCand* at_pt[30] = {};
+    for (int i = 0; i < kFarCandidates; ++i) {
+        const int k = order[i];
+        tail_cand(tm, w, t3_ref, pts[k], own[1 + k]);
+        at_pt[k] = &own[1 + k];
+        cand[3 + i] = at_pt[k];
+    }
     TailPick q = select(tm, w, ref, cand, 3 + kFarCandidates);
     if (!(q.err <= kCand)) {  // rounding at a tangent end point: the near candidates and every feasible-set point
-        double all[33];
+        const TailCand* all[33];
         for (int i = 0; i < 3; ++i) all[i] = cand[i];
-        for (int i = 0; i < 30; ++i) all[3 + i] = pts[i];
+        for (int i = 0; i < 30; ++i) {
+            if (at_pt[i] == nullptr) {
+                tail_cand(tm, w, t3_ref, pts[i], own[1 + i]);
+                at_pt[i] = &own[1 + i];
+            }
+            all[3 + i] = at_pt[i];
+        }
         q = select(tm, w, ref, all, 33);
     }
     return q;
@@ -403,33 +443,31 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref)
 // long_tail.tail_select (samples = 0): the reference's theta1, the offsets around it, then tail_far.
 TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* ref) noexcept {
     const double t1r = ref[0] + tm.offset[0];
-    TailPick q = select(tm, w, ref, &t1r, 1);
+    const double t3_ref = ref[2] + tm.offset[2];
+    TailCand known[3];
+    tail_cand(tm, w, t3_ref, t1r, known[0]);
+    const TailCand* c[2] = {&known[0], nullptr};
+    TailPick q = select(tm, w, ref, c, 1);
     if (q.err <= kCand) return q;
-    const double near[2] = {t1r + -kNearOffset, t1r + kNearOffset};
-    q = select(tm, w, ref, near, 2);
+    tail_cand(tm, w, t3_ref, t1r + -kNearOffset, known[1]);
+    tail_cand(tm, w, t3_ref, t1r + kNearOffset, known[2]);
+    c[0] = &known[1];
+    c[1] = &known[2];
+    q = select(tm, w, ref, c, 2);
     if (q.err <= kCand) return q;
-    return tail_far(tm, w, ref);
+    return tail_far(tm, w, ref, known);
 }
 
-// long._solve_tail for outer joints q_outer (k) with tail reference tail_ref (4): the full configuration
-// into q (n) and its tail error (mm; <= kCand: exact).
-double solve_tail(const LongModel& m, const double* q_outer, const double* p, const double* tail_ref,
-                  double* q) noexcept {
-    const exact::Vec3 w = tail_local(m, q_outer, p);
-    const TailPick t = tail_select(m.tail, w, tail_ref);
-    for (int i = 0; i < m.k; ++i) q[i] = q_outer[i];
-    for (int c = 0; c < 4; ++c) q[m.k + c] = t.q[c];
-    return t.err;
-}
-
-// Whether the tail reaches p with outer joints q_outer, then the exact tail (long: fe, then _solve_tail).
+// Whether the tail reaches p with outer joints q_outer, then the exact tail (long: fe, then _solve_tail, which
+// maps p into the outer joints' frame as fe does: once here).
 bool try_outer(const LongModel& m, const double* q_outer, const double* p, const double* tail_ref,
                double* q) noexcept {
-    if (!tail_feasible(m, tail_local(m, q_outer, p))) return false;
-    double cand[kMaxN];
-    const double err = solve_tail(m, q_outer, p, tail_ref, cand);
-    if (!(err <= kCand)) return false;
-    for (int i = 0; i < m.n; ++i) q[i] = cand[i];
+    const exact::Vec3 w = tail_local(m, q_outer, p);
+    if (!tail_feasible(m, w)) return false;
+    const TailPick t = tail_select(m.tail, w, tail_ref);
+    if (!(t.err <= kCand)) return false;
+    for (int i = 0; i < m.k; ++i) q[i] = q_outer[i];
+    for (int c = 0; c < 4; ++c) q[m.k + c] = t.q[c];
     return true;
 }
 
