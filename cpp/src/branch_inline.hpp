@@ -115,13 +115,14 @@ inline double theta2(const ShortModel& m, double at_q, double s4, double wx) noe
 // The four branches at one theta1 with what their Gauss-Newton steps need (roots, root terms).  Branch
 // j = 2 * root + (sin theta4 < 0); the two signs of sin(theta4) of one root share their atan2 calls (atan2
 // is odd in y: theta4(-s4) = -theta4(s4), and theta2's term likewise).
+// (No initializers of its own: eval4_roots and eval4_angles write what they say.)
 struct Eval4 {
     Roots r;
     RootTerms rt[2];
-    double u[2] = {};
-    double viol[2] = {};    // per root, mm
-    double t2[4] = {}, t4[4] = {};  // per branch, DH
-    double t3[2] = {};      // per root, DH (t3_ref where theta3 is free)
+    double u[2];
+    double viol[2];       // per root, mm
+    double t2[4], t4[4];  // per branch, DH
+    double t3[2];         // per root, DH (t3_ref where theta3 is free)
 };
 
 // First the roots and the violations (no atan2), then the angles: eval4 = eval4_roots + eval4_angles.

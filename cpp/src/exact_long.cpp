@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <cstring>
 #include <limits>
+#include <new>
 #include <vector>
 
 #include "snakeik/batch.hpp"
@@ -167,7 +168,7 @@ inline double jt_y(const double* J, int n, int c, const double* y) noexcept {
 void gram(const LongModel& m, const double* J, double M[3][3]) noexcept {
     const int n = m.n;
     for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) M[i][j] = dot(J + i * n, J + j * n, n);
+        for (int j = i; j < 3; ++j) M[i][j] = M[j][i] = dot(J + i * n, J + j * n, n);  // a b = b a exactly
     const double lam = 1e-12 * (M[0][0] + M[1][1] + M[2][2]) + 1e-300;
     for (int i = 0; i < 3; ++i) M[i][i] += lam;
 }
@@ -316,55 +317,74 @@ struct TailPick {
     double err = kInf;
 };
 
-// The branches of one theta1 candidate of the tail (evaluated once: the rankings below share them).
+// The branches of one theta1 candidate of the tail: roots and violations first, the angles when a ranking needs
+// them (an exact branch, the tip-error re-ranking, or the winner's tip); each evaluated once and shared by the
+// rankings below.
 struct TailCand {
     double t1 = 0;
-    exact::Branches4 br;
+    double t3_ref = 0;
+    exact::detail::Eval4 e;
+    bool angles = false;
+    const exact::detail::Eval4& with_angles(const ShortModel& tm) noexcept {
+        if (!angles) {
+            exact::detail::eval4_angles(tm, &t3_ref, e);
+            angles = true;
+        }
+        return e;
+    }
 };
 inline void tail_cand(const ShortModel& tm, const exact::Vec3& w, double t3_ref, double t1, TailCand& out) noexcept {
     out.t1 = t1;
-    exact::detail::Eval4 e;
-    exact::detail::eval4(tm, t1, w.x, w.y, w.z, &t3_ref, e);
-    for (int j = 0; j < 4; ++j) {
-        exact::detail::eval4_theta(e, t1, j, out.br.theta[j]);
-        out.br.viol[j] = e.viol[j / 2];
-    }
+    out.t3_ref = t3_ref;
+    out.angles = false;
+    exact::detail::eval4_roots(tm, t1, w.x, w.y, w.z, out.e);
 }
 // The same double, bit for bit (t1 + 0.0 is not t1 where t1 = -0.0).
 inline bool same_bits(double a, double b) noexcept { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 
 // long_tail._rank over the branches of the theta1 candidates c[0..count): the first candidate with the
-// smallest key (wrapped joint distance to ref among exact ones, else 1e6 + violation).
-TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, const TailCand* const* c, int count,
+// smallest key (wrapped joint distance to ref among exact ones, else 1e6 + violation).  The key of a branch
+// that is not exact by violation does not depend on its angles.
+TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* const* c, int count,
               bool use_fk, double& vmin) noexcept {
     double best_key = kInf, best_th[4] = {};
+    int best_s = -1, best_j = 0;
     bool have = false;
     vmin = kInf;
     for (int s = 0; s < count; ++s) {
-        const exact::Branches4& br = c[s]->br;
+        TailCand& tc = *c[s];
         for (int j = 0; j < 4; ++j) {
-            double v = br.viol[j];
+            double v = tc.e.viol[j / 2];
             if (v != v) v = kInf;
+            double th[4] = {};
+            const bool need = use_fk || v <= kCand;
+            if (need) exact::detail::eval4_theta(tc.with_angles(tm), tc.t1, j, th);
             if (use_fk) {
-                v = exact::detail::fk_error(tm, br.theta[j], w.x, w.y, w.z);
+                v = exact::detail::fk_error(tm, th, w.x, w.y, w.z);
                 if (!std::isfinite(v)) v = kInf;
             }
             vmin = std::fmin(vmin, v);
-            double d[4];
-            for (int k = 0; k < 4; ++k) {
-                d[k] = (br.theta[j][k] - tm.offset[k]) - ref[k];
-                d[k] = d[k] - exact::kTwoPi * std::nearbyint(d[k] / exact::kTwoPi);  // wrapped difference
+            double key;
+            if (v <= kCand) {
+                double d[4];
+                for (int k = 0; k < 4; ++k) {
+                    d[k] = (th[k] - tm.offset[k]) - ref[k];
+                    d[k] = d[k] - exact::kTwoPi * std::nearbyint(d[k] / exact::kTwoPi);  // wrapped difference
+                }
+                // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
+                key = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);
+            } else {
+                key = 1e6 + v;
             }
-            // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
-            const double cost = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);
-            const double key = v <= kCand ? cost : 1e6 + v;
             if (!have || key < best_key) {  // argmin: the first smallest
                 have = true;
                 best_key = key;
-                for (int k = 0; k < 4; ++k) best_th[k] = br.theta[j][k];
+                best_s = s;
+                best_j = j;
             }
         }
     }
+    if (best_s >= 0) exact::detail::eval4_theta(c[best_s]->with_angles(tm), c[best_s]->t1, best_j, best_th);
     TailPick out;
     for (int k = 0; k < 4; ++k) out.q[k] = wrap_angle(best_th[k] - tm.offset[k]);
     const double err = exact::detail::fk_error(tm, best_th, w.x, w.y, w.z);
@@ -373,7 +393,7 @@ TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, con
 }
 
 // long_tail._select: rank by violation, re-rank by true tip errors where the choice misses.
-TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, const TailCand* const* c,
+TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* const* c,
                 int count) noexcept {
     double vmin = kInf, unused = kInf;
     TailPick q = rank(tm, w, ref, c, count, false, vmin);
@@ -383,7 +403,7 @@ TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, c
 
 // long_tail.tail_far (samples = 0): near candidates and the feasible-set points nearest the reference.
 // `known` (3): the candidates tail_select evaluated already (theta1_ref and theta1_ref -+ NEAR_OFFSET).
-TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref, const TailCand* known) noexcept {
+TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* known) noexcept {
     exact::FeasiblePoints fp;
     exact::feasible_points(tm, w.x, w.y, w.z, fp);
     double pts[30], gap[30];
@@ -395,43 +415,51 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref,
         pts[15 + i] = fp.phi - ac;
     }
     for (int i = 0; i < 30; ++i) gap[i] = point_feasible(fp.viol[i % 15]) ? std::fabs(wrap_angle(pts[i] - t1f)) : kInf;
-    // the first kFarCandidates of a stable argsort of gap
-    int order[30];
+    // the first kFarCandidates of a stable argsort of gap (no NaN here): the least (gap, index), kept sorted
+    int order[kFarCandidates];
+    int kept = 0;
     for (int i = 0; i < 30; ++i) {
-        int j = i;
+        if (kept == kFarCandidates && !(gap[i] < gap[order[kFarCandidates - 1]])) continue;
+        int j = kept < kFarCandidates ? kept++ : kFarCandidates - 1;
         while (j > 0 && gap[order[j - 1]] > gap[i]) {
             order[j] = order[j - 1];
             --j;
         }
         order[j] = i;
     }
-    // candidates t1f + 0.0, t1f - NEAR, t1f + NEAR, then pts[order[0..3]]: each theta1 evaluated once
-    TailCand own[1 + 30];
-    const TailCand* cand[3 + kFarCandidates];
+    // candidates t1f + 0.0, t1f - NEAR, t1f + NEAR, then pts[order[0..3]]: each theta1 evaluated once (in slots
+    // left uninitialized until used: most of the 31 are not)
+    union Slot {
+        TailCand c;
+        Slot() noexcept {}
+    };
+    Slot slot[1 + 30];
+    auto fresh = [&slot](int k) noexcept { return new (&slot[k].c) TailCand; };
+    TailCand* cand[3 + kFarCandidates];
     const double t0 = t1f + 0.0;
     if (same_bits(t0, known[0].t1)) {
         cand[0] = &known[0];
     } else {
-        tail_cand(tm, w, t3_ref, t0, own[0]);
-        cand[0] = &own[0];
+        cand[0] = fresh(0);
+        tail_cand(tm, w, t3_ref, t0, *cand[0]);
     }
     cand[1] = &known[1];
     cand[2] = &known[2];
-    const TailCand* at_pt[30] = {};
+    TailCand* at_pt[30] = {};
     for (int i = 0; i < kFarCandidates; ++i) {
         const int k = order[i];
-        tail_cand(tm, w, t3_ref, pts[k], own[1 + k]);
-        at_pt[k] = &own[1 + k];
+        at_pt[k] = fresh(1 + k);
+        tail_cand(tm, w, t3_ref, pts[k], *at_pt[k]);
         cand[3 + i] = at_pt[k];
     }
     TailPick q = select(tm, w, ref, cand, 3 + kFarCandidates);
     if (!(q.err <= kCand)) {  // rounding at a tangent end point: the near candidates and every feasible-set point
-        const TailCand* all[33];
+        TailCand* all[33];
         for (int i = 0; i < 3; ++i) all[i] = cand[i];
         for (int i = 0; i < 30; ++i) {
             if (at_pt[i] == nullptr) {
-                tail_cand(tm, w, t3_ref, pts[i], own[1 + i]);
-                at_pt[i] = &own[1 + i];
+                at_pt[i] = fresh(1 + i);
+                tail_cand(tm, w, t3_ref, pts[i], *at_pt[i]);
             }
             all[3 + i] = at_pt[i];
         }
@@ -446,7 +474,7 @@ TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* r
     const double t3_ref = ref[2] + tm.offset[2];
     TailCand known[3];
     tail_cand(tm, w, t3_ref, t1r, known[0]);
-    const TailCand* c[2] = {&known[0], nullptr};
+    TailCand* c[2] = {&known[0], nullptr};
     TailPick q = select(tm, w, ref, c, 1);
     if (q.err <= kCand) return q;
     tail_cand(tm, w, t3_ref, t1r + -kNearOffset, known[1]);
