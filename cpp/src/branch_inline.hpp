@@ -28,6 +28,19 @@ inline double clip1(double v) noexcept { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0
 inline double nonzero(double v) noexcept { return v != 0.0 ? v : 1.0; }
 inline double sign(double v) noexcept { return v < 0.0 ? -1.0 : 1.0; }
 
+// std::fmin / std::fmax as glibc computes them on x86-64 (minsd / maxsd on ordered operands: a < b ? a : b,
+// so the zeros come out as there; a NaN operand gives the other one), inline.
+inline double fmin(double a, double b) noexcept {
+    if (b != b) return a;
+    if (a != a) return b;
+    return a < b ? a : b;
+}
+inline double fmax(double a, double b) noexcept {
+    if (b != b) return a;
+    if (a != a) return b;
+    return a > b ? a : b;
+}
+
 inline double wrap_angle(double a) noexcept { return a - kTwoPi * std::floor((a + kPi) * kInvTwoPi); }
 
 inline void to_joint(const ShortModel& m, const double* theta, double* q) noexcept {
@@ -240,6 +253,13 @@ inline double fk_error(const ShortModel& m, const double* theta, double x, doubl
     const double dx = t.x - x, dy = t.y - y, dz = t.z - z;
     return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
+
+// feasible_points and nearest4_closed given r = hypot(x, y) and phi = atan2(y, x) (nearest4: used where r > 0),
+// which a caller may hold already (exact_branch.cpp).
+void feasible_points_at(const ShortModel& m, double x, double y, double z, double r, double phi,
+                        FeasiblePoints& out) noexcept;
+Nearest4 nearest4_at(const ShortModel& m, double x, double y, double z, double r, double phi,
+                     double t1_ref) noexcept;
 
 }  // namespace detail
 }  // namespace exact

@@ -193,7 +193,11 @@ void c_breakpoints(const ShortModel& m, double r, double P2, double out[8]) noex
 }
 
 void feasible_points(const ShortModel& m, double x, double y, double z, FeasiblePoints& out) noexcept {
-    const double r = std::hypot(x, y);
+    detail::feasible_points_at(m, x, y, z, std::hypot(x, y), std::atan2(y, x), out);
+}
+
+void detail::feasible_points_at(const ShortModel& m, double x, double y, double z, double r, double phi,
+                                FeasiblePoints& out) noexcept {
     const double P2 = x * x + y * y + z * z;
     c_breakpoints(m, r, P2, out.c);
     for (int k = 0; k < 7; ++k) out.c[8 + k] = 0.5 * (out.c[k + 1] + out.c[k]);
@@ -209,7 +213,7 @@ void feasible_points(const ShortModel& m, double x, double y, double z, Feasible
         else
             out.viol[k] = violation_at_c(m, out.c[k], r, K0);
     }
-    out.phi = std::atan2(y, x);
+    out.phi = phi;
 }
 
 void branches2(const ShortModel& m, double t1, double x, double y, double z, double theta[2],
@@ -228,8 +232,13 @@ void nearest2(const ShortModel& m, double x, double y, double z, double t1_ref, 
 }
 
 Nearest4 nearest4_closed(const ShortModel& m, double x, double y, double z, double t1_ref) noexcept {
-    const double a1 = m.a[0], a2 = m.a[1];
     const double r = std::hypot(x, y);
+    return detail::nearest4_at(m, x, y, z, r, r > 0.0 ? std::atan2(y, x) : 0.0, t1_ref);
+}
+
+Nearest4 detail::nearest4_at(const ShortModel& m, double x, double y, double z, double r, double phi,
+                             double t1_ref) noexcept {
+    const double a1 = m.a[0], a2 = m.a[1];
     const double A = x * x + y * y + z * z - a1 * a1 + a2 * a2;
     const double wlo = -r - a1, whi = r - a1;
     const double az = std::fabs(z);
@@ -241,7 +250,7 @@ Nearest4 nearest4_closed(const ShortModel& m, double x, double y, double z, doub
     }
     double root[5];
     for (int i = 0; i < 5; ++i) {
-        W[i] = std::fmin(std::fmax(W[i], wlo), whi);
+        W[i] = detail::fmin(detail::fmax(W[i], wlo), whi);
         root[i] = std::sqrt(W[i] * W[i] + az * az);
     }
     double best = kInf, best_w = 0.0;
@@ -270,7 +279,6 @@ Nearest4 nearest4_closed(const ShortModel& m, double x, double y, double z, doub
     }
     double t1 = t1_ref;
     if (r > 0.0) {
-        const double phi = std::atan2(y, x);
         const double psi = std::acos(clip1((best_w + a1) / r));
         const double plus = phi + psi, minus = phi - psi;
         t1 = std::fabs(detail::wrap_angle(plus - t1_ref)) <= std::fabs(detail::wrap_angle(minus - t1_ref)) ? plus : minus;

@@ -53,10 +53,10 @@ constexpr int kMaxN = kMaxLongLinks;
 
 // |v|, mm: sqrt(x^2 + y^2 + z^2), scaled by the largest component beyond 1e150 (ik.result.safe_norm).
 double safe_norm3(double x, double y, double z) noexcept {
-    const double big = std::fmax(std::fabs(x), std::fmax(std::fabs(y), std::fabs(z)));
+    const double big = exact::detail::fmax(std::fabs(x), exact::detail::fmax(std::fabs(y), std::fabs(z)));
     if (!(big > kSafeNormAboveMm)) return std::sqrt(x * x + y * y + z * z);
     const double u = x / big, v = y / big, w = z / big;
-    return std::fmin(big * std::sqrt(u * u + v * v + w * w), std::numeric_limits<double>::max());
+    return exact::detail::fmin(big * std::sqrt(u * u + v * v + w * w), std::numeric_limits<double>::max());
 }
 
 // numpy's sum of a contiguous float64 array of at most 128 values (8 accumulators from 8 values on), so
@@ -254,17 +254,17 @@ void anchor_theta(const LongModel& m, const double* p, double t1, double* theta)
     const double Y = m.e1 * p[2];
     const double d = std::hypot(X, Y);
     const double g1 = m.glen[0], g2 = m.glen[1], g3 = m.glen[2];
-    const double dc = std::fmin(d, g1 + g2 + g3);
-    const double lo = std::fmax(std::fabs(g1 - g2), std::fabs(dc - g3));
-    const double hi = std::fmin(g1 + g2, dc + g3);
+    const double dc = exact::detail::fmin(d, g1 + g2 + g3);
+    const double lo = exact::detail::fmax(std::fabs(g1 - g2), std::fabs(dc - g3));
+    const double hi = exact::detail::fmin(g1 + g2, dc + g3);
     const double w = lo <= hi ? 0.5 * (lo + hi) : hi;  // |G1 + G2|: mid of its feasible range
     const double ang_t = d > kLengthEps ? std::atan2(Y, X) : 0.0;
     double den = 2.0 * w * dc;
     const double cb = den > kLengthEps * kLengthEps ? (w * w + dc * dc - g3 * g3) / den : 1.0;
-    const double ang_w = ang_t + std::acos(std::fmin(1.0, std::fmax(-1.0, cb)));
+    const double ang_w = ang_t + std::acos(exact::detail::fmin(1.0, exact::detail::fmax(-1.0, cb)));
     den = 2.0 * g1 * w;
     const double cg = den > kLengthEps * kLengthEps ? (g1 * g1 + w * w - g2 * g2) / den : 1.0;
-    const double ang_1 = ang_w - std::acos(std::fmin(1.0, std::fmax(-1.0, cg)));
+    const double ang_1 = ang_w - std::acos(exact::detail::fmin(1.0, exact::detail::fmax(-1.0, cg)));
     const double wx = w * std::cos(ang_w), wy = w * std::sin(ang_w);
     double ang_2 = std::atan2(wy - g1 * std::sin(ang_1), wx - g1 * std::cos(ang_1));
     double ang_3 = std::atan2(dc * std::sin(ang_t) - wy, dc * std::cos(ang_t) - wx);
@@ -284,7 +284,7 @@ void anchor_theta(const LongModel& m, const double* p, double t1, double* theta)
 // The anchor in joint angles (long._anchor_rows): theta1 = phi, or the reference's on the axis.
 void anchor_joints(const LongModel& m, const double* p, const double* ref, double* q) noexcept {
     const double r = std::hypot(p[0], p[1]);
-    const double t1 = r > 1e-9 * std::fmax(m.scale, 1.0) ? std::atan2(p[1], p[0]) : ref[0] + m.offset[0];
+    const double t1 = r > 1e-9 * exact::detail::fmax(m.scale, 1.0) ? std::atan2(p[1], p[0]) : ref[0] + m.offset[0];
     double theta[kMaxN];
     anchor_theta(m, p, t1, theta);
     for (int i = 0; i < m.n; ++i) q[i] = wrap_angle(theta[i] - m.offset[i]);
@@ -302,7 +302,7 @@ bool tail_feasible(const LongModel& m, const exact::Vec3& w) noexcept {
     const double lo = std::fabs(a[1] + a[2] - a[3]), hi = a[1] + a[2] + a[3];
     const double d_near = std::hypot(r - a[0], w.z);
     const double d_far = std::hypot(r + a[0], w.z);
-    const double slack = 1e-9 * std::fmax(m.scale, 1.0);
+    const double slack = 1e-9 * exact::detail::fmax(m.scale, 1.0);
     if ((d_near >= lo + slack && d_near <= hi - slack) || (d_far >= lo + slack && d_far <= hi - slack)) return true;
     if (!(d_near <= hi + slack)) return false;
     exact::FeasiblePoints fp;
@@ -363,7 +363,7 @@ TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, Tai
                 v = exact::detail::fk_error(tm, th, w.x, w.y, w.z);
                 if (!std::isfinite(v)) v = kInf;
             }
-            vmin = std::fmin(vmin, v);
+            vmin = exact::detail::fmin(vmin, v);
             double key;
             if (v <= kCand) {
                 double d[4];
@@ -410,7 +410,7 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref,
     const double t1f = ref[0] + tm.offset[0];
     const double t3_ref = ref[2] + tm.offset[2];
     for (int i = 0; i < 15; ++i) {
-        const double ac = std::acos(std::fmin(1.0, std::fmax(-1.0, fp.c[i])));
+        const double ac = std::acos(exact::detail::fmin(1.0, exact::detail::fmax(-1.0, fp.c[i])));
         pts[i] = fp.phi + ac;
         pts[15 + i] = fp.phi - ac;
     }
@@ -527,9 +527,9 @@ bool pull(const LongModel& m, const double* p, const double* ref, double* q) noe
             double v = jt_y(J, n, c, y);
             if (!std::isfinite(v)) v = 0.0;
             dq[c] = v;
-            big = std::fmax(big, std::fabs(v));
+            big = exact::detail::fmax(big, std::fabs(v));
         }
-        const double f = std::fmin(1.0, kMaxStepRad / std::fmax(big, 1e-300));
+        const double f = exact::detail::fmin(1.0, kMaxStepRad / exact::detail::fmax(big, 1e-300));
         for (int c = 0; c < n; ++c) qp[c] = qp[c] + dq[c] * f;
     }
     double out[kMaxN];
@@ -541,24 +541,29 @@ bool pull(const LongModel& m, const double* p, const double* ref, double* q) noe
 void refine(const LongModel& m, const double* p, const double* ref, double* q, double cost, int steps) noexcept {
     const int n = m.n, k = m.k;
     double scale = 1.0;
+    double step0[kMaxN], big = 0.0;  // the projected step at q (unscaled): q only moves on a win
+    bool fresh = false;
     for (int it = 0; it < steps; ++it) {
         if (!(scale > 1e-3)) break;
-        double J[3 * kMaxN], tip[3], d[kMaxN];
-        tip_jacobian(m, q, false, tip, J);
-        for (int i = 0; i < n; ++i) d[i] = wrap_angle(q[i] - ref[i]);
-        double M[3][3], b[3], y[3];
-        gram(m, J, M);
-        for (int r = 0; r < 3; ++r) b[r] = dot(J + r * n, d, n);
-        solve3(M, b, y);
-        double dq[kMaxN], big = 0.0;
-        for (int c = 0; c < n; ++c) {
-            dq[c] = -(d[c] - (jt_y(J, n, c, y)));
-            big = std::fmax(big, std::fabs(dq[c]));
+        if (!fresh) {
+            double J[3 * kMaxN], tip[3], d[kMaxN];
+            tip_jacobian(m, q, false, tip, J);
+            for (int i = 0; i < n; ++i) d[i] = wrap_angle(q[i] - ref[i]);
+            double M[3][3], b[3], y[3];
+            gram(m, J, M);
+            for (int r = 0; r < 3; ++r) b[r] = dot(J + r * n, d, n);
+            solve3(M, b, y);
+            big = 0.0;
+            for (int c = 0; c < n; ++c) {
+                step0[c] = -(d[c] - (jt_y(J, n, c, y)));
+                big = exact::detail::fmax(big, std::fabs(step0[c]));
+            }
+            fresh = true;
         }
         if (!(big > kConvergedRad)) break;  // converged (NaN too)
-        const double f = scale * std::fmin(1.0, kMaxStepRad / std::fmax(big, 1e-300));
-        double outer[kMaxN], tref[4], qn[kMaxN];
-        for (int c = 0; c < n; ++c) dq[c] = dq[c] * f;
+        const double f = scale * exact::detail::fmin(1.0, kMaxStepRad / exact::detail::fmax(big, 1e-300));
+        double dq[kMaxN], outer[kMaxN], tref[4], qn[kMaxN];
+        for (int c = 0; c < n; ++c) dq[c] = step0[c] * f;
         for (int i = 0; i < k; ++i) outer[i] = wrap_angle(q[i] + dq[i]);
         for (int c = 0; c < 4; ++c) tref[c] = q[k + c] + dq[k + c];
         bool win = false;
@@ -568,6 +573,7 @@ void refine(const LongModel& m, const double* p, const double* ref, double* q, d
                 for (int i = 0; i < n; ++i) q[i] = qn[i];
                 cost = cn;
                 win = true;
+                fresh = false;
             }
         }
         if (!win) scale *= 0.5;
@@ -655,8 +661,8 @@ bool make_long_model(const Chain& chain, LongModel& out) noexcept {
     double amin = kInf, amax = -kInf;
     for (int i = 0; i < n; ++i) {
         if (!std::isfinite(c.a[i]) || !std::isfinite(c.alpha[i]) || !std::isfinite(c.theta_offset[i])) return false;
-        amin = std::fmin(amin, c.a[i]);
-        amax = std::fmax(amax, c.a[i]);
+        amin = exact::detail::fmin(amin, c.a[i]);
+        amax = exact::detail::fmax(amax, c.a[i]);
     }
     if (amin < 0 || amax > kMaxLengthMm) return false;
     if (c.a[n - 3] <= kLengthEps || c.a[n - 1] <= kLengthEps) return false;
@@ -666,7 +672,7 @@ bool make_long_model(const Chain& chain, LongModel& out) noexcept {
     for (int j = 1; j < segs; ++j) seg[j - 1] = c.a[2 * j - 1] + c.a[2 * j];
     seg[segs - 1] = c.a[n - 1];
     double smax = 0.0;
-    for (int j = 0; j < segs; ++j) smax = std::fmax(smax, seg[j]);
+    for (int j = 0; j < segs; ++j) smax = exact::detail::fmax(smax, seg[j]);
     const double ssum = np_sum(seg, segs);
     if (2.0 * smax > ssum * (1.0 + 1e-12)) return false;
 
@@ -722,7 +728,7 @@ bool make_long_model(const Chain& chain, LongModel& out) noexcept {
     m.reach1 = np_sum(c.a + 1, n - 1);
     const double scale = np_sum(absa, n);
     m.scale = scale;
-    m.tol_floor_mm = kTolFloorUlps * std::ldexp(1.0, -52) * std::fmax(scale, 1.0);
+    m.tol_floor_mm = kTolFloorUlps * std::ldexp(1.0, -52) * exact::detail::fmax(scale, 1.0);
     // the tail as a 4-link chain of the nominal twists, its own offsets and limits
     Chain tail;
     tail.a.assign(c.a + n - 4, c.a + n);
@@ -748,7 +754,7 @@ LongAnswer solve_long_closest(const LongModel& m, const double* target, const do
         ans.status = Status::Unreachable;
         return ans;
     }
-    const double tol = std::fmax(opt.tol_mm, m.tol_floor_mm);
+    const double tol = exact::detail::fmax(opt.tol_mm, m.tol_floor_mm);
     steps = steps < 0 ? 0 : (steps > 1000 ? 1000 : steps);
     double ref[kMaxN];
     for (int i = 0; i < n; ++i) ref[i] = reference ? wrap_angle(reference[i]) : 0.0;

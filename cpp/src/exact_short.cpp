@@ -40,7 +40,6 @@ using exact::c_quadratics;
 using exact::feasible_points;
 using exact::k0;
 using exact::nearest2;
-using exact::nearest4_closed;
 using exact::real_roots;
 using exact::violation_at_c;
 // the hot kernels, inline (branch_inline.hpp: the same operations as the public functions)
@@ -129,7 +128,7 @@ inline double distance3(const Vec3& a, double x, double y, double z) noexcept {
     const double d[3] = {a.x - x, a.y - y, a.z - z};
     const double e = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     if (std::isfinite(e)) return e;
-    const double s = std::fmax(std::fmax(std::fabs(d[0]), std::fabs(d[1])), std::fabs(d[2]));
+    const double s = exact::detail::fmax(exact::detail::fmax(std::fabs(d[0]), std::fabs(d[1])), std::fabs(d[2]));
     const double u[3] = {d[0] / s, d[1] / s, d[2] / s};
     return s * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
 }
@@ -319,10 +318,13 @@ Cand refine_near_end(const Ctx& c, const Stage1& s1) noexcept {
     return fold_refine(c, cand[select(c, cand, 1 + 4 * 31)]);
 }
 
-// The feasible theta1 nearest to theta1 of the reference (search._extended_theta1, nearest_only).
-double nearest_theta1(const Ctx& c) noexcept {
+// The feasible theta1 nearest to theta1 of the reference (search._extended_theta1, nearest_only); r and phi
+// receive hypot(x, y) and atan2(y, x).
+double nearest_theta1(const Ctx& c, double& r, double& phi) noexcept {
     FeasiblePoints fp;
-    feasible_points(c.m, c.x, c.y, c.z, fp);
+    r = std::hypot(c.x, c.y);
+    phi = std::atan2(c.y, c.x);
+    exact::detail::feasible_points_at(c.m, c.x, c.y, c.z, r, phi, fp);
     const double psi_ref = wrap_angle(c.t1_ref - fp.phi);
     const double apsi = std::fabs(psi_ref);
     const double exact_c = c.exact_mm;  // min(EXACT_CANDIDATE_MM, thr) with thr = tol
@@ -349,6 +351,7 @@ struct Search {
     double q[4] = {};
     bool found = false, unreached = false;
     bool flagged = true;  // stage 1's flag (the local answer is not trusted as the nearest member)
+    double r = 0, phi = 0;  // hypot(x, y), atan2(y, x): set with unreached (by the extended candidates)
 };
 
 // The extended candidates of search4 where stage 1 found no exact branch: `first` (stage 1's choice) and the
@@ -356,7 +359,7 @@ struct Search {
 void extended(const Ctx& c, const Cand& first, Search& out) noexcept {
     Cand cand[5];
     cand[0] = first;
-    const double t1 = nearest_theta1(c);
+    const double t1 = nearest_theta1(c, out.r, out.phi);
     Eval4 e;
     eval4_roots(c.m, t1, c.x, c.y, c.z, e);
     if (!c.fk_errors && !(first.err <= c.tol) && !(e.viol[0] <= c.tol) && !(e.viol[1] <= c.tol)) {
@@ -419,7 +422,7 @@ bool near_singular(const ShortModel& m, double t4) noexcept {
 // scalar.needs_nearest: 0 keep, 1 polish, 2 search the window.
 int needs_nearest(const ShortModel& m, double cost, bool flagged, double gap_mm) noexcept {
     if (!(kNearestSkip * kNearestSkip < cost && cost < kNotExact)) return 0;
-    if (gap_mm >= m.lipschitz_mm * std::fmin(std::sqrt(cost), kNearestRadius)) return 0;
+    if (gap_mm >= m.lipschitz_mm * exact::detail::fmin(std::sqrt(cost), kNearestRadius)) return 0;
     return (flagged || cost > kNearestRadius * kNearestRadius) ? 2 : 1;
 }
 
@@ -498,9 +501,9 @@ struct Member {
             const double e1 = a.t - b.t, e2 = wrap_angle(a.t2[j] - b.t2[j]), e3 = wrap_angle(a.t3[j] - b.t3[j]),
                          e4 = wrap_angle(a.t4[j] - b.t4[j]);
             const double chord = std::sqrt(e1 * e1 + e2 * e2 + e3 * e3 + e4 * e4);
-            if (chord > kChordRad) lb = std::fmin(lb, std::sqrt(std::fmin(a.dist[j], b.dist[j])) - 0.75 * chord);
+            if (chord > kChordRad) lb = exact::detail::fmin(lb, std::sqrt(exact::detail::fmin(a.dist[j], b.dist[j])) - 0.75 * chord);
         }
-        return lb == kInf ? -1.0 : std::fmax(lb, 0.0);
+        return lb == kInf ? -1.0 : exact::detail::fmax(lb, 0.0);
     }
 
     // scalar._branch_one: (cost, q, viol, step).
@@ -595,16 +598,16 @@ int theta1_pieces(const ShortModel& m, double x, double y, double z, double lo, 
     int n = 0;
     for (int i = 0; i < nc; ++i) {
         for (int k = 0; k + 1 < nu; ++k) {  // every breakpoint is a piece boundary
-            const double ca = std::fmax(bp[k], cint[i][0]), cb = std::fmin(bp[k + 1], cint[i][1]);
+            const double ca = exact::detail::fmax(bp[k], cint[i][0]), cb = exact::detail::fmin(bp[k + 1], cint[i][1]);
             if (!(ca <= cb)) continue;
-            const double pa = std::acos(std::fmin(cb, 1.0)), pb = std::acos(std::fmax(ca, -1.0));
+            const double pa = std::acos(exact::detail::fmin(cb, 1.0)), pb = std::acos(exact::detail::fmax(ca, -1.0));
             const double ab[2][2] = {{pa, pb}, {-pb, -pa}};
             for (const auto& e : ab) {
                 const double mid = phi + 0.5 * (e[0] + e[1]);
                 const double k0i = std::nearbyint((0.5 * (lo + hi) - mid) / kTwoPi);
                 for (int dk = -1; dk <= 1; ++dk) {
                     const double s = phi + (k0i + dk) * kTwoPi;
-                    const double A = std::fmax(lo, s + e[0]), B = std::fmin(hi, s + e[1]);
+                    const double A = exact::detail::fmax(lo, s + e[0]), B = exact::detail::fmin(hi, s + e[1]);
                     if (A <= B && n < kMaxPieces) {
                         out[n][0] = A;
                         out[n][1] = B;
@@ -680,7 +683,7 @@ void nearest_member(const ShortModel& m, double x, double y, double z, const dou
     if (!(kNearestSkip * kNearestSkip < cost && cost < kNotExact)) return;
     Member mb{m, x, y, z, shift, exact_mm, tol, cost, {q[0], q[1], q[2], q[3]}};
     const double d0 = std::sqrt(cost);
-    const double R = std::fmin(std::ldexp(1.0, static_cast<int>(std::ceil(std::log2(d0)))), kNearestRadius);
+    const double R = exact::detail::fmin(std::ldexp(1.0, static_cast<int>(std::ceil(std::log2(d0)))), kNearestRadius);
     const double t1r = shift[0];
     double pieces[kMaxPieces][2];
     const int np = window ? theta1_pieces(m, x, y, z, t1r - R, t1r + R, tol, pieces) : 0;
@@ -784,7 +787,7 @@ void nearest_members(const Ctx& c, Search& s) noexcept {
     if (!(s.found && cost > kNearestSkip * kNearestSkip)) return;
     const Vec3 tip_ref = fk_theta(m, c.shift);
     const double gap = distance3(tip_ref, c.x, c.y, c.z);
-    const double lim = m.lipschitz_mm * std::fmin(std::sqrt(cost), kNearestRadius);
+    const double lim = m.lipschitz_mm * exact::detail::fmin(std::sqrt(cost), kNearestRadius);
     if (!(gap < lim * (1.0 + 1e-9) + 1e-12)) return;
     const double cq = joint_sq(s.q, c.ref, 4);
     const bool flag = s.flagged || near_singular(m, c.shift[3]) || near_singular(m, s.q[3] + m.offset[3]);
@@ -797,28 +800,28 @@ void nearest_members(const Ctx& c, Search& s) noexcept {
 // rounding.  The tip lies within [rho_min, a2 + a3 + a4] of O1 = (a1 cos theta1, a1 sin theta1, 0): |tip - O1|^2
 // = a2^2 + a3^2 + a4^2 + 2 a2 u cos(theta3) + 2 a3 a4 cos(theta4) with u = a3 + a4 cos(theta4), extreme at
 // cos(theta4) = +-1, cos(theta3) = -+sign(u); and |p - O1| lies within [hypot(r - a1, z), hypot(r + a1, z)].
-double unreachable_by(const ShortModel& m, double x, double y, double z) noexcept {
+// r = hypot(x, y).
+double unreachable_by(const ShortModel& m, double x, double y, double z, double r) noexcept {
     const double a1 = m.a[0], a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
-    const double r = std::hypot(x, y);
     const double outer = std::hypot(r - a1, z) - (a2 + a3 + a4);
-    const double rho_min = std::fmin(std::fabs(a2 - a3 - a4), std::fabs(a2 - std::fabs(a3 - a4)));
+    const double rho_min = exact::detail::fmin(std::fabs(a2 - a3 - a4), std::fabs(a2 - std::fabs(a3 - a4)));
     const double inner = rho_min - std::hypot(r + a1, z);
-    const double big = std::fmax(std::fmax(std::fabs(x), std::fabs(y)), std::fabs(z));
-    const double slack = 1e-9 * std::fmax(m.scale, 1.0) + 1e-12 * big;  // rounding: ~1e-15 of these
-    return std::fmax(outer, inner) - slack;
+    const double big = exact::detail::fmax(exact::detail::fmax(std::fabs(x), std::fabs(y)), std::fabs(z));
+    const double slack = 1e-9 * exact::detail::fmax(m.scale, 1.0) + 1e-12 * big;  // rounding: ~1e-15 of these
+    return exact::detail::fmax(outer, inner) - slack;
 }
 
 // solve4's answer q (joint angles) and, where `tip_valid`, its tip fk_theta(q + offset).
 bool solve4(const ShortModel& m, double x, double y, double z, const double* ref, const ClosestOptions& opt,
             double* q, Vec3& tip_out) noexcept {
-    Ctx c{m, x, y, z, ref, {}, 0.0, 0.0, opt.tol_mm, std::fmin(kExactCandidateMm, opt.tol_mm), false};
+    Ctx c{m, x, y, z, ref, {}, 0.0, 0.0, opt.tol_mm, exact::detail::fmin(kExactCandidateMm, opt.tol_mm), false};
     for (int i = 0; i < 4; ++i) c.shift[i] = m.offset[i] + ref[i];
     c.t1_ref = ref[0] + m.offset[0];
     c.t3_ref = ref[2] + m.offset[2];
     Search s = search4(c);
     if (opt.tracking) nearest_members(c, s);
     if (s.unreached) {
-        const Nearest4 nr = nearest4_closed(m, x, y, z, c.t1_ref);
+        const Nearest4 nr = exact::detail::nearest4_at(m, x, y, z, s.r, s.phi, c.t1_ref);
         to_joint(m, nr.theta, s.q);
     }
     // the recheck by true tip errors (search._recheck)
@@ -830,7 +833,7 @@ bool solve4(const ShortModel& m, double x, double y, double z, const double* ref
     // The second search (true tip errors) replaces an unreached answer only where it finds a candidate within
     // tol_mm: none exists where every tip is farther than that (each candidate's error is a tip distance).
     if (std::sqrt(dx * dx + dy * dy + dz * dz) > opt.tol_mm &&
-        !(s.unreached && unreachable_by(m, x, y, z) > opt.tol_mm)) {
+        !(s.unreached && unreachable_by(m, x, y, z, s.r) > opt.tol_mm)) {
         c.fk_errors = true;
         const Search again = search4(c);
         if (again.found || !s.unreached) {
@@ -844,7 +847,7 @@ bool solve4(const ShortModel& m, double x, double y, double z, const double* ref
 
 void solve2(const ShortModel& m, double x, double y, double z, const double* ref, const ClosestOptions& opt,
             double* q) noexcept {
-    const double exact_mm = std::fmin(kExactCandidateMm, opt.tol_mm);
+    const double exact_mm = exact::detail::fmin(kExactCandidateMm, opt.tol_mm);
     const double shift[2] = {m.offset[0] + ref[0], m.offset[1] + ref[1]};
     Nearest2 nr;
     nearest2(m, x, y, z, ref[0] + m.offset[0], nr);  // theta1 = phi, phi + pi, the reference's
@@ -933,7 +936,7 @@ bool make_short_model(const Chain& chain, ShortModel& out) noexcept {
     }
     for (int i = 0; i + 1 < n; ++i) m.nominal = m.nominal && std::fabs(std::cos(chain.alpha[i])) <= kNominalCos;
     m.scale = scale;
-    m.tol_floor_mm = kTolFloorUlps * std::ldexp(1.0, -52) * std::fmax(scale, 1.0);
+    m.tol_floor_mm = kTolFloorUlps * std::ldexp(1.0, -52) * exact::detail::fmax(scale, 1.0);
     double lip = 0.0;
     for (int i = 0; i < n; ++i) {
         double tail = 0.0;
@@ -951,8 +954,8 @@ ShortAnswer solve_short_closest(const ShortModel& m, const double* target, const
     const double x = target[0], y = target[1], z = target[2];
     static const double kZeros[4] = {0.0, 0.0, 0.0, 0.0};
     const double* ref = reference != nullptr ? reference : kZeros;
-    const double far = kFarReaches * std::fmax(m.scale, 1.0);
-    const double big = std::fmax(std::fmax(std::fabs(x), std::fabs(y)), std::fabs(z));
+    const double far = kFarReaches * exact::detail::fmax(m.scale, 1.0);
+    const double big = exact::detail::fmax(exact::detail::fmax(std::fabs(x), std::fabs(y)), std::fabs(z));
     Vec3 tip;
     bool tip_valid = false;  // solve4 returns the tip of its answer
     if (!(big <= far)) {
