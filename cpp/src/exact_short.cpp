@@ -171,6 +171,28 @@ inline void cands_at(const Ctx& c, double t1, Cand* out) noexcept {
     cands_at(c, t1, out, e);
 }
 
+// cands_at for candidates that only `select` ranks (it skips those not within tol): where neither root is within
+// tol by violation (the first search), the four are not within tol whatever their angles, so these are not
+// computed (th = (t1, 0, 0, 0); such a candidate is never selected while another one is, and select's
+// fallback, index 0, is never one of these).  Returns whether `e` holds the angles.
+inline bool cands_for_select(const Ctx& c, double t1, Cand* out, Eval4& e) noexcept {
+    eval4_roots(c.m, t1, c.x, c.y, c.z, e);
+    if (!c.fk_errors && !(e.viol[0] <= c.tol) && !(e.viol[1] <= c.tol)) {
+        for (int j = 0; j < 4; ++j) {
+            out[j].th[0] = t1;
+            out[j].th[1] = out[j].th[2] = out[j].th[3] = 0.0;
+            out[j].err = e.viol[j / 2];
+        }
+        return false;
+    }
+    eval4_angles(c.m, &c.t3_ref, e);
+    for (int j = 0; j < 4; ++j) {
+        eval4_theta(e, t1, j, out[j].th);
+        out[j].err = err_of(c, out[j].th, e.viol[j / 2]);
+    }
+    return true;
+}
+
 // Branch j at t1 as a candidate (batch.branch4_one), with the terms of its Gauss-Newton step.
 struct One4 {
     Cand cand;
@@ -280,8 +302,8 @@ Cand fold_refine(const Ctx& c, const Cand& best) noexcept {
     Cand cand[1 + 4 * kFoldCount];
     Eval4 ev[kFoldCount];
     cand[0] = best;
-    for (int i = 0; i < kFoldCount; ++i) cands_at(c, best.th[0] + fold_offset(i), cand + 1 + 4 * i, ev[i]);
-    const int j = select(c, cand, 1 + 4 * kFoldCount);
+    for (int i = 0; i < kFoldCount; ++i) cands_for_select(c, best.th[0] + fold_offset(i), cand + 1 + 4 * i, ev[i]);
+    const int j = select(c, cand, 1 + 4 * kFoldCount);  // j > 0: within tol, so ev[(j - 1) / 4] has its angles
     Cand cur = cand[j];
     // column 0 (the choice itself) takes no step: its stepped candidate has error inf, so it stays
     if (j == 0) return cur;
@@ -314,7 +336,10 @@ Cand refine_near_end(const Ctx& c, const Stage1& s1) noexcept {
         t1s[1 + k] = fp.phi + psi;
         t1s[16 + k] = fp.phi - psi;
     }
-    for (int i = 0; i < 31; ++i) cands_at(c, t1s[i], cand + 1 + 4 * i);
+    for (int i = 0; i < 31; ++i) {
+        Eval4 e;
+        cands_for_select(c, t1s[i], cand + 1 + 4 * i, e);
+    }
     return fold_refine(c, cand[select(c, cand, 1 + 4 * 31)]);
 }
 
