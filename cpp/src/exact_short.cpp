@@ -532,30 +532,35 @@ struct Member {
     }
 
     // scalar._branch_one: (cost, q, viol, step).
+    // (with the terms of the step: step_of(o) is o.step of want_step, computed where it is used)
     struct One {
         double cost, q[4], viol, step;
+        Roots r;
+        RootTerms rt;
+        double u, s4;
     };
     One branch_one(double t1, int j, bool want_step) const noexcept {
-        const Roots r = roots(m, x, y, z, t1);
-        const double u = j < 2 ? r.u1 : r.u2;
-        const RootTerms rt = root_terms(m, r.K, u);
-        const double t3 = theta3(m, r.qz, u, rt.uc3, &shift[2]);
         One o;
-        o.viol = violation(m, u, r.miss);
-        const double s4 = j % 2 ? -rt.s4 : rt.s4;
-        const double t2 = theta2(m, r.at_q, s4, rt.wx);
-        const double t4 = std::atan2(s4, rt.c4);
+        o.r = roots(m, x, y, z, t1);
+        o.u = j < 2 ? o.r.u1 : o.r.u2;
+        o.rt = root_terms(m, o.r.K, o.u);
+        const double t3 = theta3(m, o.r.qz, o.u, o.rt.uc3, &shift[2]);
+        o.viol = violation(m, o.u, o.r.miss);
+        o.s4 = j % 2 ? -o.rt.s4 : o.rt.s4;
+        const double t2 = theta2(m, o.r.at_q, o.s4, o.rt.wx);
+        const double t4 = std::atan2(o.s4, o.rt.c4);
         const double d1 = wrap_angle(t1 - shift[0]), d2 = wrap_angle(t2 - shift[1]), d3 = wrap_angle(t3 - shift[2]),
                      d4 = wrap_angle(t4 - shift[3]);
         joints(t1, t2, t3, t4, o.q);
-        o.step = 0.0;
-        if (want_step && o.viol <= exact_mm) {
-            double e[4];
-            for (int i = 0; i < 4; ++i) e[i] = wrap_angle(o.q[i] - (shift[i] - m.offset[i]));
-            o.step = clamp_step(gn_step(m, r.qx, r.qy, r.qz, r.K, u, rt.c4, s4, rt.uc3, e[0], e[1], e[2], e[3]).step);
-        }
+        o.step = want_step && o.viol <= exact_mm ? step_of(o) : 0.0;
         o.cost = d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4;
         return o;
+    }
+    double step_of(const One& o) const noexcept {
+        double e[4];
+        for (int i = 0; i < 4; ++i) e[i] = wrap_angle(o.q[i] - (shift[i] - m.offset[i]));
+        return clamp_step(
+            gn_step(m, o.r.qx, o.r.qy, o.r.qz, o.r.K, o.u, o.rt.c4, o.s4, o.rt.uc3, e[0], e[1], e[2], e[3]).step);
     }
 };
 
@@ -783,14 +788,14 @@ void nearest_member(const ShortModel& m, double x, double y, double z, const dou
         bool moved = false;
         double gained = 0.0;
         for (int hv = 0; hv < kPolishHalvings; ++hv) {  // a step past a fold or too long: halve it
-            const Member::One o = mb.branch_one(t_best + step, mb.best_j, true);
+            const Member::One o = mb.branch_one(t_best + step, mb.best_j, false);
             if (o.viol <= exact_mm && o.cost < mb.cost) {
                 gained = mb.cost - o.cost;
                 for (int i = 0; i < 4; ++i) mb.best[i] = o.q[i];
                 mb.cost = o.cost;
                 t_best = t_best + step;
                 moved = true;
-                step = o.step;
+                step = mb.step_of(o);  // the step of a taken candidate (viol <= exact_mm)
                 break;
             }
             step *= 0.5;
