@@ -1,6 +1,6 @@
 // A driver for measuring and comparing the compiled exact solvers (not a test: see cpp/tests/).
 //
-//   bench_exact ROBOT SET COUNT [--repeat R] [--threads T] [--single] [--dump FILE] [--seed S]
+//   bench_exact ROBOT SET COUNT [--repeat R] [--threads T] [--single] [--dump FILE] [--seed S] [--tol MM]
 //
 // ROBOT  paper-2link | paper-4link | table1-2module | snake-N (the paper's lead module of N = 6, 8, ..., 64
 //        links: a = 11, 53.12, ...) | table1-N (N links: a = 53.12, 11, ...) | random4-S / randomN-S (seeded
@@ -203,7 +203,7 @@ void make(const snakeik::Chain& c, const std::string& kind, std::size_t count, s
 int main(int argc, char** argv) {
     if (argc < 4) {
         std::fprintf(stderr, "usage: bench_exact ROBOT SET COUNT [--repeat R] [--threads T] [--single] [--dump FILE]"
-                             " [--seed S]\n");
+                             " [--seed S] [--tol MM]\n");
         return 2;
     }
     const std::string robot_name = argv[1], set_name = argv[2];
@@ -214,6 +214,7 @@ int main(int argc, char** argv) {
     std::size_t threads = 1;
     bool single = false;
     unsigned seed = 2024;
+    double tol_mm = snakeik::ClosestOptions{}.tol_mm;
     const char* dump = nullptr;
     for (int i = 4; i < argc; ++i) {
         const std::string a = argv[i];
@@ -225,6 +226,9 @@ int main(int argc, char** argv) {
             threads = static_cast<std::size_t>(std::max(0, std::atoi(argv[++i])));
         } else if (i + 1 < argc && a == "--dump") {
             dump = argv[++i];
+        } else if (i + 1 < argc && a == "--tol") {
+            tol_mm = std::strtod(argv[++i], nullptr);
+            if (!(tol_mm > 0.0)) fail("--tol must be a positive number of mm");
         } else if (i + 1 < argc && a == "--seed") {
             seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
         } else {
@@ -257,6 +261,7 @@ int main(int argc, char** argv) {
             std::size_t hi = lo + 1;
             while (hi < count && set.tracking[hi] == set.tracking[lo]) ++hi;
             snakeik::ClosestOptions opt;
+            opt.tol_mm = tol_mm;
             opt.tracking = set.tracking[lo] != 0;
             snakeik::BatchIO io;
             io.targets = set.targets.data() + 3 * lo;
