@@ -42,8 +42,9 @@ if(MSVC)
     target_compile_options(snakeik_core PRIVATE /W4 /WX /permissive-)
 else()
     target_compile_options(snakeik_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
-    # no fused multiply-add: the exact solvers keep numpy's rounding (the same answers as the Python solver)
-    target_compile_options(snakeik_core PRIVATE -ffp-contract=off)
+    # no fused multiply-add: the exact solvers keep numpy's rounding (the same answers as the Python solver);
+    # no errno from sqrt (the core never reads errno: sqrt becomes one instruction, the values are the same)
+    target_compile_options(snakeik_core PRIVATE -ffp-contract=off -fno-math-errno)
 endif()
 
 if(SNAKEIK_SANITIZE)

@@ -28,6 +28,12 @@ inline double clip1(double v) noexcept { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0
 inline double nonzero(double v) noexcept { return v != 0.0 ? v : 1.0; }
 inline double sign(double v) noexcept { return v < 0.0 ? -1.0 : 1.0; }
 
+// d - 2 pi nearbyint(d / (2 pi)) as it is squared: where |v| < 0.5 (v = d times 1 / (2 pi), or d / (2 pi)),
+// nearbyint(v) is +-0 and d - (+-0) 2 pi = d up to the sign of a zero, so the libm call is skipped.
+inline double wrapped_for_square(double d, double v) noexcept {
+    return std::fabs(v) < 0.5 ? d : d - std::nearbyint(v) * kTwoPi;
+}
+
 // std::fmin / std::fmax as glibc computes them on x86-64 (minsd / maxsd on ordered operands: a < b ? a : b,
 // so the zeros come out as there; a NaN operand gives the other one), inline.
 inline double fmin(double a, double b) noexcept {
@@ -56,9 +62,14 @@ inline Quadratic quadratic_roots(double a, double b, double c) noexcept {
     return out;
 }
 
-inline Vec3 frame1(const ShortModel& m, double t1, double x, double y, double z) noexcept {
-    const double c1 = std::cos(t1), s1 = std::sin(t1), e1 = m.eps[0];
+// frame1 from c1 = cos(t1), s1 = sin(t1).
+inline Vec3 frame1_cs(const ShortModel& m, double c1, double s1, double x, double y, double z) noexcept {
+    const double e1 = m.eps[0];
     return {x * c1 + y * s1 - m.a[0], e1 * z, -e1 * (y * c1 - x * s1)};
+}
+
+inline Vec3 frame1(const ShortModel& m, double t1, double x, double y, double z) noexcept {
+    return frame1_cs(m, std::cos(t1), std::sin(t1), x, y, z);
 }
 
 inline URoots u_roots(const ShortModel& m, double K, double h) noexcept {
@@ -72,10 +83,10 @@ inline URoots u_roots(const ShortModel& m, double K, double h) noexcept {
     return out;
 }
 
-// roots() without at_q (left 0): what the violations need.
-inline Roots roots_only(const ShortModel& m, double x, double y, double z, double t1) noexcept {
+// roots() without at_q (left 0): what the violations need; from c1 = cos(t1), s1 = sin(t1).
+inline Roots roots_only_cs(const ShortModel& m, double x, double y, double z, double c1, double s1) noexcept {
     const double a2 = m.a[1], a3 = m.a[2], a4 = m.a[3];
-    const Vec3 q = frame1(m, t1, x, y, z);
+    const Vec3 q = frame1_cs(m, c1, s1, x, y, z);
     Roots out;
     out.qx = q.x;
     out.qy = q.y;
@@ -86,6 +97,10 @@ inline Roots roots_only(const ShortModel& m, double x, double y, double z, doubl
     out.u2 = u.u2;
     out.miss = u.miss;
     return out;
+}
+
+inline Roots roots_only(const ShortModel& m, double x, double y, double z, double t1) noexcept {
+    return roots_only_cs(m, x, y, z, std::cos(t1), std::sin(t1));
 }
 
 inline Roots roots(const ShortModel& m, double x, double y, double z, double t1) noexcept {
@@ -130,6 +145,7 @@ inline double theta2(const ShortModel& m, double at_q, double s4, double wx) noe
 // is odd in y: theta4(-s4) = -theta4(s4), and theta2's term likewise).
 // (No initializers of its own: eval4_roots and eval4_angles write what they say.)
 struct Eval4 {
+    double c1, s1;  // cos(t1), sin(t1)
     Roots r;
     RootTerms rt[2];
     double u[2];
@@ -140,7 +156,9 @@ struct Eval4 {
 
 // First the roots and the violations (no atan2), then the angles: eval4 = eval4_roots + eval4_angles.
 inline void eval4_roots(const ShortModel& m, double t1, double x, double y, double z, Eval4& e) noexcept {
-    e.r = roots_only(m, x, y, z, t1);
+    e.c1 = std::cos(t1);
+    e.s1 = std::sin(t1);
+    e.r = roots_only_cs(m, x, y, z, e.c1, e.s1);
     for (int k = 0; k < 2; ++k) {
         e.u[k] = k == 0 ? e.r.u1 : e.r.u2;
         e.viol[k] = violation(m, e.u[k], e.r.miss);
@@ -255,11 +273,12 @@ inline double fk_error(const ShortModel& m, const double* theta, double x, doubl
 }
 
 // feasible_points and nearest4_closed given r = hypot(x, y) and phi = atan2(y, x) (nearest4: used where r > 0),
-// which a caller may hold already (exact_branch.cpp).
+// which a caller may hold already (exact_branch.cpp); nearest4_at writes cos and sin of its theta1 into cs1 (2)
+// where not nullptr.
 void feasible_points_at(const ShortModel& m, double x, double y, double z, double r, double phi,
                         FeasiblePoints& out) noexcept;
-Nearest4 nearest4_at(const ShortModel& m, double x, double y, double z, double r, double phi,
-                     double t1_ref) noexcept;
+Nearest4 nearest4_at(const ShortModel& m, double x, double y, double z, double r, double phi, double t1_ref,
+                     double* cs1 = nullptr) noexcept;
 
 }  // namespace detail
 }  // namespace exact

@@ -237,7 +237,7 @@ Nearest4 nearest4_closed(const ShortModel& m, double x, double y, double z, doub
 }
 
 Nearest4 detail::nearest4_at(const ShortModel& m, double x, double y, double z, double r, double phi,
-                             double t1_ref) noexcept {
+                             double t1_ref, double* cs1) noexcept {
     const double a1 = m.a[0], a2 = m.a[1];
     const double A = x * x + y * y + z * z - a1 * a1 + a2 * a2;
     const double wlo = -r - a1, whi = r - a1;
@@ -284,7 +284,12 @@ Nearest4 detail::nearest4_at(const ShortModel& m, double x, double y, double z, 
         t1 = std::fabs(detail::wrap_angle(plus - t1_ref)) <= std::fabs(detail::wrap_angle(minus - t1_ref)) ? plus : minus;
     }
     // the nearest point of boundary torus best_k at t1 (batch._torus_configuration)
-    const Vec3 q = detail::frame1(m, t1, x, y, z);
+    const double c1 = std::cos(t1), s1 = std::sin(t1);
+    if (cs1 != nullptr) {
+        cs1[0] = c1;
+        cs1[1] = s1;
+    }
+    const Vec3 q = detail::frame1_cs(m, c1, s1, x, y, z);
     const double bb = best_k % 2 == 0 ? 1.0 : -1.0;
     const double ue = best_k < 2 ? m.umax : m.umin;
     const double su = ue >= 0 ? 1.0 : -1.0;

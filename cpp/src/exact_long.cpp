@@ -369,7 +369,7 @@ TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, Tai
                 double d[4];
                 for (int k = 0; k < 4; ++k) {
                     d[k] = (th[k] - tm.offset[k]) - ref[k];
-                    d[k] = d[k] - exact::kTwoPi * std::nearbyint(d[k] / exact::kTwoPi);  // wrapped difference
+                    d[k] = exact::detail::wrapped_for_square(d[k], d[k] / exact::kTwoPi);  // wrapped, squared below
                 }
                 // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
                 key = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);

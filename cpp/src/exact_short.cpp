@@ -107,7 +107,7 @@ inline double sq_dist(const double* theta, const double* shift, int n) noexcept 
     double s = 0.0;
     for (int i = 0; i < n; ++i) {
         double d = theta[i] - shift[i];
-        d -= std::nearbyint(d * kInvTwoPi) * kTwoPi;
+        d = exact::detail::wrapped_for_square(d, d * kInvTwoPi);  // d -= nearbyint(d / 2 pi) 2 pi, then squared
         s = i == 0 ? d * d : s + d * d;
     }
     return s;
@@ -149,6 +149,14 @@ struct Ctx {
     double t1_ref, t3_ref;
     double tol, exact_mm;
     bool fk_errors;
+    // cos and sin of theta1 values the search evaluated (stage 1's two, the extended one): the answer's tip
+    // reuses them where its theta1 is one of these, bit for bit
+    struct SinCos {
+        double t, c, s;
+        bool set;
+    };
+    mutable SinCos memo[3];
+    void remember(int slot, double t, double cs, double sn) const noexcept { memo[slot] = {t, cs, sn, true}; }
 };
 
 inline double err_of(const Ctx& c, const double* th, double viol) noexcept {
@@ -199,9 +207,13 @@ struct One4 {
     Roots r;
     RootTerms t;
     double u, s4;
+    double c1, s1;  // cos(t1), sin(t1)
 };
 inline void one_at(const Ctx& c, double t1, int j, One4& o) noexcept {
-    o.r = roots(c.m, c.x, c.y, c.z, t1);
+    o.c1 = std::cos(t1);
+    o.s1 = std::sin(t1);
+    o.r = exact::detail::roots_only_cs(c.m, c.x, c.y, c.z, o.c1, o.s1);
+    o.r.at_q = std::atan2(o.r.qy, o.r.qx);
     o.u = j < 2 ? o.r.u1 : o.r.u2;
     o.t = root_terms(c.m, o.r.K, o.u);
     o.s4 = j % 2 == 0 ? o.t.s4 : -o.t.s4;
@@ -245,6 +257,7 @@ struct Stage1 {
 
 // Stage 1 from the four branches at theta1_ref (`e`, evaluated with their angles).
 Stage1 stage1_closest(const Ctx& c, const Eval4& e) noexcept {
+    c.remember(0, c.t1_ref, e.c1, e.s1);
     Cand cand[5];
     for (int j = 0; j < 4; ++j) {
         eval4_theta(e, c.t1_ref, j, cand[j].th);
@@ -275,6 +288,7 @@ Stage1 stage1_closest(const Ctx& c, const Eval4& e) noexcept {
         One4 o;
         one_at(c, t1, j_exact, o);
         cand[4] = o.cand;
+        c.remember(1, t1, o.c1, o.s1);
     }
     d_all[4] = sq_dist(cand[4].th, c.shift, 4);
     int chosen = 0;
@@ -387,6 +401,7 @@ void extended(const Ctx& c, const Cand& first, Search& out) noexcept {
     const double t1 = nearest_theta1(c, out.r, out.phi);
     Eval4 e;
     eval4_roots(c.m, t1, c.x, c.y, c.z, e);
+    c.remember(2, t1, e.c1, e.s1);
     if (!c.fk_errors && !(first.err <= c.tol) && !(e.viol[0] <= c.tol) && !(e.viol[1] <= c.tol)) {
         // no candidate within tol: select takes the first, the target is unreached (its angles are not needed)
         to_joint(c.m, first.th, out.q);
@@ -826,6 +841,16 @@ void nearest_members(const Ctx& c, Search& s) noexcept {
 }
 
 // ----------------------------------------------------------------------------- the two solvers
+// fk_theta(th) of a 4-link answer, with cos and sin of th[0] from the search where it evaluated that theta1.
+Vec3 tip_of(const Ctx& c, const double* th) noexcept {
+    for (const Ctx::SinCos& e : c.memo) {
+        if (e.set && same_bits(e.t, th[0]))
+            return exact::detail::tip4(c.m, e.c, e.s, std::cos(th[1]), std::sin(th[1]), std::cos(th[2]),
+                                       std::sin(th[2]), std::cos(th[3]), std::sin(th[3]));
+    }
+    return fk_theta(c.m, th);
+}
+
 // A lower bound (mm) of the distance from (x, y, z) to every tip of the nominal 4-link module, less a slack for
 // rounding.  The tip lies within [rho_min, a2 + a3 + a4] of O1 = (a1 cos theta1, a1 sin theta1, 0): |tip - O1|^2
 // = a2^2 + a3^2 + a4^2 + 2 a2 u cos(theta3) + 2 a3 a4 cos(theta4) with u = a3 + a4 cos(theta4), extreme at
@@ -844,20 +869,22 @@ double unreachable_by(const ShortModel& m, double x, double y, double z, double 
 // solve4's answer q (joint angles) and, where `tip_valid`, its tip fk_theta(q + offset).
 bool solve4(const ShortModel& m, double x, double y, double z, const double* ref, const ClosestOptions& opt,
             double* q, Vec3& tip_out) noexcept {
-    Ctx c{m, x, y, z, ref, {}, 0.0, 0.0, opt.tol_mm, exact::detail::fmin(kExactCandidateMm, opt.tol_mm), false};
+    Ctx c{m, x, y, z, ref, {}, 0.0, 0.0, opt.tol_mm, exact::detail::fmin(kExactCandidateMm, opt.tol_mm), false, {}};
     for (int i = 0; i < 4; ++i) c.shift[i] = m.offset[i] + ref[i];
     c.t1_ref = ref[0] + m.offset[0];
     c.t3_ref = ref[2] + m.offset[2];
     Search s = search4(c);
     if (opt.tracking) nearest_members(c, s);
     if (s.unreached) {
-        const Nearest4 nr = exact::detail::nearest4_at(m, x, y, z, s.r, s.phi, c.t1_ref);
+        double cs1[2];
+        const Nearest4 nr = exact::detail::nearest4_at(m, x, y, z, s.r, s.phi, c.t1_ref, cs1);
+        c.remember(2, nr.theta[0], cs1[0], cs1[1]);  // (the extended theta1 is not the answer's now)
         to_joint(m, nr.theta, s.q);
     }
     // the recheck by true tip errors (search._recheck)
     double th[4];
     for (int i = 0; i < 4; ++i) th[i] = s.q[i] + m.offset[i];
-    tip_out = fk_theta(m, th);
+    tip_out = tip_of(c, th);
     bool tip_valid = true;
     const double dx = tip_out.x - x, dy = tip_out.y - y, dz = tip_out.z - z;
     // The second search (true tip errors) replaces an unreached answer only where it finds a candidate within
