@@ -118,3 +118,19 @@ def test_solve_takes_one_reference_or_one_per_target():
     assert res.q.shape == (2, 3, 4)
     # each target solved near its own reference row, which is one of its solutions
     np.testing.assert_allclose(res.q.reshape(6, 4), q, atol=1e-6)
+
+
+def test_iterative_q0_of_another_shape_but_the_same_size_is_refused():
+    """6 targets and a (2, 3, 4) q0: it was reshaped to (6, 4) and paired row by row (like reference)."""
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-0.5, 0.5, (6, 4))
+    targets = snakeik.fk(ROBOT, q)
+    refused = r"^q0 must hold one configuration \(4,\) or one per target \(6, 4\)"
+    with pytest.raises(ValueError, match=refused):
+        snakeik.solve(ROBOT, targets, method="dls", q0=q.reshape(2, 3, 4))
+    # the accepted shapes: one configuration, one row per target, and the targets' own leading shape
+    one = snakeik.solve(ROBOT, targets, method="dls", q0=q[0])
+    rows = snakeik.solve(ROBOT, targets, method="dls", q0=q)
+    lead = snakeik.solve(ROBOT, targets.reshape(2, 3, 3), method="dls", q0=q.reshape(2, 3, 4))
+    assert one.q.shape == rows.q.shape == (6, 4) and lead.q.shape == (2, 3, 4)
+    np.testing.assert_array_equal(lead.q.reshape(6, 4), rows.q)  # the same computation, row by row

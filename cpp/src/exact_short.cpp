@@ -73,7 +73,7 @@ constexpr double kEqualLengthFraction = 1e-9;
 constexpr double kLengthEpsMm = 1e-12;       // LENGTH_EPS_MM
 constexpr double kMaxLengthMm = 1e20;        // MAX_LENGTH_MM
 
-// --- constants of snakeik.ik.exact.scalar / search
+// --- constants of the nearest-member search (docs/tracking.md) and of snakeik.ik.exact.search
 constexpr double kRefineMaxRad = 0.5;   // REFINE_MAX_RAD: largest theta1 step of the refinement (eq. 9)
 constexpr double kGainMax = 1000.0;     // GAIN_MAX: |dq/dtheta1|^2 above which the one step is not trusted
 constexpr double kRefineMinSq = 1e-12;  // REFINE_MIN_SQ
@@ -88,7 +88,7 @@ constexpr double fold_offset(int i) noexcept {
     for (int s = 0; s < k; ++s) v /= 4.0;
     return i < 12 ? -v : v;
 }
-// The nearest member (scalar.nearest_member)
+// The nearest member of the self-motion (docs/tracking.md)
 constexpr double kNearestSkip = 1e-4;     // NEAREST_SKIP, rad
 constexpr int kWindowSamples = 8;
 constexpr double kChordRad = 0.002;
@@ -113,7 +113,7 @@ inline double sq_dist(const double* theta, const double* shift, int n) noexcept 
     return s;
 }
 
-// scalar.joint_sq_distance: sum of wrap(q - ref)^2 from 0.0 (Python floats).
+// The squared wrapped joint distance: sum of wrap(q - ref)^2 from 0.0, in joint order.
 inline double joint_sq(const double* q, const double* ref, int n) noexcept {
     double s = 0.0;
     for (int i = 0; i < n; ++i) {
@@ -459,7 +459,7 @@ bool near_singular(const ShortModel& m, double t4) noexcept {
     return -1.0 <= cc && cc <= 1.0 && std::fabs(w0 - std::acos(cc)) < kNearestRadius;
 }
 
-// scalar.needs_nearest: 0 keep, 1 polish, 2 search the window.
+// Whether the local answer needs the nearest-member search: 0 keep, 1 polish, 2 search the window.
 int needs_nearest(const ShortModel& m, double cost, bool flagged, double gap_mm) noexcept {
     if (!(kNearestSkip * kNearestSkip < cost && cost < kNotExact)) return 0;
     if (gap_mm >= m.lipschitz_mm * exact::detail::fmin(std::sqrt(cost), kNearestRadius)) return 0;
@@ -485,7 +485,7 @@ struct Member {
     double best_t1 = std::numeric_limits<double>::quiet_NaN();
     int best_j = -1;
 
-    void members(double t1, Sample& s) const noexcept {  // scalar._members and dists
+    void members(double t1, Sample& s) const noexcept {  // the family's members at t1 and their distances
         const Roots r = roots(m, x, y, z, t1);
         s.t = t1;
         s.swapped = r.u2 > r.u1;
@@ -546,7 +546,7 @@ struct Member {
         return lb == kInf ? -1.0 : exact::detail::fmax(lb, 0.0);
     }
 
-    // scalar._branch_one: (cost, q, viol, step).
+    // One branch at a theta1: (cost, q, viol, step).
     // (with the terms of the step: step_of(o) is o.step of want_step, computed where it is used)
     struct One {
         double cost, q[4], viol, step;
@@ -579,7 +579,7 @@ struct Member {
     }
 };
 
-// scalar._theta1_pieces: the feasible theta1 (DH) inside [lo, hi], closed intervals; returns the count.
+// The feasible theta1 (DH) inside [lo, hi], closed intervals; returns the count.
 constexpr int kMaxPieces = 64;
 int theta1_pieces(const ShortModel& m, double x, double y, double z, double lo, double hi, double tol,
                   double (*out)[2]) noexcept {
@@ -721,7 +721,7 @@ struct PairHeap {
     }
 };
 
-// scalar.nearest_member: the member of the self-motion family nearest to the reference, from `q`
+// The member of the self-motion family nearest to the reference, from `q`
 // (joint angles, updated in place) at squared distance `cost`.
 void nearest_member(const ShortModel& m, double x, double y, double z, const double* shift, double* q, double cost,
                     double exact_mm, double tol, bool window) noexcept {

@@ -208,11 +208,15 @@ def _as_q0(q0: ArrayLike | None, robot: Robot, n_targets: int) -> np.ndarray:
             f"q0 must have shape (..., {n}) ({n} joint angles in rad) or be a scalar, got shape {arr.shape}"
         )
     check_finite(arr, "q0")
-    flat = arr.reshape(-1, n)
-    if flat.shape[0] not in (1, n_targets):
+    # one configuration (n,) (or n values with leading ones) or one row per target (N, n); another shape
+    # of that size, e.g. (2, 3, n) for 6 targets, is refused rather than paired row by row
+    # (snakeik.solve has already flattened a q0 of the targets' own leading shape to (N, n))
+    if arr.size != n and arr.shape != (n_targets, n):
         raise ValueError(
-            f"q0 must hold one configuration or one per target ({n_targets} targets), got shape {arr.shape}"
+            f"q0 must hold one configuration ({n},) or one per target ({n_targets}, {n}), "
+            f"got shape {arr.shape} (another shape of that size is not paired with the targets row by row)"
         )
+    flat = arr.reshape(-1, n)
     return np.array(np.broadcast_to(flat, (n_targets, n)), dtype=np.float64)
 
 
