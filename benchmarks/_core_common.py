@@ -3,7 +3,7 @@
 The comparator is the pure-Python/numpy ``snakeik`` of main before the compiled core,
 commit 18157be, checked out as its own worktree::
 
-    git -C /path/to/repo worktree add /work/wt-old 18157be
+    git worktree add ../snakeik-old 18157be   # beside this checkout
 
 and imported in a subprocess with the same interpreter.  Setting ``PYTHONPATH`` alone
 is not enough: the editable install of this checkout (scikit-build-core) puts a finder
@@ -28,7 +28,9 @@ SRC_ENV = "SNAKEIK_BENCH_SRC"
 #: The commit of the old numpy solver (main before the compiled core).
 OLD_COMMIT = "18157be"
 #: Where the old worktree is looked for when ``--old-src`` is not given.
-DEFAULT_OLD_SRC = Path(os.environ.get("SNAKEIK_OLD_SRC", "/work/wt-old/src"))
+DEFAULT_OLD_SRC = Path(
+    os.environ.get("SNAKEIK_OLD_SRC", str(Path(__file__).resolve().parents[1].parent / "snakeik-old" / "src"))
+)
 REPO = Path(__file__).resolve().parents[1]
 NEW_SRC = REPO / "src"
 

@@ -21,7 +21,7 @@ compiled core), lies within 1e-6 mm of it; a status other than ``REACHED`` is a 
 equal their rows of the batch bit for bit.
 
 (b) Agreement with the old numpy solver: main before the core, commit 18157be, run in a subprocess
-with ``PYTHONPATH`` set to its worktree (``git worktree add /work/wt-old 18157be``; ``--old-src``;
+with ``PYTHONPATH`` set to its worktree (``git worktree add ../snakeik-old 18157be``; ``--old-src``;
 ``snakeik.__file__`` is checked).  Cells of robot x kind of target x reference, both sides on the
 same arrays with default options (criterion ``"closest"``) unless the cell says otherwise: random FK
 targets with the default (zero) reference, a random reference per target, the true configuration
@@ -607,7 +607,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--old-src",
         type=Path,
-        help=f"src folder of the old snakeik (commit {OLD_COMMIT}; default /work/wt-old/src)",
+        help=f"src of the old snakeik (commit {OLD_COMMIT}; default ../snakeik-old/src, $SNAKEIK_OLD_SRC)",
     )
     ap.add_argument(
         "--examples", type=int, default=12, help="examples of real differences in the markdown (default 12)"

@@ -11,7 +11,7 @@ What is measured, each case on every "side" that can run it:
 
 * ``new``: this checkout (``snakeik`` with the compiled core ``snakeik._core``);
 * ``old``: the pure-Python/numpy solver of main before the core (commit 18157be), from a worktree
-  made with ``git worktree add /work/wt-old 18157be`` (``--old-src``; see ``_core_common.py``
+  made with ``git worktree add ../snakeik-old 18157be`` (``--old-src``; see ``_core_common.py``
   for why ``PYTHONPATH`` alone is not enough with an editable install);
 * peers: roboticstoolbox-python ``ETS.ik_LM`` and pybullet ``calculateInverseKinematics``, both
   loaded from the same URDF written by ``Robot.to_urdf`` (insertion stage made a fixed joint), on
@@ -1085,7 +1085,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--old-src",
         type=Path,
-        help=f"src folder of the old snakeik (commit {OLD_COMMIT}; default /work/wt-old/src)",
+        help=f"src of the old snakeik (commit {OLD_COMMIT}; default ../snakeik-old/src, $SNAKEIK_OLD_SRC)",
     )
     ap.add_argument("--rounds", type=int, help="alternating timing rounds (default 1 with --quick, else 2)")
     ap.add_argument("--cases", help="comma-separated subset of the cases (default all): " + ", ".join(CASES))
