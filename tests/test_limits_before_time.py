@@ -234,7 +234,7 @@ def test_viewer_refuses_a_trajectory_with_a_jump(tmp_path):
     with pytest.raises(ValueError, match="a jump the robot cannot make"):
         load_input(_write_csv(tmp_path / "over.csv", t, over))
     # ... or the file's own stated velocities when faster (a trajectory timed with --vmax 5)
-    assert 5.0 > JUMP_FACTOR * rated
+    assert JUMP_FACTOR * rated < 5.0
     fast = np.zeros_like(q)
     fast[:, 0] = np.clip(5.0 * t, -math.pi, math.pi)
     qd = np.zeros_like(q)

@@ -39,7 +39,17 @@ def settled(twin: Twin):
 @pytest.fixture(scope="module")
 def fig10_runs(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("fig10_runs")
-    args = ["experiment", "fig10", "--trials", "2", "--seed", "0", "--no-figure", "--no-progress", "--save-runs"]
+    args = [
+        "experiment",
+        "fig10",
+        "--trials",
+        "2",
+        "--seed",
+        "0",
+        "--no-figure",
+        "--no-progress",
+        "--save-runs",
+    ]
     code = main([*args, "--out", str(out)])
     assert code == 0
     return out
