@@ -22,6 +22,7 @@ using namespace nb::literals;
 
 namespace {
 
+using In1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 template <class T>
 using Out = nb::ndarray<nb::numpy, T>;
@@ -34,6 +35,12 @@ Out<T> new_array(std::initializer_list<std::size_t> shape) {
     T* data = new T[size > 0 ? size : 1];
     nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
     return Out<T>(data, shape.size(), shape.begin(), owner);
+}
+
+void need_size(const In1& a, std::size_t size, const char* name) {
+    if (a.shape(0) != size)
+        throw std::invalid_argument(std::string(name) + " must have " + std::to_string(size) + " values, got " +
+                                    std::to_string(a.shape(0)));
 }
 
 void need_columns(const In2& a, std::size_t cols, const char* name) {
@@ -165,6 +172,27 @@ NB_MODULE(_core, m) {
         },
         "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "tracking"_a, "threads"_a = 1,
         "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).");
+    m.def(
+        "solve_short_one",
+        [](const snakeik::ShortModel& model, const In1& target, const In1& reference, double tol_mm, bool tracking) {
+            const auto n = static_cast<std::size_t>(model.n);
+            need_size(target, 3, "target");
+            need_size(reference, n, "reference");
+            auto values = new_array<double>({n + 4});
+            snakeik::ClosestOptions opt;
+            opt.tol_mm = tol_mm;
+            opt.tracking = tracking;
+            const snakeik::ShortAnswer ans = snakeik::solve_short_closest(model, target.data(), reference.data(), opt);
+            double* v = values.data();
+            for (std::size_t k = 0; k < n; ++k) v[k] = ans.q[k];
+            for (std::size_t k = 0; k < 3; ++k) v[n + k] = ans.tip[k];
+            v[n + 3] = ans.error_mm;
+            return nb::make_tuple(values, static_cast<int>(ans.status));
+        },
+        "model"_a, "target"_a, "reference"_a, "tol_mm"_a, "tracking"_a,
+        "Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 4,) = q, tip, "
+        "error_mm; status int).  Keeps the GIL (one target: releasing it would cost more than the solve).");
+
     // ------------------------------------------------------------------ the 2n-link exact solver
     nb::class_<snakeik::LongModel>(m, "LongModel", "Constants of a 2n-link lead module, 2n >= 6 (LongModel).")
         .def_ro("n", &snakeik::LongModel::n)
@@ -217,4 +245,25 @@ NB_MODULE(_core, m) {
         "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps, "threads"_a = 1,
         "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, "
         "workspace_gap_mm (N,), polished (N,) uint8).");
+    m.def(
+        "solve_long_one",
+        [](const snakeik::LongModel& model, const In1& target, const In1& reference, double tol_mm, int steps) {
+            if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
+            const auto n = static_cast<std::size_t>(model.n);
+            need_size(target, 3, "target");
+            need_size(reference, n, "reference");
+            auto values = new_array<double>({n + 5});
+            snakeik::ClosestOptions opt;
+            opt.tol_mm = tol_mm;
+            double* v = values.data();
+            const snakeik::LongAnswer ans =
+                snakeik::solve_long_closest(model, target.data(), reference.data(), opt, v, steps);
+            for (std::size_t k = 0; k < 3; ++k) v[n + k] = ans.tip[k];
+            v[n + 3] = ans.error_mm;
+            v[n + 4] = ans.workspace_gap_mm;
+            return nb::make_tuple(values, static_cast<int>(ans.status), ans.polished);
+        },
+        "model"_a, "target"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps,
+        "Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, "
+        "error_mm, workspace_gap_mm; status int; polished bool).  Keeps the GIL.");
 }

@@ -84,3 +84,23 @@ def test_single_equals_batch_on_any_target(p, ref):
     np.testing.assert_allclose(one.error_mm, batch.error_mm[0], atol=1e-9)
     if bool(one.success):
         np.testing.assert_allclose(snakeik.fk(P4, one.q), p, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["paper-4link", "snake-4module"])
+def test_one_target_from_strided_arrays_equals_the_contiguous_call(name):
+    # the one-target call hands the core raw pointers: a strided target or reference view must give the
+    # answer of the same values in contiguous arrays, and that answer is the target's row of a batch
+    robot = snakeik.preset(name)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-1.0, 1.0, (robot.n, 5))
+    tips = np.asfortranarray(snakeik.fk(robot, q.T))  # (5, 3) F-ordered: each row is a strided view
+    refs = np.asfortranarray(q.T + 0.1)  # (5, n) F-ordered
+    ik = snakeik.ik.Solver(robot)
+    batch = snakeik.solve(robot, np.ascontiguousarray(tips), reference=np.ascontiguousarray(refs))
+    for i in range(5):
+        assert not tips[i].flags.c_contiguous and not refs[i].flags.c_contiguous
+        for res in (ik(tips[i], reference=refs[i]), snakeik.solve(robot, tips[i], reference=refs[i])):
+            assert bool(res.success)
+            np.testing.assert_array_equal(res.q, batch.q[i])
+            np.testing.assert_array_equal(res.tip, batch.tip[i])
+            assert float(res.error_mm) == float(batch.error_mm[i])

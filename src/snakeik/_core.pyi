@@ -126,6 +126,11 @@ def solve_short_closest(model: ShortModel, targets: Annotated[NDArray[numpy.floa
     Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
     """
 
+def solve_short_one(model: ShortModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], tol_mm: float, tracking: bool) -> tuple:
+    """
+    Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 4,) = q, tip, error_mm; status int).  Keeps the GIL (one target: releasing it would cost more than the solve).
+    """
+
 class LongModel:
     """Constants of a 2n-link lead module, 2n >= 6 (LongModel)."""
 
@@ -152,4 +157,9 @@ def long_model(chain: Chain) -> LongModel:
 def solve_long_closest(model: LongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3, threads: int = 1) -> tuple:
     """
     Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).
+    """
+
+def solve_long_one(model: LongModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3) -> tuple:
+    """
+    Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, error_mm, workspace_gap_mm; status int; polished bool).  Keeps the GIL.
     """

@@ -120,10 +120,10 @@ class CoreCall:
         else:
             rows = as_per_target_joints(ref, n, count, "reference")
         if self.long:
-            return wrap_angle(rows)
+            return np.ascontiguousarray(wrap_angle(rows))
         from snakeik.ik.exact.options import reduce_reference
 
-        return reduce_reference(self._m, rows)
+        return np.ascontiguousarray(reduce_reference(self._m, rows))
 
     def solve(self, rows: Array, reference: Array, tracking: bool) -> tuple[Array, Array, Array, Any, dict]:
         """``rows (N, 3)`` mm (base frame) with reference rows ``(1, n)`` or ``(N, n)``.
@@ -143,36 +143,39 @@ class CoreCall:
         return q, tip, err, status, {}
 
     def one(self, point: Array, reference: Array | None) -> IKResult:
-        """One target ``point (3,)`` mm (base frame, finite): the 0-d result ``snakeik.solve`` gives.
+        """One target ``point (3,)`` mm (base frame, finite float64): the 0-d result ``snakeik.solve`` gives.
 
-        ``reference``: rows from :meth:`reference_rows`, or None for the bound one.
+        ``reference``: rows from :meth:`reference_rows` (one row), or None for the bound one.  The core's
+        one-target function -- the one every row of a batch calls -- with fewer arrays crossing into and out
+        of the extension than a batch of one (``q``, ``tip`` and ``error_mm`` are views of one array).
         """
         if reference is None:
             ref, tracking = self.reference, self.tracking
         else:
             ref, tracking = reference, True
-        target = point.reshape(1, 3)  # finite float64 (validated by the caller), contiguous
+        n = self.n
+        row = ref[0]  # (n,): a row of a C-contiguous (1, n) array
+        if not point.flags.c_contiguous:  # e.g. a strided view: the core reads 3 consecutive doubles
+            point = np.ascontiguousarray(point)
         if self.long:
-            q, tip, err, status, gap, polished = _core.solve_long_closest(
-                self._model, target, ref, self.tol_mm, self.steps, self.threads
-            )
+            values, status, polished = _core.solve_long_one(self._model, point, row, self.tol_mm, self.steps)
+            tip = values[n : n + 3]
             extras = {
-                "nearest_point": tip[0].copy(),
-                "workspace_gap_mm": gap.reshape(()),
-                "polished": polished.view(np.bool_).reshape(()),
+                "nearest_point": tip.copy(),
+                "workspace_gap_mm": values[n + 4, ...],
+                "polished": SCALAR_TRUE if polished else SCALAR_FALSE,
             }
         else:
-            q, tip, err, status = _core.solve_short_closest(
-                self._model, target, ref, self.tol_mm, tracking, self.threads
-            )
-            extras = {"nearest_point": tip[0].copy()}
-        reached = int(status[0]) == _REACHED  # shared read-only 0-d fields (cheaper than numpy's ==)
+            values, status = _core.solve_short_one(self._model, point, row, self.tol_mm, tracking)
+            tip = values[n : n + 3]
+            extras = {"nearest_point": tip.copy()}
+        reached = status == _REACHED  # shared read-only 0-d fields where they can be
         return IKResult.trusted(
-            q[0],
-            tip[0],
-            err.reshape(()),
+            values[:n],
+            tip,
+            values[n + 3, ...],
             SCALAR_TRUE if reached else SCALAR_FALSE,
-            SCALAR_REACHED if reached else status.reshape(()),
+            SCALAR_REACHED if reached else np.array(status, dtype=np.int8),
             SCALAR_ONE,
             "exact",
             self.tol_mm,
