@@ -14,6 +14,7 @@
 
 #include "snakeik/exact_batch.hpp"
 #include "snakeik/exact_long.hpp"
+#include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
 #include "snakeik/kinematics.hpp"
 
@@ -192,6 +193,63 @@ NB_MODULE(_core, m) {
         "model"_a, "target"_a, "reference"_a, "tol_mm"_a, "tracking"_a,
         "Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 4,) = q, tip, "
         "error_mm; status int).  Keeps the GIL (one target: releasing it would cost more than the solve).");
+
+    // ------------------------------------------------------------------ the 2-/4-link search (criteria, samples, limits)
+    nb::enum_<snakeik::Criterion>(m, "Criterion")
+        .value("CLOSEST", snakeik::Criterion::Closest)
+        .value("LIMITS", snakeik::Criterion::Limits);
+    m.attr("DEFAULT_SAMPLES") = snakeik::kDefaultSamples;
+    nb::class_<snakeik::ShortLimits>(m, "ShortLimits",
+                                     "The chain and the nearest-point grid of a 2- or 4-link module's limits.")
+        .def_prop_ro("grid_count", [](const snakeik::ShortLimits& l) { return l.count; });
+    m.def(
+        "short_limits",
+        [](const snakeik::Chain& c, const snakeik::ShortModel& model) {
+            if (c.n() != static_cast<std::size_t>(model.n))
+                throw std::invalid_argument("chain and model have different numbers of joints");
+            return snakeik::make_short_limits(c, model);
+        },
+        "chain"_a, "model"_a, "What the search needs of the chain `model` was made from (its grid for binding limits).");
+    m.def(
+        "solve_short_search",
+        [](const snakeik::ShortModel& model, const snakeik::ShortLimits& limits, const In2& targets,
+           const In2& reference, snakeik::Criterion criterion, int samples, double tol_mm, bool tracking,
+           std::size_t threads) {
+            const auto n = static_cast<std::size_t>(model.n);
+            if (samples < 0) throw std::invalid_argument("samples must be >= 0");
+            if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
+            need_columns(targets, 3, "targets");
+            need_columns(reference, n, "reference");
+            const std::size_t count = targets.shape(0);
+            if (reference.shape(0) != 1 && reference.shape(0) != count)
+                throw std::invalid_argument("reference must have 1 row or one row per target");
+            auto q = new_array<double>({count, n});
+            auto tip = new_array<double>({count, 3});
+            auto err = new_array<double>({count});
+            auto status = new_array<std::int8_t>({count});
+            snakeik::BatchIO io;
+            io.targets = targets.data();
+            io.reference = reference.data();
+            io.ref_rows = reference.shape(0);
+            io.q = q.data();
+            io.tip = tip.data();
+            io.error_mm = err.data();
+            io.status = status.data();
+            snakeik::SearchOptions opt;
+            opt.criterion = criterion;
+            opt.samples = samples;
+            opt.tol_mm = tol_mm;
+            opt.tracking = tracking;
+            {
+                nb::gil_scoped_release release;
+                snakeik::solve_short_search_batch(model, limits, count, io, opt, threads);
+            }
+            return nb::make_tuple(q, tip, err, status);
+        },
+        "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
+        "threads"_a = 1,
+        "Criteria 'closest' and 'limits' with samples and any joint ranges for targets (N, 3) mm: (q (N, n), "
+        "tip (N, 3), error_mm (N,), status (N,) int8).");
 
     // ------------------------------------------------------------------ the 2n-link exact solver
     nb::class_<snakeik::LongModel>(m, "LongModel", "Constants of a 2n-link lead module, 2n >= 6 (LongModel).")

@@ -54,6 +54,15 @@ FK_ULPS = 64
 #: response bounds the difference in both cases.
 ULPS = 100
 
+#: q and its joint distance to the reference from two computations at a fold of the self-motion
+#: (theta4 = 0 or pi of a 4-link tail, a double root of eq. 4), rad.  There the answer sits at an
+#: end point of the feasible theta1 set, computed as the arccos of a cosine whose last bits
+#: differ between two arithmetics: q moves like sqrt(2 x 2^-52) = 2.1e-8 rad per last bit of
+#: that cosine (acos(1 - 2^-52) = 1.49e-8 rad: one answer has theta4 = 0, the other 1.49e-8),
+#: times the few joints and ulps of the chain.  A move of the target by one ulp does not show
+#: this (the end point's cosine need not change), so the probes below cannot measure it.
+FOLD_RAD = 1e-7
+
 #: Two configurations that are not the same (beyond the tolerance above) are a tie of the
 #: criterion "closest" when both are valid answers and their joint distances to the reference
 #: agree to this, rad: e.g. the mirror images ``(q1, q2, q3, q4)`` and ``(-q1, q2, -q3, q4)`` of
@@ -124,6 +133,13 @@ def angle_gap(q_a: ArrayLike, q_b: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(d.max(axis=-1, initial=0.0))
 
 
+def at_fold(q_a: NDArray[np.float64], q_b: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Rows where either answer's last joint (theta4 of the last four links) is within FOLD_RAD of 0 or
+    pi, or where the two answers' sin(theta_last) have opposite signs or a zero (the fold between)."""
+    s_a, s_b = np.sin(q_a[..., -1]), np.sin(q_b[..., -1])
+    return np.asarray((np.abs(s_a) <= FOLD_RAD) | (np.abs(s_b) <= FOLD_RAD) | (s_a * s_b <= 0.0))
+
+
 def assert_same_configuration(
     robot: snakeik.Robot,
     q_a: ArrayLike,
@@ -133,6 +149,7 @@ def assert_same_configuration(
     reference: ArrayLike,
     tol_mm: float,
     probes: tuple[ArrayLike, ...] = (),
+    iterate_rad: float = 0.0,
 ) -> int:
     """Two exact-solver answers for the same targets (e.g. one target and its batch row) are the
     same solution to rounding, or a tie of the criterion.
@@ -159,6 +176,12 @@ def assert_same_configuration(
     probes : tuple of array_like, each shape (..., n)
         The answers (from either path) for the targets moved by one ulp up and down, rad;
         none: every row is taken as well conditioned.
+    iterate_rad : float
+        For answers that are iterates of a fixed number of descent steps, each kept only where it
+        lowers the distance to the reference (the 2n-link solver's projected Gauss-Newton steps):
+        where a late step changes that distance by no more than its last bits, one arithmetic keeps
+        it and the other does not, and the answers differ by about that step.  Rows whose q and
+        distance agree within ``iterate_rad`` are the same answer.  0: not iterates.
 
     Returns
     -------
@@ -184,6 +207,8 @@ def assert_same_configuration(
     gap = angle_gap(qa, qb)
     cost = np.abs(cost_a - joint_distance(qb, reference))
     same = (gap <= np.maximum(Q_RAD, ULPS * s)) & (cost <= np.maximum(Q_RAD, ULPS * c))
+    same |= at_fold(qa, qb) & (gap <= FOLD_RAD) & (cost <= FOLD_RAD)
+    same |= (gap <= iterate_rad) & (cost <= iterate_rad)
     tie = ~same & (cost <= TIE_COST_RAD)
     bad = ~same & ~tie
     assert not bad.any(), (

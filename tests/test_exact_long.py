@@ -160,8 +160,18 @@ def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
     np.testing.assert_allclose(core.error_mm, numpy.error_mm, atol=1e-9)
     ok = core.success
     probes = tuple(solve_long(robot, f(p[ok]), reference=ref[ok]).q for f in (one_ulp_up, one_ulp_down))
+    # the answers are iterates of DEFAULT_STEPS projected Gauss-Newton steps kept where they lower the
+    # distance: a late step of ~1e-8 rad that changes the distance by its last bits is kept by one
+    # arithmetic and not by the other (2 of 1,700 rows with numpy 2.4 on this machine): 1e-7 rad
     ties = assert_same_configuration(
-        robot, core.q[ok], numpy.q[ok], p[ok], reference=ref[ok], tol_mm=TOL_MM, probes=probes
+        robot,
+        core.q[ok],
+        numpy.q[ok],
+        p[ok],
+        reference=ref[ok],
+        tol_mm=TOL_MM,
+        probes=probes,
+        iterate_rad=1e-7,
     )
     assert ties <= ok.sum() // 1000, f"{ties} ties"
 

@@ -131,6 +131,31 @@ def solve_short_one(model: ShortModel, target: Annotated[NDArray[numpy.float64],
     Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 4,) = q, tip, error_mm; status int).  Keeps the GIL (one target: releasing it would cost more than the solve).
     """
 
+class Criterion(enum.Enum):
+    CLOSEST = 0
+
+    LIMITS = 1
+
+DEFAULT_SAMPLES: int = 64
+
+class ShortLimits:
+    """
+    The chain and the nearest-point grid of a 2- or 4-link module's limits.
+    """
+
+    @property
+    def grid_count(self) -> int: ...
+
+def short_limits(chain: Chain, model: ShortModel) -> ShortLimits:
+    """
+    What the search needs of the chain `model` was made from (its grid for binding limits).
+    """
+
+def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, threads: int = 1) -> tuple:
+    """
+    Criteria 'closest' and 'limits' with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
+    """
+
 class LongModel:
     """Constants of a 2n-link lead module, 2n >= 6 (LongModel)."""
 

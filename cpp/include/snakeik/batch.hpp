@@ -42,4 +42,28 @@ void parallel_for(std::size_t count, std::size_t threads, const Body& body) {
     for (auto& th : pool) th.join();
 }
 
+// Calls range(lo, hi) once per block of [0, count): `count` cut into contiguous blocks of at least
+// `min_items` items, one thread each (the calling thread takes the first), at most `threads` (0: one per
+// hardware thread).  For bodies that keep scratch memory per block.  `range` must not throw.
+template <class Range>
+void parallel_ranges(std::size_t count, std::size_t threads, std::size_t min_items, const Range& range) {
+    if (threads == 0) threads = std::max<std::size_t>(1, std::thread::hardware_concurrency());
+    const std::size_t useful = std::max<std::size_t>(1, count / std::max<std::size_t>(1, min_items));
+    const std::size_t t = std::max<std::size_t>(1, std::min(threads, useful));
+    if (t <= 1) {
+        range(std::size_t{0}, count);
+        return;
+    }
+    const std::size_t block = (count + t - 1) / t;
+    auto run = [&range, count, block](std::size_t k) {
+        const std::size_t lo = std::min(count, k * block), hi = std::min(count, lo + block);
+        range(lo, hi);
+    };
+    std::vector<std::thread> pool;
+    pool.reserve(t - 1);
+    for (std::size_t k = 1; k < t; ++k) pool.emplace_back(run, k);
+    run(0);
+    for (auto& th : pool) th.join();
+}
+
 }  // namespace snakeik

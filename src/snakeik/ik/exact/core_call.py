@@ -1,4 +1,4 @@
-"""Criterion "closest" in the compiled core with the robot and options fixed: :class:`CoreCall`.
+"""The exact solvers in the compiled core with the robot and options fixed: :class:`CoreCall`.
 
 The exact solver's keyword options are parsed once (:func:`snakeik.ik.exact.options.parse_options`,
 :func:`snakeik.ik.exact.long.parse_options`) into what a call of the core needs -- its model of the chain,
@@ -31,7 +31,7 @@ _REACHED = int(Status.REACHED)
 
 
 class CoreCall:
-    """One robot's criterion "closest" in the core, options fixed (see :meth:`setup`).
+    """One robot's exact solver in the core, options fixed (see :meth:`setup`).
 
     Attributes
     ----------
@@ -39,6 +39,12 @@ class CoreCall:
         Joints.
     long : bool
         The 2n-link solver (else the 2-/4-link one).
+    criterion : str or None
+        2/4 links: the criterion of the core's search (``solve_short_search``: criteria, samples, joint
+        limits), or None for criterion "closest" on full-turn ranges without samples
+        (``solve_short_closest``).
+    samples : int
+        theta1 samples of the search.
     reference : ndarray, shape (1, n)
         The bound reference row, rad (reduced or wrapped as the solver does).
     tracking : bool
@@ -47,7 +53,20 @@ class CoreCall:
         Reached at or below this tip error, mm.
     """
 
-    __slots__ = ("_m", "_model", "long", "n", "reference", "steps", "threads", "tol_mm", "tracking")
+    __slots__ = (
+        "_m",
+        "_model",
+        "criterion",
+        "long",
+        "n",
+        "reference",
+        "robot",
+        "samples",
+        "steps",
+        "threads",
+        "tol_mm",
+        "tracking",
+    )
 
     def __init__(
         self,
@@ -59,6 +78,9 @@ class CoreCall:
         threads: int,
         long: bool,
         steps: int,
+        robot: Robot | None = None,
+        criterion: str | None = None,
+        samples: int = 0,
     ) -> None:
         self._m = m  # ExactModel (2, 4 links) or LongModel (2n links): how a reference is reduced
         self._model = model  # the core's ShortModel or LongModel
@@ -69,14 +91,18 @@ class CoreCall:
         self.threads = int(threads)
         self.long = long
         self.steps = int(steps)
+        self.robot = robot  # the robot at its origin (the search's cached limits)
+        self.criterion = criterion
+        self.samples = int(samples)
 
     @classmethod
     def setup(cls, robot: Robot, method: str, options: dict[str, Any]) -> CoreCall | None:
         """The core's fixed inputs when it answers ``method`` with ``options`` on ``robot``, else None.
 
-        The core answers method "exact", criterion "closest", full-turn joint ranges, no samples and no
-        obstacles (2/4 links: nominal twists and ranges no wider than a full turn; 2n links: any twists).
-        The options are validated as the solver validates them (its one-line errors).
+        The core answers method "exact" without obstacles: 2/4 links criteria "closest" and "limits" with any
+        samples and joint ranges (nominal twists, ranges no wider than a full turn); 2n links criterion
+        "closest" on full-turn ranges without samples (any twists).  The options are validated as the solver
+        validates them (its one-line errors).
         """
         if method != "exact":
             return None
@@ -87,12 +113,27 @@ class CoreCall:
             if options.get("steps") is not None:
                 return None
             opts = parse_options(m, 1, **options)
-            if not native.handles(m, opts.criterion, opts.samples) or opts.has_obstacles:
-                return None
-            if not m.nominal or m.wide:
+            if opts.has_obstacles or not m.nominal or m.wide:
                 return None
             ref = np.ascontiguousarray(opts.reference[:1])
-            return cls(m, native.short_model(robot), ref, opts.tol_mm, opts.tracking, opts.threads, False, 0)
+            if native.handles(m, opts.criterion, opts.samples):
+                short = native.short_model(robot)
+                return cls(m, short, ref, opts.tol_mm, opts.tracking, opts.threads, False, 0)
+            if not native.handles_search(opts.criterion):
+                return None
+            return cls(
+                m,
+                native.short_model(robot),
+                ref,
+                opts.tol_mm,
+                opts.tracking,
+                opts.threads,
+                False,
+                0,
+                robot,
+                opts.criterion,
+                opts.samples,
+            )
         if not is_long(robot):
             return None
         from snakeik.ik.exact import long as lg
@@ -137,6 +178,19 @@ class CoreCall:
                 self._model, targets, reference, self.tol_mm, self.steps, self.threads
             )
             return q, tip, err, status, {"workspace_gap_mm": gap, "polished": polished.view(np.bool_)}
+        if self.criterion is not None:
+            assert self.robot is not None
+            q, tip, err, status = native.solve_search(
+                self.robot,
+                targets,
+                reference,
+                self.criterion,
+                self.samples,
+                self.tol_mm,
+                tracking,
+                self.threads,
+            )
+            return q, tip, err, status, {}
         q, tip, err, status = _core.solve_short_closest(
             self._model, targets, reference, self.tol_mm, tracking, self.threads
         )
@@ -165,6 +219,12 @@ class CoreCall:
                 "workspace_gap_mm": values[n + 4, ...],
                 "polished": SCALAR_TRUE if polished else SCALAR_FALSE,
             }
+        elif self.criterion is not None:  # the search: a batch of one (the function every row calls)
+            q, tip2, err, status_arr, _ = self.solve(point.reshape(1, 3), ref, tracking)
+            values = np.concatenate([q[0], tip2[0], err])
+            status = int(status_arr[0])
+            tip = values[n : n + 3]
+            extras = {"nearest_point": tip.copy()}
         else:
             values, status = _core.solve_short_one(self._model, point, row, self.tol_mm, tracking)
             tip = values[n : n + 3]

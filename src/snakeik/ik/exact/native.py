@@ -2,10 +2,13 @@
 ``cpp/src/exact_long.cpp``).
 
 The core solves criterion ``"closest"`` on full-turn joint ranges without samples or obstacles for 2- and
-4-link modules and for modules of 2n >= 6 links: one target at a time, the batch a loop over it with the GIL
-released.  This module holds the robot's :class:`snakeik._core.ShortModel` or :class:`snakeik._core.LongModel`
-(built once per robot) and the calls; the options are the ones :func:`snakeik.ik.exact.solver.solve_exact` and
-:func:`snakeik.ik.exact.long.solve_long` have already validated.
+4-link modules and for modules of 2n >= 6 links (``solve_short_closest``, ``solve_long_closest``), and
+for 2- and 4-link modules criteria ``"closest"`` and ``"limits"`` with samples and any joint ranges
+(``solve_short_search``, ``cpp/src/exact_search.cpp``): one target at a time, the batch a loop over it
+with the GIL released.  This module holds the robot's :class:`snakeik._core.ShortModel` or
+:class:`snakeik._core.LongModel` (built once per robot) and the calls; the options are the ones
+:func:`snakeik.ik.exact.solver.solve_exact` and :func:`snakeik.ik.exact.long.solve_long` have already
+validated.
 """
 
 from __future__ import annotations
@@ -23,7 +26,17 @@ from snakeik.model.robot import Robot
 if TYPE_CHECKING:
     from snakeik.ik.exact.model import ExactModel
 
-__all__ = ["NEAREST_RADIUS", "handles", "long_model", "short_model", "solve_closest", "solve_long_closest"]
+__all__ = [
+    "NEAREST_RADIUS",
+    "handles",
+    "handles_search",
+    "long_model",
+    "short_limits",
+    "short_model",
+    "solve_closest",
+    "solve_long_closest",
+    "solve_search",
+]
 
 Array = NDArray[np.float64]
 
@@ -33,6 +46,10 @@ NEAREST_RADIUS: float = _core.NEAREST_RADIUS
 
 _MODELS: weakref.WeakKeyDictionary[Robot, _core.ShortModel] = weakref.WeakKeyDictionary()
 _LONG_MODELS: weakref.WeakKeyDictionary[Robot, _core.LongModel] = weakref.WeakKeyDictionary()
+_LIMITS: weakref.WeakKeyDictionary[Robot, _core.ShortLimits] = weakref.WeakKeyDictionary()
+
+#: The criteria of the core's search (criterion "clearance" is Python's :mod:`snakeik.ik.exact.search`).
+_SEARCH_CRITERIA = {"closest": _core.Criterion.CLOSEST, "limits": _core.Criterion.LIMITS}
 
 
 def short_model(robot: Robot) -> _core.ShortModel:
@@ -51,6 +68,51 @@ def long_model(robot: Robot) -> _core.LongModel:
     if model is None:
         model = _LONG_MODELS[robot] = _core.long_model(core_chain(robot))
     return model
+
+
+def short_limits(robot: Robot) -> _core.ShortLimits:
+    """What the core's search needs of a 2- or 4-link ``robot`` beyond its model (the chain, and the grid
+    of the nearest point inside binding limits); cached per robot."""
+    lim = _LIMITS.get(robot)
+    if lim is None:
+        lim = _LIMITS[robot] = _core.short_limits(core_chain(robot), short_model(robot))
+    return lim
+
+
+def handles_search(criterion: str) -> bool:
+    """Whether the core's search answers ``criterion`` (with any samples and joint ranges, 2 and 4 links)."""
+    return criterion in _SEARCH_CRITERIA
+
+
+def solve_search(
+    robot: Robot,
+    targets: Array,
+    reference: Array,
+    criterion: str,
+    samples: int,
+    tol_mm: float,
+    tracking: bool,
+    threads: int = 1,
+) -> tuple[Array, Array, Array, NDArray[np.int8]]:
+    """Criteria "closest" and "limits" with ``samples`` and any joint ranges in the core's search.
+
+    Parameters are those of :func:`solve_closest`, with ``criterion`` (:func:`handles_search`) and ``samples``
+    (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``).  Returns ``q``,
+    ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest` does (``q`` inside the limits).
+    """
+    if reference.shape[0] > 1 and reference.strides[0] == 0:
+        reference = reference[:1]
+    return _core.solve_short_search(
+        short_model(robot),
+        short_limits(robot),
+        np.ascontiguousarray(targets, dtype=np.float64),
+        np.ascontiguousarray(reference, dtype=np.float64),
+        _SEARCH_CRITERIA[criterion],
+        int(samples),
+        float(tol_mm),
+        bool(tracking),
+        int(threads),
+    )
 
 
 def handles(m: ExactModel, criterion: str, samples: int) -> bool:

@@ -189,6 +189,19 @@ def solve_exact(
         )
         if m.nominal and not m.wide:
             return _native_result(robot, q, tip, err, status, opts)
+    elif N and native.handles_search(opts.criterion):  # the core's search: criteria, samples, joint limits
+        q, tip, err, status = native.solve_search(
+            robot,
+            targets,
+            opts.reference,
+            opts.criterion,
+            opts.samples,
+            opts.tol_mm,
+            opts.tracking,
+            opts.threads,
+        )
+        if m.nominal and not m.wide:
+            return _native_result(robot, q, tip, err, status, opts)
     elif N == 0:
         q = np.empty((0, m.n))
     elif N <= _BATCH_ROWS:
