@@ -5,7 +5,8 @@ Run from the repository root::
     python benchmarks/bench_core.py --quick     # a few minutes: fewer calls, smaller batches
     python benchmarks/bench_core.py             # the full run (longer timings, peers under callgrind)
 
-Writes ``benchmarks/results/core.json`` and ``core.md`` (``core_quick.*`` with ``--quick``).
+Writes ``benchmarks/results/core.json`` and ``core.md`` (``core_quick.*`` with ``--quick``; a ``--cases``
+subset adds the cases to the name).
 
 What is measured, each case on every "side" that can run it:
 
@@ -1196,6 +1197,8 @@ def main(argv: list[str] | None = None) -> int:
     print_summary(rep)
     OUT.mkdir(parents=True, exist_ok=True)
     stem = "core_quick" if args.quick else "core"
+    if args.cases:  # a subset does not overwrite the full run's results
+        stem += "_" + args.cases.replace("/", "-").replace(",", "_")
     (OUT / f"{stem}.json").write_text(json.dumps(rep, indent=2) + "\n")
     (OUT / f"{stem}.md").write_text(markdown(rep, command))
     print(f"wrote {OUT / (stem + '.json')} and {OUT / (stem + '.md')}")
