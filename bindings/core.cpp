@@ -197,7 +197,8 @@ NB_MODULE(_core, m) {
     // ------------------------------------------------------------------ the 2-/4-link search (criteria, samples, limits)
     nb::enum_<snakeik::Criterion>(m, "Criterion")
         .value("CLOSEST", snakeik::Criterion::Closest)
-        .value("LIMITS", snakeik::Criterion::Limits);
+        .value("LIMITS", snakeik::Criterion::Limits)
+        .value("CLEARANCE", snakeik::Criterion::Clearance);
     m.attr("DEFAULT_SAMPLES") = snakeik::kDefaultSamples;
     nb::class_<snakeik::ShortLimits>(m, "ShortLimits",
                                      "The chain and the nearest-point grid of a 2- or 4-link module's limits.")
@@ -214,10 +215,12 @@ NB_MODULE(_core, m) {
         "solve_short_search",
         [](const snakeik::ShortModel& model, const snakeik::ShortLimits& limits, const In2& targets,
            const In2& reference, snakeik::Criterion criterion, int samples, double tol_mm, bool tracking,
-           std::size_t threads) {
+           const In2& centers, const In1& radii, double link_radius, std::size_t threads) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
+            need_columns(centers, 3, "centers");
+            need_size(radii, centers.shape(0), "radii");
             need_columns(targets, 3, "targets");
             need_columns(reference, n, "reference");
             const std::size_t count = targets.shape(0);
@@ -240,6 +243,10 @@ NB_MODULE(_core, m) {
             opt.samples = samples;
             opt.tol_mm = tol_mm;
             opt.tracking = tracking;
+            opt.centers = centers.data();
+            opt.radii = radii.data();
+            opt.spheres = centers.shape(0);
+            opt.link_radius = link_radius;
             {
                 nb::gil_scoped_release release;
                 snakeik::solve_short_search_batch(model, limits, count, io, opt, threads);
@@ -247,9 +254,10 @@ NB_MODULE(_core, m) {
             return nb::make_tuple(q, tip, err, status);
         },
         "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
-        "threads"_a = 1,
-        "Criteria 'closest' and 'limits' with samples and any joint ranges for targets (N, 3) mm: (q (N, n), "
-        "tip (N, 3), error_mm (N,), status (N,) int8).");
+        "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1,
+        "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) "
+        "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "
+        "(N,) int8).");
 
     // ------------------------------------------------------------------ the 2n-link exact solver
     nb::class_<snakeik::LongModel>(m, "LongModel", "Constants of a 2n-link lead module, 2n >= 6 (LongModel).")

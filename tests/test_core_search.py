@@ -1,6 +1,6 @@
-"""The compiled search (``cpp/src/exact_search.cpp``: criteria "closest" and "limits", samples, joint limits)
-against the numpy candidate search it replaces (``snakeik.ik.exact.search.solve_batch``, which still serves
-criterion "clearance"): two implementations of one algorithm, compared at the tolerances of
+"""The compiled search (``cpp/src/exact_search.cpp``: every criterion, samples, joint limits)
+against the numpy candidate search it replaced (``tests/oracle_search.py``, until 0.3
+``snakeik.ik.exact.search``): two implementations of one algorithm, compared at the tolerances of
 ``tests/agreement.py``, not bit for bit.
 
 Per target: the same status; for targets both reach, the same configuration (q within ``Q_RAD``, or within
@@ -16,13 +16,13 @@ import math
 import numpy as np
 import pytest
 from agreement import FOLD_RAD, Q_RAD, angle_gap, at_fold
+from oracle_search import solve_batch
 
 import snakeik
 from snakeik.ik.exact import native
 from snakeik.ik.exact.model import exact_model
 from snakeik.ik.exact.options import parse_options
-from snakeik.ik.exact.search import solve_batch
-from snakeik.ik.redundancy import criterion_cost
+from snakeik.ik.redundancy import criterion_cost, min_clearance
 
 #: Criterion costs of two answers that are the same member to rounding, or equally good members: "closest"
 #: is a distance in rad of a few ulp-accurate angles; "limits" adds 1e-9 x that distance (its tie-break).
@@ -39,13 +39,27 @@ def _robot(base: snakeik.Robot, lo: float, hi: float) -> snakeik.Robot:
     return snakeik.Robot(a=base.a, alpha=base.alpha, limits=np.tile([lo, hi], (base.n, 1)), name="limited")
 
 
-def _compare(robot: snakeik.Robot, targets: np.ndarray, criterion: str, samples=None, reference=None) -> None:
+def _compare(
+    robot: snakeik.Robot, targets: np.ndarray, criterion: str, samples=None, reference=None, obstacles=None
+) -> None:
     robot = robot.at_origin()
     m = exact_model(robot)
-    opts = parse_options(m, targets.shape[0], criterion=criterion, samples=samples, reference=reference)
+    opts = parse_options(
+        m, targets.shape[0], criterion=criterion, samples=samples, reference=reference, obstacles=obstacles
+    )
     q_np = solve_batch(m, targets, opts, robot).q
     q_c, tip, err, status = native.solve_search(
-        robot, targets, opts.reference, criterion, opts.samples, opts.tol_mm, opts.tracking
+        robot,
+        targets,
+        opts.reference,
+        criterion,
+        opts.samples,
+        opts.tol_mm,
+        opts.tracking,
+        1,
+        opts.centers,
+        opts.radii,
+        opts.link_radius,
     )
     err_np = np.linalg.norm(np.asarray(snakeik.fk(robot, q_np)) - targets, axis=1)
     np.testing.assert_allclose(tip, snakeik.fk(robot, q_c), atol=1e-9)
@@ -55,9 +69,14 @@ def _compare(robot: snakeik.Robot, targets: np.ndarray, criterion: str, samples=
     ok = status == 0
     gap = angle_gap(q_c[ok], q_np[ok])
     ref = np.asarray(opts.reference)[ok]
-    cost = np.abs(
-        criterion_cost(criterion, q_c[ok], ref, m.limits) - criterion_cost(criterion, q_np[ok], ref, m.limits)
-    )
+
+    def cost_of(q: np.ndarray) -> np.ndarray:
+        clr = None
+        if criterion == "clearance":
+            clr = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
+        return criterion_cost(criterion, q, ref, m.limits, clr)
+
+    cost = np.abs(cost_of(q_c[ok]) - cost_of(q_np[ok]))
     same = (gap <= Q_RAD) | (at_fold(q_c[ok], q_np[ok]) & (gap <= FOLD_RAD)) | (cost <= COST_TIE)
     bad = ~same
     assert not bad.any(), f"{int(bad.sum())} rows differ: q by {gap[bad].max()} rad, cost {cost[bad].max()}"
@@ -85,6 +104,20 @@ def test_full_turn_criteria_and_samples_agree_with_the_numpy_search(criterion: s
     targets = np.concatenate([targets, targets[:40] * 1.5])
     _compare(PAPER4, targets, criterion, samples=samples)
     _compare(PAPER4, targets[:100], criterion, samples=samples, reference=rng.uniform(-3, 3, (100, 4)))
+
+
+@pytest.mark.parametrize("half", [1.0, math.pi])
+def test_clearance_agrees_with_the_numpy_search(half: float) -> None:
+    rng = np.random.default_rng(21)
+    robot = _robot(PAPER4, -half, half)
+    targets = np.asarray(snakeik.fk(robot, rng.uniform(-half, half, (200, 4))))
+    spheres = snakeik.Spheres(np.array([[60.0, 20.0, 0.0], [40.0, -30.0, 25.0]]), np.array([12.0, 8.0]))
+    _compare(robot, targets, "clearance", obstacles=spheres)
+    _compare(
+        robot, targets[:80], "clearance", samples=16, obstacles=spheres, reference=rng.uniform(-1, 1, (80, 4))
+    )
+    one = snakeik.Spheres(np.array([[30.0, 0.0, 10.0]]), np.array([5.0]))
+    _compare(_robot(PAPER2, -half, half), targets[:50, :] * 0.5, "clearance", obstacles=one)
 
 
 def test_ranges_that_are_not_a_full_turn_about_zero_agree() -> None:
@@ -132,10 +165,16 @@ def test_search_binding_checks_its_arrays() -> None:
     robot = _robot(PAPER4, -1.0, 1.0).at_origin()
     model, lim = native.short_model(robot), native.short_limits(robot)
     ok = np.zeros((1, 3)), np.zeros((1, 4))
+    none = np.empty((0, 3)), np.empty(0), 0.0
+    limits = core.Criterion.LIMITS
     with pytest.raises(ValueError, match="targets must have 3 columns"):
-        core.solve_short_search(model, lim, np.zeros((2, 2)), ok[1], core.Criterion.LIMITS, 0, 1e-6, False)
+        core.solve_short_search(model, lim, np.zeros((2, 2)), ok[1], limits, 0, 1e-6, False, *none)
     with pytest.raises(ValueError, match="reference must have 4 columns"):
-        core.solve_short_search(model, lim, ok[0], np.zeros((1, 3)), core.Criterion.LIMITS, 0, 1e-6, False)
+        core.solve_short_search(model, lim, ok[0], np.zeros((1, 3)), limits, 0, 1e-6, False, *none)
     with pytest.raises(ValueError, match="samples must be >= 0"):
-        core.solve_short_search(model, lim, ok[0], ok[1], core.Criterion.LIMITS, -1, 1e-6, False)
+        core.solve_short_search(model, lim, ok[0], ok[1], limits, -1, 1e-6, False, *none)
+    with pytest.raises(ValueError, match="radii must have 1 values"):
+        core.solve_short_search(
+            model, lim, ok[0], ok[1], limits, 0, 1e-6, False, np.zeros((1, 3)), np.zeros(2), 1.0
+        )
     assert lim.grid_count == 6**4

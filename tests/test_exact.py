@@ -290,18 +290,23 @@ def test_bad_options_raise(options, exc, msg, n_targets):
         snakeik.solve(P4, targets[0] if n_targets == 1 else targets, **options)
 
 
-def test_chunked_batches_equal_one_call(monkeypatch):
-    from snakeik.ik.exact import search
-    from snakeik.ik.exact import solver as exact
-
+@pytest.mark.parametrize("options", [{}, {"criterion": "limits"}, {"samples": 8}])
+def test_pieces_of_a_batch_equal_one_call(options):
+    # every row is solved alone by the core (a batch is a loop over one target): slices and threads
+    # give the same answers bit for bit
     rng = np.random.default_rng(21)
     targets = np.concatenate([snakeik.fk(P4, rng.uniform(-3, 3, (40, 4))), [[300.0, 0, 0]]])
     ref = rng.uniform(-1, 1, (41, 4))
-    whole = solve_exact(P4, targets, reference=ref)
-    monkeypatch.setattr(exact, "_BATCH_ROWS", 7)
-    monkeypatch.setattr(search, "_CHUNK", 3)
-    parts = solve_exact(P4, targets, reference=ref)
-    assert np.allclose(parts.q, whole.q, atol=1e-12) and np.array_equal(parts.status, whole.status)
+    whole = solve_exact(P4, targets, reference=ref, **options)
+    parts = [
+        solve_exact(P4, targets[k : k + 7], reference=ref[k : k + 7], **options) for k in range(0, 41, 7)
+    ]
+    np.testing.assert_array_equal(np.concatenate([p.q for p in parts]), whole.q)
+    np.testing.assert_array_equal(np.concatenate([p.status for p in parts]), whole.status)
+    threaded = solve_exact(
+        P4, np.repeat(targets, 60, axis=0), reference=np.repeat(ref, 60, axis=0), threads=2, **options
+    )
+    np.testing.assert_array_equal(threaded.q, np.repeat(whole.q, 60, axis=0))
 
 
 @pytest.mark.parametrize("seed", range(12))

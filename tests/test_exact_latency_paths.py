@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import oracle_batch as xo
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -51,8 +52,8 @@ def test_closed_form_nearest_point_is_never_worse_than_the_grid(robot):
     un = ~res.success
     assert un.sum() > 500
     x, y, z = P[un].T
-    th_grid, _ = xb.nearest4(m, x, y, z)
-    th_closed, d_closed = xb.nearest4_closed(m, x, y, z, np.zeros(x.size))
+    th_grid, _ = xo.nearest4(m, x, y, z)
+    th_closed, d_closed = xo.nearest4_closed(m, x, y, z, np.zeros(x.size))
     err_grid = np.linalg.norm(xb.fk_theta(m, th_grid) - P[un], axis=1)
     err_closed = np.linalg.norm(xb.fk_theta(m, th_closed) - P[un], axis=1)
     assert (err_closed <= err_grid + 1e-9).all()

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracle_limits import crossing_theta1, nearest_in_limits, theta2_crossings
 
 import snakeik
 from snakeik.ik.exact import batch as xb
-from snakeik.ik.exact.limits import crossing_theta1, nearest_in_limits, theta2_crossings
 from snakeik.ik.exact.model import exact_model
 from snakeik.ik.redundancy import (
     criterion_cost,

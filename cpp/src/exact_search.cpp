@@ -19,6 +19,7 @@
 #include "branch_inline.hpp"
 #include "snakeik/batch.hpp"
 #include "snakeik/exact_branch.hpp"
+#include "snakeik/kinematics.hpp"
 
 namespace snakeik {
 namespace {
@@ -46,6 +47,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kFullTurnSlackRad = 1e-12;  // FULL_TURN_SLACK_RAD
 constexpr double kLimitSlackRad = 1e-12;     // LIMIT_SLACK_RAD
 constexpr double kLimitsTieWeight = 1e-9;    // _LIMITS_TIE_WEIGHT
+constexpr double kClearanceTieWeight = 1e-6;  // _CLEARANCE_TIE_WEIGHT, mm per rad
+constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
+constexpr double kBig = 3.273390607896142e150;  // 2^500 (geometry._BIG)
 constexpr double kMinHalfRangeRad = 1e-12;   // _MIN_HALF_RANGE_RAD
 constexpr double kNotExactSelect = 1e12;     // added to _select's cost of a merely reached candidate
 constexpr double kNotExact = 1e24;           // the same in stage 1's squared cost
@@ -189,6 +193,20 @@ inline double limits_cost(const ShortModel& m, const double* q) noexcept {
     return s;
 }
 
+// geometry._segment_point_distance: |p - closest point of segment [a, b]| (a degenerate segment: |p - a|).
+inline double segment_point_distance(const double* a, const double* b, const double* p, double eps) noexcept {
+    const double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const double denom = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
+    const bool is_long = denom > eps * eps;
+    double t = 0.0;
+    if (is_long) {
+        t = ((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1] + (p[2] - a[2]) * ab[2]) / denom;
+        t = clip(t, 0.0, 1.0);
+    }
+    const double d[3] = {p[0] - (a[0] + t * ab[0]), p[1] - (a[1] + t * ab[1]), p[2] - (a[2] + t * ab[2])};
+    return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+
 // search._sq_dist: sum of wrap(theta - shift)^2 (rint form).
 inline double sq_dist(const double* theta, const double* shift, int n) noexcept {
     double s = 0.0;
@@ -216,9 +234,45 @@ struct Ctx {
     int samples;
     bool tracking;
     bool fk_errors;
+    const SearchOptions* opt = nullptr;  // the obstacles of criterion Clearance
     bool t1_ready = false;  // work.t1 holds this target's extended theta1 candidates (the recheck's search)
     bool defer = true;      // the first search may defer the angles of branches that cannot be valid
 };
+
+// redundancy.min_clearance of joint configuration q: the smallest signed capsule-sphere clearance over the links
+// (the chain's joint points, geometry.capsule_sphere_clearance) and the spheres, mm; +inf without spheres.
+// Coordinates or radii beyond 2^500 mm are scaled by a power of two first (no overflow).
+double min_clearance(const Ctx& c, const double* q) noexcept {
+    const SearchOptions& o = *c.opt;
+    if (o.spheres == 0) return kInf;
+    const int n = c.m.n;
+    double pts[5 * 3];
+    fk_points(c.lim.chain, q, pts);
+    double big = std::fabs(o.link_radius);
+    for (int k = 0; k < 3 * (n + 1); ++k) big = std::max(big, std::fabs(pts[k]));
+    for (std::size_t j = 0; j < o.spheres; ++j) {
+        big = std::max(big, std::fabs(o.radii[j]));
+        for (int k = 0; k < 3; ++k) big = std::max(big, std::fabs(o.centers[3 * j + k]));
+    }
+    double scale = 1.0;
+    if (big > kBig) scale = std::ldexp(1.0, std::min(static_cast<int>(std::ceil(std::log2(big))), 1023));
+    double best = kInf;
+    for (std::size_t j = 0; j < o.spheres; ++j) {
+        double cj[3];
+        for (int k = 0; k < 3; ++k) cj[k] = o.centers[3 * j + k] / scale;
+        for (int i = 0; i < n; ++i) {
+            double a[3], b[3];
+            for (int k = 0; k < 3; ++k) {
+                a[k] = pts[3 * i + k] / scale;
+                b[k] = pts[3 * (i + 1) + k] / scale;
+            }
+            const double v = segment_point_distance(a, b, cj, kLengthEpsMm / scale) - o.radii[j] / scale -
+                             o.link_radius / scale;
+            best = std::min(best, v);
+        }
+    }
+    return best * scale;
+}
 
 inline double err_of(const Ctx& c, const double* th, double viol) noexcept {
     return c.fk_errors ? fk_error(c.m, th, c.x, c.y, c.z) : viol;
@@ -303,7 +357,13 @@ Pick select(const Ctx& c, const Cand* cand, int count, unsigned char* kin = null
             double q[4];
             if (!joint_inside(m, cand[k].th, q)) continue;  // outside the limits: not valid
             const double dist = joint_distance(q, c.ref, m.n);
-            cost = c.crit == Criterion::Closest ? dist : limits_cost(m, q) + kLimitsTieWeight * dist;
+            if (c.crit == Criterion::Closest) {
+                cost = dist;
+            } else if (c.crit == Criterion::Limits) {
+                cost = limits_cost(m, q) + kLimitsTieWeight * dist;
+            } else {  // maximise clearance; among (numerically) equal clearances prefer the reference
+                cost = -min_clearance(c, q) + kClearanceTieWeight * dist;
+            }
         }
         if (!(e <= c.exact_mm)) cost = cost + kNotExactSelect;
         if (cost < best) {
@@ -1059,6 +1119,7 @@ ShortAnswer solve_short_search(const ShortModel& m, const ShortLimits& lim, cons
               opt.tol_mm, exact::detail::fmin(kExactCandidateMm, opt.tol_mm), opt.criterion, opt.samples,
               opt.tracking, false};
         for (int i = 0; i < m.n; ++i) c.shift[i] = m.offset[i] + ref[i];
+        c.opt = &opt;
         solve_rows(c, ans.q);
     }
     double th[4] = {};

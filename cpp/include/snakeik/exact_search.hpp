@@ -2,12 +2,14 @@
 // (docs/exact_solver.md, eqs. 1-10): Python's snakeik.ik.exact.search and limits for one target.
 //
 // solve_short_closest (exact_short.hpp) answers criterion "closest" on full-turn ranges without samples;
-// this search answers the rest of what the Python batch path answered: criteria "closest" and "limits",
+// this search answers the rest of what the Python batch path answered: criteria "closest", "limits" and
+// "clearance" (capsule links against spheres),
 // theta1 samples with their two zooms, and joint ranges narrower than a full turn (binding limits: the
 // limit crossings of eq. 10 as theta1 candidates, and for targets with no solution inside the limits the
 // nearest point found inside them by a grid and projected Levenberg-Marquardt steps).  One function solves
 // one target; the batch is a loop over it (snakeik/batch.hpp).  Scratch memory lives in a SearchWork that
-// one thread reuses from target to target; no exception, no global state.  Lengths mm, angles rad.
+// one thread reuses from target to target (it grows with `samples`: out of memory terminates); no other
+// exception, no global state.  Lengths mm, angles rad.
 #pragma once
 
 #include <cstddef>
@@ -19,10 +21,11 @@
 
 namespace snakeik {
 
-// How the redundancy is resolved (snakeik.ik.redundancy.CRITERIA; "clearance" stays in Python).
+// How the redundancy is resolved (snakeik.ik.redundancy.CRITERIA).
 enum class Criterion : int {
-    Closest = 0,  // smallest wrapped joint distance to the reference
-    Limits = 1,   // nearest the middle of every joint range (normalised squares), ties by the joint distance
+    Closest = 0,    // smallest wrapped joint distance to the reference
+    Limits = 1,     // nearest the middle of every joint range (normalised squares), ties by the joint distance
+    Clearance = 2,  // largest smallest capsule-sphere clearance to the obstacles, ties by the joint distance
 };
 
 // DEFAULT_SAMPLES: theta1 samples of criterion "limits" when none are given, and the fewest with binding limits.
@@ -33,6 +36,12 @@ struct SearchOptions {
     int samples = 0;        // evenly spaced theta1 samples from the reference's (>= 0)
     double tol_mm = 1e-6;   // reached at or below this tip error, mm (>= model.tol_floor_mm)
     bool tracking = true;   // a reference was given (criterion "closest" with samples: see solve_short_closest)
+    // criterion Clearance: `spheres` spheres, centers (spheres, 3) mm and radii (spheres,) mm in the base frame
+    // (caller-owned, read during the call), and the capsule radius of every link, mm
+    const double* centers = nullptr;
+    const double* radii = nullptr;
+    std::size_t spheres = 0;
+    double link_radius = 0.0;
 };
 
 // One candidate of the search: DH angles (the first n used) and its error measure, mm (the violation measure of

@@ -17,10 +17,9 @@ Each formula below takes as its first argument ``ops``, the few array operations
 needs (``ops.where(c, a, b)``, ``ops.sqrt``, ...; :data:`NUMPY`), with every other
 argument an ndarray broadcasting over leading axes: :func:`roots` (eqs. 2, 4),
 :func:`root_terms`, :func:`theta3` and :func:`theta2` (eqs. 3, 5; both signs of a root:
-:func:`root_branches`), :func:`gn_step` (eq. 9), :func:`violation_at_c` (eq. 7).  The batch
-path of the criteria "limits" and "clearance", of samples and of binding limits
-(:mod:`snakeik.ik.exact.batch`, :mod:`snakeik.ik.exact.search`) calls them.  Criterion
-"closest" on full-turn ranges runs the same formulas compiled, one target at a time
+:func:`root_branches`), :func:`gn_step` (eq. 9), :func:`violation_at_c` (eq. 7).  The
+self-motion family (:mod:`snakeik.ik.exact.family`, through :mod:`snakeik.ik.exact.batch`) and the
+tests' numpy oracles call them.  The solver runs the same formulas compiled, one target at a time
 (``cpp/src/exact_branch.cpp``, bound in :mod:`snakeik._core`).
 
 A Python ``if`` appears only on arguments that are never arrays (such as

@@ -48,8 +48,14 @@ _MODELS: weakref.WeakKeyDictionary[Robot, _core.ShortModel] = weakref.WeakKeyDic
 _LONG_MODELS: weakref.WeakKeyDictionary[Robot, _core.LongModel] = weakref.WeakKeyDictionary()
 _LIMITS: weakref.WeakKeyDictionary[Robot, _core.ShortLimits] = weakref.WeakKeyDictionary()
 
-#: The criteria of the core's search (criterion "clearance" is Python's :mod:`snakeik.ik.exact.search`).
-_SEARCH_CRITERIA = {"closest": _core.Criterion.CLOSEST, "limits": _core.Criterion.LIMITS}
+#: The criteria of the core's search.
+_SEARCH_CRITERIA = {
+    "closest": _core.Criterion.CLOSEST,
+    "limits": _core.Criterion.LIMITS,
+    "clearance": _core.Criterion.CLEARANCE,
+}
+_NO_CENTERS = np.empty((0, 3))
+_NO_RADII = np.empty(0)
 
 
 def short_model(robot: Robot) -> _core.ShortModel:
@@ -80,7 +86,8 @@ def short_limits(robot: Robot) -> _core.ShortLimits:
 
 
 def handles_search(criterion: str) -> bool:
-    """Whether the core's search answers ``criterion`` (with any samples and joint ranges, 2 and 4 links)."""
+    """Whether the core's search answers ``criterion`` (with any samples, joint ranges and obstacles, 2 and
+    4 links)."""
     return criterion in _SEARCH_CRITERIA
 
 
@@ -93,12 +100,17 @@ def solve_search(
     tol_mm: float,
     tracking: bool,
     threads: int = 1,
+    centers: Array = _NO_CENTERS,
+    radii: Array = _NO_RADII,
+    link_radius: float = 0.0,
 ) -> tuple[Array, Array, Array, NDArray[np.int8]]:
-    """Criteria "closest" and "limits" with ``samples`` and any joint ranges in the core's search.
+    """Criteria "closest", "limits" and "clearance" with ``samples`` and any joint ranges: the core's search.
 
-    Parameters are those of :func:`solve_closest`, with ``criterion`` (:func:`handles_search`) and ``samples``
-    (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``).  Returns ``q``,
-    ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest` does (``q`` inside the limits).
+    Parameters are those of :func:`solve_closest`, with ``criterion`` (:func:`handles_search`), ``samples``
+    (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``) and for
+    "clearance" the spheres ``centers (m, 3)``, ``radii (m,)`` mm (base frame) and the links' capsule
+    ``link_radius`` mm.  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest` does
+    (``q`` inside the limits).
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
         reference = reference[:1]
@@ -111,6 +123,9 @@ def solve_search(
         int(samples),
         float(tol_mm),
         bool(tracking),
+        np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(radii, dtype=np.float64).reshape(-1),
+        float(link_radius),
         int(threads),
     )
 

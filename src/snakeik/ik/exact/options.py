@@ -7,11 +7,13 @@ keep the value.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import snakeik._core as _core
 from snakeik.ik.exact.model import ExactModel, check_tol
-from snakeik.ik.exact.search import DEFAULT_SAMPLES, Options
 from snakeik.ik.redundancy import CRITERIA
 from snakeik.model.angles import TWO_PI
 from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
@@ -19,7 +21,31 @@ from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_per_target_joints, check_choice, check_int, check_positive
 from snakeik.safety.obstacles import Spheres
 
-__all__ = ["parse_options", "reduce_reference"]
+__all__ = ["DEFAULT_SAMPLES", "Options", "parse_options", "reduce_reference"]
+
+#: theta1 samples used by the "limits" and "clearance" criteria when ``samples`` is not given (the core's
+#: ``kDefaultSamples``; binding limits use at least this many).
+DEFAULT_SAMPLES: int = _core.DEFAULT_SAMPLES
+
+
+@dataclass(frozen=True)
+class Options:
+    """The validated options of one solve (:func:`snakeik.ik.exact.solver.solve_exact`)."""
+
+    criterion: str
+    reference: np.ndarray  # (N, n) joint space, rad
+    samples: int
+    centers: np.ndarray  # (m, 3) obstacle centers, mm
+    radii: np.ndarray  # (m,) mm
+    link_radius: float  # mm
+    tol_mm: float
+    has_obstacles: bool
+    #: a reference was given: "closest" looks for the nearest member (docs/tracking.md); with the
+    #: default (zeros, no previous solution to stay near) the local answer is kept, as before
+    tracking: bool = True
+    #: threads of the compiled core for a batch (0: one per hardware thread)
+    threads: int = 1
+
 
 Array = NDArray[np.float64]
 
@@ -41,7 +67,7 @@ def parse_options(
     """The options of :func:`solve_exact` for ``N`` targets of model ``m``, validated once into one value.
 
     Parameters are those of :func:`solve_exact` (``steps`` is refused for 2/4 links before this).
-    Returns the :class:`~snakeik.ik.exact.search.Options` (``reference`` of shape (N, n), reduced).
+    Returns the :class:`Options` (``reference`` of shape (N, n), reduced).
     """
     if not isinstance(criterion, str):
         raise TypeError(f"criterion must be a str, one of {sorted(CRITERIA)}, got {type(criterion).__name__}")

@@ -15,7 +15,6 @@ Omisore et al. (2017), Eq. 14 (DH transforms), Table 1 (the module), Table 4
 from __future__ import annotations
 
 import weakref
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -32,8 +31,7 @@ from snakeik.ik.exact.model import (
     is_long,
     supports_reason,
 )
-from snakeik.ik.exact.options import parse_options, reduce_reference
-from snakeik.ik.exact.search import DEFAULT_SAMPLES, Options, solve_batch
+from snakeik.ik.exact.options import DEFAULT_SAMPLES, Options, parse_options, reduce_reference
 from snakeik.ik.redundancy import CRITERIA, fit_into_limits, min_clearance
 from snakeik.ik.result import (
     IKResult,
@@ -63,9 +61,6 @@ Array = NDArray[np.float64]
 #: Per robot, the core's call with the default options (None: the core does not answer them).
 _DEFAULT_CALLS: weakref.WeakKeyDictionary[Robot, CoreCall | None] = weakref.WeakKeyDictionary()
 _UNSET = object()
-
-#: Targets per call of the batch core (bounds memory: a few hundred bytes per target and candidate).
-_BATCH_ROWS = 65536
 
 
 def solve_exact(
@@ -181,36 +176,29 @@ def solve_exact(
         tol_mm=tol_mm,
         threads=threads,
     )
-    if N and native.handles(
-        m, opts.criterion, opts.samples
-    ):  # the compiled core: one target at a time, the batch a loop over it
-        q, tip, err, status = native.solve_closest(
-            robot, targets, opts.reference, opts.tol_mm, opts.tracking, opts.threads
-        )
-        if m.nominal and not m.wide:
-            return _native_result(robot, q, tip, err, status, opts)
-    elif N and native.handles_search(opts.criterion):  # the core's search: criteria, samples, joint limits
-        q, tip, err, status = native.solve_search(
-            robot,
-            targets,
-            opts.reference,
-            opts.criterion,
-            opts.samples,
-            opts.tol_mm,
-            opts.tracking,
-            opts.threads,
-        )
-        if m.nominal and not m.wide:
-            return _native_result(robot, q, tip, err, status, opts)
-    elif N == 0:
+    if N == 0:
         q = np.empty((0, m.n))
-    elif N <= _BATCH_ROWS:
-        q = solve_batch(m, targets, opts, robot).q
-    else:  # bounded memory for huge batches
-        q = np.empty((N, m.n))
-        for start in range(0, N, _BATCH_ROWS):
-            sl = slice(start, start + _BATCH_ROWS)
-            q[sl] = solve_batch(m, targets[sl], replace(opts, reference=opts.reference[sl]), robot).q
+    else:  # the compiled core: one target at a time, the batch a loop over it
+        if native.handles(m, opts.criterion, opts.samples):  # "closest", full turns, no samples
+            q, tip, err, status = native.solve_closest(
+                robot, targets, opts.reference, opts.tol_mm, opts.tracking, opts.threads
+            )
+        else:  # the search: every criterion, samples, joint limits
+            q, tip, err, status = native.solve_search(
+                robot,
+                targets,
+                opts.reference,
+                opts.criterion,
+                opts.samples,
+                opts.tol_mm,
+                opts.tracking,
+                opts.threads,
+                opts.centers,
+                opts.radii,
+                opts.link_radius,
+            )
+        if m.nominal and not m.wide:
+            return _native_result(robot, q, tip, err, status, opts)
     if opts.criterion == "closest" and m.wide and N:
         # ranges wider than a full turn: the representative nearest to the reference
         wide = (m.limits[:, 1] - m.limits[:, 0]) > TWO_PI + 1e-9

@@ -1,4 +1,5 @@
-"""Joint limits in the exact solver: where a branch meets a limit, and the nearest point inside the limits.
+"""Joint limits in the numpy exact search (the oracle of ``cpp/src/exact_search.cpp``;
+``snakeik.ik.exact.limits`` until 0.3): where a branch meets a limit, and the nearest point inside them.
 
 With joint ranges narrower than a full turn, the set of theta1 values at which a
 branch (eq. 5 of ``docs/exact_solver.md``) reaches the target *inside* the limits
@@ -38,6 +39,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import oracle_batch as xo
 from numpy.typing import NDArray
 
 from snakeik.ik.exact import batch as xb
@@ -186,7 +188,7 @@ def _theta2_brackets(
     ``side`` is +1 for the lower limit (inside where ``theta2 - limit >= 0``), -1 for the upper one.
     """
     x, y, z = xyz
-    th, viol = xb.branches4_sorted(m, t1, x[:, None], y[:, None], z[:, None], t3_ref[:, None])
+    th, viol = xo.branches4_sorted(m, t1, x[:, None], y[:, None], z[:, None], t3_ref[:, None])
     gap = wrap_angle(th[..., 1] - limit)
     ok = viol <= tol_mm
     near = np.abs(gap) < _THETA2_NEAR_RAD
@@ -215,7 +217,7 @@ def _bisect_theta2(
     lo, hi = b.lo, b.hi
     for _ in range(THETA2_BISECTIONS):
         mid = 0.5 * (lo + hi)
-        gap = wrap_angle(xb.theta2_sorted(m, mid, x, y, z, b.branch) - limit)
+        gap = wrap_angle(xo.theta2_sorted(m, mid, x, y, z, b.branch) - limit)
         same = (side * gap >= 0.0) == b.lo_inside
         lo = np.where(same, mid, lo)
         hi = np.where(same, hi, mid)

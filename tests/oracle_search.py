@@ -1,4 +1,8 @@
-"""The candidate search of the exact solver's batch path (:func:`solve_batch`).
+"""The numpy candidate search of the exact solver (:func:`solve_batch`): the oracle of the compiled search.
+
+Until 0.3 this was ``snakeik.ik.exact.search``, the batch path of criteria "limits" and "clearance",
+samples and binding limits; ``cpp/src/exact_search.cpp`` is the same search for one target and replaced it
+(``tests/test_core_search.py`` compares the two).  What follows is the module's description as it was.
 
 For each target: stage 1 (criterion "closest", 4 links: theta1 of the reference and
 one Gauss-Newton step along theta1, eq. 9; refined next to a fold), then the
@@ -20,12 +24,14 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+import oracle_batch as xo
+import oracle_limits as xl
 from numpy.typing import NDArray
 
 from snakeik.ik.exact import batch as xb
-from snakeik.ik.exact import limits as xl
 from snakeik.ik.exact import native
 from snakeik.ik.exact.model import ExactModel
+from snakeik.ik.exact.options import DEFAULT_SAMPLES, Options
 from snakeik.ik.redundancy import criterion_cost, limit_violation, min_clearance
 from snakeik.ik.result import Status
 from snakeik.model.angles import TWO_PI, wrap_angle
@@ -49,8 +55,6 @@ _OFFS = [0.2 * 4.0**-k for k in range(12)]
 FOLD_OFFSETS = tuple([-v for v in _OFFS] + _OFFS[::-1])
 FOLD_STEPS = 3
 
-#: theta1 samples used by the "limits" and "clearance" criteria when ``samples`` is not given.
-DEFAULT_SAMPLES = 64
 #: Offsets (in sample spacings) of the zoom grid around the best sampled theta1.
 _ZOOM = np.array([-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0])
 _ZOOM_LEVELS = 2
@@ -61,25 +65,6 @@ _LIMIT_SLACK_RAD = xb.LIMIT_SLACK_RAD
 #: Targets farther than this many reaches from joint 1 are answered without the quadratics
 #: (whose squares would overflow): UNREACHABLE, the straight pose aimed at the target.
 FAR_REACHES = 1e6
-
-
-@dataclass(frozen=True)
-class Options:
-    """The validated options of one solve (:func:`snakeik.ik.exact.solver.solve_exact`)."""
-
-    criterion: str
-    reference: np.ndarray  # (N, n) joint space, rad
-    samples: int
-    centers: np.ndarray  # (m, 3) obstacle centers, mm
-    radii: np.ndarray  # (m,) mm
-    link_radius: float  # mm
-    tol_mm: float
-    has_obstacles: bool
-    #: a reference was given: "closest" looks for the nearest member (docs/tracking.md); with the
-    #: default (zeros, no previous solution to stay near) the local answer is kept, as before
-    tracking: bool = True
-    #: threads of the compiled core for a batch (0: one per hardware thread)
-    threads: int = 1
 
 
 # ----------------------------------------------------------------------------- batch path
@@ -321,11 +306,11 @@ def _stage1_closest(m: ExactModel, robot: Robot, rows: _Rows, opts: Options, fk_
     d_branches = _sq_dist(c0.theta, shift[:, None, :])  # (N, 4) squared joint distances
     d_exact = np.where(c0.err <= exact_mm, d_branches, np.inf)
     j_exact = np.argmin(d_exact, axis=1)  # the best exact branch, whose step is taken
-    delta, gain = xb.gn_step(m, rows.t1_ref, rows.x, rows.y, rows.z, j_exact, shift)
+    delta, gain = xo.gn_step(m, rows.t1_ref, rows.x, rows.y, rows.z, j_exact, shift)
     delta = np.clip(delta, -REFINE_MAX_RAD, REFINE_MAX_RAD)
     # no exact branch at theta1_ref: no step (the caller projects onto the feasible set)
     delta = np.where(np.isfinite(d_exact[r, j_exact]), delta, 0.0)
-    th1, e1 = xb.branch4_one(m, rows.t1_ref + delta, rows.x, rows.y, rows.z, j_exact, t3_ref=rows.t3_ref)
+    th1, e1 = xo.branch4_one(m, rows.t1_ref + delta, rows.x, rows.y, rows.z, j_exact, t3_ref=rows.t3_ref)
     if fk_errors:
         e1 = _fk_error(m, th1[:, None], rows)[:, 0]
     cand = _Candidates(
@@ -375,9 +360,9 @@ def _fold_refine(
     cur_th, cur_err = cand.theta[r, j], cand.err[r, j]
     bj = np.maximum(j - 1, 0) % 4  # branch of the choice (column 0, the given choice: no step)
     for _ in range(FOLD_STEPS):
-        step = xb.gn_step(m, cur_th[:, 0], rows.x, rows.y, rows.z, bj, shift)[0]
+        step = xo.gn_step(m, cur_th[:, 0], rows.x, rows.y, rows.z, bj, shift)[0]
         delta = np.clip(step, -REFINE_MAX_RAD, REFINE_MAX_RAD)
-        thn, en = xb.branch4_one(m, cur_th[:, 0] + delta, rows.x, rows.y, rows.z, bj, t3_ref=rows.t3_ref)
+        thn, en = xo.branch4_one(m, cur_th[:, 0] + delta, rows.x, rows.y, rows.z, bj, t3_ref=rows.t3_ref)
         if fk_errors:
             en = _fk_error(m, thn[:, None], rows)[:, 0]
         en = np.where(j > 0, en, np.inf)
@@ -506,9 +491,9 @@ def _recheck(
 def _nearest_reachable(m: ExactModel, rows: _Rows) -> Array:
     """Joint angles (N, n) of the nearest reachable point (eq. 8 for 4 links, closed form for 2)."""
     if m.n == 4:
-        th, _ = xb.nearest4_closed(m, rows.x, rows.y, rows.z, rows.t1_ref)
+        th, _ = xo.nearest4_closed(m, rows.x, rows.y, rows.z, rows.t1_ref)
         return _to_joint(m, th)
-    th, d = xb.nearest2(m, rows.x, rows.y, rows.z, rows.t1_ref)
+    th, d = xo.nearest2(m, rows.x, rows.y, rows.z, rows.t1_ref)
     q = _to_joint(m, th)
     cost = d + 1e-9 * criterion_cost("closest", q, rows.ref[:, None, :], m.limits)
     return q[np.arange(rows.x.size), np.argmin(cost, axis=1)]
@@ -519,7 +504,7 @@ def _nearest_inside_limits(m: ExactModel, robot: Robot, rows: _Rows, q: Array) -
     closed-form nearest points) as starts (:func:`snakeik.ik.exact.limits.nearest_in_limits`)."""
     starts = q[:, None, :]
     if m.n == 2:
-        th, _ = xb.nearest2(m, rows.x, rows.y, rows.z, rows.t1_ref)
+        th, _ = xo.nearest2(m, rows.x, rows.y, rows.z, rows.t1_ref)
         starts = np.concatenate([starts, _to_joint(m, th)], axis=1)
     return xl.nearest_in_limits(m, robot, rows.targets, starts).q
 
