@@ -641,10 +641,16 @@ def main(argv: list[str] | None = None) -> int:
     for flag, v in (("--per-cell", args.per_cell), ("--random", args.random), ("--old-src", args.old_src)):
         if v is not None:
             command += f" {flag} {v}"
+    # numpy's SIMD kernels decide the old (numpy) solver's last bits: a run with some switched off says so
+    simd_off = os.environ.get("NPY_DISABLE_CPU_FEATURES", "").strip()
+    if simd_off:
+        command = f'NPY_DISABLE_CPU_FEATURES="{simd_off}" ' + command
     text = markdown(rep, command, args.examples)
     print(text)
     OUT.mkdir(parents=True, exist_ok=True)
     stem = "core_agreement_quick" if args.quick else "core_agreement"
+    if simd_off:
+        stem += "_simd_off"
     (OUT / f"{stem}.json").write_text(json.dumps(rep, indent=2) + "\n")
     (OUT / f"{stem}.md").write_text(text)
     print(f"wrote {OUT / (stem + '.json')} and {OUT / (stem + '.md')}")
