@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 import snakeik._core as _core
 from snakeik.ik.exact import native
 from snakeik.ik.exact.model import exact_model, is_long
-from snakeik.ik.result import SCALAR_FALSE, SCALAR_ONE, SCALAR_REACHED, SCALAR_TRUE, IKResult, Status
+from snakeik.ik.result import SCALAR_FALSE, SCALAR_ONE, SCALAR_STATUS, SCALAR_TRUE, IKResult, Status
 from snakeik.model.angles import wrap_angle
 from snakeik.model.robot import Robot
 from snakeik.model.validate import as_joints, as_per_target_joints
@@ -235,7 +235,7 @@ class CoreCall:
             tip,
             values[n + 3, ...],
             SCALAR_TRUE if reached else SCALAR_FALSE,
-            SCALAR_REACHED if reached else np.array(status, dtype=np.int8),
+            SCALAR_STATUS[status],
             SCALAR_ONE,
             "exact",
             self.tol_mm,
