@@ -17,6 +17,7 @@
 #include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
 #include "snakeik/kinematics.hpp"
+#include "snakeik/teleop.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -42,6 +43,12 @@ void need_size(const In1& a, std::size_t size, const char* name) {
     if (a.shape(0) != size)
         throw std::invalid_argument(std::string(name) + " must have " + std::to_string(size) + " values, got " +
                                     std::to_string(a.shape(0)));
+}
+
+// Copies `a` (size values) into out[0 .. size).
+void copy_into(const In1& a, std::size_t size, const char* name, double* out) {
+    need_size(a, size, name);
+    for (std::size_t k = 0; k < size; ++k) out[k] = a.data()[k];
 }
 
 void need_columns(const In2& a, std::size_t cols, const char* name) {
@@ -258,6 +265,98 @@ NB_MODULE(_core, m) {
         "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) "
         "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "
         "(N,) int8).");
+
+    // ------------------------------------------------------------------ the teleoperation tick
+    nb::class_<snakeik::Teleop>(m, "Teleop", "One teleoperation loop: exact IK closest to the reference, then the "
+                                             "velocity/acceleration clamp and the obstacle guard (teleop.hpp).")
+        .def(
+            "__init__",
+            [](snakeik::Teleop* self, int kind, const snakeik::ShortModel* short_model,
+               const snakeik::ShortLimits* short_limits, const snakeik::LongModel* long_model, double rate_hz,
+               const In1& vmax, const In1& amax, const In1& lower, const In1& upper, bool reference_goal,
+               double tol_mm, int long_steps, bool base_identity, const In1& base_pose, const In2& centers,
+               const In1& radii, double required_mm, const In1& reach, const In1& a, const In1& d, const In1& ca,
+               const In1& sa, const In1& off, const In1& base_rot, const In1& base_pt, const In1& q0) {
+                const std::size_t n = vmax.shape(0);
+                if (n == 0 || n > static_cast<std::size_t>(snakeik::kTeleopMaxJoints))
+                    throw std::invalid_argument("vmax must have 1.." + std::to_string(snakeik::kTeleopMaxJoints) +
+                                                " values");
+                if (!(rate_hz > 0.0)) throw std::invalid_argument("rate_hz must be > 0");
+                snakeik::TeleopConfig cfg;
+                cfg.n = static_cast<int>(n);
+                cfg.rate_hz = rate_hz;
+                copy_into(vmax, n, "vmax", cfg.vmax);
+                copy_into(amax, n, "amax", cfg.amax);
+                copy_into(lower, n, "lower", cfg.lower);
+                copy_into(upper, n, "upper", cfg.upper);
+                cfg.reference_goal = reference_goal;
+                cfg.tol_mm = tol_mm;
+                cfg.long_steps = long_steps;
+                cfg.base_identity = base_identity;
+                copy_into(base_pose, 16, "base_pose", cfg.base_pose);
+                need_columns(centers, 3, "centers");
+                need_size(radii, centers.shape(0), "radii");
+                cfg.centers.assign(centers.data(), centers.data() + 3 * centers.shape(0));
+                cfg.radii.assign(radii.data(), radii.data() + radii.shape(0));
+                cfg.required_mm = required_mm;
+                copy_into(reach, n, "reach", cfg.reach);
+                copy_into(a, n, "a", cfg.a);
+                copy_into(d, n, "d", cfg.d);
+                copy_into(ca, n, "ca", cfg.ca);
+                copy_into(sa, n, "sa", cfg.sa);
+                copy_into(off, n, "off", cfg.off);
+                copy_into(base_rot, 9, "base_rot", cfg.base_rot);
+                copy_into(base_pt, 3, "base_pt", cfg.base_pt);
+                need_size(q0, n, "q0");
+                const auto solver = static_cast<snakeik::TeleopSolver>(kind);
+                if (solver == snakeik::TeleopSolver::LongClosest) {
+                    if (long_model == nullptr || static_cast<std::size_t>(long_model->n) != n)
+                        throw std::invalid_argument("kind LONG_CLOSEST needs the robot's long_model");
+                    new (self) snakeik::Teleop(cfg, *long_model, q0.data());
+                } else if (solver == snakeik::TeleopSolver::ShortClosest || solver == snakeik::TeleopSolver::ShortSearch) {
+                    if (short_model == nullptr || short_limits == nullptr || static_cast<std::size_t>(short_model->n) != n)
+                        throw std::invalid_argument("a short kind needs the robot's short_model and short_limits");
+                    new (self) snakeik::Teleop(cfg, *short_model, *short_limits, solver, q0.data());
+                } else {
+                    throw std::invalid_argument("kind must be 0 (short closest), 1 (short search) or 2 (long closest)");
+                }
+            },
+            "kind"_a, "short_model"_a.none(), "short_limits"_a.none(), "long_model"_a.none(), "rate_hz"_a, "vmax"_a,
+            "amax"_a, "lower"_a, "upper"_a, "reference_goal"_a, "tol_mm"_a, "long_steps"_a, "base_identity"_a,
+            "base_pose"_a, "centers"_a, "radii"_a, "required_mm"_a, "reach"_a, "a"_a, "d"_a, "ca"_a, "sa"_a, "off"_a,
+            "base_rot"_a, "base_pt"_a, "q0"_a)
+        .def(
+            "step",
+            [](snakeik::Teleop& t, const In1& target) {
+                need_size(target, 3, "target");
+                t.step(target.data());
+                const auto n = static_cast<std::size_t>(t.n());
+                auto q = new_array<double>({n});
+                for (std::size_t k = 0; k < n; ++k) q.data()[k] = t.q()[k];
+                return q;
+            },
+            "target"_a, "One tick toward target (3,) mm, world frame: the new command (n,) rad.")
+        .def(
+            "reset",
+            [](snakeik::Teleop& t, const In1& q0) {
+                need_size(q0, static_cast<std::size_t>(t.n()), "q0");
+                t.reset(q0.data());
+            },
+            "q0"_a)
+        .def(
+            "clearance_mm",
+            [](const snakeik::Teleop& t, const In1& q) {
+                need_size(q, static_cast<std::size_t>(t.n()), "q");
+                return t.clearance_mm(q.data());
+            },
+            "q"_a)
+        .def_prop_ro("q", [](const snakeik::Teleop& t) { return std::vector<double>(t.q(), t.q() + t.n()); })
+        .def_prop_ro("v", [](const snakeik::Teleop& t) { return std::vector<double>(t.v(), t.v() + t.n()); })
+        .def_prop_ro("goal", [](const snakeik::Teleop& t) { return std::vector<double>(t.goal(), t.goal() + t.n()); })
+        .def_prop_ro("status", [](const snakeik::Teleop& t) { return static_cast<int>(t.status()); })
+        .def_prop_ro("reachable", &snakeik::Teleop::reachable)
+        .def_prop_ro("error_mm", &snakeik::Teleop::error_mm)
+        .def_prop_ro("ticks", &snakeik::Teleop::ticks);
 
     // ------------------------------------------------------------------ the 2n-link exact solver
     nb::class_<snakeik::LongModel>(m, "LongModel", "Constants of a 2n-link lead module, 2n >= 6 (LongModel).")

@@ -29,6 +29,7 @@ add_library(snakeik_core STATIC
     src/exact_batch.cpp
     src/exact_long.cpp
     src/exact_search.cpp
+    src/teleop.cpp
 )
 add_library(snakeik::core ALIAS snakeik_core)
 set_target_properties(snakeik_core PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME core OUTPUT_NAME snakeik_core)
@@ -58,7 +59,7 @@ endif()
 
 if(SNAKEIK_BUILD_TESTS)
     enable_testing()
-    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search)
+    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop)
         add_executable(${name} tests/${name}.cpp)
         target_link_libraries(${name} PRIVATE snakeik::core)
         if(NOT MSVC)
@@ -74,9 +75,16 @@ if(SNAKEIK_BUILD_EXAMPLES)
     if(NOT MSVC)
         target_compile_options(stream_1khz PRIVATE -Wall -Wextra -Werror)
     endif()
+    add_executable(teleop_1khz examples/teleop_1khz.cpp)
+    target_link_libraries(teleop_1khz PRIVATE snakeik::core)
+    if(NOT MSVC)
+        target_compile_options(teleop_1khz PRIVATE -Wall -Wextra -Werror)
+    endif()
     if(SNAKEIK_BUILD_TESTS)
-        # the example runs as a test too: 200 targets at 1 kHz, exit 0 when every reachable one is reached
+        # the examples run as tests too: 200 ticks at 1 kHz, exit 0 when every reachable target is reached
+        # (stream_1khz) and no command leaves the joint limits (teleop_1khz)
         add_test(NAME example_stream_1khz COMMAND stream_1khz 200)
+        add_test(NAME example_teleop_1khz COMMAND teleop_1khz 200)
     endif()
 endif()
 

@@ -122,7 +122,8 @@ LAYERS = {
     # collisions (ik/avoidance.py) and the clearance criterion use it, so it sits below ik
     "safety": {"model", "safety", "_lazy"},
     "ik": {"model", "ik", "_lazy", "_core", "safety"},
-    "motion": {"model", "ik", "safety", "motion", "dynamics", "_lazy", "_progress"},
+    # motion's teleoperation tick runs in the compiled core (snakeik._core.Teleop)
+    "motion": {"model", "ik", "safety", "motion", "dynamics", "_lazy", "_progress", "_core"},
     # joint torques: numpy on the model (mass model, actuators), usable by motion and sweeps
     "dynamics": {"model", "dynamics", "_lazy"},
     # the MuJoCo twin: everything below it, never the viewer or sweeps

@@ -158,6 +158,41 @@ def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotate
     Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
     """
 
+class Teleop:
+    """
+    One teleoperation loop: exact IK closest to the reference, then the velocity/acceleration clamp and the obstacle guard (teleop.hpp).
+    """
+
+    def __init__(self, kind: int, short_model: ShortModel | None, short_limits: ShortLimits | None, long_model: LongModel | None, rate_hz: float, vmax: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], amax: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], lower: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], upper: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reference_goal: bool, tol_mm: float, long_steps: int, base_identity: bool, base_pose: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], required_mm: float, reach: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], a: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], d: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], ca: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], sa: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], off: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], base_rot: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], base_pt: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], q0: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> None: ...
+
+    def step(self, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> NDArray[numpy.float64]:
+        """One tick toward target (3,) mm, world frame: the new command (n,) rad."""
+
+    def reset(self, q0: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> None: ...
+
+    def clearance_mm(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> float: ...
+
+    @property
+    def q(self) -> list[float]: ...
+
+    @property
+    def v(self) -> list[float]: ...
+
+    @property
+    def goal(self) -> list[float]: ...
+
+    @property
+    def status(self) -> int: ...
+
+    @property
+    def reachable(self) -> bool: ...
+
+    @property
+    def error_mm(self) -> float: ...
+
+    @property
+    def ticks(self) -> int: ...
+
 class LongModel:
     """Constants of a 2n-link lead module, 2n >= 6 (LongModel)."""
 

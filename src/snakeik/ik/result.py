@@ -313,5 +313,6 @@ def _frozen(value: object, dtype: type) -> np.ndarray:
 SCALAR_TRUE, SCALAR_FALSE = _frozen(True, bool), _frozen(False, bool)
 SCALAR_REACHED = _frozen(Status.REACHED, np.int8)
 SCALAR_ONE = _frozen(1, np.int64)
-#: The read-only 0-d status of each :class:`Status` code (an unreachable target costs no more than a reached one).
+#: The read-only 0-d status of each :class:`Status` code (an unreachable target costs no more than a
+#: reached one).
 SCALAR_STATUS = {int(s): _frozen(s, np.int8) for s in Status}

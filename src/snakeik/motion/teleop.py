@@ -3,6 +3,10 @@
 :class:`Teleop` turns a stream of tip targets (a haptic device, a tracker) into joint
 commands at a fixed rate.  Each :meth:`Teleop.step`:
 
+The tick runs in the compiled core (``cpp/src/teleop.cpp``, ``snakeik._core.Teleop``: one call per tick)
+wherever the bound solver does; the same steps in Python serve the other robots (typed twists on 2 and 4
+links, ranges wider than a full turn, 2n links with narrow limits).
+
 1. solves the exact IK of the target with ``criterion="closest"`` through a
    :class:`snakeik.ik.Solver` bound once to the robot (for a 2- or 4-link module with full-turn
    ranges a call goes straight to the compiled core; each answer is what :func:`snakeik.solve`
@@ -20,9 +24,10 @@ commands at a fixed rate.  Each :meth:`Teleop.step`:
    IK, and a velocity/acceleration clamp is exact in a few float operations per joint).  With
    ``dt = 1 / rate`` the joint's next velocity is the largest one from which it can still stop
    at the goal (and before a joint limit) under the acceleration limit,
-   ``v_stop(e) = a dt (sqrt(1/4 + 2 |e| / (a dt^2)) - 1/2)``, capped by the velocity limit, the
-   remaining distance ``|e| / dt`` and ``v +- a dt``.  So the *finite differences of the commands*
-   never exceed the limits: ``|q[k+1] - q[k]| <= v_max dt`` and
+   ``v_stop(e) = a dt (sqrt(1/4 + 2 |e| / (a dt^2)) - 1/2)`` (toward a joint limit the exact discrete
+   stopping distance instead, :func:`limit_speed`, so the command never passes the limit), capped by the
+   velocity limit, the remaining distance ``|e| / dt`` and ``v +- a dt``.  So the *finite differences of
+   the commands* never exceed the limits: ``|q[k+1] - q[k]| <= v_max dt`` and
    ``|q[k+1] - 2 q[k] + q[k-1]| <= a_max dt^2``;
 3. with ``obstacles``, keeps a collision-free way to stop: a command is accepted only if its
    clearance exceeds ``clearance_mm`` plus the distance any point of the chain can travel while
@@ -44,15 +49,36 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import snakeik._core as _core
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_float_array, as_joints, check_positive
 from snakeik.motion.timing import JointLimits, resolve_limits
 from snakeik.safety.obstacles import ObstaclesLike, Spheres
 
-__all__ = ["Teleop", "TeleopStatus", "TeleopStep"]
+__all__ = ["Teleop", "TeleopStatus", "TeleopStep", "limit_speed"]
 
 Array = NDArray[np.float64]
+
+
+def limit_speed(room: float, adt: float, dt: float) -> float:
+    """The largest speed (rad/s) from which braking by ``adt`` (rad/s) per tick of ``dt`` (s) stops within
+    ``room`` (rad): the exact discrete stopping distance, not its continuous approximation.
+
+    From speed ``v = adt (m + f)`` (``m`` whole ticks, ``0 <= f < 1``) the clamp brakes through
+    ``v, v - adt, ..., v - m adt`` and travels ``dt adt (m + 1) (m / 2 + f)``; the continuous formula
+    ``adt (sqrt(1/4 + 2 room / (adt dt)) - 1/2)`` under-counts that by up to ``dt adt / 8`` (5e-6 rad at
+    1 kHz and 40 rad/s^2), which let a joint pass its limit by that much.  With ``R = room / (adt dt)``:
+    ``m`` is the largest whole number with ``m (m + 1) / 2 <= R`` and ``v = adt (m / 2 + R / (m + 1))``,
+    which travels exactly ``room`` (``cpp/src/teleop.cpp`` computes the same).
+    """
+    R = max(room, 0.0) / (adt * dt)
+    m = math.floor((math.sqrt(8.0 * R + 1.0) - 1.0) * 0.5)
+    if m * (m + 1) * 0.5 > R:
+        m -= 1
+    elif (m + 1) * (m + 2) * 0.5 <= R:
+        m += 1
+    return adt * (m * 0.5 + R / (m + 1))
 
 
 class TeleopStatus(IntEnum):
@@ -206,30 +232,114 @@ class Teleop:
         self._q = q.tolist()
         self._v = [0.0] * n
         self._goal = list(self._q)
-        self.status = TeleopStatus.TRACKING
-        self.reachable = True
-        self.error_mm = 0.0
-        self.ticks = 0
+        self._status = TeleopStatus.TRACKING
+        self._reachable = True
+        self._error_mm = 0.0
+        self._ticks = 0
         self._target_w: tuple[float, float, float] | None = None
+        # the tick in the compiled core (cpp/src/teleop.cpp) where the bound solver runs there: the same IK,
+        # clamp and guard, one call per tick; otherwise (typed twists, ranges wider than a full turn, 2n links
+        # with narrow limits) the tick below in Python
+        self._tick = self._core_tick(g, link_radius, q)
+
+    def _core_tick(self, g: object, link_radius: float, q: Array) -> _core.Teleop | None:
+        """The compiled tick (``snakeik._core.Teleop``) for this robot and options, or None."""
+        from snakeik.ik.exact import native
+
+        core = self._solver._core
+        if core is None:
+            return None
+        robot = self.robot
+        if core.long:
+            kind, short, lim, long = 2, None, None, native.long_model(robot.at_origin())
+        else:
+            kind = 0 if core.criterion is None else 1
+            short, lim, long = (
+                native.short_model(robot.at_origin()),
+                native.short_limits(robot.at_origin()),
+                None,
+            )
+        guard = self._guard
+        centers = guard.centers if guard is not None else np.empty((0, 3))
+        radii = guard.radii if guard is not None else np.empty(0)
+        required = guard.required_mm if guard is not None else 0.0
+        reach = guard.reach if guard is not None else np.zeros(robot.n)
+        a, d, ca, sa, off = (np.array(col, dtype=float) for col in zip(*self._dh, strict=True))
+        return _core.Teleop(
+            kind,
+            short,
+            lim,
+            long,
+            self.rate,
+            self.limits.velocity,
+            self.limits.acceleration,
+            np.asarray(self._lo),
+            np.asarray(self._hi),
+            self.reference == "goal",
+            EXACT_TOL_MM,
+            core.steps,
+            robot._base_is_identity,
+            np.ascontiguousarray(robot.base_pose, dtype=float).reshape(16),
+            np.ascontiguousarray(centers, dtype=float).reshape(-1, 3),
+            np.ascontiguousarray(radii, dtype=float).reshape(-1),
+            float(required),
+            np.ascontiguousarray(reach, dtype=float),
+            a,
+            d,
+            ca,
+            sa,
+            off,
+            np.array(self._base_rows, dtype=float).reshape(9),
+            np.array(self._base_pt_f, dtype=float),
+            np.asarray(q, dtype=float),
+        )
 
     # ------------------------------------------------------------------ state
+    def _state(self) -> tuple[list[float], list[float], list[float]]:
+        """(command, velocity, goal) as lists."""
+        t = self._tick
+        if t is None:
+            return self._q, self._v, self._goal
+        return t.q, t.v, t.goal
+
+    @property
+    def status(self) -> TeleopStatus:
+        """What the last tick did (:class:`TeleopStatus`)."""
+        return self._status if self._tick is None else TeleopStatus(self._tick.status)
+
+    @property
+    def reachable(self) -> bool:
+        """The last target is within the exact solver's tolerance of the workspace."""
+        return self._reachable if self._tick is None else bool(self._tick.reachable)
+
+    @property
+    def error_mm(self) -> float:
+        """Distance from the last IK solution's tip to the target, mm (0 when reachable)."""
+        return self._error_mm if self._tick is None else float(self._tick.error_mm)
+
+    @property
+    def ticks(self) -> int:
+        """Ticks since the start or the last :meth:`reset`."""
+        return self._ticks if self._tick is None else int(self._tick.ticks)
+
     @property
     def q(self) -> Array:
         """The last command, rad, shape (n,)."""
-        return np.array(self._q)
+        return np.array(self._state()[0])
 
     @property
     def qd(self) -> Array:
         """Its velocity, rad/s, shape (n,)."""
-        return np.array(self._v)
+        return np.array(self._state()[1])
 
     @property
     def last(self) -> TeleopStep:
         """The last tick as a :class:`TeleopStep`."""
+        q, v, goal = self._state()
         return TeleopStep(
-            q=np.array(self._q),
-            qd=np.array(self._v),
-            goal=np.array(self._goal),
+            q=np.array(q),
+            qd=np.array(v),
+            goal=np.array(goal),
             status=self.status,
             reachable=self.reachable,
             error_mm=self.error_mm,
@@ -245,7 +355,7 @@ class Teleop:
     @property
     def tip(self) -> Array:
         """Tip of the last command, mm, world frame, shape (3,)."""
-        return np.array(self._chain_points(self._q)[-1])
+        return np.array(self._chain_points(self._state()[0])[-1])
 
     @property
     def tip_error_mm(self) -> float:
@@ -256,7 +366,7 @@ class Teleop:
         """
         if self._target_w is None:
             return math.nan
-        return math.dist(self._chain_points(self._q)[-1], self._target_w)
+        return math.dist(self._chain_points(self._state()[0])[-1], self._target_w)
 
     def reset(self, q0: ArrayLike | None = None) -> None:
         """Start again at rest at ``q0`` (default all zeros)."""
@@ -265,8 +375,10 @@ class Teleop:
         if any(v < lo or v > hi for v, lo, hi in zip(q.tolist(), self._lo, self._hi, strict=True)):
             raise ValueError("q0 must be inside the joint limits")
         self._q, self._v, self._goal = q.tolist(), [0.0] * n, q.tolist()
-        self.status, self.reachable, self.error_mm, self.ticks = TeleopStatus.TRACKING, True, 0.0, 0
+        self._status, self._reachable, self._error_mm, self._ticks = TeleopStatus.TRACKING, True, 0.0, 0
         self._target_w = None
+        if self._tick is not None:
+            self._tick.reset(q)
 
     # ------------------------------------------------------------------ one tick
     def _target(self, target: object) -> Array:
@@ -314,7 +426,10 @@ class Teleop:
         ValueError, TypeError
             For a target that is not 3 finite numbers (a bool is not a number: ``TypeError``).
         """
-        goal, err = self._ik(self._target(target_xyz))
+        target = self._target(target_xyz)
+        if self._tick is not None:
+            return self._tick.step(target)
+        goal, err = self._ik(target)
         reachable = err <= EXACT_TOL_MM
         q, v = self._q, self._v
         dt = self.dt
@@ -332,7 +447,7 @@ class Teleop:
             vd = vd if e >= 0.0 else -vd
             # ... and before the joint limit in the direction of motion
             room = (self._hi[i] - qi) if vd > 0.0 else (qi - self._lo[i])
-            vl = adt * (math.sqrt(0.25 + 2.0 * max(room, 0.0) / (adt * dt)) - 0.5)
+            vl = limit_speed(room, adt, dt)
             if abs(vd) > vl:
                 vd = vl if vd > 0.0 else -vl
             vn = min(max(vd, vi - adt), vi + adt)
@@ -342,6 +457,7 @@ class Teleop:
             qn = qi + vn * dt
             if vn == vd and ae <= vm * dt and abs(vd) * dt >= ae:
                 qn = gi  # lands on the goal this tick (the same step, without rounding)
+            qn = min(max(qn, self._lo[i]), self._hi[i])  # (an ulp past a limit after braking exactly to it)
             new_q.append(qn)
             new_v.append((qn - qi) / dt)
             if abs(qn - gi) > 1e-12:
@@ -351,15 +467,15 @@ class Teleop:
             blocked = True
             new_q, new_v = self._brake(q, v)
         self._q, self._v, self._goal = new_q, new_v, goal
-        self.reachable = reachable
-        self.error_mm = 0.0 if reachable else err
+        self._reachable = reachable
+        self._error_mm = 0.0 if reachable else err
         if blocked:
-            self.status = TeleopStatus.BLOCKED
+            self._status = TeleopStatus.BLOCKED
         elif not reachable:
-            self.status = TeleopStatus.UNREACHABLE
+            self._status = TeleopStatus.UNREACHABLE
         else:
-            self.status = TeleopStatus.MOVING if limited else TeleopStatus.TRACKING
-        self.ticks += 1
+            self._status = TeleopStatus.MOVING if limited else TeleopStatus.TRACKING
+        self._ticks += 1
         return np.array(new_q)
 
     # ------------------------------------------------------------------ obstacle guard

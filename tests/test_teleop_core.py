@@ -1,0 +1,146 @@
+"""The compiled teleoperation tick (``cpp/src/teleop.cpp``, ``snakeik._core.Teleop``) against the Python tick
+it replaced (``Teleop.step`` with the tick left in Python): the same commands, goals and statuses on streams
+that move smoothly, jump, leave the workspace, press against narrow joint limits and against obstacles, with a
+base pose, both references and 2-, 4- and 8-link modules.
+
+The two run the same operations: the IK is the same compiled solver, the clamp is a few IEEE float operations
+per joint (sqrt, min, max, products) in the same order on both sides, and the guard's chain uses the C
+library's cos/sin on both sides; 1e-12 rad leaves room for a different compiler's contraction and is far below
+anything a robot can see.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import snakeik
+from snakeik.motion.teleop import Teleop, TeleopStatus
+
+Q_RAD = 1e-12
+
+
+def _stream(robot: snakeik.Robot, n: int, seed: int, excursions: bool = True) -> np.ndarray:
+    """A smooth stream of reachable targets with jumps and (optionally) excursions beyond reach, mm."""
+    rng = np.random.default_rng(seed)
+    lim = np.asarray(robot.limits)
+    lo, hi = np.maximum(lim[:, 0], -2.5), np.minimum(lim[:, 1], 2.5)
+    knots = rng.uniform(lo, hi, (8, robot.n))
+    s = np.linspace(0, 7, n)
+    q = np.stack([np.interp(s, np.arange(8), knots[:, j]) for j in range(robot.n)], axis=1)
+    p = np.asarray(snakeik.fk(robot, q))
+    if excursions:
+        p[n // 3 : n // 3 + 40] *= 1.6  # beyond reach for 40 ticks
+        p[2 * n // 3 :] += rng.normal(0.0, 8.0, 3)  # a jump
+    return p
+
+
+def _both(robot: snakeik.Robot, **kw: object) -> tuple[Teleop, Teleop]:
+    core = Teleop(robot, **kw)  # type: ignore[arg-type]
+    py = Teleop(robot, **kw)  # type: ignore[arg-type]
+    assert core._tick is not None, "the compiled tick should serve this robot"
+    py._tick = None  # the tick in Python: the oracle
+    return core, py
+
+
+def _run(core: Teleop, py: Teleop, targets: np.ndarray) -> dict[TeleopStatus, int]:
+    seen: dict[TeleopStatus, int] = {}
+    for k, p in enumerate(targets):
+        qc, qp = core.step(p), py.step(p)
+        np.testing.assert_allclose(qc, qp, rtol=0, atol=Q_RAD, err_msg=f"tick {k}")
+        assert core.status == py.status, f"tick {k}: {core.status!r} != {py.status!r}"
+        assert core.reachable == py.reachable
+        assert math.isclose(core.error_mm, py.error_mm, rel_tol=0, abs_tol=1e-9)
+        np.testing.assert_allclose(core.qd, py.qd, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(core.last.goal, py.last.goal, rtol=0, atol=Q_RAD)
+        seen[core.status] = seen.get(core.status, 0) + 1
+    assert core.ticks == py.ticks == len(targets)
+    return seen
+
+
+@pytest.mark.parametrize("preset", ["paper-2link", "paper-4link", "snake-4module"])
+@pytest.mark.parametrize("reference", ["goal", "command"])
+def test_compiled_tick_equals_the_python_tick(preset: str, reference: str) -> None:
+    robot = snakeik.preset(preset)
+    core, py = _both(robot, reference=reference)
+    seen = _run(core, py, _stream(robot, 600, seed=len(preset)))
+    assert seen.get(TeleopStatus.UNREACHABLE, 0) > 0 and seen.get(TeleopStatus.MOVING, 0) > 0
+
+
+@pytest.mark.parametrize("half", [0.3, 2.0])
+def test_compiled_tick_with_narrow_limits(half: float) -> None:
+    base = snakeik.preset("paper-4link")
+    robot = snakeik.Robot(a=base.a, alpha=base.alpha, limits=np.tile([-half, half], (4, 1)), name="limited")
+    core, py = _both(robot)
+    _run(core, py, _stream(robot, 400, seed=7))
+    assert np.all(np.abs(core.q) <= half)  # never past a limit, not even by an ulp
+
+
+def test_compiled_tick_with_a_base_pose_and_the_obstacle_guard() -> None:
+    base = snakeik.preset("paper-4link")
+    T = np.eye(4)
+    c, s = math.cos(0.4), math.sin(0.4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = [10.0, -5.0, 3.0]
+    robot = snakeik.Robot(a=base.a, alpha=base.alpha, base=T, name="posed")
+    targets = _stream(robot, 500, seed=3, excursions=False)
+    # a sphere on the path the command's tip takes without obstacles (the start is clear of it)
+    free = Teleop(robot)
+    tips = []
+    for p in targets:
+        free.step(p)
+        tips.append(free.tip)
+    spheres = snakeik.Spheres(tips[300][None], np.array([4.0]))
+    core, py = _both(robot, obstacles=spheres, link_radius=2.0, clearance_mm=1.0)
+    seen = _run(core, py, targets)
+    assert seen.get(TeleopStatus.BLOCKED, 0) > 0  # the guard acted, the same way on both
+    q = core.q
+    assert core._tick.clearance_mm(q) == pytest.approx(py.clearance_mm(q.tolist()), abs=1e-9)
+
+
+def test_compiled_tick_reset_and_state() -> None:
+    robot = snakeik.preset("paper-4link")
+    tele = Teleop(robot)
+    assert tele._tick is not None
+    for p in _stream(robot, 50, seed=1, excursions=False):
+        tele.step(p)
+    assert tele.ticks == 50 and tele.q.shape == (4,) and tele.last.q.shape == (4,)
+    tele.reset(np.full(4, 0.1))
+    assert (
+        tele.ticks == 0 and np.array_equal(tele.q, np.full(4, 0.1)) and np.array_equal(tele.qd, np.zeros(4))
+    )
+    assert tele.status == TeleopStatus.TRACKING and tele.reachable
+
+
+def _braking_distance(v: float, adt: float, dt: float) -> float:
+    """How far the clamp travels from speed v braking by adt per tick: v dt + (v - adt) dt + ..."""
+    d = 0.0
+    while v > 0.0:
+        d += v * dt
+        v -= adt
+    return d
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_limit_speed_is_the_exact_discrete_stopping_speed(seed: int) -> None:
+    from snakeik.motion.teleop import limit_speed
+
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        dt = 1.0 / rng.choice([250.0, 1000.0, 4000.0])
+        adt = rng.uniform(1.0, 100.0) * dt
+        room = rng.choice([0.0, rng.uniform(0, 1e-5), rng.uniform(0, 0.05), rng.uniform(0, 2.0)])
+        v = limit_speed(room, adt, dt)
+        assert _braking_distance(v, adt, dt) == pytest.approx(room, rel=1e-9, abs=1e-15)
+        # the largest such speed: a little faster travels farther than the room
+        if room > 0:
+            assert _braking_distance(v * (1 + 1e-6), adt, dt) > room
+    # continuous in the room (at the whole-tick boundaries m (m + 1) / 2 too)
+    adt, dt = 0.04, 0.001
+    for m in range(1, 6):
+        room = m * (m + 1) / 2 * adt * dt
+        assert limit_speed(room * (1 - 1e-12), adt, dt) == pytest.approx(
+            limit_speed(room * (1 + 1e-12), adt, dt)
+        )
