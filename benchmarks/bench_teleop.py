@@ -44,16 +44,19 @@ def machine() -> dict[str, Any]:
         "numpy": np.__version__,
         "cpus": os.cpu_count(),
         "load_average_at_start": [round(v, 2) for v in load],
-        "note": "2-core shared host, noisy (7 helpers were running concurrently)",
+        "note": "2-core shared host, noisy (other jobs may run: compare cases of one run)",
     }
 
 
-def make_stream(robot: snakeik.Robot, seconds: float, seed: int = 0) -> np.ndarray:
+def make_stream(
+    robot: snakeik.Robot, seconds: float, seed: int = 0, centre: np.ndarray | None = None
+) -> np.ndarray:
     """Targets (N, 3) mm at RATE Hz: smooth motion + jumps + excursions outside the workspace."""
     rng = np.random.default_rng(seed)
     n = int(seconds * RATE)
     t = np.arange(n) / RATE
-    centre = np.array([40.8, -30.5, -35.6])  # a tip whose 40 mm neighbourhood is reachable
+    if centre is None:
+        centre = np.array([40.8, -30.5, -35.6])  # a tip whose 40 mm neighbourhood is reachable
     p = np.tile(centre, (n, 1))
     for _ in range(4):
         f = rng.uniform(0.1, 1.5, 3)
@@ -78,37 +81,11 @@ def make_stream(robot: snakeik.Robot, seconds: float, seed: int = 0) -> np.ndarr
     return p
 
 
-def ik_share(robot: snakeik.Robot, targets: np.ndarray) -> dict[str, float]:
-    """CPU time of the IK call alone inside each step (the rest is the limiter and bookkeeping), us."""
-    tele = Teleop(robot, rate=RATE)
-    inner = tele._ik
-    tt = time.thread_time_ns
-    ik = np.empty(len(targets), dtype=np.int64)
-    total = np.empty(len(targets), dtype=np.int64)
-    k = [0]
-
-    def timed(x: float, y: float, z: float) -> tuple[list[float], float]:
-        a = tt()
-        out = inner(x, y, z)
-        ik[k[0]] = tt() - a
-        return out
-
-    tele._ik = timed  # type: ignore[method-assign]
-    for i, p in enumerate(targets):
-        k[0] = i
-        a = tt()
-        tele.step(p)
-        total[i] = tt() - a
-    return {
-        "ik_median": float(np.median(ik)) / 1e3,
-        "ik_p99": float(np.percentile(ik, 99)) / 1e3,
-        "rest_median": float(np.median(total - ik)) / 1e3,
-        "rest_p99": float(np.percentile(total - ik, 99)) / 1e3,
-    }
-
-
-def run(robot: snakeik.Robot, targets: np.ndarray, **kw: Any) -> dict[str, Any]:
+def run(robot: snakeik.Robot, targets: np.ndarray, python_tick: bool = False, **kw: Any) -> dict[str, Any]:
     tele = Teleop(robot, rate=RATE, **kw)
+    compiled = tele._tick is not None
+    if python_tick:
+        tele._tick = None  # the tick in Python (what serves robots the compiled tick does not)
     n = len(targets)
     q = np.empty((n + 1, robot.n))
     q[0] = tele.q
@@ -134,6 +111,8 @@ def run(robot: snakeik.Robot, targets: np.ndarray, **kw: Any) -> dict[str, Any]:
     tip = snakeik.fk(robot, q)
     unreach = status == TeleopStatus.UNREACHABLE
     out: dict[str, Any] = {
+        "tick": "compiled" if compiled and not python_tick else "python",
+        "joint_limits_rad": [float(np.min(robot.limits)), float(np.max(robot.limits))],
         "ticks": n,
         "seconds": n / RATE,
         "limits": tele.limits.as_dict(),
@@ -181,33 +160,29 @@ def markdown(rep: dict[str, Any]) -> str:
         f"Python {rep['machine']['python']}, "
         f"load average at start {rep['machine']['load_average_at_start']}.",
         "",
-        "| case | ticks | wall median / p99 / p99.9 (us) | CPU median / p99 / p99.9 (us) | "
+        "| case | tick | ticks | wall median / p99 / p99.9 (us) | CPU median / p99 / p99.9 (us) | "
         "violations v / a | "
         "max joint jump / tick (rad) | max tip jump / tick (mm) | unreachable (s) | min clearance (mm) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in rep["cases"].items():
         w, c = r["latency_wall_us"], r["latency_cpu_us"]
         lines.append(
-            f"| {name} | {r['ticks']} | {w['median']:.1f} / {w['p99']:.1f} / {w['p999']:.0f} | "
+            f"| {name} | {r['tick']} | {r['ticks']} | {w['median']:.1f} / {w['p99']:.1f} / {w['p999']:.0f} | "
             f"{c['median']:.1f} / {c['p99']:.1f} / {c['p999']:.0f} | {r['velocity_violations']} / "
             f"{r['acceleration_violations']} | {r['max_joint_jump_per_tick_rad']:.2e} | "
             f"{r['max_tip_jump_per_tick_mm']:.3f} | {r['time_unreachable_s']:.2f} | "
             f"{r.get('min_clearance_mm', float('nan')):.2f} |"
         )
-    sp = rep.get("cpu_split_us")
-    if sp:
-        lines += [
-            "",
-            f"CPU time split (no obstacles): exact IK call median {sp['ik_median']:.1f} us (p99 "
-            f"{sp['ik_p99']:.1f}), the rest of the step (limiter, bookkeeping) median "
-            f"{sp['rest_median']:.1f} us "
-            f"(p99 {sp['rest_p99']:.1f}).",
-        ]
     lines += [
         "",
-        "Goal: median <= 50 us, p99 <= 150 us per step; 0 limit violations.  Wall time includes "
-        "the host's preemptions; CPU time is the step's own cost.",
+        "Tick: `compiled` is `snakeik._core.Teleop` (cpp/src/teleop.cpp: IK, clamp and guard in one call "
+        "from `Teleop.step`); `python` is the same step in Python (what serves robots the compiled tick "
+        "does not take), on the same stream, for the ratio in one run.",
+        "",
+        "Goals (issue #23): CPU p99 <= 20 us per tick for 4 links, <= 60 us for 8 links, with narrow limits "
+        "and unreachable targets too; 0 limit violations.  Wall time includes the host's preemptions; CPU "
+        "time is the step's own cost.",
     ]
     return "\n".join(lines) + "\n"
 
@@ -226,7 +201,24 @@ def main(argv: list[str] | None = None) -> int:
     rep["cases"]["no obstacles"] = run(robot, targets)
     rep["cases"]["two organs, guard on"] = run(robot, targets, obstacles=organs, link_radius=3.0)
     rep["cases"]["no obstacles, reference=command"] = run(robot, targets, reference="command")
-    rep["cpu_split_us"] = ik_share(robot, targets)
+    rep["cases"]["no obstacles, Python tick"] = run(robot, targets, python_tick=True)
+    # narrow joint limits (the stream around a tip inside them: excursions and jumps leave them)
+    for half in (0.3, 2.0):
+        lim = snakeik.Robot(
+            a=robot.a, alpha=robot.alpha, limits=np.tile([-half, half], (4, 1)), name=f"paper-4link+-{half}"
+        )
+        centre = np.asarray(snakeik.fk(lim, 0.5 * half * np.array([1.0, -1.0, 1.0, 1.0])))
+        stream = make_stream(lim, seconds, args.seed, centre=centre)
+        run(lim, stream[:500])  # warm-up
+        rep["cases"][f"limits +-{half} rad"] = run(lim, stream)
+        rep["cases"][f"limits +-{half} rad, Python tick"] = run(lim, stream, python_tick=True)
+    # 8 links (the 2n-link solver)
+    snake = snakeik.preset("snake-4module")
+    centre = np.asarray(snakeik.fk(snake, np.full(snake.n, 0.3)))
+    stream = make_stream(snake, seconds, args.seed, centre=centre)
+    run(snake, stream[:500])  # warm-up
+    rep["cases"]["8 links"] = run(snake, stream)
+    rep["cases"]["8 links, Python tick"] = run(snake, stream, python_tick=True)
     stem = "teleop_quick" if args.quick else "teleop"
     OUT.mkdir(exist_ok=True)
     (OUT / f"{stem}.json").write_text(json.dumps(rep, indent=2) + "\n")

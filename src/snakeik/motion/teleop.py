@@ -240,10 +240,10 @@ class Teleop:
         # the tick in the compiled core (cpp/src/teleop.cpp) where the bound solver runs there: the same IK,
         # clamp and guard, one call per tick; otherwise (typed twists, ranges wider than a full turn, 2n links
         # with narrow limits) the tick below in Python
-        self._tick = self._core_tick(g, link_radius, q)
+        self._tick = self._core_tick(q)
 
-    def _core_tick(self, g: object, link_radius: float, q: Array) -> _core.Teleop | None:
-        """The compiled tick (``snakeik._core.Teleop``) for this robot and options, or None."""
+    def _core_tick(self, q: Array) -> _core.Teleop | None:
+        """The compiled tick (``snakeik._core.Teleop``) at rest at ``q``, or None."""
         from snakeik.ik.exact import native
 
         core = self._solver._core
@@ -271,10 +271,10 @@ class Teleop:
             lim,
             long,
             self.rate,
-            self.limits.velocity,
-            self.limits.acceleration,
-            np.asarray(self._lo),
-            np.asarray(self._hi),
+            np.ascontiguousarray(self.limits.velocity, dtype=float),
+            np.ascontiguousarray(self.limits.acceleration, dtype=float),
+            np.asarray(self._lo, dtype=float),
+            np.asarray(self._hi, dtype=float),
             self.reference == "goal",
             EXACT_TOL_MM,
             core.steps,
