@@ -771,9 +771,18 @@ Search extended_search(const Ctx& c, const First* first) {
                     const int g = k_first + 4 * ((k - k_first) / 4);
                     cands_at(full, cand[k].th[0], cand + g);
                 }
-                double qk[4];
-                to_joint(m, cand[k].th, qk);
-                lv = limit_violation(m, qk);
+                // limit_violation(to_joint(theta)), joint by joint: stop where it cannot beat the best so far
+                double worst = 0.0;
+                bool beaten = false;
+                for (int i = 0; i < m.n && !beaten; ++i) {
+                    double v;
+                    joint_fit(m, i, cand[k].th[i], v);
+                    const double o = std::max(std::max(m.lower[i] - v, v - m.upper[i]), 0.0);
+                    worst = i == 0 ? o : std::max(worst, o);
+                    beaten = any && !(worst < best_lv);
+                }
+                if (beaten) continue;
+                lv = worst;
             }
             if (!any || lv < best_lv) {
                 best_lv = lv;
