@@ -81,6 +81,29 @@ def make_stream(
     return p
 
 
+def tracking(robot: snakeik.Robot, seconds: float, speed_mm_s: float = 20.0) -> dict[str, Any]:
+    """How far the command's tip trails a smooth reachable stream: a circle of radius 20 mm at
+    ``speed_mm_s`` around a reachable tip, after 2 s of settling (the command starts at rest there)."""
+    centre = np.asarray(snakeik.fk(robot, np.array([0.3, -0.4, 0.5, 0.6])))
+    n = int(seconds * RATE)
+    w = speed_mm_s / 20.0  # rad/s on a 20 mm circle
+    t = np.arange(n) / RATE
+    targets = centre + 20.0 * np.stack([np.cos(w * t) - 1.0, np.sin(w * t), 0.0 * t], axis=1)
+    q0 = snakeik.solve(robot, targets[0], reference=np.array([0.3, -0.4, 0.5, 0.6])).q
+    tele = Teleop(robot, rate=RATE, q0=q0)
+    err = np.empty(n)
+    for i, p in enumerate(targets):
+        tele.step(np.ascontiguousarray(p))
+        err[i] = tele.tip_error_mm
+    settled = err[int(2 * RATE) :]
+    return {
+        "speed_mm_s": speed_mm_s,
+        "ticks": n,
+        "tip_error_mm_median": float(np.median(settled)),
+        "tip_error_mm_max": float(settled.max()),
+    }
+
+
 def run(robot: snakeik.Robot, targets: np.ndarray, python_tick: bool = False, **kw: Any) -> dict[str, Any]:
     tele = Teleop(robot, rate=RATE, **kw)
     compiled = tele._tick is not None
@@ -174,6 +197,14 @@ def markdown(rep: dict[str, Any]) -> str:
             f"{r['max_tip_jump_per_tick_mm']:.3f} | {r['time_unreachable_s']:.2f} | "
             f"{r.get('min_clearance_mm', float('nan')):.2f} |"
         )
+    tr = rep.get("tracking")
+    if tr:
+        lines += [
+            "",
+            f"Tracking a smooth reachable stream (a 20 mm circle at {tr['speed_mm_s']:.0f} mm/s, after 2 s): "
+            f"the command's tip trails the target by {tr['tip_error_mm_median']:.2e} mm median, "
+            f"{tr['tip_error_mm_max']:.2e} mm max (goal: within 0.01 mm).",
+        ]
     lines += [
         "",
         "Tick: `compiled` is `snakeik._core.Teleop` (cpp/src/teleop.cpp: IK, clamp and guard in one call "
@@ -202,6 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     rep["cases"]["two organs, guard on"] = run(robot, targets, obstacles=organs, link_radius=3.0)
     rep["cases"]["no obstacles, reference=command"] = run(robot, targets, reference="command")
     rep["cases"]["no obstacles, Python tick"] = run(robot, targets, python_tick=True)
+    rep["tracking"] = tracking(robot, seconds)
     # narrow joint limits (the stream around a tip inside them: excursions and jumps leave them)
     for half in (0.3, 2.0):
         lim = snakeik.Robot(

@@ -144,3 +144,30 @@ def test_limit_speed_is_the_exact_discrete_stopping_speed(seed: int) -> None:
         assert limit_speed(room * (1 - 1e-12), adt, dt) == pytest.approx(
             limit_speed(room * (1 + 1e-12), adt, dt)
         )
+
+
+@pytest.mark.parametrize("python_tick", [False, True])
+def test_a_smooth_reachable_stream_is_tracked_without_a_lag(python_tick: bool) -> None:
+    # velocity feed-forward: a 20 mm circle at 20 mm/s around a reachable tip, from rest on it; after the
+    # start the command's tip stays on the target (issue #23: within 0.01 mm), and when the stream stops
+    # the command comes back to the goal within the limits
+    robot = snakeik.preset("paper-4link")
+    ref = np.array([0.3, -0.4, 0.5, 0.6])
+    centre = np.asarray(snakeik.fk(robot, ref))
+    t = np.arange(4000) / 1000.0
+    targets = centre + 20.0 * np.stack([np.cos(t) - 1.0, np.sin(t), 0.0 * t], axis=1)
+    tele = Teleop(robot, q0=snakeik.solve(robot, targets[0], reference=ref).q)
+    if python_tick:
+        tele._tick = None
+    qs, err = [tele.q], []
+    for p in targets:
+        qs.append(tele.step(p))
+        err.append(tele.tip_error_mm)
+    assert max(err[500:]) <= 0.01
+    for _ in range(1500):  # the target holds still: the joints brake, overshoot by at most v^2/2a, return
+        qs.append(tele.step(targets[-1]))
+    assert tele.status == TeleopStatus.TRACKING and tele.tip_error_mm <= 1e-6
+    q = np.asarray(qs)
+    v, a = np.diff(q, axis=0) * 1000.0, np.diff(q, 2, axis=0) * 1e6
+    assert np.all(np.abs(v) <= tele.limits.velocity * (1 + 1e-9))
+    assert np.all(np.abs(a) <= tele.limits.acceleration * (1 + 1e-9))

@@ -168,8 +168,12 @@ TeleopStatus Teleop::step(const double* target) noexcept {
         const double vm = cfg_.vmax[i], adt = adt_[i];
         const double e = gi - qi;
         const double ae = std::fabs(e);
-        // largest speed from which the joint still stops at the goal (discrete-time braking)
-        const double vs = ae > 0.0 ? adt * (std::sqrt(0.25 + 2.0 * ae / (adt * dt)) - 0.5) : 0.0;
+        // largest speed from which the joint still stops at the goal (discrete-time braking) ...
+        double vs = ae > 0.0 ? adt * (std::sqrt(0.25 + 2.0 * ae / (adt * dt)) - 0.5) : 0.0;
+        // ... plus the goal's own speed where it moves away along e (velocity feed-forward)
+        double vff = (gi - goal_[i]) / dt;
+        vff = e >= 0.0 ? vff : -vff;
+        if (vff > 0.0) vs = vs + std::min(vff, vm);
         double vd = std::min(std::min(vm, vs), ae / dt);
         vd = e >= 0.0 ? vd : -vd;
         // ... and before the joint limit in the direction of motion
