@@ -75,6 +75,20 @@ def limit_speed(room: float, adt: float, dt: float) -> float:
     1 kHz and 40 rad/s^2), which let a joint pass its limit by that much.  With ``R = room / (adt dt)``:
     ``m`` is the largest whole number with ``m (m + 1) / 2 <= R`` and ``v = adt (m / 2 + R / (m + 1))``,
     which travels exactly ``room`` (``cpp/src/teleop.cpp`` computes the same).
+
+    Parameters
+    ----------
+    room : float
+        Distance to the joint limit in the direction of motion, rad (negative: none).
+    adt : float
+        Speed change of one tick, ``a_max dt``, rad/s (> 0).
+    dt : float
+        Tick, s (> 0).
+
+    Returns
+    -------
+    float
+        The speed, rad/s (0 for no room).
     """
     R = max(room, 0.0) / (adt * dt)
     m = math.floor((math.sqrt(8.0 * R + 1.0) - 1.0) * 0.5)
