@@ -300,3 +300,21 @@ def test_path_result_summary_is_text_and_as_dict_numbers(fig9):
     assert isinstance(res.summary(), str) and "min clearance" in res.summary()
     d = res.as_dict()
     assert d["min_clearance_mm"] == res.min_clearance_mm.tolist() and d["collision_free"] is True
+
+
+@pytest.mark.parametrize(("preset", "count"), [("paper-2link", 1), ("paper-4link", 12), ("snake-3module", 2)])
+def test_paper_avoidance_takes_every_module_length(preset, count):
+    # the paper method's alternatives: one VP_1 for 2 links, base angles and bisector heights for 4, the two
+    # base angles for 2m >= 6 links (Eqs. 8-9); follow_path with method="paper" and avoidance runs on each
+    # (it raised "option(s) ['lv'] apply to the four-link module only" for 2 links, bisector_height for 6)
+    from snakeik.ik.avoidance import paper_candidates
+
+    robot = snakeik.preset(preset)
+    q = np.linspace(np.zeros(robot.n), np.full(robot.n, 0.4), 4)
+    via = np.asarray(snakeik.fk(robot, q))
+    cands = paper_candidates(robot, via[1])
+    assert len(cands) == count and cands.labels[0] == "eq4"
+    assert np.all(np.isfinite(cands.error_mm))  # (the faithful method may miss a reachable target by mm)
+    obstacle = Spheres(via[1:2] + np.array([0.0, 0.0, 15.0]), np.array([5.0]))
+    res = follow_path(robot, via, obstacle, method="paper", avoid=True)
+    assert res.q.shape == (4, robot.n) and np.all(np.isfinite(res.q))

@@ -206,7 +206,10 @@ def paper_candidates(
 
     Order: Eq. 4 (the default), Eq. 17 (alternative base angle), then for each
     fraction ``f`` of the default bisector height ``h0`` (Eq. 7 with ``L_V = lv``),
-    ``bisector_height = f h0`` with Eq. 4 and with Eq. 17.
+    ``bisector_height = f h0`` with Eq. 4 and with Eq. 17.  The two-link module has a single
+    VP_1 per target (the paper's "Collision avoidance"): one candidate, the method's solution.
+    Modules of 2m >= 6 links place their module-end virtual points by Eqs. 8-9: the two base
+    angles only (no bisector heights).
 
     Parameters
     ----------
@@ -229,18 +232,20 @@ def paper_candidates(
     fr = [check_positive(f, "fractions") for f in fractions]
     tol = check_positive(tol_mm, "tol_mm")
     lv = float(robot.a[0] + robot.a[1]) if lv is None else check_positive(lv, "lv")
-    h0 = _paper_default_height(robot, tgt, lv)
-    opts: list[tuple[str, dict[str, object]]] = [
-        ("eq4", {"base_angle": "eq4"}),
-        ("eq17", {"base_angle": "eq17"}),
-    ]
-    for f in fr:
-        if h0 * f > LENGTH_EPS_MM:
-            for ba in ("eq4", "eq17"):
-                opts.append((f"{ba} h={f:g}", {"base_angle": ba, "bisector_height": h0 * f}))
+    opts: list[tuple[str, dict[str, object]]]
+    if robot.n == 2:  # one VP_1 per target: no alternatives, and no four-link options to pass
+        opts = [("eq4", {})]
+    else:
+        opts = [("eq4", {"base_angle": "eq4", "lv": lv}), ("eq17", {"base_angle": "eq17", "lv": lv})]
+    if robot.n == 4:
+        h0 = _paper_default_height(robot, tgt, lv)
+        for f in fr:
+            if h0 * f > LENGTH_EPS_MM:
+                for ba in ("eq4", "eq17"):
+                    opts.append((f"{ba} h={f:g}", {"base_angle": ba, "bisector_height": h0 * f, "lv": lv}))
     qs, errs, labels = [], [], []
     for label, o in opts:
-        res = solve(robot, tgt, method="paper", tol_mm=tol, lv=lv, **o)
+        res = solve(robot, tgt, method="paper", tol_mm=tol, **o)
         qs.append(np.asarray(res.q, float))
         errs.append(float(res.error_mm))
         labels.append(label)
