@@ -266,3 +266,30 @@ def test_cli_plan_tip_choice_is_reported(capsys):
         assert d["tip_choice"]["goal"]["rule"] == rule and "start" not in d["tip_choice"]
         lengths[rule] = d["path_length_rad"]
     assert lengths["nearest"] < lengths["clearance"]
+
+
+@pytest.mark.parametrize("preset", ["snake-3module", "snake-4module"])
+def test_tip_goals_on_2n_link_modules(preset):
+    # issue #23 item 4: a tip goal on a 6- or 8-link module is resolved from the exact 2n-link solver's
+    # members (closest to the start and to seeded references); the rule "nearest" takes the valid one
+    # nearest the start, so never farther than the solver's answer closest to the start
+    robot = snakeik.preset(preset)
+    start = np.zeros(robot.n)
+    tip = np.asarray(snakeik.fk(robot, np.full(robot.n, 0.3)))
+    res = plan(robot, start, Tip(tip), timed=False)
+    assert res.success
+    np.testing.assert_allclose(snakeik.fk(robot, res.goal), tip, atol=1e-6)
+    closest = snakeik.solve(robot, tip, reference=start).q
+    assert np.linalg.norm(res.goal - start) <= np.linalg.norm(closest - start) + 1e-9
+    assert res.extras["tip_choice"]["goal"]["rule"] == "nearest"
+    # an organ on that closest member's chain: the goal is another member, clear of it
+    pts = np.asarray(snakeik.fk_joints(robot, closest))
+    organ = snakeik.Spheres(pts[robot.n // 2][None], np.array([4.0]))
+    blocked = plan(robot, start, Tip(tip), organ, link_radius=1.0, timed=False)
+    assert blocked.success
+    np.testing.assert_allclose(snakeik.fk(robot, blocked.goal), tip, atol=1e-6)
+    assert blocked.goal_clearance_mm >= 0.25 - 1e-9
+    assert np.linalg.norm(blocked.goal - closest) > 1e-6
+    # beyond reach: a result that says so
+    far = plan(robot, start, Tip(tip * 10.0), timed=False)
+    assert not far.success and "unreachable" in far.summary()
