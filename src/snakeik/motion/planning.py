@@ -186,7 +186,7 @@ LONG_GOAL_REFERENCES = 64
 
 
 def _tip_members(robot: Robot, tip: Array, toward: Array) -> Array:
-    """Valid members (k, n) of the self-motion of ``tip`` (mm, world frame), rad: inside the limits, reaching it.
+    """Valid members (k, n) of the self-motion of ``tip`` (mm, world frame), rad (inside the limits).
 
     2 and 4 links: :func:`snakeik.ik.exact.self_motion`'s samples (``GOAL_SAMPLES``, every branch).  2n >= 6
     links (the self-motion has 2n - 3 dimensions): the exact 2n-link solver's answers closest to ``toward``
@@ -215,7 +215,6 @@ def _resolve_tip(
     robot: Robot, tip: Array, checker: ConfigChecker, name: str, toward: Array, toward_name: str, rule: str
 ) -> tuple[Array | None, str, dict[str, Any]]:
     """The self-motion member of ``tip`` chosen by ``rule`` (see :func:`plan`), or None with the reason."""
-    from snakeik.ik.exact import self_motion
 
     # beyond the chain's total length no configuration reaches: say so without the family's arithmetic
     d = tip - checker.joints(np.zeros((1, robot.n)))[0, 0]
