@@ -269,3 +269,19 @@ def test_follow_animate_into_directory(capsys: pytest.CaptureFixture[str], tmp_p
     # before: one error line, then matplotlib's "Animation was deleted" UserWarning on stderr
     code = main(["follow", "lumen_demo", "--animate", str(tmp_path)])
     assert "--animate" in _error_line(capsys, code, "follow")
+
+
+@pytest.mark.parametrize("robot", ["snake-3module", "snake-4module"])
+def test_torques_path_on_2n_link_modules(
+    robot: str, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # issue #23 item 4: --path with avoidance takes 6- and 8-link modules (the exact 2n-link solver's members
+    # as the candidates); it raised the 2/4-link model's ValueError before
+    code = main(["torques", robot, "--path", "paper_fig9", "--out", str(tmp_path), "--no-plot"])
+    out = capsys.readouterr().out
+    assert code == 0
+    n = preset(robot).n
+    rows = (tmp_path / "path_torques.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert [c for c in header if c.startswith("q")] == [f"q{i + 1}" for i in range(n)]
+    assert len(rows) > 10 and "path paper_fig9" in out

@@ -318,3 +318,24 @@ def test_paper_avoidance_takes_every_module_length(preset, count):
     obstacle = Spheres(via[1:2] + np.array([0.0, 0.0, 15.0]), np.array([5.0]))
     res = follow_path(robot, via, obstacle, method="paper", avoid=True)
     assert res.q.shape == (4, robot.n) and np.all(np.isfinite(res.q))
+
+
+@pytest.mark.parametrize("preset", ["snake-3module", "snake-4module"])
+def test_avoidance_paths_on_2n_link_modules(preset):
+    # exact avoidance on 6 and 8 links: candidates are the exact 2n-link solver's members (closest to the
+    # previous configuration and to seeded references); every via-point is reached, and where a member
+    # clears the organ the chosen one does
+    robot = snakeik.preset(preset)
+    q = np.linspace(np.zeros(robot.n), np.full(robot.n, 0.35), 5)
+    via = np.asarray(snakeik.fk(robot, q))
+    closest = snakeik.solve(robot, via[2], reference=q[1]).q
+    organ = Spheres(np.asarray(snakeik.fk_joints(robot, closest))[robot.n // 2][None], np.array([4.0]))
+    res = follow_path(robot, via, organ, method="exact", avoid=True, link_radius=1.0)
+    tips = np.asarray(snakeik.fk(robot, res.q))
+    np.testing.assert_allclose(tips, via, atol=1e-6)
+    clr = check_collisions(robot, res.q, organ, link_radius=1.0).min_clearance_mm
+    assert np.all(clr > 0.0)
+    from snakeik.ik.avoidance import exact_candidates
+
+    cands = exact_candidates(robot, via[2], reference=q[1])
+    assert len(cands) > 10 and np.allclose(cands.q[0], closest)

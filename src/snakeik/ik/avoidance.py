@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.exact import self_motion
+from snakeik.ik.exact.model import is_long
 from snakeik.ik.registry import solve
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.bounds import MAX_THETA1_SAMPLES
@@ -145,20 +146,30 @@ class Choice:
 
 
 # --------------------------------------------------------------------------- exact candidates
-def exact_candidates(robot: Robot, target: ArrayLike, *, samples: int = FAMILY_SAMPLES) -> Candidates:
+#: Seeded references (spread over the joint ranges) whose exact answers sample a 2n-link self-motion.
+LONG_MEMBERS = 64
+
+
+def exact_candidates(
+    robot: Robot, target: ArrayLike, *, samples: int = FAMILY_SAMPLES, reference: ArrayLike | None = None
+) -> Candidates:
     """The sampled self-motion family of one target.
 
-    Uses the exact solver's :func:`snakeik.ik.exact.self_motion` (samples spread
-    over the exact feasible theta1 intervals, their end points included).
+    2 and 4 links: the exact solver's :func:`snakeik.ik.exact.self_motion` (samples spread over the exact
+    feasible theta1 intervals, their end points included).  2n >= 6 links (a self-motion of 2n - 3
+    dimensions): the exact 2n-link solver's answers closest to ``reference`` and to ``LONG_MEMBERS``
+    seeded references spread over the joint ranges, repeats removed.
 
     Parameters
     ----------
     robot : Robot
-        4-link chain with d = 0, twists +-pi/2.
+        A lead module the exact solver supports (2, 4 or 2n >= 6 links).
     target : array_like, shape (3,)
         mm, world frame.
     samples : int
-        theta1 samples.
+        theta1 samples (2 and 4 links).
+    reference : array_like, shape (n,), optional
+        2n links: the answer closest to it is the first member (e.g. the previous configuration).
 
     Returns
     -------
@@ -172,12 +183,31 @@ def exact_candidates(robot: Robot, target: ArrayLike, *, samples: int = FAMILY_S
         # huge numbers into the solver's arithmetic
         empty = np.zeros((0, robot.n))
         return Candidates(q=empty, error_mm=np.zeros(0), labels=(), tolerance_mm=EXACT_TOL_MM)
+    if is_long(robot):
+        return _long_candidates(robot, tgt, reference)
     fam = self_motion(robot, tgt, samples=samples)
     s_idx, b_idx = np.nonzero(fam.valid)
     q = fam.q[s_idx, b_idx].reshape(-1, robot.n)
     t1 = fam.theta1[s_idx]
     err = norm_last(fk(robot, q) - tgt) if q.size else np.zeros(0)
     labels = tuple(f"theta1={t:.4f}" for t in t1)
+    return Candidates(q=q.reshape(-1, robot.n), error_mm=err, labels=labels, tolerance_mm=EXACT_TOL_MM)
+
+
+def _long_candidates(robot: Robot, tgt: NDArray[np.float64], reference: ArrayLike | None) -> Candidates:
+    """:func:`exact_candidates` for 2n >= 6 links: answers closest to seeded references and ``reference``."""
+    lim = np.clip(np.asarray(robot.limits, dtype=float), -math.pi, math.pi)
+    refs = np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (LONG_MEMBERS, robot.n))
+    if reference is not None:
+        refs = np.vstack([np.asarray(reference, dtype=float).reshape(1, robot.n), refs])
+    res = solve(robot, np.tile(tgt, (len(refs), 1)), method="exact", reference=refs)
+    keep = np.flatnonzero(np.asarray(res.success))
+    q = np.asarray(res.q)[keep]
+    if len(q):
+        _, first = np.unique(np.round(q, 9), axis=0, return_index=True)
+        keep, q = keep[np.sort(first)], q[np.sort(first)]
+    err = np.asarray(res.error_mm)[keep]
+    labels = tuple(f"member {k}" for k in keep)
     return Candidates(q=q.reshape(-1, robot.n), error_mm=err, labels=labels, tolerance_mm=EXACT_TOL_MM)
 
 

@@ -429,7 +429,7 @@ def _plain_candidate(
     if opts.method == "paper":
         return _solver_candidate(solvers, target, "paper", "plain", tol_mm=opts.tol_mm)
     # the same preference as with avoidance, without the collision filter
-    c = exact_candidates(robot, target, samples=opts.samples)
+    c = exact_candidates(robot, target, samples=opts.samples, reference=previous)
     if not len(c):
         return _solver_candidate(solvers, target, "exact", "plain")
     i = int(order_candidates(c, np.zeros(len(c)), previous, "closest")[0])
@@ -439,12 +439,16 @@ def _plain_candidate(
 
 
 def _avoid_candidates(
-    robot: Robot, target: NDArray[np.float64], opts: _PathOptions, solvers: _Solvers
+    robot: Robot,
+    target: NDArray[np.float64],
+    previous: NDArray[np.float64],
+    opts: _PathOptions,
+    solvers: _Solvers,
 ) -> Candidates:
     """The alternatives avoidance chooses from (:mod:`snakeik.ik.avoidance`)."""
     if opts.method == "paper":
         return paper_candidates(robot, target, fractions=opts.fractions, tol_mm=opts.tol_mm)
-    c = exact_candidates(robot, target, samples=opts.samples)
+    c = exact_candidates(robot, target, samples=opts.samples, reference=previous)
     if len(c):
         return c
     # family empty on the grid: let the exact solver decide
@@ -488,7 +492,7 @@ def _solve_via_point(
 ) -> _ViaPoint:
     """Candidates of one via-point, scored and chosen as avoidance does, preferring a clean transition."""
     if opts.avoid:
-        cands = _avoid_candidates(robot, target, opts, solvers)
+        cands = _avoid_candidates(robot, target, previous, opts, solvers)
     else:
         cands = _plain_candidate(robot, target, previous, opts, solvers)
     scores = score_candidates(

@@ -181,34 +181,13 @@ def _parse_end(robot: Robot, value: object, name: str) -> tuple[Array | None, Ar
     )
 
 
-#: Seeded references (spread over the joint ranges) whose exact answers sample a 2n-link tip's self-motion.
-LONG_GOAL_REFERENCES = 64
-
-
 def _tip_members(robot: Robot, tip: Array, toward: Array) -> Array:
-    """Valid members (k, n) of the self-motion of ``tip`` (mm, world frame), rad (inside the limits).
+    """Valid members (k, n) of the self-motion of ``tip`` (mm, world frame), rad (inside the limits): the
+    samples of :func:`snakeik.ik.avoidance.exact_candidates` (``GOAL_SAMPLES`` theta1 samples x every branch
+    for 2 and 4 links; for 2n >= 6 links the exact answers closest to ``toward`` and to seeded references)."""
+    from snakeik.ik.avoidance import exact_candidates
 
-    2 and 4 links: :func:`snakeik.ik.exact.self_motion`'s samples (``GOAL_SAMPLES``, every branch).  2n >= 6
-    links (the self-motion has 2n - 3 dimensions): the exact 2n-link solver's answers closest to ``toward``
-    and to ``LONG_GOAL_REFERENCES`` seeded references spread over the joint ranges, repeats removed.
-    """
-    from snakeik.ik.exact import self_motion
-    from snakeik.ik.exact.model import is_long
-
-    if not is_long(robot):
-        fam = self_motion(robot, tip, samples=GOAL_SAMPLES)
-        return np.asarray(fam.q[fam.valid]) if fam.reachable else np.empty((0, robot.n))
-    import snakeik
-
-    lim = np.clip(np.asarray(robot.limits, dtype=float), -math.pi, math.pi)
-    refs = np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (LONG_GOAL_REFERENCES, robot.n))
-    refs = np.vstack([np.asarray(toward, dtype=float)[None], refs])
-    res = snakeik.solve(robot, np.tile(tip, (len(refs), 1)), reference=refs)
-    q = np.asarray(res.q)[np.asarray(res.success)]
-    if not len(q):
-        return q
-    _, first = np.unique(np.round(q, 9), axis=0, return_index=True)
-    return q[np.sort(first)]
+    return np.asarray(exact_candidates(robot, tip, samples=GOAL_SAMPLES, reference=toward).q)
 
 
 def _resolve_tip(
