@@ -57,6 +57,39 @@ void need_columns(const In2& a, std::size_t cols, const char* name) {
                                     std::to_string(a.shape(1)));
 }
 
+// The outputs of a batch of exact solves for `targets (count, 3)` with `reference (1 or count, n)` (shapes checked)
+// and the BatchIO that points the core at them.
+struct Batch {
+    std::size_t count;
+    Out<double> q, tip, err;
+    Out<std::int8_t> status;
+    snakeik::BatchIO io;
+
+    Batch(const In2& targets, const In2& reference, std::size_t n)
+        : count(checked_count(targets, reference, n)),
+          q(new_array<double>({count, n})),
+          tip(new_array<double>({count, 3})),
+          err(new_array<double>({count})),
+          status(new_array<std::int8_t>({count})) {
+        io.targets = targets.data();
+        io.reference = reference.data();
+        io.ref_rows = reference.shape(0);
+        io.q = q.data();
+        io.tip = tip.data();
+        io.error_mm = err.data();
+        io.status = status.data();
+    }
+
+    static std::size_t checked_count(const In2& targets, const In2& reference, std::size_t n) {
+        need_columns(targets, 3, "targets");
+        need_columns(reference, n, "reference");
+        const std::size_t count = targets.shape(0);
+        if (reference.shape(0) != 1 && reference.shape(0) != count)
+            throw std::invalid_argument("reference must have 1 row or one row per target");
+        return count;
+    }
+};
+
 using BatchFn = void (*)(const snakeik::Chain&, std::size_t, const double*, double*, std::size_t);
 
 template <BatchFn fn>
@@ -152,31 +185,15 @@ NB_MODULE(_core, m) {
         [](const snakeik::ShortModel& model, const In2& targets, const In2& reference, double tol_mm, bool tracking,
            std::size_t threads) {
             const auto n = static_cast<std::size_t>(model.n);
-            need_columns(targets, 3, "targets");
-            need_columns(reference, n, "reference");
-            const std::size_t count = targets.shape(0);
-            if (reference.shape(0) != 1 && reference.shape(0) != count)
-                throw std::invalid_argument("reference must have 1 row or one row per target");
-            auto q = new_array<double>({count, n});
-            auto tip = new_array<double>({count, 3});
-            auto err = new_array<double>({count});
-            auto status = new_array<std::int8_t>({count});
-            snakeik::BatchIO io;
-            io.targets = targets.data();
-            io.reference = reference.data();
-            io.ref_rows = reference.shape(0);
-            io.q = q.data();
-            io.tip = tip.data();
-            io.error_mm = err.data();
-            io.status = status.data();
+            Batch b(targets, reference, n);
             snakeik::ClosestOptions opt;
             opt.tol_mm = tol_mm;
             opt.tracking = tracking;
             {
                 nb::gil_scoped_release release;
-                snakeik::solve_short_closest_batch(model, count, io, opt, threads);
+                snakeik::solve_short_closest_batch(model, b.count, b.io, opt, threads);
             }
-            return nb::make_tuple(q, tip, err, status);
+            return nb::make_tuple(b.q, b.tip, b.err, b.status);
         },
         "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "tracking"_a, "threads"_a = 1,
         "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).");
@@ -228,23 +245,7 @@ NB_MODULE(_core, m) {
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
             need_columns(centers, 3, "centers");
             need_size(radii, centers.shape(0), "radii");
-            need_columns(targets, 3, "targets");
-            need_columns(reference, n, "reference");
-            const std::size_t count = targets.shape(0);
-            if (reference.shape(0) != 1 && reference.shape(0) != count)
-                throw std::invalid_argument("reference must have 1 row or one row per target");
-            auto q = new_array<double>({count, n});
-            auto tip = new_array<double>({count, 3});
-            auto err = new_array<double>({count});
-            auto status = new_array<std::int8_t>({count});
-            snakeik::BatchIO io;
-            io.targets = targets.data();
-            io.reference = reference.data();
-            io.ref_rows = reference.shape(0);
-            io.q = q.data();
-            io.tip = tip.data();
-            io.error_mm = err.data();
-            io.status = status.data();
+            Batch b(targets, reference, n);
             snakeik::SearchOptions opt;
             opt.criterion = criterion;
             opt.samples = samples;
@@ -256,9 +257,9 @@ NB_MODULE(_core, m) {
             opt.link_radius = link_radius;
             {
                 nb::gil_scoped_release release;
-                snakeik::solve_short_search_batch(model, limits, count, io, opt, threads);
+                snakeik::solve_short_search_batch(model, limits, b.count, b.io, opt, threads);
             }
-            return nb::make_tuple(q, tip, err, status);
+            return nb::make_tuple(b.q, b.tip, b.err, b.status);
         },
         "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
         "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1,
@@ -380,32 +381,16 @@ NB_MODULE(_core, m) {
            std::size_t threads) {
             if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
             const auto n = static_cast<std::size_t>(model.n);
-            need_columns(targets, 3, "targets");
-            need_columns(reference, n, "reference");
-            const std::size_t count = targets.shape(0);
-            if (reference.shape(0) != 1 && reference.shape(0) != count)
-                throw std::invalid_argument("reference must have 1 row or one row per target");
-            auto q = new_array<double>({count, n});
-            auto tip = new_array<double>({count, 3});
-            auto err = new_array<double>({count});
-            auto status = new_array<std::int8_t>({count});
-            auto gap = new_array<double>({count});
-            auto polished = new_array<std::uint8_t>({count});
-            snakeik::BatchIO io;
-            io.targets = targets.data();
-            io.reference = reference.data();
-            io.ref_rows = reference.shape(0);
-            io.q = q.data();
-            io.tip = tip.data();
-            io.error_mm = err.data();
-            io.status = status.data();
+            Batch b(targets, reference, n);
+            auto gap = new_array<double>({b.count});
+            auto polished = new_array<std::uint8_t>({b.count});
             snakeik::ClosestOptions opt;
             opt.tol_mm = tol_mm;
             {
                 nb::gil_scoped_release release;
-                snakeik::solve_long_closest_batch(model, count, io, opt, threads, gap.data(), polished.data(), steps);
+                snakeik::solve_long_closest_batch(model, b.count, b.io, opt, threads, gap.data(), polished.data(), steps);
             }
-            return nb::make_tuple(q, tip, err, status, gap, polished);
+            return nb::make_tuple(b.q, b.tip, b.err, b.status, gap, polished);
         },
         "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps, "threads"_a = 1,
         "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, "

@@ -17,6 +17,7 @@
 #include <limits>
 
 #include "branch_inline.hpp"
+#include "search_common.hpp"
 #include "snakeik/batch.hpp"
 #include "snakeik/exact_branch.hpp"
 #include "snakeik/kinematics.hpp"
@@ -39,25 +40,29 @@ using exact::detail::Eval4;
 using exact::detail::fk_error;
 using exact::detail::fk_theta;
 using exact::detail::wrap_angle;
+using exact::detail::clamp_step;
+using exact::detail::distance3;
+using exact::detail::fold_offset;
+using exact::detail::kFoldCount;
+using exact::detail::kFoldSteps;
+using exact::detail::kFullTurnSlackRad;
+using exact::detail::kGainMax;
+using exact::detail::kNotExact;
+using exact::detail::kNotExactSelect;
+using exact::detail::kRefineMaxRad;
+using exact::detail::kRefineMinSq;
+using exact::detail::sq_dist;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // --- snakeik.ik.exact.model, search, limits and snakeik.ik.redundancy
-constexpr double kFullTurnSlackRad = 1e-12;  // FULL_TURN_SLACK_RAD
 constexpr double kLimitSlackRad = 1e-12;     // LIMIT_SLACK_RAD
 constexpr double kLimitsTieWeight = 1e-9;    // _LIMITS_TIE_WEIGHT
 constexpr double kClearanceTieWeight = 1e-6;  // _CLEARANCE_TIE_WEIGHT, mm per rad
 constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
 constexpr double kBig = 3.273390607896142e150;  // 2^500 (geometry._BIG)
 constexpr double kMinHalfRangeRad = 1e-12;   // _MIN_HALF_RANGE_RAD
-constexpr double kNotExactSelect = 1e12;     // added to _select's cost of a merely reached candidate
-constexpr double kNotExact = 1e24;           // the same in stage 1's squared cost
-constexpr double kRefineMaxRad = 0.5;        // REFINE_MAX_RAD
-constexpr double kGainMax = 1000.0;          // GAIN_MAX
-constexpr double kRefineMinSq = 1e-12;       // REFINE_MIN_SQ
-constexpr int kFoldSteps = 3;                // FOLD_STEPS
-constexpr int kFoldCount = 24;               // FOLD_OFFSETS: -0.2 * 4^-k, k = 0..11, then +0.2 * 4^-k, k = 11..0
 constexpr double kZoom[8] = {-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0};  // _ZOOM
 constexpr int kZoomLevels = 2;
 constexpr int kTheta2Bisections = 30;  // THETA2_BISECTIONS
@@ -72,16 +77,7 @@ constexpr double kLmDampingMin = 1e-12, kLmDampingMax = 1e8, kLmDiagFloor = 1e-9
 // Targets per thread below which extra threads are not started (a search costs ~10-100 us).
 constexpr std::size_t kMinSearchesPerThread = 64;
 
-constexpr double fold_offset(int i) noexcept {
-    double v = 0.2;
-    const int k = i < 12 ? i : 23 - i;
-    for (int s = 0; s < k; ++s) v /= 4.0;
-    return i < 12 ? -v : v;
-}
 
-inline double clamp_step(double s) noexcept {
-    return s < -kRefineMaxRad ? -kRefineMaxRad : (s > kRefineMaxRad ? kRefineMaxRad : s);
-}
 inline double clip(double v, double lo, double hi) noexcept { return v < lo ? lo : (v > hi ? hi : v); }
 
 // numpy's float remainder (npy_divmod): the sign of the divisor.
@@ -99,22 +95,30 @@ inline bool bounded(const ShortModel& m, int i) noexcept {
     return m.upper[i] - m.lower[i] < kTwoPi - kFullTurnSlackRad;
 }
 
-// redundancy.fit_into_limits (no reference): wrapped, then the representative inside [lo, hi], or the one
-// that leaves the range least.
-void fit_into_limits(const ShortModel& m, const double* v_in, double* out) noexcept {
+// Joint i's angle `angle` (offset removed) wrapped and fitted into its limits (redundancy.fit_into_limits: the
+// representative inside [lo, hi], or the one that leaves the range least) into v, and whether it is within
+// LIMIT_SLACK_RAD of them.
+inline bool fit_joint(const ShortModel& m, int i, double angle, double& v) noexcept {
     constexpr double inv = 1.0 / kTwoPi;
-    for (int i = 0; i < m.n; ++i) {
-        double v = wrap_angle(v_in[i]);
-        const double lo = m.lower[i], hi = m.upper[i];
-        if (v < lo || v > hi) {
-            double up = v + kTwoPi * std::ceil((lo - v) * inv);
-            double down = v - kTwoPi * std::ceil((v - hi) * inv);
-            if (up > hi && lo - (up - kTwoPi) < up - hi) up = up - kTwoPi;
-            if (down < lo && down + kTwoPi - hi < lo - down) down = down + kTwoPi;
-            v = v < lo ? up : down;
-        }
-        out[i] = v;
-    }
+    v = wrap_angle(angle);
+    const double lo = m.lower[i], hi = m.upper[i];
+    if (!(v < lo || v > hi)) return true;
+    double up = v + kTwoPi * std::ceil((lo - v) * inv);
+    double down = v - kTwoPi * std::ceil((v - hi) * inv);
+    if (up > hi && lo - (up - kTwoPi) < up - hi) up = up - kTwoPi;
+    if (down < lo && down + kTwoPi - hi < lo - down) down = down + kTwoPi;
+    v = v < lo ? up : down;
+    return std::max(std::max(lo - v, v - hi), 0.0) <= kLimitSlackRad;
+}
+
+// fit_joint of joint i's DH angle `theta`.
+inline bool joint_fit(const ShortModel& m, int i, double theta, double& v) noexcept {
+    return fit_joint(m, i, theta - m.offset[i], v);
+}
+
+// redundancy.fit_into_limits (no reference) of joint angles `v_in` (n).
+void fit_into_limits(const ShortModel& m, const double* v_in, double* out) noexcept {
+    for (int i = 0; i < m.n; ++i) fit_joint(m, i, v_in[i], out[i]);
 }
 
 // batch.to_joint: DH angles -> joint angles (offsets removed; wrapped, or fitted into the limits).
@@ -130,21 +134,6 @@ inline void to_joint(const ShortModel& m, const double* theta, double* q) noexce
 
 inline void clip_limits(const ShortModel& m, double* q) noexcept {
     for (int i = 0; i < m.n; ++i) q[i] = clip(q[i], m.lower[i], m.upper[i]);
-}
-
-// Joint i's angle of DH angle `theta` fitted into its limits (fit_into_limits' representative) into v, and whether
-// it is within LIMIT_SLACK_RAD of them.
-inline bool joint_fit(const ShortModel& m, int i, double theta, double& v) noexcept {
-    constexpr double inv = 1.0 / kTwoPi;
-    v = wrap_angle(theta - m.offset[i]);
-    const double lo = m.lower[i], hi = m.upper[i];
-    if (!(v < lo || v > hi)) return true;
-    double up = v + kTwoPi * std::ceil((lo - v) * inv);
-    double down = v - kTwoPi * std::ceil((v - hi) * inv);
-    if (up > hi && lo - (up - kTwoPi) < up - hi) up = up - kTwoPi;
-    if (down < lo && down + kTwoPi - hi < lo - down) down = down + kTwoPi;
-    v = v < lo ? up : down;
-    return std::max(std::max(lo - v, v - hi), 0.0) <= kLimitSlackRad;
 }
 
 // to_joint(theta) into q, joint by joint, and whether every joint is within LIMIT_SLACK_RAD of its limits
@@ -207,16 +196,6 @@ inline double segment_point_distance(const double* a, const double* b, const dou
     return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
 }
 
-// search._sq_dist: sum of wrap(theta - shift)^2 (rint form).
-inline double sq_dist(const double* theta, const double* shift, int n) noexcept {
-    double s = 0.0;
-    for (int i = 0; i < n; ++i) {
-        const double d = theta[i] - shift[i];
-        const double w = d - std::nearbyint(d * (1.0 / kTwoPi)) * kTwoPi;
-        s += w * w;
-    }
-    return s;
-}
 
 // One candidate: DH angles and its error measure (violation measure, or the true tip error), mm.
 using Cand = SearchCandidate;
@@ -1137,13 +1116,7 @@ ShortAnswer solve_short_search(const ShortModel& m, const ShortLimits& lim, cons
     ans.tip[0] = tip.x;
     ans.tip[1] = tip.y;
     ans.tip[2] = tip.z;
-    const double d[3] = {tip.x - x, tip.y - y, tip.z - z};
-    double e = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (!std::isfinite(e)) {
-        const double s = exact::detail::fmax(exact::detail::fmax(std::fabs(d[0]), std::fabs(d[1])), std::fabs(d[2]));
-        const double u[3] = {d[0] / s, d[1] / s, d[2] / s};
-        e = s * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-    }
+    const double e = distance3(tip, x, y, z);
     ans.error_mm = e;
     ans.status = e <= opt.tol_mm ? Status::Reached : Status::Unreachable;
     return ans;

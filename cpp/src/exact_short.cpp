@@ -16,6 +16,7 @@
 #include "snakeik/exact_short.hpp"
 
 #include "branch_inline.hpp"
+#include "search_common.hpp"
 #include "snakeik/exact_branch.hpp"
 
 namespace snakeik {
@@ -59,6 +60,18 @@ using exact::detail::theta3;
 using exact::detail::to_joint;
 using exact::detail::violation;
 using exact::detail::wrap_angle;
+using exact::detail::clamp_step;
+using exact::detail::distance3;
+using exact::detail::fold_offset;
+using exact::detail::kFoldCount;
+using exact::detail::kFoldSteps;
+using exact::detail::kFullTurnSlackRad;
+using exact::detail::kGainMax;
+using exact::detail::kNotExact;
+using exact::detail::kNotExactSelect;
+using exact::detail::kRefineMaxRad;
+using exact::detail::kRefineMinSq;
+using exact::detail::sq_dist;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kInvTwoPi = 1.0 / kTwoPi;
@@ -66,7 +79,6 @@ constexpr double kInvTwoPi = 1.0 / kTwoPi;
 // --- constants of snakeik.ik.exact.model
 constexpr double kTypedTwistTolRad = 1e-4;   // TYPED_TWIST_TOL_RAD
 constexpr double kNominalCos = 1e-15;        // NOMINAL_COS
-constexpr double kFullTurnSlackRad = 1e-12;  // FULL_TURN_SLACK_RAD
 constexpr double kWideSlackRad = 1e-9;       // _WIDE_SLACK_RAD
 constexpr double kTolFloorUlps = 32;         // TOL_FLOOR_ULPS
 constexpr double kEqualLengthFraction = 1e-9;
@@ -74,20 +86,6 @@ constexpr double kLengthEpsMm = 1e-12;       // LENGTH_EPS_MM
 constexpr double kMaxLengthMm = 1e20;        // MAX_LENGTH_MM
 
 // --- constants of the nearest-member search (docs/tracking.md) and of snakeik.ik.exact.search
-constexpr double kRefineMaxRad = 0.5;   // REFINE_MAX_RAD: largest theta1 step of the refinement (eq. 9)
-constexpr double kGainMax = 1000.0;     // GAIN_MAX: |dq/dtheta1|^2 above which the one step is not trusted
-constexpr double kRefineMinSq = 1e-12;  // REFINE_MIN_SQ
-constexpr int kFoldSteps = 3;           // FOLD_STEPS
-constexpr double kNotExact = 1e24;      // NOT_EXACT: added to the squared cost of a merely reached candidate
-constexpr double kNotExactSelect = 1e12;  // the same in _select's (unsquared) cost
-// FOLD_OFFSETS: -0.2 * 4^-k for k = 0..11, then +0.2 * 4^-k for k = 11..0 (rad).
-constexpr int kFoldCount = 24;
-constexpr double fold_offset(int i) noexcept {
-    double v = 0.2;
-    const int k = i < 12 ? i : 23 - i;
-    for (int s = 0; s < k; ++s) v /= 4.0;
-    return i < 12 ? -v : v;
-}
 // The nearest member of the self-motion (docs/tracking.md)
 constexpr double kNearestSkip = 1e-4;     // NEAREST_SKIP, rad
 constexpr int kWindowSamples = 8;
@@ -97,21 +95,8 @@ constexpr int kMaxEvals = 400;
 constexpr int kPolishSteps = 8;
 constexpr int kPolishHalvings = 6;
 
-inline double clamp_step(double s) noexcept {
-    return s < -kRefineMaxRad ? -kRefineMaxRad : (s > kRefineMaxRad ? kRefineMaxRad : s);
-}
 inline double clip1(double v) noexcept { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
 
-// search._sq_dist: sum of wrap(theta - shift)^2 with rint, summed as numpy sums a row.
-inline double sq_dist(const double* theta, const double* shift, int n) noexcept {
-    double s = 0.0;
-    for (int i = 0; i < n; ++i) {
-        double d = theta[i] - shift[i];
-        d = exact::detail::wrapped_for_square(d, d * kInvTwoPi);  // d -= nearbyint(d / 2 pi) 2 pi, then squared
-        s = i == 0 ? d * d : s + d * d;
-    }
-    return s;
-}
 
 // The squared wrapped joint distance: sum of wrap(q - ref)^2 from 0.0, in joint order.
 inline double joint_sq(const double* q, const double* ref, int n) noexcept {
@@ -123,15 +108,6 @@ inline double joint_sq(const double* q, const double* ref, int n) noexcept {
     return s;
 }
 
-// |a - b| of two points without overflow for huge coordinates (solver._distance).
-inline double distance3(const Vec3& a, double x, double y, double z) noexcept {
-    const double d[3] = {a.x - x, a.y - y, a.z - z};
-    const double e = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (std::isfinite(e)) return e;
-    const double s = exact::detail::fmax(exact::detail::fmax(std::fabs(d[0]), std::fabs(d[1])), std::fabs(d[2]));
-    const double u[3] = {d[0] / s, d[1] / s, d[2] / s};
-    return s * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-}
 
 // One candidate: DH angles and its error measure (violation measure, or the true tip error), mm.  No member
 // initializers: the candidate arrays below are written before they are read.

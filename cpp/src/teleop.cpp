@@ -6,12 +6,12 @@
 #include <cmath>
 #include <limits>
 
+#include "branch_inline.hpp"
+
 namespace snakeik {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kPi = 3.141592653589793;
-constexpr double kTwoPi = 6.283185307179586;
 constexpr double kLanded = 1e-12;  // |q - goal| (rad) above which the command has not landed on the goal
 
 // snakeik.motion.teleop.limit_speed: the largest speed from which braking by adt per tick stops within `room`,
@@ -27,8 +27,6 @@ inline double limit_speed(double room, double adt, double dt) noexcept {
     return adt * (m * 0.5 + R / (m + 1));
 }
 
-// snakeik.model.angles.wrap_angle
-inline double wrap(double a) noexcept { return a - kTwoPi * std::floor((a + kPi) * (1.0 / kTwoPi)); }
 
 }  // namespace
 
@@ -82,7 +80,7 @@ void Teleop::solve(const double* target_world, double* goal, double& err) noexce
     const double* ref = cfg_.reference_goal ? goal_ : q_;
     if (kind_ == TeleopSolver::LongClosest) {
         double r[kTeleopMaxJoints];
-        for (int i = 0; i < cfg_.n; ++i) r[i] = wrap(ref[i]);  // the 2n-link solver's reference is wrapped
+        for (int i = 0; i < cfg_.n; ++i) r[i] = exact::detail::wrap_angle(ref[i]);  // the 2n-link solver's reference is wrapped
         ClosestOptions opt;
         opt.tol_mm = cfg_.tol_mm;
         err = solve_long_closest(long_, p, r, opt, goal, cfg_.long_steps).error_mm;

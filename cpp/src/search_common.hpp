@@ -1,0 +1,58 @@
+// What the two 2/4-link searches share (exact_short.cpp: criterion "closest" on full turns; exact_search.cpp:
+// the other criteria, samples and joint limits): the constants of Python's snakeik.ik.exact.search that both
+// rank by, the fold offsets, and the small helpers of their costs and errors.  Internal: not installed.
+#pragma once
+
+#include <cmath>
+
+#include "branch_inline.hpp"
+
+namespace snakeik {
+namespace exact {
+namespace detail {
+
+inline constexpr double kFullTurnSlackRad = 1e-12;  // FULL_TURN_SLACK_RAD
+inline constexpr double kRefineMaxRad = 0.5;   // REFINE_MAX_RAD: largest theta1 step of the refinement (eq. 9)
+inline constexpr double kGainMax = 1000.0;     // GAIN_MAX: |dq/dtheta1|^2 above which the one step is not trusted
+inline constexpr double kRefineMinSq = 1e-12;  // REFINE_MIN_SQ
+inline constexpr int kFoldSteps = 3;           // FOLD_STEPS
+inline constexpr double kNotExact = 1e24;      // NOT_EXACT: added to the squared cost of a merely reached candidate
+inline constexpr double kNotExactSelect = 1e12;  // the same in _select's (unsquared) cost
+
+// FOLD_OFFSETS: -0.2 * 4^-k for k = 0..11, then +0.2 * 4^-k for k = 11..0 (rad).
+inline constexpr int kFoldCount = 24;
+constexpr double fold_offset(int i) noexcept {
+    double v = 0.2;
+    const int k = i < 12 ? i : 23 - i;
+    for (int s = 0; s < k; ++s) v /= 4.0;
+    return i < 12 ? -v : v;
+}
+
+inline double clamp_step(double s) noexcept {
+    return s < -kRefineMaxRad ? -kRefineMaxRad : (s > kRefineMaxRad ? kRefineMaxRad : s);
+}
+
+// search._sq_dist: sum of wrap(theta - shift)^2 with rint, summed as numpy sums a row.
+inline double sq_dist(const double* theta, const double* shift, int n) noexcept {
+    double s = 0.0;
+    for (int i = 0; i < n; ++i) {
+        double d = theta[i] - shift[i];
+        d = wrapped_for_square(d, d * kInvTwoPi);  // d -= nearbyint(d / 2 pi) 2 pi, then squared
+        s = i == 0 ? d * d : s + d * d;
+    }
+    return s;
+}
+
+// |a - b| of two points without overflow for huge coordinates (solver._distance).
+inline double distance3(const Vec3& a, double x, double y, double z) noexcept {
+    const double d[3] = {a.x - x, a.y - y, a.z - z};
+    const double e = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (std::isfinite(e)) return e;
+    const double s = fmax(fmax(std::fabs(d[0]), std::fabs(d[1])), std::fabs(d[2]));
+    const double u[3] = {d[0] / s, d[1] / s, d[2] / s};
+    return s * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+}
+
+}  // namespace detail
+}  // namespace exact
+}  // namespace snakeik
