@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "snakeik/aim.hpp"
 #include "snakeik/exact_batch.hpp"
 #include "snakeik/exact_long.hpp"
 #include "snakeik/exact_search.hpp"
@@ -266,6 +267,91 @@ NB_MODULE(_core, m) {
         "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) "
         "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "
         "(N,) int8).");
+
+    // ------------------------------------------------------------------ aiming: position + tool axis
+    nb::class_<snakeik::AimModel>(m, "AimModel", "A 4-link lead module with its insertion stage (aim.hpp).")
+        .def_ro("ins_lo", &snakeik::AimModel::ins_lo)
+        .def_ro("ins_hi", &snakeik::AimModel::ins_hi);
+    m.def(
+        "aim_model",
+        [](const snakeik::Chain& c, double ins_lo, double ins_hi) {
+            snakeik::AimModel model;
+            if (!snakeik::make_aim_model(c, ins_lo, ins_hi, model))
+                throw std::invalid_argument("chain is not a 4-link module of the exact solver's form, or ins_lo > ins_hi");
+            return model;
+        },
+        "chain"_a, "ins_lo"_a, "ins_hi"_a, "The aiming model of a 4-link chain and its insertion limits (mm).");
+    m.attr("DEFAULT_AIM_SAMPLES") = snakeik::kDefaultAimSamples;
+    m.def(
+        "aim_short_all",
+        [](const snakeik::AimModel& model, const In1& target, const In1& direction, double s_lo, double s_hi,
+           int samples) {
+            need_size(target, 3, "target");
+            need_size(direction, 3, "direction");
+            snakeik::AimPose poses[snakeik::kMaxAimSolutions];
+            const int found = snakeik::aim_short_all(model, target.data(), direction.data(), s_lo, s_hi, samples,
+                                                     poses, snakeik::kMaxAimSolutions);
+            const auto keep = static_cast<std::size_t>(found < snakeik::kMaxAimSolutions ? found : snakeik::kMaxAimSolutions);
+            auto out = new_array<double>({keep, 5});
+            for (std::size_t i = 0; i < keep; ++i) {
+                for (std::size_t k = 0; k < 4; ++k) out.data()[5 * i + k] = poses[i].q[k];
+                out.data()[5 * i + 4] = poses[i].s;
+            }
+            return nb::make_tuple(out, found);
+        },
+        "model"_a, "target"_a, "direction"_a, "s_lo"_a, "s_hi"_a, "samples"_a,
+        "Every exact pose for target (3,) mm and direction (3,) (base frame) with the stage in [s_lo, s_hi]: "
+        "(poses (k, 5) = q1..q4 rad, s mm; the count found).");
+    m.def(
+        "aim_short",
+        [](const snakeik::AimModel& model, const In2& targets, const In2& directions, const In2& reference,
+           snakeik::Criterion criterion, int samples, double tol_mm, double tol_rad, std::size_t threads) {
+            need_columns(targets, 3, "targets");
+            need_columns(directions, 3, "directions");
+            need_columns(reference, 5, "reference");
+            const std::size_t count = targets.shape(0);
+            if (directions.shape(0) != count) throw std::invalid_argument("directions must have one row per target");
+            if (reference.shape(0) != 1 && reference.shape(0) != count)
+                throw std::invalid_argument("reference must have 1 row or one row per target");
+            if (criterion == snakeik::Criterion::Clearance)
+                throw std::invalid_argument("criterion 'clearance' is not offered for aiming yet");
+            auto q = new_array<double>({count, 4});
+            auto s = new_array<double>({count});
+            auto tip = new_array<double>({count, 3});
+            auto axis = new_array<double>({count, 3});
+            auto err = new_array<double>({count});
+            auto err_rad = new_array<double>({count});
+            auto sols = new_array<int>({count});
+            auto status = new_array<std::int8_t>({count});
+            snakeik::AimBatchIO io;
+            io.targets = targets.data();
+            io.directions = directions.data();
+            io.reference = reference.data();
+            io.ref_rows = reference.shape(0);
+            io.q = q.data();
+            io.s = s.data();
+            io.tip = tip.data();
+            io.axis = axis.data();
+            io.error_mm = err.data();
+            io.error_rad = err_rad.data();
+            io.solutions = sols.data();
+            io.status = reinterpret_cast<signed char*>(status.data());
+            snakeik::AimOptions opt;
+            opt.criterion = criterion;
+            opt.samples = samples;
+            opt.tol_mm = tol_mm;
+            opt.tol_rad = tol_rad;
+            {
+                nb::gil_scoped_release release;
+                snakeik::aim_short_batch(model, count, io, opt, threads);
+            }
+            return nb::make_tuple(q, s, tip, axis, err, err_rad, sols, status);
+        },
+        "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tol_rad"_a,
+        "threads"_a = 1,
+        "Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): "
+        "(q (N, 4), s (N,), tip (N, 3), axis (N, 3), error_mm (N,), error_rad (N,), solutions (N,) int, "
+        "status (N,) int8).");
 
     // ------------------------------------------------------------------ the teleoperation tick
     nb::class_<snakeik::Teleop>(m, "Teleop", "One teleoperation loop: exact IK closest to the reference, then the "

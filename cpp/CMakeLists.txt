@@ -30,6 +30,7 @@ add_library(snakeik_core STATIC
     src/exact_long.cpp
     src/exact_search.cpp
     src/teleop.cpp
+    src/aim.cpp
 )
 add_library(snakeik::core ALIAS snakeik_core)
 set_target_properties(snakeik_core PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME core OUTPUT_NAME snakeik_core)
@@ -59,7 +60,7 @@ endif()
 
 if(SNAKEIK_BUILD_TESTS)
     enable_testing()
-    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop)
+    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop test_aim)
         add_executable(${name} tests/${name}.cpp)
         target_link_libraries(${name} PRIVATE snakeik::core)
         if(NOT MSVC)

@@ -158,6 +158,30 @@ def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotate
     Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
     """
 
+class AimModel:
+    """A 4-link lead module with its insertion stage (aim.hpp)."""
+
+    @property
+    def ins_lo(self) -> float: ...
+
+    @property
+    def ins_hi(self) -> float: ...
+
+def aim_model(chain: Chain, ins_lo: float, ins_hi: float) -> AimModel:
+    """The aiming model of a 4-link chain and its insertion limits (mm)."""
+
+DEFAULT_AIM_SAMPLES: int = 8
+
+def aim_short_all(model: AimModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], direction: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], s_lo: float, s_hi: float, samples: int) -> tuple:
+    """
+    Every exact pose for target (3,) mm and direction (3,) (base frame) with the stage in [s_lo, s_hi]: (poses (k, 5) = q1..q4 rad, s mm; the count found).
+    """
+
+def aim_short(model: AimModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], directions: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tol_rad: float, threads: int = 1) -> tuple:
+    """
+    Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): (q (N, 4), s (N,), tip (N, 3), axis (N, 3), error_mm (N,), error_rad (N,), solutions (N,) int, status (N,) int8).
+    """
+
 class Teleop:
     """
     One teleoperation loop: exact IK closest to the reference, then the velocity/acceleration clamp and the obstacle guard (teleop.hpp).

@@ -71,6 +71,20 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "comma-separated floats, else str",
     )
     p.add_argument(
+        "--direction",
+        nargs=3,
+        type=number_arg,
+        metavar=("DX", "DY", "DZ"),
+        help="aim the tool too: its axis (the tip frame's x axis) along this direction (world frame); "
+        "with --insertion the stage position is solved as the fifth joint (docs/aiming.md)",
+    )
+    p.add_argument(
+        "--insertion",
+        action="store_true",
+        help="with --direction: solve the insertion stage position too (mm, within the robot's "
+        "insertion_limits)",
+    )
+    p.add_argument(
         "--obstacles",
         metavar="SCENE",
         help="spherical obstacles from a scene .toml/.json or a built-in scene name, passed as the "
@@ -330,6 +344,10 @@ def _run_one(args: argparse.Namespace, robot: Robot, method: str, options: dict[
         raise ValueError("--output needs --input (a CSV of targets)")
     if len(args.xyz) != 3:
         raise ValueError(f"give one target as X Y Z (mm) or --input CSV; got {len(args.xyz)} numbers")
+    if args.direction is not None:
+        return _run_aim(args, robot, method, options)
+    if args.insertion:
+        raise ValueError("--insertion solves the stage together with --direction DX DY DZ: give both")
     res = solve(robot, np.array(args.xyz, dtype=float), method=method, **options)
     status = Status(int(res.status))
     if args.json:
@@ -353,6 +371,47 @@ def _run_one(args: argparse.Namespace, robot: Robot, method: str, options: dict[
     return 0 if bool(res.success) else 1
 
 
+def _run_aim(args: argparse.Namespace, robot: Robot, method: str, options: dict[str, Any]) -> int:
+    """One target ``X Y Z --direction DX DY DZ [--insertion]``: position and tool axis."""
+    from snakeik.ik.aim import AimResult
+
+    options = {**options, "direction": np.array(args.direction, dtype=float), "insertion": args.insertion}
+    res = solve(robot, np.array(args.xyz, dtype=float), method=method, **options)
+    assert isinstance(res, AimResult)
+    status = Status(int(res.status))
+    if args.json:
+        record = {
+            "robot": robot.name,
+            "method": method,
+            "target": list(args.xyz),
+            "direction": list(args.direction),
+            "q": res.q,
+            "insertion_mm": res.insertion,
+            "tip": res.tip,
+            "axis": res.axis,
+            "error_mm": res.error_mm,
+            "error_rad": res.error_rad,
+            "solutions": res.solutions,
+            "success": res.success,
+            "status": status.name,
+        }
+        print(dump_json(record))
+    else:
+        print(
+            f"robot {robot.name}, method {method}, target {fmt_vec(args.xyz)} mm, "
+            f"direction {fmt_vec(args.direction)}"
+        )
+        print(f"  q         = {fmt_vec(res.q, 6)} rad")
+        print(f"  insertion = {float(res.insertion):.6f} mm")
+        print(f"  tip       = {fmt_vec(res.tip, 6)} mm")
+        print(f"  axis      = {fmt_vec(res.axis, 6)}")
+        print(
+            f"  error     = {float(res.error_mm):.3g} mm, {float(res.error_rad):.3g} rad  ({status.name}; "
+            f"{int(res.solutions)} exact solutions inside the limits)"
+        )
+    return 0 if bool(res.success) else 1
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``snakeik ik``; exit status 0 when every target is reached, else 1."""
     if args.list_methods:
@@ -364,5 +423,9 @@ def run(args: argparse.Namespace) -> int:
     method = resolve_method(args.method)
     options = _method_options(args)
     if args.input:
+        if args.direction is not None or args.insertion:
+            raise ValueError(
+                "--direction/--insertion aim one target X Y Z; a CSV of poses is not offered yet"
+            )
         return _run_file(args, robot, method, options)
     return _run_one(args, robot, method, options)

@@ -317,6 +317,10 @@ def solve(robot: Robot, targets: ArrayLike, method: str = "exact", **options: An
     True
     """
     robot = check_robot(robot)
+    if options and options.get("direction") is not None:
+        from snakeik.ik.aim import solve_with_direction  # aiming: position + tool axis (docs/aiming.md)
+
+        return solve_with_direction(robot, targets, method, options)
     bound = _BOUND.get(method) if type(method) is str else None
     if bound is None:
         bound = _bind(method)

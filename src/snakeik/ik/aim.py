@@ -1,0 +1,368 @@
+"""Aiming the tool: exact IK for the tip position *and* the pointing direction (``docs/aiming.md``).
+
+The tool axis is the x axis of the tip frame (from the last joint to the tip).  A pointing direction is
+two constraints, the tip point three: five in all.  The paper's 4-link lead module has four joints; its
+insertion stage (:attr:`Robot.insertion`, within :attr:`Robot.insertion_limits`) is the fifth, so with
+``insertion=True`` position plus direction has finitely many solutions.  The compiled core
+(``cpp/src/aim.cpp``) finds all of them (eqs. A1-A6 of ``docs/aiming.md``) and picks one by a criterion:
+
+* ``"closest"``: smallest ``sum wrap(q - q_ref)^2 + ((s - s_ref) / scale)^2``, ``scale = sum |a_i|``
+  (mm; the stage moved by the module's length counts as one radian);
+* ``"limits"``: nearest the middle of every joint range (normalised squares), ties by that distance.
+
+Where no solution lies inside the joint and insertion limits, the result is the pose inside them that a
+projected Gauss-Newton descent on ``|dp|^2 + (a_4 |du|)^2`` reaches from the solutions and the reference,
+flagged ``Status.UNREACHABLE`` with its position error (mm) and angle error (rad): a local minimum, the
+smallest found, never a claim of success.
+
+Lengths mm, angles rad; targets and directions in the world frame.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import snakeik._core as _core
+from snakeik.ik.exact.model import supports_reason
+from snakeik.ik.result import IKResult, Status
+from snakeik.model.native import core_chain
+from snakeik.model.robot import Robot, check_robot
+from snakeik.model.tolerances import EXACT_TOL_MM
+from snakeik.model.validate import as_points, as_vectors, check_int
+
+__all__ = ["AIM_CRITERIA", "AIM_TOL_RAD", "DEFAULT_AIM_SAMPLES", "AimResult", "aim_solutions", "solve_aim"]
+
+Array = NDArray[np.float64]
+
+#: A direction is reached when the tool axis is within this angle of it, rad.
+AIM_TOL_RAD = 1e-6
+#: Samples of eq. A6 per branch and segment of the stage's range (each interval is then halved until
+#: the joints move by at most 0.1 rad across it).
+DEFAULT_AIM_SAMPLES: int = _core.DEFAULT_AIM_SAMPLES
+#: The criteria of :func:`solve_aim`.
+AIM_CRITERIA = ("closest", "limits")
+_CRITERIA = {"closest": _core.Criterion.CLOSEST, "limits": _core.Criterion.LIMITS}
+
+_MODELS: weakref.WeakKeyDictionary[Robot, _core.AimModel] = weakref.WeakKeyDictionary()
+_DEFAULT_REFS: weakref.WeakKeyDictionary[Robot, Array] = weakref.WeakKeyDictionary()
+
+
+def _empty() -> np.ndarray:
+    return np.empty(0)
+
+
+@dataclass(frozen=True, eq=False)
+class AimResult(IKResult):
+    """Outcome of :func:`solve_aim` (``snakeik.solve(..., direction=D, insertion=True)``).
+
+    An :class:`~snakeik.ik.result.IKResult` (``q`` (..., 4) rad inside ``robot.limits``, ``tip`` (..., 3) mm
+    world frame, ``error_mm``, ``success``, ``status``: ``Status.REACHED`` or ``Status.UNREACHABLE``,
+    ``iterations`` (1), ``method`` ``"exact"``, ``tolerance_mm``) with the aim's own fields.  ``success`` is
+    ``error_mm <= tolerance_mm`` and ``error_rad <= tolerance_rad``.
+
+    Attributes
+    ----------
+    insertion : ndarray, shape (...)
+        Stage position, mm (inside ``robot.insertion_limits``): the pose is ``robot.with_insertion(s)``
+        at ``q``.
+    axis : ndarray, shape (..., 3)
+        Tool axis of that pose (unit, world frame).
+    error_rad : ndarray, shape (...)
+        Angle between ``axis`` and the direction asked for, rad.
+    solutions : ndarray of int, shape (...)
+        Exact solutions inside the joint and insertion limits (0 where unreachable).
+    tolerance_rad : float
+        The angle threshold of ``success``, rad.
+    """
+
+    insertion: np.ndarray = field(default_factory=_empty)
+    axis: np.ndarray = field(default_factory=_empty)
+    error_rad: np.ndarray = field(default_factory=_empty)
+    solutions: np.ndarray = field(default_factory=_empty)
+    tolerance_rad: float = AIM_TOL_RAD
+
+    def reshape(self, shape: tuple[int, ...]) -> AimResult:
+        """Same result with batch shape ``shape``."""
+        shape = tuple(shape)
+        return AimResult(
+            q=self.q.reshape((*shape, 4)),
+            tip=self.tip.reshape((*shape, 3)),
+            error_mm=self.error_mm.reshape(shape),
+            success=self.success.reshape(shape),
+            status=self.status.reshape(shape),
+            iterations=self.iterations.reshape(shape),
+            method=self.method,
+            tolerance_mm=self.tolerance_mm,
+            insertion=self.insertion.reshape(shape),
+            axis=self.axis.reshape((*shape, 3)),
+            error_rad=self.error_rad.reshape(shape),
+            solutions=self.solutions.reshape(shape),
+            tolerance_rad=self.tolerance_rad,
+        )
+
+    def summary(self) -> str:
+        """One line: reached count, error maxima."""
+        n = self.error_mm.size
+        return (
+            f"{self.method} aim: {int(np.count_nonzero(self.success))}/{n} within {self.tolerance_mm:g} mm "
+            f"and {self.tolerance_rad:g} rad; error max {self.error_mm.max():.3g} mm, "
+            f"{self.error_rad.max():.3g} rad"
+        )
+
+
+def aim_reason(robot: Robot) -> str | None:
+    """Why :func:`solve_aim` refuses ``robot`` (with ``insertion=True``), or None (cached per robot)."""
+    if robot in _MODELS:
+        return None
+    reason = supports_reason(robot)
+    if reason is not None:
+        return reason
+    if robot.n != 4:
+        return (
+            f"aiming (direction=) is solved for 4-link lead modules with the insertion stage; robot "
+            f"{robot.name!r} has {robot.n} links (modules of 2n >= 6 links are not offered yet)"
+        )
+    return None
+
+
+def _model(robot: Robot) -> _core.AimModel:
+    model = _MODELS.get(robot)
+    if model is None:
+        lo, hi = (float(v) for v in robot.insertion_limits)
+        model = _MODELS[robot] = _core.aim_model(core_chain(robot), lo, hi)
+    return model
+
+
+def _directions(direction: ArrayLike, shape: tuple[int, ...]) -> Array:
+    if (
+        shape == ()
+        and type(direction) is np.ndarray
+        and direction.shape == (3,)
+        and direction.dtype == np.float64
+    ):
+        x, y, z = direction.tolist()  # one direction: plain floats are cheaper than numpy reductions
+        n = math.sqrt(x * x + y * y + z * z)
+        if math.isfinite(n) and n > 1e-12:
+            return np.array([x / n, y / n, z / n])
+    d = as_vectors(direction, 3, "direction", "x, y, z of the tool axis")
+    try:
+        d = np.broadcast_to(d, (*shape, 3))
+    except ValueError:
+        raise ValueError(
+            f"direction must have shape (3,) or the targets' shape {(*shape, 3)}, got {d.shape}"
+        ) from None
+    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    if not (norm > 1e-12).all():
+        raise ValueError("direction must be a nonzero vector (the tool axis), got a zero row")
+    return np.asarray(d / norm, dtype=np.float64)
+
+
+def _to_base(robot: Robot, pts: Array, dirs: Array) -> tuple[Array, Array]:
+    """World points and directions into the frame of ``robot.base`` (before the stage)."""
+    if robot._base_is_identity:
+        return pts, dirs
+    R, t = robot.base[:3, :3], robot.base[:3, 3]
+    return (pts - t) @ R, dirs @ R
+
+
+def _reference(robot: Robot, reference: ArrayLike | None, insertion_ref: float | None, count: int) -> Array:
+    if reference is None and insertion_ref is None:
+        return _default_reference(robot)
+    ref_s = robot.insertion if insertion_ref is None else float(insertion_ref)
+    if not math.isfinite(ref_s):
+        raise ValueError(f"reference_insertion must be finite (mm), got {insertion_ref!r}")
+    if reference is None:
+        q = np.zeros((1, 4))
+    else:
+        q = np.asarray(as_vectors(reference, 4, "reference", "q1..q4 in rad"), dtype=np.float64).reshape(
+            -1, 4
+        )
+        if q.shape[0] not in (1, count):
+            raise ValueError(f"reference must have shape (4,) or ({count}, 4), got {np.shape(reference)}")
+    return np.ascontiguousarray(np.c_[q, np.full(q.shape[0], ref_s)])
+
+
+def _default_reference(robot: Robot) -> Array:
+    ref = _DEFAULT_REFS.get(robot)
+    if ref is None:
+        ref = np.zeros((1, 5))
+        ref[0, 4] = robot.insertion
+        ref.setflags(write=False)
+        _DEFAULT_REFS[robot] = ref
+    return ref
+
+
+def solve_aim(
+    robot: Robot,
+    targets: ArrayLike,
+    direction: ArrayLike,
+    *,
+    insertion: bool = True,
+    criterion: str = "closest",
+    reference: ArrayLike | None = None,
+    reference_insertion: float | None = None,
+    samples: int = DEFAULT_AIM_SAMPLES,
+    tol_mm: float = EXACT_TOL_MM,
+    tol_rad: float = AIM_TOL_RAD,
+    threads: int = 1,
+) -> AimResult:
+    """Tip position and tool direction, with the insertion stage solved as a joint.
+
+    Parameters
+    ----------
+    robot : Robot
+        A 4-link lead module of the exact solver's form (``snakeik.ik.exact``); its base pose is honoured,
+        its ``insertion_limits`` bound the stage.
+    targets : array_like, shape (..., 3)
+        Tip targets, mm (world frame).
+    direction : array_like, shape (3,) or (..., 3)
+        Tool axes (normalised here; world frame).
+    insertion : bool
+        Solve the stage position too (required: four joints cannot meet five constraints).
+    criterion : {"closest", "limits"}
+        How one solution is chosen (module docstring).
+    reference : array_like, shape (4,) or (N, 4), optional
+        Joint reference of ``"closest"``, rad (default zeros).
+    reference_insertion : float, optional
+        Stage reference of ``"closest"``, mm (default ``robot.insertion``).
+    samples : int
+        Samples of eq. A6 per branch and segment (>= 4; more only costs time).
+    tol_mm, tol_rad : float
+        Success thresholds (mm, rad).
+    threads : int
+        Threads of the batch (1: the calling thread; 0: one per core).
+
+    Returns
+    -------
+    AimResult
+        Arrays of the targets' leading shape.
+
+    Raises
+    ------
+    ValueError
+        A robot the solver does not cover, ``insertion=False``, bad shapes or values.
+    """
+    robot = check_robot(robot)
+    reason = aim_reason(robot)
+    if reason is not None:
+        raise ValueError(reason)
+    if insertion is not True:
+        raise ValueError(
+            "insertion=False: a 4-link module has 4 joints for the 5 constraints of a position and a "
+            "direction; pass insertion=True to solve the stage position as the fifth joint"
+        )
+    if criterion not in _CRITERIA:
+        raise ValueError(f"criterion must be one of {AIM_CRITERIA} for aiming, got {criterion!r}")
+    samples = check_int(samples, "samples", minimum=4)
+    threads = check_int(threads, "threads", minimum=0)
+    for name, tol in (("tol_mm", tol_mm), ("tol_rad", tol_rad)):
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
+            raise ValueError(f"{name} must be a positive number, got {tol!r}")
+    pts = as_points(targets, "targets")
+    shape = pts.shape[:-1]
+    dirs = _directions(direction, shape)
+    p_b, u_b = _to_base(robot, pts.reshape(-1, 3), dirs.reshape(-1, 3))
+    count = p_b.shape[0]
+    ref = _reference(robot, reference, reference_insertion, count)
+    q, s, tip, axis, err, err_rad, sols, status = _core.aim_short(
+        _model(robot),
+        np.ascontiguousarray(p_b),
+        np.ascontiguousarray(u_b),
+        ref,
+        _CRITERIA[criterion],
+        samples,
+        float(tol_mm),
+        float(tol_rad),
+        threads,
+    )
+    if robot._base_is_identity:
+        tip_w, axis_w = tip, axis
+    else:
+        R, t = robot.base[:3, :3], robot.base[:3, 3]
+        tip_w, axis_w = tip @ R.T + t, axis @ R.T
+    success = status == int(Status.REACHED)
+    return AimResult(
+        q=q.reshape((*shape, 4)),
+        tip=tip_w.reshape((*shape, 3)),
+        error_mm=err.reshape(shape),
+        success=success.reshape(shape),
+        status=status.reshape(shape),
+        iterations=np.ones(shape, dtype=np.int64),
+        method="exact",
+        tolerance_mm=float(tol_mm),
+        insertion=s.reshape(shape),
+        axis=axis_w.reshape((*shape, 3)),
+        error_rad=err_rad.reshape(shape),
+        solutions=sols.astype(np.int64).reshape(shape),
+        tolerance_rad=float(tol_rad),
+    )
+
+
+def aim_solutions(
+    robot: Robot, target: ArrayLike, direction: ArrayLike, *, samples: int = DEFAULT_AIM_SAMPLES
+) -> Array:
+    """Every exact pose that puts the tip on ``target`` with the tool along ``direction``.
+
+    The stage is taken within ``robot.insertion_limits``; the joint limits are not applied (angles wrapped
+    into [-pi, pi)).
+
+    Parameters
+    ----------
+    robot : Robot
+        As :func:`solve_aim`.
+    target : array_like, shape (3,)
+        Tip target, mm (world frame).
+    direction : array_like, shape (3,)
+        Tool axis (normalised here; world frame).
+    samples : int
+        As :func:`solve_aim`.
+
+    Returns
+    -------
+    ndarray, shape (k, 5)
+        ``q1..q4`` (rad) and the stage position (mm) of each solution, ordered by the stage position.
+    """
+    robot = check_robot(robot)
+    reason = aim_reason(robot)
+    if reason is not None:
+        raise ValueError(reason)
+    samples = check_int(samples, "samples", minimum=4)
+    pts = as_points(target, "target")
+    if pts.shape != (3,):
+        raise ValueError(f"target must have shape (3,), got {pts.shape}")
+    dirs = _directions(direction, ())
+    p_b, u_b = _to_base(robot, pts[None], dirs[None])
+    lo, hi = (float(v) for v in robot.insertion_limits)
+    poses, _found = _core.aim_short_all(_model(robot), p_b[0].copy(), u_b[0].copy(), lo, hi, samples)
+    order = np.argsort(poses[:, 4], kind="stable")
+    out: Array = poses[order]
+    return out
+
+
+def solve_with_direction(robot: Robot, targets: ArrayLike, method: str, options: dict[str, Any]) -> AimResult:
+    """:func:`snakeik.solve` with ``direction=``: the aiming solver (method ``"exact"`` only)."""
+    if method != "exact":
+        raise ValueError(f"direction= is solved by method 'exact' only, got method={method!r}")
+    opts = dict(options)
+    direction = opts.pop("direction")
+    opts.setdefault("insertion", False)
+    allowed = {
+        "insertion",
+        "criterion",
+        "reference",
+        "reference_insertion",
+        "samples",
+        "tol_mm",
+        "tol_rad",
+        "threads",
+    }
+    unknown = sorted(set(opts) - allowed)
+    if unknown:
+        raise TypeError(f"options {unknown} are not offered with direction=; valid: {sorted(allowed)}")
+    return solve_aim(robot, targets, direction, **opts)
