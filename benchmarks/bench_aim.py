@@ -59,7 +59,7 @@ def targets(robot: snakeik.Robot, n: int) -> tuple[np.ndarray, np.ndarray, np.nd
     q = rng.uniform(-math.pi, math.pi, (n, 4))
     s = rng.uniform(-60.0, 60.0, n)
     frames = np.array(
-        [np.asarray(snakeik.fk_frames(robot.with_insertion(si), qi))[-1] for qi, si in zip(q, s)]
+        [np.asarray(snakeik.fk_frames(robot.with_insertion(si), qi))[-1] for qi, si in zip(q, s, strict=True)]
     )
     return frames[:, :3, 3].copy(), frames[:, :3, 0].copy(), frames[:, :3, :3].copy()
 
