@@ -17,6 +17,10 @@ Targets: tip position and tool axis (x axis of the tip frame) of random configur
 * pybullet ``calculateInverseKinematics`` with the target position and orientation (quaternion) on the same
   URDF, 100 iterations.
 
+Then the approach map of a lesion in the Fig. 9 scene (``snakeik.ik.approach.approach_map``: lesion
+(40, 30, 40) mm, standoff 20 mm, 10,000 directions, organs of ``paper_fig9``, link radius 3 mm) timed with 1
+and 2 threads, its figure saved to ``docs/img/approach_map.png``.
+
 Writes ``benchmarks/results/aim.json`` and ``aim.md``.  Timings on a 2-core shared machine are noisy:
 compare the rows of one run.
 """
@@ -164,6 +168,27 @@ def bench_pybullet(robot, urdf: Path, p, u, R) -> dict[str, Any]:
     return {"success": float(ok.mean()), "single": stats(dts), "batch_1t_per_s": len(p) / sum(dts)}
 
 
+def bench_map(quick: bool) -> dict[str, Any]:
+    from snakeik.ik.approach import approach_map
+    from snakeik.safety.scene import load_scene
+
+    robot = snakeik.preset("paper-4link")
+    organs = load_scene("paper_fig9").obstacles
+    count = 2000 if quick else 10_000
+    out: dict[str, Any] = {"directions": count}
+    for threads in (1, 2):
+        amap = approach_map(
+            robot, [40.0, 30.0, 40.0], 20.0, organs, count=count, link_radius=3.0, threads=threads
+        )
+        out[f"ms_{threads}t"] = amap.seconds * 1e3
+    out["reached"], out["feasible"] = int(amap.reached.sum()), int(amap.feasible.sum())
+    if not quick:
+        from snakeik.plotting import plot_approach_map
+
+        plot_approach_map(amap, Path(__file__).resolve().parent.parent / "docs" / "img" / "approach_map.png")
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -180,7 +205,8 @@ def main() -> int:
                 rows[name] = fn(robot, urdf, p[:n_peer], u[:n_peer], R[:n_peer])
             except ImportError as exc:
                 rows[name] = {"skipped": f"not installed: {exc}"}
-    report = {"machine": machine(), "targets": n, "peer_targets": n_peer, "rows": rows}
+    amap = bench_map(quick=args.quick)
+    report = {"machine": machine(), "targets": n, "peer_targets": n_peer, "rows": rows, "approach_map": amap}
     OUT.mkdir(exist_ok=True)
     stem = "aim_quick" if args.quick else "aim"
     (OUT / f"{stem}.json").write_text(json.dumps(report, indent=2) + "\n")
@@ -205,6 +231,11 @@ def main() -> int:
     lines += [
         "",
         f"snakeik found {rows['snakeik']['solutions_mean']:.2f} exact solutions per target on average.",
+        "",
+        f"Approach map (Fig. 9 scene, lesion (40, 30, 40) mm, standoff 20 mm, {amap['directions']} "
+        "directions): "
+        f"{amap['reached']} reached, {amap['feasible']} clear of the organs; "
+        f"{amap['ms_1t']:.0f} ms with 1 thread, {amap['ms_2t']:.0f} ms with 2 (goal: 10,000 in 100 ms).",
     ]
     (OUT / f"{stem}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

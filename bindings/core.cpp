@@ -305,22 +305,24 @@ NB_MODULE(_core, m) {
     m.def(
         "aim_short",
         [](const snakeik::AimModel& model, const In2& targets, const In2& directions, const In2& reference,
-           snakeik::Criterion criterion, int samples, double tol_mm, double tol_rad, std::size_t threads) {
+           snakeik::Criterion criterion, int samples, double tol_mm, double tol_rad, const In2& centers,
+           const In1& radii, double link_radius, bool nearest, std::size_t threads) {
             need_columns(targets, 3, "targets");
             need_columns(directions, 3, "directions");
             need_columns(reference, 5, "reference");
+            need_columns(centers, 3, "centers");
+            need_size(radii, centers.shape(0), "radii");
             const std::size_t count = targets.shape(0);
             if (directions.shape(0) != count) throw std::invalid_argument("directions must have one row per target");
             if (reference.shape(0) != 1 && reference.shape(0) != count)
                 throw std::invalid_argument("reference must have 1 row or one row per target");
-            if (criterion == snakeik::Criterion::Clearance)
-                throw std::invalid_argument("criterion 'clearance' is not offered for aiming yet");
             auto q = new_array<double>({count, 4});
             auto s = new_array<double>({count});
             auto tip = new_array<double>({count, 3});
             auto axis = new_array<double>({count, 3});
             auto err = new_array<double>({count});
             auto err_rad = new_array<double>({count});
+            auto clear = new_array<double>({count});
             auto sols = new_array<int>({count});
             auto status = new_array<std::int8_t>({count});
             snakeik::AimBatchIO io;
@@ -334,6 +336,7 @@ NB_MODULE(_core, m) {
             io.axis = axis.data();
             io.error_mm = err.data();
             io.error_rad = err_rad.data();
+            io.clearance_mm = clear.data();
             io.solutions = sols.data();
             io.status = reinterpret_cast<signed char*>(status.data());
             snakeik::AimOptions opt;
@@ -341,17 +344,23 @@ NB_MODULE(_core, m) {
             opt.samples = samples;
             opt.tol_mm = tol_mm;
             opt.tol_rad = tol_rad;
+            opt.centers = centers.data();
+            opt.radii = radii.data();
+            opt.spheres = centers.shape(0);
+            opt.link_radius = link_radius;
+            opt.nearest = nearest;
             {
                 nb::gil_scoped_release release;
                 snakeik::aim_short_batch(model, count, io, opt, threads);
             }
-            return nb::make_tuple(q, s, tip, axis, err, err_rad, sols, status);
+            return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status);
         },
         "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tol_rad"_a,
-        "threads"_a = 1,
+        "centers"_a, "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1,
         "Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): "
-        "(q (N, 4), s (N,), tip (N, 3), axis (N, 3), error_mm (N,), error_rad (N,), solutions (N,) int, "
-        "status (N,) int8).");
+        "spheres centers (m, 3), radii (m,) mm (base frame), link_radius mm; nearest: descend to the nearest pose "
+        "where none reaches the target (else the reference): (q (N, 4), s (N,), tip (N, 3), "
+        "axis (N, 3), error_mm (N,), error_rad (N,), clearance_mm (N,), solutions (N,) int, status (N,) int8).");
 
     // ------------------------------------------------------------------ the teleoperation tick
     nb::class_<snakeik::Teleop>(m, "Teleop", "One teleoperation loop: exact IK closest to the reference, then the "

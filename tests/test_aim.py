@@ -239,7 +239,7 @@ def test_directions_are_normalised_and_broadcast():
         (lambda r, p: solve_aim(r, p, [0.0, 0.0, 0.0]), "direction must be a nonzero"),
         (lambda r, p: solve_aim(r, p, [[1.0, 0, 0]] * 2), "direction must have shape"),
         (lambda r, p: solve_aim(r, p, [1.0, 0, np.nan]), "direction"),
-        (lambda r, p: solve_aim(r, p, [1.0, 0, 0], criterion="clearance"), "criterion must be one of"),
+        (lambda r, p: solve_aim(r, p, [1.0, 0, 0], criterion="bending"), "criterion must be one of"),
         (lambda r, p: solve_aim(r, p, [1.0, 0, 0], samples=2), "samples"),
         (lambda r, p: solve_aim(r, p, [1.0, 0, 0], tol_rad=0.0), "tol_rad must be a positive"),
         (lambda r, p: solve_aim(r, p, [1.0, 0, 0], reference=[0.0] * 3), "reference"),
@@ -260,4 +260,34 @@ def test_bad_input_raises_one_line_naming_the_argument(call, match):
 def test_unknown_option_with_direction_is_a_type_error():
     robot = snakeik.preset("paper-4link")
     with pytest.raises(TypeError, match="not offered with direction="):
-        snakeik.solve(robot, [60.0, 0, 0], direction=[1.0, 0, 0], insertion=True, obstacles=None)
+        snakeik.solve(robot, [60.0, 0, 0], direction=[1.0, 0, 0], insertion=True, q0=[0.0] * 4)
+
+
+def test_clearance_is_the_best_solution_and_measured_independently():
+    """Criterion "clearance" (the Fig. 9 organs): the pose's clearance equals redundancy.min_clearance (numpy)
+    of the robot at its stage, and no solution inside the limits has more."""
+    from snakeik.ik.redundancy import min_clearance
+    from snakeik.safety.scene import load_scene
+
+    robot = snakeik.preset("paper-4link")
+    organs = load_scene("paper_fig9").obstacles
+    _q, _s, tip, axis = _poses(robot, 60, seed=14)
+    res = solve_aim(robot, tip, axis, criterion="clearance", obstacles=organs, link_radius=3.0)
+    assert res.success.all()
+    plain = solve_aim(robot, tip, axis, obstacles=organs, link_radius=3.0)
+    for i in range(len(tip)):
+        mine = min_clearance(
+            robot.with_insertion(float(res.insertion[i])), res.q[i], organs.centers, organs.radii, 3.0
+        )
+        np.testing.assert_allclose(res.clearance_mm[i], mine, atol=1e-9)
+        sols = aim_solutions(robot, tip[i], axis[i])
+        best = max(
+            float(min_clearance(robot.with_insertion(float(v[4])), v[:4], organs.centers, organs.radii, 3.0))
+            for v in sols
+        )
+        assert res.clearance_mm[i] == pytest.approx(best, abs=1e-6)
+        assert plain.clearance_mm[i] <= res.clearance_mm[i] + 1e-9
+    none = solve_aim(robot, tip[:3], axis[:3])
+    assert np.isinf(none.clearance_mm).all()
+    with pytest.raises(ValueError, match="needs obstacles"):
+        solve_aim(robot, tip[:3], axis[:3], criterion="clearance")

@@ -29,6 +29,7 @@ HONOURED: dict[str, list[list[str]]] = {
         ["--input", "{T}", "--obstacles", "paper_fig9", "-O", "criterion=clearance"],
         ["--list-methods"],
     ],
+    "aim": [["paper_fig9", "--lesion", "40", "30", "40", "--standoff", "20", "--directions", "300"]],
     "path": [["paper_fig9"], ["paper_fig9", "--timed"], ["paper_fig9", "--output", "{O}"]],
     "follow": [["lumen_demo"], ["lumen_demo", "--timed"], ["lumen_demo", "--output", "{O}"]],
     "plan": [

@@ -31,6 +31,7 @@ ARGV = {
     "robots": ["robots"],
     "fk": ["fk", "0"],
     "ik": ["ik", "1", "2", "3"],
+    "aim": ["aim", "paper_fig9", "--lesion", "40", "30", "40", "--standoff", "20"],
     "path": ["path", "paper_fig9"],
     "follow": ["follow", "lumen_demo"],
     "plan": ["plan", "paper_fig9", "--goal", "0", "0", "0", "0"],

@@ -7,6 +7,7 @@
 
 #include "snakeik/batch.hpp"
 #include "snakeik/kinematics.hpp"
+#include "search_common.hpp"
 
 namespace snakeik {
 namespace {
@@ -17,12 +18,14 @@ constexpr int kMaxBreaks = 40;
 constexpr int kIllinoisSteps = 80;
 constexpr int kDescentSteps = 40;
 constexpr int kDescentStarts = 6;
+constexpr double kClearanceTieWeight = 1e-6;  // mm per rad, as the position solver's _CLEARANCE_TIE_WEIGHT
+constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
 constexpr int kGridStarts = 18;  // the grid of the unreachable case: 3 stage values x 2 azimuths x 3 theta2
 constexpr int kSeedSteps = 12;   // descent steps from each start before the best goes on
 constexpr int kPolishSteps = 12;  // POLISH_STEPS of the position solver
 constexpr double kFixedStageG = 1e-8;  // |u . z3| at a fixed stage below which its pose is polished and tried
 constexpr double kAcceptMm = 1e-7, kAcceptRad = 1e-8;  // a polished root is a solution within these
-constexpr int kGoldenSteps = 32;
+constexpr int kGoldenSteps = 20;
 constexpr double kSlopeReach = 0.25;  // dips(): |g| below this many (|g'(s0)| + |g'(s1)|) h is searched
 constexpr int kMaxDepth = 24;         // halvings of one base interval
 constexpr double kMaxChord = 0.1;     // largest joint chord of a leaf interval (~0.1 rad)
@@ -509,7 +512,27 @@ bool fit_limits(const ShortModel& m, double* q) noexcept {
     return true;
 }
 
-double criterion_cost(const AimModel& am, const AimPose& p, const double* ref, Criterion crit) noexcept {
+// The smallest signed clearance between the link capsules (segments between the joint points, the stage's
+// point first) and the spheres, mm; +inf without spheres (redundancy.min_clearance).
+double min_clearance(const AimModel& am, const AimPose& p, const AimOptions& opt) noexcept {
+    if (opt.spheres == 0) return std::numeric_limits<double>::infinity();
+    double pts[5 * 3];
+    fk_points(am.chain, p.q, pts);
+    for (int i = 0; i < 5; ++i) pts[3 * i] += p.s;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < opt.spheres; ++j) {
+        const double* c = opt.centers + 3 * j;
+        for (int i = 0; i < 4; ++i) {
+            const double v = exact::detail::segment_point_distance(pts + 3 * i, pts + 3 * (i + 1), c, kLengthEpsMm) -
+                             opt.radii[j] - opt.link_radius;
+            best = std::min(best, v);
+        }
+    }
+    return best;
+}
+
+double criterion_cost(const AimModel& am, const AimPose& p, const double* ref, Criterion crit,
+                      const AimOptions& opt) noexcept {
     double d = 0;
     for (int i = 0; i < 4; ++i) {
         const double e = wrap(p.q[i] - ref[i]);
@@ -517,6 +540,7 @@ double criterion_cost(const AimModel& am, const AimPose& p, const double* ref, C
     }
     const double ds = (p.s - ref[4]) / am.m.scale;
     d += ds * ds;
+    if (crit == Criterion::Clearance) return -min_clearance(am, p, opt) + kClearanceTieWeight * std::sqrt(d);
     if (crit != Criterion::Limits) return d;
     double c = 0;
     for (int i = 0; i < 4; ++i) {
@@ -741,14 +765,19 @@ AimAnswer aim_short(const AimModel& am, const double* target, const double* dire
                                    (tip[2] - target[2]) * (tip[2] - target[2]));
         if (!(e <= opt.tol_mm) || !(angle_between(axis, u) <= opt.tol_rad)) continue;
         ++inside;
-        const double c = criterion_cost(am, p, reference, opt.criterion);
+        const double c = criterion_cost(am, p, reference, opt.criterion, opt);
         if (c < best_cost) {
             best_cost = c;
             best = i;
             chosen = p;
         }
     }
-    if (best < 0) {
+    if (best < 0 && !opt.nearest) {
+        // asked not to look for the nearest pose: the reference (inside the limits), with its own errors
+        for (int i = 0; i < 4; ++i) chosen.q[i] = reference[i];
+        chosen.s = reference[4];
+        clamp_pose(am, am.ins_lo, am.ins_hi, chosen);
+    } else if (best < 0) {
         // No exact solution inside the limits: descend from the roots (clamped into the limits), from the
         // reference and from a small grid of poses that face the target (theta1 toward it and away, theta2 of
         // -1, 0, 1 rad, the rest straight, the stage at three values around the target's x), each for a few
@@ -797,6 +826,7 @@ AimAnswer aim_short(const AimModel& am, const double* target, const double* dire
     ans.error_mm = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     ans.error_rad = angle_between(ans.axis, u);
     ans.solutions = inside;
+    ans.clearance_mm = min_clearance(am, chosen, opt);
     ans.status = (ans.error_mm <= opt.tol_mm && ans.error_rad <= opt.tol_rad) ? Status::Reached : Status::Unreachable;
     return ans;
 }
@@ -814,6 +844,7 @@ void aim_short_batch(const AimModel& am, std::size_t count, const AimBatchIO& io
         }
         io.error_mm[i] = a.error_mm;
         io.error_rad[i] = a.error_rad;
+        io.clearance_mm[i] = a.clearance_mm;
         io.solutions[i] = a.solutions;
         io.status[i] = static_cast<signed char>(a.status);
     });

@@ -53,6 +53,20 @@ inline double distance3(const Vec3& a, double x, double y, double z) noexcept {
     return s * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
 }
 
+// geometry._segment_point_distance: |p - closest point of segment [a, b]| (a degenerate segment: |p - a|).
+inline double segment_point_distance(const double* a, const double* b, const double* p, double eps) noexcept {
+    const double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const double denom = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
+    const bool is_long = denom > eps * eps;
+    double t = 0.0;
+    if (is_long) {
+        t = ((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1] + (p[2] - a[2]) * ab[2]) / denom;
+        t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);  // clip(t, 0, 1)
+    }
+    const double d[3] = {p[0] - (a[0] + t * ab[0]), p[1] - (a[1] + t * ab[1]), p[2] - (a[2] + t * ab[2])};
+    return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+
 }  // namespace detail
 }  // namespace exact
 }  // namespace snakeik

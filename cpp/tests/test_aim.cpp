@@ -122,7 +122,7 @@ void batch_equals_rows(const snakeik::Chain& c) {
     }
     const double ref[5] = {0.1, -0.2, 0.3, 0.0, 5.0};
     for (std::size_t threads : {std::size_t{1}, std::size_t{3}}) {
-        std::vector<double> q(4 * count), s(count), tip(3 * count), axis(3 * count), e(count), er(count);
+        std::vector<double> q(4 * count), s(count), tip(3 * count), axis(3 * count), e(count), er(count), cl(count);
         std::vector<int> sols(count);
         std::vector<signed char> st(count);
         snakeik::AimBatchIO io;
@@ -135,6 +135,7 @@ void batch_equals_rows(const snakeik::Chain& c) {
         io.axis = axis.data();
         io.error_mm = e.data();
         io.error_rad = er.data();
+        io.clearance_mm = cl.data();
         io.solutions = sols.data();
         io.status = st.data();
         snakeik::aim_short_batch(am, count, io, snakeik::AimOptions{}, threads);

@@ -177,9 +177,9 @@ def aim_short_all(model: AimModel, target: Annotated[NDArray[numpy.float64], dic
     Every exact pose for target (3,) mm and direction (3,) (base frame) with the stage in [s_lo, s_hi]: (poses (k, 5) = q1..q4 rad, s mm; the count found).
     """
 
-def aim_short(model: AimModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], directions: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tol_rad: float, threads: int = 1) -> tuple:
+def aim_short(model: AimModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], directions: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tol_rad: float, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, nearest: bool = True, threads: int = 1) -> tuple:
     """
-    Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): (q (N, 4), s (N,), tip (N, 3), axis (N, 3), error_mm (N,), error_rad (N,), solutions (N,) int, status (N,) int8).
+    Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): spheres centers (m, 3), radii (m,) mm (base frame), link_radius mm; nearest: descend to the nearest pose where none reaches the target (else the reference): (q (N, 4), s (N,), tip (N, 3), axis (N, 3), error_mm (N,), error_rad (N,), clearance_mm (N,), solutions (N,) int, status (N,) int8).
     """
 
 class Teleop:

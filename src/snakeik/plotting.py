@@ -21,6 +21,7 @@ if TYPE_CHECKING:
 
     from matplotlib.figure import Figure
 
+    from snakeik.ik.approach import ApproachMap
     from snakeik.model.robot import Robot
     from snakeik.motion.follow import FollowPlan
     from snakeik.motion.path import PathResult
@@ -704,4 +705,58 @@ def plot_path_pair(
     pts = np.vstack(allpts)
     for ax in axes:
         set_equal_3d(ax, pts)
+    save(fig, path)
+
+
+def plot_approach_map(amap: ApproachMap, path: str | Path, *, title: str = "") -> None:
+    """Save the approach map of a lesion: two equal-area (Hammer) projections of the tool directions.
+
+    Left: the clearance of each reached direction's pose to the organs (mm); right: its joint margin (rad).
+    Directions not reached are grey; a star marks the best feasible direction.  Longitude is
+    ``atan2(v_y, v_x)``, latitude ``asin(v_z)`` of the tool axis ``v`` (world frame).
+
+    Parameters
+    ----------
+    amap : snakeik.ik.approach.ApproachMap
+        The map.
+    path : str or Path
+        Output image file.
+    title : str
+        Figure title.
+    """
+    plt = _plt()
+    v = amap.directions
+    lon = np.arctan2(v[:, 1], v[:, 0])
+    lat = np.arcsin(np.clip(v[:, 2], -1.0, 1.0))
+    fig = plt.figure(figsize=(12, 4.6))
+    size = max(1.0, 12000.0 / max(len(v), 1))
+    panels = (
+        ("clearance to the organs (mm)", amap.clearance_mm, "viridis"),
+        ("joint margin (rad)", amap.joint_margin_rad, "magma"),
+    )
+    for k, (label, values, cmap) in enumerate(panels):
+        ax = fig.add_subplot(1, 2, k + 1, projection="hammer")
+        ax.scatter(
+            lon[~amap.reached], lat[~amap.reached], s=size, c="0.85", linewidths=0, label="not reached"
+        )
+        ok = amap.reached & np.isfinite(values)
+        if ok.any():
+            sc = ax.scatter(lon[ok], lat[ok], s=size, c=values[ok], cmap=cmap, linewidths=0)
+            fig.colorbar(sc, ax=ax, orientation="horizontal", pad=0.08, shrink=0.7, label=label)
+        else:
+            ax.set_xlabel(label + ": none (no organs)" if k == 0 else label)
+        if amap.best >= 0:
+            ax.scatter(
+                lon[amap.best], lat[amap.best], s=160, marker="*", c="red", edgecolors="k", label="best"
+            )
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
+        ax.legend(loc="lower left", fontsize=7, markerscale=1.5)
+    p = amap.lesion
+    fig.suptitle(
+        title
+        or f"approach map: lesion ({p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}) mm, standoff {amap.standoff_mm:g} mm, "
+        f"{len(v)} directions",
+        fontsize=10,
+    )
     save(fig, path)

@@ -45,10 +45,18 @@ struct AimPose {
 };
 
 struct AimOptions {
-    Criterion criterion = Criterion::Closest;  // Closest or Limits (Clearance is not yet offered)
+    Criterion criterion = Criterion::Closest;  // Closest, Limits or Clearance
     int samples = kDefaultAimSamples;          // samples of g per branch and segment (>= 4)
     double tol_mm = 1e-6;                      // reached at or below this tip error, mm
     double tol_rad = 1e-6;                     // and this angle between the tool axis and the direction, rad
+    bool nearest = true;  // with no solution inside the limits, descend to the nearest pose (else: the reference)
+    // spheres (caller-owned, read during the call): centers (spheres, 3) mm and radii (spheres,) mm in the base
+    // frame, and the capsule radius of every link, mm.  Criterion Clearance maximises the smallest clearance;
+    // every criterion reports the chosen pose's clearance.
+    const double* centers = nullptr;
+    const double* radii = nullptr;
+    std::size_t spheres = 0;
+    double link_radius = 0.0;
 };
 
 struct AimAnswer {
@@ -59,6 +67,7 @@ struct AimAnswer {
     double error_mm = 0;    // |tip - target|
     double error_rad = 0;   // angle between axis and the direction asked for
     int solutions = 0;      // exact solutions inside the joint and insertion limits
+    double clearance_mm = 0;  // smallest capsule-sphere clearance of the pose, mm (+inf without spheres)
     Status status = Status::Reached;
 };
 
@@ -70,14 +79,16 @@ int aim_short_all(const AimModel& am, const double* target, const double* direct
 
 // The solution inside the joint and insertion limits that the criterion prefers: "closest" to
 // `reference` (5: q1..q4 rad, s mm; cost sum wrap(dq)^2 + (ds / scale)^2 with scale = sum |a_i|), "limits"
-// nearest the middle of every joint range (ties by that distance).  With none inside the limits: the pose
+// nearest the middle of every joint range (ties by that distance), "clearance" the largest smallest
+// capsule-sphere clearance (ties by that distance).  With none inside the limits: the pose
 // inside them that a projected Gauss-Newton descent on |dp|^2 + (a4 |du|)^2 reaches from the best starts
 // found, with status Unreachable unless it meets both tolerances.
 AimAnswer aim_short(const AimModel& am, const double* target, const double* direction, const double* reference,
                     const AimOptions& opt) noexcept;
 
 // The batch: targets (count, 3), directions (count, 3), reference rows (ref_rows = 1 or count, 5) -> per row
-// q (count, 4), s (count,), tip (count, 3), axis (count, 3), error_mm, error_rad, solutions, status.
+// q (count, 4), s (count,), tip (count, 3), axis (count, 3), error_mm, error_rad, clearance_mm, solutions,
+// status.
 struct AimBatchIO {
     const double* targets = nullptr;
     const double* directions = nullptr;
@@ -89,6 +100,7 @@ struct AimBatchIO {
     double* axis = nullptr;
     double* error_mm = nullptr;
     double* error_rad = nullptr;
+    double* clearance_mm = nullptr;
     int* solutions = nullptr;
     signed char* status = nullptr;
 };

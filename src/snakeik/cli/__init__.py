@@ -37,6 +37,7 @@ COMMANDS = (
     "robots",
     "fk",
     "ik",
+    "aim",
     "path",
     "follow",
     "plan",

@@ -8,7 +8,9 @@ insertion stage (:attr:`Robot.insertion`, within :attr:`Robot.insertion_limits`)
 
 * ``"closest"``: smallest ``sum wrap(q - q_ref)^2 + ((s - s_ref) / scale)^2``, ``scale = sum |a_i|``
   (mm; the stage moved by the module's length counts as one radian);
-* ``"limits"``: nearest the middle of every joint range (normalised squares), ties by that distance.
+* ``"limits"``: nearest the middle of every joint range (normalised squares), ties by that distance;
+* ``"clearance"``: the largest smallest clearance between the link capsules (radius ``link_radius``) and
+  the spherical ``obstacles``, ties by that distance.
 
 Where no solution lies inside the joint and insertion limits, the result is the pose inside them that a
 projected Gauss-Newton descent on ``|dp|^2 + (a_4 |du|)^2`` reaches from the solutions and the reference,
@@ -33,8 +35,9 @@ from snakeik.ik.exact.model import supports_reason
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.native import core_chain
 from snakeik.model.robot import Robot, check_robot
-from snakeik.model.tolerances import EXACT_TOL_MM
-from snakeik.model.validate import as_points, as_vectors, check_int
+from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
+from snakeik.model.validate import as_points, as_vectors, check_int, check_positive
+from snakeik.safety.obstacles import Spheres
 
 __all__ = ["AIM_CRITERIA", "AIM_TOL_RAD", "DEFAULT_AIM_SAMPLES", "AimResult", "aim_solutions", "solve_aim"]
 
@@ -46,8 +49,14 @@ AIM_TOL_RAD = 1e-6
 #: the joints move by at most 0.1 rad across it).
 DEFAULT_AIM_SAMPLES: int = _core.DEFAULT_AIM_SAMPLES
 #: The criteria of :func:`solve_aim`.
-AIM_CRITERIA = ("closest", "limits")
-_CRITERIA = {"closest": _core.Criterion.CLOSEST, "limits": _core.Criterion.LIMITS}
+AIM_CRITERIA = ("closest", "limits", "clearance")
+_CRITERIA = {
+    "closest": _core.Criterion.CLOSEST,
+    "limits": _core.Criterion.LIMITS,
+    "clearance": _core.Criterion.CLEARANCE,
+}
+_NO_CENTERS = np.empty((0, 3))
+_NO_RADII = np.empty(0)
 
 _MODELS: weakref.WeakKeyDictionary[Robot, _core.AimModel] = weakref.WeakKeyDictionary()
 _DEFAULT_REFS: weakref.WeakKeyDictionary[Robot, Array] = weakref.WeakKeyDictionary()
@@ -77,6 +86,9 @@ class AimResult(IKResult):
         Angle between ``axis`` and the direction asked for, rad.
     solutions : ndarray of int, shape (...)
         Exact solutions inside the joint and insertion limits (0 where unreachable).
+    clearance_mm : ndarray, shape (...)
+        Smallest capsule-sphere clearance of the pose to the ``obstacles``, mm (negative: penetration;
+        ``+inf`` without obstacles).
     tolerance_rad : float
         The angle threshold of ``success``, rad.
     """
@@ -85,6 +97,7 @@ class AimResult(IKResult):
     axis: np.ndarray = field(default_factory=_empty)
     error_rad: np.ndarray = field(default_factory=_empty)
     solutions: np.ndarray = field(default_factory=_empty)
+    clearance_mm: np.ndarray = field(default_factory=_empty)
     tolerance_rad: float = AIM_TOL_RAD
 
     def reshape(self, shape: tuple[int, ...]) -> AimResult:
@@ -103,6 +116,7 @@ class AimResult(IKResult):
             axis=self.axis.reshape((*shape, 3)),
             error_rad=self.error_rad.reshape(shape),
             solutions=self.solutions.reshape(shape),
+            clearance_mm=self.clearance_mm.reshape(shape),
             tolerance_rad=self.tolerance_rad,
         )
 
@@ -207,9 +221,12 @@ def solve_aim(
     criterion: str = "closest",
     reference: ArrayLike | None = None,
     reference_insertion: float | None = None,
+    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+    link_radius: float = LINK_RADIUS_MM,
     samples: int = DEFAULT_AIM_SAMPLES,
     tol_mm: float = EXACT_TOL_MM,
     tol_rad: float = AIM_TOL_RAD,
+    nearest: bool = True,
     threads: int = 1,
 ) -> AimResult:
     """Tip position and tool direction, with the insertion stage solved as a joint.
@@ -225,16 +242,25 @@ def solve_aim(
         Tool axes (normalised here; world frame).
     insertion : bool
         Solve the stage position too (required: four joints cannot meet five constraints).
-    criterion : {"closest", "limits"}
+    criterion : {"closest", "limits", "clearance"}
         How one solution is chosen (module docstring).
     reference : array_like, shape (4,) or (N, 4), optional
         Joint reference of ``"closest"``, rad (default zeros).
     reference_insertion : float, optional
         Stage reference of ``"closest"``, mm (default ``robot.insertion``).
+    obstacles : Spheres or (centers (m, 3), radii (m,)), optional
+        Spherical organs, mm (world frame): needed by ``"clearance"``; with any criterion the result's
+        ``clearance_mm`` is measured against them.
+    link_radius : float
+        Capsule radius of every link, mm.
     samples : int
         Samples of eq. A6 per branch and segment (>= 4; more only costs time).
     tol_mm, tol_rad : float
         Success thresholds (mm, rad).
+    nearest : bool
+        Where no solution lies inside the limits, descend to the nearest pose (module docstring); False
+        returns the reference pose instead (with its own errors, still UNREACHABLE): for maps that only
+        need to know what is reached.
     threads : int
         Threads of the batch (1: the calling thread; 0: one per core).
 
@@ -261,6 +287,16 @@ def solve_aim(
         raise ValueError(f"criterion must be one of {AIM_CRITERIA} for aiming, got {criterion!r}")
     samples = check_int(samples, "samples", minimum=4)
     threads = check_int(threads, "threads", minimum=0)
+    rho = check_positive(link_radius, "link_radius", allow_zero=True)
+    if obstacles is None:
+        if criterion == "clearance":
+            raise ValueError(
+                "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
+            )
+        centers, radii = _NO_CENTERS, _NO_RADII
+    else:
+        sp = Spheres.coerce(obstacles, "obstacles")
+        centers, radii = sp.centers, sp.radii
     for name, tol in (("tol_mm", tol_mm), ("tol_rad", tol_rad)):
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
             raise ValueError(f"{name} must be a positive number, got {tol!r}")
@@ -270,7 +306,9 @@ def solve_aim(
     p_b, u_b = _to_base(robot, pts.reshape(-1, 3), dirs.reshape(-1, 3))
     count = p_b.shape[0]
     ref = _reference(robot, reference, reference_insertion, count)
-    q, s, tip, axis, err, err_rad, sols, status = _core.aim_short(
+    if centers.shape[0] and not robot._base_is_identity:
+        centers = (centers - robot.base[:3, 3]) @ robot.base[:3, :3]
+    q, s, tip, axis, err, err_rad, clear, sols, status = _core.aim_short(
         _model(robot),
         np.ascontiguousarray(p_b),
         np.ascontiguousarray(u_b),
@@ -279,6 +317,10 @@ def solve_aim(
         samples,
         float(tol_mm),
         float(tol_rad),
+        np.ascontiguousarray(centers, dtype=np.float64),
+        np.ascontiguousarray(radii, dtype=np.float64),
+        rho,
+        bool(nearest),
         threads,
     )
     if robot._base_is_identity:
@@ -300,6 +342,7 @@ def solve_aim(
         axis=axis_w.reshape((*shape, 3)),
         error_rad=err_rad.reshape(shape),
         solutions=sols.astype(np.int64).reshape(shape),
+        clearance_mm=clear.reshape(shape),
         tolerance_rad=float(tol_rad),
     )
 
@@ -358,8 +401,11 @@ def solve_with_direction(robot: Robot, targets: ArrayLike, method: str, options:
         "reference",
         "reference_insertion",
         "samples",
+        "obstacles",
+        "link_radius",
         "tol_mm",
         "tol_rad",
+        "nearest",
         "threads",
     }
     unknown = sorted(set(opts) - allowed)
