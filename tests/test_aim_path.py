@@ -1,0 +1,80 @@
+"""Keeping aim along a path (``snakeik.motion.aim_path``): continuity, a lesion in aim, timed trajectories.
+
+The via-points come from outside the solver: FK of a smooth joint/stage path (by the numpy chain of
+``tests/oracle_aim.py``), and a cone of directions around a lesion; every pose is verified by that chain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import snakeik
+from snakeik.ik.approach import approach_map
+from snakeik.motion.aim_path import aim_path
+from snakeik.motion.timing import time_parametrize
+from tests.oracle_aim import robot_tip_frames
+
+ROBOT = snakeik.preset("paper-4link")
+LESION = np.array([40.0, 30.0, 40.0])
+
+
+def test_a_smooth_path_is_followed_on_its_own_branch():
+    t = np.linspace(0.0, 1.0, 80)
+    q = np.c_[0.3 + 0.4 * t, -0.5 + 0.3 * np.sin(3 * t), 0.7 - 0.5 * t, 0.2 + 0.6 * t]
+    s = 10.0 + 25.0 * t
+    tip, axis = robot_tip_frames(ROBOT, q, s)
+    path = aim_path(ROBOT, tip, axis, reference=q[0], reference_insertion=s[0])
+    assert path.success.all() and path.jumps.size == 0
+    np.testing.assert_allclose(path.q, q, atol=1e-7)  # the generating branch, kept all along
+    np.testing.assert_allclose(path.insertion, s, atol=1e-6)
+    t2, a2 = robot_tip_frames(ROBOT, path.q, path.insertion)
+    assert np.abs(t2 - tip).max() <= 1e-6 and np.abs(a2 - axis).max() <= 1e-6
+    assert path.step_rad.max() < 0.05
+
+
+def _cone(count=60, half_angle=0.15):
+    amap = approach_map(ROBOT, LESION, 20.0, None, count=2000)
+    v0 = amap.directions[int(np.argmax(np.where(amap.reached, amap.joint_margin_rad, -1.0)))]
+    a = np.cross(v0, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(v0, a)
+    t = np.linspace(0.0, 2 * np.pi, count)
+    v = np.cos(half_angle) * v0 + np.sin(half_angle) * (np.cos(t)[:, None] * a + np.sin(t)[:, None] * b)
+    return LESION - 20.0 * v, v
+
+
+def test_keeping_a_lesion_in_aim_and_timing_it():
+    tips, v = _cone()
+    path = aim_path(ROBOT, tips, lesion=LESION)
+    assert path.success.all() and path.jumps.size == 0
+    np.testing.assert_allclose(path.directions, v, atol=1e-12)
+    t2, a2 = robot_tip_frames(ROBOT, path.q, path.insertion)
+    assert np.abs(t2 - tips).max() <= 1e-6 and np.abs(a2 - v).max() <= 1e-6
+    traj = time_parametrize(ROBOT, path.q, insertion=path.insertion)
+    assert traj.duration > 0 and traj.q.shape[0] == traj.insertion.shape[0]
+    # exact at the via-points, joint-space interpolation in between: the aim error along the samples is small
+    err = path.aim_errors(ROBOT, traj.q, traj.insertion, np.tile(LESION, (traj.q.shape[0], 1)))
+    assert err.max() < 2e-3
+    np.testing.assert_allclose(err[[0, -1]], 0.0, atol=1e-9)
+
+
+def test_a_jump_is_reported_where_the_branch_cannot_continue():
+    tip, axis = robot_tip_frames(ROBOT, np.array([[0.3, -0.5, 0.7, 0.2], [2.5, 1.0, -2.0, 1.5]]), [0.0, 50.0])
+    path = aim_path(ROBOT, tip, axis, max_step_rad=0.5)
+    assert path.success.all() and path.jumps.tolist() == [0]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({}, "either directions"),
+        ({"directions": [1.0, 0, 0], "lesion": LESION}, "either directions"),
+        ({"lesion": [60.0, 0.0, 0.0]}, "coincides"),
+        ({"lesion": [1.0, 2.0]}, "lesion"),
+        ({"directions": [1.0, 0, 0], "max_step_rad": 0.0}, "max_step_rad"),
+    ],
+)
+def test_bad_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        aim_path(ROBOT, [[60.0, 0.0, 0.0], [61.0, 0.0, 0.0]], **kwargs)
