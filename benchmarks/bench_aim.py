@@ -6,12 +6,13 @@ Run from the repository root::
     python benchmarks/bench_aim.py --quick    # 300 targets (peers on 60)
 
 Targets: tip position and tool axis (x axis of the tip frame) of random configurations of
-``paper-4link`` (joints in [-pi, pi], stage in [-60, 60] mm), seeded.  Every answer is checked by
+``paper-4link`` and ``snake-4module`` (8 links; joints in [-pi, pi], stage in [-60, 60] mm), seeded.
+Every answer is checked by
 ``snakeik.fk_frames`` of the pose it returns: success = tip within 1e-6 mm and axis within 1e-6 rad.
 
 * snakeik: ``snakeik.ik.aim.solve_aim`` (``cpp/src/aim.cpp``), one call per target (the single-call
   latency) and one batch call (throughput, 1 and 2 threads);
-* roboticstoolbox ``ETS.ik_LM`` on the URDF of ``Robot.to_urdf`` (insertion prismatic + 4 revolute joints),
+* roboticstoolbox ``ETS.ik_LM`` on the URDF of ``Robot.to_urdf`` (insertion prismatic + the revolute joints),
   given the *full* pose of the target (the tool roll too, which a pointing target leaves free: an easier
   problem), mask all ones, tol 5e-13 on 0.5 |e|^2;
 * pybullet ``calculateInverseKinematics`` with the target position and orientation (quaternion) on the same
@@ -60,7 +61,7 @@ def machine() -> dict[str, Any]:
 
 def targets(robot: snakeik.Robot, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(2026)
-    q = rng.uniform(-math.pi, math.pi, (n, 4))
+    q = rng.uniform(-math.pi, math.pi, (n, robot.n))
     s = rng.uniform(-60.0, 60.0, n)
     frames = np.array(
         [np.asarray(snakeik.fk_frames(robot.with_insertion(si), qi))[-1] for qi, si in zip(q, s, strict=True)]
@@ -116,8 +117,8 @@ def bench_rtb(robot, urdf: Path, p, u, R) -> dict[str, Any]:
         warnings.simplefilter("ignore")
         model = rtb.Robot.URDF(str(urdf))
     ets = model.ets(end="tip")
-    if ets.n != 5:
-        raise RuntimeError(f"rtb found {ets.n} joints, expected 5 (insertion + 4)")
+    if ets.n != robot.n + 1:
+        raise RuntimeError(f"rtb found {ets.n} joints, expected {robot.n + 1} (insertion + {robot.n})")
     qs, ss, dts = [], [], []
     for i in range(len(p)):
         T = np.eye(4)
@@ -143,7 +144,7 @@ def bench_pybullet(robot, urdf: Path, p, u, R) -> dict[str, Any]:
         for j in range(pb.getNumJoints(body, physicsClientId=cid))
     ]
     tip = names.index("tip_joint")
-    movable = [names.index("insertion")] + [names.index(f"joint{i + 1}") for i in range(4)]
+    movable = [names.index("insertion")] + [names.index(f"joint{i + 1}") for i in range(robot.n)]
     qs, ss, dts = [], [], []
     for i in range(len(p)):
         for j in movable:
@@ -155,14 +156,14 @@ def bench_pybullet(robot, urdf: Path, p, u, R) -> dict[str, Any]:
             tip,
             list(map(float, p[i] * 1e-3)),
             targetOrientation=list(map(float, quat)),
-            jointDamping=[1e-6] * 5,
+            jointDamping=[1e-6] * (robot.n + 1),
             maxNumIterations=100,
             residualThreshold=1e-9,
             physicsClientId=cid,
         )
         dts.append(time.perf_counter() - t)
         ss.append(x[0] * 1e3)
-        qs.append(np.asarray(x[1:5], dtype=float))
+        qs.append(np.asarray(x[1 : robot.n + 1], dtype=float))
     pb.disconnect(cid)
     ok = check(robot, np.array(qs), np.array(ss), p, u)
     return {"success": float(ok.mean()), "single": stats(dts), "batch_1t_per_s": len(p) / sum(dts)}
@@ -194,47 +195,62 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     n, n_peer = (300, 60) if args.quick else (2000, 300)
-    robot = snakeik.preset("paper-4link")
-    p, u, R = targets(robot, n)
-    rows: dict[str, Any] = {"snakeik": bench_snakeik(robot, p, u)}
-    with tempfile.TemporaryDirectory() as tmp:
-        urdf = Path(tmp) / "paper-4link.urdf"
-        urdf.write_text(robot.with_insertion(0.0).to_urdf())
-        for name, fn in (("rtb ik_LM (full pose)", bench_rtb), ("pybullet (pose)", bench_pybullet)):
-            try:
-                rows[name] = fn(robot, urdf, p[:n_peer], u[:n_peer], R[:n_peer])
-            except ImportError as exc:
-                rows[name] = {"skipped": f"not installed: {exc}"}
+    tables: dict[str, dict[str, Any]] = {}
+    for name in ("paper-4link", "snake-4module"):
+        robot = snakeik.preset(name)
+        p, u, R = targets(robot, n)
+        rows: dict[str, Any] = {"snakeik": bench_snakeik(robot, p, u)}
+        with tempfile.TemporaryDirectory() as tmp:
+            urdf = Path(tmp) / f"{name}.urdf"
+            urdf.write_text(robot.with_insertion(0.0).to_urdf())
+            for peer, fn in (("rtb ik_LM (full pose)", bench_rtb), ("pybullet (pose)", bench_pybullet)):
+                try:
+                    rows[peer] = fn(robot, urdf, p[:n_peer], u[:n_peer], R[:n_peer])
+                except ImportError as exc:
+                    rows[peer] = {"skipped": f"not installed: {exc}"}
+        tables[name] = rows
     amap = bench_map(quick=args.quick)
-    report = {"machine": machine(), "targets": n, "peer_targets": n_peer, "rows": rows, "approach_map": amap}
+    report = {
+        "machine": machine(),
+        "targets": n,
+        "peer_targets": n_peer,
+        "rows": tables,
+        "approach_map": amap,
+    }
     OUT.mkdir(exist_ok=True)
     stem = "aim_quick" if args.quick else "aim"
     (OUT / f"{stem}.json").write_text(json.dumps(report, indent=2) + "\n")
     lines = [
-        f"# Aiming: 4 links + insertion, {n} pose targets (peers on {n_peer})",
+        f"# Aiming: position + tool axis, the insertion stage solved, {n} pose targets (peers on {n_peer})",
         "",
         "`python benchmarks/bench_aim.py" + (" --quick" if args.quick else "") + "`; 2-core shared machine, "
         "noisy.  Success: tip within 1e-6 mm and tool axis within 1e-6 rad by snakeik's FK of the answer.",
-        "",
-        "| solver | success | single median us | single p99 us | batch 1 thread /s | batch 2 threads /s |",
-        "|---|---|---|---|---|---|",
     ]
-    for name, r in rows.items():
-        if "skipped" in r:
-            lines.append(f"| {name} | {r['skipped']} | | | | |")
-            continue
-        b2 = f"{r['batch_2t_per_s']:,.0f}" if "batch_2t_per_s" in r else "-"
-        lines.append(
-            f"| {name} | {100 * r['success']:.1f} % | {r['single']['median_us']:.1f} | "
-            f"{r['single']['p99_us']:.1f} | {r['batch_1t_per_s']:,.0f} | {b2} |"
-        )
+    for name, rows in tables.items():
+        lines += [
+            "",
+            f"## {name} ({snakeik.preset(name).n} links + the stage)",
+            "",
+            "| solver | success | single median us | single p99 us | batch 1 thread /s | batch 2 threads /s "
+            "|",
+            "|---|---|---|---|---|---|",
+        ]
+        for solver, r in rows.items():
+            if "skipped" in r:
+                lines.append(f"| {solver} | {r['skipped']} | | | | |")
+                continue
+            b2 = f"{r['batch_2t_per_s']:,.0f}" if "batch_2t_per_s" in r else "-"
+            lines.append(
+                f"| {solver} | {100 * r['success']:.1f} % | {r['single']['median_us']:.1f} | "
+                f"{r['single']['p99_us']:.1f} | {r['batch_1t_per_s']:,.0f} | {b2} |"
+            )
+    mean4 = tables["paper-4link"]["snakeik"]["solutions_mean"]
     lines += [
         "",
-        f"snakeik found {rows['snakeik']['solutions_mean']:.2f} exact solutions per target on average.",
+        f"On paper-4link snakeik found {mean4:.2f} exact solutions per target on average.",
         "",
         f"Approach map (Fig. 9 scene, lesion (40, 30, 40) mm, standoff 20 mm, {amap['directions']} "
-        "directions): "
-        f"{amap['reached']} reached, {amap['feasible']} clear of the organs; "
+        f"directions): {amap['reached']} reached, {amap['feasible']} clear of the organs; "
         f"{amap['ms_1t']:.0f} ms with 1 thread, {amap['ms_2t']:.0f} ms with 2 (goal: 10,000 in 100 ms).",
     ]
     (OUT / f"{stem}.md").write_text("\n".join(lines) + "\n")

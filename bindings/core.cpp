@@ -13,6 +13,7 @@
 #include <string>
 
 #include "snakeik/aim.hpp"
+#include "snakeik/aim_long.hpp"
 #include "snakeik/exact_batch.hpp"
 #include "snakeik/exact_long.hpp"
 #include "snakeik/exact_search.hpp"
@@ -361,6 +362,77 @@ NB_MODULE(_core, m) {
         "spheres centers (m, 3), radii (m,) mm (base frame), link_radius mm; nearest: descend to the nearest pose "
         "where none reaches the target (else the reference): (q (N, 4), s (N,), tip (N, 3), "
         "axis (N, 3), error_mm (N,), error_rad (N,), clearance_mm (N,), solutions (N,) int, status (N,) int8).");
+
+    nb::class_<snakeik::AimLongModel>(m, "AimLongModel", "A lead module of 2n >= 6 links for aiming (aim_long.hpp).")
+        .def_ro("n", &snakeik::AimLongModel::n)
+        .def_ro("stage", &snakeik::AimLongModel::stage);
+    m.attr("AIM_LONG_MAX_LINKS") = snakeik::kAimLongMaxLinks;
+    m.def(
+        "aim_long_model",
+        [](const snakeik::Chain& c, bool stage, double ins_lo, double ins_hi, double s0) {
+            snakeik::AimLongModel model;
+            if (!snakeik::make_aim_long_model(c, stage, ins_lo, ins_hi, s0, model))
+                throw std::invalid_argument("chain has no links, more than 16, a zero last link, or ins_lo > ins_hi");
+            return model;
+        },
+        "chain"_a, "stage"_a, "ins_lo"_a, "ins_hi"_a, "s0"_a,
+        "The aiming model of a longer chain: the stage solved (within ins_lo..ins_hi, mm) or fixed at s0.");
+    m.def(
+        "aim_long",
+        [](const snakeik::AimLongModel& model, const In2& targets, const In2& directions, const In2& reference,
+           snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers, const In1& radii,
+           double link_radius, std::size_t threads) {
+            const auto n = static_cast<std::size_t>(model.n);
+            need_columns(targets, 3, "targets");
+            need_columns(directions, 3, "directions");
+            need_columns(reference, n + 1, "reference");
+            need_columns(centers, 3, "centers");
+            need_size(radii, centers.shape(0), "radii");
+            const std::size_t count = targets.shape(0);
+            if (directions.shape(0) != count) throw std::invalid_argument("directions must have one row per target");
+            if (reference.shape(0) != 1 && reference.shape(0) != count)
+                throw std::invalid_argument("reference must have 1 row or one row per target");
+            auto q = new_array<double>({count, n});
+            auto s = new_array<double>({count});
+            auto tip = new_array<double>({count, 3});
+            auto axis = new_array<double>({count, 3});
+            auto err = new_array<double>({count});
+            auto err_rad = new_array<double>({count});
+            auto clear = new_array<double>({count});
+            auto sols = new_array<int>({count});
+            auto status = new_array<std::int8_t>({count});
+            snakeik::AimBatchIO io;
+            io.targets = targets.data();
+            io.directions = directions.data();
+            io.reference = reference.data();
+            io.ref_rows = reference.shape(0);
+            io.q = q.data();
+            io.s = s.data();
+            io.tip = tip.data();
+            io.axis = axis.data();
+            io.error_mm = err.data();
+            io.error_rad = err_rad.data();
+            io.clearance_mm = clear.data();
+            io.solutions = sols.data();
+            io.status = reinterpret_cast<signed char*>(status.data());
+            snakeik::AimOptions opt;
+            opt.criterion = criterion;
+            opt.tol_mm = tol_mm;
+            opt.tol_rad = tol_rad;
+            opt.centers = centers.data();
+            opt.radii = radii.data();
+            opt.spheres = centers.shape(0);
+            opt.link_radius = link_radius;
+            {
+                nb::gil_scoped_release release;
+                snakeik::aim_long_batch(model, count, io, opt, threads);
+            }
+            return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status);
+        },
+        "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "tol_mm"_a, "tol_rad"_a, "centers"_a,
+        "radii"_a, "link_radius"_a, "threads"_a = 1,
+        "Position + tool axis for a longer chain: targets (N, 3) mm, directions (N, 3), reference (1 or N, n + 1) "
+        "= joints rad and stage mm: (q (N, n), s, tip, axis, error_mm, error_rad, clearance_mm, solutions, status).");
 
     // ------------------------------------------------------------------ the teleoperation tick
     nb::class_<snakeik::Teleop>(m, "Teleop", "One teleoperation loop: exact IK closest to the reference, then the "

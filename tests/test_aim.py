@@ -243,10 +243,10 @@ def test_directions_are_normalised_and_broadcast():
         (lambda r, p: solve_aim(r, p, [1.0, 0, 0], samples=2), "samples"),
         (lambda r, p: solve_aim(r, p, [1.0, 0, 0], tol_rad=0.0), "tol_rad must be a positive"),
         (lambda r, p: solve_aim(r, p, [1.0, 0, 0], reference=[0.0] * 3), "reference"),
-        (lambda r, p: snakeik.solve(r, p, direction=[1.0, 0, 0]), "insertion=False"),
+        (lambda r, p: solve_aim(r, p, [1.0, 0, 0], insertion="yes"), "insertion must be True or False"),
         (lambda r, p: snakeik.solve(r, p, method="dls", direction=[1.0, 0, 0]), "method 'exact' only"),
-        (lambda r, p: solve_aim(snakeik.preset("snake-3module"), p, [1.0, 0, 0]), "has 6 links"),
-        (lambda r, p: solve_aim(snakeik.preset("paper-2link"), p, [1.0, 0, 0]), "has 2 links"),
+        (lambda r, p: aim_solutions(snakeik.preset("snake-3module"), p[0], [1.0, 0, 0]), "has 6 links"),
+        (lambda r, p: solve_aim(snakeik.preset("paper-2link"), p, [1.0, 0, 0]), "needs 4 or more links"),
     ],
 )
 def test_bad_input_raises_one_line_naming_the_argument(call, match):
@@ -291,3 +291,16 @@ def test_clearance_is_the_best_solution_and_measured_independently():
     assert np.isinf(none.clearance_mm).all()
     with pytest.raises(ValueError, match="needs obstacles"):
         solve_aim(robot, tip[:3], axis[:3], criterion="clearance")
+
+
+def test_four_links_without_the_stage():
+    """insertion=False: the stage stays at robot.insertion; poses made there are reached, tilted ones not."""
+    robot = snakeik.preset("paper-4link").with_insertion(12.5)
+    _q, _s, tip, axis = _poses(robot, 200, seed=15, s_range=(12.5, 12.5))
+    res = snakeik.solve(robot, tip, direction=axis)  # insertion=False is the default of snakeik.solve
+    assert res.success.all() and (res.insertion == 12.5).all()
+    _check_verified(robot, res, tip, axis)
+    tilted = axis + 0.2 * np.random.default_rng(16).normal(size=axis.shape)
+    res = snakeik.solve(robot, tip, direction=tilted, insertion=False)
+    assert not res.success.any() and (res.insertion == 12.5).all()
+    _check_verified(robot, res, tip, tilted)

@@ -7,6 +7,7 @@
 
 #include "snakeik/batch.hpp"
 #include "snakeik/kinematics.hpp"
+#include "dense_solve.hpp"
 #include "search_common.hpp"
 
 namespace snakeik {
@@ -370,31 +371,6 @@ inline double angle_between(const double* a, const double* b) noexcept {
     return std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), unit_dot(a, b));
 }
 
-// Solves the 5x5 system A x = b in place (Gaussian elimination, partial pivoting); false when singular.
-bool solve5(double A[5][5], double b[5]) noexcept {
-    for (int c = 0; c < 5; ++c) {
-        int p = c;
-        for (int r = c + 1; r < 5; ++r)
-            if (std::fabs(A[r][c]) > std::fabs(A[p][c])) p = r;
-        if (!(std::fabs(A[p][c]) > 0)) return false;
-        if (p != c) {
-            for (int k = 0; k < 5; ++k) std::swap(A[p][k], A[c][k]);
-            std::swap(b[p], b[c]);
-        }
-        for (int r = c + 1; r < 5; ++r) {
-            const double f = A[r][c] / A[c][c];
-            for (int k = c; k < 5; ++k) A[r][k] -= f * A[c][k];
-            b[r] -= f * b[c];
-        }
-    }
-    for (int c = 4; c >= 0; --c) {
-        double v = b[c];
-        for (int k = c + 1; k < 5; ++k) v -= A[c][k] * b[k];
-        b[c] = v / A[c][c];
-    }
-    return true;
-}
-
 // Residual (6) of pose p: tip - target (mm) and a4 (axis - u) (mm), and its cost.
 double residual(const AimModel& am, const AimPose& p, const double* target, const double* u, double* res) noexcept {
     double tip[3], axis[3];
@@ -467,7 +443,7 @@ AimPose descend(const AimModel& am, AimPose p, const double* target, const doubl
                 b[r] = v;
             }
             for (int r = 0; r < 5; ++r) A[r][r] += lambda * tr / 5.0 + 1e-300;
-            if (!solve5(A, b)) {
+            if (!detail::solve_dense(&A[0][0], b, 5)) {
                 lambda *= 10;
                 continue;
             }

@@ -182,6 +182,27 @@ def aim_short(model: AimModel, targets: Annotated[NDArray[numpy.float64], dict(s
     Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): spheres centers (m, 3), radii (m,) mm (base frame), link_radius mm; nearest: descend to the nearest pose where none reaches the target (else the reference): (q (N, 4), s (N,), tip (N, 3), axis (N, 3), error_mm (N,), error_rad (N,), clearance_mm (N,), solutions (N,) int, status (N,) int8).
     """
 
+class AimLongModel:
+    """A lead module of 2n >= 6 links for aiming (aim_long.hpp)."""
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def stage(self) -> bool: ...
+
+AIM_LONG_MAX_LINKS: int = 16
+
+def aim_long_model(chain: Chain, stage: bool, ins_lo: float, ins_hi: float, s0: float) -> AimLongModel:
+    """
+    The aiming model of a longer chain: the stage solved (within ins_lo..ins_hi, mm) or fixed at s0.
+    """
+
+def aim_long(model: AimLongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], directions: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, tol_mm: float, tol_rad: float, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1) -> tuple:
+    """
+    Position + tool axis for a longer chain: targets (N, 3) mm, directions (N, 3), reference (1 or N, n + 1) = joints rad and stage mm: (q (N, n), s, tip, axis, error_mm, error_rad, clearance_mm, solutions, status).
+    """
+
 class Teleop:
     """
     One teleoperation loop: exact IK closest to the reference, then the velocity/acceleration clamp and the obstacle guard (teleop.hpp).

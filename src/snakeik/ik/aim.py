@@ -1,4 +1,4 @@
-"""Aiming the tool: exact IK for the tip position *and* the pointing direction (``docs/aiming.md``).
+"""Aiming the tool: IK for the tip position *and* the pointing direction (``docs/aiming.md``).
 
 The tool axis is the x axis of the tip frame (from the last joint to the tip).  A pointing direction is
 two constraints, the tip point three: five in all.  The paper's 4-link lead module has four joints; its
@@ -15,7 +15,13 @@ insertion stage (:attr:`Robot.insertion`, within :attr:`Robot.insertion_limits`)
 Where no solution lies inside the joint and insertion limits, the result is the pose inside them that a
 projected Gauss-Newton descent on ``|dp|^2 + (a_4 |du|)^2`` reaches from the solutions and the reference,
 flagged ``Status.UNREACHABLE`` with its position error (mm) and angle error (rad): a local minimum, the
-smallest found, never a claim of success.
+smallest found, never a claim of success.  With ``insertion=False`` the stage stays at ``robot.insertion``:
+four joints for five constraints, so only targets consistent with that stage are reached.
+
+Lead modules of 2n >= 6 links (``cpp/src/aim_long.cpp``) are redundant for a direction: the answer is the
+pose that minimum-norm Gauss-Newton steps reach from the reference, else from up to 256 deterministic
+seeds (every other one put on the target first by the exact 2n-link position solver); the stage is
+solved too with ``insertion=True``, fixed otherwise.  Every answer is verified by forward kinematics.
 
 Lengths mm, angles rad; targets and directions in the world frame.
 """
@@ -58,7 +64,11 @@ _CRITERIA = {
 _NO_CENTERS = np.empty((0, 3))
 _NO_RADII = np.empty(0)
 
-_MODELS: weakref.WeakKeyDictionary[Robot, _core.AimModel] = weakref.WeakKeyDictionary()
+_MODELS: weakref.WeakKeyDictionary[Robot, _core.AimModel | _core.AimLongModel] = weakref.WeakKeyDictionary()
+_FIXED_MODELS: weakref.WeakKeyDictionary[Robot, _core.AimModel | _core.AimLongModel] = (
+    weakref.WeakKeyDictionary()
+)
+_REASONS: weakref.WeakKeyDictionary[Robot, str | None] = weakref.WeakKeyDictionary()
 _DEFAULT_REFS: weakref.WeakKeyDictionary[Robot, Array] = weakref.WeakKeyDictionary()
 
 
@@ -104,7 +114,7 @@ class AimResult(IKResult):
         """Same result with batch shape ``shape``."""
         shape = tuple(shape)
         return AimResult(
-            q=self.q.reshape((*shape, 4)),
+            q=self.q.reshape((*shape, self.q.shape[-1])),
             tip=self.tip.reshape((*shape, 3)),
             error_mm=self.error_mm.reshape(shape),
             success=self.success.reshape(shape),
@@ -131,25 +141,41 @@ class AimResult(IKResult):
 
 
 def aim_reason(robot: Robot) -> str | None:
-    """Why :func:`solve_aim` refuses ``robot`` (with ``insertion=True``), or None (cached per robot)."""
-    if robot in _MODELS:
-        return None
+    """Why :func:`solve_aim` refuses ``robot``, or None (cached per robot).
+
+    4-link lead modules of the exact solver's form (the exact solver of eqs. A1-A6) and lead modules of
+    2n >= 6 links of the form of :mod:`snakeik.ik.exact.long` (Gauss-Newton from seeds) are covered.
+    """
+    if robot in _REASONS:
+        return _REASONS[robot]
     reason = supports_reason(robot)
-    if reason is not None:
-        return reason
-    if robot.n != 4:
-        return (
-            f"aiming (direction=) is solved for 4-link lead modules with the insertion stage; robot "
-            f"{robot.name!r} has {robot.n} links (modules of 2n >= 6 links are not offered yet)"
+    if reason is None and robot.n == 2:
+        reason = (
+            f"aiming (direction=) needs 4 or more links; robot {robot.name!r} has 2 (2 joints and the stage "
+            "cannot meet the 5 constraints of a position and a direction)"
         )
-    return None
+    if reason is None and robot.n > _core.AIM_LONG_MAX_LINKS:
+        reason = f"aiming (direction=) is offered up to {_core.AIM_LONG_MAX_LINKS} links; robot has {robot.n}"
+    _REASONS[robot] = reason
+    return reason
 
 
-def _model(robot: Robot) -> _core.AimModel:
-    model = _MODELS.get(robot)
+def _model(robot: Robot, stage: bool) -> _core.AimModel | _core.AimLongModel:
+    """The core's aiming model: the 4-link exact solver, or the longer modules' (stage solved or fixed)."""
+    cache = _MODELS if stage else _FIXED_MODELS
+    model = cache.get(robot)
     if model is None:
         lo, hi = (float(v) for v in robot.insertion_limits)
-        model = _MODELS[robot] = _core.aim_model(core_chain(robot), lo, hi)
+        s0 = float(robot.insertion)
+        if robot.n == 4:
+            model = (
+                _core.aim_model(core_chain(robot), lo, hi)
+                if stage
+                else _core.aim_model(core_chain(robot), s0, s0)
+            )
+        else:
+            model = _core.aim_long_model(core_chain(robot), stage, lo, hi, s0)
+        cache[robot] = model
     return model
 
 
@@ -186,27 +212,28 @@ def _to_base(robot: Robot, pts: Array, dirs: Array) -> tuple[Array, Array]:
 
 
 def _reference(robot: Robot, reference: ArrayLike | None, insertion_ref: float | None, count: int) -> Array:
+    n = robot.n
     if reference is None and insertion_ref is None:
         return _default_reference(robot)
     ref_s = robot.insertion if insertion_ref is None else float(insertion_ref)
     if not math.isfinite(ref_s):
         raise ValueError(f"reference_insertion must be finite (mm), got {insertion_ref!r}")
     if reference is None:
-        q = np.zeros((1, 4))
+        q = np.zeros((1, n))
     else:
-        q = np.asarray(as_vectors(reference, 4, "reference", "q1..q4 in rad"), dtype=np.float64).reshape(
-            -1, 4
+        q = np.asarray(as_vectors(reference, n, "reference", f"q1..q{n} in rad"), dtype=np.float64).reshape(
+            -1, n
         )
         if q.shape[0] not in (1, count):
-            raise ValueError(f"reference must have shape (4,) or ({count}, 4), got {np.shape(reference)}")
+            raise ValueError(f"reference must have shape ({n},) or ({count}, {n}), got {np.shape(reference)}")
     return np.ascontiguousarray(np.c_[q, np.full(q.shape[0], ref_s)])
 
 
 def _default_reference(robot: Robot) -> Array:
     ref = _DEFAULT_REFS.get(robot)
     if ref is None:
-        ref = np.zeros((1, 5))
-        ref[0, 4] = robot.insertion
+        ref = np.zeros((1, robot.n + 1))
+        ref[0, -1] = robot.insertion
         ref.setflags(write=False)
         _DEFAULT_REFS[robot] = ref
     return ref
@@ -234,17 +261,19 @@ def solve_aim(
     Parameters
     ----------
     robot : Robot
-        A 4-link lead module of the exact solver's form (``snakeik.ik.exact``); its base pose is honoured,
-        its ``insertion_limits`` bound the stage.
+        A 4-link lead module of the exact solver's form (``snakeik.ik.exact``), or a lead module of 2n >= 6
+        links of the form of ``snakeik.ik.exact.long``; its base pose is honoured, its
+        ``insertion_limits`` bound the stage.
     targets : array_like, shape (..., 3)
         Tip targets, mm (world frame).
     direction : array_like, shape (3,) or (..., 3)
         Tool axes (normalised here; world frame).
     insertion : bool
-        Solve the stage position too (required: four joints cannot meet five constraints).
+        Solve the stage position too (default here; ``snakeik.solve`` defaults to False).  False keeps the
+        stage at ``robot.insertion``: a 4-link module then reaches only targets consistent with it.
     criterion : {"closest", "limits", "clearance"}
         How one solution is chosen (module docstring).
-    reference : array_like, shape (4,) or (N, 4), optional
+    reference : array_like, shape (n,) or (N, n), optional
         Joint reference of ``"closest"``, rad (default zeros).
     reference_insertion : float, optional
         Stage reference of ``"closest"``, mm (default ``robot.insertion``).
@@ -254,7 +283,7 @@ def solve_aim(
     link_radius : float
         Capsule radius of every link, mm.
     samples : int
-        Samples of eq. A6 per branch and segment (>= 4; more only costs time).
+        Samples of eq. A6 per branch and segment (>= 4; more only costs time; 4 links only).
     tol_mm, tol_rad : float
         Success thresholds (mm, rad).
     nearest : bool
@@ -272,17 +301,14 @@ def solve_aim(
     Raises
     ------
     ValueError
-        A robot the solver does not cover, ``insertion=False``, bad shapes or values.
+        A robot the solver does not cover, bad shapes or values.
     """
     robot = check_robot(robot)
     reason = aim_reason(robot)
     if reason is not None:
         raise ValueError(reason)
-    if insertion is not True:
-        raise ValueError(
-            "insertion=False: a 4-link module has 4 joints for the 5 constraints of a position and a "
-            "direction; pass insertion=True to solve the stage position as the fifth joint"
-        )
+    if not isinstance(insertion, (bool, np.bool_)):
+        raise ValueError(f"insertion must be True or False, got {insertion!r}")
     if criterion not in _CRITERIA:
         raise ValueError(f"criterion must be one of {AIM_CRITERIA} for aiming, got {criterion!r}")
     samples = check_int(samples, "samples", minimum=4)
@@ -308,21 +334,25 @@ def solve_aim(
     ref = _reference(robot, reference, reference_insertion, count)
     if centers.shape[0] and not robot._base_is_identity:
         centers = (centers - robot.base[:3, 3]) @ robot.base[:3, :3]
-    q, s, tip, axis, err, err_rad, clear, sols, status = _core.aim_short(
-        _model(robot),
+    model = _model(robot, bool(insertion))
+    common = (
         np.ascontiguousarray(p_b),
         np.ascontiguousarray(u_b),
         ref,
         _CRITERIA[criterion],
-        samples,
-        float(tol_mm),
-        float(tol_rad),
+    )
+    obst = (
         np.ascontiguousarray(centers, dtype=np.float64),
         np.ascontiguousarray(radii, dtype=np.float64),
         rho,
-        bool(nearest),
-        threads,
     )
+    if isinstance(model, _core.AimModel):
+        out = _core.aim_short(
+            model, *common, samples, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads
+        )
+    else:
+        out = _core.aim_long(model, *common, float(tol_mm), float(tol_rad), *obst, threads)
+    q, s, tip, axis, err, err_rad, clear, sols, status = out
     if robot._base_is_identity:
         tip_w, axis_w = tip, axis
     else:
@@ -330,7 +360,7 @@ def solve_aim(
         tip_w, axis_w = tip @ R.T + t, axis @ R.T
     success = status == int(Status.REACHED)
     return AimResult(
-        q=q.reshape((*shape, 4)),
+        q=q.reshape((*shape, robot.n)),
         tip=tip_w.reshape((*shape, 3)),
         error_mm=err.reshape(shape),
         success=success.reshape(shape),
@@ -375,6 +405,11 @@ def aim_solutions(
     reason = aim_reason(robot)
     if reason is not None:
         raise ValueError(reason)
+    if robot.n != 4:
+        raise ValueError(
+            f"aim_solutions lists the finitely many poses of a 4-link module with its stage; robot "
+            f"{robot.name!r} has {robot.n} links (redundant for a direction: a continuous family)"
+        )
     samples = check_int(samples, "samples", minimum=4)
     pts = as_points(target, "target")
     if pts.shape != (3,):
@@ -382,7 +417,9 @@ def aim_solutions(
     dirs = _directions(direction, ())
     p_b, u_b = _to_base(robot, pts[None], dirs[None])
     lo, hi = (float(v) for v in robot.insertion_limits)
-    poses, _found = _core.aim_short_all(_model(robot), p_b[0].copy(), u_b[0].copy(), lo, hi, samples)
+    model = _model(robot, True)
+    assert isinstance(model, _core.AimModel)
+    poses, _found = _core.aim_short_all(model, p_b[0].copy(), u_b[0].copy(), lo, hi, samples)
     order = np.argsort(poses[:, 4], kind="stable")
     out: Array = poses[order]
     return out
