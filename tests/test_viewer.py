@@ -598,3 +598,22 @@ def test_gizmo_and_handle_refuse_bool_positions(fuzz_app: object) -> None:
     fuzz_app.wait_idle()
     t = fuzz_app.session.target
     assert (t is None and before is None) or np.array_equal(t, before)
+
+
+def test_tool_axis_is_the_tip_frames_x_axis() -> None:
+    """The drawn tool axis (docs/aiming.md) starts at the tip and runs TOOL_BEAM_MM along the tip's x axis."""
+    from snakeik.viewer.app import TOOL_BEAM_MM, ViewerApp
+    from snakeik.viewer.geometry import MM_TO_SCENE
+
+    session = ViewerSession.from_input(load_input("paper_fig9"))
+    with ViewerApp(session, port=0) as app:
+        assert not app.h_tool.visible
+        q = np.array([0.3, -0.5, 0.7, 0.2])
+        app.submit("q", (q, None))
+        assert app.wait_idle()
+        app.h_tool.visible = True  # as the "tool axis" box does
+        app.h_tool.points = app._tool_segment(session.view)
+        frame = np.asarray(snakeik.fk_frames(session.robot, session.view.q))[-1]
+        seg = np.asarray(app.h_tool.points, dtype=float)[0] / MM_TO_SCENE
+        np.testing.assert_allclose(seg[0], frame[:3, 3], atol=1e-3)
+        np.testing.assert_allclose(seg[1] - seg[0], TOOL_BEAM_MM * frame[:3, 0], atol=1e-3)

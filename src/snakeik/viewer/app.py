@@ -65,6 +65,10 @@ _GHOST_RGB = (175, 175, 190)
 _REACHED_RGB = (40, 180, 60)
 _MISSED_RGB = (240, 150, 20)
 _NEAREST_RGB = (200, 30, 30)
+_TOOL_RGB = (250, 190, 20)
+
+#: Length of the drawn tool axis beyond the tip (the "beam", docs/aiming.md), mm.
+TOOL_BEAM_MM = 40.0
 
 
 def import_viser() -> Any:
@@ -294,6 +298,15 @@ class ViewerApp:
             thickness_units="screen",
             visible=False,
         )
+        # the tool axis: the tip frame's x axis, drawn as a beam from the tip (docs/aiming.md)
+        self.h_tool = scene.add_line_segments(
+            "/robot/tool_axis",
+            self._tool_segment(v),
+            _TOOL_RGB,
+            thickness=3.0,
+            thickness_units="screen",
+            visible=False,
+        )
         # the target
         t0 = v.tip if v.target is None else v.target
         tr = max(1.5, 0.6 * s.link_radius) * MM_TO_SCENE
@@ -356,6 +369,7 @@ class ViewerApp:
                 ("world frame", [self.h_world, self.h_grid], True),
                 ("base frame", [self.h_base], True),
                 ("joint frames", [self.h_joint_frames], False),
+                ("tool axis", [self.h_tool], False),
                 ("organs", self.h_organs, True),
                 ("lines", self.h_lines + ([self.h_via] if self.h_via is not None else []), True),
             ):
@@ -470,6 +484,8 @@ class ViewerApp:
                 self._refuse(RefusedValue(f"a show/hide box must be true or false, got {on!r:.40}"))
                 return
             for h in handles:
+                if on and h is self.h_tool:  # updated only while shown: bring it to the current pose first
+                    h.points = self._tool_segment(self.session.view)
                 h.visible = on
 
         return cb
@@ -647,10 +663,19 @@ class ViewerApp:
             if self.h_joint_frames.visible:
                 self.h_joint_frames.batched_wxyzs = rotation_to_wxyz(v.frames[:, :3, :3]).astype(np.float32)
                 self.h_joint_frames.batched_positions = (v.frames[:, :3, 3] * MM_TO_SCENE).astype(np.float32)
+            if self.h_tool.visible:
+                self.h_tool.points = self._tool_segment(v)
             self._push_target(v, sync_fields, sync_gizmo)
             self._push_ghosts(v)
             self._push_text(v)
         self.updates += 1
+
+    @staticmethod
+    def _tool_segment(v: View) -> NDArray[np.float32]:
+        """The tool axis as one segment (1, 2, 3) in scene units: tip -> tip + TOOL_BEAM_MM * x_tip."""
+        tip = v.frames[-1][:3, 3]
+        end = tip + TOOL_BEAM_MM * v.frames[-1][:3, 0]
+        return (np.array([[tip, end]]) * MM_TO_SCENE).astype(np.float32)
 
     def _push_target(self, v: View, sync_fields: bool, sync_gizmo: bool) -> None:
         if v.target is None:
