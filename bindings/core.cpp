@@ -381,7 +381,7 @@ NB_MODULE(_core, m) {
         "aim_long",
         [](const snakeik::AimLongModel& model, const In2& targets, const In2& directions, const In2& reference,
            snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers, const In1& radii,
-           double link_radius, std::size_t threads) {
+           double link_radius, bool nearest, std::size_t threads) {
             const auto n = static_cast<std::size_t>(model.n);
             need_columns(targets, 3, "targets");
             need_columns(directions, 3, "directions");
@@ -423,6 +423,7 @@ NB_MODULE(_core, m) {
             opt.radii = radii.data();
             opt.spheres = centers.shape(0);
             opt.link_radius = link_radius;
+            opt.nearest = nearest;
             {
                 nb::gil_scoped_release release;
                 snakeik::aim_long_batch(model, count, io, opt, threads);
@@ -430,7 +431,7 @@ NB_MODULE(_core, m) {
             return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status);
         },
         "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "tol_mm"_a, "tol_rad"_a, "centers"_a,
-        "radii"_a, "link_radius"_a, "threads"_a = 1,
+        "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1,
         "Position + tool axis for a longer chain: targets (N, 3) mm, directions (N, 3), reference (1 or N, n + 1) "
         "= joints rad and stage mm: (q (N, n), s, tip, axis, error_mm, error_rad, clearance_mm, solutions, status).");
 

@@ -92,3 +92,15 @@ def test_cli_aim_writes_the_map_and_json(tmp_path, capsys):
     assert main(["aim", "paper_fig9", "--lesion", "40", "30", "40", "--standoff", "-5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err and "standoff" in err[-1]
+
+
+def test_map_of_a_six_link_module():
+    robot = snakeik.preset("snake-3module")
+    organs = load_scene("paper_fig9").obstacles
+    amap = approach_map(robot, LESION, 20.0, organs, count=200, link_radius=3.0)
+    assert amap.q.shape == (200, 6) and amap.reached.sum() > 150
+    b = amap.best
+    assert b >= 0
+    tip, axis = robot_tip_frames(robot, amap.q[b][None], [amap.insertion[b]])
+    np.testing.assert_allclose(tip[0], LESION - 20.0 * amap.directions[b], atol=1e-6)
+    np.testing.assert_allclose(axis[0], amap.directions[b], atol=1e-6)

@@ -243,7 +243,7 @@ AimLongAnswer aim_long(const AimLongModel& m, const double* target, const double
     double best_cost = kInf, best_res_cost = kInf;
     int converged = 0;
     const int wanted = opt.criterion == Criterion::Closest ? 1 : kAimLongCandidates;
-    int seeds = kAimLongSeeds;
+    int seeds = opt.nearest ? kAimLongSeeds : kAimLongQuickSeeds;
     if (m.has_position) {
         // a tip outside the workspace (the exact position solver's verdict, at the fixed stage or, with the stage
         // free, at the stage value nearest the target's x) cannot be aimed: a few seeds find the best compromise;

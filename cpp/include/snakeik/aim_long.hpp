@@ -21,6 +21,7 @@ namespace snakeik {
 
 inline constexpr int kAimLongMaxLinks = 16;
 inline constexpr int kAimLongSeeds = 256;      // seeds tried at most (the reference first)
+inline constexpr int kAimLongQuickSeeds = 32;   // seeds with opt.nearest false (maps: only what is reached)
 inline constexpr int kAimLongFarSeeds = 8;     // seeds for a tip outside the workspace (stage fixed)
 inline constexpr int kAimLongCandidates = 6;   // converged poses ranked by "limits" / "clearance"
 inline constexpr int kAimLongSteps = 100;      // Gauss-Newton steps per seed at most
@@ -51,7 +52,8 @@ struct AimLongAnswer {
 };
 
 // `target` (3) mm and `direction` (3, unit) in the frame of robot.base; `reference` (n + 1): joints rad and the
-// stage mm.  opt.samples is not used.
+// stage mm.  opt.samples is not used; opt.nearest false tries kAimLongQuickSeeds seeds instead of kAimLongSeeds
+// (for maps that only need what is reached: a target flagged unreachable may then be reachable).
 AimLongAnswer aim_long(const AimLongModel& m, const double* target, const double* direction, const double* reference,
                        const AimOptions& opt) noexcept;
 

@@ -289,7 +289,8 @@ def solve_aim(
     nearest : bool
         Where no solution lies inside the limits, descend to the nearest pose (module docstring); False
         returns the reference pose instead (with its own errors, still UNREACHABLE): for maps that only
-        need to know what is reached.
+        need to know what is reached.  On 2n-link modules False also tries 32 seeds instead of 256, so a
+        target flagged UNREACHABLE may be reachable (a map's "not reached" is then "not found").
     threads : int
         Threads of the batch (1: the calling thread; 0: one per core).
 
@@ -351,7 +352,7 @@ def solve_aim(
             model, *common, samples, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads
         )
     else:
-        out = _core.aim_long(model, *common, float(tol_mm), float(tol_rad), *obst, threads)
+        out = _core.aim_long(model, *common, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads)
     q, s, tip, axis, err, err_rad, clear, sols, status = out
     if robot._base_is_identity:
         tip_w, axis_w = tip, axis

@@ -125,7 +125,9 @@ def approach_map(
     Parameters
     ----------
     robot : Robot
-        A 4-link lead module (as :func:`snakeik.ik.aim.solve_aim`); its joint and insertion limits hold.
+        A robot :func:`snakeik.ik.aim.solve_aim` covers (4 links, or 2n >= 6); its joint and insertion limits
+        hold.  On 2n-link modules the map's solves try 32 seeds (``nearest=False``): "not reached" there means
+        "not found".
     lesion : array_like, shape (3,)
         Lesion point, mm (world frame).
     standoff_mm : float
