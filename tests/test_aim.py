@@ -304,3 +304,35 @@ def test_four_links_without_the_stage():
     res = snakeik.solve(robot, tip, direction=tilted, insertion=False)
     assert not res.success.any() and (res.insertion == 12.5).all()
     _check_verified(robot, res, tip, tilted)
+
+
+def test_cli_aims_a_csv_of_poses(tmp_path, capsys):
+    from snakeik.cli import main
+
+    robot = snakeik.preset("paper-4link")
+    _q, _s, tip, axis = _poses(robot, 6, seed=17)
+    poses = tmp_path / "poses.csv"
+    poses.write_text(
+        "x,y,z,dx,dy,dz\n"
+        + "".join(",".join(repr(float(v)) for v in (*t, *a)) + "\n" for t, a in zip(tip, axis, strict=True))
+    )
+    out = tmp_path / "out.csv"
+    assert main(["ik", "--input", str(poses), "--aim", "--insertion", "--output", str(out)]) == 0
+    assert "6/6 poses reached" in capsys.readouterr().out
+    rows = out.read_text().splitlines()
+    assert rows[0] == "q1,q2,q3,q4,insertion_mm,error_mm,error_rad,success,status" and len(rows) == 7
+    vals = np.array([[float(v) for v in r.split(",")[:5]] for r in rows[1:]])
+    t2, a2 = robot_tip_frames(robot, vals[:, :4], vals[:, 4])
+    assert np.abs(t2 - tip).max() <= 1e-6 and np.abs(a2 - axis).max() <= 1e-6
+    assert main(["ik", "--input", str(poses), "--aim", "--insertion", "--json"]) == 0
+    import json
+
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["reached"] == 6 and len(doc["results"]) == 6 and doc["results"][0]["status"] == "REACHED"
+    # a fixed stage cannot aim these: exit 1, every row flagged
+    assert main(["ik", "--input", str(poses), "--aim", "--output", str(out)]) == 1
+    capsys.readouterr()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y,z\n1,2,3\n")
+    assert main(["ik", "--input", str(bad), "--aim"]) == 2
+    assert "dx, dy, dz" in capsys.readouterr().err

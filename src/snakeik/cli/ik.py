@@ -79,6 +79,12 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "with --insertion the stage position is solved as the fifth joint (docs/aiming.md)",
     )
     p.add_argument(
+        "--aim",
+        action="store_true",
+        help="with --input: the CSV has columns dx, dy, dz too (a tool direction per row); writes "
+        "q1..qn,insertion_mm,error_mm,error_rad,success,status",
+    )
+    p.add_argument(
         "--insertion",
         action="store_true",
         help="with --direction: solve the insertion stage position too (mm, within the robot's "
@@ -412,6 +418,129 @@ def _run_aim(args: argparse.Namespace, robot: Robot, method: str, options: dict[
     return 0 if bool(res.success) else 1
 
 
+def read_poses(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Targets (N, 3) and directions (N, 3) from a CSV file with the named columns x,y,z,dx,dy,dz."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"--input file not found: {path}")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"--input {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
+    names = ("x", "y", "z", "dx", "dy", "dz")
+    head = [c.strip().lower() for c in rows[0]] if rows else []
+    if not set(names) <= set(head):
+        raise ValueError(
+            f"--input {path} with --aim: the header must name columns {', '.join(names)}, got {head}"
+        )
+    cols = [head.index(k) for k in names]
+    data = rows[1:]
+    if not data:
+        raise ValueError(f"--input {path} has no poses (only the header)")
+    out = np.empty((len(data), 6))
+    for i, r in enumerate(data):
+        try:
+            out[i] = [parse_number(r[c], "cell") for c in cols]
+        except (ValueError, IndexError):
+            raise ValueError(
+                f"--input {path}: data row {i + 1} is not six finite decimal numbers x, y, z, dx, dy, dz: {r}"
+            ) from None
+    return out[:, :3], out[:, 3:]
+
+
+def _run_aim_file(args: argparse.Namespace, robot: Robot, method: str, options: dict[str, Any]) -> int:
+    """``--input CSV --aim``: a position and a tool direction per row; the CSV of poses out."""
+    from snakeik.ik.aim import AimResult
+
+    if args.xyz:
+        raise ValueError("give either X Y Z or --input, not both")
+    check_output_file(args.output, "--output")
+    targets, dirs = read_poses(args.input)
+    res = solve(robot, targets, method=method, **{**options, "direction": dirs, "insertion": args.insertion})
+    assert isinstance(res, AimResult)
+    names = [Status(int(v)).name for v in res.status.tolist()]
+    header = [f"q{i + 1}" for i in range(robot.n)] + [
+        "insertion_mm",
+        "error_mm",
+        "error_rad",
+        "success",
+        "status",
+    ]
+
+    def write(stream: IO[str]) -> None:
+        w = csv.writer(stream, lineterminator="\n")
+        w.writerow(header)
+        rows = zip(
+            res.q.tolist(),
+            res.insertion.tolist(),
+            res.error_mm.tolist(),
+            res.error_rad.tolist(),
+            res.success.tolist(),
+            names,
+            strict=True,
+        )
+        for q, s, e, a, ok, st in rows:
+            w.writerow([repr(v) for v in q] + [repr(s), repr(e), repr(a), "true" if ok else "false", st])
+
+    reached = int(res.success.sum())
+    if args.output:
+        with atomic_output(args.output, "w") as fh:
+            write(fh)
+        summary = {
+            "robot": robot.name,
+            "method": method,
+            "poses": int(targets.shape[0]),
+            "reached": reached,
+            "max_error_mm": float(res.error_mm.max()),
+            "max_error_rad": float(res.error_rad.max()),
+        }
+        if args.json:
+            print(dump_json(summary))
+        else:
+            print(
+                f"{reached}/{targets.shape[0]} poses reached ({method} aim, robot {robot.name}); max error "
+                f"{summary['max_error_mm']:.3g} mm, {summary['max_error_rad']:.3g} rad; wrote {args.output}"
+            )
+    elif args.json:
+        print(
+            dump_json(
+                {
+                    "robot": robot.name,
+                    "method": method,
+                    "poses": int(targets.shape[0]),
+                    "reached": reached,
+                    "results": [
+                        {
+                            "target": t,
+                            "direction": d,
+                            "q": q,
+                            "insertion_mm": s,
+                            "error_mm": e,
+                            "error_rad": a,
+                            "success": ok,
+                            "status": st,
+                        }
+                        for t, d, q, s, e, a, ok, st in zip(
+                            targets.tolist(),
+                            dirs.tolist(),
+                            res.q.tolist(),
+                            res.insertion.tolist(),
+                            res.error_mm.tolist(),
+                            res.error_rad.tolist(),
+                            res.success.tolist(),
+                            names,
+                            strict=True,
+                        )
+                    ],
+                }
+            )
+        )
+    else:
+        write(sys.stdout)
+    return 0 if reached == targets.shape[0] else 1
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``snakeik ik``; exit status 0 when every target is reached, else 1."""
     if args.list_methods:
@@ -423,9 +552,17 @@ def run(args: argparse.Namespace) -> int:
     method = resolve_method(args.method)
     options = _method_options(args)
     if args.input:
-        if args.direction is not None or args.insertion:
+        if args.direction is not None:
             raise ValueError(
-                "--direction/--insertion aim one target X Y Z; a CSV of poses is not offered yet"
+                "--direction aims one target X Y Z; for a CSV give columns dx, dy, dz with --aim"
             )
+        if args.aim:
+            return _run_aim_file(args, robot, method, options)
+        if args.insertion:
+            raise ValueError("--insertion solves the stage with --aim (CSV) or --direction (one target)")
         return _run_file(args, robot, method, options)
+    if args.aim:
+        raise ValueError(
+            "--aim reads directions from --input CSV columns dx, dy, dz; for one target: --direction"
+        )
     return _run_one(args, robot, method, options)
