@@ -336,3 +336,20 @@ def test_cli_aims_a_csv_of_poses(tmp_path, capsys):
     bad.write_text("x,y,z\n1,2,3\n")
     assert main(["ik", "--input", str(bad), "--aim"]) == 2
     assert "dx, dy, dz" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_special_postures_are_reached(name):
+    """Near-singular poses: half the joints exactly at 0, +-pi/2 or pi (links 2-3 stretched straight up puts
+    the wrist at the top of its reach, an isolated stage value; theta4 = pi folds the tool back: a double
+    root of eq. A4); 20,000 such poses, all reached."""
+    robot = snakeik.preset(name)
+    rng = np.random.default_rng(18)
+    q = rng.uniform(-np.pi, np.pi, (20_000, 4))
+    special = np.array([0.0, np.pi / 2, -np.pi / 2, np.pi])[rng.integers(0, 4, q.shape)]
+    q = np.where(rng.random(q.shape) < 0.5, special, q)
+    s = rng.uniform(-50.0, 50.0, len(q))
+    tip, axis = robot_tip_frames(robot, q, s)
+    res = solve_aim(robot, tip, axis)
+    _check_verified(robot, res, tip, axis)
+    assert res.success.all(), f"{np.count_nonzero(~res.success)} of 20,000 not reached"

@@ -112,3 +112,17 @@ def test_targets_beyond_reach_are_flagged_with_their_errors():
     assert (res.status == Status.UNREACHABLE).all() and not res.success.any()
     assert (res.error_mm >= np.array([5.0, 50.0]) - 1e-9).all()
     _verify(robot, res, tip, axis)
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_special_postures_are_reached(name):
+    """Half the joints exactly at 0, +-pi/2 or pi (straight and folded sub-chains): all 5,000 reached."""
+    robot = snakeik.preset(name)
+    rng = np.random.default_rng(19)
+    q = rng.uniform(-np.pi, np.pi, (5_000, robot.n))
+    special = np.array([0.0, np.pi / 2, -np.pi / 2, np.pi])[rng.integers(0, 4, q.shape)]
+    q = np.where(rng.random(q.shape) < 0.5, special, q)
+    tip, axis = robot_tip_frames(robot, q, np.zeros(len(q)))
+    res = solve_aim(robot, tip, axis, insertion=False, threads=2)
+    _verify(robot, res, tip, axis)
+    assert res.success.all(), f"{np.count_nonzero(~res.success)} of 5,000 not reached"

@@ -23,7 +23,9 @@ constexpr double kClearanceTieWeight = 1e-6;  // mm per rad, as the position sol
 constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
 constexpr int kGridStarts = 18;  // the grid of the unreachable case: 3 stage values x 2 azimuths x 3 theta2
 constexpr int kSeedSteps = 12;   // descent steps from each start before the best goes on
-constexpr int kPolishSteps = 12;  // POLISH_STEPS of the position solver
+constexpr int kPolishSteps = 30;  // Gauss-Newton steps of a root's polish at most (stopped at rounding)
+constexpr double kBreakpointG = 1e-4;
+constexpr double kTangentG = 1e-9;     // an extremum of g this close to zero is tried as a double root  // |u . z3| at a breakpoint below which its poses are polished and tried
 constexpr double kFixedStageG = 1e-8;  // |u . z3| at a fixed stage below which its pose is polished and tried
 constexpr double kAcceptMm = 1e-7, kAcceptRad = 1e-8;  // a polished root is a solution within these
 constexpr int kGoldenSteps = 20;
@@ -292,8 +294,8 @@ int breakpoints(const ShortModel& m, const double* w, double s_lo, double s_hi, 
     for (int pm = -1; pm <= 1; pm += 2) {
         const double L = a2 + pm * a3;
         const double h = L * L - z * z;
-        if (h < 0) continue;
-        const double sh = std::sqrt(h);
+        if (h < -1e-12 * L * L) continue;  // (a wrist at the top of its reach, h = 0, may round below zero)
+        const double sh = std::sqrt(std::max(h, 0.0));
         const double cands[4] = {a1 + sh, a1 - sh, -a1 + sh, -a1 - sh};
         for (double r : cands)
             if (r >= 0) R[nR++] = r * r;
@@ -302,8 +304,8 @@ int breakpoints(const ShortModel& m, const double* w, double s_lo, double s_hi, 
     // R^2 + (2 m0 - 4 D) R + m0^2 + 4 D a3^2 = 0
     const double b = 2.0 * m0 - 4.0 * D, c = m0 * m0 + 4.0 * D * a3 * a3;
     const double disc = b * b - 4.0 * c;
-    if (disc >= 0) {
-        const double sq = std::sqrt(disc);
+    if (disc >= -1e-12 * b * b) {
+        const double sq = std::sqrt(std::max(disc, 0.0));
         const double q = -0.5 * (b + std::copysign(sq, b));
         R[nR++] = q;
         if (q != 0) R[nR++] = c / q;
@@ -314,8 +316,8 @@ int breakpoints(const ShortModel& m, const double* w, double s_lo, double s_hi, 
     if (x > s_lo && x < s_hi) out[n++] = x;
     for (int i = 0; i < nR; ++i) {
         const double t = R[i] - y * y;
-        if (!(t >= 0)) continue;
-        const double st = std::sqrt(t);
+        if (!(t >= -1e-12 * std::max(R[i], 1.0))) continue;
+        const double st = std::sqrt(std::max(t, 0.0));
         const double ss[2] = {x - st, x + st};
         for (double v : ss)
             if (v > s_lo && v < s_hi && n < kMaxBreaks) out[n++] = v;
@@ -645,8 +647,8 @@ int aim_short_all(const AimModel& am, const double* target, const double* direct
             xe = f1 < f2 ? x1 : x2;
             fe = std::min(f1, f2);
         }
-        if (fe > 0) return;  // g keeps its sign: no root here
-        if (fe == 0) {
+        if (fe > kTangentG) return;  // g keeps its sign: no root here
+        if (fe >= 0) {  // a tangency (a double root) to rounding: its pose is polished and verified by add()
             AimPose p;
             pose_at(m, w, u, xe, k, sg, p);
             add(p);
@@ -666,6 +668,18 @@ int aim_short_all(const AimModel& am, const double* target, const double* direct
                 AimPose p;
                 pose_at(m, w, u, lo, k, sg, p);
                 add(p);
+            }
+        }
+    }
+    // An isolated solution sits on a breakpoint itself (e.g. links 2-3 stretched straight up: the wrist at the
+    // top of its reach, where a feasible interval shrinks to one stage value); try every branch there.
+    for (int b = 0; b < nb; ++b) {
+        for (k = 0; k < 2; ++k) {
+            for (sg = -1; sg <= 1; sg += 2) {
+                if (!(std::fabs(g_at(m, w, u, br[b], k, sg)) <= kBreakpointG)) continue;
+                AimPose p;
+                pose_at(m, w, u, br[b], k, sg, p);
+                add(p);  // polished and verified: a pose that does not converge is dropped
             }
         }
     }
