@@ -7,20 +7,20 @@
 
 #include "snakeik/batch.hpp"
 #include "snakeik/kinematics.hpp"
+#include "aim_common.hpp"
 #include "dense_solve.hpp"
-#include "search_common.hpp"
 
 namespace snakeik {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kTwoPi = 2.0 * kPi;
+using aim::detail::angle_between;
+using aim::detail::clampd;
+using aim::detail::kPi;
+using aim::detail::wrap;
 constexpr int kMaxBreaks = 40;
 constexpr int kIllinoisSteps = 80;
 constexpr int kDescentSteps = 40;
 constexpr int kDescentStarts = 6;
-constexpr double kClearanceTieWeight = 1e-6;  // mm per rad, as the position solver's _CLEARANCE_TIE_WEIGHT
-constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
 constexpr int kGridStarts = 18;  // the grid of the unreachable case: 3 stage values x 2 azimuths x 3 theta2
 constexpr int kSeedSteps = 12;   // descent steps from each start before the best goes on
 constexpr int kPolishSteps = 30;  // Gauss-Newton steps of a root's polish at most (stopped at rounding)
@@ -34,7 +34,6 @@ constexpr int kMaxDepth = 24;         // halvings of one base interval
 constexpr double kMaxChord = 0.1;     // largest joint chord of a leaf interval (~0.1 rad)
 constexpr double kGolden = 0.6180339887498949;  // (sqrt 5 - 1) / 2
 
-inline double wrap(double a) noexcept { return a - kTwoPi * std::floor((a + kPi) / kTwoPi); }
 
 // One 3x3 rotation, column-major by axis: x, y, z columns.
 struct Rot {
@@ -368,10 +367,6 @@ void pose_tip(const AimModel& am, const AimPose& p, double* tip, double* axis) n
     axis[2] = t[8];
 }
 
-inline double angle_between(const double* a, const double* b) noexcept {
-    const double cx = a[1] * b[2] - a[2] * b[1], cy = a[2] * b[0] - a[0] * b[2], cz = a[0] * b[1] - a[1] * b[0];
-    return std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), unit_dot(a, b));
-}
 
 // Residual (6) of pose p: tip - target (mm) and a4 (axis - u) (mm), and its cost.
 double residual(const AimModel& am, const AimPose& p, const double* target, const double* u, double* res) noexcept {
@@ -387,7 +382,6 @@ double residual(const AimModel& am, const AimPose& p, const double* target, cons
     return c;
 }
 
-inline double clampd(double v, double lo, double hi) noexcept { return v < lo ? lo : (v > hi ? hi : v); }
 
 void clamp_pose(const AimModel& am, double s_lo, double s_hi, AimPose& p) noexcept {
     for (int i = 0; i < 4; ++i) p.q[i] = clampd(p.q[i], am.m.lower[i], am.m.upper[i]);
@@ -470,64 +464,21 @@ AimPose descend(const AimModel& am, AimPose p, const double* target, const doubl
     return p;
 }
 
-// Brings q into the joint limits by whole turns; false where some angle has no equivalent inside.
-bool fit_limits(const ShortModel& m, double* q) noexcept {
-    for (int i = 0; i < 4; ++i) {
-        const double lo = m.lower[i], hi = m.upper[i];
-        double v = q[i];
-        if (v < lo || v > hi) {
-            if (v < lo && lo - v <= 1e-9) {
-                v = lo;
-            } else if (v > hi && v - hi <= 1e-9) {
-                v = hi;
-            } else {
-                v = lo + (v - lo) - kTwoPi * std::floor((v - lo) / kTwoPi);
-                if (v > hi) return false;
-            }
-        }
-        q[i] = v;
-    }
-    return true;
-}
-
-// The smallest signed clearance between the link capsules (segments between the joint points, the stage's
-// point first) and the spheres, mm; +inf without spheres (redundancy.min_clearance).
+// The smallest capsule-sphere clearance of pose p (the stage's point first), mm; +inf without spheres.
 double min_clearance(const AimModel& am, const AimPose& p, const AimOptions& opt) noexcept {
-    if (opt.spheres == 0) return std::numeric_limits<double>::infinity();
+    if (opt.spheres == 0) return aim::detail::kInf;
     double pts[5 * 3];
     fk_points(am.chain, p.q, pts);
     for (int i = 0; i < 5; ++i) pts[3 * i] += p.s;
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t j = 0; j < opt.spheres; ++j) {
-        const double* c = opt.centers + 3 * j;
-        for (int i = 0; i < 4; ++i) {
-            const double v = exact::detail::segment_point_distance(pts + 3 * i, pts + 3 * (i + 1), c, kLengthEpsMm) -
-                             opt.radii[j] - opt.link_radius;
-            best = std::min(best, v);
-        }
-    }
-    return best;
+    return aim::detail::capsule_clearance(pts, 4, opt);
 }
 
 double criterion_cost(const AimModel& am, const AimPose& p, const double* ref, Criterion crit,
                       const AimOptions& opt) noexcept {
-    double d = 0;
-    for (int i = 0; i < 4; ++i) {
-        const double e = wrap(p.q[i] - ref[i]);
-        d += e * e;
-    }
-    const double ds = (p.s - ref[4]) / am.m.scale;
-    d += ds * ds;
-    if (crit == Criterion::Clearance) return -min_clearance(am, p, opt) + kClearanceTieWeight * std::sqrt(d);
-    if (crit != Criterion::Limits) return d;
-    double c = 0;
-    for (int i = 0; i < 4; ++i) {
-        const double lo = am.m.lower[i], hi = am.m.upper[i];
-        const double half = std::max(0.5 * (hi - lo), 1e-12);
-        const double zz = (p.q[i] - 0.5 * (lo + hi)) / half;
-        c += zz * zz;
-    }
-    return c + 1e-9 * std::sqrt(d);
+    const double d = aim::detail::pose_distance_sq(p.q, ref, 4, p.s, ref[4], am.m.scale);
+    const double lim = crit == Criterion::Limits ? aim::detail::limits_cost(am.m.lower, am.m.upper, 4, p.q) : 0.0;
+    const double clr = crit == Criterion::Clearance ? min_clearance(am, p, opt) : 0.0;
+    return aim::detail::criterion_cost(crit, d, lim, clr);
 }
 
 }  // namespace
@@ -747,7 +698,7 @@ AimAnswer aim_short(const AimModel& am, const double* target, const double* dire
     int inside = 0;
     for (int i = 0; i < found; ++i) {
         AimPose p = all[i];
-        if (!fit_limits(m, p.q)) continue;
+        if (!aim::detail::fit_joints(m.lower, m.upper, 4, p.q)) continue;
         double tip[3], axis[3];
         pose_tip(am, p, tip, axis);
         const double e = std::sqrt((tip[0] - target[0]) * (tip[0] - target[0]) +

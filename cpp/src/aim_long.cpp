@@ -5,24 +5,21 @@
 #include <cmath>
 #include <limits>
 
+#include "aim_common.hpp"
 #include "dense_solve.hpp"
-#include "search_common.hpp"
 #include "snakeik/batch.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace snakeik {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kTwoPi = 2.0 * kPi;
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kClearanceTieWeight = 1e-6;  // mm per rad
-constexpr double kLengthEpsMm = 1e-12;
+using aim::detail::angle_between;
+using aim::detail::clampd;
+using aim::detail::kInf;
+using aim::detail::kPi;
 constexpr double kConverge = 0.01;            // a seed has converged at this fraction of both tolerances
 constexpr int kMaxUnknowns = kAimLongMaxLinks + 1;
 
-inline double wrap(double a) noexcept { return a - kTwoPi * std::floor((a + kPi) / kTwoPi); }
-inline double clampd(double v, double lo, double hi) noexcept { return v < lo ? lo : (v > hi ? hi : v); }
 
 struct Pose {
     double q[kAimLongMaxLinks];
@@ -53,10 +50,6 @@ void evaluate(const AimLongModel& m, const Pose& p, const double* target, const 
     for (double r : e.res) e.cost += r * r;
 }
 
-inline double angle_between(const double* a, const double* b) noexcept {
-    const double cx = a[1] * b[2] - a[2] * b[1], cy = a[2] * b[0] - a[0] * b[2], cz = a[0] * b[1] - a[1] * b[0];
-    return std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
-}
 
 inline double tip_error(const Eval& e) noexcept {
     return std::sqrt(e.res[0] * e.res[0] + e.res[1] * e.res[1] + e.res[2] * e.res[2]);
@@ -146,42 +139,16 @@ double min_clearance(const AimLongModel& m, const Pose& p, const AimOptions& opt
     double pts[(kAimLongMaxLinks + 1) * 3];
     fk_points(m.chain, p.q, pts);
     for (int i = 0; i <= m.n; ++i) pts[3 * i] += p.s;
-    double best = kInf;
-    for (std::size_t j = 0; j < opt.spheres; ++j)
-        for (int i = 0; i < m.n; ++i) {
-            const double v = exact::detail::segment_point_distance(pts + 3 * i, pts + 3 * (i + 1), opt.centers + 3 * j,
-                                                                   kLengthEpsMm) -
-                             opt.radii[j] - opt.link_radius;
-            best = std::min(best, v);
-        }
-    return best;
-}
-
-double distance_cost(const AimLongModel& m, const Pose& p, const double* ref) noexcept {
-    double d = 0;
-    for (int i = 0; i < m.n; ++i) {
-        const double e = wrap(p.q[i] - ref[i]);
-        d += e * e;
-    }
-    const double ds = (p.s - ref[m.n]) / m.scale;
-    return d + ds * ds;
+    return aim::detail::capsule_clearance(pts, m.n, opt);
 }
 
 double cost_of(const AimLongModel& m, const Pose& p, const double* ref, const AimOptions& opt) noexcept {
-    const double d = distance_cost(m, p, ref);
-    if (opt.criterion == Criterion::Clearance) return -min_clearance(m, p, opt) + kClearanceTieWeight * std::sqrt(d);
-    if (opt.criterion == Criterion::Limits) {
-        double c = 0;
-        for (int i = 0; i < m.n; ++i) {
-            const double lo = m.chain.lower[i], hi = m.chain.upper[i];
-            if (!(std::isfinite(lo) && std::isfinite(hi))) continue;
-            const double half = std::max(0.5 * (hi - lo), 1e-12);
-            const double z = (p.q[i] - 0.5 * (lo + hi)) / half;
-            c += z * z;
-        }
-        return c + 1e-9 * std::sqrt(d);
-    }
-    return d;
+    const Criterion c = opt.criterion;
+    const double d = aim::detail::pose_distance_sq(p.q, ref, m.n, p.s, ref[m.n], m.scale);
+    const double lim =
+        c == Criterion::Limits ? aim::detail::limits_cost(m.chain.lower.data(), m.chain.upper.data(), m.n, p.q) : 0.0;
+    const double clr = c == Criterion::Clearance ? min_clearance(m, p, opt) : 0.0;
+    return aim::detail::criterion_cost(c, d, lim, clr);
 }
 
 // Seed k >= 1: a Weyl sequence over the joint ranges (finite parts of [-pi, pi] where a range is wider), the
@@ -201,18 +168,6 @@ void seed(const AimLongModel& m, int k, const double* target, Pose& p) noexcept 
     p.s = m.stage ? clampd(target[0] - m.scale + 2.0 * m.scale * t, m.ins_lo, m.ins_hi) : m.s0;
 }
 
-bool fit_limits(const AimLongModel& m, Pose& p) noexcept {
-    for (int i = 0; i < m.n; ++i) {
-        const double lo = m.chain.lower[i], hi = m.chain.upper[i];
-        double v = p.q[i];
-        if (v < lo || v > hi) {
-            v = lo + (v - lo) - kTwoPi * std::floor((v - lo) / kTwoPi);
-            if (v > hi) return false;
-        }
-        p.q[i] = v;
-    }
-    return true;
-}
 
 }  // namespace
 
@@ -278,7 +233,7 @@ AimLongAnswer aim_long(const AimLongModel& m, const double* target, const double
             best_res_cost = e.cost;
             best_res = p;
         }
-        if (!ok || !fit_limits(m, p)) continue;
+        if (!ok || !aim::detail::fit_joints(m.chain.lower.data(), m.chain.upper.data(), m.n, p.q)) continue;
         ++converged;
         const double c = cost_of(m, p, reference, opt);
         if (c < best_cost) {
