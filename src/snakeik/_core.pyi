@@ -170,7 +170,7 @@ class AimModel:
 def aim_model(chain: Chain, ins_lo: float, ins_hi: float) -> AimModel:
     """The aiming model of a 4-link chain and its insertion limits (mm)."""
 
-DEFAULT_AIM_SAMPLES: int = 8
+DEFAULT_AIM_SAMPLES: int = 4
 
 def aim_short_all(model: AimModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], direction: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], s_lo: float, s_hi: float, samples: int) -> tuple:
     """

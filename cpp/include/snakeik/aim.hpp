@@ -25,7 +25,7 @@ namespace snakeik {
 // four branches, and the tested modules show at most 12).
 inline constexpr int kMaxAimSolutions = 32;
 // Samples of g per branch and segment of s (eq. A6) when none are given.
-inline constexpr int kDefaultAimSamples = 8;
+inline constexpr int kDefaultAimSamples = 4;
 // The most samples per branch and segment (larger values are taken as this).
 inline constexpr int kMaxAimSamples = 256;
 
