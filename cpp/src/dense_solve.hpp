@@ -1,4 +1,5 @@
-// A small dense linear solve shared by the aiming solvers (aim.cpp, aim_long.cpp).  Internal: not installed.
+// The small dense linear solve of the core (exact_search.cpp's projected Levenberg-Marquardt steps, aim.cpp,
+// aim_long.cpp).  Internal: not installed.
 #pragma once
 
 #include <cmath>
@@ -7,7 +8,8 @@
 namespace snakeik {
 namespace detail {
 
-// Solves A x = b in place for an n x n row-major A (n <= 16): Gaussian elimination with partial pivoting;
+// Solves A x = b in place for an n x n row-major A (n <= 16): Gaussian elimination with partial pivoting (LAPACK
+// gesv's pivoting: the first row of largest magnitude);
 // the solution replaces b.  False (A, b clobbered) when a pivot is zero.
 inline bool solve_dense(double* A, double* b, int n) noexcept {
     for (int c = 0; c < n; ++c) {

@@ -17,6 +17,7 @@
 #include <limits>
 
 #include "branch_inline.hpp"
+#include "dense_solve.hpp"
 #include "search_common.hpp"
 #include "snakeik/batch.hpp"
 #include "snakeik/exact_branch.hpp"
@@ -856,31 +857,6 @@ void nearest_reachable(const Ctx& c, double* q) noexcept {
     }
 }
 
-// Solves A x = b (n x n, row-major, overwritten) by Gaussian elimination with partial pivoting (LAPACK gesv's
-// pivoting: the first row of largest magnitude).
-void solve_linear(int n, double* A, double* b) noexcept {
-    for (int k = 0; k < n; ++k) {
-        int p = k;
-        for (int r = k + 1; r < n; ++r)
-            if (std::fabs(A[r * n + k]) > std::fabs(A[p * n + k])) p = r;
-        if (p != k) {
-            for (int j = 0; j < n; ++j) std::swap(A[k * n + j], A[p * n + j]);
-            std::swap(b[k], b[p]);
-        }
-        const double piv = A[k * n + k];
-        for (int r = k + 1; r < n; ++r) {
-            const double f = A[r * n + k] / piv;
-            for (int j = k; j < n; ++j) A[r * n + j] -= f * A[k * n + j];
-            b[r] -= f * b[k];
-        }
-    }
-    for (int k = n - 1; k >= 0; --k) {
-        double s = b[k];
-        for (int j = k + 1; j < n; ++j) s -= A[k * n + j] * b[j];
-        b[k] = s / A[k * n + k];
-    }
-}
-
 // The tip of configuration q on the robot's chain and the position Jacobian there (kinematics.hpp's jacobian from
 // one walk down the chain: column i = z_{i-1} x (tip - o_{i-1})), d tip / d q (3, n) row-major; returns
 // |tip - p|^2 and r = tip - p.
@@ -941,7 +917,8 @@ double projected_lm(const Ctx& c, double* q, const double* p, const double* lo, 
             A[i * n + i] = A[i * n + i] + (lam * (A[i * n + i] + kLmDiagFloor) + (active[i] ? 1.0 : 0.0));
             rhs[i] = active[i] ? 0.0 : g[i];
         }
-        solve_linear(n, A, rhs);
+        // A is the damped normal matrix (positive definite): every pivot is nonzero
+        detail::solve_dense(A, rhs, n);
         double qn[4], rn[3], Jn[12];
         for (int i = 0; i < n; ++i) qn[i] = clip(q[i] + (-rhs[i]), lo[i], hi[i]);
         const double fn = tip_jacobian(c.lim, n, qn, p, rn, Jn);
