@@ -92,6 +92,72 @@ struct Batch {
     }
 };
 
+// The outputs of a batch of aim solves for targets (count, 3), directions (count, 3) and reference (1 or count,
+// n + 1): joints and stage (shapes checked).
+struct AimBatch {
+    std::size_t count;
+    Out<double> q, s, tip, axis, err, err_rad, clear;
+    Out<int> sols;
+    Out<std::int8_t> status;
+    snakeik::AimBatchIO io;
+
+    AimBatch(const In2& targets, const In2& directions, const In2& reference, std::size_t n)
+        : count(checked_count(targets, directions, reference, n)),
+          q(new_array<double>({count, n})),
+          s(new_array<double>({count})),
+          tip(new_array<double>({count, 3})),
+          axis(new_array<double>({count, 3})),
+          err(new_array<double>({count})),
+          err_rad(new_array<double>({count})),
+          clear(new_array<double>({count})),
+          sols(new_array<int>({count})),
+          status(new_array<std::int8_t>({count})) {
+        io.targets = targets.data();
+        io.directions = directions.data();
+        io.reference = reference.data();
+        io.ref_rows = reference.shape(0);
+        io.q = q.data();
+        io.s = s.data();
+        io.tip = tip.data();
+        io.axis = axis.data();
+        io.error_mm = err.data();
+        io.error_rad = err_rad.data();
+        io.clearance_mm = clear.data();
+        io.solutions = sols.data();
+        io.status = reinterpret_cast<signed char*>(status.data());
+    }
+
+    static std::size_t checked_count(const In2& targets, const In2& directions, const In2& reference, std::size_t n) {
+        need_columns(targets, 3, "targets");
+        need_columns(directions, 3, "directions");
+        need_columns(reference, n + 1, "reference");
+        const std::size_t count = targets.shape(0);
+        if (directions.shape(0) != count) throw std::invalid_argument("directions must have one row per target");
+        if (reference.shape(0) != 1 && reference.shape(0) != count)
+            throw std::invalid_argument("reference must have 1 row or one row per target");
+        return count;
+    }
+
+    nb::tuple result() const { return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status); }
+};
+
+// The options of an aim solve: criterion, tolerances, spheres centers (m, 3) and radii (m,) mm, link radius.
+snakeik::AimOptions aim_options(snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers,
+                                const In1& radii, double link_radius, bool nearest) {
+    need_columns(centers, 3, "centers");
+    need_size(radii, centers.shape(0), "radii");
+    snakeik::AimOptions opt;
+    opt.criterion = criterion;
+    opt.tol_mm = tol_mm;
+    opt.tol_rad = tol_rad;
+    opt.centers = centers.data();
+    opt.radii = radii.data();
+    opt.spheres = centers.shape(0);
+    opt.link_radius = link_radius;
+    opt.nearest = nearest;
+    return opt;
+}
+
 using BatchFn = void (*)(const snakeik::Chain&, std::size_t, const double*, double*, std::size_t);
 
 template <BatchFn fn>
@@ -308,53 +374,14 @@ NB_MODULE(_core, m) {
         [](const snakeik::AimModel& model, const In2& targets, const In2& directions, const In2& reference,
            snakeik::Criterion criterion, int samples, double tol_mm, double tol_rad, const In2& centers,
            const In1& radii, double link_radius, bool nearest, std::size_t threads) {
-            need_columns(targets, 3, "targets");
-            need_columns(directions, 3, "directions");
-            need_columns(reference, 5, "reference");
-            need_columns(centers, 3, "centers");
-            need_size(radii, centers.shape(0), "radii");
-            const std::size_t count = targets.shape(0);
-            if (directions.shape(0) != count) throw std::invalid_argument("directions must have one row per target");
-            if (reference.shape(0) != 1 && reference.shape(0) != count)
-                throw std::invalid_argument("reference must have 1 row or one row per target");
-            auto q = new_array<double>({count, 4});
-            auto s = new_array<double>({count});
-            auto tip = new_array<double>({count, 3});
-            auto axis = new_array<double>({count, 3});
-            auto err = new_array<double>({count});
-            auto err_rad = new_array<double>({count});
-            auto clear = new_array<double>({count});
-            auto sols = new_array<int>({count});
-            auto status = new_array<std::int8_t>({count});
-            snakeik::AimBatchIO io;
-            io.targets = targets.data();
-            io.directions = directions.data();
-            io.reference = reference.data();
-            io.ref_rows = reference.shape(0);
-            io.q = q.data();
-            io.s = s.data();
-            io.tip = tip.data();
-            io.axis = axis.data();
-            io.error_mm = err.data();
-            io.error_rad = err_rad.data();
-            io.clearance_mm = clear.data();
-            io.solutions = sols.data();
-            io.status = reinterpret_cast<signed char*>(status.data());
-            snakeik::AimOptions opt;
-            opt.criterion = criterion;
+            AimBatch b(targets, directions, reference, 4);
+            snakeik::AimOptions opt = aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
             opt.samples = samples;
-            opt.tol_mm = tol_mm;
-            opt.tol_rad = tol_rad;
-            opt.centers = centers.data();
-            opt.radii = radii.data();
-            opt.spheres = centers.shape(0);
-            opt.link_radius = link_radius;
-            opt.nearest = nearest;
             {
                 nb::gil_scoped_release release;
-                snakeik::aim_short_batch(model, count, io, opt, threads);
+                snakeik::aim_short_batch(model, b.count, b.io, opt, threads);
             }
-            return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status);
+            return b.result();
         },
         "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tol_rad"_a,
         "centers"_a, "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1,
@@ -382,53 +409,14 @@ NB_MODULE(_core, m) {
         [](const snakeik::AimLongModel& model, const In2& targets, const In2& directions, const In2& reference,
            snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers, const In1& radii,
            double link_radius, bool nearest, std::size_t threads) {
-            const auto n = static_cast<std::size_t>(model.n);
-            need_columns(targets, 3, "targets");
-            need_columns(directions, 3, "directions");
-            need_columns(reference, n + 1, "reference");
-            need_columns(centers, 3, "centers");
-            need_size(radii, centers.shape(0), "radii");
-            const std::size_t count = targets.shape(0);
-            if (directions.shape(0) != count) throw std::invalid_argument("directions must have one row per target");
-            if (reference.shape(0) != 1 && reference.shape(0) != count)
-                throw std::invalid_argument("reference must have 1 row or one row per target");
-            auto q = new_array<double>({count, n});
-            auto s = new_array<double>({count});
-            auto tip = new_array<double>({count, 3});
-            auto axis = new_array<double>({count, 3});
-            auto err = new_array<double>({count});
-            auto err_rad = new_array<double>({count});
-            auto clear = new_array<double>({count});
-            auto sols = new_array<int>({count});
-            auto status = new_array<std::int8_t>({count});
-            snakeik::AimBatchIO io;
-            io.targets = targets.data();
-            io.directions = directions.data();
-            io.reference = reference.data();
-            io.ref_rows = reference.shape(0);
-            io.q = q.data();
-            io.s = s.data();
-            io.tip = tip.data();
-            io.axis = axis.data();
-            io.error_mm = err.data();
-            io.error_rad = err_rad.data();
-            io.clearance_mm = clear.data();
-            io.solutions = sols.data();
-            io.status = reinterpret_cast<signed char*>(status.data());
-            snakeik::AimOptions opt;
-            opt.criterion = criterion;
-            opt.tol_mm = tol_mm;
-            opt.tol_rad = tol_rad;
-            opt.centers = centers.data();
-            opt.radii = radii.data();
-            opt.spheres = centers.shape(0);
-            opt.link_radius = link_radius;
-            opt.nearest = nearest;
+            AimBatch b(targets, directions, reference, static_cast<std::size_t>(model.n));
+            const snakeik::AimOptions opt =
+                aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
             {
                 nb::gil_scoped_release release;
-                snakeik::aim_long_batch(model, count, io, opt, threads);
+                snakeik::aim_long_batch(model, b.count, b.io, opt, threads);
             }
-            return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status);
+            return b.result();
         },
         "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "tol_mm"_a, "tol_rad"_a, "centers"_a,
         "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1,
