@@ -325,31 +325,57 @@ int breakpoints(const ShortModel& m, const double* w, double s_lo, double s_hi, 
     return n;
 }
 
-// Illinois regula falsi on g over [sa, sb] with g(sa) ga, g(sb) gb of opposite signs (or one zero).
+// Illinois regula falsi on a function f with f(a) = fa and f(b) = fb of opposite signs.  `eval(x, fx)` sets fx =
+// f(x) and returns true to stop at x.  Ends at an exact zero or a stop (hit, at `last`), or when the bracket
+// [a, b] is at rounding, or after kIllinoisSteps steps; `last` is the last point evaluated.
+struct Bracket {
+    double a, fa, b, fb, last;
+    bool hit;
+};
+
+template <class Eval>
+Bracket illinois(const Eval& eval, double a, double fa, double b, double fb) noexcept {
+    Bracket r{a, fa, b, fb, a, false};
+    int side = 0;
+    for (int it = 0; it < kIllinoisSteps; ++it) {
+        double c = (r.a * r.fb - r.b * r.fa) / (r.fb - r.fa);
+        if (!(c > std::min(r.a, r.b) && c < std::max(r.a, r.b))) c = 0.5 * (r.a + r.b);
+        double fc;
+        const bool stop = eval(c, fc);
+        r.last = c;
+        if (stop || fc == 0) {
+            r.hit = true;
+            return r;
+        }
+        if ((fc < 0) == (r.fb < 0)) {
+            r.b = c;
+            r.fb = fc;
+            if (side == -1) r.fa *= 0.5;
+            side = -1;
+        } else {
+            r.a = c;
+            r.fa = fc;
+            if (side == 1) r.fb *= 0.5;
+            side = 1;
+        }
+        if (std::fabs(r.b - r.a) <= 4e-16 * std::max(1.0, std::fabs(r.a) + std::fabs(r.b))) break;
+    }
+    return r;
+}
+
+// The root of g on branch (k, sg) in [sa, sb], g(sa) = ga and g(sb) = gb of opposite signs (or one zero).
 double refine(const ShortModel& m, const double* w, const double* u, int k, int sg, double sa, double ga, double sb,
               double gb) noexcept {
     if (ga == 0) return sa;
     if (gb == 0) return sb;
-    int side = 0;
-    for (int it = 0; it < kIllinoisSteps; ++it) {
-        double sc = (sa * gb - sb * ga) / (gb - ga);
-        if (!(sc > std::min(sa, sb) && sc < std::max(sa, sb))) sc = 0.5 * (sa + sb);
-        const double gc = g_at(m, w, u, sc, k, sg);
-        if (gc == 0) return sc;
-        if ((gc < 0) == (gb < 0)) {
-            sb = sc;
-            gb = gc;
-            if (side == -1) ga *= 0.5;
-            side = -1;
-        } else {
-            sa = sc;
-            ga = gc;
-            if (side == 1) gb *= 0.5;
-            side = 1;
-        }
-        if (std::fabs(sb - sa) <= 4e-16 * std::max(1.0, std::fabs(sa) + std::fabs(sb))) break;
-    }
-    return std::fabs(ga) < std::fabs(gb) ? sa : sb;
+    const Bracket r = illinois(
+        [&](double x, double& gx) {
+            gx = g_at(m, w, u, x, k, sg);
+            return false;
+        },
+        sa, ga, sb, gb);
+    if (r.hit) return r.last;
+    return std::fabs(r.fa) < std::fabs(r.fb) ? r.a : r.b;
 }
 
 inline double unit_dot(const double* a, const double* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
@@ -550,31 +576,16 @@ int aim_short_all(const AimModel& am, const double* target, const double* direct
         const double sgn = g0 > 0 ? 1.0 : -1.0;  // minimise sgn * g: the extremum toward zero
         double xe, fe;
         if (std::isfinite(left.dg) && std::isfinite(right.dg) && sgn * left.dg < 0 && sgn * right.dg > 0) {
-            // one turn, bracketed by the slopes: Illinois on dg/ds
-            double xa = left.s, da = left.dg, xb = right.s, db = right.dg;
-            int side = 0;
-            xe = xa;
-            for (int it = 0; it < kIllinoisSteps; ++it) {
-                double xc = (xa * db - xb * da) / (db - da);
-                if (!(xc > std::min(xa, xb) && xc < std::max(xa, xb))) xc = 0.5 * (xa + xb);
-                double gc, dc;
-                Joints3 jc;
-                g_slope_at(m, w, u, xc, k, sg, gc, dc, jc);
-                xe = xc;
-                if (sgn * gc <= 0 || dc == 0 || !std::isfinite(dc)) break;
-                if ((dc < 0) == (db < 0)) {
-                    xb = xc;
-                    db = dc;
-                    if (side == -1) da *= 0.5;
-                    side = -1;
-                } else {
-                    xa = xc;
-                    da = dc;
-                    if (side == 1) db *= 0.5;
-                    side = 1;
-                }
-                if (std::fabs(xb - xa) <= 4e-16 * std::max(1.0, std::fabs(xa) + std::fabs(xb))) break;
-            }
+            // one turn, bracketed by the slopes: Illinois on dg/ds (stopping where g has crossed zero already)
+            const Bracket r = illinois(
+                [&](double x, double& dx) {
+                    double gx;
+                    Joints3 jx;
+                    g_slope_at(m, w, u, x, k, sg, gx, dx, jx);
+                    return sgn * gx <= 0 || !std::isfinite(dx);
+                },
+                left.s, left.dg, right.s, right.dg);
+            xe = r.last;
             fe = sgn * g_at(m, w, u, xe, k, sg);
         } else {
             double x0 = left.s, x3 = right.s;
@@ -776,18 +787,7 @@ void aim_short_batch(const AimModel& am, std::size_t count, const AimBatchIO& io
                      std::size_t threads) {
     parallel_for(count, threads, [&](std::size_t i) {
         const double* ref = io.reference + (io.ref_rows == 1 ? 0 : i * 5);
-        const AimAnswer a = aim_short(am, io.targets + 3 * i, io.directions + 3 * i, ref, opt);
-        for (int k = 0; k < 4; ++k) io.q[4 * i + k] = a.q[k];
-        io.s[i] = a.s;
-        for (int k = 0; k < 3; ++k) {
-            io.tip[3 * i + k] = a.tip[k];
-            io.axis[3 * i + k] = a.axis[k];
-        }
-        io.error_mm[i] = a.error_mm;
-        io.error_rad[i] = a.error_rad;
-        io.clearance_mm[i] = a.clearance_mm;
-        io.solutions[i] = a.solutions;
-        io.status[i] = static_cast<signed char>(a.status);
+        aim::detail::write_row(io, i, 4, aim_short(am, io.targets + 3 * i, io.directions + 3 * i, ref, opt));
     });
 }
 

@@ -1,10 +1,11 @@
 // What the two aiming solvers share (aim.cpp: 4 links, exact; aim_long.cpp: 2n >= 6 links, Gauss-Newton from
-// seeds): the criteria's costs, the whole-turn fit into the joint limits, the capsule-sphere clearance and the
-// angle between two unit vectors.  Internal: not installed.
+// seeds): the criteria's costs, the whole-turn fit into the joint limits, the capsule-sphere clearance, the
+// angle between two unit vectors and the write of one batch row.  Internal: not installed.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 
 #include "search_common.hpp"
@@ -97,6 +98,22 @@ inline double criterion_cost(Criterion c, double dist_sq, double limits, double 
     if (c == Criterion::Clearance) return -clearance + kClearanceTieWeight * std::sqrt(dist_sq);
     if (c == Criterion::Limits) return limits + kLimitsTieWeight * std::sqrt(dist_sq);
     return dist_sq;
+}
+
+// Writes answer `a` (AimAnswer or AimLongAnswer: n joint angles) into row i of the batch outputs.
+template <class Answer>
+inline void write_row(const AimBatchIO& io, std::size_t i, std::size_t n, const Answer& a) noexcept {
+    for (std::size_t k = 0; k < n; ++k) io.q[n * i + k] = a.q[k];
+    io.s[i] = a.s;
+    for (int k = 0; k < 3; ++k) {
+        io.tip[3 * i + k] = a.tip[k];
+        io.axis[3 * i + k] = a.axis[k];
+    }
+    io.error_mm[i] = a.error_mm;
+    io.error_rad[i] = a.error_rad;
+    io.clearance_mm[i] = a.clearance_mm;
+    io.solutions[i] = a.solutions;
+    io.status[i] = static_cast<signed char>(a.status);
 }
 
 }  // namespace detail

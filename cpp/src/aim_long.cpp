@@ -263,18 +263,7 @@ void aim_long_batch(const AimLongModel& m, std::size_t count, const AimBatchIO& 
     const std::size_t n = static_cast<std::size_t>(m.n);
     parallel_for(count, threads, [&](std::size_t i) {
         const double* ref = io.reference + (io.ref_rows == 1 ? 0 : i * (n + 1));
-        const AimLongAnswer a = aim_long(m, io.targets + 3 * i, io.directions + 3 * i, ref, opt);
-        for (std::size_t k = 0; k < n; ++k) io.q[n * i + k] = a.q[k];
-        io.s[i] = a.s;
-        for (int k = 0; k < 3; ++k) {
-            io.tip[3 * i + k] = a.tip[k];
-            io.axis[3 * i + k] = a.axis[k];
-        }
-        io.error_mm[i] = a.error_mm;
-        io.error_rad[i] = a.error_rad;
-        io.clearance_mm[i] = a.clearance_mm;
-        io.solutions[i] = a.solutions;
-        io.status[i] = static_cast<signed char>(a.status);
+        aim::detail::write_row(io, i, n, aim_long(m, io.targets + 3 * i, io.directions + 3 * i, ref, opt));
     });
 }
 
