@@ -188,8 +188,8 @@ def parse_options(items: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def read_targets(path: str | Path) -> NDArray[np.float64]:
-    """Targets (N, 3) from a CSV file with columns x,y,z (any order, case-insensitive) or no header."""
+def _csv_rows(path: str | Path, noun: str) -> tuple[Path, list[list[str]]]:
+    """The non-blank rows of the ``--input`` CSV file (``noun``: what its rows hold, for the messages)."""
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"--input {path}: is a directory, not a CSV file")
@@ -204,29 +204,45 @@ def read_targets(path: str | Path) -> NDArray[np.float64]:
     except csv.Error as exc:
         raise ValueError(f"--input {path}: cannot parse CSV: {exc}") from None
     if not rows:
-        raise ValueError(f"--input {path} has no targets (empty file)")
+        raise ValueError(f"--input {path} has no {noun} (empty file)")
+    return path, rows
+
+
+def _named_columns(path: Path, row: list[str], names: tuple[str, ...]) -> tuple[int, ...]:
+    """The indices of ``names`` in the header ``row`` (compared stripped and lower-cased), refusing duplicate
+    column names."""
+    header = [c.strip().lower() for c in row]
+    named = [c for c in header if c]
+    dups = sorted({c for c in named if named.count(c) > 1})
+    if dups:
+        raise ValueError(f"--input {path}: duplicate column(s) {', '.join(dups)} in the header {row}")
+    return tuple(header.index(k) for k in names)
+
+
+def _numbers(path: Path, rows: list[list[str]], cols: tuple[int, ...], what: str) -> NDArray[np.float64]:
+    """The cells ``cols`` of every data row as finite floats (``what``: the columns, for the message)."""
+    out = np.empty((len(rows), len(cols)))
+    for i, r in enumerate(rows):
+        try:
+            out[i] = [parse_number(r[c], "cell") for c in cols]
+        except (ValueError, IndexError):
+            raise ValueError(f"--input {path}: data row {i + 1} is not {what}: {r}") from None
+    return out
+
+
+def read_targets(path: str | Path) -> NDArray[np.float64]:
+    """Targets (N, 3) from a CSV file with columns x,y,z (any order, case-insensitive) or no header."""
+    path, rows = _csv_rows(path, "targets")
     head = [c.strip().lower() for c in rows[0]]
     cols: tuple[int, ...] = (0, 1, 2)
     if {"x", "y", "z"} <= set(head):
-        named = [c for c in head if c]
-        dups = sorted({c for c in named if named.count(c) > 1})
-        if dups:
-            raise ValueError(f"--input {path}: duplicate column(s) {', '.join(dups)} in the header {rows[0]}")
-        cols = tuple(head.index(k) for k in ("x", "y", "z"))
+        cols = _named_columns(path, rows[0], ("x", "y", "z"))
         rows = rows[1:]
         if not rows:
             raise ValueError(f"--input {path} has no targets (only the header {head})")
     elif not all(_NUMERAL.fullmatch(c.strip()) for c in rows[0][:3]):
         raise ValueError(f"--input {path}: header must name columns x, y, z, got {rows[0]}")
-    out = np.empty((len(rows), 3))
-    for i, r in enumerate(rows):
-        try:
-            out[i] = [parse_number(r[c], "cell") for c in cols]
-        except (ValueError, IndexError):
-            raise ValueError(
-                f"--input {path}: data row {i + 1} is not three finite decimal numbers x, y, z: {r}"
-            ) from None
-    return out
+    return _numbers(path, rows, cols, "three finite decimal numbers x, y, z")
 
 
 @dataclass(frozen=True)
@@ -420,32 +436,17 @@ def _run_aim(args: argparse.Namespace, robot: Robot, method: str, options: dict[
 
 def read_poses(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Targets (N, 3) and directions (N, 3) from a CSV file with the named columns x,y,z,dx,dy,dz."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"--input file not found: {path}")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"--input {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
+    path, rows = _csv_rows(path, "poses")
     names = ("x", "y", "z", "dx", "dy", "dz")
-    head = [c.strip().lower() for c in rows[0]] if rows else []
+    head = [c.strip().lower() for c in rows[0]]
     if not set(names) <= set(head):
         raise ValueError(
             f"--input {path} with --aim: the header must name columns {', '.join(names)}, got {head}"
         )
-    cols = [head.index(k) for k in names]
-    data = rows[1:]
-    if not data:
+    cols = _named_columns(path, rows[0], names)
+    if len(rows) == 1:
         raise ValueError(f"--input {path} has no poses (only the header)")
-    out = np.empty((len(data), 6))
-    for i, r in enumerate(data):
-        try:
-            out[i] = [parse_number(r[c], "cell") for c in cols]
-        except (ValueError, IndexError):
-            raise ValueError(
-                f"--input {path}: data row {i + 1} is not six finite decimal numbers x, y, z, dx, dy, dz: {r}"
-            ) from None
+    out = _numbers(path, rows[1:], cols, "six finite decimal numbers x, y, z, dx, dy, dz")
     return out[:, :3], out[:, 3:]
 
 
