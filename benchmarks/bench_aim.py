@@ -31,8 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import tempfile
 import time
 import warnings
@@ -40,23 +38,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _core_common import machine
 
 import snakeik
 from snakeik.ik.aim import solve_aim
 
 OUT = Path(__file__).resolve().parent / "results"
 TOL_MM, TOL_RAD = 1e-6, 1e-6
-
-
-def machine() -> dict[str, Any]:
-    load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
-    return {
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "cpus": os.cpu_count(),
-        "load_average_at_start": [round(v, 2) for v in load],
-        "note": "2-core shared host, noisy (compare rows of one run)",
-    }
 
 
 def targets(robot: snakeik.Robot, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
