@@ -95,3 +95,18 @@ def scan(robot, p, u, seeds=3000, iters=60, rng=None, s_range=None):
         if not any(_gap(v, w, n, reach) < 1e-5 for w in uniq):
             uniq.append(v)
     return np.array(uniq).reshape(-1, n + 1)
+
+
+def check_verified(robot, res, tip, axis, tol_mm=1e-6, tol_rad=1e-6):
+    """Every error an aim result reports is its pose's own by this chain; every success is within both
+    tolerances.  Returns the errors (mm) and angles (rad), flat."""
+    t, x = robot_tip_frames(robot, res.q.reshape(-1, robot.n), res.insertion.reshape(-1))
+    u = np.asarray(axis, float).reshape(-1, 3)
+    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    err = np.linalg.norm(t - np.asarray(tip, float).reshape(-1, 3), axis=-1)
+    ang = np.arctan2(np.linalg.norm(np.cross(x, u), axis=-1), np.sum(x * u, axis=-1))
+    np.testing.assert_allclose(res.error_mm.reshape(-1), err, atol=1e-9)
+    np.testing.assert_allclose(res.error_rad.reshape(-1), ang, atol=1e-9)
+    ok = res.success.reshape(-1)
+    assert (err[ok] <= tol_mm).all() and (ang[ok] <= tol_rad).all()
+    return err, ang

@@ -18,7 +18,7 @@ import snakeik
 from snakeik.ik.aim import AIM_TOL_RAD, AimResult, aim_solutions, solve_aim
 from snakeik.ik.result import Status
 from snakeik.model.tolerances import EXACT_TOL_MM
-from tests.oracle_aim import robot_tip_frames, scan
+from tests.oracle_aim import check_verified, robot_tip_frames, scan
 
 ROBOTS = ("paper-4link", "table1-2module")
 
@@ -31,22 +31,6 @@ def _poses(robot, count, seed, half=math.pi, s_range=(-60.0, 60.0)):
     return q, s, tip, axis
 
 
-def _angle(a, b):
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
-
-
-def _check_verified(robot, res, tip, axis):
-    """Every reported error is the oracle's; every REACHED row is within both tolerances."""
-    t, x = robot_tip_frames(robot, res.q.reshape(-1, 4), res.insertion.reshape(-1))
-    err = np.linalg.norm(t - tip.reshape(-1, 3), axis=-1)
-    ang = _angle(x, axis.reshape(-1, 3) / np.linalg.norm(axis.reshape(-1, 3), axis=-1, keepdims=True))
-    np.testing.assert_allclose(res.error_mm.reshape(-1), err, atol=1e-9)
-    np.testing.assert_allclose(res.error_rad.reshape(-1), ang, atol=1e-9)
-    ok = res.success.reshape(-1)
-    assert (err[ok] <= EXACT_TOL_MM).all() and (ang[ok] <= AIM_TOL_RAD).all()
-    return err, ang
-
-
 @pytest.mark.parametrize("name", ROBOTS)
 def test_round_trips_20000_poses(name):
     """20,000 poses made as FK of random configurations and stage positions: 100 % reached."""
@@ -54,7 +38,7 @@ def test_round_trips_20000_poses(name):
     _q, _s, tip, axis = _poses(robot, 20_000, seed=1)
     res = solve_aim(robot, tip, axis, threads=2)
     assert isinstance(res, AimResult) and res.shape == (20_000,)
-    err, ang = _check_verified(robot, res, tip, axis)
+    err, ang = check_verified(robot, res, tip, axis)
     assert res.success.all(), f"{np.count_nonzero(~res.success)} of 20,000 not reached"
     assert err.max() <= EXACT_TOL_MM and ang.max() <= AIM_TOL_RAD
     assert (res.status == Status.REACHED).all() and (res.solutions >= 1).all()
@@ -109,7 +93,7 @@ def test_beyond_reach_is_unreachable_with_its_errors():
     assert (res.status == Status.UNREACHABLE).all() and not res.success.any()
     assert (res.error_mm >= extra - 1e-9).all()
     assert (res.solutions == 0).all()
-    _check_verified(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
 
 
 def test_a_fixed_stage_cannot_aim_arbitrary_directions():
@@ -122,7 +106,7 @@ def test_a_fixed_stage_cannot_aim_arbitrary_directions():
     rng = np.random.default_rng(6)
     tilt = axis + 0.3 * rng.normal(size=axis.shape)
     res = solve_aim(robot, tip, tilt)
-    err, ang = _check_verified(robot, res, tip, tilt)
+    err, ang = check_verified(robot, res, tip, tilt)
     assert not res.success.any() and (res.status == Status.UNREACHABLE).all()
     assert (ang > AIM_TOL_RAD).all() or (err > EXACT_TOL_MM).all()
 
@@ -145,13 +129,13 @@ def test_joint_and_insertion_limits_are_respected():
     )
     _q, _s, tip, axis = _poses(robot, 2000, seed=7, half=1.0, s_range=(-30.0, 30.0))
     res = solve_aim(robot, tip, axis)
-    _check_verified(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert res.success.all()
     assert (np.abs(res.q) <= 1.0).all() and (np.abs(res.insertion) <= 30.0).all()
     # targets made outside the limits: answers stay inside them, reached only where a solution lies inside
     _q, _s, tip, axis = _poses(robot, 300, seed=8, s_range=(-90.0, 90.0))
     res = solve_aim(robot, tip, axis)
-    _check_verified(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert (np.abs(res.q) <= 1.0 + 1e-12).all() and (np.abs(res.insertion) <= 30.0).all()
     for i in np.flatnonzero(~res.success)[:40]:
         sols = aim_solutions(robot, tip[i], axis[i])
@@ -205,7 +189,7 @@ def test_solve_routes_direction_and_honours_the_base_pose():
     _q, _s, tip, axis = _poses(robot, 500, seed=11)
     res = snakeik.solve(robot, tip, direction=axis, insertion=True)
     assert isinstance(res, AimResult) and res.success.all()
-    _check_verified(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     # the pose is robot.with_insertion(s) at q: the public fk agrees
     for i in range(0, 500, 50):
         frames = np.asarray(snakeik.fk_frames(robot.with_insertion(float(res.insertion[i])), res.q[i]))
@@ -219,7 +203,7 @@ def test_typed_twists_are_polished_on_the_robot_itself():
     robot = snakeik.Robot(a=[11, 53.12, 11, 53.12], alpha=[-1.5708, 1.5708, -1.5708, 1.5708])
     _q, _s, tip, axis = _poses(robot, 500, seed=12)
     res = solve_aim(robot, tip, axis)
-    err, ang = _check_verified(robot, res, tip, axis)
+    err, ang = check_verified(robot, res, tip, axis)
     assert res.success.all() and err.max() <= 1e-9 and ang.max() <= 1e-9
 
 
@@ -299,11 +283,11 @@ def test_four_links_without_the_stage():
     _q, _s, tip, axis = _poses(robot, 200, seed=15, s_range=(12.5, 12.5))
     res = snakeik.solve(robot, tip, direction=axis)  # insertion=False is the default of snakeik.solve
     assert res.success.all() and (res.insertion == 12.5).all()
-    _check_verified(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     tilted = axis + 0.2 * np.random.default_rng(16).normal(size=axis.shape)
     res = snakeik.solve(robot, tip, direction=tilted, insertion=False)
     assert not res.success.any() and (res.insertion == 12.5).all()
-    _check_verified(robot, res, tip, tilted)
+    check_verified(robot, res, tip, tilted)
 
 
 def test_cli_aims_a_csv_of_poses(tmp_path, capsys):
@@ -351,5 +335,5 @@ def test_special_postures_are_reached(name):
     s = rng.uniform(-50.0, 50.0, len(q))
     tip, axis = robot_tip_frames(robot, q, s)
     res = solve_aim(robot, tip, axis)
-    _check_verified(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert res.success.all(), f"{np.count_nonzero(~res.success)} of 20,000 not reached"

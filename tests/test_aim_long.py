@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 
 import snakeik
-from snakeik.ik.aim import AIM_TOL_RAD, solve_aim
+from snakeik.ik.aim import solve_aim
 from snakeik.ik.redundancy import min_clearance
 from snakeik.ik.result import Status
-from snakeik.model.tolerances import EXACT_TOL_MM
 from snakeik.safety.scene import load_scene
-from tests.oracle_aim import robot_tip_frames
+from tests.oracle_aim import check_verified, robot_tip_frames
 
 MODULES = ("snake-3module", "snake-4module", "snake-6module")  # 6, 8 and 12 links
 
@@ -32,21 +31,12 @@ def _poses(robot, count, seed, stage=(0.0, 0.0), half=math.pi):
     return q, s, tip, axis
 
 
-def _verify(robot, res, tip, axis):
-    t, x = robot_tip_frames(robot, res.q.reshape(-1, robot.n), res.insertion.reshape(-1))
-    err = np.linalg.norm(t - tip, axis=-1)
-    ang = np.arctan2(np.linalg.norm(np.cross(x, axis), axis=-1), np.sum(x * axis, axis=-1))
-    np.testing.assert_allclose(res.error_mm, err, atol=1e-9)
-    np.testing.assert_allclose(res.error_rad, ang, atol=1e-9)
-    assert (err[res.success] <= EXACT_TOL_MM).all() and (ang[res.success] <= AIM_TOL_RAD).all()
-
-
 @pytest.mark.parametrize("name", MODULES)
 def test_20000_poses_with_a_fixed_stage(name):
     robot = snakeik.preset(name)
     _q, _s, tip, axis = _poses(robot, 20_000, seed=1)
     res = solve_aim(robot, tip, axis, insertion=False, threads=2)
-    _verify(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert res.success.all(), f"{np.count_nonzero(~res.success)} of 20,000 not reached"
     assert (res.insertion == 0.0).all() and res.q.shape == (20_000, robot.n)
 
@@ -56,7 +46,7 @@ def test_20000_poses_with_the_stage_solved(name):
     robot = snakeik.Robot(**{**_cols(name), "insertion_limits": [-40.0, 40.0]})
     _q, _s, tip, axis = _poses(robot, 20_000, seed=2, stage=(-40.0, 40.0))
     res = solve_aim(robot, tip, axis, insertion=True, threads=2)
-    _verify(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert res.success.all(), f"{np.count_nonzero(~res.success)} of 20,000 not reached"
     assert (np.abs(res.insertion) <= 40.0).all()
 
@@ -77,7 +67,7 @@ def test_limits_are_respected_and_the_batch_equals_its_rows():
     robot = snakeik.Robot(**{**_cols("snake-3module"), "limits": [[-1.5, 1.5]] * 6})
     _q, _s, tip, axis = _poses(robot, 600, seed=3, half=1.5)
     res = solve_aim(robot, tip, axis, threads=3)
-    _verify(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert res.success.all() and (np.abs(res.q) <= 1.5).all()
     for i in range(0, 600, 61):
         row = solve_aim(robot, tip[i], axis[i])
@@ -93,7 +83,7 @@ def test_closest_stays_near_the_reference_and_other_criteria_converge():
     assert np.abs((near.q - q + np.pi) % (2 * np.pi) - np.pi).max() < 0.05
     organs = load_scene("paper_fig9").obstacles
     clear = solve_aim(robot, tip[:60], axis[:60], criterion="clearance", obstacles=organs, link_radius=3.0)
-    _verify(robot, clear, tip[:60], axis[:60])
+    check_verified(robot, clear, tip[:60], axis[:60])
     assert clear.success.all()
     for i in range(0, 60, 7):
         pose = robot.with_insertion(float(clear.insertion[i]))
@@ -111,7 +101,7 @@ def test_targets_beyond_reach_are_flagged_with_their_errors():
     res = solve_aim(robot, tip, axis)
     assert (res.status == Status.UNREACHABLE).all() and not res.success.any()
     assert (res.error_mm >= np.array([5.0, 50.0]) - 1e-9).all()
-    _verify(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -124,5 +114,5 @@ def test_special_postures_are_reached(name):
     q = np.where(rng.random(q.shape) < 0.5, special, q)
     tip, axis = robot_tip_frames(robot, q, np.zeros(len(q)))
     res = solve_aim(robot, tip, axis, insertion=False, threads=2)
-    _verify(robot, res, tip, axis)
+    check_verified(robot, res, tip, axis)
     assert res.success.all(), f"{np.count_nonzero(~res.success)} of 5,000 not reached"
