@@ -140,14 +140,19 @@ inline void frame3(const ShortModel& m, const Joints3& j, Rot& r) noexcept {
     mul_link(a, j.c[2], j.s[2], m.eps[2], r);
 }
 
-// eq. A4: g = u . z3 on branch (k, sg) at stage s.
-inline double g_at(const ShortModel& m, const double* w, const double* u, double s, int k, int sg) noexcept {
+// Branch (k, sg) at stage s: cos/sin of theta1..theta3 and the rotation of frame 3.
+inline void branch_frame(const ShortModel& m, const double* w, double s, int k, int sg, Joints3& j, Rot& r) noexcept {
     WristAt o;
     wrist_at(m, w, s, o);
-    Joints3 j;
     branch_joints(m, o, k, sg, j);
-    Rot r;
     frame3(m, j, r);
+}
+
+// eq. A4: g = u . z3 on branch (k, sg) at stage s.
+inline double g_at(const ShortModel& m, const double* w, const double* u, double s, int k, int sg) noexcept {
+    Joints3 j;
+    Rot r;
+    branch_frame(m, w, s, k, sg, j, r);
     return u[0] * r.z[0] + u[1] * r.z[1] + u[2] * r.z[2];
 }
 
@@ -199,12 +204,9 @@ inline bool branch_valid(const WristAt& o, int k) noexcept { return o.disc >= 0 
 // The pose of branch (k, sg) at s: theta1..theta3 from the branch, theta4 turns x3 onto u (eq. A4).
 inline void pose_at(const ShortModel& m, const double* w, const double* u, double s, int k, int sg,
                     AimPose& p) noexcept {
-    WristAt o;
-    wrist_at(m, w, s, o);
     Joints3 j;
-    branch_joints(m, o, k, sg, j);
     Rot r;
-    frame3(m, j, r);
+    branch_frame(m, w, s, k, sg, j, r);
     const double ux = u[0] * r.x[0] + u[1] * r.x[1] + u[2] * r.x[2];
     const double uy = u[0] * r.y[0] + u[1] * r.y[1] + u[2] * r.y[2];
     const double th[4] = {std::atan2(j.s[0], j.c[0]), std::atan2(j.s[1], j.c[1]), std::atan2(j.s[2], j.c[2]),
