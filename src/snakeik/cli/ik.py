@@ -469,10 +469,9 @@ def _run_aim_file(args: argparse.Namespace, robot: Robot, method: str, options: 
         "status",
     ]
 
-    def write(stream: IO[str]) -> None:
-        w = csv.writer(stream, lineterminator="\n")
-        w.writerow(header)
-        rows = zip(
+    # per pose: q, insertion, error_mm, error_rad, success, status (the CSV's and the JSON's columns)
+    rows = list(
+        zip(
             res.q.tolist(),
             res.insertion.tolist(),
             res.error_mm.tolist(),
@@ -481,6 +480,11 @@ def _run_aim_file(args: argparse.Namespace, robot: Robot, method: str, options: 
             names,
             strict=True,
         )
+    )
+
+    def write(stream: IO[str]) -> None:
+        w = csv.writer(stream, lineterminator="\n")
+        w.writerow(header)
         for q, s, e, a, ok, st in rows:
             w.writerow([repr(v) for v in q] + [repr(s), repr(e), repr(a), "true" if ok else "false", st])
 
@@ -522,16 +526,8 @@ def _run_aim_file(args: argparse.Namespace, robot: Robot, method: str, options: 
                             "success": ok,
                             "status": st,
                         }
-                        for t, d, q, s, e, a, ok, st in zip(
-                            targets.tolist(),
-                            dirs.tolist(),
-                            res.q.tolist(),
-                            res.insertion.tolist(),
-                            res.error_mm.tolist(),
-                            res.error_rad.tolist(),
-                            res.success.tolist(),
-                            names,
-                            strict=True,
+                        for t, d, (q, s, e, a, ok, st) in zip(
+                            targets.tolist(), dirs.tolist(), rows, strict=True
                         )
                     ],
                 }
