@@ -97,6 +97,16 @@ def scan(robot, p, u, seeds=3000, iters=60, rng=None, s_range=None):
     return np.array(uniq).reshape(-1, n + 1)
 
 
+def random_poses(robot, count, seed, half=np.pi, stage=(0.0, 0.0)):
+    """``count`` seeded configurations (joints uniform in [-half, half], stage uniform in ``stage`` mm) and
+    the tip (count, 3) and tool axis (count, 3) of each by this chain: (q, s, tip, axis)."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-half, half, (count, robot.n))
+    s = rng.uniform(*stage, count)
+    tip, axis = robot_tip_frames(robot, q, s)
+    return q, s, tip, axis
+
+
 def check_verified(robot, res, tip, axis, tol_mm=1e-6, tol_rad=1e-6):
     """Every error an aim result reports is its pose's own by this chain; every success is within both
     tolerances.  Returns the errors (mm) and angles (rad), flat."""

@@ -18,17 +18,13 @@ import snakeik
 from snakeik.ik.aim import AIM_TOL_RAD, AimResult, aim_solutions, solve_aim
 from snakeik.ik.result import Status
 from snakeik.model.tolerances import EXACT_TOL_MM
-from tests.oracle_aim import check_verified, robot_tip_frames, scan
+from tests.oracle_aim import check_verified, random_poses, robot_tip_frames, scan
 
 ROBOTS = ("paper-4link", "table1-2module")
 
 
 def _poses(robot, count, seed, half=math.pi, s_range=(-60.0, 60.0)):
-    rng = np.random.default_rng(seed)
-    q = rng.uniform(-half, half, (count, 4))
-    s = rng.uniform(*s_range, count)
-    tip, axis = robot_tip_frames(robot, q, s)
-    return q, s, tip, axis
+    return random_poses(robot, count, seed, half=half, stage=s_range)
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -18,17 +18,13 @@ from snakeik.ik.aim import solve_aim
 from snakeik.ik.redundancy import min_clearance
 from snakeik.ik.result import Status
 from snakeik.safety.scene import load_scene
-from tests.oracle_aim import check_verified, robot_tip_frames
+from tests.oracle_aim import check_verified, random_poses, robot_tip_frames
 
 MODULES = ("snake-3module", "snake-4module", "snake-6module")  # 6, 8 and 12 links
 
 
 def _poses(robot, count, seed, stage=(0.0, 0.0), half=math.pi):
-    rng = np.random.default_rng(seed)
-    q = rng.uniform(-half, half, (count, robot.n))
-    s = rng.uniform(*stage, count)
-    tip, axis = robot_tip_frames(robot, q, s)
-    return q, s, tip, axis
+    return random_poses(robot, count, seed, half=half, stage=stage)
 
 
 @pytest.mark.parametrize("name", MODULES)
