@@ -19,6 +19,7 @@
 #include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
 #include "snakeik/kinematics.hpp"
+#include "snakeik/mesh.hpp"
 #include "snakeik/teleop.hpp"
 
 namespace nb = nanobind;
@@ -28,6 +29,8 @@ namespace {
 
 using In1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using In3 = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+using Faces = nb::ndarray<const std::int64_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 template <class T>
 using Out = nb::ndarray<nb::numpy, T>;
 
@@ -572,4 +575,54 @@ NB_MODULE(_core, m) {
         "model"_a, "target"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps,
         "Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, "
         "error_mm, workspace_gap_mm; status int; polished bool).  Keeps the GIL.");
+    // ------------------------------------------------------------------ mesh obstacles
+    nb::enum_<snakeik::MeshInterior>(m, "MeshInterior")
+        .value("SURFACE", snakeik::MeshInterior::Surface)
+        .value("SOLID", snakeik::MeshInterior::Solid)
+        .value("FREE", snakeik::MeshInterior::Free);
+    m.attr("MESH_DEPTH_TOL_MM") = snakeik::kMeshDepthTolMm;
+
+    nb::class_<snakeik::Mesh>(m, "Mesh", "A triangle mesh with its box tree and pseudonormals (mesh.hpp).")
+        .def(
+            "__init__",
+            [](snakeik::Mesh* self, const In2& vertices, const Faces& faces, snakeik::MeshInterior interior) {
+                need_columns(vertices, 3, "vertices");
+                if (faces.shape(1) != 3)
+                    throw std::invalid_argument("faces must have 3 columns, got " + std::to_string(faces.shape(1)));
+                new (self) snakeik::Mesh(vertices.data(), vertices.shape(0), faces.data(), faces.shape(0), interior);
+            },
+            "vertices"_a, "faces"_a, "interior"_a, "vertices (V, 3) mm, faces (F, 3) int64; builds the tree.")
+        .def_prop_ro("vertex_count", &snakeik::Mesh::vertex_count)
+        .def_prop_ro("face_count", &snakeik::Mesh::face_count)
+        .def_prop_ro("interior", &snakeik::Mesh::interior)
+        .def_prop_ro("volume", &snakeik::Mesh::volume, "Enclosed volume, mm^3.")
+        .def(
+            "signed_distance",
+            [](const snakeik::Mesh& mesh, const In2& points, std::size_t threads) {
+                need_columns(points, 3, "points");
+                const std::size_t count = points.shape(0);
+                auto out = new_array<double>({count});
+                {
+                    nb::gil_scoped_release release;
+                    snakeik::signed_distance_batch(mesh, count, points.data(), out.data(), threads);
+                }
+                return out;
+            },
+            "points"_a, "threads"_a = 1, "Signed distances (N,) mm of points (N, 3) mm (> 0 free, < 0 obstacle).")
+        .def(
+            "polyline_clearance",
+            [](const snakeik::Mesh& mesh, const In3& chains, double radius, double tolerance_mm, std::size_t threads) {
+                if (chains.shape(2) != 3 || chains.shape(1) < 2)
+                    throw std::invalid_argument("chains must have shape (N, k >= 2, 3)");
+                const std::size_t count = chains.shape(0), k = chains.shape(1);
+                auto out = new_array<double>({count, k - 1});
+                {
+                    nb::gil_scoped_release release;
+                    snakeik::polyline_clearance_batch(mesh, count, k, chains.data(), radius, tolerance_mm, out.data(),
+                                                      threads);
+                }
+                return out;
+            },
+            "chains"_a, "radius"_a, "tolerance_mm"_a = 0.0, "threads"_a = 1,
+            "Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm.");
 }

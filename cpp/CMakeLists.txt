@@ -32,6 +32,7 @@ add_library(snakeik_core STATIC
     src/teleop.cpp
     src/aim.cpp
     src/aim_long.cpp
+    src/mesh.cpp
 )
 add_library(snakeik::core ALIAS snakeik_core)
 set_target_properties(snakeik_core PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME core OUTPUT_NAME snakeik_core)
@@ -61,7 +62,7 @@ endif()
 
 if(SNAKEIK_BUILD_TESTS)
     enable_testing()
-    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop test_aim test_aim_long)
+    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop test_aim test_aim_long test_mesh)
         add_executable(${name} tests/${name}.cpp)
         target_link_libraries(${name} PRIVATE snakeik::core)
         if(NOT MSVC)

@@ -120,7 +120,8 @@ LAYERS = {
     "model": {"model", "_lazy", "_version", "_core"},
     # safety (obstacles, scenes, collision detection) is geometry on the model; IK that avoids
     # collisions (ik/avoidance.py) and the clearance criterion use it, so it sits below ik
-    "safety": {"model", "safety", "_lazy"},
+    # mesh obstacles' distances run in the compiled core (snakeik._core.Mesh)
+    "safety": {"model", "safety", "_lazy", "_core"},
     "ik": {"model", "ik", "_lazy", "_core", "safety"},
     # motion's teleoperation tick runs in the compiled core (snakeik._core.Teleop)
     "motion": {"model", "ik", "safety", "motion", "dynamics", "_lazy", "_progress", "_core"},

@@ -270,3 +270,39 @@ def solve_long_one(model: LongModel, target: Annotated[NDArray[numpy.float64], d
     """
     Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, error_mm, workspace_gap_mm; status int; polished bool).  Keeps the GIL.
     """
+
+class MeshInterior(enum.Enum):
+    SURFACE = 0
+
+    SOLID = 1
+
+    FREE = 2
+
+MESH_DEPTH_TOL_MM: float = 1e-06
+
+class Mesh:
+    """A triangle mesh with its box tree and pseudonormals (mesh.hpp)."""
+
+    def __init__(self, vertices: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], faces: Annotated[NDArray[numpy.int64], dict(shape=(None, None), order='C', device='cpu', writable=False)], interior: MeshInterior) -> None:
+        """vertices (V, 3) mm, faces (F, 3) int64; builds the tree."""
+
+    @property
+    def vertex_count(self) -> int: ...
+
+    @property
+    def face_count(self) -> int: ...
+
+    @property
+    def interior(self) -> MeshInterior: ...
+
+    @property
+    def volume(self) -> float:
+        """Enclosed volume, mm^3."""
+
+    def signed_distance(self, points: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
+        """Signed distances (N,) mm of points (N, 3) mm (> 0 free, < 0 obstacle)."""
+
+    def polyline_clearance(self, chains: Annotated[NDArray[numpy.float64], dict(shape=(None, None, None), order='C', device='cpu', writable=False)], radius: float, tolerance_mm: float = 0.0, threads: int = 1) -> NDArray[numpy.float64]:
+        """
+        Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm.
+        """

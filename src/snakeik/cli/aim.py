@@ -65,6 +65,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from snakeik.ik.approach import approach_map
+    from snakeik.safety.obstacles import Spheres
     from snakeik.safety.scene import load_scene
 
     check_output_file(args.plot, "--plot")  # refused before the map is computed
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         robot,
         args.lesion,
         args.standoff,
-        scene.obstacles,
+        Spheres.coerce(scene.obstacles, f"scene {scene.name!r} obstacles"),
         count=args.directions,
         link_radius=rho,
         margin_mm=args.margin,

@@ -18,6 +18,7 @@ from snakeik.cli._timing import (
     wants_timing,
 )
 from snakeik.ik.result import Status
+from snakeik.safety.obstacles import Spheres
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
@@ -114,7 +115,7 @@ def _timed(args: argparse.Namespace, r: _PathRun) -> TimedTrajectory:
         r.robot,
         r.result.q,
         limits=limits_from(args, r.robot.n),
-        obstacles=r.scene.obstacles,
+        obstacles=Spheres.coerce(r.scene.obstacles),
         link_radius=r.result.link_radius,
         **timing_options(args),  # type: ignore[arg-type]
     )
@@ -150,7 +151,7 @@ def _save_plot(args: argparse.Namespace, r: _PathRun) -> None:
         r.robot,
         r.result,
         args.plot,
-        obstacles=r.scene.obstacles,
+        obstacles=Spheres.coerce(r.scene.obstacles),
         path_points=r.scene.path.dense(),
         title=f"{r.scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}",
     )

@@ -1,4 +1,4 @@
-"""Collision detection between the links of a chain and spherical obstacles.
+"""Collision detection between the links of a chain and obstacles (spheres and meshes).
 
 Two detectors, both vectorized over any leading batch of configurations:
 
@@ -6,7 +6,10 @@ Two detectors, both vectorized over any leading batch of configurations:
     Each link is a capsule: the segment between consecutive joint points
     (:func:`snakeik.fk_joints`) swept by a ball of radius ``link_radius`` (mm).
     Its signed clearance to a sphere is the distance between the surfaces,
-    negative when they overlap (:func:`snakeik.model.geometry.capsule_sphere_clearance`).
+    negative when they overlap (:func:`snakeik.model.geometry.capsule_sphere_clearance`).  Against a
+    mesh (:class:`~snakeik.safety.meshes.MeshObstacle`) it is ``min over the link's axis of the signed
+    distance - link_radius``: the gap when clear, minus the axis's deepest penetration when not
+    (exact; ``tolerance_mm > 0`` takes the fast conservative path, never above the exact value).
 
 ``"paper"`` (the paper's Eq. 16, as printed)
     Each link ``l`` is circumscribed by a circle of radius ``r_l`` equal to its
@@ -41,7 +44,7 @@ from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_joints, check_choice, check_positive
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike, Spheres
 
 __all__ = [
     "DETECTORS",
@@ -67,7 +70,12 @@ def _link_lengths(robot: Robot) -> NDArray[np.float64]:
 
 
 def link_clearance(
-    robot: Robot, q: ArrayLike, obstacles: ObstaclesLike, *, link_radius: float = LINK_RADIUS_MM
+    robot: Robot,
+    q: ArrayLike,
+    obstacles: ObstaclesLike | Obstacles,
+    *,
+    link_radius: float = LINK_RADIUS_MM,
+    tolerance_mm: float = 0.0,
 ) -> NDArray[np.float64]:
     """Signed clearance between every link capsule and every obstacle.
 
@@ -77,21 +85,33 @@ def link_clearance(
         The chain.
     q : array_like, shape (..., n)
         Joint angles, rad.
-    obstacles : Spheres or (centers (m, 3), radii (m,))
+    obstacles : Spheres, Obstacles, MeshObstacle, a scene, or (centers (m, 3), radii (m,))
         Obstacles, mm.
     link_radius : float
         Capsule radius of every link, mm (>= 0).
+    tolerance_mm : float
+        Meshes only: 0 exact, > 0 the fast conservative path (at most this much below exact), mm.
 
     Returns
     -------
     clearance_mm : ndarray, shape (..., n, m)
-        Surface-to-surface distance, mm; negative means the link enters the obstacle.
+        Surface-to-surface distance, mm; negative means the link enters the obstacle.  Columns:
+        the spheres, then the meshes.
     """
     robot = check_robot(robot)
-    spheres = Spheres.coerce(obstacles)
+    obs = Obstacles.coerce(obstacles)
     rho = check_positive(link_radius, "link_radius", allow_zero=True)
-    pts = fk_joints(robot, q)
-    return capsule_sphere_clearance(pts, spheres.centers, spheres.radii, rho)
+    tol = check_positive(tolerance_mm, "tolerance_mm", allow_zero=True)
+    return _clearance(fk_joints(robot, q), obs, rho, tol)
+
+
+def _clearance(pts: NDArray[np.float64], obs: Obstacles, rho: float, tol: float) -> NDArray[np.float64]:
+    # (..., n + 1, 3) joint points -> (..., n, m): spheres in closed form, meshes through the core
+    sph = capsule_sphere_clearance(pts, obs.spheres.centers, obs.spheres.radii, rho)
+    if not obs.meshes:
+        return sph
+    cols = [m.capsule_clearance(pts, rho, tolerance_mm=tol)[..., None] for m in obs.meshes]
+    return np.concatenate([sph, *cols], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -261,12 +281,13 @@ class CollisionReport:
 def check_collisions(
     robot: Robot,
     q: ArrayLike,
-    obstacles: ObstaclesLike,
+    obstacles: ObstaclesLike | Obstacles,
     *,
     detector: str = "capsule",
     link_radius: float = LINK_RADIUS_MM,
     center: str = "joint",
     margin_mm: float = 0.0,
+    tolerance_mm: float = 0.0,
 ) -> CollisionReport:
     """Test configurations against obstacles with the chosen detector.
 
@@ -276,16 +297,19 @@ def check_collisions(
         The chain.
     q : array_like, shape (..., n)
         Joint angles, rad.
-    obstacles : Spheres or (centers (m, 3), radii (m,))
-        Obstacles, mm.
+    obstacles : Spheres, Obstacles, MeshObstacle, a scene, or (centers (m, 3), radii (m,))
+        Obstacles, mm: spheres and meshes (the columns of the report: spheres, then meshes).
     detector : {"capsule", "paper"}
-        Exact capsule test (default) or the paper's Eq. 16.
+        Exact capsule test (default) or the paper's Eq. 16 (spheres only).
     link_radius : float
         Capsule radius of every link, mm (``"capsule"`` only).
     center : {"joint", "midpoint"}
         Eq. 16's circle center (``"paper"`` only): the link's base joint or its middle.
     margin_mm : float
         Safety margin, mm (>= 0): a pair whose clearance is <= this collides.
+    tolerance_mm : float
+        Meshes only: 0 exact (default); > 0 the fast conservative path, at most this much below
+        the exact clearance and never above it, mm.
 
     Returns
     -------
@@ -299,6 +323,8 @@ def check_collisions(
         ``margin_mm``, or ``q`` of the wrong shape.
     TypeError
         If ``obstacles`` is not a :class:`Spheres` or ``(centers, radii)``.
+    MeshesNotSupported
+        For ``detector="paper"`` with mesh obstacles (Eq. 16 is written for spheres).
 
     References
     ----------
@@ -318,13 +344,14 @@ def check_collisions(
     check_choice(center, PAPER_CENTERS, "center")
     margin = check_positive(margin_mm, "margin_mm", allow_zero=True)
     rho = check_positive(link_radius, "link_radius", allow_zero=True)
-    spheres = Spheres.coerce(obstacles)
+    tol = check_positive(tolerance_mm, "tolerance_mm", allow_zero=True)
+    obs = Obstacles.coerce(obstacles)
     q = as_joints(q, robot.n, "q")
     if detector == "capsule":
-        clr = capsule_sphere_clearance(fk_joints(robot, q), spheres.centers, spheres.radii, rho)
+        clr = _clearance(fk_joints(robot, q), obs, rho, tol)
     else:
-        clr = _paper_margin(robot, q, spheres, center)
+        clr = _paper_margin(robot, q, Spheres.coerce(obs), center)
         rho = 0.0
     return CollisionReport(
-        clearance_mm=clr, collides=clr <= margin, detector=detector, link_radius=rho, names=spheres.names
+        clearance_mm=clr, collides=clr <= margin, detector=detector, link_radius=rho, names=obs.names
     )

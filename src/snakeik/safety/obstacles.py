@@ -1,17 +1,30 @@
-"""Spherical obstacles.  Spheres are data: ``centers (m, 3)`` + ``radii (m,)``."""
+"""Obstacles: spheres (``centers (m, 3)`` + ``radii (m,)``) and, with them, triangle meshes.
+
+:class:`Spheres` are the paper's organs (Eq. 16); :class:`Obstacles` holds spheres and
+:class:`~snakeik.safety.meshes.MeshObstacle` meshes together, as a scene file gives them.  Parts of
+snakeik that take spheres only refuse a set with meshes, naming the meshes
+(:class:`MeshesNotSupported`), rather than ignore them.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, Union
+from typing import TYPE_CHECKING, Protocol, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.model.validate import as_float_array, check_finite
 
-__all__ = ["ObstaclesLike", "Spheres"]
+if TYPE_CHECKING:
+    from snakeik.safety.meshes import MeshObstacle
+
+__all__ = ["MeshesNotSupported", "Obstacles", "ObstaclesLike", "Spheres"]
+
+
+class MeshesNotSupported(ValueError):
+    """Mesh obstacles were given to a part of snakeik that takes spheres only (a ``ValueError``)."""
 
 
 class _HasSpheres(Protocol):
@@ -108,6 +121,12 @@ class Spheres:
         """
         if isinstance(value, cls):
             return value
+        meshes = getattr(value, "meshes", ())
+        if meshes:
+            raise MeshesNotSupported(
+                f"{name} include mesh obstacles ({', '.join(repr(m.name) for m in meshes)}); this function "
+                "takes spheres only so far (docs/anatomy.md lists the parts that accept meshes)"
+            )
         if isinstance(value, (tuple, list)):
             if len(value) == 2:
                 return cls(value[0], value[1])
@@ -116,3 +135,76 @@ class Spheres:
         raise TypeError(
             f"{name} must be snakeik.Spheres or (centers (m, 3), radii (m,)), got {type(value).__name__}"
         )
+
+
+@dataclass(frozen=True, eq=False)
+class Obstacles:
+    """Spheres and meshes together (a scene's ``[[obstacles]]``).
+
+    Parameters
+    ----------
+    spheres : Spheres
+        The spherical obstacles, mm.
+    meshes : tuple of MeshObstacle
+        The mesh obstacles, in the robot's world frame, mm.
+
+    Notes
+    -----
+    Reports over obstacles (``CollisionReport.clearance_mm``, ``names``) list the spheres first,
+    then the meshes.  ``centers`` and ``radii`` exist for the parts that take spheres only: they
+    raise :class:`MeshesNotSupported` when meshes are present, so no mesh is ignored silently.
+    """
+
+    spheres: Spheres
+    meshes: tuple[MeshObstacle, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.spheres) + len(self.meshes)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Obstacle names: the spheres', then the meshes'."""
+        return self.spheres.names + tuple(m.name for m in self.meshes)
+
+    def _spheres_only(self) -> Spheres:
+        if self.meshes:
+            return Spheres.coerce(self)  # raises MeshesNotSupported naming the meshes
+        return self.spheres
+
+    @property
+    def centers(self) -> NDArray[np.float64]:
+        """Sphere centers, shape (m, 3), mm (an error when meshes are present)."""
+        return self._spheres_only().centers
+
+    @property
+    def radii(self) -> NDArray[np.float64]:
+        """Sphere radii, shape (m,), mm (an error when meshes are present)."""
+        return self._spheres_only().radii
+
+    @classmethod
+    def coerce(cls, value: object, name: str = "obstacles") -> Obstacles:
+        """Accept spheres, meshes or both and return :class:`Obstacles`.
+
+        Parameters
+        ----------
+        value : Obstacles, Spheres, MeshObstacle, a scene, (centers, radii), or a list of MeshObstacle
+            The obstacles, mm.
+        name : str
+            Argument name for the error message.
+
+        Returns
+        -------
+        Obstacles
+        """
+        from snakeik.safety.meshes import MeshObstacle
+
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, MeshObstacle):
+            return cls(Spheres(np.zeros((0, 3)), np.zeros(0)), (value,))
+        inner = getattr(value, "obstacles", None)
+        if isinstance(inner, cls):  # a scene
+            return inner
+        if isinstance(value, (list, tuple)) and value and all(isinstance(v, MeshObstacle) for v in value):
+            return cls(Spheres(np.zeros((0, 3)), np.zeros(0)), tuple(value))
+        return cls(Spheres.coerce(value, name))  # type: ignore[arg-type]

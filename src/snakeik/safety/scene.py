@@ -1,4 +1,4 @@
-"""Scenes: obstacles (spheres) + a path definition + the robot, loaded from TOML/JSON.
+"""Scenes: obstacles (spheres, meshes, label maps) + a path definition + the robot, from TOML/JSON.
 
 A scene file looks like this (TOML; JSON has the same structure)::
 
@@ -20,6 +20,10 @@ A scene file looks like this (TOML; JSON has the same structure)::
     name = "liver"
     center = [10.0, 20.0, 30.0]  # mm
     radius = 8.0                 # mm, >= 0
+
+An obstacle may also be a surface from patient images -- ``mesh = "liver.stl"`` or
+``labels = "seg.nii.gz"`` with ``label = 5`` -- placed by a ``[registration]`` table
+(:mod:`snakeik.safety.anatomy` gives the keys).
 
 With ``type = "points"`` the path is ``points = [[x, y, z], ...]`` (mm), every
 point a via-point.  Errors name the file, the obstacle (index and name) and the field.
@@ -54,10 +58,12 @@ from snakeik.model.bounds import MAX_CURVE_POINTS
 from snakeik.model.files import read_mapping
 from snakeik.model.geometry import norm_last
 from snakeik.model.tolerances import LENGTH_EPS_MM, LINK_RADIUS_MM
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, Spheres
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
+    from snakeik.safety.anatomy import Registration
+    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = [
     "PATH_TYPES",
@@ -81,8 +87,12 @@ _SCENE_KEYS = {
     "obstacles",
     "organs",  # deprecated alias of "obstacles"
     "lumen",
+    "registration",
 }  # [lumen] (center-line spline, radius) is read by snakeik.motion.follow.load_follow_scene
 _OBSTACLE_KEYS = {"name", "center", "radius"}
+_SURFACE_KINDS = ("center", "mesh", "labels")  # exactly one names an obstacle's kind
+# a registered mesh farther than this from the robot's base, beyond its reach, is taken for a frame mix-up
+_FAR_MM = 1000.0
 _PATH_KEYS = {
     "sphere_circle": {
         "type",
@@ -364,8 +374,10 @@ class PathSpec:
         return spec
 
 
-def _read_obstacles(data: Mapping[str, Any], source: str) -> Spheres:
-    """The ``[[obstacles]]`` (or deprecated ``[[organs]]``) tables as :class:`Spheres`."""
+def _read_obstacles(
+    data: Mapping[str, Any], source: str, base_dir: str
+) -> tuple[Spheres, list[MeshObstacle]]:
+    """The ``[[obstacles]]`` (or deprecated ``[[organs]]``) tables: spheres, and meshes in patient LPS."""
     key = _aliased(data, "obstacles", "organs", source)
     if key is None:
         _fail(source, "missing field 'obstacles'")
@@ -375,11 +387,24 @@ def _read_obstacles(data: Mapping[str, Any], source: str) -> Spheres:
     names: list[str] = []
     centers: list[Vector] = []
     radii: list[float] = []
+    sphere_names: list[str] = []
+    meshes: list[MeshObstacle] = []
     for i, item in enumerate(raw):
         label = f"{key}[{i}]"
         if isinstance(item, dict) and isinstance(item.get("name"), str):
             label += f" ({item['name']!r})"
         where = f"{source}: {label}"
+        if isinstance(item, dict) and sum(k in item for k in _SURFACE_KINDS) > 1:
+            _fail(where, f"give one of {list(_SURFACE_KINDS)} (a sphere, a mesh file or a label map)")
+        if isinstance(item, dict) and ("mesh" in item or "labels" in item):
+            from snakeik.safety.anatomy import read_surface
+
+            if "name" not in item:
+                item = {**item, "name": f"obstacle{i + 1}"}
+            mesh = read_surface(item, where, base_dir, SceneError)
+            meshes.append(mesh)
+            names.append(mesh.name)
+            continue
         item = _check_keys(item, _OBSTACLE_KEYS, where, required=("center", "radius"))
         nm = item.get("name", f"obstacle{i + 1}")
         if not isinstance(nm, str):
@@ -387,10 +412,71 @@ def _read_obstacles(data: Mapping[str, Any], source: str) -> Spheres:
         centers.append(_vector(item["center"], where, "center"))
         radii.append(_number(item["radius"], where, "radius", nonneg=True))
         names.append(nm)
+        sphere_names.append(nm)
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         _fail(source, f"obstacle names must be unique, repeated: {dup}")
-    return Spheres(np.reshape(centers, (-1, 3)), np.asarray(radii, float), tuple(names))
+    spheres = Spheres(np.reshape(centers, (-1, 3)), np.asarray(radii, float), tuple(sphere_names))
+    return spheres, meshes
+
+
+def _place_meshes(
+    meshes: list[MeshObstacle], registration: Registration | None, robot: str, source: str, base_dir: str
+) -> tuple[MeshObstacle, ...]:
+    """Meshes moved from patient LPS into the robot's world frame, with a check for gross frame mix-ups."""
+    if not meshes:
+        return ()
+    if registration is None:
+        _fail(
+            source,
+            f"mesh obstacles ({', '.join(repr(m.name) for m in meshes)}) are in patient coordinates: "
+            "add a [registration] table (matrix, or patient and robot fiducials)",
+        )
+    placed = tuple(m.transformed(registration.matrix) for m in meshes)
+    if registration.patient is not None and len(registration.patient):
+        fid = registration.patient
+        spread = float(np.linalg.norm(fid.max(axis=0) - fid.min(axis=0)))
+        for m in meshes:
+            lo, hi = m.bounds
+            gap = float(
+                np.linalg.norm(np.maximum(0.0, np.maximum(lo - fid.max(axis=0), fid.min(axis=0) - hi)))
+            )
+            if gap > 2.0 * spread + float(np.linalg.norm(hi - lo)):
+                _fail(
+                    source,
+                    f"obstacle {m.name!r} lies {gap:.0f} mm from the patient fiducials "
+                    f"(spread {spread:.0f} mm): "
+                    "a frame mix-up (its space, or the fiducials' LPS)?",
+                )
+    base, reach = _robot_reach(robot, base_dir)
+    for m in placed:
+        near = float(np.min(np.linalg.norm(m.vertices - base, axis=1)))
+        if near > reach + _FAR_MM:
+            _fail(
+                source,
+                f"obstacle {m.name!r} lies {near:.0f} mm from the robot's base after registration (reach "
+                f"{reach:.0f} mm): a wrong space, unit or registration?",
+            )
+    return placed
+
+
+def _robot_reach(robot: str, base_dir: str) -> tuple[Vector, float]:
+    """The robot's base point and a bound of its reach (links plus insertion travel; inf if unbounded), mm."""
+    from snakeik.model.presets import preset
+    from snakeik.model.robot import Robot
+
+    if robot.endswith((".json", ".toml")):
+        p = Path(robot)
+        r = Robot.load(Path(base_dir) / p if not p.is_absolute() and base_dir else p)
+    else:
+        r = preset(robot)
+    # an unbounded insertion stage reaches anywhere along its axis: no bound (the check is then skipped)
+    reach = (
+        float(np.sum(np.hypot(r.a, r.d)))
+        + abs(float(r.insertion))
+        + float(np.max(np.abs(r.insertion_limits)))
+    )
+    return np.asarray(r.base, dtype=float)[:3, 3], reach
 
 
 def _string(data: Mapping[str, Any], key: str, default: str, source: str, what: str) -> str:
@@ -405,12 +491,14 @@ class Scene:
     """Obstacles around a path, for one robot.
 
     A scene can be passed wherever ``obstacles`` are expected: it has
-    ``centers``, ``radii`` and ``names``.
+    ``centers``, ``radii`` and ``names`` (``centers`` and ``radii`` raise
+    :class:`~snakeik.safety.obstacles.MeshesNotSupported` when the scene has meshes).
 
     Parameters
     ----------
-    obstacles : Spheres
-        The obstacles, mm (file key ``[[obstacles]]``).
+    obstacles : Obstacles
+        The obstacles, mm (file key ``[[obstacles]]``): spheres and meshes, in the robot's world
+        frame.
     path : PathSpec
         The path; :meth:`PathSpec.via_points` gives the IK targets.
     robot : str
@@ -423,18 +511,25 @@ class Scene:
         One line of prose.
     base_dir : str
         Directory of the scene file (for a relative robot file), or ``""``.
+    registration : Registration or None
+        The patient-to-world transform (file key ``[registration]``), with its FRE.
     """
 
-    obstacles: Spheres
+    obstacles: Obstacles
     path: PathSpec
     robot: str = "paper-4link"
     link_radius: float = LINK_RADIUS_MM
     name: str = ""
     description: str = ""
     base_dir: str = ""
+    registration: Registration | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.obstacles, Spheres):
+            object.__setattr__(self, "obstacles", Obstacles(self.obstacles))
 
     @property
-    def organs(self) -> Spheres:
+    def organs(self) -> Obstacles:
         """Deprecated alias of :attr:`obstacles`."""
         warnings.warn("Scene.organs is deprecated, use Scene.obstacles", DeprecationWarning, stacklevel=2)
         return self.obstacles
@@ -451,8 +546,13 @@ class Scene:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """Obstacle names, one per sphere."""
+        """Obstacle names: the spheres', then the meshes'."""
         return self.obstacles.names
+
+    @property
+    def meshes(self) -> tuple[MeshObstacle, ...]:
+        """The mesh obstacles, in the robot's world frame."""
+        return self.obstacles.meshes
 
     def make_robot(self) -> Robot:
         """The scene's robot.
@@ -491,8 +591,8 @@ class Scene:
         dict
             Read back by :meth:`from_dict`.
         """
-        obs = self.obstacles
-        return {
+        obs = self.obstacles.spheres
+        out: dict[str, Any] = {
             "name": self.name,
             "description": self.description,
             "robot": self.robot,
@@ -501,8 +601,12 @@ class Scene:
             "obstacles": [
                 {"name": n, "center": c.tolist(), "radius": float(r)}
                 for n, c, r in zip(obs.names, obs.centers, obs.radii, strict=True)
-            ],
+            ]
+            + [dict(m.spec) for m in self.obstacles.meshes],
         }
+        if self.registration is not None:
+            out["registration"] = self.registration.to_dict()
+        return out
 
     def save(self, path: str | Path) -> Path:
         """Write the scene to ``.json`` (stdlib) or ``.toml`` (needs ``tomli-w``).
@@ -557,14 +661,22 @@ class Scene:
         _check_robot(robot, source, base_dir)
         rho = _number(data.get("link_radius_mm", LINK_RADIUS_MM), source, "link_radius_mm", nonneg=True)
         path = PathSpec.from_dict(data["path"], where=f"{source}: path")
+        registration = None
+        if "registration" in data:
+            from snakeik.safety.anatomy import read_registration
+
+            registration = read_registration(data["registration"], f"{source}: registration", SceneError)
+        spheres, meshes = _read_obstacles(data, source, base_dir)
+        placed = _place_meshes(meshes, registration, robot, source, base_dir)
         return cls(
-            obstacles=_read_obstacles(data, source),
+            obstacles=Obstacles(spheres, placed),
             path=path,
             robot=robot,
             link_radius=rho,
             name=name,
             description=desc,
             base_dir=base_dir,
+            registration=registration,
         )
 
     @classmethod

@@ -465,7 +465,7 @@ def _parse_scenes(w: _Where, data: object, base_dir: str) -> tuple[SceneRef, ...
         label = scene.name or path.stem
         if any(s.name == label for s in out):
             w.fail(key, f"scene {label!r} is listed twice")
-        out.append(SceneRef(label, scene.obstacles))
+        out.append(SceneRef(label, Spheres.coerce(scene.obstacles, f"scene {label!r} obstacles")))
     return tuple(out)
 
 

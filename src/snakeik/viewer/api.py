@@ -156,7 +156,7 @@ def show(
                 scene_in.name,
             )
         elif isinstance(scene, Scene):
-            obstacles, radius = scene.obstacles, float(scene.link_radius)
+            obstacles, radius = Spheres.coerce(scene.obstacles), float(scene.link_radius)
             if scene.path is not None:
                 lines = [scene.path.dense()]
                 via = scene.via_points()

@@ -309,7 +309,7 @@ def _from_scene(scene_arg: str | Path) -> ViewerInput:
         pass
     return ViewerInput(
         robot=scene.make_robot(),
-        obstacles=scene.obstacles,
+        obstacles=Spheres.coerce(scene.obstacles, f"scene {scene.name!r} obstacles"),
         lines=tuple(lines),
         via_points=via,
         link_radius=float(scene.link_radius),

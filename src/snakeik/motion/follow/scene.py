@@ -47,7 +47,7 @@ class FollowScene:
     @property
     def obstacles(self) -> Spheres:
         """The scene's obstacles."""
-        return self.scene.obstacles
+        return Spheres.coerce(self.scene.obstacles, f"scene {self.scene.name!r} obstacles")
 
     @property
     def link_radius(self) -> float:

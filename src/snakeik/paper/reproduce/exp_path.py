@@ -118,6 +118,7 @@ def _figures(runs: dict[str, PathResult], scene: Scene, path: Any, settings: Set
     if not settings.figures:
         return ()
     from snakeik.paper.reproduce.figures import fig9_path
+    from snakeik.safety.obstacles import Spheres
 
     panels = [
         {
@@ -130,7 +131,11 @@ def _figures(runs: dict[str, PathResult], scene: Scene, path: Any, settings: Set
     ]
     targets = next(iter(runs.values())).targets
     out = settings.out / "fig9_path.png"
-    return (fig9_path(scene.make_robot(), np.asarray(path), targets, scene.obstacles, panels, out),)
+    return (
+        fig9_path(
+            scene.make_robot(), np.asarray(path), targets, Spheres.coerce(scene.obstacles), panels, out
+        ),
+    )
 
 
 def run(settings: Settings) -> Report:
