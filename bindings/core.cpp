@@ -310,9 +310,12 @@ NB_MODULE(_core, m) {
         "solve_short_search",
         [](const snakeik::ShortModel& model, const snakeik::ShortLimits& limits, const In2& targets,
            const In2& reference, snakeik::Criterion criterion, int samples, double tol_mm, bool tracking,
-           const In2& centers, const In1& radii, double link_radius, std::size_t threads) {
+           const In2& centers, const In1& radii, double link_radius, std::size_t threads,
+           const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
+            for (const snakeik::Mesh* mesh : meshes)
+                if (mesh == nullptr) throw std::invalid_argument("meshes must not hold None");
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
             need_columns(centers, 3, "centers");
             need_size(radii, centers.shape(0), "radii");
@@ -326,6 +329,11 @@ NB_MODULE(_core, m) {
             opt.radii = radii.data();
             opt.spheres = centers.shape(0);
             opt.link_radius = link_radius;
+            snakeik::MeshSet set;
+            set.meshes = meshes.data();
+            set.count = meshes.size();
+            set.tolerance_mm = mesh_tolerance_mm;
+            opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
                 snakeik::solve_short_search_batch(model, limits, b.count, b.io, opt, threads);
@@ -333,8 +341,10 @@ NB_MODULE(_core, m) {
             return nb::make_tuple(b.q, b.tip, b.err, b.status);
         },
         "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
-        "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1,
-        "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) "
+        "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1, "meshes"_a = std::vector<const snakeik::Mesh*>{},
+        "mesh_tolerance_mm"_a = 0.0,
+        "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their "
+        "clearance by the path of mesh_tolerance_mm; link_radius mm) "
         "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "
         "(N,) int8).");
 

@@ -484,5 +484,37 @@ def test_obstacles_coerce_forms(organ: MeshObstacle) -> None:
     robot = snakeik.preset("paper-4link")
     rep = check_collisions(robot, np.zeros(4), both, link_radius=1.0)
     assert rep.names == ("s", "organ") and rep.clearance_mm.shape == (4, 2)
+    long = snakeik.preset("snake-6module")  # the 2n-link solver takes spheres only so far
     with pytest.raises(MeshesNotSupported, match="'organ'"):
-        snakeik.solve(robot, [[60.0, 20.0, 30.0]], criterion="clearance", obstacles=both)
+        snakeik.solve(long, [[200.0, 20.0, 30.0]], criterion="clearance", obstacles=both)
+
+
+# ---------------------------------------------------------------- the clearance criterion on meshes
+
+
+def test_clearance_criterion_on_a_mesh_matches_the_sphere_it_approximates() -> None:
+    # an icosphere of 5,120 faces lies within 0.012 mm inside its sphere: the criterion's choice on the
+    # mesh must be as clear as on the sphere, up to that and the search's conservative tolerance
+    from snakeik.model.tolerances import SEARCH_MESH_TOL_MM
+
+    m = trimesh.creation.icosphere(subdivisions=4, radius=15.0)
+    center = np.array([60.0, 40.0, 0.0])
+    ball = MeshObstacle(np.asarray(m.vertices) + center, m.faces, "ball")
+    sagitta = 15.0 - float(np.linalg.norm(ball.vertices[ball.faces].mean(axis=1) - center, axis=1).min())
+    assert sagitta < 0.05
+    robot = snakeik.preset("paper-4link")
+    rng = np.random.default_rng(8)
+    targets = snakeik.fk(robot, rng.uniform(-np.pi, np.pi, (40, 4)))
+    on_mesh = snakeik.solve(robot, targets, criterion="clearance", obstacles=ball)
+    on_sphere = snakeik.solve(robot, targets, criterion="clearance", obstacles=([center], [15.0]))
+    assert on_mesh.success.all() and on_sphere.success.all()
+    clr_mesh = on_mesh.extras["min_clearance_mm"]
+    # the reported clearance is exact: the collision check's
+    rep = check_collisions(robot, on_mesh.q, ball, link_radius=3.0)
+    np.testing.assert_allclose(clr_mesh, rep.min_clearance_mm, atol=1e-9)
+    # as clear as the sphere's choice, measured on the mesh
+    sphere_choice_on_mesh = check_collisions(robot, on_sphere.q, ball, link_radius=3.0).min_clearance_mm
+    assert (clr_mesh >= sphere_choice_on_mesh - SEARCH_MESH_TOL_MM - 1e-6).all()
+    assert (
+        np.abs(clr_mesh - on_sphere.extras["min_clearance_mm"]).max() <= sagitta + SEARCH_MESH_TOL_MM + 1e-6
+    )

@@ -207,15 +207,9 @@ struct Ctx {
     bool defer = true;      // the first search may defer the angles of branches that cannot be valid
 };
 
-// redundancy.min_clearance of joint configuration q: the smallest signed capsule-sphere clearance over the links
-// (the chain's joint points, geometry.capsule_sphere_clearance) and the spheres, mm; +inf without spheres.
-// Coordinates or radii beyond 2^500 mm are scaled by a power of two first (no overflow).
-double min_clearance(const Ctx& c, const double* q) noexcept {
-    const SearchOptions& o = *c.opt;
+// The spheres' part of min_clearance for joint points pts (n + 1, 3).
+double sphere_clearance(const SearchOptions& o, const double* pts, int n) noexcept {
     if (o.spheres == 0) return kInf;
-    const int n = c.m.n;
-    double pts[5 * 3];
-    fk_points(c.lim.chain, q, pts);
     double big = std::fabs(o.link_radius);
     for (int k = 0; k < 3 * (n + 1); ++k) big = std::max(big, std::fabs(pts[k]));
     for (std::size_t j = 0; j < o.spheres; ++j) {
@@ -240,6 +234,24 @@ double min_clearance(const Ctx& c, const double* q) noexcept {
         }
     }
     return best * scale;
+}
+
+// redundancy.min_clearance of joint configuration q: the smallest signed capsule clearance over the links
+// (the chain's joint points, geometry.capsule_sphere_clearance) and the spheres, then the meshes, mm; +inf
+// without obstacles.  Coordinates or radii beyond 2^500 mm are scaled by a power of two first (no overflow).
+// A candidate that cannot win needs no exact value: once the clearance is known to be <= cutoff, -inf.
+double min_clearance(const Ctx& c, const double* q, double cutoff) noexcept {
+    const SearchOptions& o = *c.opt;
+    const bool meshes = o.meshes != nullptr && o.meshes->count > 0;
+    if (o.spheres == 0 && !meshes) return kInf;
+    const int n = c.m.n;
+    double pts[5 * 3];
+    fk_points(c.lim.chain, q, pts);
+    const double spheres = sphere_clearance(o, pts, n);
+    if (!meshes) return spheres;
+    if (spheres <= cutoff) return -kInf;
+    return std::min(spheres, mesh_min_clearance(*o.meshes, pts, static_cast<std::size_t>(n + 1), o.link_radius,
+                                                cutoff));
 }
 
 inline double err_of(const Ctx& c, const double* th, double viol) noexcept {
@@ -330,7 +342,10 @@ Pick select(const Ctx& c, const Cand* cand, int count, unsigned char* kin = null
             } else if (c.crit == Criterion::Limits) {
                 cost = limits_cost(m, q) + kLimitsTieWeight * dist;
             } else {  // maximise clearance; among (numerically) equal clearances prefer the reference
-                cost = -min_clearance(c, q) + kClearanceTieWeight * dist;
+                // it can win only with a clearance above this (cost below best after the penalty below)
+                const double penalty = e <= c.exact_mm ? 0.0 : kNotExactSelect;
+                const double cutoff = best < kInf ? kClearanceTieWeight * dist + penalty - best : -kInf;
+                cost = -min_clearance(c, q, cutoff) + kClearanceTieWeight * dist;
             }
         }
         if (!(e <= c.exact_mm)) cost = cost + kNotExactSelect;

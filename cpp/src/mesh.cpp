@@ -222,7 +222,8 @@ inline double box_segment_distance(const Mesh::Node& n, const double* a, const d
             if (t > 0.0 && t < 1.0) cuts[nc++] = t;
         }
     }
-    std::sort(cuts, cuts + nc);
+    for (int i = 1; i < nc; ++i)  // insertion sort of at most 8 values
+        for (int j = i; j > 0 && cuts[j - 1] > cuts[j]; --j) std::swap(cuts[j - 1], cuts[j]);
     double best = kInf;
     for (int i = 0; i + 1 < nc; ++i) {
         // the active axes of the piece (cuts[i], cuts[i + 1]) and their gaps c + s t
@@ -246,6 +247,40 @@ inline double box_segment_distance(const Mesh::Node& n, const double* a, const d
         if (best == 0.0) break;
     }
     return std::sqrt(best);
+}
+
+// What the tree search knows of its segment: the ends, the direction, its box, midpoint and half length.
+struct Segment {
+    const double* a;
+    const double* b;
+    double ab[3], lo[3], hi[3], mid[3], half;
+    Segment(const double* a_, const double* b_) noexcept : a(a_), b(b_) {
+        for (int k = 0; k < 3; ++k) {
+            ab[k] = b[k] - a[k];
+            lo[k] = std::min(a[k], b[k]);
+            hi[k] = std::max(a[k], b[k]);
+            mid[k] = 0.5 * (a[k] + b[k]);
+        }
+        half = 0.5 * std::sqrt(dot(ab, ab));
+    }
+};
+
+// A cheap lower bound on the segment-box distance: the larger of the gap between the two boxes and the
+// midpoint's distance to the box less the half length.
+inline double box_segment_quick(const Mesh::Node& n, const Segment& s) noexcept {
+    double g = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        const double d = std::max({n.lo[k] - s.hi[k], 0.0, s.lo[k] - n.hi[k]});
+        g += d * d;
+    }
+    return std::max(std::sqrt(g), std::sqrt(box_point_sq(n, s.mid)) - s.half);
+}
+
+// The segment-box distance bound the search prunes by: the quick bound when it already prunes (>= limit),
+// else the exact distance.
+inline double box_segment_bound(const Mesh::Node& n, const Segment& s, double limit) noexcept {
+    const double quick = box_segment_quick(n, s);
+    return quick >= limit ? quick : std::max(quick, box_segment_distance(n, s.a, s.ab));
 }
 
 struct Interval {
@@ -302,6 +337,13 @@ void Mesh::build_tree() {
             cen[3 * f + k] = (vertices_[3 * faces_[3 * f] + k] + vertices_[3 * faces_[3 * f + 1] + k] +
                               vertices_[3 * faces_[3 * f + 2] + k]) /
                              3.0;
+    face_ball_.resize(4 * nf);
+    for (std::size_t f = 0; f < nf; ++f) {
+        double r2 = 0.0;
+        for (int j = 0; j < 3; ++j) r2 = std::max(r2, dist_sq(&cen[3 * f], &vertices_[3 * faces_[3 * f + j]]));
+        for (int k = 0; k < 3; ++k) face_ball_[4 * f + k] = cen[3 * f + k];
+        face_ball_[4 * f + 3] = std::sqrt(r2) * (1.0 + 1e-12) + 1e-12;  // rounded outward: a true bound
+    }
     order_.resize(nf);
     std::iota(order_.begin(), order_.end(), 0);
     nodes_.clear();
@@ -467,44 +509,53 @@ double Mesh::signed_distance(const double* p) const noexcept {
 }
 
 double Mesh::segment_distance(const double* a, const double* b, double tolerance_mm) const noexcept {
-    return segment_nearest(a, b, tolerance_mm).dist;
+    return segment_nearest(a, b, tolerance_mm, 0.0).dist;
 }
 
-Mesh::SegmentHit Mesh::segment_nearest(const double* a, const double* b, double tolerance_mm) const noexcept {
-    double ab[3];
-    sub(b, a, ab);
+Mesh::SegmentHit Mesh::segment_nearest(const double* a, const double* b, double tolerance_mm,
+                                       double stop_at) const noexcept {
+    const Segment seg(a, b);
     const double tol = std::max(0.0, tolerance_mm);
-    SegmentHit best{kInf, 0.0, -1};
+    const double stop = std::max(0.0, stop_at);
+    SegmentHit best{kInf, kInf, 0.0, -1};
     double floor = kInf;  // the smallest bound of a subtree skipped only by the tolerance
-    std::array<std::int32_t, kStack> stack;
+    // (node, its bound) pairs: a child's bound is computed once, when its parent is opened
+    std::array<std::pair<std::int32_t, double>, kStack> stack;
     int top = 0;
-    stack[static_cast<std::size_t>(top++)] = 0;
-    while (top > 0 && best.dist > 0.0) {
-        const Node& n = nodes_[static_cast<std::size_t>(stack[static_cast<std::size_t>(--top)])];
-        const double bound = box_segment_distance(n, a, ab);
+    stack[static_cast<std::size_t>(top++)] = {0, box_segment_bound(nodes_[0], seg, kInf)};
+    while (top > 0 && best.dist > stop) {
+        const auto [id, bound] = stack[static_cast<std::size_t>(--top)];
         if (bound >= best.dist) continue;
         if (bound >= best.dist - tol) {
             floor = std::min(floor, bound);
             continue;
         }
+        const Node& n = nodes_[static_cast<std::size_t>(id)];
         if (n.count > 0) {
             for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
                 const std::size_t f = static_cast<std::size_t>(order_[static_cast<std::size_t>(i)]);
+                const double* ball = &face_ball_[4 * f];
+                double tmp[3];
+                const double lb = std::sqrt(point_segment_sq(ball, a, b, tmp)) - ball[3];
+                if (lb >= best.dist - tol) {
+                    if (lb < best.dist) floor = std::min(floor, lb);
+                    continue;
+                }
                 double t = 0.0;
                 const double d = std::sqrt(segment_triangle_sq(a, b, &vertices_[3 * faces_[3 * f]],
                                                                &vertices_[3 * faces_[3 * f + 1]],
                                                                &vertices_[3 * faces_[3 * f + 2]], t));
-                if (d < best.dist) best = SegmentHit{d, t, static_cast<std::int32_t>(f)};
+                if (d < best.dist) best = SegmentHit{d, d, t, static_cast<std::int32_t>(f)};
             }
             continue;
         }
         if (top + 2 > kStack) continue;
         const auto l = n.first, r = n.first + 1;
-        const double bl = box_segment_distance(nodes_[static_cast<std::size_t>(l)], a, ab);
-        const double br = box_segment_distance(nodes_[static_cast<std::size_t>(r)], a, ab);
-        const bool left_first = bl <= br;
-        stack[static_cast<std::size_t>(top++)] = left_first ? r : l;
-        stack[static_cast<std::size_t>(top++)] = left_first ? l : r;
+        const double bl = box_segment_bound(nodes_[static_cast<std::size_t>(l)], seg, best.dist - tol);
+        const double br = box_segment_bound(nodes_[static_cast<std::size_t>(r)], seg, best.dist - tol);
+        const bool left_first = bl <= br;  // the nearer child is popped first
+        stack[static_cast<std::size_t>(top++)] = left_first ? std::make_pair(r, br) : std::make_pair(l, bl);
+        stack[static_cast<std::size_t>(top++)] = left_first ? std::make_pair(l, bl) : std::make_pair(r, br);
     }
     best.dist = std::min(best.dist, floor);
     return best;
@@ -553,9 +604,12 @@ double Mesh::max_depth(const double* a, const double* b, double tol) const noexc
     return std::max(best, dropped);
 }
 
-double Mesh::capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm) const noexcept {
+double Mesh::capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm,
+                               double cutoff) const noexcept {
     const double tol = std::max(0.0, tolerance_mm);
-    const SegmentHit s = segment_nearest(a, b, tol);
+    const SegmentHit s = segment_nearest(a, b, tol, cutoff + radius);
+    // the clearance never exceeds (distance to the surface) - radius, on either side of it
+    if (s.found - radius <= cutoff) return -kInf;
     if (interior_ == MeshInterior::Surface) return s.dist - radius;
     if (s.dist > kMeshTouchMm) {  // apart from the surface: the whole segment is on one side
         // the side of the segment's closest point x, whose closest surface point lies on the face found
@@ -573,6 +627,19 @@ double Mesh::capsule_clearance(const double* a, const double* b, double radius, 
     }
     // in the obstacle, or crossing its surface: the deepest point of the axis
     return -max_depth(a, b, tol > 0.0 ? tol : kMeshDepthTolMm) - radius;
+}
+
+double mesh_min_clearance(const MeshSet& set, const double* pts, std::size_t k, double radius,
+                          double cutoff) noexcept {
+    double best = kInf;
+    for (std::size_t j = 0; j < set.count; ++j)
+        for (std::size_t i = 0; i + 1 < k; ++i) {
+            const double v = set.meshes[j]->capsule_clearance(pts + 3 * i, pts + 3 * (i + 1), radius,
+                                                              set.tolerance_mm, cutoff);
+            if (v <= cutoff) return -kInf;
+            best = std::min(best, v);
+        }
+    return best;
 }
 
 void signed_distance_batch(const Mesh& mesh, std::size_t count, const double* points, double* out,

@@ -153,9 +153,9 @@ def short_limits(chain: Chain, model: ShortModel) -> ShortLimits:
     What the search needs of the chain `model` was made from (its grid for binding limits).
     """
 
-def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1) -> tuple:
+def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0) -> tuple:
     """
-    Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
+    Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their clearance by the path of mesh_tolerance_mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
     """
 
 class AimModel:

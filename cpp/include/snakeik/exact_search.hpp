@@ -12,6 +12,8 @@
 // exception, no global state.  Lengths mm, angles rad.
 #pragma once
 
+#include "snakeik/mesh.hpp"
+
 #include <cstddef>
 #include <vector>
 
@@ -42,6 +44,8 @@ struct SearchOptions {
     const double* radii = nullptr;
     std::size_t spheres = 0;
     double link_radius = 0.0;
+    // and meshes (mesh.hpp), in the base frame too; their clearance is the set's (conservative) path
+    const MeshSet* meshes = nullptr;
 };
 
 // One candidate of the search: DH angles (the first n used) and its error measure, mm (the violation measure of

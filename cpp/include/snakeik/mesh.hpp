@@ -19,6 +19,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace snakeik {
@@ -64,7 +65,10 @@ public:
     // Signed clearance of the capsule [a, b] with radius `radius` (mm).  tolerance_mm = 0: exact (the gap of
     // a clear capsule exact, a penetration depth within kMeshDepthTolMm); tolerance_mm > 0: the fast,
     // conservative path, at most tolerance_mm below the exact clearance and never above it.
-    double capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm) const noexcept;
+    // cutoff: a caller that only needs to know whether the clearance exceeds `cutoff` (a search comparing
+    // candidates) may pass it; once the capsule is found within it the search stops and returns -inf.
+    double capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm,
+                             double cutoff = -std::numeric_limits<double>::infinity()) const noexcept;
 
     struct Node {
         double lo[3], hi[3];
@@ -82,12 +86,14 @@ private:
     void build_tree();
     void build_normals();
     struct SegmentHit {
-        double dist;  // mm
-        double t;     // parameter of the segment's closest point
+        double dist;   // mm: the distance, or a lower bound within the tolerance
+        double found;  // mm: the distance to the nearest triangle found (an upper bound of the distance)
+        double t;      // parameter of the segment's closest point on that triangle
         std::int32_t face;
     };
     Hit nearest(const double* p, std::int32_t hint) const noexcept;  // hint: a face to start from, or -1
-    SegmentHit segment_nearest(const double* a, const double* b, double tolerance_mm) const noexcept;
+    // stop_at: return as soon as a triangle within this distance is found (0: search to the end)
+    SegmentHit segment_nearest(const double* a, const double* b, double tolerance_mm, double stop_at) const noexcept;
     double sign_at(const double* p, const Hit& h) const noexcept;  // +1 free side, -1 obstacle side
     double max_depth(const double* a, const double* b, double tol) const noexcept;
 
@@ -99,7 +105,21 @@ private:
     std::vector<double> face_normal_;    // (F, 3) unit
     std::vector<double> edge_normal_;    // (F, 3 edges, 3): sum of the two adjacent faces' unit normals
     std::vector<double> vertex_normal_;  // (V, 3): angle-weighted sum of the incident faces' unit normals
+    std::vector<double> face_ball_;      // (F, 4): a ball holding each face (centroid, radius), for quick bounds
 };
+
+// Meshes as a search sees them: caller-owned, read during a call, in the frame of the chain's points.
+struct MeshSet {
+    const Mesh* const* meshes = nullptr;
+    std::size_t count = 0;
+    double tolerance_mm = 0.0;  // 0: exact; > 0: the conservative path (see Mesh::capsule_clearance)
+};
+
+// The smallest signed clearance of the k - 1 capsules of radius `radius` between consecutive points
+// pts (k, 3) and every mesh of `set`, mm (+inf without meshes).  With a finite cutoff it returns -inf
+// as soon as one capsule is known to be within it (the caller only compares against the cutoff).
+double mesh_min_clearance(const MeshSet& set, const double* pts, std::size_t k, double radius,
+                          double cutoff = -std::numeric_limits<double>::infinity()) noexcept;
 
 // The batches (a loop over the one-item query, optionally split over threads, see snakeik/batch.hpp):
 // points (count, 3) -> out (count,) signed distances, mm;

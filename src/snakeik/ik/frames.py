@@ -7,14 +7,19 @@ extras it lists in ``point_extras`` (see :data:`snakeik.ik.spec.FRAMES`).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.result import safe_norm
 from snakeik.model.robot import Robot
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, Spheres
+
+if TYPE_CHECKING:
+    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = [
     "FAR_TARGET_FACTOR",
@@ -85,23 +90,39 @@ def points_to_world(points: ArrayLike, base_pose: NDArray[np.float64]) -> NDArra
     return _rotate(np.asarray(points, dtype=np.float64), base_pose[:3, :3]) + base_pose[:3, 3]
 
 
-def obstacles_to_base(obstacles: object, base_pose: NDArray[np.float64]) -> Spheres:
-    """World-frame spheres (anything :meth:`Spheres.coerce` takes) in the base frame of ``base_pose``.
+def obstacles_to_base(obstacles: object, base_pose: NDArray[np.float64]) -> Spheres | Obstacles:
+    """World-frame obstacles (spheres, or spheres and meshes) in the base frame of ``base_pose``.
 
     Parameters
     ----------
-    obstacles : Spheres or (centers (m, 3), radii (m,))
-        Spheres, mm, world frame.
+    obstacles : Spheres, Obstacles, MeshObstacle, a scene, or (centers (m, 3), radii (m,))
+        Obstacles, mm, world frame.
     base_pose : ndarray, shape (4, 4)
         The robot's base pose, mm.
 
     Returns
     -------
-    Spheres
-        The same spheres (radii and names kept) with centers in the base frame.
+    Spheres or Obstacles
+        The same spheres (radii and names kept) with centers in the base frame; with meshes, an
+        :class:`~snakeik.safety.obstacles.Obstacles` whose meshes are moved too (the same objects
+        when the base pose is the identity).
     """
-    sp = Spheres.coerce(obstacles, "obstacles")  # type: ignore[arg-type]  # coerce raises a clear TypeError
-    return Spheres(points_to_base(sp.centers, base_pose), sp.radii, sp.names)
+    obs = Obstacles.coerce(obstacles, "obstacles")
+    sp = obs.spheres
+    spheres = Spheres(points_to_base(sp.centers, base_pose), sp.radii, sp.names)
+    if not obs.meshes:
+        return spheres
+    if np.array_equal(base_pose, np.eye(4)):
+        return Obstacles(spheres, obs.meshes)
+    key = np.asarray(base_pose, dtype=np.float64).tobytes()
+    return Obstacles(spheres, tuple(_mesh_in_base(m, key) for m in obs.meshes))
+
+
+@functools.lru_cache(maxsize=64)
+def _mesh_in_base(mesh: MeshObstacle, pose: bytes) -> MeshObstacle:
+    # a moved mesh builds its tree anew: kept for the next solve with the same base pose
+    base_pose = np.frombuffer(pose, dtype=np.float64).reshape(4, 4)
+    return mesh.transformed(np.linalg.inv(base_pose))
 
 
 #: Frame kind of an option (``OptionSpec.frame``) -> its world-to-base map.

@@ -19,6 +19,9 @@ are wrapped by the one :func:`snakeik.model.angles.wrap_angle`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -26,6 +29,9 @@ from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot
+
+if TYPE_CHECKING:
+    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = [
     "CRITERIA",
@@ -168,9 +174,14 @@ def limits_cost(q: ArrayLike, limits: ArrayLike) -> NDArray[np.float64]:
 
 
 def min_clearance(
-    robot: Robot, q: ArrayLike, centers: ArrayLike, radii: ArrayLike, link_radius: float
+    robot: Robot,
+    q: ArrayLike,
+    centers: ArrayLike,
+    radii: ArrayLike,
+    link_radius: float,
+    meshes: Sequence[MeshObstacle] = (),
 ) -> NDArray[np.float64]:
-    """Smallest capsule-sphere clearance over the links and spheres.
+    """Smallest capsule clearance over the links and the spheres (and meshes).
 
     Parameters
     ----------
@@ -184,20 +195,28 @@ def min_clearance(
         Sphere radii, mm.
     link_radius : float
         Capsule radius of every link, mm.
+    meshes : sequence of MeshObstacle
+        Mesh obstacles in the same frame (their exact capsule clearance).
 
     Returns
     -------
     clearance_mm : ndarray, shape (...)
         Smallest signed surface distance, mm (negative: penetration); ``+inf`` when
-        there are no spheres.
+        there are no obstacles.
     """
     qa = np.asarray(q, dtype=float)
     c = np.asarray(centers, dtype=float).reshape(-1, 3)
-    if c.shape[0] == 0:
-        return np.full(qa.shape[:-1], np.inf)
+    out = np.full(qa.shape[:-1], np.inf)
+    if c.shape[0] == 0 and not meshes:
+        return out
     pts = fk_joints(robot, qa)
-    clr = capsule_sphere_clearance(pts, c, radii, link_radius)
-    return np.asarray(clr.min(axis=(-2, -1)), dtype=np.float64)
+    if c.shape[0]:
+        out = np.asarray(
+            capsule_sphere_clearance(pts, c, radii, link_radius).min(axis=(-2, -1)), dtype=np.float64
+        )
+    for mesh in meshes:
+        out = np.minimum(out, mesh.capsule_clearance(pts, link_radius).min(axis=-1))
+    return out
 
 
 def criterion_cost(

@@ -25,6 +25,10 @@ PAPER_THRESHOLDS_MM = (1.0, 3.0)
 #: Default capsule radius (mm) of every link in the collision checks (safety issue;
 #: the paper gives no link diameter -- see docs/safety.md for the choice).
 LINK_RADIUS_MM = 3.0
+#: Tolerance of the mesh clearance inside the solvers' searches (criterion "clearance"), mm: the fast
+#: conservative path of snakeik/mesh.hpp, at most this much below the exact clearance, never above it.
+#: Reported clearances (``extras["min_clearance_mm"]``, ``check_collisions``) are exact.
+SEARCH_MESH_TOL_MM = 0.1
 
 #: Transition sampling resolution (mm): consecutive joint-space samples move no
 #: point of the chain by more than twice this, so a penetration deeper than it is

@@ -14,6 +14,7 @@ validated.
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,9 +23,11 @@ from numpy.typing import NDArray
 import snakeik._core as _core
 from snakeik.model.native import core_chain
 from snakeik.model.robot import Robot
+from snakeik.model.tolerances import SEARCH_MESH_TOL_MM
 
 if TYPE_CHECKING:
     from snakeik.ik.exact.model import ExactModel
+    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = [
     "NEAREST_RADIUS",
@@ -103,14 +106,16 @@ def solve_search(
     centers: Array = _NO_CENTERS,
     radii: Array = _NO_RADII,
     link_radius: float = 0.0,
+    meshes: Sequence[MeshObstacle] = (),
 ) -> tuple[Array, Array, Array, NDArray[np.int8]]:
     """Criteria "closest", "limits" and "clearance" with ``samples`` and any joint ranges: the core's search.
 
     Parameters are those of :func:`solve_closest`, with ``criterion`` (:func:`handles_search`), ``samples``
     (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``) and for
     "clearance" the spheres ``centers (m, 3)``, ``radii (m,)`` mm (base frame) and the links' capsule
-    ``link_radius`` mm.  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest` does
-    (``q`` inside the limits).
+    ``link_radius`` mm, and ``meshes`` (base frame; measured by the conservative path within
+    ``SEARCH_MESH_TOL_MM``).  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest`
+    does (``q`` inside the limits).
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
         reference = reference[:1]
@@ -127,6 +132,8 @@ def solve_search(
         np.ascontiguousarray(radii, dtype=np.float64).reshape(-1),
         float(link_radius),
         int(threads),
+        [m.core for m in meshes],
+        SEARCH_MESH_TOL_MM,
     )
 
 

@@ -19,7 +19,8 @@ from snakeik.model.angles import TWO_PI
 from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_per_target_joints, check_choice, check_int, check_positive
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.meshes import MeshObstacle
+from snakeik.safety.obstacles import Obstacles, Spheres
 
 __all__ = ["DEFAULT_SAMPLES", "Options", "parse_options", "reduce_reference"]
 
@@ -45,6 +46,8 @@ class Options:
     tracking: bool = True
     #: threads of the compiled core for a batch (0: one per hardware thread)
     threads: int = 1
+    #: mesh obstacles (base frame); the search measures them by the conservative path
+    meshes: tuple[MeshObstacle, ...] = ()
 
 
 Array = NDArray[np.float64]
@@ -59,7 +62,7 @@ def parse_options(
     criterion: str = "closest",
     reference: ArrayLike | None = None,
     samples: int | None = None,
-    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+    obstacles: Spheres | Obstacles | tuple[ArrayLike, ArrayLike] | None = None,
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
     threads: int = 1,
@@ -88,12 +91,16 @@ def parse_options(
             raise ValueError(
                 "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
             )
+        meshes: tuple[MeshObstacle, ...] = ()
         centers, radii, has = _EMPTY, np.empty(0), False
     else:
-        sp = Spheres.coerce(obstacles, "obstacles")
-        centers, radii, has = sp.centers, sp.radii, True
+        obs = Obstacles.coerce(obstacles, "obstacles")
+        centers, radii, has = obs.spheres.centers, obs.spheres.radii, True
+        meshes = obs.meshes
     nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
-    return Options(criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads)
+    return Options(
+        criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads, meshes
+    )
 
 
 def reduce_reference(m: ExactModel, ref: Array) -> Array:

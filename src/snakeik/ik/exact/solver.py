@@ -196,6 +196,7 @@ def solve_exact(
                 opts.centers,
                 opts.radii,
                 opts.link_radius,
+                opts.meshes,
             )
         if m.nominal and not m.wide:
             return _native_result(robot, q, tip, err, status, opts)
@@ -325,7 +326,9 @@ def _polished_result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts
     status = np.where(success, Status.REACHED, Status.UNREACHABLE).astype(np.int8)
     extras = {"nearest_point": tip.copy(), "polish_steps": steps.copy()}
     if opts.has_obstacles:
-        extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
+        extras["min_clearance_mm"] = min_clearance(
+            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes
+        )
     return IKResult(
         q=q,
         tip=tip,
@@ -357,7 +360,9 @@ def _native_result(
     """The core's answer as an :class:`IKResult` (its arrays are this call's own: nothing is copied)."""
     extras = {"nearest_point": tip.copy()}
     if opts.has_obstacles:
-        extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
+        extras["min_clearance_mm"] = min_clearance(
+            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes
+        )
     return IKResult(
         q=q,
         tip=tip,
@@ -378,7 +383,9 @@ def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options
     status = np.where(success, Status.REACHED, Status.UNREACHABLE).astype(np.int8)
     extras = {"nearest_point": tip.copy()}  # its own array: mutating one leaves the other
     if opts.has_obstacles:
-        extras["min_clearance_mm"] = min_clearance(robot, q, opts.centers, opts.radii, opts.link_radius)
+        extras["min_clearance_mm"] = min_clearance(
+            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes
+        )
     return IKResult(
         q=q,
         tip=tip,
