@@ -20,6 +20,7 @@
 #include "snakeik/exact_short.hpp"
 #include "snakeik/kinematics.hpp"
 #include "snakeik/mesh.hpp"
+#include "snakeik/mesh_field.hpp"
 #include "snakeik/teleop.hpp"
 
 namespace nb = nanobind;
@@ -311,11 +312,16 @@ NB_MODULE(_core, m) {
         [](const snakeik::ShortModel& model, const snakeik::ShortLimits& limits, const In2& targets,
            const In2& reference, snakeik::Criterion criterion, int samples, double tol_mm, bool tracking,
            const In2& centers, const In1& radii, double link_radius, std::size_t threads,
-           const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm) {
+           const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm,
+           const std::vector<const snakeik::MeshField*>& fields) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
             for (const snakeik::Mesh* mesh : meshes)
                 if (mesh == nullptr) throw std::invalid_argument("meshes must not hold None");
+            if (!fields.empty() && fields.size() != meshes.size())
+                throw std::invalid_argument("fields must be empty or one per mesh");
+            for (const snakeik::MeshField* field : fields)
+                if (field == nullptr) throw std::invalid_argument("fields must not hold None");
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
             need_columns(centers, 3, "centers");
             need_size(radii, centers.shape(0), "radii");
@@ -333,6 +339,7 @@ NB_MODULE(_core, m) {
             set.meshes = meshes.data();
             set.count = meshes.size();
             set.tolerance_mm = mesh_tolerance_mm;
+            set.fields = fields.empty() ? nullptr : fields.data();
             opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
@@ -342,9 +349,9 @@ NB_MODULE(_core, m) {
         },
         "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
         "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1, "meshes"_a = std::vector<const snakeik::Mesh*>{},
-        "mesh_tolerance_mm"_a = 0.0,
+        "mesh_tolerance_mm"_a = 0.0, "fields"_a = std::vector<const snakeik::MeshField*>{},
         "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their "
-        "clearance by the path of mesh_tolerance_mm; link_radius mm) "
+        "clearance by their fields when given, else the path of mesh_tolerance_mm; link_radius mm) "
         "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "
         "(N,) int8).");
 
@@ -635,4 +642,27 @@ NB_MODULE(_core, m) {
             },
             "chains"_a, "radius"_a, "tolerance_mm"_a = 0.0, "threads"_a = 1,
             "Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm.");
+    nb::class_<snakeik::MeshField>(m, "MeshField", "A conservative signed-distance field of a Mesh (mesh_field.hpp).")
+        .def(nb::init<const snakeik::Mesh&, double, double, double>(), "mesh"_a, "spacing_mm"_a, "margin_mm"_a,
+             "band_mm"_a, "Builds the grid (exact values within band_mm of the surface).")
+        .def_prop_ro("spacing_mm", &snakeik::MeshField::spacing_mm)
+        .def_prop_ro("band_mm", &snakeik::MeshField::band_mm)
+        .def_prop_ro("node_count", &snakeik::MeshField::node_count)
+        .def_prop_ro("exact_nodes", &snakeik::MeshField::exact_nodes)
+        .def_prop_ro("error_mm", &snakeik::MeshField::error_mm, "Worst under-report near the surface, mm.")
+        .def(
+            "polyline_lower_bound",
+            [](const snakeik::MeshField& field, const In3& chains, double radius, std::size_t threads) {
+                if (chains.shape(2) != 3 || chains.shape(1) < 2)
+                    throw std::invalid_argument("chains must have shape (N, k >= 2, 3)");
+                const std::size_t count = chains.shape(0), k = chains.shape(1);
+                auto out = new_array<double>({count, k - 1});
+                {
+                    nb::gil_scoped_release release;
+                    snakeik::field_clearance_batch(field, count, k, chains.data(), radius, out.data(), threads);
+                }
+                return out;
+            },
+            "chains"_a, "radius"_a, "threads"_a = 1,
+            "Lower bounds (N, k - 1) mm of the capsule clearances of chains (N, k, 3) mm.");
 }

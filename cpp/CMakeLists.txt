@@ -33,6 +33,7 @@ add_library(snakeik_core STATIC
     src/aim.cpp
     src/aim_long.cpp
     src/mesh.cpp
+    src/mesh_field.cpp
 )
 add_library(snakeik::core ALIAS snakeik_core)
 set_target_properties(snakeik_core PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME core OUTPUT_NAME snakeik_core)

@@ -51,11 +51,17 @@ def test_clear_capsule_distance_equals_coal(organ: MeshObstacle) -> None:
     bvh.addVertices(np.asarray(organ.vertices))
     bvh.addTriangles(np.asarray(organ.faces))
     bvh.endModel()
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = 1e-12  # coal's default 1e-6 is relative: ~3e-5 mm at 60 mm
     rng = np.random.default_rng(1)
     caps = random_capsules(rng, 300)
     ours = organ.capsule_clearance(caps, 3.0)[:, 0]
+    # coal measures a mesh as a surface: links with an end inside the organ (trimesh's ray test) are ours only
+    tm = trimesh.Trimesh(organ.vertices, organ.faces, process=False)
+    inside = tm.contains(caps.reshape(-1, 3)).reshape(-1, 2).any(axis=1)
+    assert (ours[inside] < -3.0).all()
     checked = 0
-    for (a, b), mine in zip(caps, ours, strict=True):
+    for (a, b), mine in zip(caps[~inside], ours[~inside], strict=True):
         z = (b - a) / np.linalg.norm(b - a)
         x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
         x /= np.linalg.norm(x)
@@ -494,9 +500,7 @@ def test_obstacles_coerce_forms(organ: MeshObstacle) -> None:
 
 def test_clearance_criterion_on_a_mesh_matches_the_sphere_it_approximates() -> None:
     # an icosphere of 5,120 faces lies within 0.012 mm inside its sphere: the criterion's choice on the
-    # mesh must be as clear as on the sphere, up to that and the search's conservative tolerance
-    from snakeik.model.tolerances import SEARCH_MESH_TOL_MM
-
+    # mesh must be as clear as on the sphere, up to that and the error of the field the search compares by
     m = trimesh.creation.icosphere(subdivisions=4, radius=15.0)
     center = np.array([60.0, 40.0, 0.0])
     ball = MeshObstacle(np.asarray(m.vertices) + center, m.faces, "ball")
@@ -514,7 +518,6 @@ def test_clearance_criterion_on_a_mesh_matches_the_sphere_it_approximates() -> N
     np.testing.assert_allclose(clr_mesh, rep.min_clearance_mm, atol=1e-9)
     # as clear as the sphere's choice, measured on the mesh
     sphere_choice_on_mesh = check_collisions(robot, on_sphere.q, ball, link_radius=3.0).min_clearance_mm
-    assert (clr_mesh >= sphere_choice_on_mesh - SEARCH_MESH_TOL_MM - 1e-6).all()
-    assert (
-        np.abs(clr_mesh - on_sphere.extras["min_clearance_mm"]).max() <= sagitta + SEARCH_MESH_TOL_MM + 1e-6
-    )
+    err = ball.field.error_mm
+    assert (clr_mesh >= sphere_choice_on_mesh - err - 1e-6).all()
+    assert np.abs(clr_mesh - on_sphere.extras["min_clearance_mm"]).max() <= sagitta + err + 1e-6

@@ -131,3 +131,20 @@ def test_bad_meshes_are_refused_in_one_line() -> None:
         assert "\n" not in str(info.value) and f"m_{key}" in str(info.value)
     open_box = MeshObstacle(CUBE_V, CUBE_F[:-1], "skin", interior="surface")
     assert open_box.signed_distance([[5.0, 5.0, 5.0]])[0] == pytest.approx(5.0)  # unsigned
+
+
+def test_field_bounds_never_exceed_the_exact_clearance() -> None:
+    v, f = octasphere(4, 30.0)
+    mesh = MeshObstacle(v, f, "ball")
+    field = mesh.field
+    assert 0 < field.exact_nodes < field.node_count
+    rng = np.random.default_rng(2)
+    a = rng.uniform(-45, 45, (2000, 3))
+    chains = np.stack([a, a + rng.uniform(-20, 20, (2000, 3))], axis=1)
+    exact = mesh.capsule_clearance(chains, 2.0)[:, 0]
+    lower = mesh.capsule_lower_bound(chains, 2.0)[:, 0]
+    assert (lower <= exact + 1e-6).all()
+    near = np.abs(exact + 2.0) < field.band_mm - np.sqrt(3.0) * field.spacing_mm
+    near &= (np.abs(chains) < 59.0).all(axis=(1, 2))  # inside the grid (box +- 30 mm margin)
+    assert near.sum() > 100
+    assert (lower[near] >= exact[near] - field.error_mm - 1e-6).all()

@@ -38,7 +38,7 @@ def _subpackages() -> list[str]:
 
 
 #: The data files the package must ship (scikit-build-core ships the whole src/snakeik folder).
-_DATA_GLOBS = ("py.typed", "_core.pyi", "paper/data/*.csv", "data/scenes/*.toml")
+_DATA_GLOBS = ("py.typed", "_core.pyi", "paper/data/*.csv", "data/scenes/*.toml", "data/anatomy/*")
 
 
 def _package_data() -> list[str]:

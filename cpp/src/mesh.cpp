@@ -12,6 +12,7 @@
 #include <tuple>
 
 #include "snakeik/batch.hpp"
+#include "snakeik/mesh_field.hpp"
 
 namespace snakeik {
 namespace {
@@ -19,6 +20,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kLeafFaces = 4;
 constexpr int kStack = 128;  // traversal stack; the median-split tree is at most ~log2(F) + 1 deep
+constexpr double kFarRelative = 0.1;  // the search's slack for links beyond a field's band: 10 % of the distance
 
 inline void sub(const double* a, const double* b, double* o) noexcept {
     o[0] = a[0] - b[0], o[1] = a[1] - b[1], o[2] = a[2] - b[2];
@@ -508,14 +510,24 @@ double Mesh::signed_distance(const double* p) const noexcept {
     return sign_at(p, h) * std::sqrt(h.dist_sq);
 }
 
-double Mesh::segment_distance(const double* a, const double* b, double tolerance_mm) const noexcept {
-    return segment_nearest(a, b, tolerance_mm, 0.0).dist;
+double Mesh::signed_distance_from(const double* p, std::int32_t& hint) const noexcept {
+    const Hit h = nearest(p, hint >= 0 && static_cast<std::size_t>(hint) < face_count() ? hint : -1);
+    hint = h.face;
+    return sign_at(p, h) * std::sqrt(h.dist_sq);
 }
 
-Mesh::SegmentHit Mesh::segment_nearest(const double* a, const double* b, double tolerance_mm,
-                                       double stop_at) const noexcept {
+void Mesh::bounds(double* lo, double* hi) const noexcept {
+    for (int k = 0; k < 3; ++k) lo[k] = nodes_[0].lo[k], hi[k] = nodes_[0].hi[k];
+}
+
+double Mesh::segment_distance(const double* a, const double* b, double tolerance_mm) const noexcept {
+    return segment_nearest(a, b, tolerance_mm, 0.0, 0.0).dist;
+}
+
+Mesh::SegmentHit Mesh::segment_nearest(const double* a, const double* b, double tolerance_mm, double stop_at,
+                                       double relative) const noexcept {
     const Segment seg(a, b);
-    const double tol = std::max(0.0, tolerance_mm);
+    const double tol0 = std::max(0.0, tolerance_mm), rel = std::max(0.0, relative);
     const double stop = std::max(0.0, stop_at);
     SegmentHit best{kInf, kInf, 0.0, -1};
     double floor = kInf;  // the smallest bound of a subtree skipped only by the tolerance
@@ -524,6 +536,7 @@ Mesh::SegmentHit Mesh::segment_nearest(const double* a, const double* b, double 
     int top = 0;
     stack[static_cast<std::size_t>(top++)] = {0, box_segment_bound(nodes_[0], seg, kInf)};
     while (top > 0 && best.dist > stop) {
+        const double tol = best.dist < kInf ? tol0 + rel * best.dist : tol0;
         const auto [id, bound] = stack[static_cast<std::size_t>(--top)];
         if (bound >= best.dist) continue;
         if (bound >= best.dist - tol) {
@@ -605,9 +618,10 @@ double Mesh::max_depth(const double* a, const double* b, double tol) const noexc
 }
 
 double Mesh::capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm,
-                               double cutoff) const noexcept {
+                               double cutoff, double relative) const noexcept {
     const double tol = std::max(0.0, tolerance_mm);
-    const SegmentHit s = segment_nearest(a, b, tol, cutoff + radius);
+    const bool fast = tol > 0.0 || relative > 0.0;  // the search may have skipped the true nearest face
+    const SegmentHit s = segment_nearest(a, b, tol, cutoff + radius, relative);
     // the clearance never exceeds (distance to the surface) - radius, on either side of it
     if (s.found - radius <= cutoff) return -kInf;
     if (interior_ == MeshInterior::Surface) return s.dist - radius;
@@ -616,7 +630,7 @@ double Mesh::capsule_clearance(const double* a, const double* b, double radius, 
         // (exactly so without a tolerance; with one, the exact search from that face decides)
         const double x[3] = {a[0] + s.t * (b[0] - a[0]), a[1] + s.t * (b[1] - a[1]), a[2] + s.t * (b[2] - a[2])};
         Hit h{0, {0, 0, 0}, s.face, 0};
-        if (tol > 0.0) {
+        if (fast) {
             h = nearest(x, s.face);
         } else {
             const std::size_t f = static_cast<std::size_t>(s.face);
@@ -631,6 +645,25 @@ double Mesh::capsule_clearance(const double* a, const double* b, double radius, 
 
 double mesh_min_clearance(const MeshSet& set, const double* pts, std::size_t k, double radius,
                           double cutoff) noexcept {
+    if (set.fields != nullptr) {  // the field near the surface, the tree (with a relative slack) beyond it
+        double best = kInf;
+        for (std::size_t j = 0; j < set.count; ++j) {
+            const MeshField& field = *set.fields[j];
+            const double trusted = field.band_mm() - field.error_mm() - radius;  // the field is tight below this
+            for (std::size_t i = 0; i + 1 < k; ++i) {
+                const double* a = pts + 3 * i;
+                const double* b = pts + 3 * (i + 1);
+                double v = field.capsule_lower_bound(a, b, radius, best);
+                // beyond the band or the grid the field's bound may be loose: the tree with a relative slack
+                if (v < best && (v > trusted || !field.covers(a, b)))
+                    v = std::max(v, set.meshes[j]->capsule_clearance(a, b, radius, set.tolerance_mm, cutoff,
+                                                                     kFarRelative));
+                best = std::min(best, v);
+                if (best <= cutoff) return -kInf;
+            }
+        }
+        return best;
+    }
     double best = kInf;
     for (std::size_t j = 0; j < set.count; ++j)
         for (std::size_t i = 0; i + 1 < k; ++i) {

@@ -11,6 +11,7 @@
 
 #include "check.hpp"
 #include "snakeik/mesh.hpp"
+#include "snakeik/mesh_field.hpp"
 
 namespace {
 
@@ -180,6 +181,39 @@ void bad_meshes_are_refused() {
     CHECK(throws(kCubeV, {0, 0, 1}, MeshInterior::Surface));
 }
 
+void field_bounds_are_conservative_and_tight() {
+    std::vector<double> v;
+    std::vector<std::int64_t> f;
+    icosphere(30.0, 4, v, f);  // 5,120 triangles
+    const Mesh m(v.data(), v.size() / 3, f.data(), f.size() / 3, MeshInterior::Solid);
+    const snakeik::MeshField field(m, 1.0, 20.0, 4.0);
+    CHECK(field.exact_nodes() > 0 && field.exact_nodes() < field.node_count());
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(-70.0, 70.0);
+    int near = 0;
+    for (int i = 0; i < 3000; ++i) {
+        const double a[3] = {u(rng), u(rng), u(rng)};
+        const double b[3] = {a[0] + 0.4 * u(rng), a[1] + 0.4 * u(rng), a[2] + 0.4 * u(rng)};
+        const double exact = m.capsule_clearance(a, b, 2.0, 0.0);
+        const double lower = field.capsule_lower_bound(a, b, 2.0);
+        CHECK(lower <= exact + 1e-6);
+        if (std::fabs(exact + 2.0) < field.band_mm()) {  // the axis comes within the band of the surface
+            ++near;
+            CHECK(lower >= exact - field.error_mm() - 1e-6);
+        }
+        const double p = field.lower_bound(a), sd = m.signed_distance(a);
+        CHECK(p <= sd + 1e-6);
+    }
+    CHECK(near > 100);
+    bool threw = false;
+    try {
+        snakeik::MeshField bad(m, 0.0, 1.0, 1.0);
+    } catch (const std::invalid_argument&) {
+        threw = true;
+    }
+    CHECK(threw);
+}
+
 }  // namespace
 
 int main() {
@@ -187,5 +221,6 @@ int main() {
     cube_capsules_by_hand();
     tree_equals_brute_force_on_a_sphere();
     bad_meshes_are_refused();
+    field_bounds_are_conservative_and_tight();
     return snakeik_test::report("test_mesh");
 }

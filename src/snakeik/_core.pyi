@@ -153,9 +153,9 @@ def short_limits(chain: Chain, model: ShortModel) -> ShortLimits:
     What the search needs of the chain `model` was made from (its grid for binding limits).
     """
 
-def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0) -> tuple:
+def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0, fields: Sequence[MeshField] = []) -> tuple:
     """
-    Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their clearance by the path of mesh_tolerance_mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
+    Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their clearance by their fields when given, else the path of mesh_tolerance_mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
     """
 
 class AimModel:
@@ -305,4 +305,31 @@ class Mesh:
     def polyline_clearance(self, chains: Annotated[NDArray[numpy.float64], dict(shape=(None, None, None), order='C', device='cpu', writable=False)], radius: float, tolerance_mm: float = 0.0, threads: int = 1) -> NDArray[numpy.float64]:
         """
         Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm.
+        """
+
+class MeshField:
+    """A conservative signed-distance field of a Mesh (mesh_field.hpp)."""
+
+    def __init__(self, mesh: Mesh, spacing_mm: float, margin_mm: float, band_mm: float) -> None:
+        """Builds the grid (exact values within band_mm of the surface)."""
+
+    @property
+    def spacing_mm(self) -> float: ...
+
+    @property
+    def band_mm(self) -> float: ...
+
+    @property
+    def node_count(self) -> int: ...
+
+    @property
+    def exact_nodes(self) -> int: ...
+
+    @property
+    def error_mm(self) -> float:
+        """Worst under-report near the surface, mm."""
+
+    def polyline_lower_bound(self, chains: Annotated[NDArray[numpy.float64], dict(shape=(None, None, None), order='C', device='cpu', writable=False)], radius: float, threads: int = 1) -> NDArray[numpy.float64]:
+        """
+        Lower bounds (N, k - 1) mm of the capsule clearances of chains (N, k, 3) mm.
         """

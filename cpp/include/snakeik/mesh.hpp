@@ -59,6 +59,10 @@ public:
     double closest_point(const double* p, double* point) const noexcept;
     // Signed distance of point p (see above), mm.
     double signed_distance(const double* p) const noexcept;
+    // The same, starting the search from face `hint` (a nearby point's; -1: none), which it updates.
+    double signed_distance_from(const double* p, std::int32_t& hint) const noexcept;
+    // The box of the vertices, mm.
+    void bounds(double* lo, double* hi) const noexcept;
     // Distance between segment [a, b] and the surface, mm (0 when they meet).  tolerance_mm > 0 lets the
     // search stop early: the answer is then a lower bound at most tolerance_mm below the distance.
     double segment_distance(const double* a, const double* b, double tolerance_mm) const noexcept;
@@ -67,8 +71,11 @@ public:
     // conservative path, at most tolerance_mm below the exact clearance and never above it.
     // cutoff: a caller that only needs to know whether the clearance exceeds `cutoff` (a search comparing
     // candidates) may pass it; once the capsule is found within it the search stops and returns -inf.
+    // relative: the conservative path may also be this fraction of the distance low (a far link needs less
+    // precision); the answer is then at most tolerance_mm + relative * distance below the exact clearance.
     double capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm,
-                             double cutoff = -std::numeric_limits<double>::infinity()) const noexcept;
+                             double cutoff = -std::numeric_limits<double>::infinity(),
+                             double relative = 0.0) const noexcept;
 
     struct Node {
         double lo[3], hi[3];
@@ -93,7 +100,8 @@ private:
     };
     Hit nearest(const double* p, std::int32_t hint) const noexcept;  // hint: a face to start from, or -1
     // stop_at: return as soon as a triangle within this distance is found (0: search to the end)
-    SegmentHit segment_nearest(const double* a, const double* b, double tolerance_mm, double stop_at) const noexcept;
+    SegmentHit segment_nearest(const double* a, const double* b, double tolerance_mm, double stop_at,
+                               double relative) const noexcept;
     double sign_at(const double* p, const Hit& h) const noexcept;  // +1 free side, -1 obstacle side
     double max_depth(const double* a, const double* b, double tol) const noexcept;
 
@@ -109,10 +117,13 @@ private:
 };
 
 // Meshes as a search sees them: caller-owned, read during a call, in the frame of the chain's points.
+class MeshField;
 struct MeshSet {
     const Mesh* const* meshes = nullptr;
     std::size_t count = 0;
     double tolerance_mm = 0.0;  // 0: exact; > 0: the conservative path (see Mesh::capsule_clearance)
+    // optional, one per mesh: conservative distance fields (mesh_field.hpp), used instead of the tree
+    const MeshField* const* fields = nullptr;
 };
 
 // The smallest signed clearance of the k - 1 capsules of radius `radius` between consecutive points

@@ -29,6 +29,13 @@ LINK_RADIUS_MM = 3.0
 #: conservative path of snakeik/mesh.hpp, at most this much below the exact clearance, never above it.
 #: Reported clearances (``extras["min_clearance_mm"]``, ``check_collisions``) are exact.
 SEARCH_MESH_TOL_MM = 0.1
+#: The conservative distance field of a mesh (snakeik/mesh_field.hpp, ``MeshObstacle.field``), which the
+#: solvers' searches use when it is built: grid spacing, margin beyond the mesh's box and the band of exact
+#: nodes around the surface, mm.  Its bound is at most sqrt(3) s / 2 + s / 2 = 1.37 mm below the exact
+#: clearance within the band, never above it.
+FIELD_SPACING_MM = 1.0
+FIELD_MARGIN_MM = 30.0
+FIELD_BAND_MM = 6.0
 
 #: Transition sampling resolution (mm): consecutive joint-space samples move no
 #: point of the chain by more than twice this, so a penetration deeper than it is

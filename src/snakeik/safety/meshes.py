@@ -145,6 +145,42 @@ class MeshObstacle:
             where = self.source or self.name
             raise ValueError(f"{where}: {exc}") from None
 
+    @cached_property
+    def field(self) -> _core.MeshField:
+        """The conservative distance field (built on first use, then kept; snakeik/mesh_field.hpp).
+
+        Grid spacing ``FIELD_SPACING_MM``, margin ``FIELD_MARGIN_MM`` and exact band ``FIELD_BAND_MM``
+        (:mod:`snakeik.model.tolerances`); building costs one exact query per node near the surface
+        (a fraction of a second for an organ).
+        """
+        from snakeik import _core
+        from snakeik.model.tolerances import FIELD_BAND_MM, FIELD_MARGIN_MM, FIELD_SPACING_MM
+
+        return _core.MeshField(self.core, FIELD_SPACING_MM, FIELD_MARGIN_MM, FIELD_BAND_MM)
+
+    def capsule_lower_bound(self, points: ArrayLike, link_radius: float) -> NDArray[np.float64]:
+        """Lower bounds of the capsule clearances from :attr:`field`: never above the exact values.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., k, 3)
+            Joint points of chains (``k >= 2``), mm.
+        link_radius : float
+            Capsule radius, mm.
+
+        Returns
+        -------
+        ndarray, shape (..., k - 1)
+            mm; at most ``self.field.error_mm`` below the exact clearance where the link's axis comes
+            within the field's band of the surface.
+        """
+        p = np.asarray(as_float_array(points, "points"), dtype=np.float64)
+        if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] < 2:
+            raise ValueError(f"points must have shape (..., k >= 2, 3) in mm, got {p.shape}")
+        flat = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3))
+        out = self.field.polyline_lower_bound(flat, float(link_radius))
+        return np.asarray(out).reshape(*p.shape[:-2], p.shape[-2] - 1)
+
     def __len__(self) -> int:
         return int(self.faces.shape[0])
 

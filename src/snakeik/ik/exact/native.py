@@ -113,8 +113,8 @@ def solve_search(
     Parameters are those of :func:`solve_closest`, with ``criterion`` (:func:`handles_search`), ``samples``
     (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``) and for
     "clearance" the spheres ``centers (m, 3)``, ``radii (m,)`` mm (base frame) and the links' capsule
-    ``link_radius`` mm, and ``meshes`` (base frame; measured by the conservative path within
-    ``SEARCH_MESH_TOL_MM``).  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest`
+    ``link_radius`` mm, and ``meshes`` (base frame; measured by their conservative distance fields,
+    ``MeshObstacle.field``).  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest`
     does (``q`` inside the limits).
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
@@ -134,6 +134,7 @@ def solve_search(
         int(threads),
         [m.core for m in meshes],
         SEARCH_MESH_TOL_MM,
+        [m.field for m in meshes],
     )
 
 

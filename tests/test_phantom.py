@@ -1,0 +1,153 @@
+"""The shipped abdominal phantom and the abdomen_demo scene: files equal to their generator, surfaces
+within half a voxel of the analytic ones through every frame, frame and unit mix-ups refused, and
+distances against coal on many random capsules."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import snakeik
+from snakeik.safety import phantom
+from snakeik.safety.collision import check_collisions
+from snakeik.safety.meshes import load_mesh
+from snakeik.safety.scene import load_scene
+
+nib = pytest.importorskip("nibabel")
+pytest.importorskip("skimage")
+trimesh = pytest.importorskip("trimesh")
+
+DATA = Path(snakeik.__file__).parent / "data" / "anatomy"
+HALF_VOXEL_MM = 1.0  # the grid is 2 mm
+
+
+def test_shipped_label_map_is_the_generators() -> None:
+    img = nib.load(DATA / "abdomen_labels.nii.gz")
+    np.testing.assert_array_equal(np.asanyarray(img.dataobj), phantom.label_volume())
+    np.testing.assert_allclose(img.affine, phantom.VOXEL_AFFINE, atol=0)
+    assert img.header.get_xyzt_units()[0] == "mm"
+    assert set(np.unique(np.asanyarray(img.dataobj))) == {0, 1, 2, 3, 4}
+
+
+def test_demo_scene_round_trip_within_half_a_voxel() -> None:
+    # label map -> marching cubes -> LPS -> the scene's registration into the robot frame, and back
+    sc = load_scene("abdomen_demo")
+    assert sc.names == ("liver", "stomach", "kidney")
+    reg = sc.registration
+    assert reg is not None
+    inv = np.linalg.inv(reg.matrix)
+    for mesh in sc.meshes:
+        organ = next(o for o in phantom.ORGANS if o.name == mesh.name)
+        lps = mesh.vertices @ inv[:3, :3].T + inv[:3, 3]
+        tol = HALF_VOXEL_MM if mesh.name != "liver" else 1e-4  # the liver STL is analytic (float32 file)
+        assert phantom.surface_distance(organ, lps).max() <= tol, mesh.name
+        assert mesh.closed and mesh.interior == "solid"
+
+
+def test_lumen_label_is_a_closed_free_tube() -> None:
+    from snakeik.safety.labelmaps import mesh_from_labels
+
+    lumen = mesh_from_labels(DATA / "abdomen_labels.nii.gz", 4, interior="free", name="lumen")
+    assert np.abs(phantom.lumen_distance(lumen.vertices)).max() <= HALF_VOXEL_MM
+    center, radius, (a0, a1) = phantom.LUMEN_ARC
+    mid = 0.5 * (a0 + a1)
+    on_axis = np.asarray(center) + radius * np.array([np.cos(mid), np.sin(mid), 0.0])
+    # on the center-line: free, about a radius from the wall; beside the tube: obstacle
+    assert lumen.signed_distance(on_axis[None])[0] == pytest.approx(
+        phantom.LUMEN_RADIUS_MM, abs=HALF_VOXEL_MM
+    )
+    assert lumen.signed_distance((on_axis + np.array([0.0, 0.0, 25.0]))[None])[0] < 0.0
+
+
+def test_frame_and_unit_mix_ups_are_refused() -> None:
+    stl = DATA / "liver.stl"
+    with pytest.raises(ValueError, match="says SPACE=LPS but space = 'RAS'"):
+        load_mesh(stl, units="mm", space="RAS")
+    with pytest.raises(ValueError, match="read as metres"):
+        load_mesh(stl, units="m")
+    liver = load_mesh(stl, units="mm")
+    assert phantom.surface_distance(phantom.ORGANS[0], liver.vertices).max() <= 1e-4
+
+
+def _coal_distances(mesh: object, caps: np.ndarray, radius: float) -> np.ndarray:
+    coal = pytest.importorskip("coal")
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(mesh.faces), len(mesh.vertices))  # type: ignore[attr-defined]
+    bvh.addVertices(np.asarray(mesh.vertices))  # type: ignore[attr-defined]
+    bvh.addTriangles(np.asarray(mesh.faces))  # type: ignore[attr-defined]
+    bvh.endModel()
+    out = np.empty(len(caps))
+    req = coal.DistanceRequest()
+    req.gjk_tolerance = 1e-12  # coal's default (1e-6) leaves errors of ~1e-6 relative: 3e-5 mm at 60 mm
+    for i, (a, b) in enumerate(caps):
+        length = float(np.linalg.norm(b - a))
+        z = (b - a) / length
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        rot = np.column_stack([x, np.cross(z, x), z])
+        out[i] = coal.distance(
+            coal.Capsule(radius, length),
+            coal.Transform3s(rot, 0.5 * (a + b)),
+            bvh,
+            coal.Transform3s(),
+            req,
+            coal.DistanceResult(),
+        )
+    return out
+
+
+def _capsules_near(mesh: object, count: int, rng: np.random.Generator) -> np.ndarray:
+    lo, hi = mesh.bounds  # type: ignore[attr-defined]
+    a = rng.uniform(lo - 30.0, hi + 30.0, (count, 3))
+    d = rng.normal(size=(count, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return np.stack([a, a + rng.uniform(5.0, 53.12, (count, 1)) * d], axis=1)
+
+
+def _against_coal(count: int) -> None:
+    sc = load_scene("abdomen_demo")
+    rng = np.random.default_rng(11)
+    for mesh in sc.meshes:
+        caps = _capsules_near(mesh, count, rng)
+        theirs = _coal_distances(mesh, caps, 3.0)
+        exact = mesh.capsule_clearance(caps, 3.0, tolerance_mm=0.0)[:, 0]
+        fast = mesh.capsule_clearance(caps, 3.0, tolerance_mm=0.1)[:, 0]
+        # coal measures a mesh as a surface: a link wholly inside the organ is "apart" for it; which
+        # links have an end inside, trimesh decides independently (ray parity)
+        tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+        inside = tm.contains(caps.reshape(-1, 3)).reshape(-1, 2).any(axis=1)
+        apart = (theirs > 1e-9) & ~inside
+        assert np.abs(exact[apart] - theirs[apart]).max() <= 1e-6, mesh.name  # separated: the same distance
+        assert (fast <= theirs + 1e-6).all(), mesh.name  # the fast path never reports more clearance
+        assert (exact[~apart] <= 1e-6).all(), mesh.name  # contacts and links inside are flagged
+        assert (exact[inside] < -3.0).all(), mesh.name  # an end inside: the axis penetrates
+        assert apart.sum() > 0.5 * count and inside.sum() > 0.02 * count, mesh.name
+
+
+def test_mesh_distances_against_coal() -> None:
+    _against_coal(2_000)
+
+
+@pytest.mark.slow
+def test_mesh_distances_against_coal_full() -> None:
+    _against_coal(100_000)
+
+
+def test_demo_scene_solves_clear_of_every_organ_by_coal() -> None:
+    sc = load_scene("abdomen_demo")
+    robot = sc.make_robot()
+    res = snakeik.solve(robot, sc.via_points(), criterion="clearance", obstacles=sc.obstacles)
+    assert res.success.all()
+    rep = check_collisions(robot, res.q, sc.obstacles, link_radius=sc.link_radius)
+    assert not rep.any.any()
+    pts = snakeik.fk_joints(robot, res.q)
+    for k, mesh in enumerate(sc.meshes):
+        caps = np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 3)
+        caps = caps[np.linalg.norm(caps[:, 1] - caps[:, 0], axis=1) > 1e-9]
+        theirs = _coal_distances(mesh, caps, sc.link_radius)
+        assert (theirs > 0).all(), mesh.name
+        np.testing.assert_allclose(
+            rep.clearance_mm[..., k].reshape(-1)[: len(theirs)].min(), theirs.min(), atol=1e-6
+        )
