@@ -4,6 +4,7 @@ distances against coal on many random capsules."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -151,3 +152,68 @@ def test_demo_scene_solves_clear_of_every_organ_by_coal() -> None:
         np.testing.assert_allclose(
             rep.clearance_mm[..., k].reshape(-1)[: len(theirs)].min(), theirs.min(), atol=1e-6
         )
+
+
+def test_demo_path_with_avoidance_is_clear_at_every_sample_by_coal() -> None:
+    from snakeik.motion.path import follow_scene, transition_steps
+
+    sc = load_scene("abdomen_demo")
+    robot = sc.make_robot()
+    res = follow_scene(sc, method="exact")
+    assert (res.status == 0).all()  # REACHED at every via-point
+    assert not res.collisions.any() and not res.transition_collisions.any()
+    # every configuration the path passes through (via-points and the swept samples between them)
+    qs = [res.q[:1]]
+    for a, b in zip(res.q[:-1], res.q[1:], strict=True):
+        k = transition_steps(robot, a, b)
+        s = np.linspace(0.0, 1.0, k + 1)[1:, None]
+        qs.append(a + s * (b - a))
+    q = np.concatenate(qs)
+    pts = snakeik.fk_joints(robot, q)
+    caps = np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 3)
+    caps = caps[np.linalg.norm(caps[:, 1] - caps[:, 0], axis=1) > 1e-9]
+    for mesh in sc.meshes:
+        theirs = _coal_distances(mesh, caps, sc.link_radius)
+        assert (theirs > 0.0).all(), mesh.name
+        tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+        assert not tm.contains(caps.reshape(-1, 3)).any(), mesh.name  # and no link inside the organ
+    assert res.min_clearance_mm.min() > 0.0
+
+
+def test_plan_around_organ_meshes_is_clear_by_coal() -> None:
+    from snakeik.motion.path import transition_steps
+    from snakeik.motion.planning import plan
+
+    sc = load_scene("abdomen_demo")
+    robot = sc.make_robot()
+    rng = np.random.default_rng(21)
+
+    def dense(path: np.ndarray) -> np.ndarray:
+        out = [path[:1]]
+        for a, b in itertools.pairwise(path):
+            s = np.linspace(0.0, 1.0, transition_steps(robot, a, b) + 1)[1:, None]
+            out.append(a + s * (b - a))
+        return np.concatenate(out)
+
+    # two free configurations whose straight joint-space line passes through an organ
+    free = rng.uniform(-np.pi, np.pi, (4000, 4))
+    free = free[check_collisions(robot, free, sc.obstacles, link_radius=3.0).min_clearance_mm > 2.0]
+    pair = None
+    for a, b in zip(free[0::2], free[1::2], strict=False):
+        line = dense(np.stack([a, b]))
+        if check_collisions(robot, line, sc.obstacles, link_radius=3.0).any.any():
+            pair = (a, b)
+            break
+    assert pair is not None
+    res = plan(robot, pair[0], pair[1], sc.obstacles, timed=False, clearance_mm=1.0, timeout_s=10.0)
+    assert res.success, res.message
+    q = dense(np.asarray(res.path))
+    rep = check_collisions(robot, q, sc.obstacles, link_radius=3.0)
+    assert rep.min_clearance_mm.min() > 0.0 and not rep.any.any()
+    pts = snakeik.fk_joints(robot, q)
+    caps = np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 3)
+    caps = caps[np.linalg.norm(caps[:, 1] - caps[:, 0], axis=1) > 1e-9]
+    for mesh in sc.meshes:
+        assert (_coal_distances(mesh, caps, 3.0) > 0.0).all(), mesh.name
+        tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+        assert not tm.contains(caps.reshape(-1, 3)).any(), mesh.name

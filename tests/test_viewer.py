@@ -617,3 +617,28 @@ def test_tool_axis_is_the_tip_frames_x_axis() -> None:
         seg = np.asarray(app.h_tool.points, dtype=float)[0] / MM_TO_SCENE
         np.testing.assert_allclose(seg[0], frame[:3, 3], atol=1e-3)
         np.testing.assert_allclose(seg[1] - seg[0], TOOL_BEAM_MM * frame[:3, 0], atol=1e-3)
+
+
+def test_mesh_organs_are_drawn_as_their_surfaces_with_clearance() -> None:
+    """A scene with organs from patient images (abdomen_demo): each mesh is drawn as its surface and the
+    session's clearance is the exact capsule-mesh clearance."""
+    pytest.importorskip("nibabel")
+    from snakeik.safety.scene import load_scene
+    from snakeik.viewer.app import ViewerApp
+    from snakeik.viewer.geometry import MM_TO_SCENE
+
+    scene = load_scene("abdomen_demo")
+    session = ViewerSession.from_input(load_input("abdomen_demo"))
+    assert session.obstacles.names == ("liver", "stomach", "kidney")
+    with ViewerApp(session, port=0) as app:
+        assert len(app.h_organs) == 3
+        for handle, mesh in zip(app.h_organs, scene.meshes, strict=True):
+            np.testing.assert_allclose(np.asarray(handle.vertices) / MM_TO_SCENE, mesh.vertices, atol=1e-3)
+            assert np.asarray(handle.faces).shape == mesh.faces.shape
+        q = np.array([0.3, -0.5, 0.7, 0.2])
+        app.submit("q", (q, None))
+        assert app.wait_idle()
+        want = check_collisions(
+            session.robot, session.view.q, scene.obstacles, link_radius=session.link_radius
+        )
+        assert session.view.min_clearance_mm == pytest.approx(float(want.min_clearance_mm), abs=1e-9)

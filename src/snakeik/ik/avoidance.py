@@ -49,7 +49,7 @@ from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM, PAPER_TOL_MM
 from snakeik.model.validate import as_points, check_choice, check_int, check_positive
 from snakeik.safety.collision import DETECTORS, check_collisions
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike, Spheres
 
 __all__ = [
     "BISECTOR_FRACTIONS",
@@ -298,7 +298,7 @@ def paper_admissible(cands: Candidates) -> NDArray[np.bool_]:
 def score_candidates(
     robot: Robot,
     q: ArrayLike,
-    obstacles: Spheres,
+    obstacles: Obstacles | Spheres,
     *,
     detector: str = "capsule",
     link_radius: float = LINK_RADIUS_MM,
@@ -311,8 +311,8 @@ def score_candidates(
     robot : Robot
     q : array_like, shape (c, n)
         Candidate joint angles, rad.
-    obstacles : Spheres
-        Obstacles, mm.
+    obstacles : Spheres or Obstacles
+        Obstacles (spheres and meshes), mm.
     detector : {"capsule", "paper"}
         Which test decides "collides" (the clearance is always the capsule's).
     link_radius : float
@@ -440,7 +440,7 @@ def _per_target(
     targets: ArrayLike,
     obstacles: ObstaclesLike,
     detector: str,
-    pick: Callable[[Robot, NDArray[np.float64], Spheres], _Pick],
+    pick: Callable[[Robot, NDArray[np.float64], Obstacles], _Pick],
     method: str,
     tol: float,
 ) -> IKResult:
@@ -448,7 +448,7 @@ def _per_target(
     the picks as one IKResult (0-d for one target (3,))."""
     robot = check_robot(robot)
     check_choice(detector, DETECTORS, "detector")
-    spheres = Spheres.coerce(obstacles)
+    spheres = Obstacles.coerce(obstacles)
     pts = as_points(targets, "targets")
     single = pts.ndim == 1
     pts = pts.reshape(-1, 3)
@@ -477,7 +477,7 @@ def _per_target(
 def _pick_from(
     robot: Robot,
     cands: Candidates,
-    obstacles: Spheres,
+    obstacles: Obstacles | Spheres,
     admissible: NDArray[np.bool_],
     selection: str,
     method: str,
@@ -516,7 +516,7 @@ def avoid_exact(
         4-link chain with d = 0, twists +-pi/2.
     targets : array_like, shape (k, 3) or (3,)
         Tip targets, mm (world frame).
-    obstacles : Spheres or (centers (m, 3), radii (m,))
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene, or (centers (m, 3), radii (m,))
         Obstacles, mm.
     link_radius : float
         Capsule radius, mm.
@@ -536,7 +536,7 @@ def avoid_exact(
         (capsule clearance, mm) and ``extras["avoid_option"]`` (theta1 label).
     """
 
-    def pick(robot: Robot, p: NDArray[np.float64], obstacles: Spheres) -> _Pick:
+    def pick(robot: Robot, p: NDArray[np.float64], obstacles: Obstacles) -> _Pick:
         c = exact_candidates(robot, p, samples=samples)
         chosen = _pick_from(
             robot,
@@ -582,7 +582,7 @@ def avoid_paper(
     robot : Robot
     targets : array_like, shape (k, 3) or (3,)
         Tip targets, mm (world frame).
-    obstacles : Spheres or (centers (m, 3), radii (m,))
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene, or (centers (m, 3), radii (m,))
         Obstacles, mm.
     link_radius : float
         Capsule radius, mm.
@@ -603,7 +603,7 @@ def avoid_paper(
         by more than ``tol_mm``; see :func:`paper_admissible`).
     """
 
-    def pick(robot: Robot, p: NDArray[np.float64], obstacles: Spheres) -> _Pick:
+    def pick(robot: Robot, p: NDArray[np.float64], obstacles: Obstacles) -> _Pick:
         c = paper_candidates(robot, p, fractions=fractions, tol_mm=tol_mm)
         chosen = _pick_from(
             robot,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,7 +26,10 @@ from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM, SWEEP_TOL_MM
 from snakeik.model.validate import check_positive
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike, Spheres
+
+if TYPE_CHECKING:
+    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = ["MAX_EDGE_SAMPLES", "ConfigChecker"]
 
@@ -37,7 +41,7 @@ MAX_EDGE_SAMPLES = 2_000_000
 
 @dataclass(frozen=True, eq=False)
 class ConfigChecker:
-    """Clearance and validity of configurations and edges against spheres.
+    """Clearance and validity of configurations and edges against spheres and meshes.
 
     Build with :meth:`build`.  A configuration is *valid* when it is inside the joint
     limits and its minimum capsule clearance is ``>= required_mm``; an edge is valid when
@@ -58,6 +62,11 @@ class ConfigChecker:
         Joint limits, rad.
     reach : ndarray, shape (n,)
         ``R_j``, mm per rad.
+    meshes : tuple of MeshObstacle
+        Mesh obstacles (world frame): a link's clearance to them is the distance field's lower bound
+        (``MeshObstacle.capsule_lower_bound``), so every validity verdict stays on the safe side.
+    link_radius : float
+        Capsule radius of every link, mm (for the meshes; the spheres' radii include it).
     """
 
     robot: Robot
@@ -75,6 +84,8 @@ class ConfigChecker:
     _ca: Array
     _sa: Array
     _off: Array
+    meshes: tuple[MeshObstacle, ...] = ()
+    link_radius: float = 0.0
 
     @classmethod
     def build(
@@ -91,7 +102,7 @@ class ConfigChecker:
         Parameters
         ----------
         robot : Robot
-        obstacles : Spheres or (centers (m, 3), radii (m,)), optional
+        obstacles : Spheres, Obstacles (spheres and meshes), a scene or (centers, radii), optional
         link_radius : float
             Capsule radius of every link, mm (>= 0).
         required_mm : float
@@ -103,7 +114,8 @@ class ConfigChecker:
         rho = check_positive(link_radius, "link_radius", allow_zero=True)
         req = check_positive(required_mm, "required_mm", allow_zero=True)
         tol = check_positive(sweep_tol_mm, "sweep_tol_mm")
-        sp = Spheres.coerce(obstacles) if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0))
+        obs = Obstacles.coerce(obstacles if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0)))
+        sp = obs.spheres
         z = np.zeros(robot.n)
         pts = fk_joints(robot, z)
         # base frame: rotation from the first DH frame at q = 0 with theta removed is the world base
@@ -126,12 +138,19 @@ class ConfigChecker:
             _ca=np.cos(np.asarray(robot.alpha, dtype=float)),
             _sa=np.sin(np.asarray(robot.alpha, dtype=float)),
             _off=np.asarray(robot.theta_offset, dtype=float),
+            meshes=obs.meshes,
+            link_radius=rho,
         )
 
     @property
     def n(self) -> int:
         """Number of joints."""
         return int(self.lo.size)
+
+    @property
+    def free(self) -> bool:
+        """No obstacles: every configuration inside the limits is valid."""
+        return self.radii.size == 0 and not self.meshes
 
     def joints(self, q: ArrayLike) -> Array:
         """Joint points of configurations ``q (B, n)``: shape (B, n + 1, 3), mm (== ``fk_joints``).
@@ -175,8 +194,11 @@ class ConfigChecker:
     def clearance_of_points(self, pts: Array) -> Array:
         """Minimum clearance of chains given by their joint points ``(B, n + 1, 3)``, mm."""
         B = pts.shape[0]
+        out = np.full(B, np.inf)
+        for mesh in self.meshes:
+            out = np.minimum(out, mesh.capsule_lower_bound(pts, self.link_radius).min(axis=-1))
         if self.radii.size == 0:
-            return np.full(B, np.inf)
+            return out
         # one component at a time: fewer, larger numpy operations than einsum over (..., 3)
         ax, ay, az = (pts[:, :-1, k, None] for k in range(3))
         ux, uy, uz = (pts[:, 1:, k, None] - pts[:, :-1, k, None] for k in range(3))
@@ -186,8 +208,8 @@ class ConfigChecker:
         t = np.minimum(np.maximum((wx * ux + wy * uy + wz * uz) / np.maximum(L2, 1e-300), 0.0), 1.0)
         dx, dy, dz = wx - t * ux, wy - t * uy, wz - t * uz
         dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-        out: Array = (dist - self.radii).reshape(B, -1).min(axis=1)
-        return out
+        spheres: Array = (dist - self.radii).reshape(B, -1).min(axis=1)
+        return np.minimum(spheres, out)
 
     def in_limits(self, q: Array) -> NDArray[np.bool_]:
         """Inside the joint limits, shape (B,)."""
@@ -257,7 +279,7 @@ class ConfigChecker:
         b = np.asarray(b, dtype=float).reshape(-1, self.n)
         E = a.shape[0]
         ok = np.ones(E, dtype=bool)
-        if E == 0 or self.radii.size == 0:
+        if E == 0 or self.free:
             ok &= self.in_limits(a) & self.in_limits(b)
             return ok
         ok &= self.in_limits(a) & self.in_limits(b)  # limits are boxes: the segment stays inside
@@ -300,7 +322,7 @@ class ConfigChecker:
     def path_clearance(self, path: ArrayLike) -> float:
         """Smallest sampled clearance along the polyline ``path (K, n)``, mm."""
         p = np.asarray(path, dtype=float).reshape(-1, self.n)
-        if len(p) == 1 or self.radii.size == 0:
+        if len(p) == 1 or self.free:
             return float(self.clearance(p)[0])
         return float(self.edges_clearance(p[:-1], p[1:]).min())
 

@@ -54,7 +54,7 @@ from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM, PAPER_TOL_MM, SWEEP_TOL_MM
 from snakeik.model.validate import as_joints, as_points, check_choice, check_int, check_positive
 from snakeik.safety.collision import DETECTORS, check_collisions
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike, Spheres
 from snakeik.safety.scene import Scene
 
 __all__ = [
@@ -151,7 +151,7 @@ def check_transition(
     robot : Robot
     q_a, q_b : array_like, shape (n,)
         End configurations, rad.
-    obstacles : Spheres or (centers (m, 3), radii (m,)) or Scene
+    obstacles : Spheres, Obstacles (spheres and meshes), Scene, or (centers (m, 3), radii (m,))
         Obstacles, mm.
     detector : {"capsule", "paper"}
         Test deciding what collides (the clearance is always the capsule's).
@@ -166,7 +166,7 @@ def check_transition(
     -------
     TransitionCheck
     """
-    spheres = Spheres.coerce(obstacles)
+    spheres = Obstacles.coerce(obstacles)
     K = transition_steps(robot, q_a, q_b, sweep_tol_mm=sweep_tol_mm)
     qa, qb = np.asarray(q_a, float), np.asarray(q_b, float)
     s = np.linspace(0.0, 1.0, K + 1)[:, None]
@@ -467,7 +467,11 @@ class _ViaPoint:
 
 
 def _transition(
-    robot: Robot, q_a: NDArray[np.float64], q_b: NDArray[np.float64], obstacles: Spheres, opts: _PathOptions
+    robot: Robot,
+    q_a: NDArray[np.float64],
+    q_b: NDArray[np.float64],
+    obstacles: Obstacles | Spheres,
+    opts: _PathOptions,
 ) -> TransitionCheck:
     return check_transition(
         robot,
@@ -486,7 +490,7 @@ def _solve_via_point(
     index: int,
     target: NDArray[np.float64],
     previous: NDArray[np.float64],
-    obstacles: Spheres,
+    obstacles: Obstacles | Spheres,
     opts: _PathOptions,
     solvers: _Solvers,
 ) -> _ViaPoint:
@@ -556,7 +560,7 @@ def follow_path(
     robot : Robot
     via_points : array_like, shape (k, 3)
         Tip targets in order, mm (world frame).
-    obstacles : Spheres or (centers (m, 3), radii (m,)) or Scene, optional
+    obstacles : Spheres, Obstacles (spheres and meshes), Scene, or (centers (m, 3), radii (m,)), optional
         Obstacles, mm (none by default).
     method : {"exact", "paper"}
         IK method.
@@ -625,7 +629,7 @@ def follow_path(
     pts = as_points(via_points, "via_points")
     if pts.ndim != 2 or pts.shape[0] == 0:
         raise ValueError(f"via_points must have shape (k, 3) with k >= 1, got shape {pts.shape}")
-    spheres = Spheres.coerce(obstacles) if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0))
+    spheres = Obstacles.coerce(obstacles if obstacles is not None else Spheres(np.zeros((0, 3)), np.zeros(0)))
     previous = (
         np.zeros(robot.n)
         if reference is None
@@ -663,7 +667,7 @@ def follow_path(
 def _path_result(
     robot: Robot,
     pts: NDArray[np.float64],
-    obstacles: Spheres,
+    obstacles: Obstacles | Spheres,
     chosen: list[_ViaPoint],
     transitions: list[TransitionCheck],
     unreachable: tuple[int, ...],

@@ -43,7 +43,7 @@ from snakeik.model.validate import as_float_array, check_choice, check_finite, c
 from snakeik.motion.cspace import ConfigChecker
 from snakeik.motion.planner_snakeik import SearchResult, plan_snakeik
 from snakeik.motion.timing import JointLimits, TimedTrajectory, time_parametrize
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = ["PLANNERS", "TIP_CHOICES", "PlanResult", "Tip", "plan", "shortcut"]
 
@@ -365,7 +365,7 @@ def plan(
     check_choice(tip_choice, TIP_CHOICES, "tip_choice")
     qs_given, tip_s = _parse_end(robot, start, "start")
     qg_given, tip_g = _parse_end(robot, goal, "goal")
-    spheres = Spheres.coerce(obstacles, "obstacles") if obstacles is not None else None
+    spheres = Obstacles.coerce(obstacles, "obstacles") if obstacles is not None else None
     checker = ConfigChecker.build(
         robot, spheres, link_radius=link_radius, required_mm=clr + tol, sweep_tol_mm=SWEEP_TOL_MM
     )

@@ -48,7 +48,7 @@ from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM, SWEEP_TOL_MM
 from snakeik.model.validate import as_float_array, check_choice, check_finite, check_positive
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = [
     "DEFAULT_ACCELERATION_RAD_S2",
@@ -635,7 +635,8 @@ class TimedTrajectory:
     path_deviation_mm : ndarray, shape (T,)
         Distance from each sample's tip to the geometric path's tip curve, mm.
     clearance_mm : ndarray, shape (T,)
-        Minimum capsule clearance at each sample, mm (``inf`` without obstacles).
+        Minimum capsule clearance at each sample, mm (``inf`` without obstacles).  Against a mesh
+        obstacle: exact wherever it is below the mesh's field band (6 mm), else a lower bound above it.
     tol_mm : float
         The blend tolerance the path was built with, mm: no point of the chain leaves the
         polyline's sweep by more than this.
@@ -901,7 +902,7 @@ def time_parametrize(
     # limits checked before time: a trajectory is never built through a configuration the robot cannot take
     wp = check_in_limits(robot, wp, "waypoints")
     lim = resolve_limits(robot.n, limits)
-    spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
+    spheres = None if obstacles is None else Obstacles.coerce(obstacles, "obstacles")
     weights = _reach_beyond(robot)
     vlim, alim = lim.velocity, lim.acceleration
     jlim = lim.jerk
@@ -1096,11 +1097,21 @@ def _deviation(
     return dev
 
 
-def _clearance(joints: Array, spheres: Spheres, rho: float) -> Array:
+def _clearance(joints: Array, obstacles: Obstacles, rho: float) -> Array:
+    """Smallest link clearance per sample, mm: exact for spheres; for a mesh exact wherever its distance
+    field's lower bound comes within the field's band, the field's lower bound elsewhere (farther)."""
     from snakeik.model.geometry import capsule_sphere_clearance
 
-    out = np.empty(len(joints))
-    for k in range(0, len(joints), 20_000):
-        c = capsule_sphere_clearance(joints[k : k + 20_000], spheres.centers, spheres.radii, rho)
-        out[k : k + 20_000] = c.min(axis=(-2, -1))
+    spheres = obstacles.spheres
+    out = np.full(len(joints), np.inf)
+    if len(spheres):
+        for k in range(0, len(joints), 20_000):
+            c = capsule_sphere_clearance(joints[k : k + 20_000], spheres.centers, spheres.radii, rho)
+            out[k : k + 20_000] = c.min(axis=(-2, -1))
+    for mesh in obstacles.meshes:
+        clr = mesh.capsule_lower_bound(joints, rho).min(axis=-1)
+        near = clr < mesh.field.band_mm - rho
+        if near.any():
+            clr[near] = mesh.capsule_clearance(joints[near], rho).min(axis=-1)
+        out = np.minimum(out, clr)
     return out

@@ -115,7 +115,7 @@ def show(
         The robot, or anything ``snakeik view`` opens (preset, scene, result file).
     q : array_like, shape (n,), optional
         Joint angles to show first, rad.
-    scene : Scene, Spheres, str or None
+    scene : Scene, Spheres, Obstacles, MeshObstacle, str or None
         Organs (and lines) to draw: a :class:`~snakeik.safety.scene.Scene`, a scene
         name/file, or :class:`~snakeik.safety.obstacles.Spheres`.
     plan : FollowPlan or PathResult or Playback, optional
@@ -136,7 +136,7 @@ def show(
     ViewerHandle
         ``handle.url``, ``handle.set_q(q)``, ``handle.play(plan)``, ``handle.close()``.
     """
-    from snakeik.safety.obstacles import Spheres
+    from snakeik.safety.obstacles import Obstacles
     from snakeik.safety.scene import Scene
     from snakeik.viewer.app import ViewerApp
 
@@ -156,13 +156,13 @@ def show(
                 scene_in.name,
             )
         elif isinstance(scene, Scene):
-            obstacles, radius = Spheres.coerce(scene.obstacles), float(scene.link_radius)
+            obstacles, radius = scene.obstacles, float(scene.link_radius)
             if scene.path is not None:
                 lines = [scene.path.dense()]
                 via = scene.via_points()
             name = scene.name or robot.name
         elif scene is not None:
-            obstacles = Spheres.coerce(scene)  # type: ignore[arg-type]
+            obstacles = Obstacles.coerce(scene)
         session = ViewerSession(
             robot,
             obstacles,

@@ -185,9 +185,12 @@ class ViewerApp:
         if s.playback is not None:
             pts.append(s.playback.targets)
         radii = [np.zeros(len(p)) for p in pts]
-        if len(s.obstacles):
-            pts.append(s.obstacles.centers)
-            radii.append(s.obstacles.radii)
+        if len(s.obstacles.spheres):
+            pts.append(s.obstacles.spheres.centers)
+            radii.append(s.obstacles.spheres.radii)
+        for mesh in s.obstacles.meshes:
+            pts.append(mesh.bounds)
+            radii.append(np.zeros(2))
         cam = frame_camera(np.concatenate(pts), np.concatenate(radii))
         self.camera = cam
         server.initial_camera.position = cam.position
@@ -232,14 +235,25 @@ class ViewerApp:
         )
         # organs, lines, via-points
         self.h_organs = []
-        for i in range(len(s.obstacles)):
+        spheres = s.obstacles.spheres
+        for i in range(len(spheres)):
             self.h_organs.append(
                 scene.add_icosphere(
-                    f"/organs/{i}_{_safe(s.obstacles.names[i])}",
-                    radius=float(s.obstacles.radii[i]) * MM_TO_SCENE,
+                    f"/organs/{i}_{_safe(spheres.names[i])}",
+                    radius=float(spheres.radii[i]) * MM_TO_SCENE,
                     color=_ORGAN_RGB,
                     opacity=0.55,
-                    position=s.obstacles.centers[i] * MM_TO_SCENE,
+                    position=spheres.centers[i] * MM_TO_SCENE,
+                )
+            )
+        for k, mesh in enumerate(s.obstacles.meshes):  # organs from patient images, drawn as their surfaces
+            self.h_organs.append(
+                scene.add_mesh_simple(
+                    f"/organs/{len(spheres) + k}_{_safe(mesh.name)}",
+                    vertices=(mesh.vertices * MM_TO_SCENE).astype(np.float32),
+                    faces=mesh.faces.astype(np.uint32),
+                    color=_ORGAN_RGB,
+                    opacity=0.55,
                 )
             )
         self.h_lines = []

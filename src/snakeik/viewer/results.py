@@ -39,7 +39,7 @@ from snakeik.model.presets import preset, presets
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_joints
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, Spheres
 from snakeik.sim.runs import read_sidecar, sidecar_path
 
 __all__ = [
@@ -266,8 +266,8 @@ class ViewerInput:
     Attributes
     ----------
     robot : Robot
-    obstacles : Spheres
-        Organs, mm (may be empty).
+    obstacles : Obstacles
+        Organs (spheres and meshes), mm (may be empty).
     lines : tuple of ndarray, each shape (k, 3)
         Polylines to draw (lumen centre-lines, paths), mm.
     via_points : ndarray, shape (v, 3)
@@ -279,7 +279,7 @@ class ViewerInput:
     """
 
     robot: Robot
-    obstacles: Spheres
+    obstacles: Spheres | Obstacles
     lines: tuple[NDArray[np.float64], ...] = ()
     via_points: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 3)))
     link_radius: float = LINK_RADIUS_MM
@@ -309,7 +309,7 @@ def _from_scene(scene_arg: str | Path) -> ViewerInput:
         pass
     return ViewerInput(
         robot=scene.make_robot(),
-        obstacles=Spheres.coerce(scene.obstacles, f"scene {scene.name!r} obstacles"),
+        obstacles=scene.obstacles,
         lines=tuple(lines),
         via_points=via,
         link_radius=float(scene.link_radius),

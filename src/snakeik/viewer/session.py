@@ -38,7 +38,7 @@ from snakeik.model.robot import Robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_joints
 from snakeik.safety.collision import check_collisions
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, Spheres
 from snakeik.viewer.results import Playback, ViewerInput, check_playback
 from snakeik.viewer.validate import RefusedValue, check_choice, check_number, check_target, target_bound_mm
 
@@ -163,7 +163,7 @@ class ViewerSession:
     ----------
     robot : Robot
         The robot shown.
-    obstacles : Spheres or (centers, radii), optional
+    obstacles : Spheres, Obstacles (spheres and meshes) or (centers, radii), optional
         Organs, mm.
     link_radius : float
         Capsule radius of every link, mm (the collision checker's).
@@ -189,7 +189,7 @@ class ViewerSession:
     def __init__(
         self,
         robot: Robot,
-        obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+        obstacles: Spheres | Obstacles | tuple[ArrayLike, ArrayLike] | None = None,
         *,
         link_radius: float = LINK_RADIUS_MM,
         lines: Sequence[ArrayLike] = (),
@@ -201,8 +201,8 @@ class ViewerSession:
         if not isinstance(robot, Robot):
             raise TypeError(f"robot must be a Robot, got {type(robot).__name__}")
         self.robot = robot
-        self.obstacles = (
-            Spheres(np.empty((0, 3)), np.empty(0)) if obstacles is None else Spheres.coerce(obstacles)
+        self.obstacles = Obstacles.coerce(
+            Spheres(np.empty((0, 3)), np.empty(0)) if obstacles is None else obstacles
         )
         self.link_radius = check_number(link_radius, "link_radius", 0.0, 1e6)
         self.lines = tuple(np.asarray(line, dtype=float).reshape(-1, 3) for line in lines)
