@@ -453,7 +453,8 @@ NB_MODULE(_core, m) {
                const In1& vmax, const In1& amax, const In1& lower, const In1& upper, bool reference_goal,
                double tol_mm, int long_steps, bool base_identity, const In1& base_pose, const In2& centers,
                const In1& radii, double required_mm, const In1& reach, const In1& a, const In1& d, const In1& ca,
-               const In1& sa, const In1& off, const In1& base_rot, const In1& base_pt, const In1& q0) {
+               const In1& sa, const In1& off, const In1& base_rot, const In1& base_pt, const In1& q0,
+               const std::vector<const snakeik::MeshField*>& fields, double link_radius) {
                 const std::size_t n = vmax.shape(0);
                 if (n == 0 || n > static_cast<std::size_t>(snakeik::kTeleopMaxJoints))
                     throw std::invalid_argument("vmax must have 1.." + std::to_string(snakeik::kTeleopMaxJoints) +
@@ -476,6 +477,10 @@ NB_MODULE(_core, m) {
                 cfg.centers.assign(centers.data(), centers.data() + 3 * centers.shape(0));
                 cfg.radii.assign(radii.data(), radii.data() + radii.shape(0));
                 cfg.required_mm = required_mm;
+                for (const snakeik::MeshField* field : fields)
+                    if (field == nullptr) throw std::invalid_argument("fields must not hold None");
+                cfg.fields = fields;
+                cfg.link_radius = link_radius;
                 copy_into(reach, n, "reach", cfg.reach);
                 copy_into(a, n, "a", cfg.a);
                 copy_into(d, n, "d", cfg.d);
@@ -501,7 +506,8 @@ NB_MODULE(_core, m) {
             "kind"_a, "short_model"_a.none(), "short_limits"_a.none(), "long_model"_a.none(), "rate_hz"_a, "vmax"_a,
             "amax"_a, "lower"_a, "upper"_a, "reference_goal"_a, "tol_mm"_a, "long_steps"_a, "base_identity"_a,
             "base_pose"_a, "centers"_a, "radii"_a, "required_mm"_a, "reach"_a, "a"_a, "d"_a, "ca"_a, "sa"_a, "off"_a,
-            "base_rot"_a, "base_pt"_a, "q0"_a)
+            "base_rot"_a, "base_pt"_a, "q0"_a, "fields"_a = std::vector<const snakeik::MeshField*>{},
+            "link_radius"_a = 0.0, nb::keep_alive<1, 28>())
         .def(
             "step",
             [](snakeik::Teleop& t, const In1& target) {

@@ -217,3 +217,63 @@ def test_plan_around_organ_meshes_is_clear_by_coal() -> None:
         assert (_coal_distances(mesh, caps, 3.0) > 0.0).all(), mesh.name
         tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
         assert not tm.contains(caps.reshape(-1, 3)).any(), mesh.name
+
+
+def test_teleop_guard_keeps_the_links_off_organ_meshes() -> None:
+    from snakeik.motion.teleop import Teleop
+
+    sc = load_scene("abdomen_demo")
+    robot = sc.make_robot()
+    start = snakeik.solve(robot, sc.via_points()[:1], criterion="clearance", obstacles=sc.obstacles).q[0]
+    tp = Teleop(robot, q0=start, obstacles=sc.obstacles, clearance_mm=1.0, rate=1000.0)
+    assert tp._tick is not None  # the compiled tick, its guard on the meshes' fields
+    stomach = sc.meshes[1].vertices.mean(axis=0)
+    stream = np.linspace(sc.via_points()[0], stomach, 3000)  # a target driven into the stomach
+    q = np.array([np.asarray(tp.step(t), dtype=float) for t in stream])
+    rep = check_collisions(robot, q, sc.obstacles, link_radius=sc.link_radius)
+    assert rep.min_clearance_mm.min() >= 1.0  # the guard's clearance, kept by every command
+    assert tp.status.name == "BLOCKED"  # it brakes rather than enter the organ
+
+
+def test_follow_the_lead_inside_the_lumen_mesh() -> None:
+    """The snake inside the phantom's lumen (an open tube mesh): every link of every state clear of the wall
+    and the organs, the wall clearance from the mesh equal to the analytic tube's within the tessellation,
+    and coal's distances equal to ours."""
+    from snakeik.model.presets import preset
+    from snakeik.motion.follow import follow_metrics, load_follow_scene, plan_follow
+
+    fs = load_follow_scene("abdomen_follow")
+    robot = preset(fs.scene.robot)
+    plan = plan_follow(robot, fs.centerline, step_mm=16.03)
+    met = follow_metrics(
+        plan, obstacles=fs.obstacles, link_radius=fs.link_radius, lumen_radius=fs.lumen_radius
+    )
+    assert met.tip_error_mm.max() < 1e-6
+    assert not met.collisions and met.clearance_mm.min() > 0.0
+    J = plan.joints  # (T, n + 1, 3)
+    wall = met.clearance_mm[..., fs.scene.names.index("lumen_wall")]
+    # the analytic wall clearance of a link: radius - r - its largest distance from the center-line arc,
+    # in the patient frame (the registration is rigid); links outside the lumen (x < 0) are left out
+    reg = fs.scene.registration
+    assert reg is not None
+    inv = np.linalg.inv(reg.matrix)
+    t = np.linspace(0.0, 1.0, 401)[:, None]
+    inside = (J[:, :-1, 0] > 1.0) & (J[:, 1:, 0] > 1.0)
+    (cx, cy, cz), radius, _ = phantom.LUMEN_ARC
+    for s, i in zip(*np.nonzero(inside), strict=True):
+        seg = J[s, i] + t * (J[s, i + 1] - J[s, i])
+        lps = seg @ inv[:3, :3].T + inv[:3, 3]
+        off = np.hypot(np.hypot(lps[:, 0] - cx, lps[:, 1] - cy) - radius, lps[:, 2] - cz)
+        analytic = phantom.LUMEN_RADIUS_MM - fs.link_radius - off.max()
+        # the tube's facets lie at most 14 (1 - cos(pi / 32)) = 0.067 mm inside the analytic wall
+        assert analytic - 0.08 <= wall[s, i] <= analytic + 1e-3, (s, i)
+    pts = J.reshape(-1, 3)
+    caps = np.stack([J[:, :-1], J[:, 1:]], axis=2).reshape(-1, 2, 3)
+    keep = np.linalg.norm(caps[:, 1] - caps[:, 0], axis=1) > 1e-9
+    for k, mesh in enumerate(fs.scene.meshes):
+        theirs = _coal_distances(mesh, caps[keep], fs.link_radius)
+        assert (theirs > 0.0).all(), mesh.name
+        ours = met.clearance_mm[..., len(fs.scene.obstacles.spheres) + k].reshape(-1)[keep]
+        if mesh.interior == "surface":  # the wall: coal and snakeik measure the same unsigned distance
+            np.testing.assert_allclose(ours, theirs, atol=1e-6)
+    assert len(pts) > 100

@@ -109,7 +109,9 @@ double Teleop::stop_motion(const double* v) const noexcept {
 }
 
 double Teleop::clearance_mm(const double* q) const noexcept {
-    if (cfg_.radii.empty()) return kInf;
+    if (!guarded()) return kInf;
+    double pts[3 * (kTeleopMaxJoints + 1)];  // the joint points, for the meshes' fields
+    pts[0] = cfg_.base_pt[0], pts[1] = cfg_.base_pt[1], pts[2] = cfg_.base_pt[2];
     // the chain's joint points in the world frame (Teleop._chain_points), then every link against every sphere
     const double* R = cfg_.base_rot;
     double r00 = R[0], r01 = R[1], r02 = R[2], r10 = R[3], r11 = R[4], r12 = R[5], r20 = R[6], r21 = R[7],
@@ -138,6 +140,7 @@ double Teleop::clearance_mm(const double* q) const noexcept {
         px = qx;
         py = qy;
         pz = qz;
+        pts[3 * (i + 1)] = qx, pts[3 * (i + 1) + 1] = qy, pts[3 * (i + 1) + 2] = qz;
         r00 = nx0;
         r10 = nx1;
         r20 = nx2;
@@ -150,6 +153,9 @@ double Teleop::clearance_mm(const double* q) const noexcept {
         r12 = n12;
         r22 = n22;
     }
+    if (!cfg_.fields.empty())
+        best = std::min(best, field_min_clearance(cfg_.fields.data(), cfg_.fields.size(), pts,
+                                                  static_cast<std::size_t>(cfg_.n + 1), cfg_.link_radius));
     return best;
 }
 

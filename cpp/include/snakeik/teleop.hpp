@@ -23,6 +23,7 @@
 #include "snakeik/exact_long.hpp"
 #include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
+#include "snakeik/mesh_field.hpp"
 
 namespace snakeik {
 
@@ -60,6 +61,10 @@ struct TeleopConfig {
     // a point of the chain moves per rad of joint i (the lengths beyond it), mm
     std::vector<double> centers;  // (m, 3), mm, world frame
     std::vector<double> radii;    // (m,)
+    // and mesh obstacles by their conservative distance fields (mesh_field.hpp; caller-owned, alive as long as
+    // the Teleop), world frame, with the links' capsule radius
+    std::vector<const MeshField*> fields;
+    double link_radius = 0.0;
     double required_mm = 0.0;
     double reach[kTeleopMaxJoints] = {};
     // the chain for the guard, world frame: DH columns, base rotation (row-major 3x3) and base point
@@ -89,8 +94,9 @@ public:
     double error_mm() const noexcept { return error_mm_; }  // the goal's tip error, 0 when reachable
     std::int64_t ticks() const noexcept { return ticks_; }
     int n() const noexcept { return cfg_.n; }
-    bool guarded() const noexcept { return !cfg_.radii.empty(); }
-    // The smallest capsule-sphere clearance of configuration q, mm (+inf without spheres).
+    bool guarded() const noexcept { return !cfg_.radii.empty() || !cfg_.fields.empty(); }
+    // The smallest capsule clearance of configuration q to the spheres (exact) and the meshes (their fields'
+    // lower bounds), mm (+inf without obstacles).
     double clearance_mm(const double* q) const noexcept;
 
 private:

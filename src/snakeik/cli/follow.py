@@ -14,6 +14,7 @@ from snakeik.cli._timing import (
     timing_options,
     wants_timing,
 )
+from snakeik.safety.obstacles import Spheres
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
@@ -148,14 +149,17 @@ def _save_figures(args: argparse.Namespace, r: _FollowRun) -> None:
         plot_follow(
             r.plan,
             args.plot,
-            obstacles=r.follow_scene.obstacles,
+            obstacles=Spheres.coerce(r.follow_scene.obstacles),
             title=f"follow-the-lead: {r.robot.name} in {r.label}",
         )
     if args.animate:
         from snakeik.plotting import animate_follow
 
         animate_follow(
-            r.plan, args.animate, obstacles=r.follow_scene.obstacles, title=f"{r.robot.name} in {r.label}"
+            r.plan,
+            args.animate,
+            obstacles=Spheres.coerce(r.follow_scene.obstacles),
+            title=f"{r.robot.name} in {r.label}",
         )
 
 

@@ -49,6 +49,7 @@ import itertools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,7 +59,10 @@ from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_float_array, as_joints, check_positive
 from snakeik.motion.timing import JointLimits, resolve_limits
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
+
+if TYPE_CHECKING:
+    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = ["Teleop", "TeleopStatus", "TeleopStep", "limit_speed"]
 
@@ -163,8 +167,9 @@ class Teleop:
         :func:`~snakeik.motion.timing.default_limits`).
     q0 : array_like, shape (n,), optional
         Starting command, rad (default the home posture, all zeros), at rest.
-    obstacles : Spheres or (centers, radii), optional
-        Organs, mm, world frame: enables the braking guard (see the module docstring).
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene, or (centers, radii), optional
+        Organs, mm, world frame: enables the braking guard (see the module docstring).  A mesh's
+        clearance is its distance field's lower bound (``MeshObstacle.field``), so the guard stays safe.
     link_radius : float
         Capsule radius of every link, mm.
     clearance_mm : float
@@ -228,7 +233,7 @@ class Teleop:
         self._solver = Solver(self.robot, "exact", criterion="closest", tol_mm=EXACT_TOL_MM)
         reach = float(np.sum(np.abs(self.robot.a)) + np.sum(np.abs(self.robot.d)))
         self._far = 1e6 * max(self._m.scale if self._m is not None else reach, 1.0)
-        self._spheres = None if obstacles is None else Spheres.coerce(obstacles, "obstacles")
+        self._spheres = None if obstacles is None else Obstacles.coerce(obstacles, "obstacles")
         from snakeik.motion.cspace import ConfigChecker
 
         guarded = self._spheres is not None and len(self._spheres) > 0
@@ -242,9 +247,11 @@ class Teleop:
         self._base_rows = g._base_rot.tolist()
         self._base_pt_f = g._base_pt.tolist()
         self._guard = g if guarded else None
+        self._meshes: tuple[MeshObstacle, ...] = ()
         if self._guard is not None:
             self._reach = self._guard.reach.tolist()
             self._spheres_f = list(zip(g.centers.tolist(), g.radii.tolist(), strict=True))
+            self._meshes = g.meshes  # their fields' lower bounds (in the core's tick and below)
             if float(self._guard.clearance(q[None])[0]) <= self._guard.required_mm:
                 raise ValueError("q0 collides with the obstacles (clearance below clearance_mm)")
         self._q = q.tolist()
@@ -310,6 +317,8 @@ class Teleop:
             np.array(self._base_rows, dtype=float).reshape(9),
             np.array(self._base_pt_f, dtype=float),
             np.asarray(q, dtype=float),
+            [m.field for m in (guard.meshes if guard is not None else ())],
+            float(guard.link_radius if guard is not None else 0.0),
         )
 
     # ------------------------------------------------------------------ state
@@ -549,6 +558,8 @@ class Teleop:
                 dist = math.sqrt(dx * dx + dy * dy + dz * dz) - r
                 if dist < best:
                     best = dist
+        for mesh in self._meshes:  # the distance fields' lower bounds, as in the core's tick
+            best = min(best, float(mesh.capsule_lower_bound(np.array(pts), self._guard.link_radius).min()))
         return best
 
     def _safe(self, q: list[float], v: list[float]) -> bool:

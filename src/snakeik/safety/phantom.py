@@ -8,9 +8,12 @@ truth: :func:`surface_distance` is the exact distance from points to an organ's 
 Labels: 1 liver, 2 stomach, 3 kidney (ellipsoids), 4 lumen (a tube of radius
 ``LUMEN_RADIUS_MM`` about a circular arc).  The shipped files in ``snakeik/data/anatomy`` are
 written by ``python -m snakeik.safety.phantom DIR`` (needs nibabel, scikit-image and trimesh):
-``abdomen_labels.nii.gz`` (all four labels) and ``liver.stl`` (the liver's analytic surface: a
+``abdomen_labels.nii.gz`` (all four labels), ``liver.stl`` (the liver's analytic surface: a
 subdivided icosahedron, 1,280 triangles, its vertices on the ellipsoid; tagged ``SPACE=LPS`` in the
-80-byte header as 3D Slicer writes it).
+80-byte header as 3D Slicer writes it) and ``lumen.stl`` (the lumen's wall as an open tube, its vertices
+on the analytic surface, both ends open); and the follow-the-lead scene
+``snakeik/data/scenes/abdomen_follow.toml`` whose registration (:data:`FOLLOW_REGISTRATION`) brings
+the lumen's entrance to the world origin with the entering tangent along +x (the insertion axis).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "FOLLOW_REGISTRATION",
     "LUMEN_ARC",
     "LUMEN_RADIUS_MM",
     "ORGANS",
@@ -30,7 +34,9 @@ __all__ = [
     "VOXEL_SHAPE",
     "Ellipsoid",
     "label_volume",
+    "lumen_centerline",
     "lumen_distance",
+    "lumen_tube",
     "surface_distance",
     "write_phantom",
 ]
@@ -53,9 +59,9 @@ ORGANS = (
     Ellipsoid(3, "kidney", (20.0, 55.0, 5.0), (24.0, 14.0, 16.0)),
 )
 #: The lumen's center-line: a circular arc (center, radius, from/to angle in rad) in the plane z = -40 mm.
-LUMEN_ARC = ((0.0, -20.0, -40.0), 70.0, (-0.2, 2.6))
+LUMEN_ARC = ((0.0, 0.0, -40.0), 80.0, (-0.2, 2.4))
 #: The lumen's radius, mm.
-LUMEN_RADIUS_MM = 10.0
+LUMEN_RADIUS_MM = 14.0
 #: The voxel grid: shape and the voxel-to-RAS affine (2 mm voxels, the first two axes running toward
 #: patient right and anterior, i.e. a radiological L->R / P->A flip of the index axes).
 VOXEL_SHAPE = (120, 100, 80)
@@ -64,6 +70,24 @@ VOXEL_AFFINE = np.array(
 )
 
 _LPS_FROM_RAS = np.array([-1.0, -1.0, 1.0])
+
+
+def _follow_registration() -> NDArray[np.float64]:
+    # LPS -> world: the arc's start to the origin, its start tangent onto +x
+    (cx, cy, cz), radius, (a0, _) = LUMEN_ARC
+    start = np.array([cx + radius * np.cos(a0), cy + radius * np.sin(a0), cz])
+    tangent = np.array([-np.sin(a0), np.cos(a0), 0.0])
+    phi = -np.arctan2(tangent[1], tangent[0])
+    rot = np.array([[np.cos(phi), -np.sin(phi), 0.0], [np.sin(phi), np.cos(phi), 0.0], [0.0, 0.0, 1.0]])
+    out = np.eye(4)
+    out[:3, :3] = rot
+    out[:3, 3] = -rot @ start
+    return out
+
+
+#: The follow-the-lead scene's registration (LPS -> world, mm): the lumen's entrance at the origin, the
+#: entering direction along +x.
+FOLLOW_REGISTRATION = _follow_registration()
 
 
 def _ellipsoid_distance(points: NDArray[np.float64], axes: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -110,6 +134,38 @@ def lumen_distance(points_lps: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+def lumen_centerline(count: int) -> NDArray[np.float64]:
+    """``count`` points along the lumen's center-line arc, from its entrance, in LPS, mm."""
+    center, radius, (a0, a1) = LUMEN_ARC
+    ang = np.linspace(a0, a1, count)
+    out: NDArray[np.float64] = np.asarray(center) + radius * np.stack(
+        [np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=1
+    )
+    return out
+
+
+def lumen_tube(rings: int = 120, sides: int = 32) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The lumen's wall as an open triangulated tube (both ends open), vertices on the surface, LPS, mm."""
+    center, radius, (a0, a1) = LUMEN_ARC
+    ang = np.linspace(a0, a1, rings)
+    phi = 2.0 * np.pi * np.arange(sides) / sides
+    radial = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=1)  # outward from the arc's center
+    up = np.array([0.0, 0.0, 1.0])
+    ring_center = np.asarray(center) + radius * radial
+    v = (
+        ring_center[:, None, :]
+        + LUMEN_RADIUS_MM * np.cos(phi)[None, :, None] * radial[:, None, :]
+        + LUMEN_RADIUS_MM * np.sin(phi)[None, :, None] * up
+    ).reshape(-1, 3)
+    faces = []
+    for i in range(rings - 1):
+        for j in range(sides):
+            a, b = i * sides + j, i * sides + (j + 1) % sides
+            c, d = a + sides, b + sides
+            faces += [(a, b, d), (a, d, c)]
+    return v, np.asarray(faces, dtype=np.int64)
+
+
 def _voxel_centers_lps() -> NDArray[np.float64]:
     ijk = np.stack(np.meshgrid(*[np.arange(s) for s in VOXEL_SHAPE], indexing="ij"), axis=-1).reshape(-1, 3)
     ras = ijk @ VOXEL_AFFINE[:3, :3].T + VOXEL_AFFINE[:3, 3]
@@ -128,13 +184,15 @@ def label_volume() -> NDArray[np.uint8]:
     return lab.reshape(VOXEL_SHAPE)
 
 
-def write_phantom(directory: str | Path) -> list[Path]:
-    """Write ``abdomen_labels.nii.gz`` and ``liver.stl`` into ``directory``.
+def write_phantom(directory: str | Path, scenes: str | Path | None = None) -> list[Path]:
+    """Write ``abdomen_labels.nii.gz``, ``liver.stl`` and ``lumen.stl`` into ``directory``.
 
     Parameters
     ----------
     directory : str or Path
         Output folder (created if missing).
+    scenes : str or Path, optional
+        Where to write ``abdomen_follow.toml`` (its mesh paths relative to ``directory``).
 
     Returns
     -------
@@ -159,9 +217,74 @@ def write_phantom(directory: str | Path) -> list[Path]:
     data = trimesh.Trimesh(verts, ico.faces, process=False).export(file_type="stl")
     assert isinstance(data, bytes)  # binary STL
     stl.write_bytes(b"3D Slicer output. SPACE=LPS".ljust(80, b"\0") + data[80:])
-    return [labels, stl]
+    written = [labels, stl]
+    tube_v, tube_f = lumen_tube()
+    lumen = out / "lumen.stl"
+    data = trimesh.Trimesh(tube_v, tube_f, process=False).export(file_type="stl")
+    assert isinstance(data, bytes)
+    lumen.write_bytes(b"3D Slicer output. SPACE=LPS".ljust(80, b"\0") + data[80:])
+    written.append(lumen)
+    if scenes is not None:
+        written.append(_write_follow_scene(Path(scenes), out))
+    return written
+
+
+def _write_follow_scene(scenes: Path, anatomy: Path) -> Path:
+    import os
+
+    rel = Path(os.path.relpath(anatomy, scenes))
+    reg = FOLLOW_REGISTRATION
+    pts = lumen_centerline(15) @ reg[:3, :3].T + reg[:3, 3]
+    rows = ",\n".join(f"    [{x:.4f}, {y:.4f}, {z:.4f}]" for x, y, z in pts)
+    matrix = ", ".join("[" + ", ".join(f"{v:.12f}" for v in row) + "]" for row in reg)
+    text = f"""# Follow-the-lead through the phantom's lumen (written by `python -m snakeik.safety.phantom`).
+# The lumen's wall is an open tube mesh (lumen.stl, interior "surface": the wall is the obstacle), the
+# stomach and the kidney come from the label map; the registration brings the lumen's entrance to the
+# world origin with the entering direction along +x, the snake's insertion axis.  The [path] points are
+# the lumen's analytic center-line (snakeik.safety.phantom.lumen_centerline) in the world frame.
+name = "abdomen_follow"
+description = "A 12-joint snake follows the phantom's curved lumen (a tube mesh) past label-map organs."
+robot = "snake-6module"
+link_radius_mm = 3.0
+
+[path]
+type = "points"
+points = [
+{rows},
+]
+
+[lumen]
+radius = {LUMEN_RADIUS_MM}
+spline = "catmull-rom"
+points_per_segment = 8
+start_tangent = [1.0, 0.0, 0.0]
+
+[[obstacles]]
+name = "lumen_wall"
+mesh = "{(rel / "lumen.stl").as_posix()}"
+units = "mm"
+interior = "surface"
+
+[[obstacles]]
+name = "stomach"
+labels = "{(rel / "abdomen_labels.nii.gz").as_posix()}"
+label = 2
+
+[[obstacles]]
+name = "kidney"
+labels = "{(rel / "abdomen_labels.nii.gz").as_posix()}"
+label = 3
+
+[registration]
+matrix = [{matrix}]
+"""
+    scenes.mkdir(parents=True, exist_ok=True)
+    path = scenes / "abdomen_follow.toml"
+    path.write_text(text)
+    return path
 
 
 if __name__ == "__main__":  # pragma: no cover - the generator of the shipped files
-    for f in write_phantom(sys.argv[1] if len(sys.argv) > 1 else "."):
+    args = sys.argv[1:]
+    for f in write_phantom(args[0] if args else ".", args[1] if len(args) > 1 else None):
         print(f)

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from snakeik.ik.registry import solve
 from snakeik.model.robot import Robot
 from snakeik.motion.curves import point_at
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike, Spheres
 
 if TYPE_CHECKING:
     from snakeik.ik.bound_solver import Solver
@@ -220,7 +220,7 @@ def solve_lead(
     reference: ArrayLike,
     *,
     criterion: str,
-    obstacles: Spheres | None,
+    obstacles: Spheres | Obstacles | None,
     link_radius: float,
     ik: Solver | None = None,
 ) -> LeadSolution:

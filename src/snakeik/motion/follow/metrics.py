@@ -21,7 +21,7 @@ from snakeik.model.tolerances import ANGLE_EPS_RAD, LINK_RADIUS_MM
 from snakeik.model.validate import check_positive
 from snakeik.motion.curves import polyline_distance
 from snakeik.motion.follow.plan import FollowPlan
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = ["CollisionEvent", "FollowMetrics", "follow_metrics"]
 
@@ -247,8 +247,9 @@ def follow_metrics(
     Parameters
     ----------
     plan : FollowPlan
-    obstacles : Spheres or (centers, radii), optional
-        Obstacles, mm; every link of every module is checked at every state.
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene, or (centers, radii), optional
+        Obstacles, mm; every link of every module is checked at every state (meshes exactly: a lumen
+        wall given as a mesh is one of them).
     link_radius : float
         Capsule radius, mm.
     lumen_radius : float, optional
@@ -266,9 +267,12 @@ def follow_metrics(
     rep = _pose_repeat(plan)
     names: tuple[str, ...] = ()
     if obstacles is not None:
-        spheres = Spheres.coerce(obstacles)
-        clr = capsule_sphere_clearance(J, spheres.centers, spheres.radii, link_radius)
-        names = tuple(spheres.names or ())
+        obs = Obstacles.coerce(obstacles)
+        clr = capsule_sphere_clearance(J, obs.spheres.centers, obs.spheres.radii, link_radius)
+        if obs.meshes:  # exact capsule-mesh clearance of every link at every state
+            meshes = [m.capsule_clearance(J, link_radius)[..., None] for m in obs.meshes]
+            clr = np.concatenate([clr, *meshes], axis=-1)
+        names = tuple(obs.names or ())
     else:
         clr = np.zeros((J.shape[0], plan.robot.n, 0))
     wall = None

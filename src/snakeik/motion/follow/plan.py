@@ -50,7 +50,7 @@ from snakeik.motion.follow.lead import (
     surface_gap,
 )
 from snakeik.motion.follow.shift import interpolate_states, module_length, shift_modules
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = ["INTERPOLATIONS", "LEAD_CHORD_FRACTION", "LEAD_METHODS", "FollowPlan", "plan_follow"]
 
@@ -179,7 +179,7 @@ class _FollowSetup:
     interpolation: str
     method: str
     criterion: str
-    obstacles: Spheres | None
+    obstacles: Obstacles | None
     link_radius: float
     max_steps: int | None
     lead_ik: Solver | None  # the lead's exact solver, bound once (None for "clearance": it reads obstacles)
@@ -295,7 +295,7 @@ def _follow_setup(
     check_choice(interpolation, INTERPOLATIONS, "interpolation")
     check_choice(method, LEAD_METHODS, "method")
     link_radius = check_positive(link_radius, "link_radius", allow_zero=True)
-    spheres = Spheres.coerce(obstacles) if obstacles is not None else None
+    spheres = Obstacles.coerce(obstacles) if obstacles is not None else None
     pts = as_points(path, "path")
     if pts.ndim != 2 or pts.shape[0] < 2:
         raise ValueError(f"path must have shape (k, 3) with k >= 2 (a polyline in mm), got shape {pts.shape}")

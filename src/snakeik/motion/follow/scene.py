@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from snakeik.model.files import read_mapping
 from snakeik.model.validate import check_choice, check_positive
 from snakeik.motion.curves import catmull_rom
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles
 from snakeik.safety.scene import Scene
 
 __all__ = ["FollowScene", "load_follow_scene"]
@@ -45,9 +45,9 @@ class FollowScene:
     lumen_radius: float | None
 
     @property
-    def obstacles(self) -> Spheres:
-        """The scene's obstacles."""
-        return Spheres.coerce(self.scene.obstacles, f"scene {self.scene.name!r} obstacles")
+    def obstacles(self) -> Obstacles:
+        """The scene's obstacles (spheres and meshes)."""
+        return self.scene.obstacles
 
     @property
     def link_radius(self) -> float:
