@@ -313,7 +313,7 @@ NB_MODULE(_core, m) {
            const In2& reference, snakeik::Criterion criterion, int samples, double tol_mm, bool tracking,
            const In2& centers, const In1& radii, double link_radius, std::size_t threads,
            const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm,
-           const std::vector<const snakeik::MeshField*>& fields) {
+           const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
             for (const snakeik::Mesh* mesh : meshes)
@@ -340,6 +340,14 @@ NB_MODULE(_core, m) {
             set.count = meshes.size();
             set.tolerance_mm = mesh_tolerance_mm;
             set.fields = fields.empty() ? nullptr : fields.data();
+            if (!mesh_pose.empty()) {  // row-major 4x4: the meshes' frame from the base frame
+                if (mesh_pose.size() != 16) throw std::invalid_argument("mesh_pose must have 16 values (a 4x4)");
+                set.moved = true;
+                for (int r = 0; r < 3; ++r) {
+                    for (int c = 0; c < 3; ++c) set.rotation[3 * r + c] = mesh_pose[static_cast<std::size_t>(4 * r + c)];
+                    set.translation[r] = mesh_pose[static_cast<std::size_t>(4 * r + 3)];
+                }
+            }
             opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
@@ -350,6 +358,7 @@ NB_MODULE(_core, m) {
         "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
         "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1, "meshes"_a = std::vector<const snakeik::Mesh*>{},
         "mesh_tolerance_mm"_a = 0.0, "fields"_a = std::vector<const snakeik::MeshField*>{},
+        "mesh_pose"_a = std::vector<double>{},
         "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their "
         "clearance by their fields when given, else the path of mesh_tolerance_mm; link_radius mm) "
         "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "

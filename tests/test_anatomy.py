@@ -521,3 +521,23 @@ def test_clearance_criterion_on_a_mesh_matches_the_sphere_it_approximates() -> N
     err = ball.field.error_mm
     assert (clr_mesh >= sphere_choice_on_mesh - err - 1e-6).all()
     assert np.abs(clr_mesh - on_sphere.extras["min_clearance_mm"]).max() <= sagitta + err + 1e-6
+
+
+def test_clearance_criterion_with_a_moved_base_measures_meshes_in_the_world() -> None:
+    # the solver works in the robot's base frame; the meshes stay in the world and the links are moved
+    # into it at query time (Obstacles.mesh_frame): the answer's exact clearance is the world check's
+    m = trimesh.creation.icosphere(subdivisions=3, radius=12.0)
+    ball = MeshObstacle(np.asarray(m.vertices) + [55.0, 35.0, 10.0], m.faces, "ball")
+    c, s = np.cos(0.4), np.sin(0.4)
+    base = np.array([[c, -s, 0.0, 5.0], [s, c, 0.0, -3.0], [0.0, 0.0, 1.0, 2.0], [0.0, 0.0, 0.0, 1.0]])
+    robot = snakeik.preset("paper-4link").with_base(base)
+    rng = np.random.default_rng(9)
+    targets = snakeik.fk(robot, rng.uniform(-np.pi, np.pi, (30, 4)))
+    res = snakeik.solve(robot, targets, criterion="clearance", obstacles=ball)
+    assert res.success.all()
+    world = check_collisions(robot, res.q, ball, link_radius=3.0).min_clearance_mm
+    np.testing.assert_allclose(res.extras["min_clearance_mm"], world, atol=1e-9)
+    # and as clear as the same solve on the sphere the mesh approximates, up to the field's error
+    sph = snakeik.solve(robot, targets, criterion="clearance", obstacles=([[55.0, 35.0, 10.0]], [12.0]))
+    on_mesh = check_collisions(robot, sph.q, ball, link_radius=3.0).min_clearance_mm
+    assert (world >= on_mesh - ball.field.error_mm - 1e-6).all()

@@ -277,3 +277,10 @@ def test_follow_the_lead_inside_the_lumen_mesh() -> None:
         if mesh.interior == "surface":  # the wall: coal and snakeik measure the same unsigned distance
             np.testing.assert_allclose(ours, theirs, atol=1e-6)
     assert len(pts) > 100
+    # the lead's IK choosing by clearance: the meshes measured in the world from the lead's moving base
+    by_clearance = plan_follow(
+        robot, fs.centerline, step_mm=16.03, criterion="clearance", obstacles=fs.obstacles
+    )
+    met2 = follow_metrics(by_clearance, obstacles=fs.obstacles, link_radius=fs.link_radius)
+    assert met2.tip_error_mm.max() < 1e-6 and not met2.collisions
+    assert met2.clearance_mm.min() >= met.clearance_mm.min() - 1e-9

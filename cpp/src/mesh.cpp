@@ -643,8 +643,20 @@ double Mesh::capsule_clearance(const double* a, const double* b, double radius, 
     return -max_depth(a, b, tol > 0.0 ? tol : kMeshDepthTolMm) - radius;
 }
 
-double mesh_min_clearance(const MeshSet& set, const double* pts, std::size_t k, double radius,
+double mesh_min_clearance(const MeshSet& set, const double* pts_in, std::size_t k, double radius,
                           double cutoff) noexcept {
+    double moved[3 * kMeshSetMaxPoints];
+    const double* pts = pts_in;
+    if (set.moved) {  // into the meshes' frame
+        const double* R = set.rotation;
+        k = std::min(k, kMeshSetMaxPoints);
+        for (std::size_t i = 0; i < k; ++i) {
+            const double* p = pts_in + 3 * i;
+            for (int r = 0; r < 3; ++r)
+                moved[3 * i + r] = R[3 * r] * p[0] + R[3 * r + 1] * p[1] + R[3 * r + 2] * p[2] + set.translation[r];
+        }
+        pts = moved;
+    }
     if (set.fields != nullptr) {  // the field near the surface, the tree (with a relative slack) beyond it
         double best = kInf;
         for (std::size_t j = 0; j < set.count; ++j) {

@@ -118,16 +118,21 @@ private:
 
 // Meshes as a search sees them: caller-owned, read during a call, in the frame of the chain's points.
 class MeshField;
+inline constexpr std::size_t kMeshSetMaxPoints = 33;  // a chain of up to 32 links
 struct MeshSet {
     const Mesh* const* meshes = nullptr;
     std::size_t count = 0;
     double tolerance_mm = 0.0;  // 0: exact; > 0: the conservative path (see Mesh::capsule_clearance)
     // optional, one per mesh: conservative distance fields (mesh_field.hpp), used instead of the tree
     const MeshField* const* fields = nullptr;
+    // the meshes' frame from the points' frame (x_mesh = R x + t, row-major R), when they differ
+    bool moved = false;
+    double rotation[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    double translation[3] = {0, 0, 0};
 };
 
 // The smallest signed clearance of the k - 1 capsules of radius `radius` between consecutive points
-// pts (k, 3) and every mesh of `set`, mm (+inf without meshes).  With a finite cutoff it returns -inf
+// pts (k <= kMeshSetMaxPoints, 3; in the points' frame) and every mesh of `set`, mm (+inf without meshes).  With a finite cutoff it returns -inf
 // as soon as one capsule is known to be within it (the caller only compares against the cutoff).
 double mesh_min_clearance(const MeshSet& set, const double* pts, std::size_t k, double radius,
                           double cutoff = -std::numeric_limits<double>::infinity()) noexcept;

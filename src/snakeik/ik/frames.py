@@ -7,9 +7,7 @@ extras it lists in ``point_extras`` (see :data:`snakeik.ik.spec.FRAMES`).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,9 +15,6 @@ from numpy.typing import ArrayLike, NDArray
 from snakeik.ik.result import safe_norm
 from snakeik.model.robot import Robot
 from snakeik.safety.obstacles import Obstacles, Spheres
-
-if TYPE_CHECKING:
-    from snakeik.safety.meshes import MeshObstacle
 
 __all__ = [
     "FAR_TARGET_FACTOR",
@@ -104,25 +99,19 @@ def obstacles_to_base(obstacles: object, base_pose: NDArray[np.float64]) -> Sphe
     -------
     Spheres or Obstacles
         The same spheres (radii and names kept) with centers in the base frame; with meshes, an
-        :class:`~snakeik.safety.obstacles.Obstacles` whose meshes are moved too (the same objects
-        when the base pose is the identity).
+        :class:`~snakeik.safety.obstacles.Obstacles` holding the same meshes and, as its
+        ``mesh_frame``, the base pose (points in the base frame are moved into the meshes' frame at
+        query time: no mesh is rebuilt).
     """
     obs = Obstacles.coerce(obstacles, "obstacles")
     sp = obs.spheres
     spheres = Spheres(points_to_base(sp.centers, base_pose), sp.radii, sp.names)
     if not obs.meshes:
         return spheres
-    if np.array_equal(base_pose, np.eye(4)):
-        return Obstacles(spheres, obs.meshes)
-    key = np.asarray(base_pose, dtype=np.float64).tobytes()
-    return Obstacles(spheres, tuple(_mesh_in_base(m, key) for m in obs.meshes))
-
-
-@functools.lru_cache(maxsize=64)
-def _mesh_in_base(mesh: MeshObstacle, pose: bytes) -> MeshObstacle:
-    # a moved mesh builds its tree anew: kept for the next solve with the same base pose
-    base_pose = np.frombuffer(pose, dtype=np.float64).reshape(4, 4)
-    return mesh.transformed(np.linalg.inv(base_pose))
+    # the meshes stay where they are; the points given to them will be in the base frame
+    pose = np.asarray(base_pose, dtype=np.float64)
+    frame = pose if obs.mesh_frame is None else obs.mesh_frame @ pose
+    return Obstacles(spheres, obs.meshes, None if np.array_equal(frame, np.eye(4)) else frame)
 
 
 #: Frame kind of an option (``OptionSpec.frame``) -> its world-to-base map.

@@ -180,6 +180,7 @@ def min_clearance(
     radii: ArrayLike,
     link_radius: float,
     meshes: Sequence[MeshObstacle] = (),
+    mesh_frame: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """Smallest capsule clearance over the links and the spheres (and meshes).
 
@@ -196,7 +197,9 @@ def min_clearance(
     link_radius : float
         Capsule radius of every link, mm.
     meshes : sequence of MeshObstacle
-        Mesh obstacles in the same frame (their exact capsule clearance).
+        Mesh obstacles (their exact capsule clearance).
+    mesh_frame : ndarray, shape (4, 4), optional
+        The robot's frame in the meshes' frame (None: the same), mm.
 
     Returns
     -------
@@ -214,6 +217,8 @@ def min_clearance(
         out = np.asarray(
             capsule_sphere_clearance(pts, c, radii, link_radius).min(axis=(-2, -1)), dtype=np.float64
         )
+    if meshes and mesh_frame is not None:
+        pts = pts @ mesh_frame[:3, :3].T + mesh_frame[:3, 3]
     for mesh in meshes:
         out = np.minimum(out, mesh.capsule_clearance(pts, link_radius).min(axis=-1))
     return out

@@ -110,7 +110,8 @@ def _clearance(pts: NDArray[np.float64], obs: Obstacles, rho: float, tol: float)
     sph = capsule_sphere_clearance(pts, obs.spheres.centers, obs.spheres.radii, rho)
     if not obs.meshes:
         return sph
-    cols = [m.capsule_clearance(pts, rho, tolerance_mm=tol)[..., None] for m in obs.meshes]
+    at = obs.mesh_points(pts)
+    cols = [m.capsule_clearance(at, rho, tolerance_mm=tol)[..., None] for m in obs.meshes]
     return np.concatenate([sph, *cols], axis=-1)
 
 

@@ -147,6 +147,10 @@ class Obstacles:
         The spherical obstacles, mm.
     meshes : tuple of MeshObstacle
         The mesh obstacles, in the robot's world frame, mm.
+    mesh_frame : ndarray, shape (4, 4), optional
+        When the points handed to the meshes are in another frame than the meshes (a solver's base
+        frame): the pose of that frame in the meshes' frame, ``x_mesh = F x``, mm.  ``None``: the same
+        frame.  The spheres are always in the points' frame.
 
     Notes
     -----
@@ -157,6 +161,15 @@ class Obstacles:
 
     spheres: Spheres
     meshes: tuple[MeshObstacle, ...] = ()
+    mesh_frame: NDArray[np.float64] | None = None
+
+    def mesh_points(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Points ``(..., 3)`` in the points' frame, expressed in the meshes' frame, mm."""
+        if self.mesh_frame is None:
+            return points
+        F = self.mesh_frame
+        out: NDArray[np.float64] = points @ F[:3, :3].T + F[:3, 3]
+        return out
 
     def __len__(self) -> int:
         return len(self.spheres) + len(self.meshes)

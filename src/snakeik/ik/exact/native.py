@@ -107,15 +107,16 @@ def solve_search(
     radii: Array = _NO_RADII,
     link_radius: float = 0.0,
     meshes: Sequence[MeshObstacle] = (),
+    mesh_frame: Array | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.int8]]:
     """Criteria "closest", "limits" and "clearance" with ``samples`` and any joint ranges: the core's search.
 
     Parameters are those of :func:`solve_closest`, with ``criterion`` (:func:`handles_search`), ``samples``
     (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``) and for
     "clearance" the spheres ``centers (m, 3)``, ``radii (m,)`` mm (base frame) and the links' capsule
-    ``link_radius`` mm, and ``meshes`` (base frame; measured by their conservative distance fields,
-    ``MeshObstacle.field``).  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest`
-    does (``q`` inside the limits).
+    ``link_radius`` mm, and ``meshes`` (measured by their conservative distance fields,
+    ``MeshObstacle.field``; ``mesh_frame`` the base frame's pose in theirs, None: the same).  Returns
+    ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest` does (``q`` inside the limits).
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
         reference = reference[:1]
@@ -135,6 +136,7 @@ def solve_search(
         [m.core for m in meshes],
         SEARCH_MESH_TOL_MM,
         [m.field for m in meshes],
+        [] if mesh_frame is None else np.asarray(mesh_frame, dtype=np.float64).reshape(16).tolist(),
     )
 
 

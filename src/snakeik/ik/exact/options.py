@@ -46,8 +46,10 @@ class Options:
     tracking: bool = True
     #: threads of the compiled core for a batch (0: one per hardware thread)
     threads: int = 1
-    #: mesh obstacles (base frame); the search measures them by the conservative path
+    #: mesh obstacles; the search measures them by their distance fields
     meshes: tuple[MeshObstacle, ...] = ()
+    #: the base frame's pose in the meshes' frame (None: the same), 4x4 mm
+    mesh_frame: np.ndarray | None = None
 
 
 Array = NDArray[np.float64]
@@ -92,14 +94,15 @@ def parse_options(
                 "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
             )
         meshes: tuple[MeshObstacle, ...] = ()
+        frame = None
         centers, radii, has = _EMPTY, np.empty(0), False
     else:
         obs = Obstacles.coerce(obstacles, "obstacles")
         centers, radii, has = obs.spheres.centers, obs.spheres.radii, True
-        meshes = obs.meshes
+        meshes, frame = obs.meshes, obs.mesh_frame
     nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
     return Options(
-        criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads, meshes
+        criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads, meshes, frame
     )
 
 

@@ -197,6 +197,7 @@ def solve_exact(
                 opts.radii,
                 opts.link_radius,
                 opts.meshes,
+                opts.mesh_frame,
             )
         if m.nominal and not m.wide:
             return _native_result(robot, q, tip, err, status, opts)
@@ -327,7 +328,7 @@ def _polished_result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts
     extras = {"nearest_point": tip.copy(), "polish_steps": steps.copy()}
     if opts.has_obstacles:
         extras["min_clearance_mm"] = min_clearance(
-            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes
+            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes, opts.mesh_frame
         )
     return IKResult(
         q=q,
@@ -361,7 +362,7 @@ def _native_result(
     extras = {"nearest_point": tip.copy()}
     if opts.has_obstacles:
         extras["min_clearance_mm"] = min_clearance(
-            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes
+            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes, opts.mesh_frame
         )
     return IKResult(
         q=q,
@@ -384,7 +385,7 @@ def _result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options
     extras = {"nearest_point": tip.copy()}  # its own array: mutating one leaves the other
     if opts.has_obstacles:
         extras["min_clearance_mm"] = min_clearance(
-            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes
+            robot, q, opts.centers, opts.radii, opts.link_radius, opts.meshes, opts.mesh_frame
         )
     return IKResult(
         q=q,

@@ -174,24 +174,25 @@ def first_crossing(
     return PathCrossing(point=a + hi * (b - a), arc_mm=float(us[j] + hi * (us[j + 1] - us[j])))
 
 
-def spheres_in_frame(obstacles: ObstaclesLike, T: ArrayLike) -> Spheres:
-    """World-frame spheres expressed in the frame of world pose ``T``.
+def spheres_in_frame(obstacles: ObstaclesLike | Obstacles, T: ArrayLike) -> Spheres | Obstacles:
+    """World-frame obstacles expressed in the frame of world pose ``T``.
 
     Parameters
     ----------
-    obstacles : Spheres or (centers (m, 3), radii (m,))
+    obstacles : Spheres, Obstacles (spheres and meshes) or (centers (m, 3), radii (m,))
         Obstacles, mm, world frame.
     T : array_like, shape (4, 4)
         Pose of the frame in the world (e.g. the lead's base frame).
 
     Returns
     -------
-    Spheres
-        Centers ``(c - T[:3, 3]) @ T[:3, :3]``, same radii and names.
+    Spheres or Obstacles
+        Centers ``(c - T[:3, 3]) @ T[:3, :3]``, same radii and names; meshes keep their place, with
+        ``T`` as the frame of the points handed to them (:func:`snakeik.ik.frames.obstacles_to_base`).
     """
-    sp = Spheres.coerce(obstacles, "obstacles")
-    M = np.asarray(T, dtype=float)
-    return Spheres((sp.centers - M[:3, 3]) @ M[:3, :3], sp.radii, sp.names)
+    from snakeik.ik.frames import obstacles_to_base
+
+    return obstacles_to_base(obstacles, np.asarray(T, dtype=float))
 
 
 @dataclass(frozen=True, eq=False)
