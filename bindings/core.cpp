@@ -162,6 +162,35 @@ snakeik::AimOptions aim_options(snakeik::Criterion criterion, double tol_mm, dou
     return opt;
 }
 
+// The meshes of a search (shapes checked): the lists outlive the call they are arguments of.
+snakeik::MeshSet mesh_set(const std::vector<const snakeik::Mesh*>& meshes,
+                          const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& pose,
+                          double tolerance_mm) {
+    for (const snakeik::Mesh* mesh : meshes)
+        if (mesh == nullptr) throw std::invalid_argument("meshes must not hold None");
+    if (!fields.empty() && fields.size() != meshes.size())
+        throw std::invalid_argument("fields must be empty or one per mesh");
+    for (const snakeik::MeshField* field : fields)
+        if (field == nullptr) throw std::invalid_argument("fields must not hold None");
+    snakeik::MeshSet set;
+    set.meshes = meshes.data();
+    set.count = meshes.size();
+    set.tolerance_mm = tolerance_mm;
+    set.fields = fields.empty() ? nullptr : fields.data();
+    if (!pose.empty()) {  // row-major 4x4: the meshes' frame from the points' frame
+        if (pose.size() != 16) throw std::invalid_argument("mesh_pose must have 16 values (a 4x4)");
+        set.moved = true;
+        for (std::size_t r = 0; r < 3; ++r) {
+            for (std::size_t c = 0; c < 3; ++c) set.rotation[3 * r + c] = pose[4 * r + c];
+            set.translation[r] = pose[4 * r + 3];
+        }
+    }
+    return set;
+}
+
+using MeshList = std::vector<const snakeik::Mesh*>;
+using FieldList = std::vector<const snakeik::MeshField*>;
+
 using BatchFn = void (*)(const snakeik::Chain&, std::size_t, const double*, double*, std::size_t);
 
 template <BatchFn fn>
@@ -316,12 +345,6 @@ NB_MODULE(_core, m) {
            const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
-            for (const snakeik::Mesh* mesh : meshes)
-                if (mesh == nullptr) throw std::invalid_argument("meshes must not hold None");
-            if (!fields.empty() && fields.size() != meshes.size())
-                throw std::invalid_argument("fields must be empty or one per mesh");
-            for (const snakeik::MeshField* field : fields)
-                if (field == nullptr) throw std::invalid_argument("fields must not hold None");
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
             need_columns(centers, 3, "centers");
             need_size(radii, centers.shape(0), "radii");
@@ -335,19 +358,7 @@ NB_MODULE(_core, m) {
             opt.radii = radii.data();
             opt.spheres = centers.shape(0);
             opt.link_radius = link_radius;
-            snakeik::MeshSet set;
-            set.meshes = meshes.data();
-            set.count = meshes.size();
-            set.tolerance_mm = mesh_tolerance_mm;
-            set.fields = fields.empty() ? nullptr : fields.data();
-            if (!mesh_pose.empty()) {  // row-major 4x4: the meshes' frame from the base frame
-                if (mesh_pose.size() != 16) throw std::invalid_argument("mesh_pose must have 16 values (a 4x4)");
-                set.moved = true;
-                for (int r = 0; r < 3; ++r) {
-                    for (int c = 0; c < 3; ++c) set.rotation[3 * r + c] = mesh_pose[static_cast<std::size_t>(4 * r + c)];
-                    set.translation[r] = mesh_pose[static_cast<std::size_t>(4 * r + 3)];
-                }
-            }
+            const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, mesh_tolerance_mm);
             opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
@@ -402,10 +413,13 @@ NB_MODULE(_core, m) {
         "aim_short",
         [](const snakeik::AimModel& model, const In2& targets, const In2& directions, const In2& reference,
            snakeik::Criterion criterion, int samples, double tol_mm, double tol_rad, const In2& centers,
-           const In1& radii, double link_radius, bool nearest, std::size_t threads) {
+           const In1& radii, double link_radius, bool nearest, std::size_t threads, const MeshList& meshes,
+           const FieldList& fields, const std::vector<double>& mesh_pose) {
             AimBatch b(targets, directions, reference, 4);
             snakeik::AimOptions opt = aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
             opt.samples = samples;
+            const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, 0.0);
+            if (set.count > 0) opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
                 snakeik::aim_short_batch(model, b.count, b.io, opt, threads);
@@ -413,7 +427,8 @@ NB_MODULE(_core, m) {
             return b.result();
         },
         "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tol_rad"_a,
-        "centers"_a, "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1,
+        "centers"_a, "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1, "meshes"_a = MeshList{},
+        "fields"_a = FieldList{}, "mesh_pose"_a = std::vector<double>{},
         "Position + tool axis for targets (N, 3) mm and unit directions (N, 3) (base frame), reference (1 or N, 5): "
         "spheres centers (m, 3), radii (m,) mm (base frame), link_radius mm; nearest: descend to the nearest pose "
         "where none reaches the target (else the reference): (q (N, 4), s (N,), tip (N, 3), "
@@ -437,10 +452,12 @@ NB_MODULE(_core, m) {
         "aim_long",
         [](const snakeik::AimLongModel& model, const In2& targets, const In2& directions, const In2& reference,
            snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers, const In1& radii,
-           double link_radius, bool nearest, std::size_t threads) {
+           double link_radius, bool nearest, std::size_t threads, const MeshList& meshes, const FieldList& fields,
+           const std::vector<double>& mesh_pose) {
             AimBatch b(targets, directions, reference, static_cast<std::size_t>(model.n));
-            const snakeik::AimOptions opt =
-                aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
+            snakeik::AimOptions opt = aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
+            const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, 0.0);
+            if (set.count > 0) opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
                 snakeik::aim_long_batch(model, b.count, b.io, opt, threads);
@@ -448,7 +465,8 @@ NB_MODULE(_core, m) {
             return b.result();
         },
         "model"_a, "targets"_a, "directions"_a, "reference"_a, "criterion"_a, "tol_mm"_a, "tol_rad"_a, "centers"_a,
-        "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1,
+        "radii"_a, "link_radius"_a, "nearest"_a = true, "threads"_a = 1, "meshes"_a = MeshList{},
+        "fields"_a = FieldList{}, "mesh_pose"_a = std::vector<double>{},
         "Position + tool axis for a longer chain: targets (N, 3) mm, directions (N, 3), reference (1 or N, n + 1) "
         "= joints rad and stage mm: (q (N, n), s, tip, axis, error_mm, error_rad, clearance_mm, solutions, status).");
 

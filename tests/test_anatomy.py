@@ -490,9 +490,8 @@ def test_obstacles_coerce_forms(organ: MeshObstacle) -> None:
     robot = snakeik.preset("paper-4link")
     rep = check_collisions(robot, np.zeros(4), both, link_radius=1.0)
     assert rep.names == ("s", "organ") and rep.clearance_mm.shape == (4, 2)
-    long = snakeik.preset("snake-6module")  # the 2n-link solver takes spheres only so far
     with pytest.raises(MeshesNotSupported, match="'organ'"):
-        snakeik.solve(long, [[200.0, 20.0, 30.0]], criterion="clearance", obstacles=both)
+        Spheres.coerce(both)
 
 
 # ---------------------------------------------------------------- the clearance criterion on meshes
@@ -527,7 +526,7 @@ def test_clearance_criterion_with_a_moved_base_measures_meshes_in_the_world() ->
     # the solver works in the robot's base frame; the meshes stay in the world and the links are moved
     # into it at query time (Obstacles.mesh_frame): the answer's exact clearance is the world check's
     m = trimesh.creation.icosphere(subdivisions=3, radius=12.0)
-    ball = MeshObstacle(np.asarray(m.vertices) + [55.0, 35.0, 10.0], m.faces, "ball")
+    ball = MeshObstacle(np.asarray(m.vertices) + np.array([55.0, 35.0, 10.0]), m.faces, "ball")
     c, s = np.cos(0.4), np.sin(0.4)
     base = np.array([[c, -s, 0.0, 5.0], [s, c, 0.0, -3.0], [0.0, 0.0, 1.0, 2.0], [0.0, 0.0, 0.0, 1.0]])
     robot = snakeik.preset("paper-4link").with_base(base)
@@ -541,3 +540,19 @@ def test_clearance_criterion_with_a_moved_base_measures_meshes_in_the_world() ->
     sph = snakeik.solve(robot, targets, criterion="clearance", obstacles=([[55.0, 35.0, 10.0]], [12.0]))
     on_mesh = check_collisions(robot, sph.q, ball, link_radius=3.0).min_clearance_mm
     assert (world >= on_mesh - ball.field.error_mm - 1e-6).all()
+
+
+def test_clearance_criterion_of_the_2n_link_solver_on_a_mesh() -> None:
+    m = trimesh.creation.icosphere(subdivisions=4, radius=25.0)
+    center = np.array([120.0, 60.0, 0.0])
+    ball = MeshObstacle(np.asarray(m.vertices) + center, m.faces, "ball")
+    robot = snakeik.preset("snake-3module")  # 6 links: the 2n-link solver
+    rng = np.random.default_rng(3)
+    targets = snakeik.fk(robot, rng.uniform(-1.5, 1.5, (20, robot.n)))
+    on_mesh = snakeik.solve(robot, targets, criterion="clearance", obstacles=ball)
+    on_sphere = snakeik.solve(robot, targets, criterion="clearance", obstacles=([center], [25.0]))
+    assert on_mesh.success.all() and on_sphere.success.all()
+    clr = on_mesh.extras["min_clearance_mm"]
+    np.testing.assert_allclose(clr, check_collisions(robot, on_mesh.q, ball).min_clearance_mm, atol=1e-9)
+    sphere_choice = check_collisions(robot, on_sphere.q, ball).min_clearance_mm
+    assert (clr >= sphere_choice - ball.field.error_mm - 1e-6).all()

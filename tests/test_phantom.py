@@ -284,3 +284,77 @@ def test_follow_the_lead_inside_the_lumen_mesh() -> None:
     met2 = follow_metrics(by_clearance, obstacles=fs.obstacles, link_radius=fs.link_radius)
     assert met2.tip_error_mm.max() < 1e-6 and not met2.collisions
     assert met2.clearance_mm.min() >= met.clearance_mm.min() - 1e-9
+
+
+def test_approach_map_among_organ_meshes_is_conservative() -> None:
+    """The approach map of a lesion in abdomen_demo: a direction called feasible has its pose clear of every
+    organ mesh by the exact check, and the map's clearance never exceeds the exact one."""
+    from snakeik.ik.approach import approach_map
+
+    sc = load_scene("abdomen_demo")
+    robot = sc.make_robot()
+    amap = approach_map(robot, [60.0, 0.0, 40.0], 20.0, sc.obstacles, count=600, link_radius=sc.link_radius)
+    assert amap.feasible.sum() > 50 and (~amap.feasible & amap.reached).sum() > 20  # the organs matter
+    for i in np.nonzero(amap.reached)[0]:
+        exact = check_collisions(
+            robot.with_insertion(float(amap.insertion[i])),
+            amap.q[i],
+            sc.obstacles,
+            link_radius=sc.link_radius,
+        ).min_clearance_mm
+        assert amap.clearance_mm[i] <= float(exact) + 1e-6
+        if amap.feasible[i]:
+            assert float(exact) > 0.0
+
+
+SWEEP_SPEC = """
+name = "anatomy"
+seed = 3
+scenes = ["abdomen_demo"]
+
+[design]
+connecting_mm = [11.0]
+proper_mm = [45.0, 53.12]
+lead_links = [4]
+link_radius_mm = [3.0]
+
+[targets]
+type = "box"
+lo = [40.0, -40.0, 20.0]
+hi = [110.0, 40.0, 70.0]
+shape = [6, 6, 6]
+subsample = 30
+
+[metrics]
+clearance_mm = 1.0
+clearance_samples = 8
+torque = false
+
+[execution]
+designs_per_task = 1
+"""
+
+
+def test_sweep_in_a_mesh_scene_serial_equals_cluster(tmp_path: Path) -> None:
+    import pickle
+
+    from snakeik.sweep.execute import run_sweep
+    from snakeik.sweep.spec import load_spec
+    from snakeik.sweep.store import results_as_rows
+
+    # the meshes travel to the workers: pickled without their compiled parts, rebuilt there
+    mesh = load_scene("abdomen_demo").meshes[1]
+    back = pickle.loads(pickle.dumps(mesh))
+    pts = np.random.default_rng(0).uniform(-60.0, 60.0, (50, 3))
+    np.testing.assert_array_equal(back.signed_distance(pts), mesh.signed_distance(pts))
+    (tmp_path / "spec.toml").write_text(SWEEP_SPEC)
+    spec = load_spec(tmp_path / "spec.toml")
+    run_sweep(spec, tmp_path / "serial", workers=0)
+    run_sweep(spec, tmp_path / "cluster", workers=1)
+    serial, cluster = results_as_rows(tmp_path / "serial"), results_as_rows(tmp_path / "cluster")
+    assert len(serial) == 2
+    for a, b in zip(
+        sorted(serial, key=lambda r: r["key"]), sorted(cluster, key=lambda r: r["key"]), strict=True
+    ):
+        assert a["clear_fraction"] == b["clear_fraction"]
+        assert 0.0 < a["clear_fraction"] <= a["reach_fraction"]

@@ -494,7 +494,7 @@ AimPose descend(const AimModel& am, AimPose p, const double* target, const doubl
 
 // The smallest capsule-sphere clearance of pose p (the stage's point first), mm; +inf without spheres.
 double min_clearance(const AimModel& am, const AimPose& p, const AimOptions& opt) noexcept {
-    if (opt.spheres == 0) return aim::detail::kInf;
+    if (!aim::detail::has_obstacles(opt)) return aim::detail::kInf;
     double pts[5 * 3];
     fk_points(am.chain, p.q, pts);
     for (int i = 0; i < 5; ++i) pts[3 * i] += p.s;

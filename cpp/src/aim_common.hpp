@@ -78,10 +78,18 @@ inline double limits_cost(const double* lower, const double* upper, int n, const
     return c;
 }
 
+// Whether opt has spheres or meshes.
+inline bool has_obstacles(const AimOptions& opt) noexcept {
+    return opt.spheres > 0 || (opt.meshes != nullptr && opt.meshes->count > 0);
+}
+
 // The smallest signed clearance between the link capsules (segments pts[i] -> pts[i + 1], i < links, radius
-// opt.link_radius) and opt's spheres, mm; +inf without spheres (redundancy.min_clearance).
+// opt.link_radius) and opt's spheres (exact) and meshes (their fields' lower bounds where given), mm; +inf
+// without obstacles (redundancy.min_clearance).
 inline double capsule_clearance(const double* pts, int links, const AimOptions& opt) noexcept {
     double best = kInf;
+    if (opt.meshes != nullptr && opt.meshes->count > 0)
+        best = mesh_min_clearance(*opt.meshes, pts, static_cast<std::size_t>(links + 1), opt.link_radius);
     for (std::size_t j = 0; j < opt.spheres; ++j)
         for (int i = 0; i < links; ++i) {
             const double v = exact::detail::segment_point_distance(pts + 3 * i, pts + 3 * (i + 1), opt.centers + 3 * j,

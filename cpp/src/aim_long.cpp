@@ -135,7 +135,7 @@ bool descend(const AimLongModel& m, Pose& p, const double* target, const double*
 }
 
 double min_clearance(const AimLongModel& m, const Pose& p, const AimOptions& opt) noexcept {
-    if (opt.spheres == 0) return kInf;
+    if (!aim::detail::has_obstacles(opt)) return kInf;
     double pts[(kAimLongMaxLinks + 1) * 3];
     fk_points(m.chain, p.q, pts);
     for (int i = 0; i <= m.n; ++i) pts[3 * i] += p.s;

@@ -17,6 +17,7 @@
 #include "snakeik/chain.hpp"
 #include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
+#include "snakeik/mesh.hpp"
 #include "snakeik/status.hpp"
 
 namespace snakeik {
@@ -57,6 +58,8 @@ struct AimOptions {
     const double* radii = nullptr;
     std::size_t spheres = 0;
     double link_radius = 0.0;
+    // and meshes (mesh.hpp; their fields' lower bounds where given), caller-owned; null: none
+    const MeshSet* meshes = nullptr;
 };
 
 struct AimAnswer {

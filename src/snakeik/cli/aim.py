@@ -65,7 +65,6 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from snakeik.ik.approach import approach_map
-    from snakeik.safety.obstacles import Spheres
     from snakeik.safety.scene import load_scene
 
     check_output_file(args.plot, "--plot")  # refused before the map is computed
@@ -76,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         robot,
         args.lesion,
         args.standoff,
-        Spheres.coerce(scene.obstacles, f"scene {scene.name!r} obstacles"),
+        scene.obstacles,
         count=args.directions,
         link_radius=rho,
         margin_mm=args.margin,

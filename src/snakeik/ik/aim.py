@@ -43,7 +43,7 @@ from snakeik.model.native import core_chain
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_points, as_vectors, check_int, check_positive
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = ["AIM_CRITERIA", "AIM_TOL_RAD", "DEFAULT_AIM_SAMPLES", "AimResult", "aim_solutions", "solve_aim"]
 
@@ -97,8 +97,9 @@ class AimResult(IKResult):
     solutions : ndarray of int, shape (...)
         Exact solutions inside the joint and insertion limits (0 where unreachable).
     clearance_mm : ndarray, shape (...)
-        Smallest capsule-sphere clearance of the pose to the ``obstacles``, mm (negative: penetration;
-        ``+inf`` without obstacles).
+        Smallest capsule clearance of the pose to the ``obstacles``, mm (negative: penetration;
+        ``+inf`` without obstacles): exact for spheres; for meshes their distance fields' lower bound
+        (never above the exact clearance; ``MeshObstacle.field``).
     tolerance_rad : float
         The angle threshold of ``success``, rad.
     """
@@ -239,6 +240,17 @@ def _default_reference(robot: Robot) -> Array:
     return ref
 
 
+def _mesh_args(robot: Robot, obs: Obstacles | None) -> tuple[list[Any], list[Any], list[float]]:
+    """The meshes, their fields and the base frame's pose in the meshes' frame, for the core's aim."""
+    if obs is None or not obs.meshes:
+        return [], [], []
+    frame = np.asarray(robot.base, dtype=np.float64)
+    if obs.mesh_frame is not None:
+        frame = obs.mesh_frame @ frame
+    pose = [] if np.array_equal(frame, np.eye(4)) else frame.reshape(16).tolist()
+    return [m.core for m in obs.meshes], [m.field for m in obs.meshes], pose
+
+
 def solve_aim(
     robot: Robot,
     targets: ArrayLike,
@@ -248,7 +260,7 @@ def solve_aim(
     criterion: str = "closest",
     reference: ArrayLike | None = None,
     reference_insertion: float | None = None,
-    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+    obstacles: ObstaclesLike | Obstacles | None = None,
     link_radius: float = LINK_RADIUS_MM,
     samples: int = DEFAULT_AIM_SAMPLES,
     tol_mm: float = EXACT_TOL_MM,
@@ -277,8 +289,8 @@ def solve_aim(
         Joint reference of ``"closest"``, rad (default zeros).
     reference_insertion : float, optional
         Stage reference of ``"closest"``, mm (default ``robot.insertion``).
-    obstacles : Spheres or (centers (m, 3), radii (m,)), optional
-        Spherical organs, mm (world frame): needed by ``"clearance"``; with any criterion the result's
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene or (centers, radii), optional
+        Organs, mm (world frame): needed by ``"clearance"``; with any criterion the result's
         ``clearance_mm`` is measured against them.
     link_radius : float
         Capsule radius of every link, mm.
@@ -321,9 +333,10 @@ def solve_aim(
                 "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
             )
         centers, radii = _NO_CENTERS, _NO_RADII
+        obs = None
     else:
-        sp = Spheres.coerce(obstacles, "obstacles")
-        centers, radii = sp.centers, sp.radii
+        obs = Obstacles.coerce(obstacles, "obstacles")
+        centers, radii = obs.spheres.centers, obs.spheres.radii
     for name, tol in (("tol_mm", tol_mm), ("tol_rad", tol_rad)):
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
             raise ValueError(f"{name} must be a positive number, got {tol!r}")
@@ -347,12 +360,15 @@ def solve_aim(
         np.ascontiguousarray(radii, dtype=np.float64),
         rho,
     )
+    meshes = _mesh_args(robot, obs)
     if isinstance(model, _core.AimModel):
         out = _core.aim_short(
-            model, *common, samples, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads
+            model, *common, samples, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads, *meshes
         )
     else:
-        out = _core.aim_long(model, *common, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads)
+        out = _core.aim_long(
+            model, *common, float(tol_mm), float(tol_rad), *obst, bool(nearest), threads, *meshes
+        )
     q, s, tip, axis, err, err_rad, clear, sols, status = out
     if robot._base_is_identity:
         tip_w, axis_w = tip, axis

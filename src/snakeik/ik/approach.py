@@ -26,7 +26,7 @@ from snakeik.ik.aim import solve_aim
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_points, check_int, check_positive
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = ["CLEARANCE_TIE_MM", "ApproachMap", "approach_map", "sphere_directions"]
 
@@ -113,7 +113,7 @@ def approach_map(
     robot: Robot,
     lesion: ArrayLike,
     standoff_mm: float,
-    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+    obstacles: ObstaclesLike | Obstacles | None = None,
     *,
     count: int = 10_000,
     link_radius: float = LINK_RADIUS_MM,
@@ -132,7 +132,7 @@ def approach_map(
         Lesion point, mm (world frame).
     standoff_mm : float
         Tip-to-lesion distance along the tool axis, mm (>= 0).
-    obstacles : Spheres or (centers, radii), optional
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene or (centers, radii), optional
         Organs, mm (world frame).
     count : int
         Number of directions (Fibonacci lattice).

@@ -181,6 +181,8 @@ def min_clearance(
     link_radius: float,
     meshes: Sequence[MeshObstacle] = (),
     mesh_frame: NDArray[np.float64] | None = None,
+    *,
+    bound: bool = False,
 ) -> NDArray[np.float64]:
     """Smallest capsule clearance over the links and the spheres (and meshes).
 
@@ -200,6 +202,9 @@ def min_clearance(
         Mesh obstacles (their exact capsule clearance).
     mesh_frame : ndarray, shape (4, 4), optional
         The robot's frame in the meshes' frame (None: the same), mm.
+    bound : bool
+        Meshes by their distance fields' lower bounds, exact only where a bound is beyond the field's
+        band (a search comparing many candidates); never above the exact clearance.
 
     Returns
     -------
@@ -220,7 +225,16 @@ def min_clearance(
     if meshes and mesh_frame is not None:
         pts = pts @ mesh_frame[:3, :3].T + mesh_frame[:3, 3]
     for mesh in meshes:
-        out = np.minimum(out, mesh.capsule_clearance(pts, link_radius).min(axis=-1))
+        if not bound:
+            out = np.minimum(out, mesh.capsule_clearance(pts, link_radius).min(axis=-1))
+            continue
+        clr = mesh.capsule_lower_bound(pts, link_radius)
+        far = clr > mesh.field.band_mm - mesh.field.error_mm - link_radius  # the field may be loose there
+        if far.any():  # those links alone, by the tree within 0.1 mm
+            links = np.stack([pts[..., :-1, :], pts[..., 1:, :]], axis=-2)[far]
+            tree = mesh.capsule_clearance(links, link_radius, tolerance_mm=0.1)[:, 0]
+            clr[far] = np.maximum(clr[far], tree)
+        out = np.minimum(out, clr.min(axis=-1))
     return out
 
 

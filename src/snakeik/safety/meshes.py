@@ -134,6 +134,13 @@ class MeshObstacle:
         object.__setattr__(self, "faces", f)
         _ = self.core  # build (and so check) the core mesh now, not at the first query
 
+    def __getstate__(self) -> dict[str, Any]:
+        # the compiled mesh and field are rebuilt where the obstacle is unpickled (e.g. a Dask worker)
+        return {k: v for k, v in self.__dict__.items() if k not in ("core", "field")}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
     @cached_property
     def core(self) -> _core.Mesh:
         """The compiled mesh (box tree and pseudonormals), built once."""

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from snakeik.safety.obstacles import Obstacles
 from snakeik.sweep.designs import PARAMETERS, Design
 from snakeik.sweep.metrics import (
     clearance_fraction,
@@ -63,6 +64,16 @@ _POINTS: dict[str, NDArray[np.float64]] = {}
 _POINTS_KEPT = 4
 
 
+def _scene_identity(scene: SceneRef) -> list[Any]:
+    """What a scene contributes to an evaluation's fingerprint: its spheres and its meshes' contents."""
+    obs = Obstacles.coerce(scene.obstacles)
+    meshes = [
+        [m.name, m.interior, hashlib.sha256(m.vertices.tobytes() + m.faces.tobytes()).hexdigest()[:16]]
+        for m in obs.meshes
+    ]
+    return [scene.name, obs.spheres.centers.tolist(), obs.spheres.radii.tolist(), *meshes]
+
+
 @dataclass(frozen=True, eq=False)
 class Evaluation:
     """What every design of a sweep is evaluated on.
@@ -91,9 +102,7 @@ class Evaluation:
     def __post_init__(self) -> None:
         doc = {
             "targets": self.targets_sha,
-            "scenes": [
-                [s.name, s.obstacles.centers.tolist(), s.obstacles.radii.tolist()] for s in self.scenes
-            ],
+            "scenes": [_scene_identity(s) for s in self.scenes],
             "metrics": {k: repr(v) for k, v in vars(self.metrics).items()},
         }
         digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]

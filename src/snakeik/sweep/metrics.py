@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM
-from snakeik.safety.obstacles import ObstaclesLike, Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = [
     "STANDARD_GRAVITY_MM_S2",
@@ -211,7 +211,7 @@ def clearance_fraction(
     c = check_positive(clearance_mm, "clearance_mm", allow_zero=True)
     stages = _stages(robot)
     pts = _targets(targets)
-    spheres = Spheres.coerce(obstacles, "obstacles")
+    spheres = Obstacles.coerce(obstacles, "obstacles")
     if len(spheres) == 0:
         return reachable_fraction(stages, pts, tol_mm=tol_mm)
     ok = np.zeros(len(pts), dtype=bool)

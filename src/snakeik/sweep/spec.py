@@ -42,7 +42,7 @@ import numpy as np
 
 from snakeik.model.bounds import MAX_LINKS, MAX_THETA1_SAMPLES
 from snakeik.model.tolerances import EXACT_TOL_MM
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, Spheres
 from snakeik.sweep.designs import PARAMETERS, Design, enumerate_designs, exact_unsupported_reason
 from snakeik.sweep.metrics import STANDARD_GRAVITY_MM_S2, torque_model_missing
 from snakeik.sweep.targets import MAX_TARGETS, TARGET_KINDS, TargetGrid
@@ -219,10 +219,10 @@ def _param_values(w: _Where, name: str, v: object) -> tuple[float | int, ...]:
 # ----------------------------------------------------------------------------- sections
 @dataclass(frozen=True)
 class SceneRef:
-    """A scene a sweep evaluates in: its name and organs (spheres, mm, world frame)."""
+    """A scene a sweep evaluates in: its name and organs (spheres and meshes, mm, world frame)."""
 
     name: str
-    obstacles: Spheres
+    obstacles: Spheres | Obstacles
 
 
 @dataclass(frozen=True)
@@ -465,7 +465,7 @@ def _parse_scenes(w: _Where, data: object, base_dir: str) -> tuple[SceneRef, ...
         label = scene.name or path.stem
         if any(s.name == label for s in out):
             w.fail(key, f"scene {label!r} is listed twice")
-        out.append(SceneRef(label, Spheres.coerce(scene.obstacles, f"scene {label!r} obstacles")))
+        out.append(SceneRef(label, scene.obstacles))
     return tuple(out)
 
 

@@ -39,7 +39,8 @@ from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_per_target_joints, as_points, check_choice, check_int, check_positive
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.meshes import MeshObstacle
+from snakeik.safety.obstacles import Obstacles, Spheres
 
 __all__ = ["LONG_CRITERIA", "LongOptions", "long_unsupported_reason", "parse_options", "solve_long"]
 
@@ -86,6 +87,8 @@ class LongOptions:
     link_radius: float
     has_obstacles: bool
     tol_mm: float
+    meshes: tuple[MeshObstacle, ...] = ()  # compared by their fields' lower bounds, reported exactly
+    mesh_frame: Array | None = None  # the base frame's pose in the meshes' frame (None: the same)
 
 
 def parse_options(
@@ -147,9 +150,12 @@ def parse_options(
                 "criterion 'clearance' needs obstacles (snakeik.Spheres or (centers (m, 3), radii (m,)))"
             )
         centers, radii, has = np.empty((0, 3)), np.empty(0), False
+        meshes: tuple[MeshObstacle, ...] = ()
+        frame = None
     else:
-        sp = Spheres.coerce(obstacles, "obstacles")  # type: ignore[arg-type]
-        centers, radii, has = sp.centers, sp.radii, True
+        obs = Obstacles.coerce(obstacles, "obstacles")
+        centers, radii, has = obs.spheres.centers, obs.spheres.radii, True
+        meshes, frame = obs.meshes, obs.mesh_frame
     lim = m.limits
     half = np.maximum(0.5 * (lim[:, 1] - lim[:, 0]), 1e-6)
     if criterion == "limits":
@@ -160,7 +166,9 @@ def parse_options(
         weight = np.ones(m.n)
     else:
         centre, weight = ref, np.ones(m.n)
-    return LongOptions(criterion, ref, centre, weight, nsteps, samples, centers, radii, rho, has, tol)
+    return LongOptions(
+        criterion, ref, centre, weight, nsteps, samples, centers, radii, rho, has, tol, meshes, frame
+    )
 
 
 def _to_joint(m: LongModel, q: Array) -> Array:
@@ -173,7 +181,9 @@ def _cost(m: LongModel, opts: LongOptions, q: Array, rows: NDArray[np.intp]) -> 
     d = wrap_angle(q - opts.centre[rows])
     quad = np.einsum("ij,j,ij->i", d, opts.weight, d)
     if opts.criterion == "clearance":
-        clr = min_clearance(m.origin, q, opts.centers, opts.radii, opts.link_radius)
+        clr = min_clearance(
+            m.origin, q, opts.centers, opts.radii, opts.link_radius, opts.meshes, opts.mesh_frame, bound=True
+        )
         dr = wrap_angle(q - opts.reference[rows])
         return -clr + _CLEARANCE_TIE_WEIGHT * np.sqrt(np.einsum("ij,ij->i", dr, dr))
     if opts.criterion == "limits":
@@ -602,6 +612,8 @@ def solve_long(
                 opts.link_radius,
                 opts.has_obstacles,
                 opts.tol_mm,
+                opts.meshes,
+                opts.mesh_frame,
             )
             q[sl] = _solve_rows(m, p[sl], sub)
     return _result(m, p, q, opts)
@@ -620,7 +632,9 @@ def _native_result(m: LongModel, robot: Robot, p: Array, opts: LongOptions, thre
         "polished": polished,
     }
     if opts.has_obstacles:
-        extras["min_clearance_mm"] = min_clearance(m.origin, q, opts.centers, opts.radii, opts.link_radius)
+        extras["min_clearance_mm"] = min_clearance(
+            m.origin, q, opts.centers, opts.radii, opts.link_radius, opts.meshes, opts.mesh_frame
+        )
     return IKResult(
         q=q,
         tip=tip,
@@ -664,7 +678,9 @@ def _result(m: LongModel, p: Array, q: Array, opts: LongOptions) -> IKResult:
         "polished": polished,
     }
     if opts.has_obstacles:
-        extras["min_clearance_mm"] = min_clearance(m.origin, q, opts.centers, opts.radii, opts.link_radius)
+        extras["min_clearance_mm"] = min_clearance(
+            m.origin, q, opts.centers, opts.radii, opts.link_radius, opts.meshes, opts.mesh_frame
+        )
     return IKResult(
         q=q,
         tip=tip,
