@@ -661,7 +661,8 @@ NB_MODULE(_core, m) {
             "points"_a, "threads"_a = 1, "Signed distances (N,) mm of points (N, 3) mm (> 0 free, < 0 obstacle).")
         .def(
             "polyline_clearance",
-            [](const snakeik::Mesh& mesh, const In3& chains, double radius, double tolerance_mm, std::size_t threads) {
+            [](const snakeik::Mesh& mesh, const In3& chains, double radius, double tolerance_mm, std::size_t threads,
+               double relative) {
                 if (chains.shape(2) != 3 || chains.shape(1) < 2)
                     throw std::invalid_argument("chains must have shape (N, k >= 2, 3)");
                 const std::size_t count = chains.shape(0), k = chains.shape(1);
@@ -669,12 +670,14 @@ NB_MODULE(_core, m) {
                 {
                     nb::gil_scoped_release release;
                     snakeik::polyline_clearance_batch(mesh, count, k, chains.data(), radius, tolerance_mm, out.data(),
-                                                      threads);
+                                                      threads, relative);
                 }
                 return out;
             },
-            "chains"_a, "radius"_a, "tolerance_mm"_a = 0.0, "threads"_a = 1,
-            "Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm.");
+            "chains"_a, "radius"_a, "tolerance_mm"_a = 0.0, "threads"_a = 1, "relative"_a = 0.0,
+            "Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm "
+            "(tolerance_mm > 0 or relative > 0: the conservative path, at most tolerance_mm + relative * distance "
+            "below the exact value).");
     nb::class_<snakeik::MeshField>(m, "MeshField", "A conservative signed-distance field of a Mesh (mesh_field.hpp).")
         .def(nb::init<const snakeik::Mesh&, double, double, double>(), "mesh"_a, "spacing_mm"_a, "margin_mm"_a,
              "band_mm"_a, "Builds the grid (exact values within band_mm of the surface).")

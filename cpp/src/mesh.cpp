@@ -693,12 +693,13 @@ void signed_distance_batch(const Mesh& mesh, std::size_t count, const double* po
 }
 
 void polyline_clearance_batch(const Mesh& mesh, std::size_t count, std::size_t k, const double* chains,
-                              double radius, double tolerance_mm, double* out, std::size_t threads) {
+                              double radius, double tolerance_mm, double* out, std::size_t threads, double relative) {
     if (k < 2) return;
     parallel_for(count, threads, [&](std::size_t i) {
         const double* pts = chains + 3 * k * i;
         for (std::size_t j = 0; j + 1 < k; ++j)
-            out[(k - 1) * i + j] = mesh.capsule_clearance(pts + 3 * j, pts + 3 * (j + 1), radius, tolerance_mm);
+            out[(k - 1) * i + j] = mesh.capsule_clearance(pts + 3 * j, pts + 3 * (j + 1), radius, tolerance_mm,
+                                                          -kInf, relative);
     });
 }
 

@@ -132,7 +132,28 @@ double MeshField::lower_bound(const double* p) const noexcept {
     return std::max(bound, std::sqrt(box));
 }
 
+double MeshField::box_bound(const double* a, const double* b) const noexcept {
+    if (obstacle_outside_) return -kInf;  // a Free mesh's obstacle is everywhere outside its box
+    double gap = 0.0, mid = 0.0, half = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        const double lo = std::min(a[k], b[k]), hi = std::max(a[k], b[k]);
+        const double g = std::max({mesh_lo_[k] - hi, 0.0, lo - mesh_hi_[k]});
+        gap += g * g;
+        const double m = 0.5 * (a[k] + b[k]);
+        const double h = std::max({mesh_lo_[k] - m, 0.0, m - mesh_hi_[k]});
+        mid += h * h;
+        half += (b[k] - a[k]) * (b[k] - a[k]);
+    }
+    const double d = std::max(std::sqrt(gap), std::sqrt(mid) - 0.5 * std::sqrt(half));
+    // outside the box sd is at least the distance to it; a segment that may reach into the box has no
+    // such bound (it may be inside the solid)
+    return d > 0.0 ? d : -kInf;
+}
+
 double MeshField::capsule_lower_bound(const double* a, const double* b, double radius, double ceiling) const noexcept {
+    // the solid (or surface) lies in the mesh's box: a link far from the box cannot lower a minimum
+    const double far = box_bound(a, b) - radius;
+    if (far >= ceiling) return far;
     const double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     const double L = norm3(ab[0], ab[1], ab[2]);
     auto bound_at = [&](double t) {

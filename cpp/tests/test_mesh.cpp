@@ -197,6 +197,9 @@ void field_bounds_are_conservative_and_tight() {
         const double exact = m.capsule_clearance(a, b, 2.0, 0.0);
         const double lower = field.capsule_lower_bound(a, b, 2.0);
         CHECK(lower <= exact + 1e-6);
+        // with a ceiling (a caller's running minimum) the answer stays a lower bound, whatever the ceiling
+        for (double ceiling : {exact - 5.0, exact - 0.5, exact + 0.5, -1.0, 0.0, 10.0})
+            CHECK(field.capsule_lower_bound(a, b, 2.0, ceiling) <= exact + 1e-6);
         if (std::fabs(exact + 2.0) < field.band_mm()) {  // the axis comes within the band of the surface
             ++near;
             CHECK(lower >= exact - field.error_mm() - 1e-6);

@@ -302,9 +302,9 @@ class Mesh:
     def signed_distance(self, points: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
         """Signed distances (N,) mm of points (N, 3) mm (> 0 free, < 0 obstacle)."""
 
-    def polyline_clearance(self, chains: Annotated[NDArray[numpy.float64], dict(shape=(None, None, None), order='C', device='cpu', writable=False)], radius: float, tolerance_mm: float = 0.0, threads: int = 1) -> NDArray[numpy.float64]:
+    def polyline_clearance(self, chains: Annotated[NDArray[numpy.float64], dict(shape=(None, None, None), order='C', device='cpu', writable=False)], radius: float, tolerance_mm: float = 0.0, threads: int = 1, relative: float = 0.0) -> NDArray[numpy.float64]:
         """
-        Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm.
+        Signed clearance (N, k - 1) mm of the capsules between consecutive points of chains (N, k, 3) mm (tolerance_mm > 0 or relative > 0: the conservative path, at most tolerance_mm + relative * distance below the exact value).
         """
 
 class MeshField:

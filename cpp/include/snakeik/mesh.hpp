@@ -142,8 +142,9 @@ double mesh_min_clearance(const MeshSet& set, const double* pts, std::size_t k, 
 void signed_distance_batch(const Mesh& mesh, std::size_t count, const double* points, double* out,
                            std::size_t threads);
 // chains (count, k, 3): polylines of k points (a chain's joint points) -> out (count, k - 1): the signed
-// clearance of each of the k - 1 capsules of radius `radius`, mm.
+// clearance of each of the k - 1 capsules of radius `radius`, mm (tolerance_mm, relative: as in capsule_clearance).
 void polyline_clearance_batch(const Mesh& mesh, std::size_t count, std::size_t k, const double* chains,
-                              double radius, double tolerance_mm, double* out, std::size_t threads);
+                              double radius, double tolerance_mm, double* out, std::size_t threads,
+                              double relative = 0.0);
 
 }  // namespace snakeik

@@ -41,6 +41,9 @@ public:
 
     // A lower bound of the mesh's signed distance at p, mm.
     double lower_bound(const double* p) const noexcept;
+    // A lower bound of sd along [a, b] from the mesh's box alone: the segment's distance to the box when it
+    // is wholly outside it, else (and for a Free mesh) -inf, mm.
+    double box_bound(const double* a, const double* b) const noexcept;
     // Whether the segment [a, b] lies in the grid's box (where the bounds are tight near the surface).
     bool covers(const double* a, const double* b) const noexcept;
     // A lower bound of the capsule clearance min over [a, b] of sd - radius, mm (never above the exact).

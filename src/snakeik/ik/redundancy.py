@@ -199,12 +199,15 @@ def min_clearance(
     link_radius : float
         Capsule radius of every link, mm.
     meshes : sequence of MeshObstacle
-        Mesh obstacles (their exact capsule clearance).
+        Mesh obstacles: the minimum is exact (the links measured exactly in the order of cheap lower
+        bounds until no bound is below the least exact value).
     mesh_frame : ndarray, shape (4, 4), optional
         The robot's frame in the meshes' frame (None: the same), mm.
     bound : bool
-        Meshes by their distance fields' lower bounds, exact only where a bound is beyond the field's
-        band (a search comparing many candidates); never above the exact clearance.
+        Meshes by their distance fields' lower bounds where those are within the field's band, and by
+        the tree within 0.1 mm beyond it (a search comparing many candidates); never above the exact
+        clearance.
+
 
     Returns
     -------
@@ -224,18 +227,50 @@ def min_clearance(
         )
     if meshes and mesh_frame is not None:
         pts = pts @ mesh_frame[:3, :3].T + mesh_frame[:3, 3]
-    for mesh in meshes:
-        if not bound:
-            out = np.minimum(out, mesh.capsule_clearance(pts, link_radius).min(axis=-1))
-            continue
-        clr = mesh.capsule_lower_bound(pts, link_radius)
-        far = clr > mesh.field.band_mm - mesh.field.error_mm - link_radius  # the field may be loose there
-        if far.any():  # those links alone, by the tree within 0.1 mm
-            links = np.stack([pts[..., :-1, :], pts[..., 1:, :]], axis=-2)[far]
-            tree = mesh.capsule_clearance(links, link_radius, tolerance_mm=0.1)[:, 0]
-            clr[far] = np.maximum(clr[far], tree)
-        out = np.minimum(out, clr.min(axis=-1))
-    return out
+    if not meshes:
+        return out
+    links = np.stack([pts[..., :-1, :], pts[..., 1:, :]], axis=-2)  # (..., n, 2, 3)
+    if bound:  # a search's scores: beyond the band the tree within 0.1 mm
+        lower = np.stack([_mesh_lower(m, pts, links, link_radius, 0.0) for m in meshes], axis=-1)
+        return np.minimum(out, lower.min(axis=(-2, -1)))
+    lower = np.stack([_mesh_lower(m, pts, links, link_radius, 0.1) for m in meshes], axis=-1)  # (..., n, M)
+    # the exact minimum: the links in order of their lower bounds, each measured exactly until the next
+    # lower bound is no longer below the least exact value found (usually one or two links per pose)
+    flat_lb = lower.reshape(-1, lower.shape[-2] * lower.shape[-1])
+    flat_links = links.reshape(-1, links.shape[-3], 2, 3)
+    order = np.argsort(flat_lb, axis=1)
+    best = np.full(len(flat_lb), np.inf)
+    rows = np.arange(len(flat_lb))
+    n_meshes = lower.shape[-1]
+    for k in range(order.shape[1]):
+        idx = order[rows, k]
+        todo = flat_lb[rows, idx] < best[rows]
+        rows, idx = rows[todo], idx[todo]
+        if rows.size == 0:
+            break
+        link, which = idx // n_meshes, idx % n_meshes
+        for j in np.unique(which):
+            sel = which == j
+            exact_j = meshes[j].capsule_clearance(flat_links[rows[sel], link[sel]], link_radius)[:, 0]
+            best[rows[sel]] = np.minimum(best[rows[sel]], exact_j)
+    return np.minimum(out, best.reshape(out.shape))
+
+
+def _mesh_lower(
+    mesh: MeshObstacle,
+    pts: NDArray[np.float64],
+    links: NDArray[np.float64],
+    link_radius: float,
+    relative: float,
+) -> NDArray[np.float64]:
+    """Lower bounds of every link's clearance to a mesh: its field's, and beyond the field's band the
+    larger of that and the tree's within 0.1 mm + ``relative`` times the distance, mm, shape (..., n)."""
+    clr = mesh.capsule_lower_bound(pts, link_radius)
+    far = clr > mesh.field.band_mm - mesh.field.error_mm - link_radius  # the field may be loose there
+    if far.any():
+        tree = mesh.capsule_clearance(links[far], link_radius, tolerance_mm=0.1, relative=relative)[:, 0]
+        clr[far] = np.maximum(clr[far], tree)
+    return clr
 
 
 def criterion_cost(

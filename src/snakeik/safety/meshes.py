@@ -221,7 +221,7 @@ class MeshObstacle:
         return np.asarray(out).reshape(p.shape[:-1])
 
     def capsule_clearance(
-        self, points: ArrayLike, link_radius: float, *, tolerance_mm: float = 0.0
+        self, points: ArrayLike, link_radius: float, *, tolerance_mm: float = 0.0, relative: float = 0.0
     ) -> NDArray[np.float64]:
         """Signed clearance of the capsules between consecutive points (a chain's links), mm.
 
@@ -234,6 +234,8 @@ class MeshObstacle:
         tolerance_mm : float
             0: exact (a clear link's gap exact, a penetration depth within ``_core.MESH_DEPTH_TOL_MM``).
             > 0: the fast conservative path -- at most this much below the exact value, never above.
+        relative : float
+            >= 0: the conservative path may also be this fraction of the distance low (far links).
 
         Returns
         -------
@@ -244,7 +246,7 @@ class MeshObstacle:
         if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] < 2:
             raise ValueError(f"points must have shape (..., k >= 2, 3) in mm, got {p.shape}")
         flat = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3))
-        out = self.core.polyline_clearance(flat, float(link_radius), float(tolerance_mm))
+        out = self.core.polyline_clearance(flat, float(link_radius), float(tolerance_mm), 1, float(relative))
         return np.asarray(out).reshape(*p.shape[:-2], p.shape[-2] - 1)
 
     def transformed(self, matrix: ArrayLike) -> MeshObstacle:
