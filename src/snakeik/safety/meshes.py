@@ -181,12 +181,9 @@ class MeshObstacle:
             mm; at most ``self.field.error_mm`` below the exact clearance where the link's axis comes
             within the field's band of the surface.
         """
-        p = np.asarray(as_float_array(points, "points"), dtype=np.float64)
-        if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] < 2:
-            raise ValueError(f"points must have shape (..., k >= 2, 3) in mm, got {p.shape}")
-        flat = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3))
+        flat, lead = _chains(points)
         out = self.field.polyline_lower_bound(flat, float(link_radius))
-        return np.asarray(out).reshape(*p.shape[:-2], p.shape[-2] - 1)
+        return np.asarray(out).reshape(*lead, flat.shape[1] - 1)
 
     def __len__(self) -> int:
         return int(self.faces.shape[0])
@@ -242,12 +239,9 @@ class MeshObstacle:
         ndarray, shape (..., k - 1)
             ``min over the axis of sd - link_radius``, mm; negative means the link enters the obstacle.
         """
-        p = np.asarray(as_float_array(points, "points"), dtype=np.float64)
-        if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] < 2:
-            raise ValueError(f"points must have shape (..., k >= 2, 3) in mm, got {p.shape}")
-        flat = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3))
+        flat, lead = _chains(points)
         out = self.core.polyline_clearance(flat, float(link_radius), float(tolerance_mm), 1, float(relative))
-        return np.asarray(out).reshape(*p.shape[:-2], p.shape[-2] - 1)
+        return np.asarray(out).reshape(*lead, flat.shape[1] - 1)
 
     def transformed(self, matrix: ArrayLike) -> MeshObstacle:
         """The same obstacle moved by a rigid 4x4 transform ``matrix`` (mm).
@@ -273,6 +267,14 @@ class MeshObstacle:
             self.approximation_mm,
             self.spec,
         )
+
+
+def _chains(points: ArrayLike) -> tuple[NDArray[np.float64], tuple[int, ...]]:
+    """Chains ``(..., k >= 2, 3)`` as one contiguous ``(N, k, 3)`` array, and their leading shape."""
+    p = np.asarray(as_float_array(points, "points"), dtype=np.float64)
+    if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] < 2:
+        raise ValueError(f"points must have shape (..., k >= 2, 3) in mm, got {p.shape}")
+    return np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3)), p.shape[:-2]
 
 
 def read_space_tag(path: str | Path) -> str | None:
