@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 from snakeik.model.validate import as_float_array, check_choice
 
 if TYPE_CHECKING:
-    from snakeik import _core
+    import snakeik._core as _core
 
 __all__ = [
     "MESH_INTERIORS",
@@ -73,7 +73,7 @@ _LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0])
 
 
 def _interior_code(interior: str) -> _core.MeshInterior:
-    from snakeik import _core
+    import snakeik._core as _core
 
     return {
         "solid": _core.MeshInterior.SOLID,
@@ -144,7 +144,7 @@ class MeshObstacle:
     @cached_property
     def core(self) -> _core.Mesh:
         """The compiled mesh (box tree and pseudonormals), built once."""
-        from snakeik import _core
+        import snakeik._core as _core
 
         try:
             return _core.Mesh(self.vertices, self.faces, _interior_code(self.interior))
@@ -160,7 +160,7 @@ class MeshObstacle:
         (:mod:`snakeik.model.tolerances`); building costs one exact query per node near the surface
         (a fraction of a second for an organ).
         """
-        from snakeik import _core
+        import snakeik._core as _core
         from snakeik.model.tolerances import FIELD_BAND_MM, FIELD_MARGIN_MM, FIELD_SPACING_MM
 
         return _core.MeshField(self.core, FIELD_SPACING_MM, FIELD_MARGIN_MM, FIELD_BAND_MM)
@@ -516,7 +516,7 @@ def _closest_gap(mesh: MeshObstacle, points: NDArray[np.float64]) -> float:
     """The largest distance from `points` to the surface of `mesh`, mm (0 without points)."""
     if len(points) == 0:
         return 0.0
-    from snakeik import _core
+    import snakeik._core as _core
 
     surf = _core.Mesh(mesh.vertices, mesh.faces, _core.MeshInterior.SURFACE)
     return float(np.max(np.asarray(surf.signed_distance(np.ascontiguousarray(points)))))
