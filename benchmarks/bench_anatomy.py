@@ -24,6 +24,11 @@ around its workspace: every link against every organ, exact and by the fields.  
 from a label map and an STL), and the same targets with each organ replaced by a sphere of its smallest
 semi-axis (``snakeik.safety.phantom``).
 
+With ``--callgrind`` it also counts instructions (noise-free) per link against the 20,480-triangle organ:
+the exact query and the field bound each run in a child process under ``valgrind --tool=callgrind`` with
+N1 = 200 and N2 = 1,200 clear links; instructions per link = (I(N2) - I(N1)) / (N2 - N1), which removes the
+start-up, the mesh and the field builds (the same in both runs).
+
 Writes ``benchmarks/results/anatomy.json`` and ``anatomy.md``.  Timings on a 2-core shared machine are
 noisy: compare the rows of one run.
 """
@@ -32,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from functools import partial
 from pathlib import Path
@@ -147,6 +153,58 @@ def bench_pairs(n: int) -> list[dict[str, Any]]:
     return rows
 
 
+def clear_links(mesh: MeshObstacle, n: int) -> np.ndarray:
+    """``n`` links clear of ``mesh`` (both ends outside it by trimesh's ray test, distance > 0), seeded."""
+    import trimesh
+
+    caps = capsules(mesh, 3 * n, seed=11)
+    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    inside = tm.contains(caps.reshape(-1, 3)).reshape(-1, 2).any(axis=1)
+    caps = caps[~inside]
+    clear = caps[mesh.capsule_clearance(caps, 0.0)[:, 0] > 0.0]
+    return clear[:n]
+
+
+def cg_child(kind: str, count: int, links: str) -> None:
+    """Under callgrind: build the 20,480-triangle organ and its field, then ``count`` link queries."""
+    mesh = bumpy(5)
+    _ = mesh.field
+    caps = np.load(links)[:count]
+    if kind == "exact":
+        mesh.capsule_clearance(caps, 3.0)
+    else:
+        mesh.capsule_lower_bound(caps, 3.0)
+
+
+def bench_callgrind() -> dict[str, float]:
+    import re
+    import subprocess
+    import sys
+    import tempfile
+
+    mesh = bumpy(5)
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        links = Path(tmp) / "links.npy"
+        np.save(links, clear_links(mesh, 1200))
+        for kind in ("exact", "field"):
+            totals = []
+            for count in (200, 1200):
+                f = Path(tmp) / f"cg.{kind}.{count}"
+                cmd = [
+                    "valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", sys.executable,
+                    str(Path(__file__).resolve()), "--cg-child", kind, str(count), str(links),
+                ]  # fmt: skip
+                subprocess.run(
+                    cmd, check=True, capture_output=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+                )
+                m = re.search(r"^(?:summary|totals): (\d+)", f.read_text(errors="replace"), re.M)
+                assert m is not None
+                totals.append(int(m.group(1)))
+            out[f"{kind}_instructions_per_link"] = (totals[1] - totals[0]) / 1000.0
+    return out
+
+
 def bench_module(n: int) -> dict[str, Any]:
     robot = snakeik.preset("paper-4link")
     centers = [
@@ -252,6 +310,15 @@ def markdown(out: dict[str, Any]) -> str:
         f" field build {c['field_build_s']:.2f} s (once)",
         "",
     ]
+    if "callgrind" in out:
+        g = out["callgrind"]
+        lines += [
+            "## Instructions per link, 20,480-triangle organ (callgrind, noise-free)",
+            "",
+            f"- exact: {g['exact_instructions_per_link']:,.0f};"
+            f" field bound: {g['field_instructions_per_link']:,.0f}",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -260,14 +327,21 @@ def main() -> None:
     ap.add_argument(
         "--quick", action="store_true", help="300 links per mesh, 300 configurations, 100 targets"
     )
+    ap.add_argument("--callgrind", action="store_true", help="also count instructions per link (valgrind)")
+    ap.add_argument("--cg-child", nargs=3, metavar=("KIND", "COUNT", "LINKS"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.cg_child:
+        cg_child(args.cg_child[0], int(args.cg_child[1]), args.cg_child[2])
+        return
     n = 300 if args.quick else 2000
-    out = {
+    out: dict[str, Any] = {
         "machine": machine(),
         "pairs": bench_pairs(n),
         "module": bench_module(300 if args.quick else 2000),
         "criterion": bench_criterion(100 if args.quick else 400),
     }
+    if args.callgrind:
+        out["callgrind"] = bench_callgrind()
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "anatomy.json").write_text(json.dumps(out, indent=2))
     text = markdown(out)

@@ -115,7 +115,7 @@ def _timed(args: argparse.Namespace, r: _PathRun) -> TimedTrajectory:
         r.robot,
         r.result.q,
         limits=limits_from(args, r.robot.n),
-        obstacles=Spheres.coerce(r.scene.obstacles),
+        obstacles=r.scene.obstacles,
         link_radius=r.result.link_radius,
         **timing_options(args),  # type: ignore[arg-type]
     )
