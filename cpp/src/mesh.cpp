@@ -618,13 +618,13 @@ double Mesh::max_depth(const double* a, const double* b, double tol) const noexc
 }
 
 double Mesh::capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm,
-                               double cutoff, double relative) const noexcept {
+                               double cutoff, double relative, bool known_free) const noexcept {
     const double tol = std::max(0.0, tolerance_mm);
     const bool fast = tol > 0.0 || relative > 0.0;  // the search may have skipped the true nearest face
     const SegmentHit s = segment_nearest(a, b, tol, cutoff + radius, relative);
     // the clearance never exceeds (distance to the surface) - radius, on either side of it
     if (s.found - radius <= cutoff) return -kInf;
-    if (interior_ == MeshInterior::Surface) return s.dist - radius;
+    if (interior_ == MeshInterior::Surface || known_free) return s.dist - radius;
     if (s.dist > kMeshTouchMm) {  // apart from the surface: the whole segment is on one side
         // the side of the segment's closest point x, whose closest surface point lies on the face found
         // (exactly so without a tolerance; with one, the exact search from that face decides)
@@ -667,9 +667,13 @@ double mesh_min_clearance(const MeshSet& set, const double* pts_in, std::size_t 
                 const double* b = pts + 3 * (i + 1);
                 double v = field.capsule_lower_bound(a, b, radius, best);
                 // beyond the band or the grid the field's bound may be loose: the tree with a relative slack
-                if (v < best && (v > trusted || !field.covers(a, b)))
-                    v = std::max(v, set.meshes[j]->capsule_clearance(a, b, radius, set.tolerance_mm, cutoff,
-                                                                     kFarRelative));
+                // (a positive bound already says the link is in free space: no side test)
+                if (v < best && (v > trusted || !field.covers(a, b))) {
+                    const double t = set.meshes[j]->capsule_clearance(a, b, radius, set.tolerance_mm, cutoff,
+                                                                      kFarRelative, v > 0.0);
+                    if (t == -kInf) return -kInf;  // the tree found the link within the cutoff: it loses
+                    v = std::max(v, t);
+                }
                 best = std::min(best, v);
                 if (best <= cutoff) return -kInf;
             }

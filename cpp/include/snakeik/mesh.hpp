@@ -73,9 +73,11 @@ public:
     // candidates) may pass it; once the capsule is found within it the search stops and returns -inf.
     // relative: the conservative path may also be this fraction of the distance low (a far link needs less
     // precision); the answer is then at most tolerance_mm + relative * distance below the exact clearance.
+    // known_free: the caller knows the whole segment is in free space (a positive lower bound of its
+    // clearance): no side test is needed.
     double capsule_clearance(const double* a, const double* b, double radius, double tolerance_mm,
-                             double cutoff = -std::numeric_limits<double>::infinity(),
-                             double relative = 0.0) const noexcept;
+                             double cutoff = -std::numeric_limits<double>::infinity(), double relative = 0.0,
+                             bool known_free = false) const noexcept;
 
     struct Node {
         double lo[3], hi[3];
