@@ -213,13 +213,13 @@ inline double box_point_sq(const Mesh::Node& n, const double* p) noexcept {
 // The distance from segment a + t (b - a), t in [0, 1], to a box: the squared distance is a convex,
 // piecewise quadratic function of t whose pieces end where a coordinate crosses a face plane of the box;
 // on each piece the active axes are fixed and the minimum is in closed form.
-inline double box_segment_distance(const Mesh::Node& n, const double* a, const double* ab) noexcept {
+inline double box_segment_distance(const double* lo, const double* hi, const double* a, const double* ab) noexcept {
     double cuts[8];
     int nc = 0;
     cuts[nc++] = 0.0, cuts[nc++] = 1.0;
     for (int k = 0; k < 3; ++k) {
         if (ab[k] == 0.0) continue;
-        for (const double plane : {n.lo[k], n.hi[k]}) {
+        for (const double plane : {lo[k], hi[k]}) {
             const double t = (plane - a[k]) / ab[k];
             if (t > 0.0 && t < 1.0) cuts[nc++] = t;
         }
@@ -234,8 +234,8 @@ inline double box_segment_distance(const Mesh::Node& n, const double* a, const d
         double c[3] = {0, 0, 0}, sl[3] = {0, 0, 0};
         for (int k = 0; k < 3; ++k) {
             const double x = a[k] + tm * ab[k];
-            if (x < n.lo[k]) c[k] = n.lo[k] - a[k], sl[k] = -ab[k];
-            else if (x > n.hi[k]) c[k] = a[k] - n.hi[k], sl[k] = ab[k];
+            if (x < lo[k]) c[k] = lo[k] - a[k], sl[k] = -ab[k];
+            else if (x > hi[k]) c[k] = a[k] - hi[k], sl[k] = ab[k];
             cs += c[k] * sl[k], ss += sl[k] * sl[k];
         }
         double t = ss > 0.0 ? -cs / ss : tm;
@@ -282,7 +282,57 @@ inline double box_segment_quick(const Mesh::Node& n, const Segment& s) noexcept 
 // else the exact distance.
 inline double box_segment_bound(const Mesh::Node& n, const Segment& s, double limit) noexcept {
     const double quick = box_segment_quick(n, s);
-    return quick >= limit ? quick : std::max(quick, box_segment_distance(n, s.a, s.ab));
+    if (quick >= limit) return quick;
+    // the exact distance to the oriented box: the segment in the box's frame
+    double a[3], ab[3], lo[3], hi[3];
+    for (int r = 0; r < 3; ++r) {
+        const double* R = n.rot + 3 * r;
+        a[r] = R[0] * (s.a[0] - n.c[0]) + R[1] * (s.a[1] - n.c[1]) + R[2] * (s.a[2] - n.c[2]);
+        ab[r] = R[0] * s.ab[0] + R[1] * s.ab[1] + R[2] * s.ab[2];
+        lo[r] = -n.e[r], hi[r] = n.e[r];
+    }
+    return std::max(quick, box_segment_distance(lo, hi, a, ab));
+}
+
+// The eigenvectors of a symmetric 3x3 matrix (cyclic Jacobi): rows of v.
+void symmetric_axes(double m[3][3], double v[3][3]) noexcept {
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) v[i][j] = i == j ? 1.0 : 0.0;
+    for (int sweep = 0; sweep < 32; ++sweep) {
+        const double off = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
+        if (!(off > 1e-30 * (m[0][0] * m[0][0] + m[1][1] * m[1][1] + m[2][2] * m[2][2]) + 1e-300)) break;
+        for (int p = 0; p < 2; ++p)
+            for (int q = p + 1; q < 3; ++q) {
+                if (m[p][q] == 0.0) continue;
+                const double theta = 0.5 * (m[q][q] - m[p][p]) / m[p][q];
+                const double t = (theta >= 0.0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+                const double c = 1.0 / std::sqrt(t * t + 1.0), sn = t * c;
+                for (int k = 0; k < 3; ++k) {  // m = J^T m J
+                    const double mkp = m[k][p], mkq = m[k][q];
+                    m[k][p] = c * mkp - sn * mkq, m[k][q] = sn * mkp + c * mkq;
+                }
+                for (int k = 0; k < 3; ++k) {
+                    const double mpk = m[p][k], mqk = m[q][k];
+                    m[p][k] = c * mpk - sn * mqk, m[q][k] = sn * mpk + c * mqk;
+                }
+                for (int k = 0; k < 3; ++k) {  // rows of v are the axes
+                    const double vp = v[p][k], vq = v[q][k];
+                    v[p][k] = c * vp - sn * vq, v[q][k] = sn * vp + c * vq;
+                }
+            }
+    }
+}
+
+// The squared distance from p to a node: the larger of its axis-aligned and its oriented box's.
+inline double node_point_sq(const Mesh::Node& n, const double* p) noexcept {
+    double o = 0.0;
+    for (int r = 0; r < 3; ++r) {
+        const double* R = n.rot + 3 * r;
+        const double x = R[0] * (p[0] - n.c[0]) + R[1] * (p[1] - n.c[1]) + R[2] * (p[2] - n.c[2]);
+        const double g = std::fabs(x) - n.e[r];
+        if (g > 0.0) o += g * g;
+    }
+    return std::max(o, box_point_sq(n, p));
 }
 
 struct Interval {
@@ -368,6 +418,7 @@ void Mesh::build_tree() {
                 }
             for (int k = 0; k < 3; ++k) clo[k] = std::min(clo[k], cen[3 * f + k]), chi[k] = std::max(chi[k], cen[3 * f + k]);
         }
+        fit_oriented_box(first, last, n);
         if (last - first <= kLeafFaces) {
             n.first = first, n.count = last - first;
             nodes_[static_cast<std::size_t>(id)] = n;
@@ -387,6 +438,50 @@ void Mesh::build_tree() {
         nodes_.push_back(Node{}), nodes_.push_back(Node{});
         todo.emplace_back(n.first, first, mid);
         todo.emplace_back(n.first + 1, mid, last);
+    }
+}
+
+void Mesh::fit_oriented_box(std::int32_t first, std::int32_t last, Node& n) const {
+    // the principal axes of the faces' corners, their extents along them (a box that holds every corner)
+    double mean[3] = {0, 0, 0}, cov[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    double count = 0.0;
+    for (std::int32_t i = first; i < last; ++i) {
+        const std::size_t f = static_cast<std::size_t>(order_[static_cast<std::size_t>(i)]);
+        for (int j = 0; j < 3; ++j) {
+            const double* p = &vertices_[3 * faces_[3 * f + j]];
+            for (int k = 0; k < 3; ++k) mean[k] += p[k];
+            count += 1.0;
+        }
+    }
+    for (int k = 0; k < 3; ++k) mean[k] /= count;
+    for (std::int32_t i = first; i < last; ++i) {
+        const std::size_t f = static_cast<std::size_t>(order_[static_cast<std::size_t>(i)]);
+        for (int j = 0; j < 3; ++j) {
+            const double* p = &vertices_[3 * faces_[3 * f + j]];
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c) cov[r][c] += (p[r] - mean[r]) * (p[c] - mean[c]);
+        }
+    }
+    double axes[3][3];
+    symmetric_axes(cov, axes);
+    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    for (std::int32_t i = first; i < last; ++i) {
+        const std::size_t f = static_cast<std::size_t>(order_[static_cast<std::size_t>(i)]);
+        for (int j = 0; j < 3; ++j) {
+            const double* p = &vertices_[3 * faces_[3 * f + j]];
+            for (int r = 0; r < 3; ++r) {
+                const double x = axes[r][0] * p[0] + axes[r][1] * p[1] + axes[r][2] * p[2];
+                lo[r] = std::min(lo[r], x), hi[r] = std::max(hi[r], x);
+            }
+        }
+    }
+    for (int r = 0; r < 3; ++r) {
+        for (int k = 0; k < 3; ++k) n.rot[3 * r + k] = axes[r][k];
+        // rounded outward so that rounding in the frame change never lets a corner out
+        const double pad = 1e-9 * (std::fabs(lo[r]) + std::fabs(hi[r]) + 1.0);
+        n.e[r] = 0.5 * (hi[r] - lo[r]) + pad;
+        const double mid = 0.5 * (lo[r] + hi[r]);
+        for (int k = 0; k < 3; ++k) n.c[k] = (r == 0 ? 0.0 : n.c[k]) + mid * axes[r][k];
     }
 }
 
@@ -463,7 +558,7 @@ Mesh::Hit Mesh::nearest(const double* p, std::int32_t hint) const noexcept {
     stack[static_cast<std::size_t>(top++)] = 0;
     while (top > 0) {
         const Node& n = nodes_[static_cast<std::size_t>(stack[static_cast<std::size_t>(--top)])];
-        if (box_point_sq(n, p) >= best.dist_sq) continue;
+        if (node_point_sq(n, p) >= best.dist_sq) continue;
         if (n.count > 0) {
             for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
                 const std::size_t f = static_cast<std::size_t>(order_[static_cast<std::size_t>(i)]);
@@ -476,8 +571,8 @@ Mesh::Hit Mesh::nearest(const double* p, std::int32_t hint) const noexcept {
             continue;
         }
         const auto l = n.first, r = n.first + 1;
-        const double dl = box_point_sq(nodes_[static_cast<std::size_t>(l)], p);
-        const double dr = box_point_sq(nodes_[static_cast<std::size_t>(r)], p);
+        const double dl = node_point_sq(nodes_[static_cast<std::size_t>(l)], p);
+        const double dr = node_point_sq(nodes_[static_cast<std::size_t>(r)], p);
         const bool left_first = dl <= dr;  // the nearer child is popped first
         if (top + 2 > kStack) continue;  // unreachable for a median-split tree; never overflow
         if ((left_first ? dr : dl) < best.dist_sq) stack[static_cast<std::size_t>(top++)] = left_first ? r : l;

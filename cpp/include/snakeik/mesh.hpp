@@ -81,6 +81,8 @@ public:
 
     struct Node {
         double lo[3], hi[3];
+        // an oriented box too: rows of rot are its axes, centre c, half extents e (tighter on a tilted patch)
+        double rot[9], c[3], e[3];
         std::int32_t first;  // leaf: first index into order_; inner: index of the left child (right = first + 1)
         std::int32_t count;  // leaf: number of faces (> 0); inner: 0
     };
@@ -93,6 +95,7 @@ private:
         int feature;  // 0 face, 1..3 vertex k-1, 4..6 edge (k-4, k-3 mod 3)
     };
     void build_tree();
+    void fit_oriented_box(std::int32_t first, std::int32_t last, Node& n) const;
     void build_normals();
     struct SegmentHit {
         double dist;   // mm: the distance, or a lower bound within the tolerance
