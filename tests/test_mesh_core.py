@@ -148,3 +148,12 @@ def test_field_bounds_never_exceed_the_exact_clearance() -> None:
     near &= (np.abs(chains) < 59.0).all(axis=(1, 2))  # inside the grid (box +- 30 mm margin)
     assert near.sum() > 100
     assert (lower[near] >= exact[near] - field.error_mm - 1e-6).all()
+
+
+def test_with_record_keeps_the_built_surface() -> None:
+    box = MeshObstacle(CUBE_V, CUBE_F, "box")
+    renamed = box.with_record(name="organ", approximation_mm=0.5)
+    assert renamed.core is box.core and renamed.name == "organ" and renamed.approximation_mm == 0.5
+    np.testing.assert_array_equal(renamed.signed_distance([[5.0, 5.0, 5.0]]), [-5.0])
+    with pytest.raises(ValueError, match="changes only"):
+        box.with_record(vertices=CUBE_V + 1.0)

@@ -264,13 +264,4 @@ def read_surface(item: Mapping[str, Any], where: str, base_dir: str, error: type
         raise
     except (ValueError, FileNotFoundError) as exc:
         raise error(str(exc)) from None
-    return MeshObstacle(
-        mesh.vertices,
-        mesh.faces,
-        mesh.name,
-        mesh.interior,
-        mesh.closed,
-        mesh.source,
-        mesh.approximation_mm,
-        spec,
-    )
+    return mesh.with_record(spec=spec)

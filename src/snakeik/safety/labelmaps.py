@@ -26,11 +26,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from snakeik.safety.meshes import (
+    LPS_FROM_RAS,
     MESH_UNITS,
     MeshObstacle,
     check_extent,
-    hausdorff_vertices_mm,
+    merge_vertices,
     mesh_from_arrays,
+    surface_hausdorff_mm,
 )
 
 __all__ = ["LABEL_SUFFIXES", "mesh_from_labels", "voxel_to_ras"]
@@ -39,7 +41,6 @@ __all__ = ["LABEL_SUFFIXES", "mesh_from_labels", "voxel_to_ras"]
 LABEL_SUFFIXES = (".nii", ".nii.gz")
 # NIfTI's xyz unit names (nibabel) and their size in mm
 _NIFTI_UNITS = {"mm": 1.0, "meter": 1000.0, "micron": 1e-3}
-_LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0])
 
 
 def _suffix_ok(p: Path) -> bool:
@@ -98,17 +99,6 @@ def _contour(mask: NDArray[np.bool_], step: int) -> tuple[NDArray[np.float64], N
     padded = np.pad(mask, 1).astype(np.float32)
     verts, faces, _, _ = marching_cubes(padded, 0.5, step_size=step, allow_degenerate=True)
     return np.asarray(verts, dtype=np.float64) - 1.0, np.asarray(faces, dtype=np.int64)
-
-
-def _merged(
-    verts: NDArray[np.float64], faces: NDArray[np.int64]
-) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    import trimesh
-
-    m = trimesh.Trimesh(verts, faces, process=True, validate=False)
-    f = np.asarray(m.faces, dtype=np.int64)
-    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
-    return np.asarray(m.vertices, dtype=np.float64), f
 
 
 def mesh_from_labels(
@@ -205,35 +195,29 @@ def mesh_from_labels(
 
     def to_lps(ijk: NDArray[np.float64]) -> NDArray[np.float64]:
         ras = (ijk @ affine[:3, :3].T + affine[:3, 3]) * scale
-        return ras @ _LPS_FROM_RAS
+        out: NDArray[np.float64] = ras @ LPS_FROM_RAS
+        return out
 
-    verts, faces = _merged(*_contour(mask, 1))
-    full = mesh_from_arrays(to_lps(verts), faces, name="full", interior="surface", where=here)
-    check_extent(full.vertices, units or "mm", here)
+    verts, faces = merge_vertices(*_contour(mask, 1))
+    full = to_lps(verts)
+    check_extent(full, units or "mm", here)
     out_v, out_f = verts, faces
     if step > 1:
-        out_v, out_f = _merged(*_contour(mask, int(step)))
+        out_v, out_f = merge_vertices(*_contour(mask, int(step)))
     if smooth > 0:
         import trimesh
 
         tm = trimesh.Trimesh(out_v, out_f, process=False)
         trimesh.smoothing.filter_taubin(tm, iterations=int(smooth))
         out_v = np.asarray(tm.vertices, dtype=np.float64)
-    result = mesh_from_arrays(
-        to_lps(out_v),
+    out = to_lps(out_v)
+    approx = 0.0 if (step == 1 and smooth == 0) else surface_hausdorff_mm((full, faces), (out, out_f))
+    return mesh_from_arrays(
+        out,
         out_f,
         name=name or f"label{int(label)}",
         interior=interior or "solid",
         where=here,
         source=str(p),
-    )
-    approx = 0.0 if (step == 1 and smooth == 0) else hausdorff_vertices_mm(full, result)
-    return MeshObstacle(
-        result.vertices,
-        result.faces,
-        result.name,
-        result.interior,
-        result.closed,
-        result.source,
-        approx,
+        approximation_mm=approx,
     )

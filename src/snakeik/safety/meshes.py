@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     import snakeik._core as _core
 
 __all__ = [
+    "LPS_FROM_RAS",
     "MESH_INTERIORS",
     "MESH_SPACES",
     "MESH_SUFFIXES",
@@ -69,7 +70,10 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply")
 _SMALLEST_MM = 1.0
 _LARGEST_MM = 3000.0
 _SPACE_RE = re.compile(rb"SPACE=(RAS|LPS)")
-_LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0])
+#: RAS -> LPS (and back): x and y change sign, a rotation by pi about z; row vectors ``p @ LPS_FROM_RAS``.
+LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0])
+#: What :meth:`MeshObstacle.with_record` may change: the record, not the surface.
+_RECORD_FIELDS = frozenset({"name", "source", "approximation_mm", "spec"})
 
 
 def _interior_code(interior: str) -> _core.MeshInterior:
@@ -243,6 +247,23 @@ class MeshObstacle:
         out = self.core.polyline_clearance(flat, float(link_radius), float(tolerance_mm), 1, float(relative))
         return np.asarray(out).reshape(*lead, flat.shape[1] - 1)
 
+    def with_record(self, **changes: Any) -> MeshObstacle:
+        """The same surface with other ``name``, ``source``, ``approximation_mm`` or ``spec``.
+
+        The compiled mesh (and field) already built are kept: the surface is not rebuilt.
+
+        Returns
+        -------
+        MeshObstacle
+        """
+        unknown = set(changes) - _RECORD_FIELDS
+        if unknown:
+            raise ValueError(f"with_record changes only {sorted(_RECORD_FIELDS)}, got {sorted(unknown)}")
+        new = object.__new__(MeshObstacle)
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(changes)
+        return new
+
     def transformed(self, matrix: ArrayLike) -> MeshObstacle:
         """The same obstacle moved by a rigid 4x4 transform ``matrix`` (mm).
 
@@ -323,6 +344,31 @@ def _faces_by_edges(faces: NDArray[np.int64]) -> NDArray[np.int64]:
     e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     _, counts = np.unique(e, axis=0, return_counts=True)
     return np.asarray(counts, dtype=np.int64)
+
+
+def merge_vertices(
+    vertices: NDArray[np.float64], faces: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Coincident vertices merged (trimesh), and the triangles two of whose corners merged dropped.
+
+    Such a triangle has no area and no place in the surface's topology.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (V, 3)
+    faces : ndarray, shape (F, 3)
+
+    Returns
+    -------
+    vertices, faces : ndarray
+        The merged surface.
+    """
+    import trimesh
+
+    m = trimesh.Trimesh(vertices, faces, process=True, validate=False)
+    f = np.asarray(m.faces, dtype=np.int64)
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    return np.asarray(m.vertices, dtype=np.float64), f
 
 
 def check_extent(vertices_mm: NDArray[np.float64], units: str, where: str) -> None:
@@ -501,25 +547,31 @@ def load_mesh(
     if bad.any():
         raise ValueError(f"{here}: vertex {int(np.argmax(bad))} is not finite (NaN or inf)")
     # merge coincident vertices (an STL stores every triangle's corners apart) to see the topology
-    merged = trimesh.Trimesh(verts, faces, process=True, validate=False)
-    verts = np.asarray(merged.vertices, dtype=np.float64) * MESH_UNITS[units]
-    faces = np.asarray(merged.faces, dtype=np.int64)
-    # a triangle two of whose corners merged has no area and no place in the surface's topology
-    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])]
+    verts, faces = merge_vertices(verts, faces)
+    verts = verts * MESH_UNITS[units]
     check_extent(verts, units, here)
     if frame == "RAS":
-        verts = verts @ _LPS_FROM_RAS  # RAS -> LPS: x and y change sign (a rotation by pi about z)
+        verts = verts @ LPS_FROM_RAS
     return mesh_from_arrays(verts, faces, name=name or p.stem, interior=interior, where=here, source=str(p))
 
 
-def _closest_gap(mesh: MeshObstacle, points: NDArray[np.float64]) -> float:
-    """The largest distance from `points` to the surface of `mesh`, mm (0 without points)."""
+def _surface_gap(
+    vertices: NDArray[np.float64], faces: NDArray[np.int64], points: NDArray[np.float64]
+) -> float:
+    """The largest distance from `points` to the surface (vertices, faces), mm (0 without points)."""
     if len(points) == 0:
         return 0.0
     import snakeik._core as _core
 
-    surf = _core.Mesh(mesh.vertices, mesh.faces, _core.MeshInterior.SURFACE)
+    surf = _core.Mesh(vertices, faces, _core.MeshInterior.SURFACE)
     return float(np.max(np.asarray(surf.signed_distance(np.ascontiguousarray(points)))))
+
+
+def surface_hausdorff_mm(
+    a: tuple[NDArray[np.float64], NDArray[np.int64]], b: tuple[NDArray[np.float64], NDArray[np.int64]]
+) -> float:
+    """:func:`hausdorff_vertices_mm` of two surfaces given as ``(vertices, faces)`` arrays, mm."""
+    return max(_surface_gap(*b, a[0]), _surface_gap(*a, b[0]))
 
 
 def hausdorff_vertices_mm(a: MeshObstacle, b: MeshObstacle) -> float:
@@ -539,4 +591,4 @@ def hausdorff_vertices_mm(a: MeshObstacle, b: MeshObstacle) -> float:
     float
         mm.
     """
-    return max(_closest_gap(b, a.vertices), _closest_gap(a, b.vertices))
+    return surface_hausdorff_mm((a.vertices, a.faces), (b.vertices, b.faces))

@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from snakeik.safety.meshes import LPS_FROM_RAS
+
 __all__ = [
     "FOLLOW_REGISTRATION",
     "LUMEN_ARC",
@@ -68,8 +70,6 @@ VOXEL_SHAPE = (120, 100, 80)
 VOXEL_AFFINE = np.array(
     [[-2.0, 0.0, 0.0, 120.0], [0.0, -2.0, 0.0, 100.0], [0.0, 0.0, 2.0, -80.0], [0.0, 0.0, 0.0, 1.0]]
 )
-
-_LPS_FROM_RAS = np.array([-1.0, -1.0, 1.0])
 
 
 def _follow_registration() -> NDArray[np.float64]:
@@ -169,7 +169,7 @@ def lumen_tube(rings: int = 120, sides: int = 32) -> tuple[NDArray[np.float64], 
 def _voxel_centers_lps() -> NDArray[np.float64]:
     ijk = np.stack(np.meshgrid(*[np.arange(s) for s in VOXEL_SHAPE], indexing="ij"), axis=-1).reshape(-1, 3)
     ras = ijk @ VOXEL_AFFINE[:3, :3].T + VOXEL_AFFINE[:3, 3]
-    out: NDArray[np.float64] = ras * _LPS_FROM_RAS
+    out: NDArray[np.float64] = ras @ LPS_FROM_RAS
     return out
 
 
