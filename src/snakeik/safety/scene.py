@@ -120,12 +120,27 @@ def _fail(where: str, msg: str) -> NoReturn:
     raise SceneError(f"{where}: {msg}")
 
 
+def _robot_file(spec: str, base_dir: str) -> Path | None:
+    """The robot file a scene's ``robot`` names (relative to ``base_dir``), or None for a preset name."""
+    if not spec.endswith((".json", ".toml")):
+        return None
+    p = Path(spec)
+    return Path(base_dir) / p if not p.is_absolute() and base_dir else p
+
+
+def _load_robot(spec: str, base_dir: str) -> Robot:
+    """The robot a scene's ``robot`` names: a preset, or a robot file relative to ``base_dir``."""
+    from snakeik.model.presets import preset
+    from snakeik.model.robot import Robot
+
+    p = _robot_file(spec, base_dir)
+    return preset(spec) if p is None else Robot.load(p)
+
+
 def _check_robot(spec: str, where: str, base_dir: str) -> None:
     """Refuse, at load time, a ``robot`` that is neither a preset nor an existing robot file."""
-    if spec.endswith((".json", ".toml")):
-        p = Path(spec)
-        if not p.is_absolute() and base_dir:
-            p = Path(base_dir) / p
+    p = _robot_file(spec, base_dir)
+    if p is not None:
         if not p.is_file():
             _fail(where, f"robot: robot file {str(p)!r} not found")
         return
@@ -462,14 +477,7 @@ def _place_meshes(
 
 def _robot_reach(robot: str, base_dir: str) -> tuple[Vector, float]:
     """The robot's base point and a bound of its reach (links plus insertion travel; inf if unbounded), mm."""
-    from snakeik.model.presets import preset
-    from snakeik.model.robot import Robot
-
-    if robot.endswith((".json", ".toml")):
-        p = Path(robot)
-        r = Robot.load(Path(base_dir) / p if not p.is_absolute() and base_dir else p)
-    else:
-        r = preset(robot)
+    r = _load_robot(robot, base_dir)
     # an unbounded insertion stage reaches anywhere along its axis: no bound (the check is then skipped)
     reach = (
         float(np.sum(np.hypot(r.a, r.d)))
@@ -562,16 +570,7 @@ class Scene:
         Robot
             The preset named by :attr:`robot`, or the robot file it names.
         """
-        from snakeik.model.presets import preset
-        from snakeik.model.robot import Robot
-
-        spec = self.robot
-        if spec.endswith((".json", ".toml")):
-            p = Path(spec)
-            if not p.is_absolute() and self.base_dir:
-                p = Path(self.base_dir) / p
-            return Robot.load(p)
-        return preset(spec)
+        return _load_robot(self.robot, self.base_dir)
 
     def via_points(self) -> NDArray[np.float64]:
         """Shortcut for ``scene.path.via_points()``.
