@@ -38,6 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 
 import snakeik._core as _core
 from snakeik.ik.exact.model import supports_reason
+from snakeik.ik.exact.native import mesh_args
+from snakeik.ik.frames import mesh_frame_from_base
 from snakeik.ik.result import IKResult, Status
 from snakeik.model.native import core_chain
 from snakeik.model.robot import Robot, check_robot
@@ -244,11 +246,7 @@ def _mesh_args(robot: Robot, obs: Obstacles | None) -> tuple[list[Any], list[Any
     """The meshes, their fields and the base frame's pose in the meshes' frame, for the core's aim."""
     if obs is None or not obs.meshes:
         return [], [], []
-    frame = np.asarray(robot.base, dtype=np.float64)
-    if obs.mesh_frame is not None:
-        frame = obs.mesh_frame @ frame
-    pose = [] if np.array_equal(frame, np.eye(4)) else frame.reshape(16).tolist()
-    return [m.core for m in obs.meshes], [m.field for m in obs.meshes], pose
+    return mesh_args(obs.meshes, mesh_frame_from_base(obs, robot.base))
 
 
 def solve_aim(

@@ -109,9 +109,27 @@ def obstacles_to_base(obstacles: object, base_pose: NDArray[np.float64]) -> Sphe
     if not obs.meshes:
         return spheres
     # the meshes stay where they are; the points given to them will be in the base frame
+    return Obstacles(spheres, obs.meshes, mesh_frame_from_base(obs, base_pose))
+
+
+def mesh_frame_from_base(obstacles: Obstacles, base_pose: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """The pose of a base frame (``base_pose`` in the obstacles' points' frame) in their meshes' frame.
+
+    Parameters
+    ----------
+    obstacles : Obstacles
+        With ``mesh_frame`` F (None: the identity).
+    base_pose : ndarray, shape (4, 4)
+        The base frame's pose, mm.
+
+    Returns
+    -------
+    ndarray, shape (4, 4), or None
+        ``F @ base_pose``; None when that is the identity.
+    """
     pose = np.asarray(base_pose, dtype=np.float64)
-    frame = pose if obs.mesh_frame is None else obs.mesh_frame @ pose
-    return Obstacles(spheres, obs.meshes, None if np.array_equal(frame, np.eye(4)) else frame)
+    frame = pose if obstacles.mesh_frame is None else obstacles.mesh_frame @ pose
+    return None if np.array_equal(frame, np.eye(4)) else frame
 
 
 #: Frame kind of an option (``OptionSpec.frame``) -> its world-to-base map.

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from snakeik.ik.frames import points_to_world
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.geometry import capsule_sphere_clearance
 from snakeik.model.kinematics import fk_joints
@@ -226,7 +227,7 @@ def min_clearance(
             capsule_sphere_clearance(pts, c, radii, link_radius).min(axis=(-2, -1)), dtype=np.float64
         )
     if meshes and mesh_frame is not None:
-        pts = pts @ mesh_frame[:3, :3].T + mesh_frame[:3, 3]
+        pts = points_to_world(pts, mesh_frame)
     if not meshes:
         return out
     links = np.stack([pts[..., :-1, :], pts[..., 1:, :]], axis=-2)  # (..., n, 2, 3)

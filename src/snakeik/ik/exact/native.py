@@ -120,6 +120,7 @@ def solve_search(
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
         reference = reference[:1]
+    cores, fields, pose = mesh_args(meshes, mesh_frame)
     return _core.solve_short_search(
         short_model(robot),
         short_limits(robot),
@@ -133,11 +134,20 @@ def solve_search(
         np.ascontiguousarray(radii, dtype=np.float64).reshape(-1),
         float(link_radius),
         int(threads),
-        [m.core for m in meshes],
+        cores,
         SEARCH_MESH_TOL_MM,
-        [m.field for m in meshes],
-        [] if mesh_frame is None else np.asarray(mesh_frame, dtype=np.float64).reshape(16).tolist(),
+        fields,
+        pose,
     )
+
+
+def mesh_args(
+    meshes: Sequence[MeshObstacle], frame: Array | None
+) -> tuple[list[_core.Mesh], list[_core.MeshField], list[float]]:
+    """The core's view of mesh obstacles: their compiled meshes, their distance fields, and the pose
+    (row-major 4x4 values) of the points' frame in the meshes' frame (``[]``: the same frame)."""
+    pose = [] if frame is None else np.asarray(frame, dtype=np.float64).reshape(16).tolist()
+    return [m.core for m in meshes], [m.field for m in meshes], pose
 
 
 def handles(m: ExactModel, criterion: str, samples: int) -> bool:
