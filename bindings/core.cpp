@@ -419,7 +419,7 @@ NB_MODULE(_core, m) {
             snakeik::AimOptions opt = aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
             opt.samples = samples;
             const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, 0.0);
-            if (set.count > 0) opt.meshes = &set;
+            opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
                 snakeik::aim_short_batch(model, b.count, b.io, opt, threads);
@@ -457,7 +457,7 @@ NB_MODULE(_core, m) {
             AimBatch b(targets, directions, reference, static_cast<std::size_t>(model.n));
             snakeik::AimOptions opt = aim_options(criterion, tol_mm, tol_rad, centers, radii, link_radius, nearest);
             const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, 0.0);
-            if (set.count > 0) opt.meshes = &set;
+            opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
                 snakeik::aim_long_batch(model, b.count, b.io, opt, threads);

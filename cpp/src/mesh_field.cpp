@@ -188,13 +188,11 @@ double MeshField::capsule_lower_bound(const double* a, const double* b, double r
 }
 
 double field_min_clearance(const MeshField* const* fields, std::size_t count, const double* pts, std::size_t k,
-                           double radius, double cutoff) noexcept {
+                           double radius) noexcept {
     double best = kInf;
     for (std::size_t j = 0; j < count; ++j)
-        for (std::size_t i = 0; i + 1 < k; ++i) {
+        for (std::size_t i = 0; i + 1 < k; ++i)
             best = std::min(best, fields[j]->capsule_lower_bound(pts + 3 * i, pts + 3 * (i + 1), radius, best));
-            if (best <= cutoff) return -kInf;
-        }
     return best;
 }
 

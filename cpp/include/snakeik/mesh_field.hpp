@@ -65,10 +65,10 @@ private:
     std::size_t exact_nodes_ = 0;
 };
 
-// The smallest lower bound over the k - 1 capsules between consecutive points pts (k, 3) and every field;
-// -inf as soon as it is known to be <= cutoff (a search comparing candidates by their bounds).
+// The smallest lower bound over the k - 1 capsules between consecutive points pts (k, 3) and every field
+// (the Teleop guard's clearance of the meshes).
 double field_min_clearance(const MeshField* const* fields, std::size_t count, const double* pts, std::size_t k,
-                           double radius, double cutoff = -std::numeric_limits<double>::infinity()) noexcept;
+                           double radius) noexcept;
 
 // The batch: chains (count, k, 3) -> out (count, k - 1) capsule lower bounds (a loop over the one-capsule bound).
 void field_clearance_batch(const MeshField& field, std::size_t count, std::size_t k, const double* chains,
