@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+import snakeik
+
 
 def dh_tip_frames(a, alpha, d, off, base, q, s):
     """Tip position (M, 3) and tool axis (M, 3) for joints q (M, n) and stage s (M,):
@@ -120,3 +122,8 @@ def check_verified(robot, res, tip, axis, tol_mm=1e-6, tol_rad=1e-6):
     ok = res.success.reshape(-1)
     assert (err[ok] <= tol_mm).all() and (ang[ok] <= tol_rad).all()
     return err, ang
+
+
+def preset_with(name, **changes):
+    """A preset robot with some entries of its description changed (``Robot.to_dict`` / ``from_dict``)."""
+    return snakeik.Robot.from_dict({**snakeik.preset(name).to_dict(), **changes})

@@ -18,7 +18,7 @@ import snakeik
 from snakeik.ik.aim import AIM_TOL_RAD, AimResult, aim_solutions, solve_aim
 from snakeik.ik.result import Status
 from snakeik.model.tolerances import EXACT_TOL_MM
-from tests.oracle_aim import check_verified, random_poses, robot_tip_frames, scan
+from tests.oracle_aim import check_verified, preset_with, random_poses, robot_tip_frames, scan
 
 ROBOTS = ("paper-4link", "table1-2module")
 
@@ -95,7 +95,7 @@ def test_beyond_reach_is_unreachable_with_its_errors():
 def test_a_fixed_stage_cannot_aim_arbitrary_directions():
     """Insertion limits [0, 0]: four joints for five constraints; generic targets are unreachable,
     flagged with the errors of the returned pose; the poses they were made from (stage 0) are reached."""
-    robot = snakeik.Robot(**{**_cols("paper-4link"), "insertion_limits": [0.0, 0.0]})
+    robot = preset_with("paper-4link", insertion_limits=[0.0, 0.0])
     _q, _s, tip, axis = _poses(robot, 50, seed=5, s_range=(0.0, 0.0))
     res = solve_aim(robot, tip, axis)
     assert res.success.all() and (res.insertion == 0).all()
@@ -107,22 +107,8 @@ def test_a_fixed_stage_cannot_aim_arbitrary_directions():
     assert (ang > AIM_TOL_RAD).all() or (err > EXACT_TOL_MM).all()
 
 
-def _cols(name):
-    r = snakeik.preset(name)
-    return {
-        "a": r.a,
-        "alpha": r.alpha,
-        "d": r.d,
-        "theta_offset": r.theta_offset,
-        "limits": r.limits,
-        "name": name,
-    }
-
-
 def test_joint_and_insertion_limits_are_respected():
-    robot = snakeik.Robot(
-        **{**_cols("paper-4link"), "limits": [[-1.0, 1.0]] * 4, "insertion_limits": [-30, 30]}
-    )
+    robot = preset_with("paper-4link", limits=[[-1.0, 1.0]] * 4, insertion_limits=[-30, 30])
     _q, _s, tip, axis = _poses(robot, 2000, seed=7, half=1.0, s_range=(-30.0, 30.0))
     res = solve_aim(robot, tip, axis)
     check_verified(robot, res, tip, axis)
@@ -141,7 +127,7 @@ def test_joint_and_insertion_limits_are_respected():
 
 @pytest.mark.parametrize("criterion", ["closest", "limits"])
 def test_the_choice_is_the_best_solution_by_the_criterion(criterion):
-    robot = snakeik.Robot(**{**_cols("paper-4link"), "limits": [[-2.0, 2.5]] * 4})
+    robot = preset_with("paper-4link", limits=[[-2.0, 2.5]] * 4)
     _q, _s, tip, axis = _poses(robot, 200, seed=9, half=2.0)
     ref = np.array([0.2, -0.1, 0.4, 0.3])
     res = solve_aim(robot, tip, axis, criterion=criterion, reference=ref, reference_insertion=10.0)

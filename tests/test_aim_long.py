@@ -18,7 +18,7 @@ from snakeik.ik.aim import solve_aim
 from snakeik.ik.redundancy import min_clearance
 from snakeik.ik.result import Status
 from snakeik.safety.scene import load_scene
-from tests.oracle_aim import check_verified, random_poses, robot_tip_frames
+from tests.oracle_aim import check_verified, preset_with, random_poses, robot_tip_frames
 
 MODULES = ("snake-3module", "snake-4module", "snake-6module")  # 6, 8 and 12 links
 
@@ -39,7 +39,7 @@ def test_20000_poses_with_a_fixed_stage(name):
 
 @pytest.mark.parametrize("name", MODULES)
 def test_20000_poses_with_the_stage_solved(name):
-    robot = snakeik.Robot(**{**_cols(name), "insertion_limits": [-40.0, 40.0]})
+    robot = preset_with(name, insertion_limits=[-40.0, 40.0])
     _q, _s, tip, axis = _poses(robot, 20_000, seed=2, stage=(-40.0, 40.0))
     res = solve_aim(robot, tip, axis, insertion=True, threads=2)
     check_verified(robot, res, tip, axis)
@@ -47,20 +47,8 @@ def test_20000_poses_with_the_stage_solved(name):
     assert (np.abs(res.insertion) <= 40.0).all()
 
 
-def _cols(name):
-    r = snakeik.preset(name)
-    return {
-        "a": r.a,
-        "alpha": r.alpha,
-        "d": r.d,
-        "theta_offset": r.theta_offset,
-        "limits": r.limits,
-        "name": name,
-    }
-
-
 def test_limits_are_respected_and_the_batch_equals_its_rows():
-    robot = snakeik.Robot(**{**_cols("snake-3module"), "limits": [[-1.5, 1.5]] * 6})
+    robot = preset_with("snake-3module", limits=[[-1.5, 1.5]] * 6)
     _q, _s, tip, axis = _poses(robot, 600, seed=3, half=1.5)
     res = solve_aim(robot, tip, axis, threads=3)
     check_verified(robot, res, tip, axis)
