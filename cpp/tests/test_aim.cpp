@@ -11,6 +11,7 @@
 #include <limits>
 #include <vector>
 
+#include "aim_io.hpp"
 #include "check.hpp"
 #include "snakeik/aim.hpp"
 #include "snakeik/kinematics.hpp"
@@ -122,29 +123,14 @@ void batch_equals_rows(const snakeik::Chain& c) {
     }
     const double ref[5] = {0.1, -0.2, 0.3, 0.0, 5.0};
     for (std::size_t threads : {std::size_t{1}, std::size_t{3}}) {
-        std::vector<double> q(4 * count), s(count), tip(3 * count), axis(3 * count), e(count), er(count), cl(count);
-        std::vector<int> sols(count);
-        std::vector<signed char> st(count);
-        snakeik::AimBatchIO io;
-        io.targets = targets.data();
-        io.directions = dirs.data();
-        io.reference = ref;
-        io.q = q.data();
-        io.s = s.data();
-        io.tip = tip.data();
-        io.axis = axis.data();
-        io.error_mm = e.data();
-        io.error_rad = er.data();
-        io.clearance_mm = cl.data();
-        io.solutions = sols.data();
-        io.status = st.data();
-        snakeik::aim_short_batch(am, count, io, snakeik::AimOptions{}, threads);
+        snakeik_test::AimOutputs out(count, 4, targets.data(), dirs.data(), ref);
+        snakeik::aim_short_batch(am, count, out.io, snakeik::AimOptions{}, threads);
         for (std::size_t i = 0; i < count; i += 97) {
             const snakeik::AimAnswer a = snakeik::aim_short(am, &targets[3 * i], &dirs[3 * i], ref, snakeik::AimOptions{});
-            CHECK(std::memcmp(a.q, &q[4 * i], sizeof a.q) == 0);
-            CHECK(std::memcmp(&a.s, &s[i], sizeof a.s) == 0);
-            CHECK(a.solutions == sols[i]);
-            CHECK(static_cast<signed char>(a.status) == st[i]);
+            CHECK(std::memcmp(a.q, &out.q[4 * i], sizeof a.q) == 0);
+            CHECK(std::memcmp(&a.s, &out.s[i], sizeof a.s) == 0);
+            CHECK(a.solutions == out.solutions[i]);
+            CHECK(static_cast<signed char>(a.status) == out.status[i]);
             if (a.status == snakeik::Status::Reached) CHECK(a.s >= -40.0 && a.s <= 40.0);
         }
     }

@@ -9,6 +9,7 @@
 #include <limits>
 #include <vector>
 
+#include "aim_io.hpp"
 #include "check.hpp"
 #include "snakeik/aim_long.hpp"
 #include "snakeik/kinematics.hpp"
@@ -105,28 +106,13 @@ void batch_equals_rows() {
     }
     ref[n] = 0.0;
     for (std::size_t threads : {std::size_t{1}, std::size_t{3}}) {
-        std::vector<double> q(n * count), s(count), tip(3 * count), axis(3 * count), e(count), er(count), cl(count);
-        std::vector<int> sols(count);
-        std::vector<signed char> st(count);
-        snakeik::AimBatchIO io;
-        io.targets = targets.data();
-        io.directions = dirs.data();
-        io.reference = ref.data();
-        io.q = q.data();
-        io.s = s.data();
-        io.tip = tip.data();
-        io.axis = axis.data();
-        io.error_mm = e.data();
-        io.error_rad = er.data();
-        io.clearance_mm = cl.data();
-        io.solutions = sols.data();
-        io.status = st.data();
-        snakeik::aim_long_batch(m, count, io, snakeik::AimOptions{}, threads);
+        snakeik_test::AimOutputs out(count, n, targets.data(), dirs.data(), ref.data());
+        snakeik::aim_long_batch(m, count, out.io, snakeik::AimOptions{}, threads);
         for (std::size_t i = 0; i < count; i += 211) {
             const snakeik::AimLongAnswer a =
                 snakeik::aim_long(m, &targets[3 * i], &dirs[3 * i], ref.data(), snakeik::AimOptions{});
-            CHECK(std::memcmp(a.q, &q[n * i], n * sizeof(double)) == 0);
-            CHECK(static_cast<signed char>(a.status) == st[i]);
+            CHECK(std::memcmp(a.q, &out.q[n * i], n * sizeof(double)) == 0);
+            CHECK(static_cast<signed char>(a.status) == out.status[i]);
         }
     }
 }
