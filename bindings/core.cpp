@@ -4,9 +4,11 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
@@ -18,6 +20,7 @@
 #include "snakeik/exact_long.hpp"
 #include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
+#include "snakeik/follow.hpp"
 #include "snakeik/kinematics.hpp"
 #include "snakeik/mesh.hpp"
 #include "snakeik/mesh_field.hpp"
@@ -567,6 +570,110 @@ NB_MODULE(_core, m) {
         .def_prop_ro("reachable", &snakeik::Teleop::reachable)
         .def_prop_ro("error_mm", &snakeik::Teleop::error_mm)
         .def_prop_ro("ticks", &snakeik::Teleop::ticks);
+
+    // ------------------------------------------------------------------ follow-the-lead
+    nb::class_<snakeik::FollowLead>(m, "FollowLead", "Follow-the-lead module steps of one snake along one path "
+                                                     "(follow.hpp).")
+        .def(
+            "__init__",
+            [](snakeik::FollowLead* self, int kind, const snakeik::Chain& snake, int links_per_module,
+               int lead_modules, double module_length, int gap, double gap_a1, double gap_a2, double gap_radius,
+               const In2& path, const In1& cum, double tol_mm, int long_steps, snakeik::Criterion criterion,
+               int samples, const snakeik::ShortModel* short_model, const snakeik::ShortLimits* short_limits,
+               const snakeik::LongModel* long_model) {
+                const std::size_t n = snake.n();
+                if (links_per_module < 1 || lead_modules < 1 ||
+                    static_cast<std::size_t>(lead_modules) * static_cast<std::size_t>(links_per_module) > n)
+                    throw std::invalid_argument("lead_modules * links_per_module must be 1..the snake's links");
+                need_columns(path, 3, "path");
+                if (path.shape(0) < 2) throw std::invalid_argument("path must have at least 2 points");
+                need_size(cum, path.shape(0), "cum");
+                if (gap != 0 && gap != 1) throw std::invalid_argument("gap must be 0 (surface) or 1 (chord)");
+                snakeik::FollowConfig cfg;
+                cfg.snake = snake;
+                cfg.links_per_module = links_per_module;
+                cfg.lead_modules = lead_modules;
+                cfg.module_length = module_length;
+                cfg.gap = static_cast<snakeik::FollowGap>(gap);
+                cfg.gap_a1 = gap_a1;
+                cfg.gap_a2 = gap_a2;
+                cfg.gap_radius = gap_radius;
+                cfg.path.assign(path.data(), path.data() + 3 * path.shape(0));
+                cfg.cum.assign(cum.data(), cum.data() + cum.shape(0));
+                cfg.tol_mm = tol_mm;
+                cfg.long_steps = long_steps;
+                cfg.criterion = criterion;
+                cfg.samples = samples;
+                const int nl = lead_modules * links_per_module;
+                const auto solver = static_cast<snakeik::FollowSolver>(kind);
+                if (solver == snakeik::FollowSolver::LongClosest) {
+                    if (long_model == nullptr || long_model->n != nl)
+                        throw std::invalid_argument("kind LONG_CLOSEST needs the lead's long_model");
+                    new (self) snakeik::FollowLead(cfg, *long_model);
+                } else if (solver == snakeik::FollowSolver::ShortClosest ||
+                           solver == snakeik::FollowSolver::ShortSearch) {
+                    if (short_model == nullptr || short_limits == nullptr || short_model->n != nl)
+                        throw std::invalid_argument("a short kind needs the lead's short_model and short_limits");
+                    new (self) snakeik::FollowLead(cfg, *short_model, *short_limits, solver);
+                } else if (solver == snakeik::FollowSolver::None) {
+                    new (self) snakeik::FollowLead(cfg);
+                } else {
+                    throw std::invalid_argument("kind must be 0 (short closest), 1 (short search), 2 (long closest) "
+                                                "or 3 (none)");
+                }
+            },
+            "kind"_a, "snake"_a, "links_per_module"_a, "lead_modules"_a, "module_length"_a, "gap"_a, "gap_a1"_a,
+            "gap_a2"_a, "gap_radius"_a, "path"_a, "cum"_a, "tol_mm"_a, "long_steps"_a, "criterion"_a, "samples"_a,
+            "short_model"_a.none(), "short_limits"_a.none(), "long_model"_a.none())
+        .def(
+            "lead_frame",
+            [](const snakeik::FollowLead& f, double s, const In1& q) {
+                need_size(q, static_cast<std::size_t>(f.n()), "q");
+                auto T = new_array<double>({4, 4});
+                f.lead_frame(s, q.data(), T.data());
+                return T;
+            },
+            "s"_a, "q"_a, "The lead's base frame (4, 4) at stage position s mm and angles q (n,) rad.")
+        .def(
+            "crossing",
+            [](const snakeik::FollowLead& f, const In2& T, double u) {
+                if (T.shape(0) != 4 || T.shape(1) != 4) throw std::invalid_argument("T must have shape (4, 4)");
+                const snakeik::FollowCrossing c = f.crossing(T.data(), u);
+                return nb::make_tuple(c.found, std::array<double, 3>{c.point[0], c.point[1], c.point[2]}, c.arc_mm);
+            },
+            "T"_a, "u"_a, "(found, point (3,) mm, arc mm): where the path leaves the lead's reach after arc u.")
+        .def(
+            "solve_at",
+            [](snakeik::FollowLead& f, double s, const In1& q, double u, std::optional<In1> reference) {
+                const auto n = static_cast<std::size_t>(f.n());
+                need_size(q, n, "q");
+                if (reference) need_size(*reference, static_cast<std::size_t>(f.lead_links()), "reference");
+                auto out = new_array<double>({n});
+                std::copy(q.data(), q.data() + n, out.data());
+                const snakeik::FollowAnswer a = f.solve_at(s, out.data(), u, reference ? reference->data() : nullptr);
+                return nb::make_tuple(a.via.found, out,
+                                      std::array<double, 3>{a.via.point[0], a.via.point[1], a.via.point[2]},
+                                      a.via.arc_mm, a.error_mm, static_cast<int>(a.status));
+            },
+            "s"_a, "q"_a, "u"_a, "reference"_a.none() = nb::none(),
+            "(found, q, point, arc, error_mm, status): the via-point from arc u at state (s, q), the lead solved.")
+        .def(
+            "step",
+            [](snakeik::FollowLead& f, double s, const In1& q, double u) {
+                const auto n = static_cast<std::size_t>(f.n());
+                need_size(q, n, "q");
+                auto out = new_array<double>({n});
+                std::copy(q.data(), q.data() + n, out.data());
+                const snakeik::FollowAnswer a = f.step(s, out.data(), u);
+                return nb::make_tuple(a.via.found, s, out,
+                                      std::array<double, 3>{a.via.point[0], a.via.point[1], a.via.point[2]},
+                                      a.via.arc_mm, a.error_mm, static_cast<int>(a.status));
+            },
+            "s"_a, "q"_a, "u"_a,
+            "(found, s, q, point, arc, error_mm, status): one module step from (s, q), last via-point at arc u.")
+        .def_prop_ro("n", &snakeik::FollowLead::n)
+        .def_prop_ro("lead_base", &snakeik::FollowLead::lead_base)
+        .def_prop_ro("kind", [](const snakeik::FollowLead& f) { return static_cast<int>(f.kind()); });
 
     // ------------------------------------------------------------------ the 2n-link exact solver
     nb::class_<snakeik::LongModel>(m, "LongModel", "Constants of a 2n-link lead module, 2n >= 6 (LongModel).")

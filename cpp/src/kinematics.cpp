@@ -40,6 +40,18 @@ inline void step(Frame& f, double theta, double a, double d, double ca, double s
     }
 }
 
+// The frame as a row-major 4x4 into T[16].
+inline void write_frame(const Frame& f, double* T) noexcept {
+    for (int r = 0; r < 3; ++r) {
+        T[4 * r + 0] = f.x[r];
+        T[4 * r + 1] = f.y[r];
+        T[4 * r + 2] = f.z[r];
+        T[4 * r + 3] = f.p[r];
+    }
+    T[12] = T[13] = T[14] = 0.0;
+    T[15] = 1.0;
+}
+
 template <class Visit>
 void walk(const Chain& c, const double* q, Visit&& visit) noexcept {
     Frame f = base_frame(c);
@@ -72,17 +84,16 @@ void fk_points(const Chain& chain, const double* q, double* out) noexcept {
 }
 
 void fk_frames(const Chain& chain, const double* q, double* out) noexcept {
-    walk(chain, q, [&](std::size_t k, const Frame& f) {
-        double* T = out + 16 * k;
-        for (int r = 0; r < 3; ++r) {
-            T[4 * r + 0] = f.x[r];
-            T[4 * r + 1] = f.y[r];
-            T[4 * r + 2] = f.z[r];
-            T[4 * r + 3] = f.p[r];
-        }
-        T[12] = T[13] = T[14] = 0.0;
-        T[15] = 1.0;
-    });
+    walk(chain, q, [&](std::size_t k, const Frame& f) { write_frame(f, out + 16 * k); });
+}
+
+void fk_frame(const Chain& chain, const double* q, std::size_t k, double insertion, double* out) noexcept {
+    Frame f = base_frame(chain);
+    for (int r = 0; r < 3; ++r) f.p[r] += insertion * f.x[r];
+    const std::size_t stop = k < chain.n() ? k : chain.n();
+    for (std::size_t i = 0; i < stop; ++i)
+        step(f, q[i] + chain.theta_offset[i], chain.a[i], chain.d[i], std::cos(chain.alpha[i]), std::sin(chain.alpha[i]));
+    write_frame(f, out);
 }
 
 void jacobian(const Chain& chain, const double* q, double* out) noexcept {

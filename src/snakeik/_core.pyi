@@ -238,6 +238,40 @@ class Teleop:
     @property
     def ticks(self) -> int: ...
 
+class FollowLead:
+    """Follow-the-lead module steps of one snake along one path (follow.hpp)."""
+
+    def __init__(self, kind: int, snake: Chain, links_per_module: int, lead_modules: int, module_length: float, gap: int, gap_a1: float, gap_a2: float, gap_radius: float, path: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], cum: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], tol_mm: float, long_steps: int, criterion: Criterion, samples: int, short_model: ShortModel | None, short_limits: ShortLimits | None, long_model: LongModel | None) -> None: ...
+
+    def lead_frame(self, s: float, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> NDArray[numpy.float64]:
+        """
+        The lead's base frame (4, 4) at stage position s mm and angles q (n,) rad.
+        """
+
+    def crossing(self, T: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], u: float) -> tuple:
+        """
+        (found, point (3,) mm, arc mm): where the path leaves the lead's reach after arc u.
+        """
+
+    def solve_at(self, s: float, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], u: float, reference: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None = None) -> tuple:
+        """
+        (found, q, point, arc, error_mm, status): the via-point from arc u at state (s, q), the lead solved.
+        """
+
+    def step(self, s: float, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], u: float) -> tuple:
+        """
+        (found, s, q, point, arc, error_mm, status): one module step from (s, q), last via-point at arc u.
+        """
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def lead_base(self) -> int: ...
+
+    @property
+    def kind(self) -> int: ...
+
 class LongModel:
     """Constants of a 2n-link lead module, 2n >= 6 (LongModel)."""
 

@@ -4,6 +4,8 @@
 // allocation, no exception, no global state.  Lengths mm.
 #pragma once
 
+#include <cstddef>
+
 #include "snakeik/chain.hpp"
 
 namespace snakeik {
@@ -16,6 +18,11 @@ void fk_points(const Chain& chain, const double* q, double* out) noexcept;
 
 // Frames of the base, every link and the tip: out[(n + 1) * 16], row-major 4x4 each.
 void fk_frames(const Chain& chain, const double* q, double* out) noexcept;
+
+// Frame k (0 = the base, n = the tip) alone, of the chain whose base is moved by `insertion` mm along its own x
+// axis first (base Tx(insertion): the insertion stage's travel from the chain's pose): out[16], row-major 4x4.
+// Walks the first k links only.
+void fk_frame(const Chain& chain, const double* q, std::size_t k, double insertion, double* out) noexcept;
 
 // Position Jacobian d tip / d q: out[3 * n], row-major (3, n), mm/rad.  Column i is
 // z_{i-1} x (p_tip - o_{i-1}) with z_{i-1} the axis and o_{i-1} the origin of joint i.

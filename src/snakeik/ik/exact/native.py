@@ -34,6 +34,7 @@ __all__ = [
     "handles",
     "handles_search",
     "long_model",
+    "search_criterion",
     "short_limits",
     "short_model",
     "solve_closest",
@@ -86,6 +87,11 @@ def short_limits(robot: Robot) -> _core.ShortLimits:
     if lim is None:
         lim = _LIMITS[robot] = _core.short_limits(core_chain(robot), short_model(robot))
     return lim
+
+
+def search_criterion(criterion: str) -> _core.Criterion:
+    """The core's code of a criterion of its search (:func:`handles_search`)."""
+    return _SEARCH_CRITERIA[criterion]
 
 
 def handles_search(criterion: str) -> bool:

@@ -1,12 +1,14 @@
-"""The lead module of follow-the-lead: its reachable surface, its next via-point and its IK.
+"""The lead module of follow-the-lead: its reachable set, its next via-point and its IK.
 
 A 1-module lead of the paper's kind (2 links ``Rz(q1) Tx(a1) Rx(+-pi/2)``,
 ``Rz(q2) Tx(a2) ...``, ``d = 0``) reaches, from a given base frame, the surface of
 revolution about its base z axis of the circle of radius ``a2`` centred at
 ``rho = a1``; a longer lead reaches a volume, and its next via-point is taken on a
-sphere about its base (:func:`chord_gap`).  The next via-point is where the path
-first leaves the reachable set (:func:`first_crossing`), and the lead's IK is the
-exact solver in the lead's base frame (:func:`solve_lead`).
+sphere about its base.  The next via-point is where the path first leaves that set, and
+the lead's IK is the exact solver in the lead's base frame.  Both run in the compiled core
+(``cpp/src/follow.cpp``, :class:`snakeik._core.FollowLead`, built by :func:`follow_core`);
+:func:`solve_lead` answers the criteria the core's step does not (``"clearance"``: the
+obstacles move with the lead's base).
 
 All lengths in mm, angles in rad.
 
@@ -18,160 +20,163 @@ Omisore et al. (2017), standard DH (Eq. 14); docs/follow_the_lead.md, "The via-p
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import snakeik._core as _core
 from snakeik.ik.registry import solve
+from snakeik.model.native import core_chain
 from snakeik.model.robot import Robot
-from snakeik.motion.curves import point_at
 from snakeik.safety.obstacles import Obstacles, ObstaclesLike, Spheres
 
 if TYPE_CHECKING:
     from snakeik.ik.bound_solver import Solver
 
 __all__ = [
-    "GapFunction",
+    "GAP_CHORD",
+    "GAP_SURFACE",
+    "LeadGap",
     "LeadSolution",
-    "PathCrossing",
-    "chord_gap",
-    "first_crossing",
-    "gap_in_frame",
+    "follow_core",
+    "lead_gap",
     "solve_lead",
     "spheres_in_frame",
-    "surface_gap",
 ]
 
-#: ``gap(points (..., 3)) -> (...)``: negative inside the lead's reachable set, mm.
-GapFunction = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+#: :attr:`LeadGap.kind` of a 1-module lead: its reachable surface ``hypot(rho - a1, z) - a2``.
+GAP_SURFACE = 0
+#: :attr:`LeadGap.kind` of a longer lead: the sphere ``|x| - radius`` about its base.
+GAP_CHORD = 1
 
-_BISECT_ITERS = 80
+# the core's FollowSolver codes (cpp/include/snakeik/follow.hpp)
+_SHORT_CLOSEST, _SHORT_SEARCH, _LONG_CLOSEST, _NO_SOLVER = 0, 1, 2, 3
 
 
-def surface_gap(module: Robot) -> GapFunction:
-    """Signed distance-like function to the reachable surface of one paper-like module.
+@dataclass(frozen=True)
+class LeadGap:
+    """The set whose boundary the via-point rule looks for, in the lead's base frame.
 
-    For links ``Rz(q1) Tx(a1) Rx(+-pi/2)``, ``Rz(q2) Tx(a2) ...`` with ``d = 0`` the
-    tip in the module's base frame is ``Rz(q1) (a1 + a2 cos q2, 0, +-a2 sin q2)``:
-    the surface of revolution about z of the circle of radius ``a2`` centred at
-    ``rho = a1``.  Its outer sheet is ``hypot(rho - a1, z) = a2``; the gap is
-    negative inside.
+    Attributes
+    ----------
+    kind : int
+        :data:`GAP_SURFACE` (gap ``hypot(rho - a1, z) - a2``, ``rho`` the distance from the base z axis) or
+        :data:`GAP_CHORD` (gap ``|x| - radius``); negative inside.
+    a1, a2 : float
+        The 1-module lead's link lengths, mm (0 for a chord).
+    radius_mm : float
+        The chord sphere's radius, mm (0 for a surface).
+    """
+
+    kind: int
+    a1: float = 0.0
+    a2: float = 0.0
+    radius_mm: float = 0.0
+
+
+def lead_gap(lead: Robot, lead_modules: int, chord_mm: float) -> LeadGap:
+    """The via-point rule's set for ``lead`` (its sub-chain, at its origin).
 
     Parameters
     ----------
-    module : Robot
-        The 2-link lead module, at its origin.
+    lead : Robot
+        The lead's sub-chain.
+    lead_modules : int
+        Modules in the lead: 1 takes the reachable surface, more the sphere of radius ``chord_mm``.
+    chord_mm : float
+        The sphere's radius for a lead of >= 2 modules, mm.
 
     Returns
     -------
-    GapFunction
-        ``hypot(rho - a1, z) - a2`` of points in the module's base frame, mm.
+    LeadGap
 
     Raises
     ------
     ValueError
-        If the module is not a 2-link module with ``d = 0`` and a first twist of +-pi/2.
+        If a 1-module lead is not a 2-link module with ``d = 0`` and a first twist of +-pi/2.
     """
-    a1, a2 = float(module.a[0]), float(module.a[1])
-    if module.n != 2 or np.any(module.d != 0.0) or abs(math.cos(module.alpha[0])) > 1e-12:
+    if lead_modules > 1:
+        return LeadGap(GAP_CHORD, radius_mm=float(chord_mm))
+    if lead.n != 2 or np.any(lead.d != 0.0) or abs(math.cos(lead.alpha[0])) > 1e-12:
         raise ValueError(
             "the 1-module lead needs a 2-link module with d = 0 and a first twist of +-pi/2 "
             "(the paper's module); use lead_modules >= 2 for other modules"
         )
-
-    def gap(local: NDArray[np.float64]) -> NDArray[np.float64]:
-        rho = np.hypot(local[..., 0], local[..., 1])
-        return np.asarray(np.hypot(rho - a1, local[..., 2]) - a2, dtype=np.float64)
-
-    return gap
+    return LeadGap(GAP_SURFACE, a1=float(lead.a[0]), a2=float(lead.a[1]))
 
 
-def chord_gap(radius_mm: float) -> GapFunction:
-    """``|p| - radius_mm``: the sphere about the lead's base on which a redundant lead's via-point lies.
-
-    Parameters
-    ----------
-    radius_mm : float
-        Sphere radius, mm.
-
-    Returns
-    -------
-    GapFunction
-    """
-
-    def gap(local: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(np.linalg.norm(local, axis=-1) - radius_mm, dtype=np.float64)
-
-    return gap
-
-
-def gap_in_frame(gap: GapFunction, T: NDArray[np.float64]) -> GapFunction:
-    """``gap`` of world points, for a lead whose base frame is the world pose ``T`` (4, 4)."""
-    R, o = T[:3, :3], T[:3, 3]
-
-    def world(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        return gap((p - o) @ R)
-
-    return world
-
-
-@dataclass(frozen=True, eq=False)
-class PathCrossing:
-    """Where a path leaves the lead's reachable set (:func:`first_crossing`).
-
-    Attributes
-    ----------
-    point : ndarray, shape (3,)
-        The crossing, mm, world frame.
-    arc_mm : float
-        Its arc length along the path, mm.
-    """
-
-    point: NDArray[np.float64]
-    arc_mm: float
-
-
-def first_crossing(
-    path: NDArray[np.float64], cum: NDArray[np.float64], u_start: float, gap: GapFunction
-) -> PathCrossing | None:
-    """First point after arc length ``u_start`` where ``gap`` goes from < 0 to >= 0.
+def follow_core(
+    robot: Robot,
+    path: NDArray[np.float64],
+    cum: NDArray[np.float64],
+    *,
+    lead_modules: int,
+    module_length_mm: float,
+    gap: LeadGap,
+    ik: Solver | None,
+) -> _core.FollowLead:
+    """The compiled module step (:class:`snakeik._core.FollowLead`) of ``robot`` along ``path``.
 
     Parameters
     ----------
+    robot : Robot
+        The whole snake (its stage position is ignored: states give their own).
     path : ndarray, shape (k, 3)
-        Polyline, mm.
+        The tip's path, mm, world frame.
     cum : ndarray, shape (k,)
-        Its cumulative arc length (:func:`snakeik.motion.curves.arc_length`), mm.
-    u_start : float
-        Arc length to search from, mm.
-    gap : GapFunction
-        World-frame gap (:func:`gap_in_frame`).
+        Its arc length at every point, mm.
+    lead_modules : int
+        Modules in the lead.
+    module_length_mm : float
+        ``L``, mm.
+    gap : LeadGap
+        The via-point rule's set (:func:`lead_gap`).
+    ik : snakeik.ik.Solver or None
+        The lead's exact solver, bound once; where it runs in the compiled core the step solves the lead
+        there too (the same core function and options), else (None, or a solver the core does not answer)
+        the step finds via-points only and :func:`solve_lead` solves the lead.
 
     Returns
     -------
-    PathCrossing or None
-        None when the path does not leave the set after ``u_start``.
+    snakeik._core.FollowLead
     """
-    i0 = int(np.searchsorted(cum, u_start, side="right"))
-    pts = np.vstack([point_at(path, u_start)[None], path[i0:]])
-    us = np.concatenate([[u_start], cum[i0:]])
-    g = gap(pts)
-    hits = np.flatnonzero((g[:-1] < 0.0) & (g[1:] >= 0.0))
-    if hits.size == 0:
-        return None
-    j = int(hits[0])
-    lo, hi = 0.0, 1.0
-    a, b = pts[j], pts[j + 1]
-    for _ in range(_BISECT_ITERS):  # g is continuous along the segment
-        mid = 0.5 * (lo + hi)
-        if gap((a + mid * (b - a))[None])[0] < 0.0:
-            lo = mid
+    from snakeik.ik.exact import native
+
+    kind, short, lim, long = _NO_SOLVER, None, None, None
+    criterion, samples, tol, steps = _core.Criterion.CLOSEST, 0, 1e-6, 3
+    core = ik._core if ik is not None else None
+    if ik is not None and core is not None:
+        lead = ik.robot.at_origin()
+        tol, steps = core.tol_mm, core.steps
+        if core.long:
+            kind, long = _LONG_CLOSEST, native.long_model(lead)
+        elif core.criterion is None:
+            kind, short, lim = _SHORT_CLOSEST, native.short_model(lead), native.short_limits(lead)
         else:
-            hi = mid
-    return PathCrossing(point=a + hi * (b - a), arc_mm=float(us[j] + hi * (us[j + 1] - us[j])))
+            kind, short, lim = _SHORT_SEARCH, native.short_model(lead), native.short_limits(lead)
+            criterion, samples = native.search_criterion(core.criterion), core.samples
+    return _core.FollowLead(
+        kind,
+        core_chain(robot.with_insertion(0.0)),
+        robot.links_per_module,
+        lead_modules,
+        float(module_length_mm),
+        gap.kind,
+        gap.a1,
+        gap.a2,
+        gap.radius_mm,
+        np.ascontiguousarray(path, dtype=np.float64),
+        np.ascontiguousarray(cum, dtype=np.float64),
+        float(tol),
+        int(steps),
+        criterion,
+        int(samples),
+        short,
+        lim,
+        long,
+    )
 
 
 def spheres_in_frame(obstacles: ObstaclesLike | Obstacles, T: ArrayLike) -> Spheres | Obstacles:

@@ -30,27 +30,21 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import snakeik._core as _core
 from snakeik.ik.bound_solver import Solver
 from snakeik.ik.result import Status
 from snakeik.model.bounds import MAX_FOLLOW_STATES
 from snakeik.model.geometry import norm_last
-from snakeik.model.kinematics import fk_frames, fk_joints
+from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_points, check_choice, check_int, check_positive
 from snakeik.motion.curves import arc_length
-from snakeik.motion.follow.lead import (
-    GapFunction,
-    LeadSolution,
-    PathCrossing,
-    chord_gap,
-    first_crossing,
-    gap_in_frame,
-    solve_lead,
-    surface_gap,
-)
+from snakeik.motion.follow.lead import follow_core, lead_gap, solve_lead
 from snakeik.motion.follow.shift import interpolate_states, module_length, shift_modules
 from snakeik.safety.obstacles import Obstacles, ObstaclesLike
+
+_NO_SOLVER = 3  # the core's FollowSolver::None: the step finds via-points, solve_lead solves the lead
 
 __all__ = ["INTERPOLATIONS", "LEAD_CHORD_FRACTION", "LEAD_METHODS", "FollowPlan", "plan_follow"]
 
@@ -175,7 +169,7 @@ class _FollowSetup:
     sub_steps: int  # states per module step (m); 1 = module steps only
     start_insertion_mm: float
     lead: Robot  # the lead's sub-chain, at its origin
-    lead_gap: GapFunction  # reachable set of the lead, in its base frame
+    core: _core.FollowLead  # the compiled step: via-points, and the lead's IK unless it reads obstacles
     interpolation: str
     method: str
     criterion: str
@@ -194,20 +188,41 @@ class _FollowSetup:
         """Frame index of the lead's base (first lead joint index)."""
         return self.robot.n - self.lead_modules * self.robot.links_per_module
 
-    def frames(self, insertion: float, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """World frames of the snake at one state, shape (n + 1, 4, 4)."""
-        return fk_frames(self.robot.with_insertion(insertion), q)
+    @property
+    def solves_lead(self) -> bool:
+        """The compiled step solves the lead's IK too (else :meth:`solve_lead` does)."""
+        return bool(self.core.kind != _NO_SOLVER)
 
-    def crossing(self, T_lead: NDArray[np.float64], u_start: float) -> PathCrossing | None:
-        """The lead's next via-point from lead base ``T_lead``, searching from arc length ``u_start``."""
-        return first_crossing(self.path, self.cum, u_start, gap_in_frame(self.lead_gap, T_lead))
+    def joints(self, insertion: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``fk_joints`` of states ``(T,)`` mm, ``(T, n)`` rad: shape (T, n + 1, 3), mm.
 
-    def solve_lead(
-        self, T_lead: NDArray[np.float64], target: NDArray[np.float64], reference: NDArray[np.float64]
-    ) -> LeadSolution:
-        return solve_lead(
+        The stage moves the whole chain along base X (``P_0(s) = B Tx(s)``), so every point of a state is its
+        point at ``s = 0`` plus ``s`` times the base's X axis.
+        """
+        robot = self.robot
+        at0 = fk_joints(robot.with_insertion(0.0), q)
+        return np.asarray(at0 + insertion[:, None, None] * robot.base[:3, 0], dtype=np.float64)
+
+    def solve_at(
+        self, insertion: float, q: NDArray[np.float64], u: float, reference: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, int] | None:
+        """At state ``(insertion, q)``: the via-point from arc ``u``, the lead solved nearest ``reference``.
+
+        Returns ``(q with the lead's angles solved, target (3,), its arc mm, error mm, status)``, or None
+        where the path does not leave the lead's reach after ``u``.
+        """
+        core = self.core
+        if self.solves_lead:
+            found, q_new, point, arc, err, status = core.solve_at(insertion, q, u, reference)
+            return (q_new, np.array(point), arc, err, status) if found else None
+        T = core.lead_frame(insertion, q)
+        found, point, arc = core.crossing(T, u)
+        if not found:
+            return None
+        target = np.array(point)
+        sol = solve_lead(
             self.lead,
-            T_lead,
+            T,
             target,
             reference,
             criterion=self.criterion,
@@ -215,6 +230,9 @@ class _FollowSetup:
             link_radius=self.link_radius,
             ik=self.lead_ik,
         )
+        q_new = q.copy()
+        q_new[self.lead_base :] = sol.q
+        return q_new, target, arc, sol.error_mm, sol.status
 
 
 @dataclass(frozen=True, eq=False)
@@ -316,9 +334,10 @@ def _follow_setup(
         )
     s0 = _start_insertion(robot, pts[0], N * L)
     lead = robot.sub_chain(n - k * lpm, n)
-    gap = surface_gap(lead) if k == 1 else chord_gap(LEAD_CHORD_FRACTION * k * L)
+    gap = lead_gap(lead, k, LEAD_CHORD_FRACTION * k * L)
     # "clearance" reads the obstacles in the lead's moving base frame: solve_lead solves it call by call
     lead_ik = None if criterion == "clearance" else Solver(lead, "exact", criterion=criterion)
+    core = follow_core(robot, pts, cum, lead_modules=k, module_length_mm=L, gap=gap, ik=lead_ik)
     return _FollowSetup(
         robot=robot,
         path=pts,
@@ -328,7 +347,7 @@ def _follow_setup(
         sub_steps=m,
         start_insertion_mm=s0,
         lead=lead,
-        lead_gap=gap,
+        core=core,
         interpolation=interpolation,
         method=method,
         criterion=criterion,
@@ -343,17 +362,20 @@ def _module_step(
     setup: _FollowSetup, t: int, q: NDArray[np.float64], s: float, u: float
 ) -> _ModuleStep | None:
     """Step ``t``: advance the stage, shift the modules, solve the lead (None at the path's end)."""
-    lb = setup.lead_base
     s_new = s + setup.advance_mm
-    q_new = shift_modules(q, setup.lead_modules, setup.robot.links_per_module)
-    T_lb = setup.frames(s_new, q_new)[lb]
-    hit = setup.crossing(T_lb, u)
-    if hit is None:
-        return None
-    sol = setup.solve_lead(T_lb, hit.point, q[lb:])
-    q_new[lb:] = sol.q
-    state = _State(s_new, q_new, t, 1.0, True, hit.point, hit.arc_mm, sol.error_mm, sol.status)
-    return _ModuleStep(state=state, arc_mm=hit.arc_mm)
+    if setup.solves_lead:  # one call of the compiled step
+        found, s_new, q_new, point, arc, err, status = setup.core.step(s, q, u)
+        if not found:
+            return None
+        target = np.array(point)
+    else:
+        q_shift = shift_modules(q, setup.lead_modules, setup.robot.links_per_module)
+        hit = setup.solve_at(s_new, q_shift, u, q[setup.lead_base :])
+        if hit is None:
+            return None
+        q_new, target, arc, err, status = hit
+    state = _State(s_new, q_new, t, 1.0, True, target, arc, err, status)
+    return _ModuleStep(state=state, arc_mm=arc)
 
 
 def _sub_steps(
@@ -380,17 +402,14 @@ def _sub_steps(
             # one step (lead_modules * L of insertion) earlier
             qi = shift_modules(history[i], k, lpm)
             qi[lb:] = Q[i, lb:]
-        F = setup.frames(si, qi)
-        hit = None if setup.interpolation == "joint" else setup.crossing(F[lb], u_sub)
+        hit = None if setup.interpolation == "joint" else setup.solve_at(si, qi, u_sub, ref)
         if hit is None:  # "joint", or the path ends inside the lead's reach: keep the interpolated lead
-            out.append(_State(si, qi, t, float(f), False, F[-1, :3, 3], math.nan, 0.0, int(Status.REACHED)))
+            tip = setup.joints(np.array([si]), qi[None])[0, -1]
+            out.append(_State(si, qi, t, float(f), False, tip, math.nan, 0.0, int(Status.REACHED)))
             continue
-        u_sub = hit.arc_mm
-        sol = setup.solve_lead(F[lb], hit.point, ref)
-        qi = qi.copy()
-        qi[lb:] = sol.q
-        ref = sol.q
-        out.append(_State(si, qi, t, float(f), False, hit.point, u_sub, sol.error_mm, sol.status))
+        qi, target, u_sub, err, status = hit
+        ref = qi[lb:]
+        out.append(_State(si, qi, t, float(f), False, target, u_sub, err, status))
     return out
 
 
@@ -398,7 +417,7 @@ def _plan(setup: _FollowSetup, states: list[_State], stop: str) -> FollowPlan:
     robot = setup.robot
     S = np.array([r.insertion for r in states])
     Q = np.array([r.q for r in states])
-    joints = np.array([fk_joints(robot.with_insertion(si), qi) for si, qi in zip(S, Q, strict=True)])
+    joints = setup.joints(S, Q)
     return FollowPlan(
         robot=robot,
         path=setup.path,
