@@ -57,7 +57,7 @@ def machine() -> dict[str, Any]:
         "toppra": getattr(toppra, "__version__", "0.6"),
         "cpus": os.cpu_count(),
         "load_average_at_start": [round(v, 2) for v in load],
-        "note": "2-core shared host, noisy (7 helpers were running concurrently)",
+        "note": "2-core shared host, noisy (other jobs may run: compare planners of one run)",
     }
 
 
@@ -125,6 +125,9 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "duration_s_median": med("duration_s"),
         "max_path_deviation_mm": max((r["max_path_deviation_mm"] or 0.0) for r in ok) if ok else None,
         "resolve_ms_median": float(np.median([r["resolve_ms"] for r in rows])),
+        # plan() end to end: resolve, search, certify, shortcut, time-parametrise (wall, solved queries)
+        "end_to_end_ms_median": float(np.median([r["wall_ms"] for r in ok])) if ok else None,
+        "end_to_end_ms_p95": float(np.percentile([r["wall_ms"] for r in ok], 95)) if ok else None,
         "stages": {
             m: sum(1 for r in rows if r["message"] == m) for m in sorted({r["message"] for r in rows})
         },
@@ -140,9 +143,10 @@ def markdown(rep: dict[str, Any]) -> str:
         f"{m['load_average_at_start']}.  {rep['n_queries']} queries (seed {rep['seed']}), time budget "
         f"{rep['timeout_s']} s per query and planner.",
         "",
-        "| scenes | planner | success | planning ms median / p95 | min clearance mm (min / median) | "
+        "| scenes | planner | success | planning ms median / p95 | "
+        "plan + shortcut + timing ms median / p95 | min clearance mm (min / median) | "
         "joint path length rad (median) | trajectory s (median) | max tip deviation mm |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
 
     def f(v: float | None, d: int = 3) -> str:
@@ -152,10 +156,25 @@ def markdown(rep: dict[str, Any]) -> str:
         for planner, s in per.items():
             lines.append(
                 f"| {fam} | {planner} | {s['success_rate'] * 100:.1f} % | {s['planning_ms_median']:.2f} / "
-                f"{s['planning_ms_p95']:.1f} | {f(s['min_clearance_mm_min'])} / "
+                f"{s['planning_ms_p95']:.1f} | "
+                f"{f(s['end_to_end_ms_median'], 2)} / {f(s['end_to_end_ms_p95'], 1)} | "
+                f"{f(s['min_clearance_mm_min'])} / "
                 f"{f(s['min_clearance_mm_median'], 2)} | "
                 f"{f(s['path_length_rad_median'], 2)} | {f(s['duration_s_median'], 2)} | "
                 f"{f(s['max_path_deviation_mm'])} |"
+            )
+    lines += [
+        "",
+        "End to end = one `snakeik.motion.planning.plan` call with its defaults: tip/configuration ends "
+        "resolved, the search, certification, shortcutting and time parametrisation (TOPP-RA in the compiled "
+        "core, 1 kHz samples, every sample checked), wall time of the solved queries.",
+    ]
+    for fam, per in rep["summary"].items():
+        a, b = per["snakeik"]["end_to_end_ms_median"], per["ompl-rrtconnect"]["end_to_end_ms_median"]
+        if a and b:
+            lines.append(
+                f"- {fam}: snakeik {a:.2f} ms median, OMPL RRTConnect {b:.1f} ms: {b / a:.0f}x "
+                "(issue #23's goals: <= 5 ms median, >= 30x OMPL)"
             )
     lines += ["", "Stages that found the snakeik paths: "]
     for fam, per in rep["summary"].items():

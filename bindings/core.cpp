@@ -16,15 +16,18 @@
 
 #include "snakeik/aim.hpp"
 #include "snakeik/aim_long.hpp"
+#include "snakeik/cspace.hpp"
 #include "snakeik/exact_batch.hpp"
 #include "snakeik/exact_long.hpp"
 #include "snakeik/exact_search.hpp"
 #include "snakeik/exact_short.hpp"
 #include "snakeik/follow.hpp"
+#include "snakeik/geometry.hpp"
 #include "snakeik/kinematics.hpp"
 #include "snakeik/mesh.hpp"
 #include "snakeik/mesh_field.hpp"
 #include "snakeik/teleop.hpp"
+#include "snakeik/topp.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -570,6 +573,126 @@ NB_MODULE(_core, m) {
         .def_prop_ro("reachable", &snakeik::Teleop::reachable)
         .def_prop_ro("error_mm", &snakeik::Teleop::error_mm)
         .def_prop_ro("ticks", &snakeik::Teleop::ticks);
+
+    // ------------------------------------------------------------------ distance geometry
+    m.def(
+        "capsule_sphere_clearance",
+        [](const In3& points, const In2& centers, const In1& radii, double link_radius, std::size_t threads) {
+            if (points.shape(2) != 3 || points.shape(1) < 2)
+                throw std::invalid_argument("points must have shape (N, k >= 2, 3)");
+            need_columns(centers, 3, "centers");
+            need_size(radii, centers.shape(0), "radii");
+            const std::size_t count = points.shape(0), k = points.shape(1), mm = centers.shape(0);
+            auto out = new_array<double>({count, k - 1, mm});
+            {
+                nb::gil_scoped_release release;
+                snakeik::capsule_sphere_clearance_batch(count, k, points.data(), mm, centers.data(), radii.data(),
+                                                        link_radius, out.data(), threads);
+            }
+            return out;
+        },
+        "points"_a, "centers"_a, "radii"_a, "link_radius"_a = 0.0, "threads"_a = 1,
+        "Signed clearance (N, k - 1, m) mm of every link capsule of chains (N, k, 3) to every sphere.");
+    m.def(
+        "point_polyline_distance",
+        [](const In2& points, const In2& curve) {
+            need_columns(points, 3, "points");
+            need_columns(curve, 3, "curve");
+            if (curve.shape(0) < 1) throw std::invalid_argument("curve must have at least 1 point");
+            const std::size_t count = points.shape(0);
+            auto out = new_array<double>({count});
+            {
+                nb::gil_scoped_release release;
+                snakeik::point_polyline_distance(count, points.data(), curve.shape(0), curve.data(), out.data());
+            }
+            return out;
+        },
+        "points"_a, "curve"_a, "Distance (N,) mm of points (N, 3) to the polyline curve (M, 3).");
+
+    // ------------------------------------------------------------------ configurations and certified edges
+    nb::class_<snakeik::ConfigSpace>(m, "ConfigSpace", "Clearance of configurations and certified edges among "
+                                                       "spheres and meshes (cspace.hpp).")
+        .def(
+            "__init__",
+            [](snakeik::ConfigSpace* self, const snakeik::Chain& chain, const In2& centers, const In1& radii,
+               const std::vector<const snakeik::MeshField*>& fields, double link_radius, const In1& lo,
+               const In1& hi, const In1& reach, double required_mm, double sweep_tol_mm) {
+                const std::size_t n = chain.n();
+                need_columns(centers, 3, "centers");
+                need_size(radii, centers.shape(0), "radii");
+                need_size(lo, n, "lo");
+                need_size(hi, n, "hi");
+                need_size(reach, n, "reach");
+                for (const snakeik::MeshField* field : fields)
+                    if (field == nullptr) throw std::invalid_argument("fields must not hold None");
+                auto* cs = new (self) snakeik::ConfigSpace();
+                cs->chain = chain;
+                cs->centers.assign(centers.data(), centers.data() + 3 * centers.shape(0));
+                cs->radii.assign(radii.data(), radii.data() + radii.shape(0));
+                cs->fields = fields;
+                cs->link_radius = link_radius;
+                cs->lo.assign(lo.data(), lo.data() + n);
+                cs->hi.assign(hi.data(), hi.data() + n);
+                cs->reach.assign(reach.data(), reach.data() + n);
+                cs->required_mm = required_mm;
+                cs->sweep_tol_mm = sweep_tol_mm;
+            },
+            "chain"_a, "centers"_a, "radii"_a, "fields"_a, "link_radius"_a, "lo"_a, "hi"_a, "reach"_a,
+            "required_mm"_a, "sweep_tol_mm"_a, nb::keep_alive<1, 5>())
+        .def(
+            "clearance",
+            [](const snakeik::ConfigSpace& cs, const In2& q, std::size_t threads) {
+                need_columns(q, cs.chain.n(), "q");
+                const std::size_t count = q.shape(0);
+                auto out = new_array<double>({count});
+                {
+                    nb::gil_scoped_release release;
+                    snakeik::config_clearance_batch(cs, count, q.data(), out.data(), threads);
+                }
+                return out;
+            },
+            "q"_a, "threads"_a = 1, "Smallest capsule clearance (B,) mm of configurations q (B, n) rad.")
+        .def(
+            "edges_valid",
+            [](const snakeik::ConfigSpace& cs, const In2& a, const In2& b, int initial, std::size_t threads) {
+                if (initial < 1) throw std::invalid_argument("initial must be >= 1");
+                need_columns(a, cs.chain.n(), "a");
+                need_columns(b, cs.chain.n(), "b");
+                if (a.shape(0) != b.shape(0)) throw std::invalid_argument("a and b must have the same rows");
+                const std::size_t count = a.shape(0);
+                auto out = new_array<std::uint8_t>({count});
+                {
+                    nb::gil_scoped_release release;
+                    snakeik::edges_valid_batch(cs, count, a.data(), b.data(), initial, out.data(), threads);
+                }
+                return out;
+            },
+            "a"_a, "b"_a, "initial"_a = 32, "threads"_a = 1, "Whether each edge a (E, n) -> b (E, n) is certified valid (E,) uint8.");
+
+    // ------------------------------------------------------------------ time-optimal path parametrisation
+    m.def(
+        "topp_ra",
+        [](const In1& grid, const In2& dq, const In2& ddq, const In1& vmax, const In1& amax, double x_start,
+           double x_end) {
+            const std::size_t points = grid.shape(0), d = vmax.shape(0);
+            if (dq.shape(0) != points || ddq.shape(0) != points)
+                throw std::invalid_argument("dq and ddq must have one row per grid point");
+            need_columns(dq, d, "dq");
+            need_columns(ddq, d, "ddq");
+            need_size(amax, d, "amax");
+            auto sd = new_array<double>({points});
+            snakeik::ToppStatus status;
+            {
+                nb::gil_scoped_release release;
+                snakeik::ToppWork work;
+                status = snakeik::topp_ra(points, d, grid.data(), dq.data(), ddq.data(), vmax.data(), amax.data(),
+                                          x_start, x_end, sd.data(), work);
+            }
+            return nb::make_tuple(sd, static_cast<int>(status));
+        },
+        "grid"_a, "dq"_a, "ddq"_a, "vmax"_a, "amax"_a, "x_start"_a = 0.0, "x_end"_a = 0.0,
+        "TOPP-RA under joint velocity and acceleration limits (topp.hpp): (sd (N + 1,) path velocities, status: "
+        "0 ok, 1 uncontrollable, 2 bad input).");
 
     // ------------------------------------------------------------------ follow-the-lead
     nb::class_<snakeik::FollowLead>(m, "FollowLead", "Follow-the-lead module steps of one snake along one path "

@@ -31,6 +31,9 @@ add_library(snakeik_core STATIC
     src/exact_search.cpp
     src/teleop.cpp
     src/follow.cpp
+    src/topp.cpp
+    src/cspace.cpp
+    src/geometry.cpp
     src/aim.cpp
     src/aim_long.cpp
     src/mesh.cpp
@@ -64,7 +67,7 @@ endif()
 
 if(SNAKEIK_BUILD_TESTS)
     enable_testing()
-    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop test_follow test_aim test_aim_long test_mesh)
+    foreach(name test_kinematics test_exact_short test_exact_long test_exact_search test_teleop test_follow test_topp test_cspace test_aim test_aim_long test_mesh)
         add_executable(${name} tests/${name}.cpp)
         target_link_libraries(${name} PRIVATE snakeik::core)
         if(NOT MSVC)

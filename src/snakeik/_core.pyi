@@ -238,6 +238,32 @@ class Teleop:
     @property
     def ticks(self) -> int: ...
 
+def capsule_sphere_clearance(points: Annotated[NDArray[numpy.float64], dict(shape=(None, None, None), order='C', device='cpu', writable=False)], centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float = 0.0, threads: int = 1) -> NDArray[numpy.float64]:
+    """
+    Signed clearance (N, k - 1, m) mm of every link capsule of chains (N, k, 3) to every sphere.
+    """
+
+def point_polyline_distance(points: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], curve: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]) -> NDArray[numpy.float64]:
+    """Distance (N,) mm of points (N, 3) to the polyline curve (M, 3)."""
+
+class ConfigSpace:
+    """
+    Clearance of configurations and certified edges among spheres and meshes (cspace.hpp).
+    """
+
+    def __init__(self, chain: Chain, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], fields: Sequence[MeshField], link_radius: float, lo: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], hi: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reach: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], required_mm: float, sweep_tol_mm: float) -> None: ...
+
+    def clearance(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], threads: int = 1) -> NDArray[numpy.float64]:
+        """Smallest capsule clearance (B,) mm of configurations q (B, n) rad."""
+
+    def edges_valid(self, a: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], b: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], initial: int = 32, threads: int = 1) -> NDArray[numpy.uint8]:
+        """Whether each edge a (E, n) -> b (E, n) is certified valid (E,) uint8."""
+
+def topp_ra(grid: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], dq: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], ddq: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], vmax: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], amax: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], x_start: float = 0.0, x_end: float = 0.0) -> tuple:
+    """
+    TOPP-RA under joint velocity and acceleration limits (topp.hpp): (sd (N + 1,) path velocities, status: 0 ok, 1 uncontrollable, 2 bad input).
+    """
+
 class FollowLead:
     """Follow-the-lead module steps of one snake along one path (follow.hpp)."""
 

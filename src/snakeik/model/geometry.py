@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import snakeik._core as _core
 from snakeik.model.tolerances import LENGTH_EPS_MM
 
 __all__ = ["capsule_sphere_clearance", "norm_last", "segment_point_distance"]
@@ -113,18 +114,15 @@ def capsule_sphere_clearance(
     clearance : ndarray, shape (..., n, m)
         Distance between surfaces, mm; negative means penetration.  Finite for
         finite input (an obstacle at 1e300 mm is 1e300 mm away); ``+-inf`` only
-        where the clearance itself exceeds the float range.  No overflow warnings.
+        where the clearance itself exceeds the float range.  No overflow warnings.  Computed in
+        the compiled core (``cpp/src/geometry.cpp``), as :func:`segment_point_distance` defines it.
     """
     pts = np.asarray(points, float)
-    c = np.asarray(centers, float)
-    r = np.asarray(radii, float)
-    a = pts[..., :-1, None, :]
-    b = pts[..., 1:, None, :]
-    rho = float(link_radius)
-    scale = _scale_of(pts, c, r, np.asarray(rho))
-    if scale == 1.0:
-        out: NDArray[np.float64] = _segment_point_distance(a, b, c, LENGTH_EPS_MM) - r - rho
-        return out
-    # huge coordinates or radii: the whole difference in scaled units, then back
-    dist = _segment_point_distance(a / scale, b / scale, c / scale, LENGTH_EPS_MM / scale)
-    return _rescaled(dist - r / scale - rho / scale, scale)
+    c = np.ascontiguousarray(centers, dtype=float).reshape(-1, 3)
+    r = np.ascontiguousarray(radii, dtype=float).reshape(-1)
+    if pts.ndim < 2 or pts.shape[-1] != 3 or pts.shape[-2] < 2:
+        raise ValueError(f"points must have shape (..., n + 1 >= 2, 3), got shape {pts.shape}")
+    lead, k = pts.shape[:-2], pts.shape[-2]
+    rows = np.ascontiguousarray(pts.reshape(-1, k, 3))
+    out: NDArray[np.float64] = _core.capsule_sphere_clearance(rows, c, r, float(link_radius))
+    return out.reshape(*lead, k - 1, len(r))

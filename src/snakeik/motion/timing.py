@@ -9,8 +9,9 @@ generators, each made for its job:
 ``"toppra"`` (time-optimal along the path; velocity and acceleration)
     The corners of the polyline are rounded by circular blends (Kunz & Stilman 2012,
     the path TOTG and MoveIt use) of bounded deviation, so the path is C1 and the motion
-    need not stop at every via-point; TOPP-RA (Pham & Pham 2018, ``toppra``) then finds
-    the time-optimal path velocity under the joint limits.  The blends are built in the
+    need not stop at every via-point; TOPP-RA (Pham & Pham 2018, the algorithm of the ``toppra``
+    package, here in the compiled core: ``cpp/src/topp.cpp``) then finds the time-optimal path
+    velocity under the joint limits.  The blends are built in the
     scaled coordinates ``y_j = R_j q_j`` (``R_j`` the reach beyond joint ``j``, mm), where
     a deviation of ``d`` moves no point of the chain by more than ``sqrt(n) d``; they are
     sized so that no point moves off the polyline's sweep by more than ``tol_mm``.
@@ -43,6 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import snakeik._core as _core
 from snakeik.model.files import atomic_output
 from snakeik.model.kinematics import fk_joints
 from snakeik.model.robot import Robot, check_robot
@@ -382,6 +384,12 @@ class _Pieces:
         return k
 
     def __call__(self, s: Array, order: int = 0) -> Array:
+        if order not in (0, 1, 2):
+            raise ValueError(f"order must be 0, 1 or 2, got {order}")
+        return self.orders(s)[order]
+
+    def orders(self, s: Array) -> tuple[Array, Array, Array]:
+        """The path and its first two derivatives at arc lengths ``s`` (one piece lookup for the three)."""
         s = np.clip(np.asarray(s, dtype=float), 0.0, self.total)
         k = self.index(s)
         sig = np.clip(s - self.s0[k], 0.0, self.length[k])[..., None]
@@ -390,19 +398,11 @@ class _Pieces:
         th = sig / r
         cs, sn = np.cos(th), np.sin(th)
         x, y = self.x[k], self.y[k]
-        if order == 0:
-            line = x + sig * y
-            circ = self.c[k] + r * (x * cs + y * sn)
-        elif order == 1:
-            line = y
-            circ = -x * sn + y * cs
-        elif order == 2:
-            line = np.zeros_like(y)
-            circ = -(x * cs + y * sn) / r
-        else:
-            raise ValueError(f"order must be 0, 1 or 2, got {order}")
-        out: Array = np.where(arc, circ, line)
-        return out
+        radial = x * cs + y * sn
+        p0: Array = np.where(arc, self.c[k] + r * radial, x + sig * y)
+        p1: Array = np.where(arc, -x * sn + y * cs, y)
+        p2: Array = np.where(arc, -radial / r, np.zeros_like(y))
+        return p0, p1, p2
 
 
 def _blend_sections(pts: Array, delta: float) -> list[_Pieces]:
@@ -502,42 +502,23 @@ class _Profile:
 
 
 def _toppra_profile(p: _Pieces, vlim: Array, alim: Array) -> _Profile:
-    try:
-        import toppra  # type: ignore[import-untyped,unused-ignore]
-        import toppra.algorithm as algo  # type: ignore[import-untyped,unused-ignore]
-        import toppra.constraint as constraint  # type: ignore[import-untyped,unused-ignore]
-    except ModuleNotFoundError as exc:  # pragma: no cover - installed with the motion extra
-        raise ModuleNotFoundError(
-            'time parametrisation with method="toppra" needs toppra: pip install "snakeik[motion]"'
-        ) from exc
-    import logging
-
-    logging.getLogger("toppra").setLevel(logging.ERROR)
-
-    class _Path(toppra.interpolator.AbstractGeometricPath):  # type: ignore[misc,unused-ignore]
-        def __call__(self, ss: Any, order: int = 0) -> Array:
-            return p(np.asarray(ss, dtype=float), order)
-
-        @property
-        def dof(self) -> int:
-            return int(p.c.shape[1])
-
-        @property
-        def path_interval(self) -> Array:
-            return np.array([0.0, p.total])
-
+    """TOPP-RA (Pham & Pham 2018) of one section in the compiled core (``snakeik._core.topp_ra``,
+    ``cpp/src/topp.cpp``): the time-optimal path velocity at the grid points (:func:`_grid`) under the
+    joint velocity and acceleration limits, the interpolation discretisation of the ``toppra`` package
+    (``tests/test_topp.py`` checks the two agree), at rest at both ends."""
     grid = _grid(p)
-    inst = algo.TOPPRA(
-        [constraint.JointVelocityConstraint(vlim), constraint.JointAccelerationConstraint(alim)],
-        _Path(),
-        gridpoints=grid,
-        solver_wrapper="seidel",
+    _, d1, d2 = p.orders(grid)
+    sd, status = _core.topp_ra(
+        grid,
+        np.ascontiguousarray(d1, dtype=float),
+        np.ascontiguousarray(d2, dtype=float),
+        np.ascontiguousarray(vlim, dtype=float),
+        np.ascontiguousarray(alim, dtype=float),
     )
-    inst.compute_parameterization(0.0, 0.0)
-    sd = inst.problem_data.sd_vec
-    if sd is None or not np.all(np.isfinite(sd)):
+    if status != 0 or not np.all(np.isfinite(sd)):
         raise RuntimeError(
-            f"TOPP-RA found no parametrisation of the path (return code {inst.problem_data.return_code})"
+            f"TOPP-RA found no parametrisation of the path (status {status}: "
+            f"{'uncontrollable' if status == 1 else 'bad input'})"
         )
     sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
     sd[0] = sd[-1] = 0.0
@@ -552,8 +533,8 @@ def _toppra_profile(p: _Pieces, vlim: Array, alim: Array) -> _Profile:
         tau = np.clip(t - tg[i], 0.0, dt[i])
         s = np.minimum(grid[i] + sd[i] * tau + 0.5 * u[i] * tau**2, grid[i + 1])
         sdot = np.maximum(sd[i] + u[i] * tau, 0.0)[:, None]
-        d1 = p(s, 1)
-        return p(s, 0), d1 * sdot, p(s, 2) * sdot**2 + d1 * u[i][:, None]
+        p0, d1, d2 = p.orders(s)
+        return p0, d1 * sdot, d2 * sdot**2 + d1 * u[i][:, None]
 
     def piece_of(t: Array) -> tuple[NDArray[np.intp], NDArray[np.bool_], Array]:
         i = np.clip(np.searchsorted(tg, t, side="right") - 1, 0, ds.size - 1)
@@ -767,20 +748,12 @@ def _insertion_axis(robot: Robot) -> Array:
 
 
 def _point_polyline_distance(p: Array, curve: Array) -> Array:
-    """Distance of points ``p (N, 3)`` to the polyline ``curve (M, 3)``, mm (chunked)."""
-    if len(curve) == 1:
-        out1: Array = np.linalg.norm(p - curve[0], axis=1)
-        return out1
-    a, b = curve[:-1], curve[1:]
-    ab = b - a
-    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    out = np.empty(len(p))
-    chunk = max(1, 2_000_000 // len(a))
-    for k in range(0, len(p), chunk):
-        q = p[k : k + chunk, None, :]
-        w = np.clip(np.einsum("nmj,mj->nm", q - a, ab) / L2, 0.0, 1.0)
-        d = q - (a + w[..., None] * ab)
-        out[k : k + chunk] = np.sqrt(np.einsum("nmj,nmj->nm", d, d).min(axis=1))
+    """Distance of points ``p (N, 3)`` to the polyline ``curve (M, 3)``, mm: exact (the smallest
+    point-segment distance), in the compiled core (``snakeik._core.point_polyline_distance``, groups of
+    segments pruned by bounding balls)."""
+    out: Array = _core.point_polyline_distance(
+        np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(curve, dtype=float)
+    )
     return out
 
 
