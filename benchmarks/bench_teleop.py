@@ -218,11 +218,113 @@ def markdown(rep: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The streams counted by ``--callgrind`` (instructions per tick from Python, noise-free).
+CG_CASES = (
+    "4 links, smooth",
+    "4 links, mixed",
+    "limits +-0.3 rad, mixed",
+    "limits +-2.0 rad, mixed",
+    "8 links, mixed",
+)
+
+
+def cg_stream(case: str, seconds: float = 4.0) -> tuple[snakeik.Robot, np.ndarray]:
+    """The robot and target stream of one ``--callgrind`` case (seeded as in the timed cases)."""
+    robot = snakeik.preset("paper-4link")
+    if case == "4 links, smooth":  # the tracking circle: 20 mm radius at 20 mm/s, always reachable
+        centre = np.asarray(snakeik.fk(robot, np.array([0.3, -0.4, 0.5, 0.6])))
+        t = np.arange(int(seconds * RATE)) / RATE
+        return robot, centre + 20.0 * np.stack([np.cos(t) - 1.0, np.sin(t), 0.0 * t], axis=1)
+    if case.startswith("limits"):
+        half = float(case.split("+-")[1].split()[0])
+        lim = snakeik.Robot(
+            a=robot.a, alpha=robot.alpha, limits=np.tile([-half, half], (4, 1)), name=f"paper-4link+-{half}"
+        )
+        centre = np.asarray(snakeik.fk(lim, 0.5 * half * np.array([1.0, -1.0, 1.0, 1.0])))
+        return lim, make_stream(lim, seconds, 0, centre=centre)
+    if case.startswith("8 links"):
+        snake = snakeik.preset("snake-4module")
+        return snake, make_stream(
+            snake, seconds, 0, centre=np.asarray(snakeik.fk(snake, np.full(snake.n, 0.3)))
+        )
+    return robot, make_stream(robot, seconds, 0)
+
+
+def cg_child(case: str, count: int) -> None:
+    """Under callgrind: a Teleop on the case's stream, ``count`` ticks."""
+    robot, stream = cg_stream(case)
+    q0 = None
+    if case == "4 links, smooth":
+        q0 = snakeik.solve(robot, stream[0], reference=np.array([0.3, -0.4, 0.5, 0.6])).q
+    tele = Teleop(robot, rate=RATE, q0=q0)
+    rows = [np.ascontiguousarray(r) for r in stream[:count]]
+    for r in rows:
+        tele.step(r)
+
+
+def callgrind() -> dict[str, float]:
+    """Instructions per tick from Python: (I(2500 ticks) - I(500 ticks)) / 2000, one child run each."""
+    import re
+    import subprocess
+    import sys
+    import tempfile
+
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, case in enumerate(CG_CASES):
+            totals = []
+            for count in (500, 2500):
+                f = Path(tmp) / f"cg.{i}.{count}"
+                cmd = [
+                    "valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", sys.executable,
+                    str(Path(__file__).resolve()), "--cg-child", str(i), str(count),
+                ]  # fmt: skip
+                subprocess.run(
+                    cmd, check=True, capture_output=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+                )
+                m = re.search(r"^(?:summary|totals): (\d+)", f.read_text(errors="replace"), re.M)
+                assert m is not None
+                totals.append(int(m.group(1)))
+            out[case] = (totals[1] - totals[0]) / 2000.0
+            print(f"{case}: {out[case]:,.0f} instructions per tick", flush=True)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10 s of stream instead of 60 s")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--callgrind",
+        action="store_true",
+        help="only count instructions per tick (valgrind; teleop_callgrind.md)",
+    )
+    ap.add_argument("--cg-child", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.cg_child:
+        cg_child(CG_CASES[args.cg_child[0]], args.cg_child[1])
+        return 0
+    if args.callgrind:
+        counts = callgrind()
+        lines = [
+            "# Teleoperation tick: instructions per tick from Python",
+            "",
+            "Command: `python benchmarks/bench_teleop.py --callgrind`.  "
+            "valgrind --tool=callgrind, (I(2500 ticks) - I(500 ticks)) / 2000 of one `Teleop.step` per tick "
+            "on the case's stream (4 s at 1 kHz, seeded as in `teleop.md`); noise-free and repeatable.",
+            "",
+            "| stream | instructions per tick |",
+            "|---|---:|",
+            *(f"| {k} | {v:,.0f} |" for k, v in counts.items()),
+            "",
+            "Goal of issue #23: <= 15,000 instructions per tick from Python on the 4-link smooth stream.",
+            "",
+        ]
+        OUT.mkdir(exist_ok=True)
+        (OUT / "teleop_callgrind.json").write_text(json.dumps(counts, indent=2) + "\n")
+        (OUT / "teleop_callgrind.md").write_text("\n".join(lines))
+        print("\n".join(lines))
+        return 0
     robot = snakeik.preset("paper-4link")
     seconds = 10.0 if args.quick else 60.0
     targets = make_stream(robot, seconds, args.seed)

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from snakeik.model.robot import Robot
     from snakeik.motion.follow import FollowPlan
     from snakeik.motion.path import PathResult
-    from snakeik.safety.obstacles import Spheres
+    from snakeik.safety.obstacles import Obstacles, Spheres
 
 #: A matplotlib 3-D axes (``mpl_toolkits.mplot3d.Axes3D``; untyped upstream).
 Axes3D = Any
@@ -150,6 +150,66 @@ def draw_spheres(
         )
         if names is not None:
             ax.text(*c, str(names[i]), fontsize=7)
+
+
+def draw_obstacles(
+    ax: Axes3D,
+    obstacles: Spheres | Obstacles | object,
+    *,
+    color: str = "tab:red",
+    alpha: float = 0.25,
+    names: bool = True,
+) -> Points:
+    """Draw obstacles: spheres as translucent surfaces, meshes (organs, lumens) as translucent triangles.
+
+    Parameters
+    ----------
+    ax : Axes3D
+        Where to draw.
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene or (centers, radii)
+        Obstacles, mm, in the axes' frame (a mesh given in another frame, ``Obstacles.mesh_frame``, is
+        moved into it).
+    color : str
+        Surface color (a lumen, a mesh whose inside is free, is drawn lighter).
+    alpha : float
+        Opacity.
+    names : bool
+        A label at each sphere's center and at each mesh's box middle.
+
+    Returns
+    -------
+    ndarray, shape (p, 3)
+        Points that must be in view (the spheres' and meshes' extents), mm.
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from snakeik.safety.obstacles import Obstacles as _Obstacles
+
+    obs = _Obstacles.coerce(obstacles)
+    sp = obs.spheres
+    pts: list[Points] = [np.zeros((0, 3))]
+    if len(sp):
+        draw_spheres(ax, sp.centers, sp.radii, color=color, alpha=alpha, names=sp.names if names else None)
+        pts += [sp.centers - sp.radii[:, None], sp.centers + sp.radii[:, None]]
+    for mesh in obs.meshes:
+        v = np.asarray(mesh.vertices, dtype=float)
+        if obs.mesh_frame is not None:  # x_mesh = F x: back into the axes' frame
+            F = obs.mesh_frame
+            v = (v - F[:3, 3]) @ F[:3, :3]
+        free = getattr(mesh, "interior", "solid") == "free"
+        ax.add_collection3d(
+            Poly3DCollection(
+                v[np.asarray(mesh.faces)],
+                facecolor="tab:blue" if free else color,
+                alpha=alpha * (0.5 if free else 1.0),
+                edgecolor="none",
+            )
+        )
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        if names:
+            ax.text(*(0.5 * (lo + hi)), str(mesh.name), fontsize=7)
+        pts.append(np.stack([lo, hi]))
+    return np.vstack(pts)
 
 
 def set_equal_3d(ax: Axes3D, points: ArrayLike) -> None:
@@ -380,12 +440,9 @@ def panel_overlaps(fig: Figure, *, pad_px: float = 0.0) -> list[tuple[str, str]]
 
 
 # ---------------------------------------------------------------- follow-the-lead
-def _follow_view(ax: Axes3D, plan: FollowPlan, obstacles: Spheres | None, behind_mm: float = 60.0) -> None:
-    """Equal-aspect view of the path and obstacles plus ``behind_mm`` of the stage axis."""
-    pts = [plan.path, plan.path[:1] - behind_mm * plan.robot.base[:3, 0]]
-    if obstacles is not None and len(obstacles):
-        c, r = np.asarray(obstacles.centers), np.asarray(obstacles.radii)
-        pts += [c - r[:, None], c + r[:, None]]
+def _follow_view(ax: Axes3D, plan: FollowPlan, extent: Points, behind_mm: float = 60.0) -> None:
+    """Equal-aspect view of the path and the obstacles' ``extent`` plus ``behind_mm`` of the stage axis."""
+    pts = [plan.path, plan.path[:1] - behind_mm * plan.robot.base[:3, 0], extent]
     set_equal_3d(ax, np.vstack(pts))
 
 
@@ -408,7 +465,7 @@ def draw_follow(
     plan: FollowPlan,
     indices: ArrayLike | None = None,
     *,
-    obstacles: Spheres | None = None,
+    obstacles: Spheres | Obstacles | None = None,
     cmap: str = "viridis",
     trace_until: int | None = None,
 ) -> Axes3D:
@@ -424,7 +481,7 @@ def draw_follow(
         The motion.
     indices : array_like of int, optional
         Configurations of the plan to draw (default: every module step).
-    obstacles : Spheres, optional
+    obstacles : Spheres or Obstacles (spheres and meshes), optional
         Obstacles to draw, mm.
     cmap : str
         Colormap over the drawn configurations.
@@ -457,9 +514,8 @@ def draw_follow(
             **clip,
         )
         ax.scatter(*J[::lpm].T, color=c, s=10, **clip)
-    if obstacles is not None and len(obstacles):
-        draw_spheres(ax, obstacles.centers, obstacles.radii, names=getattr(obstacles, "names", None))
-    _follow_view(ax, plan, obstacles)
+    extent = draw_obstacles(ax, obstacles) if obstacles is not None else np.zeros((0, 3))
+    _follow_view(ax, plan, extent)
     return ax
 
 
@@ -467,7 +523,7 @@ def plot_follow(
     plan: FollowPlan,
     path: str | Path,
     *,
-    obstacles: Spheres | None = None,
+    obstacles: Spheres | Obstacles | None = None,
     indices: ArrayLike | None = None,
     title: str = "follow-the-lead",
     max_panels: int = 6,
@@ -480,7 +536,7 @@ def plot_follow(
         The motion.
     path : str or Path
         Output image file.
-    obstacles : Spheres, optional
+    obstacles : Spheres or Obstacles (spheres and meshes), optional
         Obstacles to draw, mm.
     indices : array_like of int, optional
         Configurations to show (default: every module step), at most ``max_panels``
@@ -510,7 +566,7 @@ def animate_follow(
     plan: FollowPlan,
     path: str | Path,
     *,
-    obstacles: Spheres | None = None,
+    obstacles: Spheres | Obstacles | None = None,
     fps: int = 8,
     title: str = "follow-the-lead",
 ) -> None:
@@ -522,7 +578,7 @@ def animate_follow(
         The motion; one frame per configuration.
     path : str or Path
         Output ``.gif`` file.
-    obstacles : Spheres, optional
+    obstacles : Spheres or Obstacles (spheres and meshes), optional
         Obstacles to draw, mm.
     fps : int
         Frames per second.
@@ -535,9 +591,8 @@ def animate_follow(
     clip = _clip_kw()
     fig, ax = new_3d_axes(title, figsize=(6, 5))
     ax.plot(*plan.path.T, "--", color="0.5", lw=1, **clip)
-    if obstacles is not None and len(obstacles):
-        draw_spheres(ax, obstacles.centers, obstacles.radii)
-    _follow_view(ax, plan, obstacles)
+    extent = draw_obstacles(ax, obstacles, names=False) if obstacles is not None else np.zeros((0, 3))
+    _follow_view(ax, plan, extent)
     (body,) = ax.plot([], [], [], "-o", color="C0", lw=2.2, ms=2.5, **clip)
     (trace,) = ax.plot([], [], [], "-", color="tab:orange", lw=1, **clip)
     label = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=8)
@@ -566,7 +621,7 @@ def draw_path_result(
     robot: Robot,
     result: PathResult,
     *,
-    obstacles: Spheres | None = None,
+    obstacles: Spheres | Obstacles | None = None,
     path_points: ArrayLike | None = None,
     color: str = "C0",
     collide_color: str = "tab:red",
@@ -582,7 +637,7 @@ def draw_path_result(
         The chain.
     result : snakeik.motion.path.PathResult
         The run; postures that collide are drawn in ``collide_color``.
-    obstacles : Spheres, optional
+    obstacles : Spheres or Obstacles (spheres and meshes), optional
         Obstacles to draw, mm.
     path_points : array_like, shape (k, 3), optional
         The dense closed path, mm.
@@ -598,8 +653,7 @@ def draw_path_result(
     ndarray, shape (p, 3)
         Points that must be in view (targets, base, obstacle extents), mm.
     """
-    if obstacles is not None and len(obstacles):
-        draw_spheres(ax, obstacles.centers, obstacles.radii, names=obstacles.names)
+    extent = draw_obstacles(ax, obstacles) if obstacles is not None else np.zeros((0, 3))
     if path_points is not None:
         p = np.asarray(path_points, float)
         closed = np.vstack([p, p[:1]])
@@ -619,11 +673,7 @@ def draw_path_result(
             alpha=0.8,
             label=label if i == 0 else None,
         )
-    pts = [tg, np.asarray(robot.base_pose[:3, 3])[None]]
-    if obstacles is not None and len(obstacles):
-        pts.append(obstacles.centers + obstacles.radii[:, None])
-        pts.append(obstacles.centers - obstacles.radii[:, None])
-    return np.vstack(pts)
+    return np.vstack([tg, np.asarray(robot.base_pose[:3, 3])[None], extent])
 
 
 def plot_path_result(
@@ -631,7 +681,7 @@ def plot_path_result(
     result: PathResult,
     path: str | Path,
     *,
-    obstacles: Spheres | None = None,
+    obstacles: Spheres | Obstacles | None = None,
     path_points: ArrayLike | None = None,
     title: str = "",
 ) -> None:
@@ -645,7 +695,7 @@ def plot_path_result(
         The run.
     path : str or Path
         Output image file.
-    obstacles : Spheres, optional
+    obstacles : Spheres or Obstacles (spheres and meshes), optional
         Obstacles to draw, mm.
     path_points : array_like, shape (k, 3), optional
         The dense closed path, mm.
@@ -666,7 +716,7 @@ def plot_path_pair(
     avoided: PathResult,
     path: str | Path,
     *,
-    obstacles: Spheres | None = None,
+    obstacles: Spheres | Obstacles | None = None,
     path_points: ArrayLike | None = None,
     titles: tuple[str, str] = ("ordinary IK", "IK with collision avoidance"),
 ) -> None:
@@ -680,7 +730,7 @@ def plot_path_pair(
         The run without and with collision avoidance.
     path : str or Path
         Output image file.
-    obstacles : Spheres, optional
+    obstacles : Spheres or Obstacles (spheres and meshes), optional
         Obstacles to draw, mm.
     path_points : array_like, shape (k, 3), optional
         The dense closed path, mm.

@@ -14,7 +14,6 @@ from snakeik.cli._timing import (
     timing_options,
     wants_timing,
 )
-from snakeik.safety.obstacles import Spheres
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
@@ -149,7 +148,7 @@ def _save_figures(args: argparse.Namespace, r: _FollowRun) -> None:
         plot_follow(
             r.plan,
             args.plot,
-            obstacles=Spheres.coerce(r.follow_scene.obstacles),
+            obstacles=r.follow_scene.obstacles,
             title=f"follow-the-lead: {r.robot.name} in {r.label}",
         )
     if args.animate:
@@ -158,7 +157,7 @@ def _save_figures(args: argparse.Namespace, r: _FollowRun) -> None:
         animate_follow(
             r.plan,
             args.animate,
-            obstacles=Spheres.coerce(r.follow_scene.obstacles),
+            obstacles=r.follow_scene.obstacles,
             title=f"{r.robot.name} in {r.label}",
         )
 

@@ -18,7 +18,6 @@ from snakeik.cli._timing import (
     wants_timing,
 )
 from snakeik.ik.result import Status
-from snakeik.safety.obstacles import Spheres
 
 if TYPE_CHECKING:
     from snakeik.model.robot import Robot
@@ -151,7 +150,7 @@ def _save_plot(args: argparse.Namespace, r: _PathRun) -> None:
         r.robot,
         r.result,
         args.plot,
-        obstacles=Spheres.coerce(r.scene.obstacles),
+        obstacles=r.scene.obstacles,
         path_points=r.scene.path.dense(),
         title=f"{r.scene.name}: {args.method}, {'avoid' if args.avoid else 'plain'}",
     )
