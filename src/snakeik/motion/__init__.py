@@ -2,7 +2,8 @@
 plan, lead, metrics, scenes), curves (:mod:`~snakeik.motion.curves`), and motion in time: time
 parametrisation (:mod:`~snakeik.motion.timing`), collision-free planning (:mod:`~snakeik.motion.planning`,
 :mod:`~snakeik.motion.cspace`, :mod:`~snakeik.motion.planner_snakeik`, :mod:`~snakeik.motion.planner_ompl`)
-and streaming IK for teleoperation (:mod:`~snakeik.motion.teleop`).
+and streaming IK for teleoperation (:mod:`~snakeik.motion.teleop`; keeping the tool aimed:
+:mod:`~snakeik.motion.aim_teleop`).
 
 ``snakeik.motion.plan``, ``Teleop``, ``time_parametrize`` and their result types are attributes of this
 package, imported on first access (so ``import snakeik.motion`` stays cheap).
@@ -22,6 +23,8 @@ _SUBMODULES = (
     "planner_snakeik",
     "planner_ompl",
     "teleop",
+    "aim_teleop",
+    "aim_path",
 )
 #: Names re-exported from the submodules, imported on first access.
 _EXPORTS = {
@@ -35,6 +38,7 @@ _EXPORTS = {
     "Teleop": "teleop",
     "TeleopStatus": "teleop",
     "TeleopStep": "teleop",
+    "AimTeleop": "aim_teleop",
 }
 
 __all__ = sorted(_EXPORTS)

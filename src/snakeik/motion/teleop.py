@@ -64,7 +64,7 @@ from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 if TYPE_CHECKING:
     from snakeik.safety.meshes import MeshObstacle
 
-__all__ = ["Teleop", "TeleopStatus", "TeleopStep", "limit_speed"]
+__all__ = ["Teleop", "TeleopStatus", "TeleopStep", "clamp_tick", "limit_speed"]
 
 Array = NDArray[np.float64]
 
@@ -101,6 +101,64 @@ def limit_speed(room: float, adt: float, dt: float) -> float:
     elif (m + 1) * (m + 2) * 0.5 <= R:
         m += 1
     return adt * (m * 0.5 + R / (m + 1))
+
+
+def clamp_tick(
+    q: list[float],
+    v: list[float],
+    goal: list[float],
+    prev_goal: list[float],
+    vmax: list[float],
+    adt: list[float],
+    lo: list[float],
+    hi: list[float],
+    dt: float,
+) -> tuple[list[float], list[float], bool]:
+    """One tick of the velocity/acceleration clamp toward ``goal`` (the Python tick; ``cpp/src/teleop.cpp``
+    is the compiled one): per joint the largest speed from which it still stops at the goal and before its
+    limit (:func:`limit_speed`), plus the goal's own speed where it moves away (feed-forward), capped by
+    ``vmax`` and changed by at most ``adt`` per tick.
+
+    Returns ``(q, v, limited)``: the new command and velocity (per joint, rad and rad/s; a prismatic
+    joint in mm and mm/s alike) and whether some joint did not land on its goal.
+    """
+    new_q: list[float] = []
+    new_v: list[float] = []
+    limited = False
+    for i in range(len(q)):
+        qi, vi, gi = q[i], v[i], goal[i]
+        vm, a_dt = vmax[i], adt[i]
+        e = gi - qi
+        ae = abs(e)
+        # largest speed from which the joint still stops at the goal (discrete-time braking) ...
+        vs = a_dt * (math.sqrt(0.25 + 2.0 * ae / (a_dt * dt)) - 0.5) if ae > 0.0 else 0.0
+        # ... plus the goal's own speed where it moves away along e (velocity feed-forward: a moving
+        # goal is tracked without a lag; when it stops, the clamp brakes from there)
+        vff = (gi - prev_goal[i]) / dt
+        vff = vff if e >= 0.0 else -vff
+        if vff > 0.0:
+            vs = vs + min(vff, vm)
+        vd = min(vm, vs, ae / dt)
+        vd = vd if e >= 0.0 else -vd
+        # ... and before the joint limit in the direction of motion (none beyond an infinite limit)
+        room = (hi[i] - qi) if vd > 0.0 else (qi - lo[i])
+        if math.isfinite(room):
+            vl = limit_speed(room, a_dt, dt)
+            if abs(vd) > vl:
+                vd = vl if vd > 0.0 else -vl
+        vn = min(max(vd, vi - a_dt), vi + a_dt)
+        vn = min(max(vn, -vm), vm)
+        if vn != vd:
+            limited = True
+        qn = qi + vn * dt
+        if vn == vd and ae <= vm * dt and abs(vd) * dt >= ae:
+            qn = gi  # lands on the goal this tick (the same step, without rounding)
+        qn = min(max(qn, lo[i]), hi[i])  # (an ulp past a limit after braking exactly to it)
+        new_q.append(qn)
+        new_v.append((qn - qi) / dt)
+        if abs(qn - gi) > 1e-12:
+            limited = True
+    return new_q, new_v, limited
 
 
 class TeleopStatus(IntEnum):
@@ -459,43 +517,9 @@ class Teleop:
         goal, err = self._ik(target)
         reachable = err <= EXACT_TOL_MM
         q, v = self._q, self._v
-        dt = self.dt
-        new_q = []
-        new_v = []
-        limited = False
-        prev_goal = self._goal
-        for i in range(len(q)):
-            qi, vi, gi = q[i], v[i], goal[i]
-            vm, adt = self._vmax[i], self._adt[i]
-            e = gi - qi
-            ae = abs(e)
-            # largest speed from which the joint still stops at the goal (discrete-time braking) ...
-            vs = adt * (math.sqrt(0.25 + 2.0 * ae / (adt * dt)) - 0.5) if ae > 0.0 else 0.0
-            # ... plus the goal's own speed where it moves away along e (velocity feed-forward: a moving
-            # goal is tracked without a lag; when it stops, the clamp brakes from there)
-            vff = (gi - prev_goal[i]) / dt
-            vff = vff if e >= 0.0 else -vff
-            if vff > 0.0:
-                vs = vs + min(vff, vm)
-            vd = min(vm, vs, ae / dt)
-            vd = vd if e >= 0.0 else -vd
-            # ... and before the joint limit in the direction of motion
-            room = (self._hi[i] - qi) if vd > 0.0 else (qi - self._lo[i])
-            vl = limit_speed(room, adt, dt)
-            if abs(vd) > vl:
-                vd = vl if vd > 0.0 else -vl
-            vn = min(max(vd, vi - adt), vi + adt)
-            vn = min(max(vn, -vm), vm)
-            if vn != vd:
-                limited = True
-            qn = qi + vn * dt
-            if vn == vd and ae <= vm * dt and abs(vd) * dt >= ae:
-                qn = gi  # lands on the goal this tick (the same step, without rounding)
-            qn = min(max(qn, self._lo[i]), self._hi[i])  # (an ulp past a limit after braking exactly to it)
-            new_q.append(qn)
-            new_v.append((qn - qi) / dt)
-            if abs(qn - gi) > 1e-12:
-                limited = True
+        new_q, new_v, limited = clamp_tick(
+            q, v, goal, self._goal, self._vmax, self._adt, self._lo, self._hi, self.dt
+        )
         blocked = False
         if self._guard is not None and not self._safe(new_q, new_v):
             blocked = True
