@@ -78,3 +78,50 @@ def test_a_jump_is_reported_where_the_branch_cannot_continue():
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         aim_path(ROBOT, [[60.0, 0.0, 0.0], [61.0, 0.0, 0.0]], **kwargs)
+
+
+def test_cli_path_with_a_lesion(capsys):
+    """``snakeik path SCENE --lesion X Y Z``: every via-point aimed (checked by FK), its clearance reported,
+    exit 1 where a pose collides; --method paper refused."""
+    import json
+
+    from snakeik.cli import main
+    from snakeik.safety.collision import check_collisions
+    from snakeik.safety.scene import load_scene
+
+    lesion = np.array([60.0, 25.0, 80.0])
+    code = main(["path", "paper_fig9", "--lesion", *map(str, lesion), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    scene = load_scene("paper_fig9")
+    robot = scene.make_robot()
+    rows = doc["via_points"]
+    assert len(rows) == len(scene.path.via_points())
+    collides = False
+    for row in rows:
+        q, s = np.array(row["q_rad"]), row["insertion_mm"]
+        F = snakeik.fk_frames(robot.with_insertion(s), q)[-1]
+        target = np.array(row["target_mm"])
+        d = (lesion - target) / np.linalg.norm(lesion - target)
+        assert row["success"] and np.linalg.norm(F[:3, 3] - target) < 1e-6
+        assert np.arccos(min(1.0, float(F[:3, 0] @ d))) < 1e-6
+        rep = check_collisions(robot.with_insertion(s), q, scene.obstacles, link_radius=scene.link_radius)
+        assert row["min_clearance_mm"] == pytest.approx(float(rep.min_clearance_mm), abs=1e-9)
+        collides = collides or row["min_clearance_mm"] < 0.0
+    assert code == (1 if collides else 0)
+    assert main(["path", "paper_fig9", "--lesion", "60", "25", "80", "--method", "paper"]) == 2
+    assert "--method paper" in capsys.readouterr().err
+
+
+def test_an_8_link_module_keeps_a_lesion_in_aim():
+    robot = snakeik.preset("snake-4module")
+    q0 = np.full(robot.n, 0.2)
+    F = snakeik.fk_frames(robot, q0)[-1]
+    lesion = F[:3, 3] + 30.0 * F[:3, 0]
+    targets = F[:3, 3] + np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 2.0, 0.5]])
+    path = aim_path(robot, targets, lesion=lesion, reference=q0)
+    assert path.q.shape == (3, robot.n) and path.success.all() and path.jumps.size == 0
+    for k in range(3):
+        G = snakeik.fk_frames(robot.with_insertion(path.insertion[k]), path.q[k])[-1]
+        assert np.linalg.norm(G[:3, 3] - targets[k]) < 1e-6
+        d = (lesion - targets[k]) / np.linalg.norm(lesion - targets[k])
+        assert np.arccos(min(1.0, float(G[:3, 0] @ d))) < 1e-6

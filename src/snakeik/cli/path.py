@@ -67,6 +67,16 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     )
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D figure of postures, path and obstacles")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument(
+        "--lesion",
+        nargs=3,
+        type=number_arg,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="keep the tool pointing at this point, mm: each via-point's pose is position + direction "
+        "(the stage solved as a joint), continuous from the previous one; exit 1 if a via-point is not "
+        "aimed, collides or jumps",
+    )
     add_timing_arguments(p)
     p.set_defaults(run=run)
     return p
@@ -89,6 +99,8 @@ class _PathRun:
 def run(args: argparse.Namespace) -> int:
     check_output_file(args.output, "--output")  # refused before the path is computed
     check_output_file(args.plot, "--plot")
+    if args.lesion is not None:
+        return _run_aimed(args)
     r = _follow(args)
     traj = _timed(args, r) if wants_timing(args) else None
     if args.plot:
@@ -103,6 +115,95 @@ def run(args: argparse.Namespace) -> int:
     ok = r.result.collision_free and not r.result.unreachable
     if traj is not None:
         ok = ok and (len(r.scene.obstacles) == 0 or traj.collision_free)
+    return 0 if ok else 1
+
+
+def _run_aimed(args: argparse.Namespace) -> int:
+    """``--lesion``: the via-points with the tool pointing at the lesion (``snakeik.motion.aim_path``)."""
+    from snakeik.motion.aim_path import aim_path
+    from snakeik.safety.scene import load_scene
+
+    if args.method != "exact":
+        raise ValueError("--lesion aims with the exact solver: --method paper does not apply")
+    if args.plot:
+        raise ValueError("--plot draws position-only paths: not with --lesion")
+    scene = load_scene(args.scene)
+    robot = scene.make_robot()
+    targets = np.asarray(scene.path.via_points(), dtype=float)
+    lesion = np.asarray(args.lesion, dtype=float)
+    path = aim_path(robot, targets, lesion=lesion)
+    rho = args.link_radius if args.link_radius is not None else scene.link_radius
+    clear = np.full(len(targets), np.inf)
+    if len(scene.obstacles):
+        from snakeik.safety.collision import check_collisions
+
+        for k in range(len(targets)):
+            rep = check_collisions(
+                robot.with_insertion(float(path.insertion[k])), path.q[k], scene.obstacles, link_radius=rho
+            )
+            clear[k] = float(rep.min_clearance_mm)
+    traj = None
+    if wants_timing(args):
+        from snakeik.motion.timing import time_parametrize
+
+        traj = time_parametrize(
+            robot,
+            path.q,
+            limits=limits_from(args, robot.n),
+            obstacles=scene.obstacles,
+            link_radius=rho,
+            insertion=path.insertion,
+            **timing_options(args),  # type: ignore[arg-type]
+        )
+
+    def as_dict() -> dict[str, Any]:
+        return {
+            "scene": scene.name,
+            "robot": robot.name,
+            "lesion_mm": lesion.tolist(),
+            "via_points": [
+                {
+                    "target_mm": targets[k].tolist(),
+                    "direction": path.directions[k].tolist(),
+                    "q_rad": path.q[k].tolist(),
+                    "insertion_mm": float(path.insertion[k]),
+                    "error_mm": float(path.error_mm[k]),
+                    "error_rad": float(path.error_rad[k]),
+                    "success": bool(path.success[k]),
+                    "min_clearance_mm": float(clear[k]),
+                }
+                for k in range(len(targets))
+            ],
+            "step_rad": path.step_rad.tolist(),
+            "jumps": [int(k) for k in path.jumps],
+        }
+
+    def print_text() -> None:
+        print(
+            f"scene {scene.name}, robot {robot.name}: {len(targets)} via-points aimed at the lesion "
+            f"{fmt_vec(lesion, 2)} mm (stage solved)"
+        )
+        print(
+            f"{'P':>4} {'target (mm)':>26}  {'q (rad)':>40} {'stage mm':>9} {'err mm':>8} {'err rad':>8} "
+            f"{'clear mm':>9}"
+        )
+        for k in range(len(targets)):
+            print(
+                f"{'P' + str(k + 1):>4} {fmt_vec(targets[k], 2):>26}  {fmt_vec(path.q[k], 4):>40} "
+                f"{path.insertion[k]:9.3f} {path.error_mm[k]:8.2g} {path.error_rad[k]:8.2g} {clear[k]:9.2f}"
+                + ("" if path.success[k] else "  UNREACHABLE")
+                + ("  COLLISION" if clear[k] < 0.0 else "")
+            )
+        jumps = ", ".join(f"P{k + 1}-P{k + 2}" for k in path.jumps) or "none"
+        print(
+            f"aimed: {int(path.success.sum())}/{len(targets)} via-points; colliding via-points: "
+            f"{int((clear < 0.0).sum())}; joint jumps: {jumps}"
+        )
+
+    emit(args, traj, as_dict, print_text, "trajectory: {output} ({rows} rows)")
+    ok = bool(path.success.all()) and path.jumps.size == 0 and bool(np.all(clear >= 0.0))
+    if traj is not None:
+        ok = ok and (len(scene.obstacles) == 0 or traj.collision_free)
     return 0 if ok else 1
 
 

@@ -42,7 +42,7 @@ class AimPath:
 
     Attributes
     ----------
-    q : ndarray, shape (K, 4)
+    q : ndarray, shape (K, n)
         Joint angles per via-point, rad.
     insertion : ndarray, shape (K,)
         Stage position per via-point, mm.
@@ -75,7 +75,7 @@ class AimPath:
         """
         from snakeik.model.kinematics import fk_frames
 
-        qa = np.asarray(q, dtype=np.float64).reshape(-1, 4)
+        qa = np.asarray(q, dtype=np.float64).reshape(-1, robot.n)
         sa = np.asarray(insertion, dtype=np.float64).reshape(-1)
         aims = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
         out = np.empty(qa.shape[0])
@@ -107,14 +107,14 @@ def aim_path(
     Parameters
     ----------
     robot : Robot
-        A 4-link lead module (as :func:`snakeik.ik.aim.solve_aim`).
+        A lead module :func:`snakeik.ik.aim.solve_aim` takes (4 links, or 2n >= 6 links).
     targets : array_like, shape (K, 3)
         Tip via-points, mm (world frame).
     directions : array_like, shape (K, 3) or (3,), optional
         Tool directions (normalised here).  Give this or ``lesion``.
     lesion : array_like, shape (3,), optional
         A point to keep pointing at: the direction at each via-point is ``lesion - target``.
-    reference : array_like, shape (4,), optional
+    reference : array_like, shape (n,), optional
         Joint reference of the first via-point, rad (default zeros).
     reference_insertion : float, optional
         Stage reference of the first via-point, mm (default ``robot.insertion``).
@@ -148,7 +148,7 @@ def aim_path(
         dirs = np.broadcast_to(np.asarray(directions, dtype=np.float64), pts.shape)
     step_limit = check_positive(max_step_rad, "max_step_rad")
     k = pts.shape[0]
-    q = np.empty((k, 4))
+    q = np.empty((k, robot.n))
     s = np.empty(k)
     err, err_rad, ok = np.empty(k), np.empty(k), np.empty(k, dtype=bool)
     unit = np.empty((k, 3))
