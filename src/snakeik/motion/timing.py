@@ -92,6 +92,10 @@ END_MERGE = 1e-3
 FALLBACK_JERK_PER_S = 1000.0
 #: Relative margin the final check keeps below every limit (the samples meet limit * (1 - LIMIT_MARGIN)).
 LIMIT_MARGIN = 1e-6
+#: TOPP-RA runs on the limits times (1 - TOPP_MARGIN): it meets its constraints at the grid points only, so a
+#: time-optimal profile on the limits themselves passes them between grid points by ~1e-6 and needed a second
+#: sampling pass, stretched by ~1e-4; with this margin the first pass usually meets the check.
+TOPP_MARGIN = 1e-4
 #: Range every joint limit (velocity rad/s, acceleration rad/s^2, jerk rad/s^3) must lie in: below
 #: it the generators lose all precision (TOPP-RA returned a 0 s trajectory for vmax = 1e-300, ruckig
 #: raised), above it they are no limit at all; outside it ``ValueError``.
@@ -915,7 +919,11 @@ def time_parametrize(
         if method == "toppra":
             for sec in _blend_sections(y, tol / math.sqrt(dof)):
                 try:
-                    profiles.append(_toppra_profile(sec, vlim * weights, alim * weights))
+                    profiles.append(
+                        _toppra_profile(
+                            sec, vlim * weights * (1 - TOPP_MARGIN), alim * weights * (1 - TOPP_MARGIN)
+                        )
+                    )
                 except RuntimeError:
                     # TOPP-RA found no profile (a numerically degenerate section): stop at its
                     # via-points instead, rest to rest with a jerk limit far above the others
