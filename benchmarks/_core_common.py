@@ -1,4 +1,5 @@
-"""Shared by ``bench_core.py`` and ``agree_core.py``: the old numpy solver in a subprocess, the machine.
+"""Shared by the benchmarks: the old numpy solver in a subprocess (``bench_core.py``, ``agree_core.py``), the
+machine, and instruction counts of child runs under callgrind.
 
 The comparator is the pure-Python/numpy ``snakeik`` of main before the compiled core,
 commit 18157be, checked out as its own worktree::
@@ -131,3 +132,22 @@ def _cpu_model() -> str:
     except OSError:
         pass
     return platform.processor()
+
+
+def callgrind_total(script: str | os.PathLike, *args: str) -> int:
+    """Instructions of one run of ``python script args...`` under ``valgrind --tool=callgrind`` (noise-free;
+    OpenBLAS on one thread).  Benchmarks take the difference of two runs that differ only in a count."""
+    import re
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        cmd = [
+            "valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(script), *args,
+        ]  # fmt: skip
+        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+        m = re.search(r"^(?:summary|totals): (\d+)", out.read_text(errors="replace"), re.M)
+        if m is None:
+            raise RuntimeError(f"no instruction total in callgrind's output of {cmd}")
+        return int(m.group(1))

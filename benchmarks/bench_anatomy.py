@@ -37,14 +37,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _core_common import machine
+from _core_common import callgrind_total, machine
 
 import snakeik
 from snakeik.safety.meshes import MeshObstacle
@@ -177,9 +176,6 @@ def cg_child(kind: str, count: int, links: str) -> None:
 
 
 def bench_callgrind() -> dict[str, float]:
-    import re
-    import subprocess
-    import sys
     import tempfile
 
     mesh = bumpy(5)
@@ -188,19 +184,10 @@ def bench_callgrind() -> dict[str, float]:
         links = Path(tmp) / "links.npy"
         np.save(links, clear_links(mesh, 1200))
         for kind in ("exact", "field"):
-            totals = []
-            for count in (200, 1200):
-                f = Path(tmp) / f"cg.{kind}.{count}"
-                cmd = [
-                    "valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", sys.executable,
-                    str(Path(__file__).resolve()), "--cg-child", kind, str(count), str(links),
-                ]  # fmt: skip
-                subprocess.run(
-                    cmd, check=True, capture_output=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-                )
-                m = re.search(r"^(?:summary|totals): (\d+)", f.read_text(errors="replace"), re.M)
-                assert m is not None
-                totals.append(int(m.group(1)))
+            totals = [
+                callgrind_total(Path(__file__).resolve(), "--cg-child", kind, str(count), str(links))
+                for count in (200, 1200)
+            ]
             out[f"{kind}_instructions_per_link"] = (totals[1] - totals[0]) / 1000.0
     return out
 

@@ -28,11 +28,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import os
-import re
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -47,7 +43,7 @@ from snakeik.motion.follow.plan import LEAD_CHORD_FRACTION
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from _core_common import machine
+from _core_common import callgrind_total, machine
 from oracle_follow import chord_gap, first_crossing, gap_in_frame, surface_gap
 
 OUT = Path(__file__).resolve().parent / "results"
@@ -156,21 +152,8 @@ def cg_child(k: int, count: int) -> None:
 
 def callgrind(k: int) -> float:
     """Instructions per module step from Python: (I(N2) - I(N1)) / (N2 - N1) of child runs."""
-    totals = []
     counts = (40, 440)
-    with tempfile.TemporaryDirectory() as tmp:
-        for count in counts:
-            f = Path(tmp) / f"cg.{k}.{count}"
-            cmd = [
-                "valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", sys.executable,
-                str(Path(__file__).resolve()), "--cg-child", str(k), str(count),
-            ]  # fmt: skip
-            subprocess.run(
-                cmd, check=True, capture_output=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-            )
-            m = re.search(r"^(?:summary|totals): (\d+)", f.read_text(errors="replace"), re.M)
-            assert m is not None
-            totals.append(int(m.group(1)))
+    totals = [callgrind_total(Path(__file__).resolve(), "--cg-child", str(k), str(c)) for c in counts]
     return (totals[1] - totals[0]) / (counts[1] - counts[0])
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _core_common import callgrind_total
 
 import snakeik
 from snakeik.motion.teleop import Teleop, TeleopStatus
@@ -264,29 +265,13 @@ def cg_child(case: str, count: int) -> None:
 
 def callgrind() -> dict[str, float]:
     """Instructions per tick from Python: (I(2500 ticks) - I(500 ticks)) / 2000, one child run each."""
-    import re
-    import subprocess
-    import sys
-    import tempfile
 
     out: dict[str, float] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for i, case in enumerate(CG_CASES):
-            totals = []
-            for count in (500, 2500):
-                f = Path(tmp) / f"cg.{i}.{count}"
-                cmd = [
-                    "valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", sys.executable,
-                    str(Path(__file__).resolve()), "--cg-child", str(i), str(count),
-                ]  # fmt: skip
-                subprocess.run(
-                    cmd, check=True, capture_output=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-                )
-                m = re.search(r"^(?:summary|totals): (\d+)", f.read_text(errors="replace"), re.M)
-                assert m is not None
-                totals.append(int(m.group(1)))
-            out[case] = (totals[1] - totals[0]) / 2000.0
-            print(f"{case}: {out[case]:,.0f} instructions per tick", flush=True)
+    for i, case in enumerate(CG_CASES):
+        script = Path(__file__).resolve()
+        totals = [callgrind_total(script, "--cg-child", str(i), str(count)) for count in (500, 2500)]
+        out[case] = (totals[1] - totals[0]) / 2000.0
+        print(f"{case}: {out[case]:,.0f} instructions per tick", flush=True)
     return out
 
 

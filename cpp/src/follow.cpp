@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "branch_inline.hpp"
+#include "closest_ik.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace snakeik {
@@ -14,19 +14,6 @@ namespace {
 // doubles, after which a step changes neither).  Coordinates are mm of a path in a patient (far below 1e150 mm),
 // so the gaps' squares cannot overflow.
 constexpr int kBisections = 80;
-
-// x in frame T: R^T (p - o).
-inline void to_frame(const double* T, const double* p, double* x) noexcept {
-    const double dx = p[0] - T[3], dy = p[1] - T[7], dz = p[2] - T[11];
-    for (int j = 0; j < 3; ++j) x[j] = dx * T[0 + j] + dy * T[4 + j] + dz * T[8 + j];
-}
-
-// snakeik.ik.exact.options.reduce_reference of one angle: outside [lo, hi] reduced by whole turns.
-inline double reduce(double r, double lo, double hi) noexcept {
-    if (r > hi) return r - exact::kTwoPi * std::ceil((r - hi) / exact::kTwoPi);
-    if (r < lo) return r + exact::kTwoPi * std::ceil((lo - r) / exact::kTwoPi);
-    return r;
-}
 
 }  // namespace
 
@@ -70,7 +57,7 @@ void FollowLead::lead_frame(double s, const double* q, double* T) const noexcept
 FollowCrossing FollowLead::crossing(const double* T, double u) const noexcept {
     const auto gap = [&](const double* p) noexcept {
         double x[3];
-        to_frame(T, p, x);
+        detail::point_in_frame(T, p, x);
         if (cfg_.gap == FollowGap::Chord) return std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) - cfg_.gap_radius;
         const double rho = std::sqrt(x[0] * x[0] + x[1] * x[1]) - cfg_.gap_a1;
         return std::sqrt(rho * rho + x[2] * x[2]) - cfg_.gap_a2;
@@ -123,37 +110,13 @@ FollowCrossing FollowLead::crossing(const double* T, double u) const noexcept {
 void FollowLead::solve_lead(const double* T, const double* point, const double* reference, double* q_lead,
                             FollowAnswer& out) noexcept {
     double p[3];
-    to_frame(T, point, p);
-    const int nl = lead_links();
-    if (kind_ == FollowSolver::LongClosest) {
-        ClosestOptions opt;
-        opt.tol_mm = cfg_.tol_mm;
-        double q[kMaxLongLinks];
-        const LongAnswer a = solve_long_closest(long_, p, reference, opt, q, cfg_.long_steps);
-        std::copy(q, q + nl, q_lead);
-        out.error_mm = a.error_mm;
-        out.status = a.status;
-        return;
-    }
-    double ref[4];
-    for (int i = 0; i < nl; ++i) ref[i] = reduce(reference[i], short_.ref_lo[i], short_.ref_hi[i]);
-    ShortAnswer a;
-    if (kind_ == FollowSolver::ShortClosest) {
-        ClosestOptions opt;
-        opt.tol_mm = cfg_.tol_mm;
-        opt.tracking = true;
-        a = solve_short_closest(short_, p, ref, opt);
-    } else {
-        SearchOptions opt;
-        opt.criterion = cfg_.criterion;
-        opt.samples = cfg_.samples;
-        opt.tol_mm = cfg_.tol_mm;
-        opt.tracking = true;
-        a = solve_short_search(short_, limits_, p, ref, opt, work_);
-    }
-    std::copy(a.q, a.q + nl, q_lead);
-    out.error_mm = a.error_mm;
-    out.status = a.status;
+    detail::point_in_frame(T, point, p);
+    SearchOptions opt;
+    opt.criterion = cfg_.criterion;
+    opt.samples = cfg_.samples;
+    opt.tol_mm = cfg_.tol_mm;
+    detail::closest_ik(static_cast<detail::ClosestKind>(kind_), short_, limits_, long_, work_, opt, cfg_.long_steps,
+                       lead_links(), p, reference, q_lead, out.error_mm, out.status);
 }
 
 FollowAnswer FollowLead::solve_at(double s, double* q, double u, const double* reference) noexcept {

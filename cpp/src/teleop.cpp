@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "branch_inline.hpp"
+#include "closest_ik.hpp"
 
 namespace snakeik {
 namespace {
@@ -67,39 +68,14 @@ void Teleop::reset(const double* q0) noexcept {
 
 void Teleop::solve(const double* target_world, double* goal, double& err) noexcept {
     // the target in the base frame: R^T (p - o), as snakeik.ik.frames.points_to_base computes it
-    double p[3];
-    if (cfg_.base_identity) {
-        p[0] = target_world[0];
-        p[1] = target_world[1];
-        p[2] = target_world[2];
-    } else {
-        const double* T = cfg_.base_pose;
-        const double dx = target_world[0] - T[3], dy = target_world[1] - T[7], dz = target_world[2] - T[11];
-        for (int j = 0; j < 3; ++j) p[j] = dx * T[0 + j] + dy * T[4 + j] + dz * T[8 + j];
-    }
+    double p[3] = {target_world[0], target_world[1], target_world[2]};
+    if (!cfg_.base_identity) detail::point_in_frame(cfg_.base_pose, target_world, p);
     const double* ref = cfg_.reference_goal ? goal_ : q_;
-    if (kind_ == TeleopSolver::LongClosest) {
-        double r[kTeleopMaxJoints];
-        for (int i = 0; i < cfg_.n; ++i) r[i] = exact::detail::wrap_angle(ref[i]);  // the 2n-link solver's reference is wrapped
-        ClosestOptions opt;
-        opt.tol_mm = cfg_.tol_mm;
-        err = solve_long_closest(long_, p, r, opt, goal, cfg_.long_steps).error_mm;
-        return;
-    }
-    ShortAnswer ans;
-    if (kind_ == TeleopSolver::ShortClosest) {
-        ClosestOptions opt;
-        opt.tol_mm = cfg_.tol_mm;
-        opt.tracking = true;
-        ans = solve_short_closest(short_, p, ref, opt);
-    } else {
-        SearchOptions opt;
-        opt.tol_mm = cfg_.tol_mm;
-        opt.tracking = true;
-        ans = solve_short_search(short_, limits_, p, ref, opt, work_);
-    }
-    for (int i = 0; i < cfg_.n; ++i) goal[i] = ans.q[i];
-    err = ans.error_mm;
+    SearchOptions opt;
+    opt.tol_mm = cfg_.tol_mm;
+    Status status;
+    detail::closest_ik(static_cast<detail::ClosestKind>(kind_), short_, limits_, long_, work_, opt, cfg_.long_steps,
+                       cfg_.n, p, ref, goal, err, status);
 }
 
 double Teleop::stop_motion(const double* v) const noexcept {
