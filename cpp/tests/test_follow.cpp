@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "chains.hpp"
 #include "check.hpp"
 #include "snakeik/follow.hpp"
 #include "snakeik/kinematics.hpp"
@@ -19,23 +20,11 @@ using snakeik::Chain;
 using snakeik::FollowConfig;
 using snakeik::FollowLead;
 
-constexpr double kPi = 3.14159265358979323846;
+using snakeik_test::kPi;
+using snakeik_test::snake;
 constexpr double kL = 11.0 + 53.12;
 constexpr int kModules = 12;
 
-Chain snake(int modules) {
-    Chain c;
-    for (int k = 0; k < modules; ++k) {
-        c.a.insert(c.a.end(), {11.0, 53.12});
-        c.alpha.insert(c.alpha.end(), {-kPi / 2, kPi / 2});
-    }
-    const std::size_t n = c.a.size();
-    c.d.assign(n, 0.0);
-    c.theta_offset.assign(n, 0.0);
-    c.lower.assign(n, -kPi);
-    c.upper.assign(n, kPi);
-    return c;
-}
 
 // 100 mm straight along +x from the origin, then a circle of radius 500 mm bending toward +y and down in z.
 void bent_path(std::vector<double>& path, std::vector<double>& cum) {

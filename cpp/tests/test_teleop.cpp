@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "chains.hpp"
 #include "check.hpp"
 #include "snakeik/kinematics.hpp"
 #include "snakeik/teleop.hpp"
@@ -19,21 +20,9 @@ using snakeik::Teleop;
 using snakeik::TeleopConfig;
 using snakeik::TeleopStatus;
 
-constexpr double kPi = 3.14159265358979323846;
+using snakeik_test::kPi;
+using snakeik_test::snake;
 
-Chain snake(int modules, double half) {
-    Chain c;
-    for (int k = 0; k < modules; ++k) {
-        c.a.insert(c.a.end(), {11.0, 53.12});
-        c.alpha.insert(c.alpha.end(), {-kPi / 2, kPi / 2});
-    }
-    const std::size_t n = c.a.size();
-    c.d.assign(n, 0.0);
-    c.theta_offset.assign(n, 0.0);
-    c.lower.assign(n, -half);
-    c.upper.assign(n, half);
-    return c;
-}
 
 TeleopConfig config(const Chain& c) {
     TeleopConfig cfg;
