@@ -642,3 +642,80 @@ def test_mesh_organs_are_drawn_as_their_surfaces_with_clearance() -> None:
             session.robot, session.view.q, scene.obstacles, link_radius=session.link_radius
         )
         assert session.view.min_clearance_mm == pytest.approx(float(want.min_clearance_mm), abs=1e-9)
+
+
+def _aim_pose(robot, q, s):
+    F = np.asarray(snakeik.fk_frames(robot.with_insertion(s), q))[-1]
+    return F[:3, 3], F[:3, 0]
+
+
+def _angle(a, b) -> float:
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
+
+
+def test_aiming_the_tool_solves_position_and_direction_with_the_stage() -> None:
+    """Aim mode (docs/aiming.md): a target and a direction give a pose whose tip and tool axis are on them
+    (by FK of the robot with its stage moved); aiming off returns to position-only IK; bad directions and
+    robots the aim solver does not take are refused."""
+    session = ViewerSession.from_input(load_input("paper_fig9"))
+    robot = session.robot
+    target, axis = _aim_pose(robot, np.array([0.3, -0.5, 0.7, 0.2]), 5.0)
+    session.set_target(target)
+    v = session.set_direction(axis * 3.0)  # normalised
+    assert v.reached and v.status == "REACHED"
+    tip, got = _aim_pose(robot, v.q, v.insertion)
+    assert np.linalg.norm(tip - target) < 1e-6 and _angle(got, axis) < 1e-6
+    np.testing.assert_allclose(v.direction, axis, atol=1e-12)
+    assert v.error_rad < 1e-6 and v.as_dict()["direction"] == pytest.approx(axis.tolist())
+    # a new target keeps the direction
+    t2 = target + np.array([0.5, -0.3, 0.2])
+    v2 = session.set_target(t2)
+    tip2, got2 = _aim_pose(robot, v2.q, v2.insertion)
+    assert v2.reached and np.linalg.norm(tip2 - t2) < 1e-6 and _angle(got2, axis) < 1e-6
+    # a direction the tool cannot take at that target says so, with its errors
+    v4 = session.set_direction(-axis)
+    assert v4.reached or "aim missed" in v4.message
+    v3 = session.set_direction(None)
+    assert v3.direction is None and v3.reached and v3.error_rad == 0.0
+    for bad in ([0.0, 0.0, 0.0], [True, 0.0, 0.0], [1.0, 2.0], "x"):
+        with pytest.raises(RefusedValue):
+            session.set_direction(bad)
+    two = ViewerSession(snakeik.preset("paper-2link"))
+    with pytest.raises(RefusedValue, match="aiming is not available"):
+        two.set_direction([1.0, 0.0, 0.0])
+
+
+def test_the_aim_gizmo_sets_the_direction() -> None:
+    """The rotation gizmo at the target: shown while aiming with its x axis on the direction; dragging it
+    (its quaternion, as the browser sends it) re-aims the tool."""
+    from types import SimpleNamespace
+
+    from snakeik.viewer.app import ViewerApp
+    from snakeik.viewer.geometry import MM_TO_SCENE, frame_with_x, wxyz_to_rotation
+
+    session = ViewerSession.from_input(load_input("paper_fig9"))
+    robot = session.robot
+    target, axis = _aim_pose(robot, np.array([0.3, -0.5, 0.7, 0.2]), 5.0)
+    with ViewerApp(session, port=0) as app:
+        assert not app.h_aim.visible
+        app.submit("target", target)
+        app.submit("direction", axis)
+        assert app.wait_idle()
+        assert app.h_aim.visible
+        np.testing.assert_allclose(np.asarray(app.h_aim.position) / MM_TO_SCENE, target, atol=1e-3)
+        np.testing.assert_allclose(wxyz_to_rotation(app.h_aim.wxyz)[:, 0], axis, atol=1e-9)
+        # drag: a slightly turned frame
+        turned = axis + np.array([0.0, 0.05, -0.03])
+        turned /= np.linalg.norm(turned)
+        event = SimpleNamespace(
+            client=object(), target=SimpleNamespace(wxyz=rotation_to_wxyz(frame_with_x(turned)))
+        )
+        app._on_aim_gizmo(event)
+        assert app.wait_idle()
+        v = session.view
+        np.testing.assert_allclose(v.direction, turned, atol=1e-9)
+        tip, got = _aim_pose(robot, v.q, v.insertion)
+        assert v.reached and np.linalg.norm(tip - target) < 1e-6 and _angle(got, turned) < 1e-6
+        app.submit("direction", None)
+        assert app.wait_idle()
+        assert not app.h_aim.visible and session.view.direction is None

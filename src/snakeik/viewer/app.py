@@ -38,15 +38,17 @@ from snakeik.viewer.geometry import (
     MM_TO_SCENE,
     capsule_instances,
     frame_camera,
+    frame_with_x,
     rotation_to_wxyz,
     unit_cylinder,
     unit_sphere,
+    wxyz_to_rotation,
 )
 from snakeik.viewer.latest import LatestQueue, Request
 from snakeik.viewer.png import write_png
 from snakeik.viewer.results import Playback
 from snakeik.viewer.session import BRANCHES, View, ViewerSession
-from snakeik.viewer.validate import RefusedValue, check_choice, check_number, check_target
+from snakeik.viewer.validate import RefusedValue, check_choice, check_direction, check_number, check_target
 
 __all__ = ["LOCAL_HOSTS", "ViewerApp", "import_viser"]
 
@@ -346,6 +348,17 @@ class ViewerApp:
             depth_test=False,
         )
         self.h_gizmo.on_update(self._on_gizmo)
+        # aiming the tool (docs/aiming.md): a rotation gizmo at the target whose x axis is the tool direction
+        self.h_aim = scene.add_transform_controls(
+            "/target/aim",
+            scale=cam.radius * 0.25,
+            disable_axes=True,
+            disable_sliders=True,
+            position=t0 * MM_TO_SCENE,
+            depth_test=False,
+            visible=False,
+        )
+        self.h_aim.on_update(self._on_aim_gizmo)
         self._build_gui(gui, t0)
 
     def _build_gui(self, gui: Any, t0: NDArray[np.float64]) -> None:
@@ -376,6 +389,11 @@ class ViewerApp:
             if s.robot.n > 4:
                 self.h_lead_box = gui.add_checkbox("lead module only", False, hint="IK moves the last module")
                 self.h_lead_box.on_update(self._on_flag("lead_only"))
+        with gui.add_folder("Aim the tool"):
+            self.h_aim_box = gui.add_checkbox(
+                "aim (position + direction)", False, hint="drag the rotation gizmo at the target: its x axis"
+            )
+            self.h_aim_box.on_update(self._on_aim_box)
         self.h_status = gui.add_markdown("")
         self.h_message = gui.add_markdown("")
         with gui.add_folder("Show"):
@@ -427,6 +445,27 @@ class ViewerApp:
                 raise RefusedValue(f"gizmo position must be three numbers, got a bool in {raw!r:.60}")
             pos = np.asarray(raw, dtype=float)
             self.submit("target", pos / MM_TO_SCENE, source="gizmo")
+        except (RefusedValue, TypeError, ValueError) as exc:
+            self._refuse(exc)
+
+    def _on_aim_box(self, event: Any) -> None:
+        if getattr(event, "client", None) is None:
+            return
+        try:
+            if self.h_aim_box.value:  # start from the tool axis shown
+                self.submit("direction", self.session.view.frames[-1][:3, 0].tolist())
+            else:
+                self.submit("direction", None)
+        except (RefusedValue, TypeError, ValueError) as exc:
+            self.h_aim_box.value = False
+            self._refuse(exc)
+
+    def _on_aim_gizmo(self, event: Any) -> None:
+        if getattr(event, "client", None) is None:
+            return
+        try:
+            R = wxyz_to_rotation(np.asarray(event.target.wxyz, dtype=float))
+            self.submit("direction", R[:, 0].tolist(), source="gizmo")
         except (RefusedValue, TypeError, ValueError) as exc:
             self._refuse(exc)
 
@@ -510,7 +549,8 @@ class ViewerApp:
 
         Kinds: ``"target"`` (3 numbers, mm), ``"theta1"`` (rad), ``"method"``,
         ``"criterion"``, ``"branch"``, ``"ghosts"``, ``"lead_only"`` (bool), ``"time"`` (s),
-        ``"q"`` (n angles, rad; with ``insertion`` mm as ``(q, insertion)``).
+        ``"q"`` (n angles, rad; with ``insertion`` mm as ``(q, insertion)``), ``"direction"`` (3 numbers:
+        aim the tool along them, the stage solved too; None: stop aiming).
 
         Raises
         ------
@@ -537,6 +577,8 @@ class ViewerApp:
         elif kind == "q":
             if not isinstance(value, tuple) or len(value) != 2:
                 raise RefusedValue("q requests are (q (n,) rad, insertion mm or None)")
+        elif kind == "direction":
+            value = (None if value is None else check_direction(value), source)
         else:
             raise RefusedValue(f"unknown request kind {kind!r:.40}")
         self.queue.put(kind, value)
@@ -585,6 +627,9 @@ class ViewerApp:
                 elif req.kind == "q":
                     q, ins = cast("tuple[NDArray[np.float64], float | None]", req.value)
                     self._push(s.set_q(q, ins))
+                elif req.kind == "direction":
+                    d, source = cast("tuple[NDArray[np.float64] | None, str]", req.value)
+                    self._push(s.set_direction(d), sync_aim=source != "gizmo")
                 self.message = ""
                 self.h_message.content = ""
             lat = time.perf_counter() - req.queued_at
@@ -664,7 +709,9 @@ class ViewerApp:
         colors[v.link_collides] = _HIT_RGB
         return colors
 
-    def _push(self, v: View, *, sync_fields: bool = True, sync_gizmo: bool = True) -> None:
+    def _push(
+        self, v: View, *, sync_fields: bool = True, sync_gizmo: bool = True, sync_aim: bool = True
+    ) -> None:
         """Send ``v`` to the browser(s): robot, target, status (one batch of messages)."""
         s = self.session
         caps = capsule_instances(v.joints_mm, s.link_radius)
@@ -680,6 +727,7 @@ class ViewerApp:
             if self.h_tool.visible:
                 self.h_tool.points = self._tool_segment(v)
             self._push_target(v, sync_fields, sync_gizmo)
+            self._push_aim(v, sync_aim)
             self._push_ghosts(v)
             self._push_text(v)
         self.updates += 1
@@ -713,6 +761,17 @@ class ViewerApp:
         else:
             self.h_nearest.visible = False
             self.h_miss.visible = False
+
+    def _push_aim(self, v: View, sync: bool) -> None:
+        """The direction gizmo: shown at the target while aiming, its x axis the direction asked for."""
+        aiming = v.direction is not None and v.target is not None
+        self.h_aim.visible = aiming
+        if not aiming:
+            return
+        assert v.direction is not None and v.target is not None
+        self.h_aim.position = v.target * MM_TO_SCENE
+        if sync:
+            self.h_aim.wxyz = rotation_to_wxyz(frame_with_x(v.direction))
 
     def _push_ghosts(self, v: View) -> None:
         g = v.ghosts_mm

@@ -22,10 +22,12 @@ __all__ = [
     "Mesh",
     "capsule_instances",
     "frame_camera",
+    "frame_with_x",
     "quat_z_to",
     "rotation_to_wxyz",
     "unit_cylinder",
     "unit_sphere",
+    "wxyz_to_rotation",
 ]
 
 #: Scene units per mm: the viewer's scene is in metres.
@@ -111,6 +113,33 @@ def rotation_to_wxyz(rot: ArrayLike) -> NDArray[np.float64]:
     z = np.copysign(z, R[..., 1, 0] - R[..., 0, 1])
     q = np.stack([w, x, y, z], axis=-1)
     return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+def wxyz_to_rotation(wxyz: ArrayLike) -> NDArray[np.float64]:
+    """The rotation matrix (3, 3) of a quaternion ``(w, x, y, z)`` (normalised here)."""
+    q = np.asarray(wxyz, dtype=float).reshape(4)
+    norm = float(np.linalg.norm(q))
+    if not norm > 0.0 or not np.isfinite(norm):
+        raise ValueError(f"wxyz must be a nonzero finite quaternion, got {q.tolist()}")
+    w, x, y, z = q / norm
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def frame_with_x(direction: ArrayLike) -> NDArray[np.float64]:
+    """A rotation (3, 3) whose first column is the unit ``direction`` (the others: a right-handed completion
+    from the world axis least aligned with it)."""
+    x = np.asarray(direction, dtype=float).reshape(3)
+    x = x / np.linalg.norm(x)
+    helper = np.eye(3)[int(np.argmin(np.abs(x)))]
+    y = np.cross(helper, x)
+    y /= np.linalg.norm(y)
+    return np.stack([x, y, np.cross(x, y)], axis=1)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +40,14 @@ from snakeik.model.validate import as_joints
 from snakeik.safety.collision import check_collisions
 from snakeik.safety.obstacles import Obstacles, Spheres
 from snakeik.viewer.results import Playback, ViewerInput, check_playback
-from snakeik.viewer.validate import RefusedValue, check_choice, check_number, check_target, target_bound_mm
+from snakeik.viewer.validate import (
+    RefusedValue,
+    check_choice,
+    check_direction,
+    check_number,
+    check_target,
+    target_bound_mm,
+)
 
 __all__ = ["BRANCHES", "GHOST_POSTURES", "View", "ViewerSession"]
 
@@ -97,6 +104,10 @@ class View:
         Joint points of the ghost postures (self-motion fan), mm.
     lead_start : int
         First joint solved by IK (0, or ``n - 4`` for a snake).
+    direction : ndarray, shape (3,) or None
+        The tool direction asked for when aiming (unit, world frame), else None.
+    error_rad : float
+        Angle between the tool axis and ``direction``, rad (0 when not aiming).
     message : str
         A note for the page (a refused value, a method that cannot solve the robot).
     """
@@ -120,6 +131,8 @@ class View:
     branch: int | None = None
     ghosts_mm: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0, 3)))
     lead_start: int = 0
+    direction: NDArray[np.float64] | None = None
+    error_rad: float = 0.0
     message: str = ""
 
     def as_dict(self) -> dict[str, object]:
@@ -142,6 +155,8 @@ class View:
             "theta1": self.theta1,
             "branch": self.branch,
             "ghosts": int(self.ghosts_mm.shape[0]),
+            "direction": None if self.direction is None else self.direction.tolist(),
+            "error_rad": self.error_rad,
             "message": self.message,
         }
 
@@ -221,6 +236,8 @@ class ViewerSession:
         self.ghosts = False
         #: a snake's IK moves its lead module only (the exact self-motion is the lead's)
         self.lead_only = False
+        #: aiming the tool (docs/aiming.md): the unit direction its axis must point along, or None
+        self.direction: NDArray[np.float64] | None = None
         self._family: _Family | None = None
         self._lead_cache: tuple[bytes, Robot] | None = None
         #: (chain, method, options but the reference, the bound solver) of the last solve
@@ -387,6 +404,8 @@ class ViewerSession:
         is not a number, as in :func:`snakeik.solve`)."""
         target = check_target(value, self.target_bound_mm)
         self.target = target
+        if self.direction is not None:
+            return self._aim(target, self.direction)
         chain, start = self._lead_chain()
         opts = self._options(chain, start)
         ik = self._bound_solver(chain, opts)
@@ -416,6 +435,52 @@ class ViewerSession:
         self.view = self._view(
             res, solve_us=solve_us, chain=chain, start=start, family=family, nearest=nearest
         )
+        return self.view
+
+    def set_direction(self, value: object) -> View:
+        """Aim the tool along ``value`` (three numbers, normalised; world frame), or stop aiming (None).
+
+        While aiming, every target is solved for its position and this direction with the insertion stage
+        as a joint (:func:`snakeik.ik.aim.solve_aim`, closest to the pose shown), on robots the aim solver
+        takes (4-link and 2n-link lead modules).
+        """
+        if value is None:
+            self.direction = None
+            return self._resolve()
+        from snakeik.ik.aim import aim_reason
+
+        reason = aim_reason(self.robot)
+        if reason is not None:
+            raise RefusedValue(f"aiming is not available for this robot: {reason}")
+        self.direction = check_direction(value)
+        return self._resolve()
+
+    def _aim(self, target: NDArray[np.float64], direction: NDArray[np.float64]) -> View:
+        from snakeik.ik.aim import solve_aim
+
+        t0 = time.perf_counter()
+        res = solve_aim(
+            self.robot,
+            target,
+            direction,
+            reference=self.q,
+            reference_insertion=self.insertion,
+            obstacles=self.obstacles if len(self.obstacles) else None,
+            link_radius=self.link_radius,
+        )
+        solve_us = (time.perf_counter() - t0) * 1e6
+        self.q = np.asarray(res.q, dtype=float).reshape(self.robot.n).copy()
+        self.insertion = float(res.insertion)
+        reached = bool(res.success)
+        miss = f"aim missed: {float(res.error_mm):.3g} mm, {float(res.error_rad):.3g} rad"
+        v = self._view(
+            status=Status(int(res.status)).name,
+            reached=reached,
+            solve_us=solve_us,
+            nearest=None if reached else np.asarray(res.tip, dtype=float),
+            message="" if reached else miss,
+        )
+        self.view = replace(v, direction=direction.copy(), error_rad=float(res.error_rad))
         return self.view
 
     def set_theta1(self, value: object) -> View:

@@ -121,3 +121,29 @@ def check_choice(value: object, choices: Sequence[str], name: str) -> str:
     if not isinstance(value, str) or value not in choices:
         raise RefusedValue(f"{name} must be one of {list(choices)}, got {value!r:.40}")
     return value
+
+
+def check_direction(value: object) -> NDArray[np.float64]:
+    """A tool direction: three finite numbers, not all zero, returned as a unit vector.
+
+    Parameters
+    ----------
+    value : sequence of 3 numbers
+        What the browser (or a script) sent.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+
+    Raises
+    ------
+    RefusedValue
+        For anything else (bools included) or the zero vector.
+    """
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
+        raise RefusedValue(f"direction must be three numbers (dx, dy, dz), got {value!r:.60}")
+    d = np.array([check_number(v, "direction component") for v in value], dtype=float)
+    norm = float(np.linalg.norm(d))
+    if not norm > 0.0 or not math.isfinite(norm):
+        raise RefusedValue("direction must not be the zero vector")
+    return np.asarray(d / norm, dtype=float)
