@@ -468,8 +468,10 @@ class Teleop:
     # ------------------------------------------------------------------ one tick
     def _target(self, target: object) -> Array:
         """The validated world-frame target, shape (3,), mm (also kept for :attr:`tip_error_mm`)."""
+        fresh = False
         if type(target) is np.ndarray and target.shape == (3,) and target.dtype == np.float64:
             x, y, z = target.tolist()
+            fresh = target.flags.c_contiguous
         else:
             # as solve() does: booleans, strings and complex numbers are not coordinates (True is not 1 mm);
             # numpy turns [True, 0.0, 0.0] into floats, so a list or tuple is looked at element by element
@@ -484,7 +486,8 @@ class Teleop:
         if abs(x) > self._far or abs(y) > self._far or abs(z) > self._far:
             raise ValueError(f"target coordinates beyond {self._far:g} mm, got {[x, y, z]}")
         self._target_w = (x, y, z)
-        return np.array((x, y, z))
+        # a contiguous float64 array goes to the tick as it is (the tick only reads it: no copy per tick)
+        return target if fresh else np.array((x, y, z))  # type: ignore[return-value]
 
     def _ik(self, target_w: Array) -> tuple[list[float], float]:
         """(goal configuration, tip error mm) for a world-frame target ``(3,)`` mm."""
