@@ -14,6 +14,10 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kLevels = 30;        // ConfigChecker.edges_valid: 30 passes of splitting
+// The most clearance evaluations one edge may take: an edge grazing an obstacle at the required clearance
+// along a stretch would otherwise split without end (4 intervals per level); past this it is invalid (the safe
+// verdict).
+constexpr long kMaxEdgeSamples = 200000;
 constexpr std::size_t kMinEdgesPerThread = 64;
 
 void grow(const ConfigSpace& cs, EdgeWork& w) {
@@ -41,6 +45,7 @@ struct Edge {
     const double* b;
     double motion;  // mm of point motion over the whole edge
     EdgeWork& w;
+    long* budget;   // clearance evaluations left
 
     // Interval [s0, s1] with end clearances c0, c1 at splitting level `level`: certified (true) or not.
     bool certify(double s0, double s1, double c0, double c1, int level) const noexcept {
@@ -48,6 +53,8 @@ struct Edge {
         if (!(c0 + c1 - (s1 - s0) * motion < 2.0 * req)) return true;
         double s[5] = {s0, 0.0, 0.0, 0.0, s1};
         double c[5] = {c0, 0.0, 0.0, 0.0, c1};
+        *budget -= 3;
+        if (*budget < 0) return false;  // too many samples: not certified (safe)
         for (int k = 1; k <= 3; ++k) {
             s[k] = s0 + (0.25 * k) * (s1 - s0);
             c[k] = clearance_at(cs, a, b, s[k], w);
@@ -106,7 +113,8 @@ bool edge_valid(const ConfigSpace& cs, const double* a, const double* b, int ini
         w.c[static_cast<std::size_t>(i)] = clearance_at(cs, a, b, static_cast<double>(i) / k0, w);
         if (w.c[static_cast<std::size_t>(i)] < req) return false;
     }
-    const Edge e{cs, a, b, motion, w};
+    long budget = kMaxEdgeSamples;
+    const Edge e{cs, a, b, motion, w, &budget};
     for (int i = 0; i < k0; ++i) {
         const double s0 = static_cast<double>(i) / k0, s1 = static_cast<double>(i + 1) / k0;
         if (!e.certify(s0, s1, w.c[static_cast<std::size_t>(i)], w.c[static_cast<std::size_t>(i) + 1], 0))

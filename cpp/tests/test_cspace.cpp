@@ -1,7 +1,8 @@
 // Configurations and certified edges among spheres (snakeik/cspace.hpp): the clearance of a hand-placed
 // configuration equals the distance derived by hand; an edge that sweeps the chain through a sphere is invalid,
 // one that stays away is valid and clear at 4,000 samples along it; edges leaving the joint limits are invalid;
-// without obstacles only the limits count; batch rows equal single calls.
+// without obstacles only the limits count; batch rows equal single calls; an edge that grazes a sphere at the
+// required clearance is invalid in bounded time (the depth limit, or the sample budget just above it).
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -71,5 +72,19 @@ int main() {
     std::uint8_t got[3];
     snakeik::edges_valid_batch(cs, 3, a, b, 32, got, 2);
     for (int i = 0; i < 3; ++i) CHECK((got[i] != 0) == snakeik::edge_valid(cs, a + 2 * i, b + 2 * i, 32, w));
+    // an edge that keeps the clearance exactly at the requirement (joint 1 turns the chain about the axis of a
+    // sphere centred on it: every distance stays the same) never certifies: invalid, and in bounded time
+    snakeik::ConfigSpace graze = space();
+    graze.centers = {0.0, 0.0, 40.0};
+    graze.radii = {5.0};
+    const double g0[2] = {0.0, 0.3}, g1[2] = {2.0, 0.3};
+    graze.required_mm = snakeik::config_clearance(graze, g0, w);
+    CHECK(std::fabs(snakeik::config_clearance(graze, g1, w) - graze.required_mm) < 1e-9);
+    CHECK(!snakeik::edge_valid(graze, g0, g1, 32, w));
+    const double c = graze.required_mm;
+    graze.required_mm = c - 1e-9;  // certifiable only by intervals ~1e-9 of the edge: past the sample budget
+    CHECK(!snakeik::edge_valid(graze, g0, g1, 32, w));
+    graze.required_mm = c - 1e-3;  // a little room: certified
+    CHECK(snakeik::edge_valid(graze, g0, g1, 32, w));
     return snakeik_test::report("test_cspace");
 }

@@ -11,8 +11,10 @@
 // (it is 1-Lipschitz in the link end points, and no point of the chain moves more than sum_j |dq_j| R_j, R_j
 // the reach beyond joint j).  The edge starts with min(initial, ceil(motion / max(required, sweep_tol)))
 // intervals; an interval not certified is split in four, down to 29 levels; a sample below required_mm, or an
-// interval still not certified at the last level (the edge touches), makes the edge invalid.  The verdict is
-// the same whatever the order the intervals are visited in (Python visits them level by level).
+// interval still not certified at the last level (the edge touches), makes the edge invalid, and so does an
+// edge whose certification would take more than 200,000 clearance evaluations (one grazing an obstacle at the
+// required clearance along a stretch: the safe verdict).  Below that budget the verdict is the same whatever
+// the order the intervals are visited in (Python visited them level by level).
 //
 // No allocation per call (the scratch memory is the caller's EdgeWork), no exception, no global state.
 #pragma once
