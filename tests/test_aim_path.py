@@ -125,3 +125,38 @@ def test_an_8_link_module_keeps_a_lesion_in_aim():
         assert np.linalg.norm(G[:3, 3] - targets[k]) < 1e-6
         d = (lesion - targets[k]) / np.linalg.norm(lesion - targets[k])
         assert np.arccos(min(1.0, float(G[:3, 0] @ d))) < 1e-6
+
+
+def test_cli_path_with_a_lesion_by_clearance(capsys):
+    """``--aim-criterion clearance``: each via-point's pose is the aim solution farthest from the organs
+    (checked against every solution of ``aim_solutions``), still aimed (FK)."""
+    import json
+
+    from snakeik.cli import main
+    from snakeik.ik.aim import aim_solutions
+    from snakeik.safety.collision import check_collisions
+    from snakeik.safety.scene import load_scene
+
+    lesion = np.array([60.0, 25.0, 80.0])
+    main(["path", "paper_fig9", "--lesion", *map(str, lesion), "--aim-criterion", "clearance", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["criterion"] == "clearance"
+    scene = load_scene("paper_fig9")
+    robot = scene.make_robot()
+    rho = scene.link_radius
+    for row in doc["via_points"][:4]:
+        target = np.array(row["target_mm"])
+        d = (lesion - target) / np.linalg.norm(lesion - target)
+        sols = aim_solutions(robot, target, d)
+        best = max(
+            float(
+                check_collisions(
+                    robot.with_insertion(s), q, scene.obstacles, link_radius=rho
+                ).min_clearance_mm
+            )
+            for *q, s in sols
+        )
+        assert row["success"] and row["min_clearance_mm"] == pytest.approx(best, abs=1e-6)
+    with pytest.raises(SystemExit) as exc:  # argparse refuses a criterion it does not know
+        main(["path", "paper_fig9", "--lesion", "60", "25", "80", "--aim-criterion", "bogus"])
+    assert exc.value.code == 2

@@ -77,6 +77,12 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "(the stage solved as a joint), continuous from the previous one; exit 1 if a via-point is not "
         "aimed, collides or jumps",
     )
+    p.add_argument(
+        "--aim-criterion",
+        choices=("closest", "clearance"),
+        default="closest",
+        help="with --lesion: each pose closest to the previous one (default) or farthest from the organs",
+    )
     add_timing_arguments(p)
     p.set_defaults(run=run)
     return p
@@ -131,8 +137,18 @@ def _run_aimed(args: argparse.Namespace) -> int:
     robot = scene.make_robot()
     targets = np.asarray(scene.path.via_points(), dtype=float)
     lesion = np.asarray(args.lesion, dtype=float)
-    path = aim_path(robot, targets, lesion=lesion)
     rho = args.link_radius if args.link_radius is not None else scene.link_radius
+    clearance = args.aim_criterion == "clearance"
+    if clearance and not len(scene.obstacles):
+        raise ValueError("--aim-criterion clearance needs a scene with obstacles")
+    path = aim_path(
+        robot,
+        targets,
+        lesion=lesion,
+        criterion=args.aim_criterion,
+        obstacles=scene.obstacles if clearance else None,
+        link_radius=rho,
+    )
     clear = np.full(len(targets), np.inf)
     if len(scene.obstacles):
         from snakeik.safety.collision import check_collisions
@@ -161,6 +177,7 @@ def _run_aimed(args: argparse.Namespace) -> int:
             "scene": scene.name,
             "robot": robot.name,
             "lesion_mm": lesion.tolist(),
+            "criterion": args.aim_criterion,
             "via_points": [
                 {
                     "target_mm": targets[k].tolist(),
@@ -181,7 +198,7 @@ def _run_aimed(args: argparse.Namespace) -> int:
     def print_text() -> None:
         print(
             f"scene {scene.name}, robot {robot.name}: {len(targets)} via-points aimed at the lesion "
-            f"{fmt_vec(lesion, 2)} mm (stage solved)"
+            f"{fmt_vec(lesion, 2)} mm (stage solved, criterion {args.aim_criterion})"
         )
         print(
             f"{'P':>4} {'target (mm)':>26}  {'q (rad)':>40} {'stage mm':>9} {'err mm':>8} {'err rad':>8} "

@@ -26,7 +26,7 @@ from snakeik.model.angles import wrap_angle
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import LINK_RADIUS_MM
 from snakeik.model.validate import as_points, check_positive
-from snakeik.safety.obstacles import Spheres
+from snakeik.safety.obstacles import Obstacles, ObstaclesLike
 
 __all__ = ["DEFAULT_MAX_STEP_RAD", "AimPath", "aim_path"]
 
@@ -98,9 +98,10 @@ def aim_path(
     lesion: ArrayLike | None = None,
     reference: ArrayLike | None = None,
     reference_insertion: float | None = None,
-    obstacles: Spheres | tuple[ArrayLike, ArrayLike] | None = None,
+    obstacles: ObstaclesLike | Obstacles | None = None,
     link_radius: float = LINK_RADIUS_MM,
     max_step_rad: float = DEFAULT_MAX_STEP_RAD,
+    criterion: str = "closest",
 ) -> AimPath:
     """Solve via-points with a tool direction each, continuous from one to the next (module docstring).
 
@@ -118,12 +119,16 @@ def aim_path(
         Joint reference of the first via-point, rad (default zeros).
     reference_insertion : float, optional
         Stage reference of the first via-point, mm (default ``robot.insertion``).
-    obstacles : Spheres or (centers, radii), optional
-        Organs: each pose's clearance is measured (the choice stays "closest" for continuity).
+    obstacles : Spheres, Obstacles (spheres and meshes), a scene or (centers, radii), optional
+        Organs: what ``criterion="clearance"`` keeps away from.
     link_radius : float
         Capsule radius, mm.
     max_step_rad : float
         Joint change above which a step is reported as a jump, rad.
+    criterion : {"closest", "limits", "clearance"}
+        How each via-point's pose is chosen among its solutions: ``"closest"`` to the previous pose
+        (continuity, the default), or by :func:`snakeik.ik.aim.solve_aim`'s other criteria
+        (``"clearance"`` needs ``obstacles``; a change of branch then shows in ``jumps``).
 
     Returns
     -------
@@ -162,6 +167,7 @@ def aim_path(
             reference_insertion=ref_s,
             obstacles=obstacles,
             link_radius=link_radius,
+            criterion=criterion,
         )
         q[i], s[i] = res.q, float(res.insertion)
         err[i], err_rad[i], ok[i] = float(res.error_mm), float(res.error_rad), bool(res.success)
