@@ -128,3 +128,32 @@ def test_bad_input_names_the_argument(kwargs, step, match):
 def test_robots_the_aim_solver_does_not_take_are_refused():
     with pytest.raises(ValueError, match=r"(?i)aim|4-link|links"):
         AimTeleop(snakeik.preset("paper-2link"))
+
+
+def test_cli_teleop_with_a_lesion(tmp_path, capsys):
+    """``snakeik teleop --lesion``: the commands, stage included, settle on the aimed pose (checked by FK of
+    the last row); the error columns are the commanded pose's own; ``--scene`` is refused with it."""
+    import csv
+
+    from snakeik.cli import main
+
+    robot = snakeik.preset("paper-4link")
+    q_goal, s_goal = np.array([0.3, -0.5, 0.7, 0.2]), 3.0
+    tip, axis = pose(robot, q_goal, s_goal)
+    lesion = tip + 30.0 * axis
+    src = tmp_path / "targets.csv"
+    src.write_text("x,y,z\n" + "\n".join([",".join(map(repr, tip.tolist()))] * 3000) + "\n")
+    out = tmp_path / "commands.csv"
+    argv = ["teleop", "--input", str(src), "--output", str(out), "--lesion", *map(repr, lesion.tolist())]
+    assert main(argv) == 0
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 3000 and list(rows[0])[-6:] == [
+        "insertion", "status", "error_mm", "error_rad", "goal_error_mm", "goal_error_rad",
+    ]  # fmt: skip
+    last = rows[-1]
+    q = np.array([float(last[f"q{i + 1}"]) for i in range(4)])
+    got_tip, got_axis = pose(robot, q, float(last["insertion"]))
+    assert np.linalg.norm(got_tip - tip) < 1e-6 and angle(got_axis, lesion - tip) < 1e-6
+    assert last["status"] == "TRACKING" and float(last["error_mm"]) < 1e-6 and float(last["error_rad"]) < 1e-6
+    assert main([*argv, "--scene", "paper_fig9"]) == 2
+    assert "--lesion" in capsys.readouterr().err

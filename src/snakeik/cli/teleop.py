@@ -42,6 +42,15 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "--q0", type=number_arg, nargs="+", default=None, metavar="Q", help="start posture (default zeros)"
     )
     p.add_argument("--scene", default=None, metavar="SCENE", help="enforce clearance to this scene's organs")
+    p.add_argument(
+        "--lesion",
+        nargs=3,
+        type=number_arg,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="keep the tool pointing at this point, mm (snakeik.motion.AimTeleop: the insertion stage moves "
+        "too; adds the columns insertion, error_rad and goal_error_rad)",
+    )
     p.set_defaults(run=run)
     return p
 
@@ -59,10 +68,80 @@ def _stdin_targets(stream: IO[str]) -> Iterator[tuple[float, float, float]]:
         yield x, y, z
 
 
+def _targets(args: argparse.Namespace) -> Iterator[tuple[float, float, float]]:
+    if args.input == "-":
+        return _stdin_targets(sys.stdin)
+    from snakeik.cli.ik import read_targets
+
+    return (tuple(row) for row in read_targets(args.input).tolist())
+
+
+def _write(args: argparse.Namespace, emit: Any) -> None:
+    """``emit(out, flush)`` into ``--output`` (atomically) or stdout (flushed per row from stdin)."""
+    from snakeik.model.files import atomic_output
+
+    if args.output:
+        with atomic_output(args.output) as fh:
+            emit(fh, False)
+    else:
+        emit(sys.stdout, args.input == "-")
+
+
+def _run_aimed(args: argparse.Namespace, robot: Any, limits: Any) -> int:
+    """``--lesion``: :class:`snakeik.motion.AimTeleop`; the commanded pose's errors by FK."""
+    import numpy as np
+
+    from snakeik.model.kinematics import fk_frames
+    from snakeik.motion.aim_teleop import AimTeleop
+    from snakeik.motion.teleop import TeleopStatus
+
+    lesion = np.asarray(args.lesion, dtype=float)
+    tele = AimTeleop(robot, rate=args.rate, limits=limits, q0=args.q0, lesion=lesion)
+    header = [
+        "tick", "t", *(f"q{i + 1}" for i in range(robot.n)), "insertion", "status",
+        "error_mm", "error_rad", "goal_error_mm", "goal_error_rad",
+    ]  # fmt: skip
+    counts = {s: 0 for s in TeleopStatus}
+
+    def emit(out: IO[str], flush: bool) -> None:
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow(header)
+        for target in _targets(args):
+            p = np.array(target, dtype=float)
+            q = tele.step(p)
+            counts[tele.status] += 1
+            F = fk_frames(robot.with_insertion(tele.insertion), q)[-1]
+            d = lesion - p
+            d /= np.linalg.norm(d)
+            ang = float(np.arctan2(np.linalg.norm(np.cross(F[:3, 0], d)), float(F[:3, 0] @ d)))
+            w.writerow(
+                [
+                    tele.ticks,
+                    repr(tele.ticks / tele.rate),
+                    *(repr(v) for v in q.tolist()),
+                    repr(tele.insertion),
+                    tele.status.name,
+                    f"{np.linalg.norm(F[:3, 3] - p):.6g}",
+                    f"{ang:.6g}",
+                    f"{tele.error_mm:.6g}",
+                    f"{tele.error_rad:.6g}",
+                ]
+            )
+            if flush:
+                out.flush()
+
+    _write(args, emit)
+    summary = ", ".join(f"{s.name} {c}" for s, c in counts.items())
+    print(
+        f"snakeik teleop: {tele.ticks} ticks at {tele.rate:g} Hz aiming at the lesion ({summary})",
+        file=sys.stderr,
+    )
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from snakeik.model.files import atomic_output
     from snakeik.motion.teleop import Teleop, TeleopStatus
     from snakeik.motion.timing import resolve_limits
 
@@ -74,14 +153,13 @@ def run(args: argparse.Namespace) -> int:
         scene = load_scene(args.scene)
         obstacles, rho = scene.obstacles, scene.link_radius
     limits = resolve_limits(robot.n, None, vmax=args.vmax, amax=args.amax)
+    if args.lesion is not None:
+        if args.scene:
+            raise ValueError("--scene (the clearance guard) is not available with --lesion")
+        return _run_aimed(args, robot, limits)
     kw: dict[str, Any] = {} if rho is None else {"link_radius": rho}
     tele = Teleop(robot, rate=args.rate, limits=limits, q0=args.q0, obstacles=obstacles, **kw)
-    if args.input == "-":
-        targets: Any = _stdin_targets(sys.stdin)
-    else:
-        from snakeik.cli.ik import read_targets
-
-        targets = (tuple(row) for row in read_targets(args.input).tolist())
+    targets = _targets(args)
     header = ["tick", "t"] + [f"q{i + 1}" for i in range(robot.n)] + ["status", "error_mm", "goal_error_mm"]
     counts = {s: 0 for s in TeleopStatus}
 
@@ -100,11 +178,7 @@ def run(args: argparse.Namespace) -> int:
             if flush:
                 out.flush()
 
-    if args.output:
-        with atomic_output(args.output) as fh:
-            emit(fh, False)
-    else:
-        emit(sys.stdout, args.input == "-")
+    _write(args, emit)
     summary = ", ".join(f"{s.name} {c}" for s, c in counts.items())
     print(f"snakeik teleop: {tele.ticks} ticks at {tele.rate:g} Hz ({summary})", file=sys.stderr)
     return 0
