@@ -10,13 +10,15 @@
 #include <vector>
 
 #include "aim_io.hpp"
+#include "chains.hpp"
 #include "check.hpp"
 #include "snakeik/aim_long.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using snakeik_test::kPi;
+using snakeik_test::snake;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct Rng {
@@ -27,21 +29,6 @@ struct Rng {
     }
 };
 
-snakeik::Chain snake(int modules, double half) {
-    snakeik::Chain c;
-    for (int i = 0; i < modules; ++i) {
-        c.a.push_back(11.0);
-        c.a.push_back(53.12);
-        c.alpha.push_back(-kPi / 2);
-        c.alpha.push_back(kPi / 2);
-    }
-    const std::size_t n = c.a.size();
-    c.d.assign(n, 0.0);
-    c.theta_offset.assign(n, 0.0);
-    c.lower.assign(n, -half);
-    c.upper.assign(n, half);
-    return c;
-}
 
 void pose_fk(const snakeik::Chain& c, const double* q, double s, double* tip, double* axis) {
     std::vector<double> f(16 * (c.n() + 1));

@@ -7,28 +7,19 @@
 #include <random>
 #include <vector>
 
+#include "chains.hpp"
 #include "check.hpp"
 #include "snakeik/exact_long.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using snakeik_test::kPi;
 constexpr double kTolMm = 1e-6;  // REACHED (the default tol_mm); reachable targets come out near 1e-13 mm
 
 // The paper's lead module of `links` links ("snake-<links/2>module"): a = (11, 53.12, ...), twists -+pi/2.
-snakeik::Chain snake(int links) {
-    snakeik::Chain c;
-    for (int i = 0; i < links; ++i) {
-        c.a.push_back(i % 2 == 0 ? 11.0 : 53.12);
-        c.alpha.push_back(i % 2 == 0 ? -kPi / 2 : kPi / 2);
-        c.d.push_back(0.0);
-        c.theta_offset.push_back(0.0);
-        c.lower.push_back(-kPi);
-        c.upper.push_back(kPi);
-    }
-    return c;
-}
+// The paper-module snake of `links` (even) links, full-turn ranges.
+snakeik::Chain snake(int links) { return snakeik_test::snake(links / 2); }
 
 double dist3(const double* a, const double* b) {
     return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));

@@ -20,7 +20,6 @@ using snakeik::Chain;
 using snakeik::FollowConfig;
 using snakeik::FollowLead;
 
-using snakeik_test::kPi;
 using snakeik_test::snake;
 constexpr double kL = 11.0 + 53.12;
 constexpr int kModules = 12;
