@@ -15,16 +15,14 @@ position-only tick.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from snakeik.ik.aim import aim_reason, solve_aim
 from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM
-from snakeik.model.validate import as_joints, as_points, check_positive
-from snakeik.motion.teleop import TeleopStatus, clamp_tick
+from snakeik.model.validate import as_points, check_positive
+from snakeik.motion.teleop import TeleopStatus, checked_rate, clamp_tick, start_posture
 from snakeik.motion.timing import INSERTION_LIMITS, JointLimits, resolve_limits
 
 __all__ = ["AimTeleop"]
@@ -86,18 +84,13 @@ class AimTeleop:
         if not isinstance(insertion, (bool, np.bool_)):
             raise ValueError(f"insertion must be True or False, got {insertion!r}")
         self.insertion_solved = bool(insertion)
-        self.rate = check_positive(rate, "rate")
-        if not math.isfinite(self.rate):
-            raise ValueError(f"rate must be finite, got {rate}")
+        self.rate = checked_rate(rate)
         self.dt = 1.0 / self.rate
         self.limits = resolve_limits(self.robot.n, limits)
         vs = check_positive(stage_limits[0], "stage_limits[0] (velocity, mm/s)")
         a_s = check_positive(stage_limits[1], "stage_limits[1] (acceleration, mm/s^2)")
-        n = self.robot.n
-        q = np.zeros(n) if q0 is None else as_joints(q0, n, "q0").reshape(n)
+        q = start_posture(self.robot, q0)
         lim = np.asarray(self.robot.limits, dtype=float)
-        if np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
-            raise ValueError(f"q0 must be inside the joint limits {lim.tolist()}, got {q.tolist()}")
         s0 = float(self.robot.insertion)
         ins_lo, ins_hi = (float(v) for v in self.robot.insertion_limits)
         self.lesion: Array | None = None
@@ -114,7 +107,7 @@ class AimTeleop:
         self._vmax = [*self.limits.velocity.tolist(), vs]
         self._adt = [*(a * self.dt for a in self.limits.acceleration.tolist()), a_s * self.dt]
         self._q = [*q.tolist(), s0]
-        self._v = [0.0] * (n + 1)
+        self._v = [0.0] * (self.robot.n + 1)
         self._goal = list(self._q)
         self._status = TeleopStatus.TRACKING
         self._reachable = True

@@ -161,6 +161,24 @@ def clamp_tick(
     return new_q, new_v, limited
 
 
+def checked_rate(rate: float) -> float:
+    """A teleoperation loop's rate, Hz: positive and finite (one-line error naming ``rate``)."""
+    value = check_positive(rate, "rate")
+    if not math.isfinite(value):
+        raise ValueError(f"rate must be finite, got {rate}")
+    return value
+
+
+def start_posture(robot: Robot, q0: ArrayLike | None) -> Array:
+    """A teleoperation loop's start configuration (n,), rad: ``q0`` (default zeros), inside the limits."""
+    n = robot.n
+    q = np.zeros(n) if q0 is None else as_joints(q0, n, "q0").reshape(n)
+    lim = np.asarray(robot.limits, dtype=float)
+    if np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
+        raise ValueError(f"q0 must be inside the joint limits {lim.tolist()}, got {q.tolist()}")
+    return q
+
+
 class TeleopStatus(IntEnum):
     """What a :meth:`Teleop.step` did."""
 
@@ -265,9 +283,7 @@ class Teleop:
         self.reference = check_choice(reference, ("goal", "command"), "reference")
 
         self.robot = check_robot(robot)
-        self.rate = check_positive(rate, "rate")
-        if not math.isfinite(self.rate):
-            raise ValueError(f"rate must be finite, got {rate}")
+        self.rate = checked_rate(rate)
         self.dt = 1.0 / self.rate
         self.limits = resolve_limits(self.robot.n, limits)
         if is_long(self.robot):  # 2n links, n >= 3: the 2n-link solver, one target
@@ -277,11 +293,8 @@ class Teleop:
             self._m = None
         else:
             self._m = exact_model(self.robot)  # raises ValueError for a robot the exact solver cannot take
-        n = self.robot.n
-        q = np.zeros(n) if q0 is None else as_joints(q0, n, "q0").reshape(n)
+        q = start_posture(self.robot, q0)
         lim = np.asarray(self.robot.limits, dtype=float)
-        if np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
-            raise ValueError(f"q0 must be inside the joint limits {lim.tolist()}, got {q.tolist()}")
         self._lo = lim[:, 0].tolist()
         self._hi = lim[:, 1].tolist()
         self._vmax = self.limits.velocity.tolist()
@@ -313,7 +326,7 @@ class Teleop:
             if float(self._guard.clearance(q[None])[0]) <= self._guard.required_mm:
                 raise ValueError("q0 collides with the obstacles (clearance below clearance_mm)")
         self._q = q.tolist()
-        self._v = [0.0] * n
+        self._v = [0.0] * self.robot.n
         self._goal = list(self._q)
         self._status = TeleopStatus.TRACKING
         self._reachable = True
