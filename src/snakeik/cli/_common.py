@@ -123,3 +123,16 @@ def number_arg(text: str) -> float:
         return parse_number(text, "value")
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_lesion_argument(parser: argparse.ArgumentParser, help: str, *, required: bool = False) -> None:
+    """``--lesion X Y Z``: a point to aim the tool at, mm (``aim``, ``path``, ``teleop``)."""
+    parser.add_argument(
+        "--lesion",
+        nargs=3,
+        type=number_arg,
+        required=required,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help=help,
+    )

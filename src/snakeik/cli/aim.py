@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from snakeik.cli._common import (
+    add_lesion_argument,
     check_output_file,
     dump_json,
     fmt_vec,
@@ -35,9 +36,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         default="",
         help="preset name or robot .json/.toml file (default: the scene's robot); a 4-link lead module",
     )
-    p.add_argument(
-        "--lesion", nargs=3, type=number_arg, required=True, metavar=("X", "Y", "Z"), help="lesion point, mm"
-    )
+    add_lesion_argument(p, "lesion point, mm", required=True)
     p.add_argument(
         "--standoff", type=number_arg, required=True, metavar="MM", help="tip-to-lesion distance, mm"
     )

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from snakeik.cli._common import check_output_file, fmt_vec, number_arg
+from snakeik.cli._common import add_lesion_argument, check_output_file, fmt_vec, number_arg
 from snakeik.cli._timing import (
     add_timing_arguments,
     emit,
@@ -67,13 +67,9 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     )
     p.add_argument("--plot", metavar="OUT.png", help="save a 3-D figure of postures, path and obstacles")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument(
-        "--lesion",
-        nargs=3,
-        type=number_arg,
-        default=None,
-        metavar=("X", "Y", "Z"),
-        help="keep the tool pointing at this point, mm: each via-point's pose is position + direction "
+    add_lesion_argument(
+        p,
+        "keep the tool pointing at this point, mm: each via-point's pose is position + direction "
         "(the stage solved as a joint), continuous from the previous one; exit 1 if a via-point is not "
         "aimed, collides or jumps",
     )

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Iterator
 from typing import IO, Any
 
-from snakeik.cli._common import add_robot_argument, load_robot, number_arg, parse_number
+from snakeik.cli._common import add_lesion_argument, add_robot_argument, load_robot, number_arg, parse_number
 
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -42,13 +42,9 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
         "--q0", type=number_arg, nargs="+", default=None, metavar="Q", help="start posture (default zeros)"
     )
     p.add_argument("--scene", default=None, metavar="SCENE", help="enforce clearance to this scene's organs")
-    p.add_argument(
-        "--lesion",
-        nargs=3,
-        type=number_arg,
-        default=None,
-        metavar=("X", "Y", "Z"),
-        help="keep the tool pointing at this point, mm (snakeik.motion.AimTeleop: the insertion stage moves "
+    add_lesion_argument(
+        p,
+        "keep the tool pointing at this point, mm (snakeik.motion.AimTeleop: the insertion stage moves "
         "too; adds the columns insertion, error_rad and goal_error_rad)",
     )
     p.set_defaults(run=run)
