@@ -40,6 +40,7 @@ __all__ = [
     "GAP_SURFACE",
     "LeadGap",
     "LeadSolution",
+    "core_solves_lead",
     "follow_core",
     "lead_gap",
     "solve_lead",
@@ -217,6 +218,12 @@ class LeadSolution:
     q: NDArray[np.float64]
     error_mm: float
     status: int
+
+
+def core_solves_lead(core: _core.FollowLead) -> bool:
+    """Whether the compiled step ``core`` (:func:`follow_core`) solves the lead's IK too (else only the
+    via-points are its, and :func:`solve_lead` solves the lead)."""
+    return bool(core.kind != _NO_SOLVER)
 
 
 def solve_lead(

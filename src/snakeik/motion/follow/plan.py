@@ -40,11 +40,9 @@ from snakeik.model.robot import Robot, check_robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LENGTH_EPS_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_points, check_choice, check_int, check_positive
 from snakeik.motion.curves import arc_length
-from snakeik.motion.follow.lead import follow_core, lead_gap, solve_lead
+from snakeik.motion.follow.lead import core_solves_lead, follow_core, lead_gap, solve_lead
 from snakeik.motion.follow.shift import interpolate_states, module_length, shift_modules
 from snakeik.safety.obstacles import Obstacles, ObstaclesLike
-
-_NO_SOLVER = 3  # the core's FollowSolver::None: the step finds via-points, solve_lead solves the lead
 
 __all__ = ["INTERPOLATIONS", "LEAD_CHORD_FRACTION", "LEAD_METHODS", "FollowPlan", "plan_follow"]
 
@@ -191,7 +189,7 @@ class _FollowSetup:
     @property
     def solves_lead(self) -> bool:
         """The compiled step solves the lead's IK too (else :meth:`solve_lead` does)."""
-        return bool(self.core.kind != _NO_SOLVER)
+        return core_solves_lead(self.core)
 
     def joints(self, insertion: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
         """``fk_joints`` of states ``(T,)`` mm, ``(T, n)`` rad: shape (T, n + 1, 3), mm.
