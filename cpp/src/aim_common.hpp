@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "search_common.hpp"
+#include "snakeik/geometry.hpp"
 #include "snakeik/aim.hpp"
 
 namespace snakeik {
@@ -20,7 +21,6 @@ inline constexpr double kTwoPi = 2.0 * kPi;
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr double kClearanceTieWeight = 1e-6;  // mm per rad, as the position solver's _CLEARANCE_TIE_WEIGHT
 inline constexpr double kLimitsTieWeight = 1e-9;     // as _LIMITS_TIE_WEIGHT
-inline constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
 inline constexpr double kLimitSnapRad = 1e-9;        // LIMIT_ROUNDING_RAD: this far outside a limit goes onto it
 
 inline double wrap(double a) noexcept { return a - kTwoPi * std::floor((a + kPi) / kTwoPi); }
@@ -90,14 +90,8 @@ inline double capsule_clearance(const double* pts, int links, const AimOptions& 
     double best = kInf;
     if (opt.meshes != nullptr && opt.meshes->count > 0)
         best = mesh_min_clearance(*opt.meshes, pts, static_cast<std::size_t>(links + 1), opt.link_radius);
-    for (std::size_t j = 0; j < opt.spheres; ++j)
-        for (int i = 0; i < links; ++i) {
-            const double v = exact::detail::segment_point_distance(pts + 3 * i, pts + 3 * (i + 1), opt.centers + 3 * j,
-                                                                   kLengthEpsMm) -
-                             opt.radii[j] - opt.link_radius;
-            best = std::min(best, v);
-        }
-    return best;
+    return std::min(best, capsule_sphere_min_clearance(pts, static_cast<std::size_t>(links), opt.spheres,
+                                                       opt.centers, opt.radii, opt.link_radius));
 }
 
 // The cost a criterion minimises, from the pose's squared distance to the reference, its limits cost and its

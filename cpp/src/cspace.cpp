@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "snakeik/batch.hpp"
+#include "snakeik/geometry.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace snakeik {
@@ -75,20 +76,8 @@ double config_clearance(const ConfigSpace& cs, const double* q, EdgeWork& w) noe
     grow(cs, w);
     double* pts = w.pts.data();
     fk_points(cs.chain, q, pts);
-    double best = kInf;
-    // ConfigChecker.clearance_of_points: t = clip(w.u / max(|u|^2, 1e-300), 0, 1), |w - t u| - radius
-    for (std::size_t i = 0; i < n; ++i) {
-        const double* p = pts + 3 * i;
-        const double ux = p[3] - p[0], uy = p[4] - p[1], uz = p[5] - p[2];
-        const double L2 = std::max(ux * ux + uy * uy + uz * uz, 1e-300);
-        for (std::size_t j = 0; j < m; ++j) {
-            const double* c = cs.centers.data() + 3 * j;
-            const double wx = c[0] - p[0], wy = c[1] - p[1], wz = c[2] - p[2];
-            const double t = std::min(std::max((wx * ux + wy * uy + wz * uz) / L2, 0.0), 1.0);
-            const double dx = wx - t * ux, dy = wy - t * uy, dz = wz - t * uz;
-            best = std::min(best, std::sqrt(dx * dx + dy * dy + dz * dz) - cs.radii[j]);
-        }
-    }
+    // the spheres' radii include the links' capsule radius (ConfigChecker.radii)
+    double best = capsule_sphere_min_clearance(pts, n, m, cs.centers.data(), cs.radii.data(), 0.0);
     // each link's bound refined in full (no ceiling): the values MeshObstacle.capsule_lower_bound reports
     for (const MeshField* f : cs.fields)
         for (std::size_t i = 0; i < n; ++i)

@@ -21,6 +21,7 @@
 #include "search_common.hpp"
 #include "snakeik/batch.hpp"
 #include "snakeik/exact_branch.hpp"
+#include "snakeik/geometry.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace snakeik {
@@ -62,8 +63,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kLimitSlackRad = 1e-12;     // LIMIT_SLACK_RAD
 constexpr double kLimitsTieWeight = 1e-9;    // _LIMITS_TIE_WEIGHT
 constexpr double kClearanceTieWeight = 1e-6;  // _CLEARANCE_TIE_WEIGHT, mm per rad
-constexpr double kLengthEpsMm = 1e-12;        // LENGTH_EPS_MM
-constexpr double kBig = 3.273390607896142e150;  // 2^500 (geometry._BIG)
 constexpr double kMinHalfRangeRad = 1e-12;   // _MIN_HALF_RANGE_RAD
 constexpr double kZoom[8] = {-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0};  // _ZOOM
 constexpr int kZoomLevels = 2;
@@ -207,7 +206,7 @@ struct Ctx {
     bool defer = true;      // the first search may defer the angles of branches that cannot be valid
 };
 
-// The spheres' part of min_clearance for joint points pts (n + 1, 3).
+// The spheres' part of min_clearance for joint points pts (n + 1, 3), scaled where magnitudes pass 2^500.
 double sphere_clearance(const SearchOptions& o, const double* pts, int n) noexcept {
     if (o.spheres == 0) return kInf;
     double big = std::fabs(o.link_radius);
@@ -216,24 +215,8 @@ double sphere_clearance(const SearchOptions& o, const double* pts, int n) noexce
         big = std::max(big, std::fabs(o.radii[j]));
         for (int k = 0; k < 3; ++k) big = std::max(big, std::fabs(o.centers[3 * j + k]));
     }
-    double scale = 1.0;
-    if (big > kBig) scale = std::ldexp(1.0, std::min(static_cast<int>(std::ceil(std::log2(big))), 1023));
-    double best = kInf;
-    for (std::size_t j = 0; j < o.spheres; ++j) {
-        double cj[3];
-        for (int k = 0; k < 3; ++k) cj[k] = o.centers[3 * j + k] / scale;
-        for (int i = 0; i < n; ++i) {
-            double a[3], b[3];
-            for (int k = 0; k < 3; ++k) {
-                a[k] = pts[3 * i + k] / scale;
-                b[k] = pts[3 * (i + 1) + k] / scale;
-            }
-            const double v = segment_point_distance(a, b, cj, kLengthEpsMm / scale) - o.radii[j] / scale -
-                             o.link_radius / scale;
-            best = std::min(best, v);
-        }
-    }
-    return best * scale;
+    return capsule_sphere_min_clearance(pts, static_cast<std::size_t>(n), o.spheres, o.centers, o.radii,
+                                        o.link_radius, distance_scale(big));
 }
 
 // redundancy.min_clearance of joint configuration q: the smallest signed capsule clearance over the links

@@ -17,16 +17,37 @@ constexpr double kBig = 3.273390607896142e150;  // 2^500 (geometry._BIG)
 constexpr double kLengthEpsMm = 1e-12;           // LENGTH_EPS_MM
 constexpr std::size_t kGroup = 16;               // segments per pruning group
 
-// geometry._scale_of: 1, or the power of two that brings every magnitude to <= 2.
-double scale_of(double big) noexcept {
-    if (!(big > kBig)) return 1.0;
-    return std::ldexp(1.0, std::min(static_cast<int>(std::ceil(std::log2(big))), 1023));
-}
-
 double max_abs(const double* v, std::size_t size) noexcept {
     double big = 0.0;
     for (std::size_t i = 0; i < size; ++i) big = std::max(big, std::fabs(v[i]));
     return big;
+}
+
+// v(l, j) = |closest point of link l - centre j| - radius j - link radius for every link and sphere, on the
+// coordinates divided by `scale` and multiplied back (scale 1: the plain arithmetic).
+template <class Emit>
+inline void link_sphere_clearances(const double* pts, std::size_t links, std::size_t m, const double* centers,
+                                   const double* radii, double rho, double scale, const Emit& emit) noexcept {
+    if (scale == 1.0) {
+        for (std::size_t l = 0; l < links; ++l)
+            for (std::size_t j = 0; j < m; ++j)
+                emit(l, j, exact::detail::segment_point_distance(pts + 3 * l, pts + 3 * (l + 1), centers + 3 * j,
+                                                                 kLengthEpsMm) -
+                               radii[j] - rho);
+        return;
+    }
+    for (std::size_t l = 0; l < links; ++l) {
+        double a[3], b[3];
+        for (int r = 0; r < 3; ++r) {
+            a[r] = pts[3 * l + r] / scale;
+            b[r] = pts[3 * (l + 1) + r] / scale;
+        }
+        for (std::size_t j = 0; j < m; ++j) {
+            const double c[3] = {centers[3 * j] / scale, centers[3 * j + 1] / scale, centers[3 * j + 2] / scale};
+            const double d = exact::detail::segment_point_distance(a, b, c, kLengthEpsMm / scale);
+            emit(l, j, (d - radii[j] / scale - rho / scale) * scale);
+        }
+    }
 }
 
 // timing._segments_distance: w = clip((p - a).ab / max(|ab|^2, 1e-300), 0, 1), |p - (a + w ab)|.
@@ -41,29 +62,30 @@ inline double segment_distance(const double* p, const double* a, const double* b
 
 }  // namespace
 
+double distance_scale(double big) noexcept {
+    if (!(big > kBig)) return 1.0;  // (also NaN: the callers' finite checks name it)
+    return std::ldexp(1.0, std::min(static_cast<int>(std::ceil(std::log2(big))), 1023));
+}
+
+double capsule_sphere_min_clearance(const double* pts, std::size_t links, std::size_t m, const double* centers,
+                                    const double* radii, double link_radius, double scale) noexcept {
+    double best = kInf;
+    link_sphere_clearances(pts, links, m, centers, radii, link_radius, scale,
+                           [&](std::size_t, std::size_t, double v) { best = std::min(best, v); });
+    return best;
+}
+
 void capsule_sphere_clearance_batch(std::size_t count, std::size_t k, const double* pts, std::size_t m,
                                     const double* centers, const double* radii, double link_radius, double* out,
                                     std::size_t threads) {
     if (k < 2 || m == 0) return;
     const double big = std::max(std::max(max_abs(pts, count * k * 3), max_abs(centers, 3 * m)),
                                 std::max(max_abs(radii, m), std::fabs(link_radius)));
-    const double scale = scale_of(big);
+    const double scale = distance_scale(big);  // one scale for the whole batch, as Python's one array
     parallel_for(count, threads, [&](std::size_t i) {
-        const double* p = pts + 3 * k * i;
         double* o = out + (k - 1) * m * i;
-        for (std::size_t l = 0; l + 1 < k; ++l) {
-            double a[3], b[3];
-            for (int r = 0; r < 3; ++r) {
-                a[r] = p[3 * l + r] / scale;
-                b[r] = p[3 * (l + 1) + r] / scale;
-            }
-            for (std::size_t j = 0; j < m; ++j) {
-                const double c[3] = {centers[3 * j] / scale, centers[3 * j + 1] / scale, centers[3 * j + 2] / scale};
-                const double d = exact::detail::segment_point_distance(a, b, c, kLengthEpsMm / scale);
-                o[l * m + j] = scale == 1.0 ? d - radii[j] - link_radius
-                                            : (d - radii[j] / scale - link_radius / scale) * scale;
-            }
-        }
+        link_sphere_clearances(pts + 3 * k * i, k - 1, m, centers, radii, link_radius, scale,
+                               [&](std::size_t l, std::size_t j, double v) { o[l * m + j] = v; });
     });
 }
 
