@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -197,9 +198,13 @@ class _FollowSetup:
         The stage moves the whole chain along base X (``P_0(s) = B Tx(s)``), so every point of a state is its
         point at ``s = 0`` plus ``s`` times the base's X axis.
         """
-        robot = self.robot
-        at0 = fk_joints(robot.with_insertion(0.0), q)
-        return np.asarray(at0 + insertion[:, None, None] * robot.base[:3, 0], dtype=np.float64)
+        at0 = fk_joints(self.robot_at_zero, q)
+        return np.asarray(at0 + insertion[:, None, None] * self.robot.base[:3, 0], dtype=np.float64)
+
+    @cached_property
+    def robot_at_zero(self) -> Robot:
+        """The snake with its stage at 0 (built once: :meth:`joints` runs per state)."""
+        return self.robot.with_insertion(0.0)
 
     def solve_at(
         self, insertion: float, q: NDArray[np.float64], u: float, reference: NDArray[np.float64]
