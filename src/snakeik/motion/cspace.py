@@ -1,12 +1,11 @@
 """Batched validity checks of configurations and joint-space edges, for the planners.
 
-One :class:`ConfigChecker` holds a robot, its spherical obstacles and the required
-clearance, and tests many configurations in one numpy pass: forward kinematics of
-the joint points for a batch ``(B, n)`` (standard DH, the chain of
-:func:`snakeik.fk_joints`, written for speed: a few array operations per link) and
-the capsule-sphere clearance of every link and obstacle (the ``"capsule"`` detector of
-:mod:`snakeik.safety.collision`).  Edges (joint-space straight lines) are sampled as
-:mod:`snakeik.motion.path` samples transitions: with ``K = ceil(V / (2 sweep_tol_mm))``
+One :class:`ConfigChecker` holds a robot, its obstacles and the required clearance, and tests
+configurations and edges in the compiled core (``cpp/src/cspace.cpp``, ``snakeik._core.ConfigSpace``):
+forward kinematics of the joint points and the capsule clearance of every link to every sphere (the
+``"capsule"`` detector of :mod:`snakeik.safety.collision`) and mesh (its field's lower bound).
+For reports, edges (joint-space straight lines) are sampled as :mod:`snakeik.motion.path` samples
+transitions (:meth:`ConfigChecker.edges_clearance`): with ``K = ceil(V / (2 sweep_tol_mm))``
 steps, ``V = sum_j |dq_j| R_j``, no point of the chain is farther than ``sweep_tol_mm``
 from a sample, so an edge whose samples all have clearance >= ``c + sweep_tol_mm`` has
 clearance >= ``c`` everywhere (the clearance is 1-Lipschitz in the link end points).
@@ -170,37 +169,8 @@ class ConfigChecker:
         return self.radii.size == 0 and not self.meshes
 
     def joints(self, q: ArrayLike) -> Array:
-        """Joint points of configurations ``q (B, n)``: shape (B, n + 1, 3), mm (== ``fk_joints``).
-
-        Standard DH, frame ``i`` = ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` (Omisore et al.
-        2017, Eq. 14): all link rotations are built at once, then one matmul per link.
-        """
-        q = np.asarray(q, dtype=float).reshape(-1, self.n)
-        B, n = q.shape
-        th = q + self._off
-        ct, st = np.cos(th), np.sin(th)
-        M = np.empty((B, n, 3, 3))
-        M[..., 0, 0] = ct
-        M[..., 0, 1] = -st * self._ca
-        M[..., 0, 2] = st * self._sa
-        M[..., 1, 0] = st
-        M[..., 1, 1] = ct * self._ca
-        M[..., 1, 2] = -ct * self._sa
-        M[..., 2, 0] = 0.0
-        M[..., 2, 1] = self._sa
-        M[..., 2, 2] = self._ca
-        off = np.empty((B, n, 3, 1))
-        off[..., 0, 0] = self._a * ct
-        off[..., 1, 0] = self._a * st
-        off[..., 2, 0] = self._d
-        out = np.empty((B, n + 1, 3))
-        out[:, 0] = self._base_pt
-        R = np.broadcast_to(self._base_rot, (B, 3, 3))
-        p = out[:, 0]
-        for i in range(n):
-            p = p + (R @ off[:, i])[..., 0]
-            out[:, i + 1] = p
-            R = R @ M[:, i]
+        """Joint points of configurations ``q (B, n)``: shape (B, n + 1, 3), mm (``snakeik.fk_joints``)."""
+        out: Array = fk_joints(self.robot, np.asarray(q, dtype=float).reshape(-1, self.n))
         return out
 
     def clearance(self, q: ArrayLike) -> Array:
