@@ -25,6 +25,17 @@ inline void point_in_frame(const double* T, const double* p, double* x) noexcept
     for (int j = 0; j < 3; ++j) x[j] = dx * T[0 + j] + dy * T[4 + j] + dz * T[8 + j];
 }
 
+// Grows a search's scratch memory before a loop starts, so that no later solve allocates: a near and a far
+// target (ShortSearch only).
+inline void grow_search_work(const ShortModel& sm, const ShortLimits& lim, const SearchOptions& opt,
+                             SearchWork& work) noexcept {
+    const double ref[4] = {0, 0, 0, 0};
+    double p[3] = {0.5 * sm.scale, 0.1 * sm.scale, 0.2 * sm.scale};
+    (void)solve_short_search(sm, lim, p, ref, opt, work);
+    p[0] = 3.0 * sm.scale;
+    (void)solve_short_search(sm, lim, p, ref, opt, work);
+}
+
 // One solve of target p (3, the module's base frame) closest to `ref` (n joint angles): q_out (n), the tip
 // error (mm) and the status.  `opt`: tolerance, and for ShortSearch the criterion and samples (tracking on).
 inline void closest_ik(ClosestKind kind, const ShortModel& sm, const ShortLimits& lim, const LongModel& lm,

@@ -21,17 +21,12 @@ FollowLead::FollowLead(const FollowConfig& cfg, const ShortModel& model, const S
                        FollowSolver kind)
     : cfg_(cfg), kind_(kind), short_(model), limits_(limits) {
     init();
-    if (kind_ == FollowSolver::ShortSearch) {
-        // grow the search's scratch memory now, so that no step allocates (targets near and far)
+    if (kind_ == FollowSolver::ShortSearch) {  // so that no step allocates
         SearchOptions opt;
         opt.criterion = cfg_.criterion;
         opt.samples = cfg_.samples;
         opt.tol_mm = cfg_.tol_mm;
-        const double ref[4] = {0, 0, 0, 0};
-        double p[3] = {0.5 * model.scale, 0.1 * model.scale, 0.2 * model.scale};
-        (void)solve_short_search(short_, limits_, p, ref, opt, work_);
-        p[0] = 3.0 * model.scale;
-        (void)solve_short_search(short_, limits_, p, ref, opt, work_);
+        detail::grow_search_work(short_, limits_, opt, work_);
     }
 }
 

@@ -36,13 +36,11 @@ Teleop::Teleop(const TeleopConfig& cfg, const ShortModel& model, const ShortLimi
     : cfg_(cfg), kind_(kind), short_(model), limits_(limits) {
     dt_ = 1.0 / cfg_.rate_hz;
     for (int i = 0; i < cfg_.n; ++i) adt_[i] = cfg_.amax[i] * dt_;
-    if (kind_ == TeleopSolver::ShortSearch) {
-        // grow the search's scratch memory now, so that no step allocates (targets near and far)
-        double p[3] = {0.5 * model.scale, 0.1 * model.scale, 0.2 * model.scale}, g[4];
-        double err;
-        solve(p, g, err);
-        p[0] = 3.0 * model.scale;
-        solve(p, g, err);
+    if (kind_ == TeleopSolver::ShortSearch) {  // so that no step allocates
+        SearchOptions opt;
+        opt.tol_mm = cfg_.tol_mm;
+        opt.tracking = true;
+        detail::grow_search_work(short_, limits_, opt, work_);
     }
     reset(q0);
 }
