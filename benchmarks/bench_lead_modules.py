@@ -258,16 +258,19 @@ def evidence(n_targets: int, seed: int) -> list[str]:
             f"{int((~ru.success & ~inside).sum())}/{int((~inside).sum())} outside flagged, "
             f"max |error - gap| {np.abs(ru.error_mm - gap)[~inside].max():.2g} mm"
         )
-    lim = np.tile([-2.0, 2.0], (8, 1))
-    robot = snakeik.Robot.from_modules(4, limits=lim, name="limited-8")
-    p = snakeik.fk(robot, np.random.default_rng(seed).uniform(-2.0, 2.0, (2000, 8)))
-    for criterion in ("closest", "limits", "bending"):
-        res = solve_long(robot, p, criterion=criterion)
-        inside = bool(((res.q >= lim[:, 0] - 1e-12) & (res.q <= lim[:, 1] + 1e-12)).all())
-        out.append(
-            f"* 8 links, limits +-2 rad, 2,000 FK targets inside them, {criterion}: "
-            f"{res.success.mean() * 100:.2f} % reached, q inside the limits: {inside}"
-        )
+    for links, criteria in ((6, ("closest",)), (8, ("closest", "limits", "bending")), (12, ("closest",))):
+        for half in (2.0, 1.0, 0.3):
+            lim = np.tile([-half, half], (links, 1))
+            robot = snakeik.Robot.from_modules(links // 2, limits=lim, name=f"limited-{links}")
+            p = snakeik.fk(robot, np.random.default_rng(seed).uniform(-half, half, (2000, links)))
+            for criterion in criteria:
+                res = solve_long(robot, p, criterion=criterion)
+                inside = bool(((res.q >= lim[:, 0] - 1e-12) & (res.q <= lim[:, 1] + 1e-12)).all())
+                out.append(
+                    f"* {links} links, limits +-{half:g} rad, 2,000 FK targets inside them (each has a "
+                    f"solution inside the limits), {criterion}: {res.success.mean() * 100:.2f} % reached, "
+                    f"q inside the limits: {inside}"
+                )
     robot = snakeik.preset("snake-4module")
     ik = snakeik.ik.Solver(robot)  # one target per step, as a tracking loop calls it
     rng = np.random.default_rng(seed)

@@ -814,26 +814,53 @@ NB_MODULE(_core, m) {
             return model;
         },
         "chain"_a, "The 2n-link exact solver's constants of a chain (ValueError if unsupported).");
+    nb::enum_<snakeik::LongCriterion>(m, "LongCriterion")
+        .value("CLOSEST", snakeik::LongCriterion::Closest)
+        .value("LIMITS", snakeik::LongCriterion::Limits)
+        .value("CLEARANCE", snakeik::LongCriterion::Clearance)
+        .value("BENDING", snakeik::LongCriterion::Bending);
+    m.attr("MAX_LONG_SAMPLES") = snakeik::kMaxLongSamples;
     m.def(
-        "solve_long_closest",
-        [](const snakeik::LongModel& model, const In2& targets, const In2& reference, double tol_mm, int steps,
-           std::size_t threads) {
+        "solve_long",
+        [](const snakeik::LongModel& model, const In2& targets, const In2& reference, snakeik::LongCriterion criterion,
+           int steps, int samples, double tol_mm, const In2& centers, const In1& radii, double link_radius,
+           std::size_t threads, const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm,
+           const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose) {
             if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
+            if (samples < 0 || samples > snakeik::kMaxLongSamples)
+                throw std::invalid_argument("samples must be in 0..MAX_LONG_SAMPLES");
+            need_columns(centers, 3, "centers");
+            need_size(radii, centers.shape(0), "radii");
+            if (!meshes.empty() && static_cast<std::size_t>(model.n) + 1 > snakeik::kMeshSetMaxPoints)
+                throw std::invalid_argument("meshes are measured for chains of at most 32 links");
             const auto n = static_cast<std::size_t>(model.n);
             Batch b(targets, reference, n);
             auto gap = new_array<double>({b.count});
             auto polished = new_array<std::uint8_t>({b.count});
-            snakeik::ClosestOptions opt;
+            snakeik::LongOptions opt;
+            opt.criterion = criterion;
+            opt.steps = steps;
+            opt.samples = samples;
             opt.tol_mm = tol_mm;
+            opt.centers = centers.data();
+            opt.radii = radii.data();
+            opt.spheres = centers.shape(0);
+            opt.link_radius = link_radius;
+            const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, mesh_tolerance_mm);
+            opt.meshes = &set;
             {
                 nb::gil_scoped_release release;
-                snakeik::solve_long_closest_batch(model, b.count, b.io, opt, threads, gap.data(), polished.data(), steps);
+                snakeik::solve_long_batch(model, b.count, b.io, opt, threads, gap.data(), polished.data());
             }
             return nb::make_tuple(b.q, b.tip, b.err, b.status, gap, polished);
         },
-        "model"_a, "targets"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps, "threads"_a = 1,
-        "Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, "
-        "workspace_gap_mm (N,), polished (N,) uint8).");
+        "model"_a, "targets"_a, "reference"_a, "criterion"_a, "steps"_a, "samples"_a, "tol_mm"_a, "centers"_a,
+        "radii"_a, "link_radius"_a, "threads"_a = 1, "meshes"_a = std::vector<const snakeik::Mesh*>{},
+        "mesh_tolerance_mm"_a = 0.0, "fields"_a = std::vector<const snakeik::MeshField*>{},
+        "mesh_pose"_a = std::vector<double>{},
+        "The 2n-link solver for targets (N, 3) mm, any criterion (clearance: spheres centers (m, 3), radii (m,) mm "
+        "and meshes, link_radius mm), steps, tail samples and joint ranges: (q (N, n), tip (N, 3), error_mm (N,), "
+        "status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).");
     m.def(
         "solve_long_one",
         [](const snakeik::LongModel& model, const In1& target, const In1& reference, double tol_mm, int steps) {

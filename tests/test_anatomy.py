@@ -554,5 +554,14 @@ def test_clearance_criterion_of_the_2n_link_solver_on_a_mesh() -> None:
     assert on_mesh.success.all() and on_sphere.success.all()
     clr = on_mesh.extras["min_clearance_mm"]
     np.testing.assert_allclose(clr, check_collisions(robot, on_mesh.q, ball).min_clearance_mm, atol=1e-9)
+    # the search is greedy over sampled perturbations of its start (the solve with criterion "closest"
+    # and no refinement): each kept step raises the conservative clearance, so every answer is at least
+    # as clear as that start up to the field's error; the solve on the sphere the mesh approximates
+    # follows other samples' verdicts (its distances differ by the tessellation), so it is compared on
+    # average: no clearer than the mesh's own choice by more than the field's error
+    start = snakeik.solve(robot, targets, criterion="closest", steps=0)
+    start_clr = check_collisions(robot, start.q, ball).min_clearance_mm
+    assert (clr >= start_clr - ball.field.error_mm - 1e-6).all()
+    assert (clr > start_clr + 1.0).any()
     sphere_choice = check_collisions(robot, on_sphere.q, ball).min_clearance_mm
-    assert (clr >= sphere_choice - ball.field.error_mm - 1e-6).all()
+    assert clr.mean() >= sphere_choice.mean() - ball.field.error_mm

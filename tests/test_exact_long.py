@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import oracle_long
 import pytest
 from agreement import assert_same_configuration, one_ulp_down, one_ulp_up
 from hypothesis import given, settings
@@ -138,13 +139,11 @@ def test_batch_equals_loop_of_single_calls(links: int) -> None:
 
 @pytest.mark.parametrize("links", [6, 8, 12])
 def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
-    # two implementations of one algorithm: the compiled core (criterion "closest", what solve_long
-    # calls) and the numpy rows of snakeik.ik.exact.long (what serves the other criteria), compared at
-    # the tolerances of tests/agreement.py, not bit for bit (their sin/cos/atan2 may come from different
-    # libraries): the same status everywhere, the same distance for unreachable targets, and for reached
-    # ones the same configuration to max(1e-9 rad, 100 x the row's one-ulp response) or a counted tie.
-    from snakeik.ik.exact import long as lg
-
+    # two implementations of one algorithm: the compiled core (what solve_long calls) and the numpy
+    # rows of tests/oracle_long.py (the solver before the core), compared at the tolerances of
+    # tests/agreement.py, not bit for bit (their sin/cos/atan2 may come from different libraries): the
+    # same status everywhere, the same distance for unreachable targets, and for reached ones the same
+    # configuration to max(1e-9 rad, 100 x the row's one-ulp response) or a counted tie.
     robot = snakeik.preset(MODULES[links])
     p, q0 = _targets(robot, 1500, seed=40 + links)
     rng = np.random.default_rng(links)
@@ -153,11 +152,9 @@ def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
     near = q0.shape[0] // 2
     ref[:near] = wrap_angle(q0[:near] + rng.normal(0.0, 0.3, (near, robot.n)))  # ... and near ones
     core = solve_long(robot, p, reference=ref)
-    m = long_model(robot)
-    opts = lg.parse_options(m, p.shape[0], reference=ref, tol_mm=TOL_MM)
-    numpy = lg._result(m, p, lg._solve_rows(m, p, opts), opts)
-    np.testing.assert_array_equal(core.status, numpy.status)
-    np.testing.assert_allclose(core.error_mm, numpy.error_mm, atol=1e-9)
+    nq, _, nerr, nstatus = oracle_long.solve(robot, p, reference=ref, tol_mm=TOL_MM)
+    np.testing.assert_array_equal(core.status, nstatus)
+    np.testing.assert_allclose(core.error_mm, nerr, atol=1e-9)
     ok = core.success
     probes = tuple(solve_long(robot, f(p[ok]), reference=ref[ok]).q for f in (one_ulp_up, one_ulp_down))
     # the answers are iterates of DEFAULT_STEPS projected Gauss-Newton steps kept where they lower the
@@ -166,7 +163,7 @@ def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
     ties = assert_same_configuration(
         robot,
         core.q[ok],
-        numpy.q[ok],
+        nq[ok],
         p[ok],
         reference=ref[ok],
         tol_mm=TOL_MM,
@@ -174,6 +171,82 @@ def test_compiled_closest_equals_the_numpy_search(links: int) -> None:
         iterate_rad=1e-7,
     )
     assert ties <= ok.sum() // 1000, f"{ties} ties"
+
+
+CASES = [
+    (6, "limits", None),
+    (6, "bending", None),
+    (8, "limits", None),
+    (8, "bending", None),
+    (6, "closest", 1.0),
+    (6, "limits", 0.3),
+    (8, "closest", 0.3),
+    (8, "limits", 2.0),
+    (8, "bending", 1.0),
+]
+
+
+@pytest.mark.parametrize(("links", "criterion", "half_range"), CASES)
+def test_compiled_criteria_and_limits_equal_the_numpy_search(
+    links: int, criterion: str, half_range: float | None
+) -> None:
+    # the core against tests/oracle_long.py with every criterion and with binding limits (where the
+    # search runs on the core's quasi-random samples, which the oracle draws too): the same status for
+    # every target, the same distance for unreached ones, the same configuration for reached ones but
+    # for rare last-bit ties of the refinement, each an exact solution inside the limits
+    robot = snakeik.preset(MODULES[links])
+    rng = np.random.default_rng(10 * links + len(criterion))
+    if half_range is None:
+        p, _ = _targets(robot, 500, seed=links)
+    else:
+        lim = np.tile([-half_range, half_range], (robot.n, 1))
+        robot = snakeik.Robot.from_modules(links // 2, limits=lim, name=f"limited-{links}")
+        p = snakeik.fk(robot, rng.uniform(-half_range, half_range, (500, robot.n)))
+    p = np.concatenate([p, p[:80] * 1.3])
+    ref = rng.uniform(-math.pi, math.pi, (p.shape[0], robot.n))
+    core = solve_long(robot, p, criterion=criterion, reference=ref)
+    nq, _, nerr, nstatus = oracle_long.solve(robot, p, criterion=criterion, reference=ref, tol_mm=TOL_MM)
+    if half_range is None:
+        np.testing.assert_array_equal(core.status, nstatus)
+        np.testing.assert_allclose(core.error_mm, nerr, atol=1e-9)
+    else:
+        # binding limits: the core adds a stage the oracle lacks (projected Levenberg-Marquardt steps
+        # inside the limits where the sampled outer joints miss), so it reaches every target the oracle
+        # reaches and more, and no unreached target is farther than the oracle's nearest point
+        old = nstatus == snakeik.Status.REACHED
+        assert core.success[old].all()
+        assert (core.error_mm[~old] <= nerr[~old] + 1e-9).all()
+        assert core.success.sum() > old.sum()
+        p_in = p[: p.shape[0] - 80]  # FK of configurations inside the limits: every one has a solution
+        assert core.success[: p_in.shape[0]].all()
+        nq = np.where(old[:, None], nq, core.q)  # compare the configurations where both reach
+    lo, hi = robot.limits[:, 0] - 1e-12, robot.limits[:, 1] + 1e-12
+    assert ((core.q >= lo) & (core.q <= hi)).all()
+    ok = core.success
+    assert (np.linalg.norm(snakeik.fk(robot, core.q[ok]) - p[ok], axis=-1) <= TOL_MM).all()
+    # apart: a tie of the criterion (its value the same to 1e-7; symmetric members of a flat self-motion
+    # that the refinement reaches by last-bit different steps), at most 1 % of the rows; with binding
+    # limits a step that a limit clips can be kept by one arithmetic and not by the other (seen: 3e-5 rad
+    # after 6 steps, the cost 3e-5 apart), so there the costs agree to 1e-4
+    apart = np.flatnonzero(ok & (np.abs(wrap_angle(core.q - nq)).max(axis=1) > 1e-6))
+    assert apart.size <= max(1, ok.sum() // 100), f"{apart.size} of {ok.sum()} apart"
+    m = oracle_long.long_model(robot)
+    opts = oracle_long.options(m, p.shape[0], criterion=criterion, reference=ref)
+    cc, cn = (oracle_long._cost(m, opts, q[apart], apart) for q in (core.q, nq))
+    np.testing.assert_allclose(cc, cn, rtol=1e-7 if half_range is None else 1e-4, atol=1e-9)
+
+
+def test_clearance_and_samples_equal_the_numpy_search() -> None:
+    robot = snakeik.preset("snake-3module")
+    p, _ = _targets(robot, 300, seed=3)
+    ref = np.random.default_rng(3).uniform(-math.pi, math.pi, (p.shape[0], robot.n))
+    obstacles = snakeik.Spheres(centers=[[60.0, 20.0, 30.0], [0.0, 80.0, 0.0]], radii=[15.0, 20.0])
+    for kw in ({"criterion": "clearance", "obstacles": obstacles}, {"samples": 16}):
+        core = solve_long(robot, p, reference=ref, **kw)
+        nq, _, _, nstatus = oracle_long.solve(robot, p, reference=ref, tol_mm=TOL_MM, **kw)
+        np.testing.assert_array_equal(core.status, nstatus)
+        apart = np.abs(wrap_angle(core.q - nq)).max(axis=1) > 1e-6
+        assert apart.sum() <= 1, kw
 
 
 @settings(max_examples=25, deadline=None)

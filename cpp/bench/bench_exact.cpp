@@ -289,7 +289,9 @@ int main(int argc, char** argv) {
             } else if (is_short) {
                 snakeik::solve_short_closest_batch(sm, hi - lo, io, opt, threads);
             } else {
-                snakeik::solve_long_closest_batch(lm, hi - lo, io, opt, threads);
+                snakeik::LongOptions lo_opt;
+                lo_opt.tol_mm = opt.tol_mm;
+                snakeik::solve_long_batch(lm, hi - lo, io, lo_opt, threads);
             }
             lo = hi;
         }

@@ -1,16 +1,19 @@
-// The 2n-link exact solver, criterion "closest" (docs/long_modules.md): Python's snakeik.ik.exact.long
-// (solve_long, batch path), long_model, long_chain and long_tail for one target: the same candidates in the
-// same order, the same ranking keys and thresholds, and the same order of floating-point operations as
-// numpy 2.x with OpenBLAS runs them on x86-64 (einsum's summation orders, LAPACK getf2/getrs for the 3x3
-// solves, pairwise sums for the model's constants).  Measured: with glibc's acos/atan2/hypot in numpy the
-// answers are equal bit for bit (374,000 targets: 6-12 links, four kinds of reference, random lengths,
-// twist signs and offsets, typed twists); numpy's own AVX-512 arccos/arctan2/hypot differ from glibc's by
-// one ulp in ~8 % of calls, which moves q by up to ~1e-6 rad near a fold of the tail (sqrt of an ulp) and
-// in rare ties picks another exact member of the self-motion.
+// The 2n-link exact solver (docs/long_modules.md), every criterion, samples and joint ranges, for one target.
+// It was ported from the numpy solver kept as tests/oracle_long.py (the second formulation the tests compare
+// it with); the names in the comments below (long._pull, long_tail._rank, long_chain.chain, ...) are that
+// file's functions: the same candidates in the same order, the same ranking keys and thresholds, and the
+// same order of floating-point operations as numpy 2.x with OpenBLAS runs them on x86-64 (einsum's summation
+// orders, LAPACK getf2/getrs for the 3x3 solves, pairwise sums for the model's constants).  Measured before
+// the port of the other criteria: with glibc's acos/atan2/hypot in numpy, criterion "closest" on full turns
+// equals it bit for bit (374,000 targets: 6-12 links, four kinds of reference, random lengths, twist signs and
+// offsets, typed twists); numpy's own AVX-512 arccos/arctan2/hypot differ from glibc's by one ulp in ~8 % of
+// calls, which moves q by up to ~1e-6 rad near a fold of the tail (sqrt of an ulp) and in rare ties picks
+// another exact member of the self-motion.
 #include "snakeik/exact_long.hpp"
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <new>
@@ -18,6 +21,8 @@
 
 #include "snakeik/batch.hpp"
 #include "branch_inline.hpp"
+#include "clearance_common.hpp"
+#include "search_common.hpp"
 #include "snakeik/exact_branch.hpp"
 
 namespace snakeik {
@@ -31,8 +36,7 @@ constexpr double kHalfPi = exact::kPi / 2;
 constexpr double kCand = exact::kExactCandidateMm;
 // LENGTH_EPS_MM (snakeik.model.tolerances): lengths at most this count as zero.
 constexpr double kLengthEps = 1e-12;
-// long.py: SEGMENT_POINTS, MAX_STEP_RAD, CONVERGED_RAD, PULL_STEPS, POLISH_STEPS, _TOL_FLOOR_ULPS.
-constexpr int kSegmentPoints = 8;
+// long.py: MAX_STEP_RAD, CONVERGED_RAD, PULL_STEPS, POLISH_STEPS, _TOL_FLOOR_ULPS.
 constexpr double kMaxStepRad = 0.5;
 constexpr double kConvergedRad = 1e-10;
 constexpr int kPullSteps = 2;
@@ -43,6 +47,12 @@ constexpr double kTwistTolRad = 1e-4;
 constexpr double kMaxLengthMm = 1e20;
 constexpr double kEqualLengthFraction = 1e-9;
 constexpr double kFullTurnSlackRad = 1e-12;
+// long.py's _CLEARANCE_TIE_WEIGHT: mm of clearance per rad of joint distance to the reference in the tie-break.
+constexpr double kClearanceTieWeight = 1e-6;
+// Projected Levenberg-Marquardt steps of the nearest point inside binding limits (per start).
+constexpr int kLimitsLmSteps = 40;
+// Points of the R sequence over all joints that start those steps after the search's own configurations.
+constexpr int kLimitsLmStarts = 8;
 // long_tail.py: NEAR_OFFSETS_RAD, FAR_CANDIDATES.
 constexpr double kNearOffset = 0.05;
 constexpr int kFarCandidates = 4;
@@ -141,7 +151,7 @@ void jacobian_from_chain(const LongModel& m, const double* pts, const double* ax
 
 // Tip (3) and Jacobian (3 x n) at joint angles q (n).
 void tip_jacobian(const LongModel& m, const double* q, bool actual, double* tip, double* J) noexcept {
-    double theta[kMaxN], pts[3 * (kMaxN + 1)], axes[3 * kMaxN];
+    double theta[kMaxN] = {}, pts[3 * (kMaxN + 1)], axes[3 * kMaxN];
     for (int i = 0; i < m.n; ++i) theta[i] = q[i] + m.offset[i];
     chain(m, theta, actual, pts, axes);
     jacobian_from_chain(m, pts, axes, J);
@@ -164,11 +174,21 @@ inline double jt_y(const double* J, int n, int c, const double* y) noexcept {
     return (J[c] * y[0] + J[2 * n + c] * y[2]) + J[n + c] * y[1];
 }
 
-// M = J J^T + (1e-12 trace + 1e-300) I (3 x 3): the damped Gram matrix of long._pull/_refine/_polish.
-void gram(const LongModel& m, const double* J, double M[3][3]) noexcept {
+// M = J W^-1 J^T + (1e-12 trace + 1e-300) I (3 x 3): the damped Gram matrix of long._pull/_refine/_polish
+// (winv: the criterion's reciprocal weights, nullptr for ones; (J_i winv) J_j as numpy's einsum of J W^-1 and J).
+void gram(const LongModel& m, const double* J, const double* winv, double M[3][3]) noexcept {
     const int n = m.n;
-    for (int i = 0; i < 3; ++i)
-        for (int j = i; j < 3; ++j) M[i][j] = M[j][i] = dot(J + i * n, J + j * n, n);  // a b = b a exactly
+    if (winv == nullptr) {
+        for (int i = 0; i < 3; ++i)
+            for (int j = i; j < 3; ++j) M[i][j] = M[j][i] = dot(J + i * n, J + j * n, n);  // a b = b a exactly
+    } else {
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                double s = 0.0;
+                for (int c = 0; c < n; ++c) s = s + (J[i * n + c] * winv[c]) * J[j * n + c];
+                M[i][j] = s;
+            }
+    }
     const double lam = 1e-12 * (M[0][0] + M[1][1] + M[2][2]) + 1e-300;
     for (int i = 0; i < 3; ++i) M[i][i] += lam;
 }
@@ -281,19 +301,84 @@ void anchor_theta(const LongModel& m, const double* p, double t1, double* theta)
     }
 }
 
+// ----------------------------------------------------------------------------- joint ranges
+// long._to_joint: joint angles q (n) wrapped into [-pi, pi) (full turn) or moved into the limits (in place).
+void to_joint(const LongModel& m, double* q) noexcept {
+    for (int i = 0; i < m.n; ++i) {
+        q[i] = wrap_angle(q[i]);
+        if (!m.full_turn) q[i] = exact::detail::fit_into_range(q[i], m.lower[i], m.upper[i]);
+    }
+}
+
+// long._clip_outer: outer joints (k) wrapped (full turn), or moved into the limits and clipped to them.
+void clip_outer(const LongModel& m, const double* in, double* out) noexcept {
+    for (int i = 0; i < m.k; ++i) {
+        const double v = wrap_angle(in[i]);
+        if (m.full_turn) {
+            out[i] = v;
+        } else {
+            const double lo = m.lower[i], hi = m.upper[i];
+            out[i] = exact::detail::fmin(exact::detail::fmax(exact::detail::fit_into_range(v, lo, hi), lo), hi);
+        }
+    }
+}
+
+// long._inside: q (n) within the joint limits to 1e-12 rad.
+bool inside_limits(const LongModel& m, const double* q) noexcept {
+    for (int i = 0; i < m.n; ++i)
+        if (q[i] < m.lower[i] - 1e-12 || q[i] > m.upper[i] + 1e-12) return false;
+    return true;
+}
+
+// ----------------------------------------------------------------------------- one target's constants
+// What the search of one target reads: the model, the options, and the criterion's quadratic (long.parse_options:
+// centre and weights; the reference moved into the limits).
+struct Ctx {
+    const LongModel& m;
+    const LongOptions& o;
+    double ref[kMaxN];     // the reference, rad (wrapped, or fitted into binding limits)
+    double centre[kMaxN];  // the quadratic criterion's centre, rad
+    double weight[kMaxN];  // its weights, and their reciprocals
+    double winv[kMaxN];
+    Ctx(const LongModel& model, const LongOptions& opt, const double* reference) noexcept : m(model), o(opt) {
+        for (int i = 0; i < m.n; ++i) {
+            double r = 0.0;
+            if (reference != nullptr) {
+                r = wrap_angle(reference[i]);
+                if (!m.full_turn) r = exact::detail::fit_into_range(r, m.lower[i], m.upper[i]);
+            }
+            ref[i] = r;
+            const double half = exact::detail::fmax(0.5 * (m.upper[i] - m.lower[i]), 1e-6);
+            if (o.criterion == LongCriterion::Limits) {
+                centre[i] = wrap_angle((m.lower[i] + m.upper[i]) / 2.0);
+                weight[i] = 1.0 / (half * half);
+            } else if (o.criterion == LongCriterion::Bending) {
+                centre[i] = wrap_angle(-m.offset[i]);  // DH angle 0: straight
+                weight[i] = 1.0;
+            } else {
+                centre[i] = r;
+                weight[i] = 1.0;
+            }
+            winv[i] = 1.0 / weight[i];
+        }
+    }
+};
+
 // The anchor in joint angles (long._anchor_rows): theta1 = phi, or the reference's on the axis.
-void anchor_joints(const LongModel& m, const double* p, const double* ref, double* q) noexcept {
+void anchor_joints(const Ctx& c, const double* p, double* q) noexcept {
+    const LongModel& m = c.m;
     const double r = std::hypot(p[0], p[1]);
-    const double t1 = r > 1e-9 * exact::detail::fmax(m.scale, 1.0) ? std::atan2(p[1], p[0]) : ref[0] + m.offset[0];
+    const double t1 = r > 1e-9 * exact::detail::fmax(m.scale, 1.0) ? std::atan2(p[1], p[0]) : c.ref[0] + m.offset[0];
     double theta[kMaxN];
     anchor_theta(m, p, t1, theta);
-    for (int i = 0; i < m.n; ++i) q[i] = wrap_angle(theta[i] - m.offset[i]);
+    for (int i = 0; i < m.n; ++i) q[i] = theta[i] - m.offset[i];
+    to_joint(m, q);
 }
 
 // ----------------------------------------------------------------------------- the 4-link tail (long_tail.py)
 bool point_feasible(double viol) noexcept { return viol == viol && viol <= kCand; }
 
-// long._tail_feasible: the tail reaches w (screens, then the exact test of eq. 7).
+// long._tail_feasible: the tail reaches w (screens, then the exact test of eq. 7; its limits aside).
 bool tail_feasible(const LongModel& m, const exact::Vec3& w) noexcept {
     const double* a = m.tail.a;
     const double r = std::hypot(w.x, w.y);
@@ -313,13 +398,13 @@ bool tail_feasible(const LongModel& m, const exact::Vec3& w) noexcept {
 }
 
 struct TailPick {
-    double q[4] = {};  // joint angles, wrapped
+    double q[4] = {};  // joint angles, wrapped (full turn) or inside the tail's limits
     double err = kInf;
 };
 
 // The branches of one theta1 candidate of the tail: roots and violations first, the angles when a ranking needs
-// them (an exact branch, the tip-error re-ranking, or the winner's tip); each evaluated once and shared by the
-// rankings below.
+// them (an exact branch, the tip-error re-ranking, a limits test, or the winner's tip); each evaluated once and
+// shared by the rankings below.
 struct TailCand {
     double t1 = 0;
     double t3_ref = 0;
@@ -342,68 +427,128 @@ inline void tail_cand(const ShortModel& tm, const exact::Vec3& w, double t3_ref,
 // The same double, bit for bit (t1 + 0.0 is not t1 where t1 = -0.0).
 inline bool same_bits(double a, double b) noexcept { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 
-// long_tail._rank over the branches of the theta1 candidates c[0..count): the first candidate with the
-// smallest key (wrapped joint distance to ref among exact ones, else 1e6 + violation).  The key of a branch
-// that is not exact by violation does not depend on its angles.
-TailPick rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* const* c, int count,
-              bool use_fk, double& vmin) noexcept {
-    double best_key = kInf, best_th[4] = {};
-    int best_s = -1, best_j = 0;
+// long_tail._rank's joint angles of the tail's DH angles th (4): offsets removed, moved into the tail's limits
+// unless every range is a full turn.
+inline void tail_joints(const ShortModel& tm, const double* th, double* q) noexcept {
+    for (int k = 0; k < 4; ++k) {
+        q[k] = th[k] - tm.offset[k];
+        if (!tm.full_turn) q[k] = exact::detail::fit_into_range(wrap_angle(q[k]), tm.lower[k], tm.upper[k]);
+    }
+}
+inline bool tail_outside(const ShortModel& tm, const double* q) noexcept {
+    for (int k = 0; k < 4; ++k)
+        if (q[k] < tm.lower[k] - 1e-12 || q[k] > tm.upper[k] + 1e-12) return true;
+    return false;
+}
+
+// long_tail._rank, candidate by candidate: the first branch with the smallest key (wrapped joint distance to
+// ref among exact ones inside the tail's limits, else 1e6 + violation; inf outside binding limits).  The key
+// of a branch that is not exact by violation does not depend on its angles (but for the limits test).
+struct Ranking {
+    double key = kInf;
     bool have = false;
-    vmin = kInf;
-    for (int s = 0; s < count; ++s) {
-        TailCand& tc = *c[s];
-        for (int j = 0; j < 4; ++j) {
-            double v = tc.e.viol[j / 2];
-            if (v != v) v = kInf;
-            double th[4] = {};
-            const bool need = use_fk || v <= kCand;
-            if (need) exact::detail::eval4_theta(tc.with_angles(tm), tc.t1, j, th);
-            if (use_fk) {
-                v = exact::detail::fk_error(tm, th, w.x, w.y, w.z);
-                if (!std::isfinite(v)) v = kInf;
+    double vmin = kInf;       // the smallest violation seen (before the limits test: long_tail._select's redo)
+    TailCand* best = nullptr;  // the winner's candidate (`held` where it was a transient sample)
+    int j = 0;
+    TailCand held;
+};
+void consider(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand& tc, bool use_fk,
+              bool transient, Ranking& r) noexcept {
+    for (int j = 0; j < 4; ++j) {
+        double v = tc.e.viol[j / 2];
+        if (v != v) v = kInf;
+        r.vmin = exact::detail::fmin(r.vmin, v);
+        double th[4] = {}, q[4] = {};
+        const bool need = use_fk || v <= kCand || tm.binding;
+        if (need) {
+            exact::detail::eval4_theta(tc.with_angles(tm), tc.t1, j, th);
+            tail_joints(tm, th, q);
+        }
+        if (use_fk) {
+            v = exact::detail::fk_error(tm, th, w.x, w.y, w.z);
+            if (!std::isfinite(v)) v = kInf;
+        }
+        if (tm.binding && tail_outside(tm, q)) v = kInf;
+        double key;
+        if (v <= kCand) {
+            double d[4];
+            for (int k = 0; k < 4; ++k) {
+                d[k] = q[k] - ref[k];
+                d[k] = exact::detail::wrapped_for_square(d[k], d[k] / exact::kTwoPi);  // wrapped, squared below
             }
-            vmin = exact::detail::fmin(vmin, v);
-            double key;
-            if (v <= kCand) {
-                double d[4];
-                for (int k = 0; k < 4; ++k) {
-                    d[k] = (th[k] - tm.offset[k]) - ref[k];
-                    d[k] = exact::detail::wrapped_for_square(d[k], d[k] / exact::kTwoPi);  // wrapped, squared below
-                }
-                // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
-                key = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);
+            // sum d^2 as numpy's einsum adds a contiguous axis of 4 (two lanes: joints 1, 3 and 2, 4)
+            key = (d[0] * d[0] + d[2] * d[2]) + (d[1] * d[1] + d[3] * d[3]);
+        } else {
+            key = 1e6 + v;
+        }
+        if (!r.have || key < r.key) {  // argmin: the first smallest
+            r.have = true;
+            r.key = key;
+            r.j = j;
+            if (transient) {
+                if (&tc != &r.held) r.held = tc;
+                r.best = &r.held;
             } else {
-                key = 1e6 + v;
-            }
-            if (!have || key < best_key) {  // argmin: the first smallest
-                have = true;
-                best_key = key;
-                best_s = s;
-                best_j = j;
+                r.best = &tc;
             }
         }
     }
-    if (best_s >= 0) exact::detail::eval4_theta(c[best_s]->with_angles(tm), c[best_s]->t1, best_j, best_th);
+}
+
+// The ranking's winner as joint angles and its true tip error (inf where every candidate left the limits).
+TailPick winner(const ShortModel& tm, const exact::Vec3& w, Ranking& r) noexcept {
+    double th[4] = {};
+    if (r.best != nullptr) exact::detail::eval4_theta(r.best->with_angles(tm), r.best->t1, r.j, th);
     TailPick out;
-    for (int k = 0; k < 4; ++k) out.q[k] = wrap_angle(best_th[k] - tm.offset[k]);
-    const double err = exact::detail::fk_error(tm, best_th, w.x, w.y, w.z);
-    out.err = std::isfinite(err) && std::isfinite(best_key) ? err : kInf;
+    tail_joints(tm, th, out.q);
+    if (tm.full_turn)
+        for (double& v : out.q) v = wrap_angle(v);
+    const double err = exact::detail::fk_error(tm, th, w.x, w.y, w.z);
+    out.err = std::isfinite(err) && std::isfinite(r.key) ? err : kInf;
     return out;
 }
 
-// long_tail._select: rank by violation, re-rank by true tip errors where the choice misses.
-TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* const* c,
-                int count) noexcept {
-    double vmin = kInf, unused = kInf;
-    TailPick q = rank(tm, w, ref, c, count, false, vmin);
-    if (!(q.err <= kCand) && vmin <= kCand) q = rank(tm, w, ref, c, count, true, unused);
-    return q;
+// The theta1 candidates of one ranking: c[0..split), then `samples` evenly spaced values from t1f (each
+// evaluated when its turn comes: long_tail.tail_far's order), then c[split..count).
+struct CandList {
+    TailCand* const* c;
+    int count;
+    int split;
+    int samples;
+    double t1f, t3_ref;
+};
+Ranking rank(const ShortModel& tm, const exact::Vec3& w, const double* ref, const CandList& l, bool use_fk) noexcept {
+    Ranking r;
+    for (int s = 0; s < l.split; ++s) consider(tm, w, ref, *l.c[s], use_fk, false, r);
+    TailCand tmp;
+    for (int j = 1; j <= l.samples; ++j) {
+        TailCand& tc = (r.best == &r.held) ? tmp : r.held;  // never overwrite the held winner
+        tail_cand(tm, w, l.t3_ref, l.t1f + (exact::kTwoPi * j) / (l.samples + 1), tc);
+        consider(tm, w, ref, tc, use_fk, true, r);
+    }
+    for (int s = l.split; s < l.count; ++s) consider(tm, w, ref, *l.c[s], use_fk, false, r);
+    return r;
 }
 
-// long_tail.tail_far (samples = 0): near candidates and the feasible-set points nearest the reference.
-// `known` (3): the candidates tail_select evaluated already (theta1_ref and theta1_ref -+ NEAR_OFFSET).
-TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* known) noexcept {
+// long_tail._select: rank by violation, re-rank by true tip errors where the choice misses.
+TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, const CandList& l) noexcept {
+    Ranking r = rank(tm, w, ref, l, false);
+    TailPick q = winner(tm, w, r);
+    if (!(q.err <= kCand) && r.vmin <= kCand) {
+        Ranking f = rank(tm, w, ref, l, true);
+        q = winner(tm, w, f);
+    }
+    return q;
+}
+TailPick select(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* const* c,
+                int count) noexcept {
+    return select(tm, w, ref, CandList{c, count, count, 0, 0.0, 0.0});
+}
+
+// long_tail.tail_far: near candidates, `samples` evenly spaced ones and the feasible-set points nearest the
+// reference.  `known` (3): the candidates tail_select evaluated already (theta1_ref and theta1_ref -+ NEAR_OFFSET).
+TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref, TailCand* known,
+                  int samples) noexcept {
     exact::FeasiblePoints fp;
     exact::feasible_points(tm, w.x, w.y, w.z, fp);
     double pts[30], gap[30];
@@ -452,7 +597,7 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref,
         tail_cand(tm, w, t3_ref, pts[k], *at_pt[k]);
         cand[3 + i] = at_pt[k];
     }
-    TailPick q = select(tm, w, ref, cand, 3 + kFarCandidates);
+    TailPick q = select(tm, w, ref, CandList{cand, 3 + kFarCandidates, 3, samples, t1f, t3_ref});
     if (!(q.err <= kCand)) {  // rounding at a tangent end point: the near candidates and every feasible-set point
         TailCand* all[33];
         for (int i = 0; i < 3; ++i) all[i] = cand[i];
@@ -468,8 +613,8 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref,
     return q;
 }
 
-// long_tail.tail_select (samples = 0): the reference's theta1, the offsets around it, then tail_far.
-TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* ref) noexcept {
+// long_tail.tail_select: the reference's theta1, the offsets around it, then tail_far.
+TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* ref, int samples) noexcept {
     const double t1r = ref[0] + tm.offset[0];
     const double t3_ref = ref[2] + tm.offset[2];
     TailCand known[3];
@@ -483,92 +628,135 @@ TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* r
     c[1] = &known[2];
     q = select(tm, w, ref, c, 2);
     if (q.err <= kCand) return q;
-    return tail_far(tm, w, ref, known);
+    return tail_far(tm, w, ref, known, samples);
 }
 
-// Whether the tail reaches p with outer joints q_outer, then the exact tail (long: fe, then _solve_tail, which
-// maps p into the outer joints' frame as fe does: once here).
-bool try_outer(const LongModel& m, const double* q_outer, const double* p, const double* tail_ref,
-               double* q) noexcept {
+// long._solve_tail: the outer joints q_outer (k) with the tail nearest tail_ref solved at them, into q (n); the
+// tail's tip error (mm) returned.
+double solve_tail(const Ctx& c, const double* q_outer, const double* p, const double* tail_ref, double* q) noexcept {
+    const LongModel& m = c.m;
+    const TailPick t = tail_select(m.tail, tail_local(m, q_outer, p), tail_ref, c.o.samples);
+    for (int i = 0; i < m.k; ++i) q[i] = q_outer[i];
+    for (int r = 0; r < 4; ++r) q[m.k + r] = t.q[r];
+    return t.err;
+}
+
+// Whether the tail reaches p with outer joints q_outer, then the exact tail into q and its error into err
+// (long: fe, then _solve_tail, which maps p into the outer joints' frame as fe does: once here).
+bool try_outer(const Ctx& c, const double* q_outer, const double* p, const double* tail_ref, double* q,
+               double& err) noexcept {
+    const LongModel& m = c.m;
     const exact::Vec3 w = tail_local(m, q_outer, p);
     if (!tail_feasible(m, w)) return false;
-    const TailPick t = tail_select(m.tail, w, tail_ref);
+    const TailPick t = tail_select(m.tail, w, tail_ref, c.o.samples);
     if (!(t.err <= kCand)) return false;
     for (int i = 0; i < m.k; ++i) q[i] = q_outer[i];
-    for (int c = 0; c < 4; ++c) q[m.k + c] = t.q[c];
+    for (int r = 0; r < 4; ++r) q[m.k + r] = t.q[r];
+    err = t.err;
     return true;
 }
 
-// The criterion's cost: sum wrap(q - ref)^2 (long._cost, "closest").
-double cost_of(const LongModel& m, const double* q, const double* ref) noexcept {
+// ----------------------------------------------------------------------------- the criteria (long._cost)
+// sum_i w_i wrap(q_i - x_i)^2 (weights: nullptr for ones).
+double weighted_sq(const LongModel& m, const double* q, const double* x, const double* w) noexcept {
     double s = 0.0;
     for (int i = 0; i < m.n; ++i) {
-        const double d = wrap_angle(q[i] - ref[i]);
-        s += d * d;
+        const double d = wrap_angle(q[i] - x[i]);
+        s += w == nullptr ? d * d : (d * w[i]) * d;
     }
     return s;
 }
 
+// The smallest clearance of configuration q's capsules to the obstacles (redundancy.min_clearance, bound=True).
+double clearance_of(const Ctx& c, const double* q) noexcept {
+    const LongModel& m = c.m;
+    double theta[kMaxN], pts[3 * (kMaxN + 1)], axes[3 * kMaxN];
+    for (int i = 0; i < m.n; ++i) theta[i] = q[i] + m.offset[i];
+    chain(m, theta, true, pts, axes);
+    return snakeik::detail::obstacle_min_clearance(pts, m.n, c.o.centers, c.o.radii, c.o.spheres, c.o.link_radius,
+                                                   c.o.meshes);
+}
+
+// The criterion's cost of q (long._cost).
+double cost_of(const Ctx& c, const double* q) noexcept {
+    switch (c.o.criterion) {
+        case LongCriterion::Clearance:
+            return -clearance_of(c, q) + kClearanceTieWeight * std::sqrt(weighted_sq(c.m, q, c.ref, nullptr));
+        case LongCriterion::Limits:
+            return weighted_sq(c.m, q, c.centre, c.weight) + 1e-9 * std::sqrt(weighted_sq(c.m, q, c.ref, nullptr));
+        case LongCriterion::Bending:
+            return weighted_sq(c.m, q, c.centre, c.weight);
+        case LongCriterion::Closest:
+        default:
+            return weighted_sq(c.m, q, c.centre, nullptr);
+    }
+}
+
 // ----------------------------------------------------------------------------- the search (long.py)
-// long._pull: PULL_STEPS minimum-norm Newton steps from the reference; its outer joints with the tail
-// re-solved near the moved tail, into q where exact.
-bool pull(const LongModel& m, const double* p, const double* ref, double* q) noexcept {
+// long._pull: PULL_STEPS minimum-norm Newton steps from the centre; its outer joints with the tail re-solved
+// near the moved tail, into q (and its error into err) where exact.
+bool pull(const Ctx& c, const double* p, double* q, double& err) noexcept {
+    const LongModel& m = c.m;
     const int n = m.n;
     double qp[kMaxN], J[3 * kMaxN], tip[3];
-    for (int i = 0; i < n; ++i) qp[i] = ref[i];
+    for (int i = 0; i < n; ++i) qp[i] = c.centre[i];
     for (int it = 0; it < kPullSteps; ++it) {
         tip_jacobian(m, qp, false, tip, J);
         const double e[3] = {p[0] - tip[0], p[1] - tip[1], p[2] - tip[2]};
         double M[3][3], y[3];
-        gram(m, J, M);
+        gram(m, J, nullptr, M);
         solve3(M, e, y);
         double dq[kMaxN], big = 0.0;
-        for (int c = 0; c < n; ++c) {
-            double v = jt_y(J, n, c, y);
+        for (int col = 0; col < n; ++col) {
+            double v = jt_y(J, n, col, y);
             if (!std::isfinite(v)) v = 0.0;
-            dq[c] = v;
+            dq[col] = v;
             big = exact::detail::fmax(big, std::fabs(v));
         }
         const double f = exact::detail::fmin(1.0, kMaxStepRad / exact::detail::fmax(big, 1e-300));
-        for (int c = 0; c < n; ++c) qp[c] = qp[c] + dq[c] * f;
+        for (int col = 0; col < n; ++col) qp[col] = qp[col] + dq[col] * f;
     }
     double out[kMaxN];
-    for (int i = 0; i < m.k; ++i) out[i] = wrap_angle(qp[i]);
-    return try_outer(m, out, p, qp + m.k, q);
+    clip_outer(m, qp, out);
+    return try_outer(c, out, p, qp + m.k, q, err);
 }
 
-// long._refine: projected Gauss-Newton steps on sum wrap(q - ref)^2 along the self-motion (in place).
-void refine(const LongModel& m, const double* p, const double* ref, double* q, double cost, int steps) noexcept {
+// long._refine: projected Gauss-Newton steps on the quadratic criterion along the self-motion (in place),
+// dq = -(I - W^-1 J^T (J W^-1 J^T)^-1 J) (q - centre); a step is kept where the criterion's cost drops.
+void refine(const Ctx& c, const double* p, double* q, double cost) noexcept {
+    const LongModel& m = c.m;
     const int n = m.n, k = m.k;
     double scale = 1.0;
     double step0[kMaxN], big = 0.0;  // the projected step at q (unscaled): q only moves on a win
     bool fresh = false;
-    for (int it = 0; it < steps; ++it) {
+    for (int it = 0; it < c.o.steps; ++it) {
         if (!(scale > 1e-3)) break;
         if (!fresh) {
             double J[3 * kMaxN], tip[3], d[kMaxN];
             tip_jacobian(m, q, false, tip, J);
-            for (int i = 0; i < n; ++i) d[i] = wrap_angle(q[i] - ref[i]);
+            for (int i = 0; i < n; ++i) d[i] = wrap_angle(q[i] - c.centre[i]);
             double M[3][3], b[3], y[3];
-            gram(m, J, M);
+            gram(m, J, c.winv, M);
             for (int r = 0; r < 3; ++r) b[r] = dot(J + r * n, d, n);
             solve3(M, b, y);
             big = 0.0;
-            for (int c = 0; c < n; ++c) {
-                step0[c] = -(d[c] - (jt_y(J, n, c, y)));
-                big = exact::detail::fmax(big, std::fabs(step0[c]));
+            for (int col = 0; col < n; ++col) {
+                step0[col] = -(d[col] - c.winv[col] * jt_y(J, n, col, y));
+                big = exact::detail::fmax(big, std::fabs(step0[col]));
             }
             fresh = true;
         }
         if (!(big > kConvergedRad)) break;  // converged (NaN too)
         const double f = scale * exact::detail::fmin(1.0, kMaxStepRad / exact::detail::fmax(big, 1e-300));
-        double dq[kMaxN], outer[kMaxN], tref[4], qn[kMaxN];
-        for (int c = 0; c < n; ++c) dq[c] = step0[c] * f;
-        for (int i = 0; i < k; ++i) outer[i] = wrap_angle(q[i] + dq[i]);
-        for (int c = 0; c < 4; ++c) tref[c] = q[k + c] + dq[k + c];
+        double dq[kMaxN], moved[kMaxN], outer[kMaxN], tref[4], qn[kMaxN];
+        for (int col = 0; col < n; ++col) dq[col] = step0[col] * f;
+        for (int i = 0; i < k; ++i) moved[i] = q[i] + dq[i];
+        clip_outer(m, moved, outer);
+        for (int r = 0; r < 4; ++r) tref[r] = q[k + r] + dq[k + r];
         bool win = false;
-        if (try_outer(m, outer, p, tref, qn)) {
-            const double cn = cost_of(m, qn, ref);
+        double en = kInf;
+        if (try_outer(c, outer, p, tref, qn, en)) {
+            const double cn = cost_of(c, qn);
             if (cn < cost) {
                 for (int i = 0; i < n; ++i) q[i] = qn[i];
                 cost = cn;
@@ -580,41 +768,233 @@ void refine(const LongModel& m, const double* p, const double* ref, double* q, d
     }
 }
 
-// long._solve_inside for one target inside (or on) the workspace: configuration into q (wrapped).
-void solve_inside(const LongModel& m, const double* p, const double* ref, int steps, double* q) noexcept {
+// The quasi-random point j >= 1 in [0, 1)^k of the limits search: the additive recurrence of the k-dimensional
+// golden ratio g (g^(k+1) = g + 1), u_i = frac(0.5 + j g^-(i+1)) (Roberts' R sequence): deterministic, the
+// same for every target, evenly spread in any number of joints.
+void r_sequence(int k, int j, double* u) noexcept {
+    double g = 2.0;
+    for (int it = 0; it < 64; ++it) g = std::pow(1.0 + g, 1.0 / (k + 1));
+    double a = 1.0;
+    for (int i = 0; i < k; ++i) {
+        a /= g;
+        const double v = 0.5 + j * a;
+        u[i] = v - std::floor(v);
+    }
+}
+
+// A point j >= 1 of the R sequence in k joints spread over their ranges into out (an unbounded side: one whole
+// turn from the bounded one).
+void range_point(const LongModel& m, int k, int j, double* out) noexcept {
+    double u[kMaxN];
+    r_sequence(k, j, u);
+    for (int i = 0; i < k; ++i) {
+        double lo = m.lower[i], width = m.upper[i] - m.lower[i];
+        if (!std::isfinite(width)) {
+            lo = std::isfinite(lo) ? lo : (std::isfinite(m.upper[i]) ? m.upper[i] - exact::kTwoPi : -exact::kPi);
+            width = exact::kTwoPi;
+        }
+        out[i] = lo + u[i] * width;
+    }
+}
+
+// long._limited_search: binding limits, no exact candidate yet: the centre's outer joints (the tail solved
+// even where the test of eq. 7 fails: its nearest point inside its limits), then kLongLimitedSamples
+// quasi-random outer joints inside the limits; the nearest configuration inside the limits kept (in place).
+void limited_search(const Ctx& c, const double* p, double* q, double& err, bool& ok) noexcept {
+    const LongModel& m = c.m;
+    const int k = m.k;
+    const double* tail_ref = c.centre + k;
+    for (int j = 0; j <= kLongLimitedSamples && !ok; ++j) {
+        double out[kMaxN], qc[kMaxN];
+        double ec;
+        if (j == 0) {
+            clip_outer(m, c.centre, out);
+            ec = solve_tail(c, out, p, tail_ref, qc);
+        } else {
+            range_point(m, k, j, out);
+            if (!tail_feasible(m, tail_local(m, out, p))) continue;
+            ec = solve_tail(c, out, p, tail_ref, qc);
+        }
+        if (ec < err && inside_limits(m, qc)) {
+            for (int i = 0; i < m.n; ++i) q[i] = qc[i];
+            err = ec;
+        }
+        ok = err <= kCand;
+    }
+}
+
+// The nearest point inside binding limits from start q (in place): kLimitsLmSteps projected Levenberg-Marquardt
+// steps on |fk(q) - p| over the box, each the damped minimum-norm step dq = J_F^T (J_F J_F^T + lam tr/3 I)^-1 e
+// of the joints F not held at a limit that the step pushes against (the robot's own twists; an increase of
+// the error rejects the step and raises the damping).  Returns the tip error, mm.
+double limits_lm(const LongModel& m, const double* p, double* q) noexcept {
+    const int n = m.n;
+    double J[3 * kMaxN], tip[3];
+    tip_jacobian(m, q, true, tip, J);
+    double e[3] = {p[0] - tip[0], p[1] - tip[1], p[2] - tip[2]};
+    double f = safe_norm3(e[0], e[1], e[2]);
+    double lam = 1e-3;
+    for (int it = 0; it < kLimitsLmSteps && f > 0.1 * kCand; ++it) {
+        bool held[kMaxN] = {};
+        double dq[kMaxN] = {};
+        for (int pass = 0; pass < 3; ++pass) {  // free the step, hold the joints it pushes through a limit
+            double M[3][3] = {};
+            for (int i = 0; i < 3; ++i)
+                for (int j = 0; j < 3; ++j) {
+                    double sum = 0.0;
+                    for (int col = 0; col < n; ++col)
+                        if (!held[col]) sum += J[i * n + col] * J[j * n + col];
+                    M[i][j] = sum;
+                }
+            const double damp = lam * (M[0][0] + M[1][1] + M[2][2]) / 3.0 + 1e-300;
+            for (int i = 0; i < 3; ++i) M[i][i] += damp;
+            double y[3];
+            solve3(M, e, y);
+            bool more = false;
+            for (int col = 0; col < n; ++col) {
+                dq[col] = held[col] ? 0.0 : jt_y(J, n, col, y);
+                const double v = q[col] + dq[col];
+                if (!held[col] && ((v < m.lower[col] && q[col] <= m.lower[col] + 1e-12) ||
+                                   (v > m.upper[col] && q[col] >= m.upper[col] - 1e-12))) {
+                    held[col] = true;
+                    more = true;
+                }
+            }
+            if (!more) break;
+        }
+        double qn[kMaxN], Jn[3 * kMaxN], tn[3];
+        for (int col = 0; col < n; ++col)
+            qn[col] = exact::detail::fmin(exact::detail::fmax(q[col] + dq[col], m.lower[col]), m.upper[col]);
+        tip_jacobian(m, qn, true, tn, Jn);
+        const double en[3] = {p[0] - tn[0], p[1] - tn[1], p[2] - tn[2]};
+        const double fn = safe_norm3(en[0], en[1], en[2]);
+        if (fn < f) {
+            for (int col = 0; col < n; ++col) q[col] = qn[col];
+            for (int k = 0; k < 3 * n; ++k) J[k] = Jn[k];
+            for (int r = 0; r < 3; ++r) e[r] = en[r];
+            f = fn;
+            lam = exact::detail::fmax(lam * 0.3, 1e-12);
+        } else {
+            lam = exact::detail::fmin(lam * 10.0, 1e8);
+        }
+    }
+    return f;
+}
+
+// Binding limits, still no exact solution: limits_lm from the nearest configuration found (q, when inside the
+// limits), the anchor, the centre, the middle of the ranges and kLimitsLmStarts points of the R sequence over
+// all joints, each moved into the limits, until one is exact; the nearest kept in q.
+void nearest_inside_limits(const Ctx& c, const double* p, double* q, double& err, bool& ok) noexcept {
+    const LongModel& m = c.m;
+    const int n = m.n;
+    bool have = inside_limits(m, q);  // q holds a configuration inside the limits
+    for (int s = have ? 0 : 1; s < 4 + kLimitsLmStarts && !ok; ++s) {
+        double x[kMaxN];
+        if (s == 0) {
+            for (int i = 0; i < n; ++i) x[i] = q[i];
+        } else if (s == 1) {
+            anchor_joints(c, p, x);
+        } else if (s == 2) {
+            for (int i = 0; i < n; ++i) x[i] = c.centre[i];
+        } else if (s == 3) {
+            for (int i = 0; i < n; ++i)
+                x[i] = std::isfinite(m.upper[i] - m.lower[i]) ? 0.5 * (m.lower[i] + m.upper[i]) : 0.0;
+        } else {
+            range_point(m, n, s - 3, x);
+        }
+        for (int i = 0; i < n; ++i) {
+            x[i] = exact::detail::fit_into_range(wrap_angle(x[i]), m.lower[i], m.upper[i]);
+            x[i] = exact::detail::fmin(exact::detail::fmax(x[i], m.lower[i]), m.upper[i]);
+        }
+        const double e = limits_lm(m, p, x);
+        if (!have || e < err) {
+            for (int i = 0; i < n; ++i) q[i] = x[i];
+            err = e;
+            have = true;
+        }
+        ok = err <= kCand;
+    }
+}
+
+// A small deterministic generator of the clearance search's perturbations (SplitMix64; normal deviates by
+// Box-Muller's cosine branch): the same sequence for every target and platform.
+struct SplitMix {
+    std::uint64_t s;
+    double uniform() noexcept {  // in [0, 1), 53 bits
+        std::uint64_t z = (s += 0x9E3779B97F4A7C15ULL);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+        z ^= z >> 31;
+        return static_cast<double>(z >> 11) * 0x1.0p-53;
+    }
+    double normal() noexcept {
+        const double u1 = 1.0 - uniform(), u2 = uniform();  // u1 in (0, 1]
+        return std::sqrt(-2.0 * std::log(u1)) * std::cos(exact::kTwoPi * u2);
+    }
+};
+inline constexpr std::uint64_t kClearanceSeed = 0x5EED0CEA2A5CEULL;
+
+// long._clearance_search: kLongClearanceSamples perturbations of the best outer joints (normal, 0.25 rad for
+// the first half, 0.75 rad after), the tail re-solved near the best tail; a better exact one replaces it.
+void clearance_search(const Ctx& c, const double* p, double* q, double& cost) noexcept {
+    const LongModel& m = c.m;
+    const int k = m.k;
+    SplitMix rng{kClearanceSeed};
+    for (int j = 0; j < kLongClearanceSamples; ++j) {
+        const double amp = j < kLongClearanceSamples / 2 ? 0.25 : 0.75;
+        double moved[kMaxN], out[kMaxN], tref[4], qc[kMaxN];
+        for (int i = 0; i < k; ++i) moved[i] = q[i] + rng.normal() * amp;
+        clip_outer(m, moved, out);
+        for (int r = 0; r < 4; ++r) tref[r] = q[k + r];
+        if (!(solve_tail(c, out, p, tref, qc) <= kCand)) continue;
+        const double cc = cost_of(c, qc);
+        if (cc < cost) {
+            for (int i = 0; i < m.n; ++i) q[i] = qc[i];
+            cost = cc;
+        }
+    }
+}
+
+// long._solve_inside for one target inside (or on) the workspace: configuration into q (joint angles).
+void solve_inside(const Ctx& c, const double* p, double* q) noexcept {
+    const LongModel& m = c.m;
     const int n = m.n, k = m.k;
     double q_out0[kMaxN];
-    for (int i = 0; i < k; ++i) q_out0[i] = wrap_angle(ref[i]);
-    const double* tail_ref = ref + k;
+    clip_outer(m, c.centre, q_out0);
+    const double* tail_ref = c.centre + k;
     for (int i = 0; i < k; ++i) q[i] = q_out0[i];
-    for (int c = 0; c < 4; ++c) q[k + c] = tail_ref[c];
-    bool ok = pull(m, p, ref, q);                        // first start: the Newton steps from the reference
-    if (!ok) ok = try_outer(m, q_out0, p, tail_ref, q);  // second start: the reference's outer joints
+    for (int r = 0; r < 4; ++r) q[k + r] = tail_ref[r];
+    double err = kInf;
+    bool ok = pull(c, p, q, err);                           // first start: the Newton steps from the centre
+    if (!ok) ok = try_outer(c, q_out0, p, tail_ref, q, err);  // second start: the centre's outer joints
     if (!ok) {
         // the segment towards the planar anchor, the anchor itself last (exact inside the workspace)
-        double anchor[kMaxN], delta[kMaxN], out[kMaxN];
-        anchor_joints(m, p, ref, anchor);
+        double anchor[kMaxN], delta[kMaxN], moved[kMaxN], out[kMaxN];
+        anchor_joints(c, p, anchor);
         for (int i = 0; i < k; ++i) delta[i] = wrap_angle(anchor[i] - q_out0[i]);
-        for (int j = 1; j < kSegmentPoints && !ok; ++j) {
-            const double t = static_cast<double>(j) / kSegmentPoints;
-            for (int i = 0; i < k; ++i) out[i] = wrap_angle(q_out0[i] + t * delta[i]);
-            ok = try_outer(m, out, p, tail_ref, q);
+        for (int j = 1; j < kLongSegmentPoints && !ok; ++j) {
+            const double t = static_cast<double>(j) / kLongSegmentPoints;
+            for (int i = 0; i < k; ++i) moved[i] = q_out0[i] + t * delta[i];
+            clip_outer(m, moved, out);
+            ok = try_outer(c, out, p, tail_ref, q, err);
         }
         if (!ok) {
             double tip[3];
             tip_of(m, anchor, false, tip);
             const double ea = safe_norm3(tip[0] - p[0], tip[1] - p[1], tip[2] - p[2]);
-            bool inside = true;  // never a configuration outside the limits (to 1e-12 rad)
-            for (int i = 0; i < n; ++i)
-                if (anchor[i] < m.lower[i] - 1e-12 || anchor[i] > m.upper[i] + 1e-12) inside = false;
-            if (ea < kInf && inside) {
+            if (ea < err && inside_limits(m, anchor)) {  // never a configuration outside the limits
                 for (int i = 0; i < n; ++i) q[i] = anchor[i];
-                ok = ea <= kCand;
+                err = ea;
             }
+            ok = err <= kCand;
         }
+        if (!ok && !m.full_turn) limited_search(c, p, q, err, ok);
+        if (!ok && !m.full_turn) nearest_inside_limits(c, p, q, err, ok);
     }
-    if (ok && steps > 0) refine(m, p, ref, q, cost_of(m, q, ref), steps);
-    for (int i = 0; i < n; ++i) q[i] = wrap_angle(q[i]);
+    double cost = cost_of(c, q);
+    if (c.o.criterion == LongCriterion::Clearance) clearance_search(c, p, q, cost);
+    if (ok && c.o.steps > 0) refine(c, p, q, cost);
+    to_joint(m, q);
 }
 
 // long._polish: Newton steps q += J^T (J J^T)^-1 (p - fk(q)) on the robot's own twists (in place).
@@ -626,10 +1006,15 @@ void polish(const LongModel& m, const double* p, double* q) noexcept {
         const double e[3] = {p[0] - tip[0], p[1] - tip[1], p[2] - tip[2]};
         if (!(e[0] * e[0] + e[1] * e[1] + e[2] * e[2] > kCand * kCand)) break;
         double M[3][3], y[3];
-        gram(m, J, M);
+        gram(m, J, nullptr, M);
         solve3(M, e, y);
-        for (int c = 0; c < n; ++c) q[c] = q[c] + (jt_y(J, n, c, y));
+        for (int col = 0; col < n; ++col) q[col] = q[col] + (jt_y(J, n, col, y));
     }
+}
+
+double tip_error(const LongModel& m, const double* q, const double* p, double* tip) noexcept {
+    tip_of(m, q, true, tip);
+    return safe_norm3(tip[0] - p[0], tip[1] - p[1], tip[2] - p[2]);
 }
 
 }  // namespace
@@ -742,47 +1127,58 @@ bool make_long_model(const Chain& chain, LongModel& out) noexcept {
     return true;
 }
 
-LongAnswer solve_long_closest(const LongModel& m, const double* target, const double* reference,
-                              const ClosestOptions& opt, double* q_out, int steps) noexcept {
+
+LongAnswer solve_long(const LongModel& m, const double* target, const double* reference, const LongOptions& opt,
+                      double* q_out) noexcept {
     const int n = m.n;
     LongAnswer ans;
     const double p[3] = {target[0], target[1], target[2]};
     ans.workspace_gap_mm = workspace_gap(m, p);
-    if (!m.full_turn || n < 6 || n > kMaxLongLinks) {  // binding limits: Python's seeded search (not ported)
-        for (int i = 0; i < n && i < kMaxLongLinks; ++i) q_out[i] = 0.0;
-        ans.error_mm = kInf;
-        ans.status = Status::Unreachable;
-        return ans;
-    }
-    const double tol = exact::detail::fmax(opt.tol_mm, m.tol_floor_mm);
-    steps = steps < 0 ? 0 : (steps > 1000 ? 1000 : steps);
-    double ref[kMaxN];
-    for (int i = 0; i < n; ++i) ref[i] = reference ? wrap_angle(reference[i]) : 0.0;
+    LongOptions o = opt;
+    o.steps = o.steps < 0 ? 0 : (o.steps > 1000 ? 1000 : o.steps);
+    o.samples = o.samples < 0 ? 0 : (o.samples > kMaxLongSamples ? kMaxLongSamples : o.samples);
+    const double tol = exact::detail::fmax(o.tol_mm, m.tol_floor_mm);
+    const Ctx c(m, o, reference);
     double* q = q_out;
-    if (ans.workspace_gap_mm > tol)
-        anchor_joints(m, p, ref, q);  // the straight pose aimed at the target: the nearest workspace point
-    else
-        solve_inside(m, p, ref, steps, q);
-    // long._result: the forward chain on the robot's own twists, Newton polish where a reachable row misses
     double tip[3];
-    tip_of(m, q, true, tip);
-    double err = safe_norm3(tip[0] - p[0], tip[1] - p[1], tip[2] - p[2]);
+    if (ans.workspace_gap_mm > tol) {
+        anchor_joints(c, p, q);  // the straight pose aimed at the target: the nearest workspace point (full turn)
+        if (!m.full_turn) {
+            // binding limits: the search for the boundary point on the target's ray from joint 2's circle too,
+            // the nearer of the two to the target kept (long._solve_rows)
+            const double t1 = std::atan2(p[1], p[0]);
+            const double o1[3] = {m.a1 * std::cos(t1), m.a1 * std::sin(t1), 0.0};
+            const double dx = p[0] - o1[0], dy = p[1] - o1[1], dz = p[2] - o1[2];
+            const double len = exact::detail::fmax(safe_norm3(dx, dy, dz), 1e-300);
+            const double reach = m.reach1 - 1e-9 * exact::detail::fmax(m.scale, 1.0);
+            const double proxy[3] = {o1[0] + reach * (dx / len), o1[1] + reach * (dy / len),
+                                     o1[2] + reach * (dz / len)};
+            double qs[kMaxN];
+            solve_inside(c, proxy, qs);
+            const double es = tip_error(m, qs, p, tip);
+            const double ea = inside_limits(m, q) ? tip_error(m, q, p, tip) : kInf;
+            if (!(ea < es))
+                for (int i = 0; i < n; ++i) q[i] = qs[i];
+        }
+    } else {
+        solve_inside(c, p, q);
+    }
+    // a configuration the search never moved inside binding limits (no candidate inside them was found)
+    // clipped to them: the answer is always inside the limits
+    if (!m.full_turn && !inside_limits(m, q))
+        for (int i = 0; i < n; ++i) q[i] = exact::detail::fmin(exact::detail::fmax(q[i], m.lower[i]), m.upper[i]);
+    // long._result: the forward chain on the robot's own twists, Newton polish where a reachable row misses
+    double err = tip_error(m, q, p, tip);
     if (err > kCand && ans.workspace_gap_mm <= tol) {
         double qb[kMaxN], tb[3];
         for (int i = 0; i < n; ++i) qb[i] = q[i];
         polish(m, p, qb);
-        tip_of(m, qb, true, tb);
-        const double eb = safe_norm3(tb[0] - p[0], tb[1] - p[1], tb[2] - p[2]);
-        bool keep = eb < err;
-        for (int i = 0; i < n; ++i) {
-            qb[i] = wrap_angle(qb[i]);
-            if (qb[i] < m.lower[i] - 1e-12 || qb[i] > m.upper[i] + 1e-12) keep = false;
-        }
-        if (keep) {
+        const double eb = tip_error(m, qb, p, tb);
+        to_joint(m, qb);
+        if (eb < err && inside_limits(m, qb)) {
             for (int i = 0; i < n; ++i) q[i] = qb[i];
             ans.polished = true;
-            tip_of(m, q, true, tip);
-            err = safe_norm3(tip[0] - p[0], tip[1] - p[1], tip[2] - p[2]);
+            err = tip_error(m, q, p, tip);
         }
     }
     for (int r = 0; r < 3; ++r) ans.tip[r] = tip[r];
@@ -791,12 +1187,12 @@ LongAnswer solve_long_closest(const LongModel& m, const double* target, const do
     return ans;
 }
 
-void solve_long_closest_batch(const LongModel& m, std::size_t count, const BatchIO& io, const ClosestOptions& opt,
-                              std::size_t threads, double* gap_mm, std::uint8_t* polished, int steps) {
+void solve_long_batch(const LongModel& m, std::size_t count, const BatchIO& io, const LongOptions& opt,
+                      std::size_t threads, double* gap_mm, std::uint8_t* polished) {
     const auto n = static_cast<std::size_t>(m.n);
     parallel_for(count, threads, [&](std::size_t i) {
         const double* ref = io.reference == nullptr ? nullptr : io.reference + (io.ref_rows == 1 ? 0 : i * n);
-        const LongAnswer ans = solve_long_closest(m, io.targets + 3 * i, ref, opt, io.q + i * n, steps);
+        const LongAnswer ans = solve_long(m, io.targets + 3 * i, ref, opt, io.q + i * n);
         for (std::size_t r = 0; r < 3; ++r) io.tip[3 * i + r] = ans.tip[r];
         io.error_mm[i] = ans.error_mm;
         io.status[i] = static_cast<std::int8_t>(ans.status);

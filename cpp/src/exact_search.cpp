@@ -17,6 +17,7 @@
 #include <limits>
 
 #include "branch_inline.hpp"
+#include "clearance_common.hpp"
 #include "dense_solve.hpp"
 #include "search_common.hpp"
 #include "snakeik/batch.hpp"
@@ -42,8 +43,10 @@ using exact::detail::Eval4;
 using exact::detail::fk_error;
 using exact::detail::fk_theta;
 using exact::detail::wrap_angle;
+using snakeik::detail::obstacle_min_clearance;
 using exact::detail::clamp_step;
 using exact::detail::distance3;
+using exact::detail::fit_into_range;
 using exact::detail::fold_offset;
 using exact::detail::kFoldCount;
 using exact::detail::kFoldSteps;
@@ -100,15 +103,8 @@ inline bool bounded(const ShortModel& m, int i) noexcept {
 // representative inside [lo, hi], or the one that leaves the range least) into v, and whether it is within
 // LIMIT_SLACK_RAD of them.
 inline bool fit_joint(const ShortModel& m, int i, double angle, double& v) noexcept {
-    constexpr double inv = 1.0 / kTwoPi;
-    v = wrap_angle(angle);
     const double lo = m.lower[i], hi = m.upper[i];
-    if (!(v < lo || v > hi)) return true;
-    double up = v + kTwoPi * std::ceil((lo - v) * inv);
-    double down = v - kTwoPi * std::ceil((v - hi) * inv);
-    if (up > hi && lo - (up - kTwoPi) < up - hi) up = up - kTwoPi;
-    if (down < lo && down + kTwoPi - hi < lo - down) down = down + kTwoPi;
-    v = v < lo ? up : down;
+    v = fit_into_range(wrap_angle(angle), lo, hi);
     return std::max(std::max(lo - v, v - hi), 0.0) <= kLimitSlackRad;
 }
 
@@ -206,35 +202,14 @@ struct Ctx {
     bool defer = true;      // the first search may defer the angles of branches that cannot be valid
 };
 
-// The spheres' part of min_clearance for joint points pts (n + 1, 3), scaled where magnitudes pass 2^500.
-double sphere_clearance(const SearchOptions& o, const double* pts, int n) noexcept {
-    if (o.spheres == 0) return kInf;
-    double big = std::fabs(o.link_radius);
-    for (int k = 0; k < 3 * (n + 1); ++k) big = std::max(big, std::fabs(pts[k]));
-    for (std::size_t j = 0; j < o.spheres; ++j) {
-        big = std::max(big, std::fabs(o.radii[j]));
-        for (int k = 0; k < 3; ++k) big = std::max(big, std::fabs(o.centers[3 * j + k]));
-    }
-    return capsule_sphere_min_clearance(pts, static_cast<std::size_t>(n), o.spheres, o.centers, o.radii,
-                                        o.link_radius, distance_scale(big));
-}
-
-// redundancy.min_clearance of joint configuration q: the smallest signed capsule clearance over the links
-// (the chain's joint points, geometry.capsule_sphere_clearance) and the spheres, then the meshes, mm; +inf
-// without obstacles.  Coordinates or radii beyond 2^500 mm are scaled by a power of two first (no overflow).
-// A candidate that cannot win needs no exact value: once the clearance is known to be <= cutoff, -inf.
+// redundancy.min_clearance of joint configuration q (bound=True; clearance_common.hpp), mm; +inf without
+// obstacles.  A candidate that cannot win needs no exact value: once the clearance is known to be <= cutoff, -inf.
 double min_clearance(const Ctx& c, const double* q, double cutoff) noexcept {
     const SearchOptions& o = *c.opt;
-    const bool meshes = o.meshes != nullptr && o.meshes->count > 0;
-    if (o.spheres == 0 && !meshes) return kInf;
-    const int n = c.m.n;
     double pts[5 * 3];
+    if (o.spheres == 0 && (o.meshes == nullptr || o.meshes->count == 0)) return kInf;
     fk_points(c.lim.chain, q, pts);
-    const double spheres = sphere_clearance(o, pts, n);
-    if (!meshes) return spheres;
-    if (spheres <= cutoff) return -kInf;
-    return std::min(spheres, mesh_min_clearance(*o.meshes, pts, static_cast<std::size_t>(n + 1), o.link_radius,
-                                                cutoff));
+    return obstacle_min_clearance(pts, c.m.n, o.centers, o.radii, o.spheres, o.link_radius, o.meshes, cutoff);
 }
 
 inline double err_of(const Ctx& c, const double* th, double viol) noexcept {

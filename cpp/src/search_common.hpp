@@ -1,6 +1,7 @@
-// What the two 2/4-link searches share (exact_short.cpp: criterion "closest" on full turns; exact_search.cpp:
-// the other criteria, samples and joint limits): the constants of Python's snakeik.ik.exact.search that both
-// rank by, the fold offsets, and the small helpers of their costs and errors.  Internal: not installed.
+// What the exact searches share (exact_short.cpp: criterion "closest" on full turns; exact_search.cpp: the
+// other criteria, samples and joint limits; exact_long.cpp: the 2n-link solver): the constants of Python's
+// snakeik.ik.exact.search that the 2/4-link ones rank by, the fold offsets, the fit of an angle into its
+// joint range, and the small helpers of their costs and errors.  Internal: not installed.
 #pragma once
 
 #include <cmath>
@@ -26,6 +27,18 @@ constexpr double fold_offset(int i) noexcept {
     const int k = i < 12 ? i : 23 - i;
     for (int s = 0; s < k; ++s) v /= 4.0;
     return i < 12 ? -v : v;
+}
+
+// redundancy.fit_into_limits of one wrapped angle v (in [-pi, pi)): v itself inside [lo, hi], else the
+// representative v + 2 pi k inside, or, where none is (a range narrower than a full turn), the one that leaves
+// the range least.
+inline double fit_into_range(double v, double lo, double hi) noexcept {
+    if (!(v < lo || v > hi)) return v;
+    double up = v + kTwoPi * std::ceil((lo - v) * kInvTwoPi);
+    double down = v - kTwoPi * std::ceil((v - hi) * kInvTwoPi);
+    if (up > hi && lo - (up - kTwoPi) < up - hi) up = up - kTwoPi;
+    if (down < lo && down + kTwoPi - hi < lo - down) down = down + kTwoPi;
+    return v < lo ? up : down;
 }
 
 inline double clamp_step(double s) noexcept {

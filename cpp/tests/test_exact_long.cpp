@@ -1,6 +1,8 @@
-// The 2n-link exact solver (criterion "closest"): FK round trips of 6-, 8- and 12-link modules, the edge of
-// reach, folded poses, targets on the base axis, just-outside-reach targets with their exact distance,
-// other link lengths / twist signs / offsets, and the model's refusals.  Tolerances in mm (tip) and rad.
+// The 2n-link exact solver: FK round trips of 6-, 8- and 12-link modules, the edge of reach, folded poses,
+// targets on the base axis, just-outside-reach targets with their exact distance, other link lengths / twist
+// signs / offsets, the model's refusals; the criteria "limits", "bending" and "clearance" (each answer exact,
+// its cost no worse than the unrefined start's), tail samples, and binding joint limits (FK round trips of
+// configurations inside them: every one reached, every answer inside them).  Tolerances in mm (tip) and rad.
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -10,6 +12,7 @@
 #include "chains.hpp"
 #include "check.hpp"
 #include "snakeik/exact_long.hpp"
+#include "snakeik/geometry.hpp"
 #include "snakeik/kinematics.hpp"
 
 namespace {
@@ -222,7 +225,7 @@ void refusals() {
     typed.alpha[1] = 1.5708;  // typed twists are accepted (solved nominal, then polished)
     CHECK(snakeik::make_long_model(typed, m) && m.typed);
     CHECK(snakeik::make_long_model(snake(8), m) && !m.typed && m.full_turn);
-    // binding limits: the model is built, the solve says UNREACHABLE with an infinite error (Python's job)
+    // binding limits: solved inside them (the search's quasi-random outer joints where the starts leave them)
     snakeik::Chain lim = snake(6);
     lim.lower[2] = -1.0;
     lim.upper[2] = 1.0;
@@ -230,7 +233,8 @@ void refusals() {
     double q[6];
     const double p[3] = {50.0, 20.0, 10.0};
     const snakeik::LongAnswer ans = snakeik::solve_long_closest(m, p, nullptr, snakeik::ClosestOptions{}, q);
-    CHECK(ans.status == snakeik::Status::Unreachable && std::isinf(ans.error_mm));
+    CHECK(ans.status == snakeik::Status::Reached && ans.error_mm <= 1e-6);
+    CHECK(q[2] >= -1.0 - 1e-12 && q[2] <= 1.0 + 1e-12);
 }
 
 // Typed twists (1.5708 for pi/2): nominal closed form, then Newton polish on the robot itself.
@@ -319,7 +323,7 @@ void batch_equals_single_calls() {
         io.tip = tip.data();
         io.error_mm = err.data();
         io.status = st.data();
-        snakeik::solve_long_closest_batch(m, count, io, snakeik::ClosestOptions{}, threads, gap.data(), pol.data());
+        snakeik::solve_long_batch(m, count, io, snakeik::LongOptions{}, threads, gap.data(), pol.data());
         for (std::size_t i = 0; i < count; i += 13) {
             double one[8];
             const snakeik::LongAnswer a =
@@ -334,8 +338,117 @@ void batch_equals_single_calls() {
 
 }  // namespace
 
+// Criteria and samples: each answer exact and inside the limits; "limits" and "bending" no farther from their
+// centre than the answer without refinement; "clearance" no less clear than "closest" without refinement.
+void criteria(int links, unsigned seed) {
+    const snakeik::Chain c = snake(links);
+    snakeik::LongModel m;
+    CHECK(snakeik::make_long_model(c, m));
+    const double centers[6] = {60.0, 20.0, 30.0, 0.0, 80.0, 0.0}, radii[2] = {15.0, 20.0};
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> angle(-1.5, 1.5);
+    std::vector<double> q0(links), q(links), qs(links);
+    int bad = 0, improved = 0;
+    for (int t = 0; t < 100; ++t) {
+        for (int i = 0; i < links; ++i) q0[i] = angle(rng);
+        double p[3];
+        snakeik::fk_tip(c, q0.data(), p);
+        for (snakeik::LongCriterion crit : {snakeik::LongCriterion::Limits, snakeik::LongCriterion::Bending,
+                                            snakeik::LongCriterion::Clearance}) {
+            snakeik::LongOptions o;
+            o.criterion = crit;
+            o.steps = snakeik::long_default_steps(crit);
+            o.centers = centers;
+            o.radii = radii;
+            o.spheres = 2;
+            o.link_radius = 3.0;
+            o.samples = t % 2 == 0 ? 0 : 16;
+            const snakeik::LongAnswer a = snakeik::solve_long(m, p, nullptr, o, q.data());
+            snakeik::LongOptions start = o;  // the unrefined, unperturbed start
+            start.criterion = snakeik::LongCriterion::Closest;
+            start.steps = 0;
+            if (crit == snakeik::LongCriterion::Clearance) start.spheres = 0;
+            snakeik::LongOptions same = o;
+            same.steps = 0;
+            const snakeik::LongOptions& base = crit == snakeik::LongCriterion::Clearance ? start : same;
+            (void)snakeik::solve_long(m, p, nullptr, base, qs.data());
+            double tip[3];
+            snakeik::fk_tip(c, q.data(), tip);
+            if (a.status != snakeik::Status::Reached || dist3(tip, p) > kTolMm) ++bad;
+            double cost = 0, cost0 = 0;  // bending: sum theta^2 (offsets 0); limits on +-pi: sum (q / pi)^2
+            if (crit != snakeik::LongCriterion::Clearance) {
+                for (int i = 0; i < links; ++i) {
+                    cost += q[i] * q[i];
+                    cost0 += qs[i] * qs[i];
+                }
+                if (cost > cost0 + 1e-9) ++bad;
+                if (cost < cost0 - 1e-6) ++improved;
+            } else {
+                double pts[3 * 13], pts0[3 * 13];
+                snakeik::fk_points(c, q.data(), pts);
+                snakeik::fk_points(c, qs.data(), pts0);
+                const double cl = snakeik::capsule_sphere_min_clearance(pts, links, 2, centers, radii, 3.0);
+                const double cl0 = snakeik::capsule_sphere_min_clearance(pts0, links, 2, centers, radii, 3.0);
+                if (cl < cl0 - 1e-9) ++bad;
+                if (cl > cl0 + 1e-6) ++improved;
+            }
+        }
+    }
+    CHECK(bad == 0);
+    CHECK(improved > 100);
+}
+
+// Binding limits +-half on every joint: FK targets of configurations inside them are all reached inside them;
+// a target beyond the workspace stays UNREACHABLE with q inside the limits and an honest error.
+void binding_limits(int links, double half, unsigned seed) {
+    const snakeik::Chain c = snakeik_test::snake(links / 2, half);
+    snakeik::LongModel m;
+    CHECK(snakeik::make_long_model(c, m) && !m.full_turn);
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> inside(-half, half), angle(-kPi, kPi);
+    std::vector<double> q0(links), q(links), ref(links);
+    int missed = 0, outside = 0;
+    for (int t = 0; t < 300; ++t) {
+        for (int i = 0; i < links; ++i) {
+            q0[i] = inside(rng);
+            ref[i] = angle(rng);
+        }
+        double p[3], tip[3];
+        snakeik::fk_tip(c, q0.data(), p);
+        snakeik::LongOptions o;
+        const snakeik::LongAnswer a = snakeik::solve_long(m, p, t % 2 == 0 ? ref.data() : nullptr, o, q.data());
+        snakeik::fk_tip(c, q.data(), tip);
+        if (a.status != snakeik::Status::Reached || dist3(tip, p) > kTolMm) {
+            if (missed < 3)
+                std::printf("  %d links +-%g: missed (%.6g, %.6g, %.6g) by %.3g mm\n", links, half, p[0], p[1],
+                            p[2], dist3(tip, p));
+            ++missed;
+        }
+        for (int i = 0; i < links; ++i)
+            if (q[i] < -half - 1e-12 || q[i] > half + 1e-12) ++outside;
+        const double len = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]), beyond = (m.scale + 50.0) / len;
+        const double far[3] = {beyond * p[0], beyond * p[1], beyond * p[2]};  // 50 mm beyond the full reach
+        const snakeik::LongAnswer b = snakeik::solve_long(m, far, nullptr, o, q.data());
+        snakeik::fk_tip(c, q.data(), tip);
+        if (b.status != snakeik::Status::Unreachable || std::fabs(dist3(tip, far) - b.error_mm) > 1e-9 ||
+            b.error_mm < b.workspace_gap_mm - 1e-9) {
+            if (missed < 3)
+                std::printf("  %d links +-%g: far status %d err %.17g fk %.17g gap %.17g\n", links, half,
+                            static_cast<int>(b.status), b.error_mm, dist3(tip, far), b.workspace_gap_mm);
+            ++missed;
+        }
+        for (int i = 0; i < links; ++i)
+            if (q[i] < -half - 1e-12 || q[i] > half + 1e-12) ++outside;
+    }
+    CHECK(missed == 0);
+    CHECK(outside == 0);
+}
+
 int main() {
     batch_equals_single_calls();
+    for (int links : {6, 8, 12}) criteria(links, 40u + static_cast<unsigned>(links));
+    for (int links : {6, 8, 12})
+        for (double half : {2.0, 1.0, 0.3}) binding_limits(links, half, 50u + static_cast<unsigned>(links));
     fk_round_trips(6, 700, 106u);
     fk_round_trips(8, 700, 108u);
     fk_round_trips(12, 700, 112u);

@@ -321,9 +321,20 @@ def long_model(chain: Chain) -> LongModel:
     The 2n-link exact solver's constants of a chain (ValueError if unsupported).
     """
 
-def solve_long_closest(model: LongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3, threads: int = 1) -> tuple:
+class LongCriterion(enum.Enum):
+    CLOSEST = 0
+
+    LIMITS = 1
+
+    CLEARANCE = 2
+
+    BENDING = 3
+
+MAX_LONG_SAMPLES: int = 4096
+
+def solve_long(model: LongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: LongCriterion, steps: int, samples: int, tol_mm: float, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0, fields: Sequence[MeshField] = [], mesh_pose: Sequence[float] = []) -> tuple:
     """
-    Criterion 'closest' for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).
+    The 2n-link solver for targets (N, 3) mm, any criterion (clearance: spheres centers (m, 3), radii (m,) mm and meshes, link_radius mm), steps, tail samples and joint ranges: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).
     """
 
 def solve_long_one(model: LongModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3) -> tuple:

@@ -1,12 +1,15 @@
-// The exact position IK of lead modules of 2n >= 6 links (docs/long_modules.md), criterion "closest".
+// The exact position IK of lead modules of 2n >= 6 links (docs/long_modules.md), every criterion.
 //
 // The chain is split into its k = n - 4 outer joints and a 4-link tail.  The outer joints come from two
-// starts (two minimum-norm Newton steps from the reference; the reference's own outer joints), then the
-// segment towards the planar anchor (an exact closed-form solution of every workspace target); the tail is
-// solved in closed form on the 4-link branch primitives (snakeik/exact_branch.hpp) in the frame the outer
-// joints produce; three projected Gauss-Newton steps along the self-motion move towards the reference,
-// each landing exactly on the solution set again.  A target outside the workspace hypot(r - a1, z) <=
-// sum(a[1:]) gets the straight pose aimed at it, whose tip is the nearest workspace point (exact distance).
+// starts (two minimum-norm Newton steps from the criterion's centre; the centre's own outer joints), then the
+// segment towards the planar anchor (an exact closed-form solution of every workspace target), and with
+// joint ranges narrower than a full turn a deterministic quasi-random set of outer joints inside the limits;
+// the tail is solved in closed form on the 4-link branch primitives (snakeik/exact_branch.hpp) in the frame
+// the outer joints produce, inside its own limits; criterion "clearance" scores perturbations of the outer
+// joints; projected Gauss-Newton steps along the self-motion then move towards the criterion's centre, each
+// landing exactly on the solution set again.  A target outside the workspace hypot(r - a1, z) <= sum(a[1:])
+// gets the straight pose aimed at it, whose tip is the nearest workspace point (exact distance, full-turn
+// ranges), or with binding limits the nearer of that pose and the search's answer for the boundary point.
 //
 // One function solves one target; the batch is a loop over it.  No allocation, no exception, no global
 // state: several threads may solve with one model at once.  Lengths mm, angles rad.
@@ -18,6 +21,7 @@
 #include "snakeik/chain.hpp"
 #include "snakeik/exact_batch.hpp"
 #include "snakeik/exact_short.hpp"
+#include "snakeik/mesh.hpp"
 #include "snakeik/status.hpp"
 
 namespace snakeik {
@@ -26,6 +30,42 @@ namespace snakeik {
 inline constexpr int kMaxLongLinks = 64;
 // Projected Gauss-Newton steps of criterion "closest" (Python's DEFAULT_STEPS["closest"]).
 inline constexpr int kLongClosestSteps = 3;
+// Most extra theta1 samples of the tail (snakeik.model.bounds.MAX_THETA1_SAMPLES).
+inline constexpr int kMaxLongSamples = 4096;
+// Points on the segment towards the anchor (t = j / kLongSegmentPoints), outer-joint samples inside binding
+// limits, perturbations scored by criterion "clearance".
+inline constexpr int kLongSegmentPoints = 8;
+inline constexpr int kLongLimitedSamples = 32;
+inline constexpr int kLongClearanceSamples = 24;
+
+// How the 2n-link solver resolves the redundancy (snakeik.ik.exact.long.LONG_CRITERIA).
+enum class LongCriterion : int {
+    Closest = 0,    // nearest the reference (wrapped joint distance)
+    Limits = 1,     // nearest the middle of every joint range (normalised squares), ties by the joint distance
+    Clearance = 2,  // largest smallest capsule clearance to the obstacles (sampled), ties by the joint distance
+    Bending = 3,    // least total bending sum theta_i^2 (DH angles): the snake as straight as the target allows
+};
+
+// The default projected Gauss-Newton steps of a criterion (Python's DEFAULT_STEPS).
+constexpr int long_default_steps(LongCriterion c) noexcept {
+    return c == LongCriterion::Closest ? kLongClosestSteps : (c == LongCriterion::Clearance ? 0 : 6);
+}
+
+// The options of solve_long (validated by the caller: Python's snakeik.ik.exact.long.parse_options).
+struct LongOptions {
+    LongCriterion criterion = LongCriterion::Closest;
+    int steps = kLongClosestSteps;  // projected Gauss-Newton steps, 0..1000 (long_default_steps)
+    int samples = 0;                // extra evenly spaced theta1 candidates of the tail, 0..kMaxLongSamples
+    double tol_mm = 1e-6;           // reached at or below this tip error, mm (raised to m.tol_floor_mm)
+    // criterion Clearance: spheres (caller-owned, read during the call), centers (spheres, 3) and radii
+    // (spheres,) mm in the base frame; meshes in the base frame (their fields' lower bounds where given; at
+    // most kMeshSetMaxPoints - 1 links); the capsule radius of every link, mm
+    const double* centers = nullptr;
+    const double* radii = nullptr;
+    std::size_t spheres = 0;
+    const MeshSet* meshes = nullptr;
+    double link_radius = 0.0;
+};
 
 // The constants of a supported 2n-link chain (n even, 6 <= n <= kMaxLongLinks): d = 0, twists within
 // 1e-4 rad of +-pi/2 (the last one free), 0 <= a_i <= 1e20 mm, a_{n-2} > 0, a_n > 0, a_{n-2} != a_{n-1}
@@ -73,22 +113,27 @@ struct LongAnswer {
     Status status = Status::Reached;
 };
 
-// Criterion "closest" with the default steps (3) and samples (0), no obstacles, on full-turn joint ranges:
-// the same answer as Python's snakeik.ik.exact.long.solve_long(robot, target[None], reference=reference)
-// row 0.  `target` (3) mm in the robot's base frame; `reference` (n) rad as given (wrapped into [-pi, pi)
-// here, as Python does) or nullptr for zeros; q_out (n) rad, wrapped.  REACHED at opt.tol_mm (raised to
-// m.tol_floor_mm where below); `opt.tracking` is not used (a 2n-link reference is always tracked).  With
-// binding limits (m.full_turn false: Python's seeded search, not ported) the answer is the UNREACHABLE
-// zero configuration with error_mm = inf: the caller must route such robots to Python.  `steps`: the
-// projected Gauss-Newton steps (0..1000).
-LongAnswer solve_long_closest(const LongModel& m, const double* target, const double* reference,
-                              const ClosestOptions& opt, double* q_out, int steps = kLongClosestSteps) noexcept;
+// One target: `target` (3) mm in the robot's base frame; `reference` (n) rad as given (wrapped into [-pi, pi),
+// or with binding limits moved into them by whole turns, as Python does) or nullptr for zeros; q_out (n) rad,
+// inside the limits (wrapped on full-turn ranges).  REACHED at opt.tol_mm (raised to m.tol_floor_mm where
+// below); otherwise UNREACHABLE with the nearest point found (exact outside the workspace on full-turn ranges).
+LongAnswer solve_long(const LongModel& m, const double* target, const double* reference, const LongOptions& opt,
+                      double* q_out) noexcept;
 
-// solve_long_closest for every row of `io` (io.reference may be nullptr: zeros), split over `threads`
-// (0: one per hardware thread) by snakeik/batch.hpp, so row i equals a call on target i alone, bit for bit.
-// gap_mm (count) and polished (count) receive LongAnswer's workspace_gap_mm and polished where not nullptr.
-void solve_long_closest_batch(const LongModel& m, std::size_t count, const BatchIO& io, const ClosestOptions& opt,
-                              std::size_t threads, double* gap_mm = nullptr, std::uint8_t* polished = nullptr,
-                              int steps = kLongClosestSteps);
+// solve_long for every row of `io` (io.reference may be nullptr: zeros), split over `threads` (0: one per
+// hardware thread) by snakeik/batch.hpp, so row i equals a call on target i alone, bit for bit.  gap_mm
+// (count) and polished (count) receive LongAnswer's workspace_gap_mm and polished where not nullptr.
+void solve_long_batch(const LongModel& m, std::size_t count, const BatchIO& io, const LongOptions& opt,
+                      std::size_t threads, double* gap_mm = nullptr, std::uint8_t* polished = nullptr);
+
+// Criterion "closest" with `steps` projected Gauss-Newton steps (0..1000), no samples, no obstacles:
+// solve_long with those options (the IK of the teleoperation tick and the follow step).
+inline LongAnswer solve_long_closest(const LongModel& m, const double* target, const double* reference,
+                                     const ClosestOptions& opt, double* q_out, int steps = kLongClosestSteps) noexcept {
+    LongOptions o;
+    o.tol_mm = opt.tol_mm;
+    o.steps = steps;
+    return solve_long(m, target, reference, o, q_out);
+}
 
 }  // namespace snakeik

@@ -334,8 +334,8 @@ class Teleop:
         self._ticks = 0
         self._target_w: tuple[float, float, float] | None = None
         # the tick in the compiled core (cpp/src/teleop.cpp) where the bound solver runs there: the same IK,
-        # clamp and guard, one call per tick; otherwise (typed twists, ranges wider than a full turn, 2n links
-        # with narrow limits) the tick below in Python
+        # clamp and guard, one call per tick; otherwise (typed twists or ranges wider than a full turn on 2/4
+        # links) the tick below in Python
         self._tick = self._core_tick(q)
 
     def _core_tick(self, q: Array) -> _core.Teleop | None:

@@ -19,9 +19,11 @@ import snakeik._core as _core
 from snakeik.ik.exact import native
 from snakeik.ik.exact.model import exact_model, is_long
 from snakeik.ik.result import SCALAR_FALSE, SCALAR_ONE, SCALAR_STATUS, SCALAR_TRUE, IKResult, Status
-from snakeik.model.angles import wrap_angle
 from snakeik.model.robot import Robot
 from snakeik.model.validate import as_joints, as_per_target_joints
+
+_NO_CENTERS = np.empty((0, 3))
+_NO_RADII = np.empty(0)
 
 __all__ = ["CoreCall"]
 
@@ -101,7 +103,7 @@ class CoreCall:
 
         The core answers method "exact" without obstacles: 2/4 links criteria "closest" and "limits" with any
         samples and joint ranges (nominal twists, ranges no wider than a full turn); 2n links criterion
-        "closest" on full-turn ranges without samples (any twists).  The options are validated as the solver
+        "closest" without samples (any joint ranges and twists).  The options are validated as the solver
         validates them (its one-line errors).
         """
         if method != "exact":
@@ -147,8 +149,6 @@ class CoreCall:
         if lopts.criterion != "closest" or lopts.samples or lopts.has_obstacles:
             return None
         model = native.long_model(robot)
-        if not model.full_turn:
-            return None
         ref = np.ascontiguousarray(lopts.reference[:1])
         return cls(lm, model, ref, lopts.tol_mm, True, threads, True, lopts.steps)
 
@@ -160,8 +160,8 @@ class CoreCall:
             rows = ref.reshape(count, n)
         else:
             rows = as_per_target_joints(ref, n, count, "reference")
-        if self.long:
-            return np.ascontiguousarray(wrap_angle(rows))
+        if self.long:  # the core wraps a 2n-link reference (or moves it into binding limits)
+            return np.ascontiguousarray(rows, dtype=np.float64)
         from snakeik.ik.exact.options import reduce_reference
 
         return np.ascontiguousarray(reduce_reference(self._m, rows))
@@ -174,8 +174,18 @@ class CoreCall:
         """
         targets = np.ascontiguousarray(rows, dtype=np.float64)
         if self.long:
-            q, tip, err, status, gap, polished = _core.solve_long_closest(
-                self._model, targets, reference, self.tol_mm, self.steps, self.threads
+            q, tip, err, status, gap, polished = _core.solve_long(
+                self._model,
+                targets,
+                reference,
+                _core.LongCriterion.CLOSEST,
+                self.steps,
+                0,
+                self.tol_mm,
+                _NO_CENTERS,
+                _NO_RADII,
+                0.0,
+                self.threads,
             )
             return q, tip, err, status, {"workspace_gap_mm": gap, "polished": polished.view(np.bool_)}
         if self.criterion is not None:

@@ -1,11 +1,11 @@
-"""The robot data of the long-module exact solver (2n >= 6 links), checked once and cached per robot.
+"""The robot check of the long-module exact solver (2n >= 6 links) and its constants, cached per robot.
 
 A lead module of ``2n`` links of the paper's joint structure (``d = 0``, twists
 ``+-pi/2``) is split into its *outer* ``2n - 4`` joints and a 4-link *tail*, which
-the 4-link exact solver (:mod:`snakeik.ik.exact.solver`) solves in closed form in
-the frame the outer joints produce.  The *planar anchor* (``docs/long_modules.md``,
-"Workspace") proves every target of the workspace reachable and gives one exact
-solution in closed form; this module precomputes the groups it uses.
+the compiled core (``cpp/src/exact_long.cpp``) solves in closed form in the frame the
+outer joints produce; :func:`long_unsupported_reason` says why a robot is refused, and
+:class:`LongModel` holds what the Python layer needs (validation, the workspace, the
+clearances of the answers); the core builds its own model of the chain.
 """
 
 from __future__ import annotations
@@ -44,38 +44,18 @@ class LongModel:
     n: int
     #: outer joints, ``n - 4``
     k: int
-    #: link lengths (n,), mm
-    a: NDArray[np.float64]
-    #: nominal twists (n,), exactly +-pi/2, rad
-    alpha: NDArray[np.float64]
-    #: the robot's own twists (n,), rad (differ from ``alpha`` by at most TWIST_TOL_RAD)
-    alpha_actual: NDArray[np.float64]
-    #: the twists differ from +-pi/2 (answers are polished on the actual robot)
-    typed: bool
     #: theta offsets (n,), rad
     offset: NDArray[np.float64]
     #: joint ranges (n, 2), rad
     limits: NDArray[np.float64]
     #: every range holds [-pi, pi]
     full_turn: bool
-    #: the 4-link tail as a robot (nominal twists, its own offsets and limits)
-    tail: Robot
     #: the robot itself at its origin (no base pose, no insertion): clearances in the base frame
     origin: Robot
-    #: sin(alpha_1) = +-1
-    e1: float
     #: a_1, mm
     a1: float
-    #: reach beyond O_1, ``sum(a[1:])``, mm
+    #: reach beyond O_1, ``sum(a[1:])``, mm: the workspace is ``hypot(r - a1, z) <= reach1``
     reach1: float
-    #: planar segment lengths (n/2,), mm: a2 + a3, a4 + a5, ..., a_{n-2} + a_{n-1}, a_n
-    seg: NDArray[np.float64]
-    #: planar rotation sense of each segment's joint (joint 2m about +-z_1), +-1
-    sense: NDArray[np.float64]
-    #: segment -> group (0, 1, 2) of the planar anchor's contiguous 3-partition
-    group: NDArray[np.intp]
-    #: group lengths (3,), mm (a group may be empty: length 0)
-    glen: tuple[float, float, float]
     #: sum of |a|, mm
     scale: float
 
@@ -156,25 +136,6 @@ def _segments(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array(seg, dtype=float)
 
 
-def _partition(seg: NDArray[np.float64]) -> NDArray[np.intp]:
-    """A contiguous 3-partition of the segments with every group at most half the total.
-
-    The longest prefix with sum <= S/2, then the next segment alone, then the rest:
-    each is <= S/2 (the prefix by construction, the single segment by foldability, the rest
-    because prefix + next > S/2).  ``docs/long_modules.md``, "The planar anchor".
-    """
-    half = 0.5 * float(seg.sum())
-    group = np.zeros(seg.size, dtype=np.intp)
-    acc, i = 0.0, 0
-    while i < seg.size and acc + seg[i] <= half * (1.0 + 1e-12):
-        acc += seg[i]
-        i += 1
-    if i < seg.size:
-        group[i] = 1
-        group[i + 1 :] = 2
-    return group
-
-
 def long_model(robot: Robot) -> LongModel:
     """Check ``robot`` and return its constants (cached per robot).
 
@@ -189,51 +150,21 @@ def long_model(robot: Robot) -> LongModel:
     reason = long_unsupported_reason(robot)
     if reason is not None:
         raise ValueError(reason)
-    n = robot.n
     a = np.array(robot.a, dtype=float)
-    alpha_actual = np.array(robot.alpha, dtype=float)
-    alpha = alpha_actual.copy()
-    alpha[: n - 1] = np.where(np.sin(alpha_actual[: n - 1]) > 0, math.pi / 2, -math.pi / 2)
-    typed = bool(np.any(alpha[: n - 1] != alpha_actual[: n - 1]))
-    e = np.where(np.sin(alpha) > 0, 1.0, -1.0)
-    seg = _segments(a)
-    # joint 2m turns segment m about z_{2m-1} = sense_m z_1 (docs/long_modules.md):
-    # with theta_{2m+1} = 0, z_{2m+1} = -e_{2m} e_{2m+1} z_{2m-1}
-    sense = np.ones(n // 2)
-    for m in range(1, n // 2):
-        sense[m] = sense[m - 1] * (-e[2 * m - 1] * e[2 * m])
-    group = _partition(seg)
-    glen = tuple(float(seg[group == g].sum()) for g in range(3))
     lim = np.array(robot.limits, dtype=float)
     full = bool(
         np.all((lim[:, 0] <= -math.pi + _FULL_TURN_SLACK_RAD) & (lim[:, 1] >= math.pi - _FULL_TURN_SLACK_RAD))
     )
-    tail = Robot(
-        a=a[n - 4 :],
-        alpha=alpha[n - 4 :],
-        theta_offset=np.asarray(robot.theta_offset)[n - 4 :],
-        limits=lim[n - 4 :],
-        name=f"{robot.name}:tail",
-    )
+    offset = np.array(robot.theta_offset, dtype=float)
     model = LongModel(
-        n=n,
-        k=n - 4,
-        a=a,
-        alpha=alpha,
-        alpha_actual=alpha_actual,
-        typed=typed,
-        offset=np.array(robot.theta_offset, dtype=float),
+        n=robot.n,
+        k=robot.n - 4,
+        offset=offset,
         limits=lim,
         full_turn=full,
-        tail=tail,
-        origin=Robot(a=a, alpha=alpha_actual, theta_offset=robot.theta_offset, limits=lim, name=robot.name),
-        e1=float(e[0]),
+        origin=Robot(a=a, alpha=robot.alpha, theta_offset=offset, limits=lim, name=robot.name),
         a1=float(a[0]),
         reach1=float(a[1:].sum()),
-        seg=seg,
-        sense=sense,
-        group=group,
-        glen=(glen[0], glen[1], glen[2]),
         scale=float(np.abs(a).sum()),
     )
     _CACHE[robot] = model

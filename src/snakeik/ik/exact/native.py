@@ -1,11 +1,11 @@
 """The exact solvers' calls into the compiled core (:mod:`snakeik._core`: ``cpp/src/exact_short.cpp``,
-``cpp/src/exact_long.cpp``).
+``cpp/src/exact_search.cpp``, ``cpp/src/exact_long.cpp``).
 
 The core solves criterion ``"closest"`` on full-turn joint ranges without samples or obstacles for 2- and
-4-link modules and for modules of 2n >= 6 links (``solve_short_closest``, ``solve_long_closest``), and
-for 2- and 4-link modules criteria ``"closest"`` and ``"limits"`` with samples and any joint ranges
-(``solve_short_search``, ``cpp/src/exact_search.cpp``): one target at a time, the batch a loop over it
-with the GIL released.  This module holds the robot's :class:`snakeik._core.ShortModel` or
+4-link modules (``solve_short_closest``), for 2- and 4-link modules criteria ``"closest"``, ``"limits"``
+and ``"clearance"`` with samples and any joint ranges (``solve_short_search``), and modules of 2n >= 6
+links with every criterion, samples and joint ranges (``solve_long``): one target at a time, the batch a
+loop over it with the GIL released.  This module holds the robot's :class:`snakeik._core.ShortModel` or
 :class:`snakeik._core.LongModel` (built once per robot) and the calls; the options are the ones
 :func:`snakeik.ik.exact.solver.solve_exact` and :func:`snakeik.ik.exact.long.solve_long` have already
 validated.
@@ -38,7 +38,7 @@ __all__ = [
     "short_limits",
     "short_model",
     "solve_closest",
-    "solve_long_closest",
+    "solve_long",
     "solve_search",
 ]
 
@@ -200,26 +200,51 @@ def solve_closest(
     )
 
 
-def solve_long_closest(
-    robot: Robot, targets: Array, reference: Array, tol_mm: float, steps: int, threads: int = 1
+_LONG_CRITERIA = {
+    "closest": _core.LongCriterion.CLOSEST,
+    "limits": _core.LongCriterion.LIMITS,
+    "clearance": _core.LongCriterion.CLEARANCE,
+    "bending": _core.LongCriterion.BENDING,
+}
+
+
+def solve_long(
+    robot: Robot,
+    targets: Array,
+    reference: Array,
+    criterion: str,
+    steps: int,
+    samples: int,
+    tol_mm: float,
+    threads: int = 1,
+    centers: Array = _NO_CENTERS,
+    radii: Array = _NO_RADII,
+    link_radius: float = 0.0,
+    meshes: Sequence[MeshObstacle] = (),
+    mesh_frame: Array | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.int8], Array, NDArray[np.bool_]]:
-    """Criterion "closest" of the 2n-link solver in the core for ``targets (N, 3)`` mm (base frame).
+    """The 2n-link solver in the core for ``targets (N, 3)`` mm (base frame).
 
     Parameters
     ----------
     robot : Robot
-        A module of 2n >= 6 links of the supported form whose joint ranges all hold [-pi, pi]
-        (:attr:`snakeik._core.LongModel.full_turn`).
+        A module of 2n >= 6 links of the supported form (any joint ranges and twists).
     targets : ndarray, shape (N, 3)
         Finite targets, mm, base frame.
     reference : ndarray, shape (1, n) or (N, n)
-        Reference(s), rad, wrapped (a broadcast view is passed as its one row).
+        Reference(s), rad (a broadcast view is passed as its one row); the core wraps them, or moves
+        them into binding limits.
+    criterion : {"closest", "limits", "clearance", "bending"}
+        The redundancy criterion (:data:`snakeik.ik.exact.long.LONG_CRITERIA`).
+    steps, samples : int
+        Projected Gauss-Newton steps (0..1000) and extra theta1 samples of the tail.
     tol_mm : float
         Reached at or below this tip error, mm.
-    steps : int
-        Projected Gauss-Newton steps along the self-motion (0..1000).
     threads : int
         Threads for the batch (1: the calling thread; 0: one per hardware thread).
+    centers, radii, link_radius, meshes, mesh_frame
+        The obstacles of "clearance": spheres ``(m, 3)``, ``(m,)`` mm (base frame), the links' capsule
+        radius mm, meshes (their conservative distance fields) and the base frame's pose in theirs.
 
     Returns
     -------
@@ -230,12 +255,22 @@ def solve_long_closest(
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
         reference = reference[:1]
-    q, tip, err, status, gap, polished = _core.solve_long_closest(
+    cores, fields, pose = mesh_args(meshes, mesh_frame)
+    q, tip, err, status, gap, polished = _core.solve_long(
         long_model(robot),
         np.ascontiguousarray(targets, dtype=np.float64),
         np.ascontiguousarray(reference, dtype=np.float64),
-        float(tol_mm),
+        _LONG_CRITERIA[criterion],
         int(steps),
+        int(samples),
+        float(tol_mm),
+        np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(radii, dtype=np.float64).reshape(-1),
+        float(link_radius),
         int(threads),
+        cores,
+        SEARCH_MESH_TOL_MM,
+        fields,
+        pose,
     )
     return q, tip, err, status, gap, polished.view(np.bool_)
