@@ -226,7 +226,14 @@ CG_CASES = (
     "limits +-0.3 rad, mixed",
     "limits +-2.0 rad, mixed",
     "8 links, mixed",
+    "8 links, limits +-0.3 rad, mixed",
+    "8 links, limits +-2.0 rad, mixed",
 )
+
+
+def limited_snake(half: float) -> snakeik.Robot:
+    """The 8-link snake (``snake-4module``) with every joint limited to +-half rad."""
+    return snakeik.Robot.from_modules(4, limits=np.tile([-half, half], (8, 1)), name=f"snake-4module+-{half}")
 
 
 def cg_stream(case: str, seconds: float = 4.0) -> tuple[snakeik.Robot, np.ndarray]:
@@ -236,6 +243,11 @@ def cg_stream(case: str, seconds: float = 4.0) -> tuple[snakeik.Robot, np.ndarra
         centre = np.asarray(snakeik.fk(robot, np.array([0.3, -0.4, 0.5, 0.6])))
         t = np.arange(int(seconds * RATE)) / RATE
         return robot, centre + 20.0 * np.stack([np.cos(t) - 1.0, np.sin(t), 0.0 * t], axis=1)
+    if case.startswith("8 links, limits"):
+        half = float(case.split("+-")[1].split()[0])
+        snake = limited_snake(half)
+        centre = np.asarray(snakeik.fk(snake, np.full(snake.n, 0.5 * half)))
+        return snake, make_stream(snake, seconds, 0, centre=centre)
     if case.startswith("limits"):
         half = float(case.split("+-")[1].split()[0])
         lim = snakeik.Robot(
@@ -338,6 +350,12 @@ def main(argv: list[str] | None = None) -> int:
     run(snake, stream[:500])  # warm-up
     rep["cases"]["8 links"] = run(snake, stream)
     rep["cases"]["8 links, Python tick"] = run(snake, stream, python_tick=True)
+    for half in (0.3, 2.0):  # 8 links with narrow limits (the compiled 2n-link solver's limits search)
+        snake = limited_snake(half)
+        centre = np.asarray(snakeik.fk(snake, np.full(snake.n, 0.5 * half)))
+        stream = make_stream(snake, seconds, args.seed, centre=centre)
+        run(snake, stream[:500])  # warm-up
+        rep["cases"][f"8 links, limits +-{half} rad"] = run(snake, stream)
     stem = "teleop_quick" if args.quick else "teleop"
     OUT.mkdir(exist_ok=True)
     (OUT / f"{stem}.json").write_text(json.dumps(rep, indent=2) + "\n")

@@ -348,7 +348,8 @@ NB_MODULE(_core, m) {
            const In2& reference, snakeik::Criterion criterion, int samples, double tol_mm, bool tracking,
            const In2& centers, const In1& radii, double link_radius, std::size_t threads,
            const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm,
-           const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose) {
+           const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose,
+           bool bounded) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
@@ -364,6 +365,7 @@ NB_MODULE(_core, m) {
             opt.radii = radii.data();
             opt.spheres = centers.shape(0);
             opt.link_radius = link_radius;
+            opt.bounded = bounded;
             const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, mesh_tolerance_mm);
             opt.meshes = &set;
             {
@@ -375,11 +377,11 @@ NB_MODULE(_core, m) {
         "model"_a, "limits"_a, "targets"_a, "reference"_a, "criterion"_a, "samples"_a, "tol_mm"_a, "tracking"_a,
         "centers"_a, "radii"_a, "link_radius"_a, "threads"_a = 1, "meshes"_a = std::vector<const snakeik::Mesh*>{},
         "mesh_tolerance_mm"_a = 0.0, "fields"_a = std::vector<const snakeik::MeshField*>{},
-        "mesh_pose"_a = std::vector<double>{},
+        "mesh_pose"_a = std::vector<double>{}, "bounded"_a = false,
         "Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their "
         "clearance by their fields when given, else the path of mesh_tolerance_mm; link_radius mm) "
         "with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status "
-        "(N,) int8).");
+        "(N,) int8); bounded: the teleoperation tick's bounded work with binding limits (SearchOptions::bounded).");
 
     // ------------------------------------------------------------------ aiming: position + tool axis
     nb::class_<snakeik::AimModel>(m, "AimModel", "A 4-link lead module with its insertion stage (aim.hpp).")
@@ -825,7 +827,8 @@ NB_MODULE(_core, m) {
         [](const snakeik::LongModel& model, const In2& targets, const In2& reference, snakeik::LongCriterion criterion,
            int steps, int samples, double tol_mm, const In2& centers, const In1& radii, double link_radius,
            std::size_t threads, const std::vector<const snakeik::Mesh*>& meshes, double mesh_tolerance_mm,
-           const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose) {
+           const std::vector<const snakeik::MeshField*>& fields, const std::vector<double>& mesh_pose,
+           bool bounded) {
             if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
             if (samples < 0 || samples > snakeik::kMaxLongSamples)
                 throw std::invalid_argument("samples must be in 0..MAX_LONG_SAMPLES");
@@ -846,6 +849,7 @@ NB_MODULE(_core, m) {
             opt.radii = radii.data();
             opt.spheres = centers.shape(0);
             opt.link_radius = link_radius;
+            opt.bounded = bounded;
             const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, mesh_tolerance_mm);
             opt.meshes = &set;
             {
@@ -857,13 +861,15 @@ NB_MODULE(_core, m) {
         "model"_a, "targets"_a, "reference"_a, "criterion"_a, "steps"_a, "samples"_a, "tol_mm"_a, "centers"_a,
         "radii"_a, "link_radius"_a, "threads"_a = 1, "meshes"_a = std::vector<const snakeik::Mesh*>{},
         "mesh_tolerance_mm"_a = 0.0, "fields"_a = std::vector<const snakeik::MeshField*>{},
-        "mesh_pose"_a = std::vector<double>{},
+        "mesh_pose"_a = std::vector<double>{}, "bounded"_a = false,
         "The 2n-link solver for targets (N, 3) mm, any criterion (clearance: spheres centers (m, 3), radii (m,) mm "
         "and meshes, link_radius mm), steps, tail samples and joint ranges: (q (N, n), tip (N, 3), error_mm (N,), "
-        "status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).");
+        "status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8); bounded: a tracking loop's bounded work "
+        "with binding limits (LongOptions::bounded).");
     m.def(
         "solve_long_one",
-        [](const snakeik::LongModel& model, const In1& target, const In1& reference, double tol_mm, int steps) {
+        [](const snakeik::LongModel& model, const In1& target, const In1& reference, double tol_mm, int steps,
+           bool bounded) {
             if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
             const auto n = static_cast<std::size_t>(model.n);
             need_size(target, 3, "target");
@@ -873,15 +879,17 @@ NB_MODULE(_core, m) {
             opt.tol_mm = tol_mm;
             double* v = values.data();
             const snakeik::LongAnswer ans =
-                snakeik::solve_long_closest(model, target.data(), reference.data(), opt, v, steps);
+                snakeik::solve_long_closest(model, target.data(), reference.data(), opt, v, steps, bounded);
             for (std::size_t k = 0; k < 3; ++k) v[n + k] = ans.tip[k];
             v[n + 3] = ans.error_mm;
             v[n + 4] = ans.workspace_gap_mm;
             return nb::make_tuple(values, static_cast<int>(ans.status), ans.polished);
         },
         "model"_a, "target"_a, "reference"_a, "tol_mm"_a, "steps"_a = snakeik::kLongClosestSteps,
+        "bounded"_a = false,
         "Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, "
-        "error_mm, workspace_gap_mm; status int; polished bool).  Keeps the GIL.");
+        "error_mm, workspace_gap_mm; status int; polished bool); bounded: the teleoperation tick's bounded work "
+        "with binding limits (LongOptions::bounded).  Keeps the GIL.");
     // ------------------------------------------------------------------ mesh obstacles
     nb::enum_<snakeik::MeshInterior>(m, "MeshInterior")
         .value("SURFACE", snakeik::MeshInterior::Surface)

@@ -178,3 +178,23 @@ def test_search_binding_checks_its_arrays() -> None:
             model, lim, ok[0], ok[1], limits, 0, 1e-6, False, np.zeros((1, 3)), np.zeros(2), 1.0
         )
     assert lim.grid_count == 6**4
+
+
+@pytest.mark.parametrize("links", [4, 8])
+def test_option_bounded_checks_its_type_and_changes_nothing_on_full_turns(links: int) -> None:
+    robot = snakeik.preset("paper-4link" if links == 4 else "snake-4module")
+    rng = np.random.default_rng(links)
+    p = snakeik.fk(robot, rng.uniform(-2.0, 2.0, (200, links)))
+    ref = rng.uniform(-2.0, 2.0, (200, links))
+    a = snakeik.solve(robot, p, reference=ref)
+    b = snakeik.solve(robot, p, reference=ref, bounded=True)
+    np.testing.assert_array_equal(a.q, b.q)  # full-turn ranges: the option does nothing
+    with pytest.raises(TypeError, match="bounded must be True or False"):
+        snakeik.solve(robot, p[0], bounded=1)
+    # binding limits: every FK target of an in-limit configuration reached inside the limits
+    lim = np.tile([-0.5, 0.5], (links, 1))
+    limited = snakeik.Robot(a=robot.a, alpha=robot.alpha, limits=lim, name="limited")
+    q0 = rng.uniform(-0.5, 0.5, (200, links))
+    res = snakeik.solve(limited, snakeik.fk(limited, q0), reference=q0 + 0.05, bounded=True)
+    assert res.success.all()
+    assert (np.abs(res.q) <= 0.5 + 1e-12).all()

@@ -80,7 +80,7 @@ def test_method_info_and_alias():
     assert spec.tol_mm == 1.0 and not spec.takes_obstacles
     assert method_info("exact").takes_obstacles
     assert method_info("exact").option("reference").per_target
-    with pytest.raises(KeyError, match=r"no option 'refrence'; options: \['criterion'"):
+    with pytest.raises(KeyError, match=r"no option 'refrence'; options: \['bounded', 'criterion'"):
         method_info("exact").option("refrence")
 
 

@@ -66,7 +66,7 @@ def test_teleop_goal_is_snakeik_solve(name, reference):
     for k, target in enumerate(_targets(robot, seed=len(name))):
         for _ in range(3 if k % 2 else 1):  # some targets held for a few ticks (goal reused as reference)
             ref = tele.last.goal if reference == "goal" else tele.q
-            want = snakeik.solve(robot, target, reference=ref)
+            want = snakeik.solve(robot, target, reference=ref, bounded=True)  # the tick's IK
             tele.step(target)
             got = tele.last
             np.testing.assert_allclose(got.goal, want.q, rtol=0, atol=Q_TOL)
@@ -83,7 +83,7 @@ def test_teleop_unreachable_goal_is_the_nearest_configuration_of_snakeik_solve(n
     robot = _robots()[name]
     target = snakeik.fk(robot, np.full(robot.n, 0.3)) * 2.0  # twice as far: out of reach
     tele = Teleop(robot)
-    want = snakeik.solve(robot, target, reference=np.zeros(robot.n))
+    want = snakeik.solve(robot, target, reference=np.zeros(robot.n), bounded=True)
     tele.step(target)
     assert not tele.reachable and not bool(want.success)
     np.testing.assert_allclose(tele.last.goal, want.q, rtol=0, atol=Q_TOL)

@@ -69,6 +69,32 @@ def test_compiled_tick_equals_the_python_tick(preset: str, reference: str) -> No
     assert seen.get(TeleopStatus.UNREACHABLE, 0) > 0 and seen.get(TeleopStatus.MOVING, 0) > 0
 
 
+@pytest.mark.parametrize("half", [0.3, 1.0])
+def test_bounded_4_link_tick_reaches_what_the_full_search_reaches(half: float) -> None:
+    # 4 links with binding limits: the tick's IK (SearchOptions::bounded: the first stage, the candidates
+    # without the sample floor, projected LM steps from the reference) reaches every target of the stream
+    # the full sampled search reaches from the same reference (where the target has a solution inside the
+    # limits, a limit crossing of eq. 10 or a midpoint between two is one), inside the limits
+    import snakeik._core as _core
+    from snakeik.ik.exact import native
+
+    base = snakeik.preset("paper-4link")
+    robot = snakeik.Robot(a=base.a, alpha=base.alpha, limits=np.tile([-half, half], (4, 1)), name="limited")
+    sm, sl = native.short_model(robot), native.short_limits(robot)
+    e3, e1 = np.empty((0, 3)), np.empty(0)
+    ref, hits = np.zeros((1, 4)), 0
+    for p in _stream(robot, 500, seed=5):
+        t = np.ascontiguousarray(p[None])
+        args = (sm, sl, t, ref, _core.Criterion.CLOSEST, 0, 1e-6, True, e3, e1, 0.0, 1)
+        qb, _, _, sb = _core.solve_short_search(*args, bounded=True)
+        _, _, _, sf = _core.solve_short_search(*args, bounded=False)
+        assert sb[0] == 0 or sf[0] != 0, "the bounded mode missed a target the full search reaches"
+        assert np.all(np.abs(qb) <= half)
+        hits += sb[0] == 0
+        ref = qb.copy()
+    assert hits > 100
+
+
 @pytest.mark.parametrize("half", [0.3, 2.0])
 def test_compiled_tick_with_narrow_limits(half: float) -> None:
     base = snakeik.preset("paper-4link")
@@ -171,3 +197,35 @@ def test_a_smooth_reachable_stream_is_tracked_without_a_lag(python_tick: bool) -
     v, a = np.diff(q, axis=0) * 1000.0, np.diff(q, 2, axis=0) * 1e6
     assert np.all(np.abs(v) <= tele.limits.velocity * (1 + 1e-9))
     assert np.all(np.abs(a) <= tele.limits.acceleration * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("half", [0.3, 1.0])
+def test_compiled_tick_of_a_2n_link_module_with_narrow_limits_does_bounded_work(half: float) -> None:
+    # 8 links with binding limits: the tick's IK is the 2n-link solver's bounded mode (projected
+    # Levenberg-Marquardt steps from the reference where the Newton start misses, the tail's near
+    # candidates only); along the stream it reaches every target the full search reaches from the same
+    # reference, each answer an exact solution inside the limits
+    import snakeik._core as _core
+    from snakeik.ik.exact import native
+
+    robot = snakeik.Robot.from_modules(4, limits=np.tile([-half, half], (8, 1)), name=f"limited-8-{half}")
+    tele = Teleop(robot)
+    assert tele._tick is not None, "the compiled tick should serve this robot"
+    stream = _stream(robot, 600, seed=11)
+    model = native.long_model(robot)
+    ref, full_hits, bounded_hits = np.zeros(8), 0, 0
+    for p in stream:
+        row = np.ascontiguousarray(p)
+        vb, sb, _ = _core.solve_long_one(model, row, ref, 1e-6, 3, True)
+        _, sf, _ = _core.solve_long_one(model, row, ref, 1e-6, 3, False)
+        assert sb == 0 or sf != 0, "the bounded mode missed a target the full search reaches"
+        assert np.all(np.abs(vb[:8]) <= half + 1e-12)
+        if sb == 0:
+            assert np.linalg.norm(snakeik.fk(robot, vb[:8]) - p) <= 1e-6
+        full_hits, bounded_hits = full_hits + (sf == 0), bounded_hits + (sb == 0)
+        ref = vb[:8].copy()
+        q = tele.step(p)
+        assert np.all(np.abs(q) <= half)
+    assert bounded_hits >= full_hits > 300
+    core, py = _both(robot)  # and the compiled tick equals the Python tick, which asks the same bounded IK
+    _run(core, py, stream[:300])

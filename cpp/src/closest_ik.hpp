@@ -1,7 +1,7 @@
 // The exact IK closest to a reference by whichever core solver answers a module -- the IK of the teleoperation
 // tick (teleop.cpp) and of the follow-the-lead step (follow.cpp): 2/4 links on full-turn ranges
 // (solve_short_closest), 2/4 links with a criterion, samples or narrower ranges (solve_short_search), 2n
-// links on full-turn ranges (solve_long_closest).  A 2/4-link reference is reduced by whole turns as Python's
+// links (solve_long_closest, any joint ranges).  A 2/4-link reference is reduced by whole turns as Python's
 // snakeik.ik.exact.options.reduce_reference does (the 2n-link solver wraps its own).  Internal: not installed.
 #pragma once
 
@@ -37,15 +37,16 @@ inline void grow_search_work(const ShortModel& sm, const ShortLimits& lim, const
 }
 
 // One solve of target p (3, the module's base frame) closest to `ref` (n joint angles): q_out (n), the tip
-// error (mm) and the status.  `opt`: tolerance, and for ShortSearch the criterion and samples (tracking on).
+// error (mm) and the status.  `opt`: tolerance, and for ShortSearch the criterion and samples (tracking on);
+// `bounded`: LongOptions::bounded, SearchOptions::bounded (the teleoperation tick).
 inline void closest_ik(ClosestKind kind, const ShortModel& sm, const ShortLimits& lim, const LongModel& lm,
                        SearchWork& work, const SearchOptions& opt, int long_steps, int n, const double* p,
-                       const double* ref, double* q_out, double& err, Status& status) noexcept {
+                       const double* ref, double* q_out, double& err, Status& status, bool bounded = false) noexcept {
     if (kind == ClosestKind::LongClosest) {
         ClosestOptions o;
         o.tol_mm = opt.tol_mm;
         double q[kMaxLongLinks];
-        const LongAnswer a = solve_long_closest(lm, p, ref, o, q, long_steps);
+        const LongAnswer a = solve_long_closest(lm, p, ref, o, q, long_steps, bounded);
         std::copy(q, q + n, q_out);
         err = a.error_mm;
         status = a.status;
@@ -67,6 +68,7 @@ inline void closest_ik(ClosestKind kind, const ShortModel& sm, const ShortLimits
     } else {
         SearchOptions o = opt;
         o.tracking = true;
+        o.bounded = bounded;
         a = solve_short_search(sm, lim, p, r, o, work);
     }
     std::copy(a.q, a.q + n, q_out);

@@ -49,8 +49,6 @@ constexpr double kEqualLengthFraction = 1e-9;
 constexpr double kFullTurnSlackRad = 1e-12;
 // long.py's _CLEARANCE_TIE_WEIGHT: mm of clearance per rad of joint distance to the reference in the tie-break.
 constexpr double kClearanceTieWeight = 1e-6;
-// Projected Levenberg-Marquardt steps of the nearest point inside binding limits (per start).
-constexpr int kLimitsLmSteps = 40;
 // Points of the R sequence over all joints that start those steps after the search's own configurations.
 constexpr int kLimitsLmStarts = 8;
 // long_tail.py: NEAR_OFFSETS_RAD, FAR_CANDIDATES.
@@ -340,7 +338,9 @@ struct Ctx {
     double centre[kMaxN];  // the quadratic criterion's centre, rad
     double weight[kMaxN];  // its weights, and their reciprocals
     double winv[kMaxN];
-    Ctx(const LongModel& model, const LongOptions& opt, const double* reference) noexcept : m(model), o(opt) {
+    bool near_only;        // the tail's near candidates only (bounded work with binding limits)
+    Ctx(const LongModel& model, const LongOptions& opt, const double* reference) noexcept
+        : m(model), o(opt), near_only(opt.bounded && !model.full_turn) {
         for (int i = 0; i < m.n; ++i) {
             double r = 0.0;
             if (reference != nullptr) {
@@ -613,8 +613,10 @@ TailPick tail_far(const ShortModel& tm, const exact::Vec3& w, const double* ref,
     return q;
 }
 
-// long_tail.tail_select: the reference's theta1, the offsets around it, then tail_far.
-TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* ref, int samples) noexcept {
+// long_tail.tail_select: the reference's theta1, the offsets around it, then tail_far (unless `near_only`: the
+// bounded work of a tracking loop with binding limits, LongOptions::bounded).
+TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* ref, int samples,
+                     bool near_only = false) noexcept {
     const double t1r = ref[0] + tm.offset[0];
     const double t3_ref = ref[2] + tm.offset[2];
     TailCand known[3];
@@ -627,7 +629,7 @@ TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* r
     c[0] = &known[1];
     c[1] = &known[2];
     q = select(tm, w, ref, c, 2);
-    if (q.err <= kCand) return q;
+    if (q.err <= kCand || near_only) return q;
     return tail_far(tm, w, ref, known, samples);
 }
 
@@ -635,7 +637,7 @@ TailPick tail_select(const ShortModel& tm, const exact::Vec3& w, const double* r
 // tail's tip error (mm) returned.
 double solve_tail(const Ctx& c, const double* q_outer, const double* p, const double* tail_ref, double* q) noexcept {
     const LongModel& m = c.m;
-    const TailPick t = tail_select(m.tail, tail_local(m, q_outer, p), tail_ref, c.o.samples);
+    const TailPick t = tail_select(m.tail, tail_local(m, q_outer, p), tail_ref, c.o.samples, c.near_only);
     for (int i = 0; i < m.k; ++i) q[i] = q_outer[i];
     for (int r = 0; r < 4; ++r) q[m.k + r] = t.q[r];
     return t.err;
@@ -648,7 +650,7 @@ bool try_outer(const Ctx& c, const double* q_outer, const double* p, const doubl
     const LongModel& m = c.m;
     const exact::Vec3 w = tail_local(m, q_outer, p);
     if (!tail_feasible(m, w)) return false;
-    const TailPick t = tail_select(m.tail, w, tail_ref, c.o.samples);
+    const TailPick t = tail_select(m.tail, w, tail_ref, c.o.samples, c.near_only);
     if (!(t.err <= kCand)) return false;
     for (int i = 0; i < m.k; ++i) q[i] = q_outer[i];
     for (int r = 0; r < 4; ++r) q[m.k + r] = t.q[r];
@@ -869,12 +871,15 @@ double limits_lm(const LongModel& m, const double* p, double* q) noexcept {
         const double en[3] = {p[0] - tn[0], p[1] - tn[1], p[2] - tn[2]};
         const double fn = safe_norm3(en[0], en[1], en[2]);
         if (fn < f) {
+            const bool stalled = f - fn <= 1e-12 * f + 1e-15;  // the nearest point inside the limits: converged
             for (int col = 0; col < n; ++col) q[col] = qn[col];
             for (int k = 0; k < 3 * n; ++k) J[k] = Jn[k];
             for (int r = 0; r < 3; ++r) e[r] = en[r];
             f = fn;
             lam = exact::detail::fmax(lam * 0.3, 1e-12);
+            if (stalled) break;
         } else {
+            if (lam >= 1e8) break;  // no descent at the largest damping: a stationary point
             lam = exact::detail::fmin(lam * 10.0, 1e8);
         }
     }
@@ -965,9 +970,16 @@ void solve_inside(const Ctx& c, const double* p, double* q) noexcept {
     for (int i = 0; i < k; ++i) q[i] = q_out0[i];
     for (int r = 0; r < 4; ++r) q[k + r] = tail_ref[r];
     double err = kInf;
-    bool ok = pull(c, p, q, err);                           // first start: the Newton steps from the centre
-    if (!ok) ok = try_outer(c, q_out0, p, tail_ref, q, err);  // second start: the centre's outer joints
-    if (!ok) {
+    const bool bounded = c.o.bounded && !m.full_turn;
+    bool ok = pull(c, p, q, err);  // first start: the Newton steps from the centre
+    if (!ok && !bounded) ok = try_outer(c, q_out0, p, tail_ref, q, err);  // second: the centre's outer joints
+    if (!ok && bounded) {  // a tracking loop's bounded work: the steps from the reference
+        double x[kMaxN];
+        for (int i = 0; i < n; ++i) x[i] = exact::detail::fmin(exact::detail::fmax(c.ref[i], m.lower[i]), m.upper[i]);
+        err = limits_lm(m, p, x);
+        for (int i = 0; i < n; ++i) q[i] = x[i];
+        ok = err <= kCand;
+    } else if (!ok) {
         // the segment towards the planar anchor, the anchor itself last (exact inside the workspace)
         double anchor[kMaxN], delta[kMaxN], moved[kMaxN], out[kMaxN];
         anchor_joints(c, p, anchor);
@@ -988,8 +1000,10 @@ void solve_inside(const Ctx& c, const double* p, double* q) noexcept {
             }
             ok = err <= kCand;
         }
-        if (!ok && !m.full_turn) limited_search(c, p, q, err, ok);
-        if (!ok && !m.full_turn) nearest_inside_limits(c, p, q, err, ok);
+        if (!ok && !m.full_turn) {
+            limited_search(c, p, q, err, ok);
+            if (!ok) nearest_inside_limits(c, p, q, err, ok);
+        }
     }
     double cost = cost_of(c, q);
     if (c.o.criterion == LongCriterion::Clearance) clearance_search(c, p, q, cost);
@@ -1143,7 +1157,16 @@ LongAnswer solve_long(const LongModel& m, const double* target, const double* re
     double tip[3];
     if (ans.workspace_gap_mm > tol) {
         anchor_joints(c, p, q);  // the straight pose aimed at the target: the nearest workspace point (full turn)
-        if (!m.full_turn) {
+        if (!m.full_turn && o.bounded) {
+            // binding limits, bounded work: the steps from the reference towards the target itself
+            double x[kMaxN];
+            for (int i = 0; i < n; ++i)
+                x[i] = exact::detail::fmin(exact::detail::fmax(c.ref[i], m.lower[i]), m.upper[i]);
+            const double ex = limits_lm(m, p, x);
+            const double ea = inside_limits(m, q) ? tip_error(m, q, p, tip) : kInf;
+            if (!(ea < ex))
+                for (int i = 0; i < n; ++i) q[i] = x[i];
+        } else if (!m.full_turn) {
             // binding limits: the search for the boundary point on the target's ray from joint 2's circle too,
             // the nearer of the two to the target kept (long._solve_rows)
             const double t1 = std::atan2(p[1], p[0]);

@@ -200,6 +200,7 @@ struct Ctx {
     const SearchOptions* opt = nullptr;  // the obstacles of criterion Clearance
     bool t1_ready = false;  // work.t1 holds this target's extended theta1 candidates (the recheck's search)
     bool defer = true;      // the first search may defer the angles of branches that cannot be valid
+    bool bounded = false;   // SearchOptions::bounded applies: closest, no samples, 4 links, binding limits
 };
 
 // redundancy.min_clearance of joint configuration q (bound=True; clearance_common.hpp), mm; +inf without
@@ -639,7 +640,7 @@ Search extended_search(const Ctx& c, const First* first) {
         out.found = first->found;
         if (!first->todo) return out;
     }
-    const int samples = m.binding ? std::max(c.samples, kDefaultSamples) : c.samples;
+    const int samples = m.binding && !c.bounded ? std::max(c.samples, kDefaultSamples) : c.samples;
     std::vector<Cand>& cands = c.w.cand;
     int count = 0, k_first = 0;
     if (m.n == 2) {
@@ -966,14 +967,54 @@ void nearest_inside_limits(const Ctx& c, double* q) noexcept {
     fit_into_limits(m, q_best, q);
 }
 
+// SearchOptions::bounded, no exact solution inside the limits found: projected LM steps from the reference (in the
+// box of the limits) instead of the nearest-point grid and its starts.
+void bounded_nearest(const Ctx& c, double* q) noexcept {
+    const ShortModel& m = c.m;
+    double lo[4] = {}, hi[4] = {}, x[4] = {};
+    for (int i = 0; i < m.n; ++i) {
+        const bool b = bounded(m, i);
+        lo[i] = b ? m.lower[i] : -kInf;
+        hi[i] = b ? m.upper[i] : kInf;
+        double v;
+        fit_joint(m, i, c.ref[i], v);
+        x[i] = clip(v, lo[i], hi[i]);
+    }
+    const double p[3] = {c.x, c.y, c.z};
+    projected_lm(c, x, p, lo, hi);
+    fit_into_limits(m, x, q);
+}
+
 // search._solve_rows for one target (within FAR_REACHES reaches)
 void solve_rows(const Ctx& c0, double* q) {
     const ShortModel& m = c0.m;
+    if (c0.bounded) {
+        const double p[3] = {c0.x, c0.y, c0.z};
+        bool outside = false;
+        for (int k = 0; k < 3; ++k)
+            outside = outside || p[k] < c0.lim.reach_lo[k] - c0.tol || p[k] > c0.lim.reach_hi[k] + c0.tol;
+        if (!outside) {  // the exact test of eq. 7: no theta1 reaches the target, whatever the limits
+            FeasiblePoints fp;
+            exact::feasible_points(m, c0.x, c0.y, c0.z, fp);
+            outside = true;
+            for (double v : fp.viol) outside = outside && !(v <= c0.tol);
+        }
+        if (outside) {  // no solution inside the limits: the nearest point from the reference
+            bounded_nearest(c0, q);
+            clip_limits(m, q);
+            return;
+        }
+    }
     Ctx c = c0;
     c.fk_errors = false;
     c.w.t1_valid = false;  // (set by the extended search of this target)
     const Search s = search(c);
     for (int i = 0; i < m.n; ++i) q[i] = s.q[i];
+    if (c.bounded) {  // the tracking loop's bounded work: no nearest-point grid, no recheck
+        if (!s.found) bounded_nearest(c, q);
+        clip_limits(m, q);
+        return;
+    }
     if (s.unreached) nearest_reachable(c, q);
     if (m.binding && !s.found) nearest_inside_limits(c, q);
     if (!m.full_turn) clip_limits(m, q);
@@ -1024,6 +1065,26 @@ ShortLimits make_short_limits(const Chain& chain, const ShortModel& m) {
         out.tip[3 * static_cast<std::size_t>(g) + 1] = t.y;
         out.tip[3 * static_cast<std::size_t>(g) + 2] = t.z;
     }
+    // the box of every tip inside the limits: the grid's tips, widened by the most a tip moves from its nearest
+    // node (joint i turns by at most half a spacing h_i / 2 and moves the tip by at most that times its reach
+    // R_i = sum_{j >= i} |a_j|: |dp| <= sum_i h_i R_i / 2)
+    double margin = 1e-9 * exact::detail::fmax(m.scale, 1.0);
+    for (int i = 0; i < n; ++i) {
+        const double h = bounded(m, i) ? (m.upper[i] - m.lower[i]) / (G - 1) : kTwoPi / G;
+        double reach = 0.0;
+        for (int j = i; j < n; ++j) reach += std::fabs(m.a[j]);
+        margin += 0.5 * h * reach;
+    }
+    for (int k = 0; k < 3; ++k) {
+        out.reach_lo[k] = kInf;
+        out.reach_hi[k] = -kInf;
+    }
+    for (int g = 0; g < count; ++g)
+        for (int k = 0; k < 3; ++k) {
+            const double v = out.tip[3 * static_cast<std::size_t>(g) + k];
+            out.reach_lo[k] = std::min(out.reach_lo[k], v - margin);
+            out.reach_hi[k] = std::max(out.reach_hi[k], v + margin);
+        }
     return out;
 }
 
@@ -1046,6 +1107,7 @@ ShortAnswer solve_short_search(const ShortModel& m, const ShortLimits& lim, cons
               opt.tracking, false};
         for (int i = 0; i < m.n; ++i) c.shift[i] = m.offset[i] + ref[i];
         c.opt = &opt;
+        c.bounded = opt.bounded && m.binding && m.n == 4 && opt.criterion == Criterion::Closest && opt.samples == 0;
         solve_rows(c, ans.q);
     }
     double th[4] = {};

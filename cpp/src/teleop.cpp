@@ -73,7 +73,7 @@ void Teleop::solve(const double* target_world, double* goal, double& err) noexce
     opt.tol_mm = cfg_.tol_mm;
     Status status;
     detail::closest_ik(static_cast<detail::ClosestKind>(kind_), short_, limits_, long_, work_, opt, cfg_.long_steps,
-                       cfg_.n, p, ref, goal, err, status);
+                       cfg_.n, p, ref, goal, err, status, /*bounded=*/true);
 }
 
 double Teleop::stop_motion(const double* v) const noexcept {

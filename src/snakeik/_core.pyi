@@ -153,9 +153,9 @@ def short_limits(chain: Chain, model: ShortModel) -> ShortLimits:
     What the search needs of the chain `model` was made from (its grid for binding limits).
     """
 
-def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0, fields: Sequence[MeshField] = [], mesh_pose: Sequence[float] = []) -> tuple:
+def solve_short_search(model: ShortModel, limits: ShortLimits, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: Criterion, samples: int, tol_mm: float, tracking: bool, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0, fields: Sequence[MeshField] = [], mesh_pose: Sequence[float] = [], bounded: bool = False) -> tuple:
     """
-    Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their clearance by their fields when given, else the path of mesh_tolerance_mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8).
+    Criteria 'closest', 'limits' and 'clearance' (spheres: centers (m, 3), radii (m,) mm; meshes, their clearance by their fields when given, else the path of mesh_tolerance_mm; link_radius mm) with samples and any joint ranges for targets (N, 3) mm: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8); bounded: the teleoperation tick's bounded work with binding limits (SearchOptions::bounded).
     """
 
 class AimModel:
@@ -332,14 +332,14 @@ class LongCriterion(enum.Enum):
 
 MAX_LONG_SAMPLES: int = 4096
 
-def solve_long(model: LongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: LongCriterion, steps: int, samples: int, tol_mm: float, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0, fields: Sequence[MeshField] = [], mesh_pose: Sequence[float] = []) -> tuple:
+def solve_long(model: LongModel, targets: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], criterion: LongCriterion, steps: int, samples: int, tol_mm: float, centers: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], radii: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], link_radius: float, threads: int = 1, meshes: Sequence[Mesh] = [], mesh_tolerance_mm: float = 0.0, fields: Sequence[MeshField] = [], mesh_pose: Sequence[float] = [], bounded: bool = False) -> tuple:
     """
-    The 2n-link solver for targets (N, 3) mm, any criterion (clearance: spheres centers (m, 3), radii (m,) mm and meshes, link_radius mm), steps, tail samples and joint ranges: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8).
+    The 2n-link solver for targets (N, 3) mm, any criterion (clearance: spheres centers (m, 3), radii (m,) mm and meshes, link_radius mm), steps, tail samples and joint ranges: (q (N, n), tip (N, 3), error_mm (N,), status (N,) int8, workspace_gap_mm (N,), polished (N,) uint8); bounded: a tracking loop's bounded work with binding limits (LongOptions::bounded).
     """
 
-def solve_long_one(model: LongModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3) -> tuple:
+def solve_long_one(model: LongModel, target: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], reference: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], tol_mm: float, steps: int = 3, bounded: bool = False) -> tuple:
     """
-    Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, error_mm, workspace_gap_mm; status int; polished bool).  Keeps the GIL.
+    Criterion 'closest' for one target (3,) mm, the function a batch row calls: (values (n + 5,) = q, tip, error_mm, workspace_gap_mm; status int; polished bool); bounded: the teleoperation tick's bounded work with binding limits (LongOptions::bounded).  Keeps the GIL.
     """
 
 class MeshInterior(enum.Enum):

@@ -65,7 +65,15 @@ struct LongOptions {
     std::size_t spheres = 0;
     const MeshSet* meshes = nullptr;
     double link_radius = 0.0;
+    // bounded work for a tracking loop (the teleoperation tick): with binding limits, where the two starts
+    // miss (and for a target outside the workspace), only kLimitsLmSteps projected Levenberg-Marquardt steps
+    // from the reference (the last command) instead of the segment to the anchor, the sampled search and its
+    // other starts; a reachable target far from the reference may then be answered by a nearer point
+    // (UNREACHABLE), which the next call continues from.  No effect on full-turn ranges.
+    bool bounded = false;
 };
+// Projected Levenberg-Marquardt steps of the nearest point inside binding limits (per start).
+inline constexpr int kLimitsLmSteps = 40;
 
 // The constants of a supported 2n-link chain (n even, 6 <= n <= kMaxLongLinks): d = 0, twists within
 // 1e-4 rad of +-pi/2 (the last one free), 0 <= a_i <= 1e20 mm, a_{n-2} > 0, a_n > 0, a_{n-2} != a_{n-1}
@@ -126,13 +134,16 @@ LongAnswer solve_long(const LongModel& m, const double* target, const double* re
 void solve_long_batch(const LongModel& m, std::size_t count, const BatchIO& io, const LongOptions& opt,
                       std::size_t threads, double* gap_mm = nullptr, std::uint8_t* polished = nullptr);
 
-// Criterion "closest" with `steps` projected Gauss-Newton steps (0..1000), no samples, no obstacles:
-// solve_long with those options (the IK of the teleoperation tick and the follow step).
+// Criterion "closest" with `steps` projected Gauss-Newton steps (0..1000), no samples, no obstacles, and
+// `bounded` work (LongOptions::bounded): solve_long with those options (the IK of the teleoperation tick and
+// the follow step).
 inline LongAnswer solve_long_closest(const LongModel& m, const double* target, const double* reference,
-                                     const ClosestOptions& opt, double* q_out, int steps = kLongClosestSteps) noexcept {
+                                     const ClosestOptions& opt, double* q_out, int steps = kLongClosestSteps,
+                                     bool bounded = false) noexcept {
     LongOptions o;
     o.tol_mm = opt.tol_mm;
     o.steps = steps;
+    o.bounded = bounded;
     return solve_long(m, target, reference, o, q_out);
 }
 

@@ -46,6 +46,15 @@ struct SearchOptions {
     double link_radius = 0.0;
     // and meshes (mesh.hpp), in the base frame too; their clearance is the set's (conservative) path
     const MeshSet* meshes = nullptr;
+    // bounded work for a tracking loop (the teleoperation tick): criterion Closest, no samples, 4 links with
+    // binding limits: the first stage (the reference's theta1 and one Gauss-Newton step along the self-motion),
+    // then the theta1 candidates without the DEFAULT_SAMPLES floor (the feasible set's end points, every limit
+    // crossing of eq. 10 and the midpoints between: where the target has a solution inside the limits, one of
+    // them is), and where none is inside the limits LM_STEPS projected Levenberg-Marquardt steps from the
+    // reference instead of the nearest-point grid and its starts; no recheck.  The answer may be a farther
+    // member of the self-motion than the sampled search's, and an unreached target's point a farther one.
+    // No effect otherwise.
+    bool bounded = false;
 };
 
 // One candidate of the search: DH angles (the first n used) and its error measure, mm (the violation measure of
@@ -72,6 +81,9 @@ struct ShortLimits {
     double cos_alpha[4] = {}, sin_alpha[4] = {};
     int count = 0;
     std::vector<double> q, tip;
+    // a box (mm, base frame) holding every tip inside the limits (the grid's tips widened by the most a tip can
+    // be from its nearest node): a target outside it has no solution inside the limits
+    double reach_lo[3] = {}, reach_hi[3] = {};
 };
 // The chain must be the one `m` was made from (make_short_model); without binding limits the grid is empty.
 ShortLimits make_short_limits(const Chain& chain, const ShortModel& m);

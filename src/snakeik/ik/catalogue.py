@@ -76,6 +76,13 @@ _EXACT = MethodSpec(
             "threads the compiled core splits a batch over (1: the calling thread, 0: one per hardware "
             "thread); each target is solved alone, so the answers do not depend on it",
         ),
+        OptionSpec(
+            "bounded",
+            "bool",
+            False,
+            "a tracking loop's bounded work with joint ranges narrower than a full turn (what Teleop asks "
+            "for): no sampled search, projected Levenberg-Marquardt steps from the reference for the rest",
+        ),
     ),
 )
 

@@ -286,6 +286,25 @@ def check_positive(value: SupportsFloat | SupportsIndex | str, name: str, allow_
     return v
 
 
+def check_bool(value: object, name: str) -> bool:
+    """Return ``value`` as bool, raising unless it is a bool (or numpy bool).
+
+    Parameters
+    ----------
+    value : bool
+        The flag given (``0``/``1`` and strings are rejected: a typo must not switch an option).
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    bool
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def check_int(value: object, name: str, minimum: int = 0, maximum: int | None = None) -> int:
     """Return ``value`` as int, raising unless it is an integer >= ``minimum``.
 

@@ -301,7 +301,8 @@ class Teleop:
         self._amax = self.limits.acceleration.tolist()
         self._adt = [a * self.dt for a in self._amax]
         # the exact solver bound once (robot and options checked here, not on every tick)
-        self._solver = Solver(self.robot, "exact", criterion="closest", tol_mm=EXACT_TOL_MM)
+        # (bounded work with binding limits: docs/motion_in_time.md)
+        self._solver = Solver(self.robot, "exact", criterion="closest", tol_mm=EXACT_TOL_MM, bounded=True)
         reach = float(np.sum(np.abs(self.robot.a)) + np.sum(np.abs(self.robot.d)))
         self._far = 1e6 * max(self._m.scale if self._m is not None else reach, 1.0)
         self._spheres = None if obstacles is None else Obstacles.coerce(obstacles, "obstacles")

@@ -58,6 +58,7 @@ class CoreCall:
     __slots__ = (
         "_m",
         "_model",
+        "bounded",
         "criterion",
         "long",
         "n",
@@ -96,6 +97,9 @@ class CoreCall:
         self.robot = robot  # the robot at its origin (the search's cached limits)
         self.criterion = criterion
         self.samples = int(samples)
+        #: option ``bounded``: a tracking loop's bounded work with binding limits
+        #: (``SearchOptions::bounded`` / ``LongOptions::bounded`` of the core)
+        self.bounded = False
 
     @classmethod
     def setup(cls, robot: Robot, method: str, options: dict[str, Any]) -> CoreCall | None:
@@ -123,7 +127,7 @@ class CoreCall:
                 return cls(m, short, ref, opts.tol_mm, opts.tracking, opts.threads, False, 0)
             if not native.handles_search(opts.criterion):
                 return None
-            return cls(
+            call = cls(
                 m,
                 native.short_model(robot),
                 ref,
@@ -136,6 +140,8 @@ class CoreCall:
                 opts.criterion,
                 opts.samples,
             )
+            call.bounded = opts.bounded
+            return call
         if not is_long(robot):
             return None
         from snakeik.ik.exact import long as lg
@@ -150,7 +156,9 @@ class CoreCall:
             return None
         model = native.long_model(robot)
         ref = np.ascontiguousarray(lopts.reference[:1])
-        return cls(lm, model, ref, lopts.tol_mm, True, threads, True, lopts.steps)
+        call = cls(lm, model, ref, lopts.tol_mm, True, threads, True, lopts.steps)
+        call.bounded = lopts.bounded
+        return call
 
     def reference_rows(self, reference: ArrayLike, lead: tuple[int, ...], count: int) -> Array:
         """A per-call reference ``(n,)`` or ``lead + (n,)`` as rows ``(1, n)`` or ``(count, n)``, reduced."""
@@ -186,6 +194,7 @@ class CoreCall:
                 _NO_RADII,
                 0.0,
                 self.threads,
+                bounded=self.bounded,
             )
             return q, tip, err, status, {"workspace_gap_mm": gap, "polished": polished.view(np.bool_)}
         if self.criterion is not None:
@@ -199,6 +208,7 @@ class CoreCall:
                 self.tol_mm,
                 tracking,
                 self.threads,
+                bounded=self.bounded,
             )
             return q, tip, err, status, {}
         q, tip, err, status = _core.solve_short_closest(
@@ -222,7 +232,9 @@ class CoreCall:
         if not point.flags.c_contiguous:  # e.g. a strided view: the core reads 3 consecutive doubles
             point = np.ascontiguousarray(point)
         if self.long:
-            values, status, polished = _core.solve_long_one(self._model, point, row, self.tol_mm, self.steps)
+            values, status, polished = _core.solve_long_one(
+                self._model, point, row, self.tol_mm, self.steps, self.bounded
+            )
             tip = values[n : n + 3]
             extras = {
                 "nearest_point": tip.copy(),

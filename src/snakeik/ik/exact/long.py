@@ -39,7 +39,14 @@ from snakeik.ik.result import IKResult, Status
 from snakeik.model.bounds import MAX_THREADS
 from snakeik.model.robot import Robot
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.model.validate import as_per_target_joints, as_points, check_choice, check_int, check_positive
+from snakeik.model.validate import (
+    as_per_target_joints,
+    as_points,
+    check_bool,
+    check_choice,
+    check_int,
+    check_positive,
+)
 from snakeik.safety.meshes import MeshObstacle
 from snakeik.safety.obstacles import Obstacles, Spheres
 
@@ -74,6 +81,7 @@ class LongOptions:
     tol_mm: float
     meshes: tuple[MeshObstacle, ...] = ()  # compared by their fields' lower bounds, reported exactly
     mesh_frame: Array | None = None  # the base frame's pose in the meshes' frame (None: the same)
+    bounded: bool = False  # a tracking loop's bounded work with binding limits (LongOptions::bounded)
 
 
 def parse_options(
@@ -86,6 +94,7 @@ def parse_options(
     obstacles: object = None,
     link_radius: object = LINK_RADIUS_MM,
     tol_mm: object = EXACT_TOL_MM,
+    bounded: object = False,
 ) -> LongOptions:
     """The options of :func:`solve_long` for ``N`` targets, validated (one-line errors naming each).
 
@@ -95,7 +104,7 @@ def parse_options(
         The chain's constants (:func:`snakeik.ik.exact.long_model.long_model`).
     N : int
         Number of targets (a per-target reference must have N rows).
-    criterion, reference, steps, samples, obstacles, link_radius, tol_mm
+    criterion, reference, steps, samples, obstacles, link_radius, tol_mm, bounded
         As for :func:`solve_long`.
 
     Returns
@@ -138,7 +147,20 @@ def parse_options(
             raise ValueError(
                 f"obstacles: meshes are measured for modules of at most {_MAX_MESH_LINKS} links, got {m.n}"
             )
-    return LongOptions(criterion, ref, nsteps, nsamples, centers, radii, rho, has, tol, meshes, frame)
+    return LongOptions(
+        criterion,
+        ref,
+        nsteps,
+        nsamples,
+        centers,
+        radii,
+        rho,
+        has,
+        tol,
+        meshes,
+        frame,
+        check_bool(bounded, "bounded"),
+    )
 
 
 def solve_long(
@@ -153,6 +175,7 @@ def solve_long(
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
     threads: int = 1,
+    bounded: bool = False,
 ) -> IKResult:
     """Exact position IK for a lead module of ``2n >= 6`` links (6, 8, 10, 12, ... links).
 
@@ -188,6 +211,13 @@ def solve_long(
     threads : int
         Threads the compiled core splits a batch over (1, the default: the calling thread; 0: one per
         hardware thread; at most ``snakeik.model.bounds.MAX_THREADS``); the answers do not depend on it.
+    bounded : bool
+        A tracking loop's bounded work with joint ranges narrower than a full turn (what
+        :class:`snakeik.motion.Teleop` asks for): where the Newton start from the reference misses (the
+        tail's near candidates only), up to 40 projected Levenberg-Marquardt steps from the reference
+        instead of the segment to the anchor and the sampled search, also for targets outside the
+        workspace; a reachable target far from the reference may then be answered by a nearer point
+        (UNREACHABLE).  No effect on full-turn ranges.
 
     Returns
     -------
@@ -208,7 +238,7 @@ def solve_long(
     m = long_model(robot)
     p = as_points(targets, "targets").reshape(-1, 3)
     N = p.shape[0]
-    opts = parse_options(m, N, criterion, reference, steps, samples, obstacles, link_radius, tol_mm)
+    opts = parse_options(m, N, criterion, reference, steps, samples, obstacles, link_radius, tol_mm, bounded)
     nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
     q, tip, err, status, gap, polished = native.solve_long(
         robot,
@@ -224,6 +254,7 @@ def solve_long(
         opts.link_radius,
         opts.meshes if opts.criterion == "clearance" else (),
         opts.mesh_frame,
+        opts.bounded,
     )
     extras: dict[str, np.ndarray] = {
         "nearest_point": tip.copy(),

@@ -114,6 +114,7 @@ def solve_search(
     link_radius: float = 0.0,
     meshes: Sequence[MeshObstacle] = (),
     mesh_frame: Array | None = None,
+    bounded: bool = False,
 ) -> tuple[Array, Array, Array, NDArray[np.int8]]:
     """Criteria "closest", "limits" and "clearance" with ``samples`` and any joint ranges: the core's search.
 
@@ -121,8 +122,10 @@ def solve_search(
     (theta1 samples, >= 0; binding limits use at least ``snakeik._core.DEFAULT_SAMPLES``) and for
     "clearance" the spheres ``centers (m, 3)``, ``radii (m,)`` mm (base frame) and the links' capsule
     ``link_radius`` mm, and ``meshes`` (measured by their conservative distance fields,
-    ``MeshObstacle.field``; ``mesh_frame`` the base frame's pose in theirs, None: the same).  Returns
-    ``q``, ``tip``, ``error_mm`` and ``status`` as :func:`solve_closest` does (``q`` inside the limits).
+    ``MeshObstacle.field``; ``mesh_frame`` the base frame's pose in theirs, None: the same); ``bounded``: a
+    tracking loop's bounded work with binding limits (``SearchOptions::bounded`` in
+    ``cpp/include/snakeik/exact_search.hpp``).  Returns ``q``, ``tip``, ``error_mm`` and ``status`` as
+    :func:`solve_closest` does (``q`` inside the limits).
     """
     if reference.shape[0] > 1 and reference.strides[0] == 0:
         reference = reference[:1]
@@ -144,6 +147,7 @@ def solve_search(
         SEARCH_MESH_TOL_MM,
         fields,
         pose,
+        bounded,
     )
 
 
@@ -222,6 +226,7 @@ def solve_long(
     link_radius: float = 0.0,
     meshes: Sequence[MeshObstacle] = (),
     mesh_frame: Array | None = None,
+    bounded: bool = False,
 ) -> tuple[Array, Array, Array, NDArray[np.int8], Array, NDArray[np.bool_]]:
     """The 2n-link solver in the core for ``targets (N, 3)`` mm (base frame).
 
@@ -272,5 +277,6 @@ def solve_long(
         SEARCH_MESH_TOL_MM,
         fields,
         pose,
+        bounded,
     )
     return q, tip, err, status, gap, polished.view(np.bool_)

@@ -18,7 +18,7 @@ from snakeik.ik.redundancy import CRITERIA
 from snakeik.model.angles import TWO_PI
 from snakeik.model.bounds import MAX_THETA1_SAMPLES, MAX_THREADS
 from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
-from snakeik.model.validate import as_per_target_joints, check_choice, check_int, check_positive
+from snakeik.model.validate import as_per_target_joints, check_bool, check_choice, check_int, check_positive
 from snakeik.safety.meshes import MeshObstacle
 from snakeik.safety.obstacles import Obstacles, Spheres
 
@@ -50,6 +50,8 @@ class Options:
     meshes: tuple[MeshObstacle, ...] = ()
     #: the base frame's pose in the meshes' frame (None: the same), 4x4 mm
     mesh_frame: np.ndarray | None = None
+    #: a tracking loop's bounded work with binding limits (``SearchOptions::bounded`` of the core)
+    bounded: bool = False
 
 
 Array = NDArray[np.float64]
@@ -68,6 +70,7 @@ def parse_options(
     link_radius: float = LINK_RADIUS_MM,
     tol_mm: float = EXACT_TOL_MM,
     threads: int = 1,
+    bounded: bool = False,
 ) -> Options:
     """The options of :func:`solve_exact` for ``N`` targets of model ``m``, validated once into one value.
 
@@ -102,7 +105,19 @@ def parse_options(
         meshes, frame = obs.meshes, obs.mesh_frame
     nthreads = check_int(threads, "threads", minimum=0, maximum=MAX_THREADS)
     return Options(
-        criterion, ref, samples, centers, radii, rho, tol, has, reference is not None, nthreads, meshes, frame
+        criterion,
+        ref,
+        samples,
+        centers,
+        radii,
+        rho,
+        tol,
+        has,
+        reference is not None,
+        nthreads,
+        meshes,
+        frame,
+        check_bool(bounded, "bounded"),
     )
 
 

@@ -75,6 +75,7 @@ def solve_exact(
     tol_mm: float = EXACT_TOL_MM,
     steps: int | None = None,
     threads: int = 1,
+    bounded: bool = False,
 ) -> IKResult:
     """Exact position IK for the paper's 2- and 4-link lead modules.
 
@@ -119,6 +120,15 @@ def solve_exact(
         Threads the compiled core splits a batch over (1, the default: the calling thread; 0: one per
         hardware thread; at most ``snakeik.model.bounds.MAX_THREADS``).  Each target is solved alone, so
         the answers do not depend on it.
+    bounded : bool
+        A tracking loop's bounded work with joint ranges narrower than a full turn (criterion
+        ``"closest"``, no samples; what :class:`snakeik.motion.Teleop` asks for): the first stage, then
+        the theta1 candidates without the 64-sample floor (the feasible set's end points, the limit
+        crossings and the midpoints between: a target with a solution inside the limits gets one), and
+        where none is inside the limits projected Levenberg-Marquardt steps from the reference instead of
+        the nearest-point grid.  The answer may be a farther member of the self-motion than the default
+        search's, and an unreached target's point a local nearest one (``docs/motion_in_time.md``).  No
+        effect on full-turn ranges.
 
     Returns
     -------
@@ -160,6 +170,7 @@ def solve_exact(
             tol_mm=tol_mm,
             steps=steps,
             threads=threads,
+            bounded=bounded,
         )
     _check_short_options(robot, criterion, steps)
     m = exact_model(robot)
@@ -175,6 +186,7 @@ def solve_exact(
         link_radius=link_radius,
         tol_mm=tol_mm,
         threads=threads,
+        bounded=bounded,
     )
     if N == 0:
         q = np.empty((0, m.n))
@@ -198,6 +210,7 @@ def solve_exact(
                 opts.link_radius,
                 opts.meshes,
                 opts.mesh_frame,
+                opts.bounded,
             )
         if m.nominal and not m.wide:
             return _native_result(robot, q, tip, err, status, opts)
@@ -220,6 +233,7 @@ _LONG_DEFAULTS: dict[str, object] = {
     "tol_mm": EXACT_TOL_MM,
     "steps": None,
     "threads": 1,
+    "bounded": False,
 }
 
 #: Criteria and options only the 2n-link solver (6 or more links) has.
@@ -413,6 +427,7 @@ def solve_exact_single(
     tol_mm: float = EXACT_TOL_MM,
     steps: int | None = None,
     threads: int = 1,
+    bounded: bool = False,
 ) -> IKResult:
     """:func:`solve_exact` for one target, returning 0-d arrays.
 
@@ -435,6 +450,8 @@ def solve_exact_single(
         Capsule radius of every link for clearances, mm.
     tol_mm : float
         Tip error (mm) at or below which the target counts as reached.
+    steps, threads, bounded
+        As for :func:`solve_exact`.
 
     Returns
     -------
@@ -460,6 +477,7 @@ def solve_exact_single(
         and steps is None
         and type(threads) is int
         and threads == 1
+        and bounded is False
     ):  # the default options (a reference aside): parsed once per robot
         core = _DEFAULT_CALLS.get(robot, _UNSET)
         if core is _UNSET:
@@ -479,5 +497,6 @@ def solve_exact_single(
             tol_mm=tol_mm,
             steps=steps,
             threads=threads,
+            bounded=bounded,
         )
     )
