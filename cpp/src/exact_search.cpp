@@ -869,8 +869,10 @@ double tip_jacobian(const ShortLimits& L, int n, const double* q, const double* 
 }
 
 // limits._projected_lm for one start: LM_STEPS projected Levenberg-Marquardt steps on |fk(q) - p|^2 in the box
-// (the forward chain and the Jacobian of the robot's chain, one walk per step).
-double projected_lm(const Ctx& c, double* q, const double* p, const double* lo, const double* hi) noexcept {
+// (the forward chain and the Jacobian of the robot's chain, one walk per step); `stop`: end early once a step
+// no longer lowers the error (SearchOptions::bounded: converged, or stationary at the largest damping).
+double projected_lm(const Ctx& c, double* q, const double* p, const double* lo, const double* hi,
+                    bool stop = false) noexcept {
     const int n = c.m.n;
     double r[3], J[12];
     double f = tip_jacobian(c.lim, n, q, p, r, J);
@@ -897,12 +899,15 @@ double projected_lm(const Ctx& c, double* q, const double* p, const double* lo, 
         for (int i = 0; i < n; ++i) qn[i] = clip(q[i] + (-rhs[i]), lo[i], hi[i]);
         const double fn = tip_jacobian(c.lim, n, qn, p, rn, Jn);
         if (fn < f) {
+            const bool stalled = f - fn <= 1e-12 * f + 1e-30;
             for (int i = 0; i < n; ++i) q[i] = qn[i];
             for (int k = 0; k < 3; ++k) r[k] = rn[k];
             for (int k = 0; k < 3 * n; ++k) J[k] = Jn[k];
             f = fn;
             lam = std::max(lam * kLmAccept, kLmDampingMin);
+            if (stop && (stalled || f <= kExactCandidateMm * kExactCandidateMm * 1e-2)) break;
         } else {
+            if (stop && lam >= kLmDampingMax) break;
             lam = std::min(lam * kLmReject, kLmDampingMax);
         }
     }
@@ -981,8 +986,36 @@ void bounded_nearest(const Ctx& c, double* q) noexcept {
         x[i] = clip(v, lo[i], hi[i]);
     }
     const double p[3] = {c.x, c.y, c.z};
-    projected_lm(c, x, p, lo, hi);
+    projected_lm(c, x, p, lo, hi, /*stop=*/true);
     fit_into_limits(m, x, q);
+}
+
+// Whether some theta1 of the feasible set (eq. 7) lies inside joint 1's limits (conservatively: every feasible
+// segment in c = cos(theta1 - phi) and every feasible end point, as the theta1 intervals phi +- arccos(c),
+// widened by 1e-9 rad).  False: the target has no solution inside the limits (no theta1 reaches it at all, or
+// none inside joint 1's range).
+bool theta1_meets_limits(const Ctx& c) noexcept {
+    const ShortModel& m = c.m;
+    FeasiblePoints fp;
+    exact::feasible_points(m, c.x, c.y, c.z, fp);
+    const bool b1 = bounded(m, 0);
+    const double L = m.lower[0] + m.offset[0], H = m.upper[0] + m.offset[0];
+    auto meets = [&](double A, double B) noexcept {  // [A, B] (B - A < 2 pi) against [L, H] modulo 2 pi
+        if (!b1) return true;
+        A -= 1e-9;
+        B += 1e-9;
+        const double start = L + np_mod(A - L, kTwoPi);  // the copy of A in [L, L + 2 pi)
+        return start <= H || start - kTwoPi + (B - A) >= L;
+    };
+    auto interval = [&](double ca, double cb) noexcept {  // c in [ca, cb]: theta1 = phi +- arccos(c)
+        const double pa = std::acos(exact::detail::clip1(cb)), pb = std::acos(exact::detail::clip1(ca));
+        return meets(fp.phi + pa, fp.phi + pb) || meets(fp.phi - pb, fp.phi - pa);
+    };
+    for (int k = 0; k < 8; ++k)
+        if (fp.viol[k] <= c.tol && interval(fp.c[k], fp.c[k])) return true;
+    for (int k = 0; k < 7; ++k)
+        if (fp.viol[8 + k] <= c.tol && interval(fp.c[k], fp.c[k + 1])) return true;
+    return false;
 }
 
 // search._solve_rows for one target (within FAR_REACHES reaches)
@@ -993,12 +1026,7 @@ void solve_rows(const Ctx& c0, double* q) {
         bool outside = false;
         for (int k = 0; k < 3; ++k)
             outside = outside || p[k] < c0.lim.reach_lo[k] - c0.tol || p[k] > c0.lim.reach_hi[k] + c0.tol;
-        if (!outside) {  // the exact test of eq. 7: no theta1 reaches the target, whatever the limits
-            FeasiblePoints fp;
-            exact::feasible_points(m, c0.x, c0.y, c0.z, fp);
-            outside = true;
-            for (double v : fp.viol) outside = outside && !(v <= c0.tol);
-        }
+        if (!outside) outside = !theta1_meets_limits(c0);
         if (outside) {  // no solution inside the limits: the nearest point from the reference
             bounded_nearest(c0, q);
             clip_limits(m, q);

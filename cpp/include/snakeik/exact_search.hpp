@@ -50,8 +50,10 @@ struct SearchOptions {
     // binding limits: the first stage (the reference's theta1 and one Gauss-Newton step along the self-motion),
     // then the theta1 candidates without the DEFAULT_SAMPLES floor (the feasible set's end points, every limit
     // crossing of eq. 10 and the midpoints between: where the target has a solution inside the limits, one of
-    // them is), and where none is inside the limits LM_STEPS projected Levenberg-Marquardt steps from the
-    // reference instead of the nearest-point grid and its starts; no recheck.  The answer may be a farther
+    // them is; skipped for a target outside ShortLimits' box of in-limit tips or whose feasible theta1 set
+    // misses joint 1's range), and where none is inside the limits at most LM_STEPS projected
+    // Levenberg-Marquardt steps from the reference (stopped when they stall) instead of the nearest-point
+    // grid and its starts; no recheck.  The answer may be a farther
     // member of the self-motion than the sampled search's, and an unreached target's point a farther one.
     // No effect otherwise.
     bool bounded = false;
