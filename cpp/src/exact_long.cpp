@@ -348,18 +348,16 @@ struct Ctx {
                 if (!m.full_turn) r = exact::detail::fit_into_range(r, m.lower[i], m.upper[i]);
             }
             ref[i] = r;
-            const double half = exact::detail::fmax(0.5 * (m.upper[i] - m.lower[i]), 1e-6);
+            centre[i] = r;
+            weight[i] = winv[i] = 1.0;
             if (o.criterion == LongCriterion::Limits) {
+                const double half = exact::detail::fmax(0.5 * (m.upper[i] - m.lower[i]), 1e-6);
                 centre[i] = wrap_angle((m.lower[i] + m.upper[i]) / 2.0);
                 weight[i] = 1.0 / (half * half);
+                winv[i] = 1.0 / weight[i];
             } else if (o.criterion == LongCriterion::Bending) {
                 centre[i] = wrap_angle(-m.offset[i]);  // DH angle 0: straight
-                weight[i] = 1.0;
-            } else {
-                centre[i] = r;
-                weight[i] = 1.0;
             }
-            winv[i] = 1.0 / weight[i];
         }
     }
 };
