@@ -198,3 +198,22 @@ def test_option_bounded_checks_its_type_and_changes_nothing_on_full_turns(links:
     res = snakeik.solve(limited, snakeik.fk(limited, q0), reference=q0 + 0.05, bounded=True)
     assert res.success.all()
     assert (np.abs(res.q) <= 0.5 + 1e-12).all()
+
+
+@pytest.mark.parametrize("lim", [(-0.3, 0.3), (-1.0, 1.0), (-2.0, 2.0), (-0.2, 1.1), (0.5, 2.5)])
+def test_bounded_search_reaches_every_target_with_a_solution_inside_the_limits(
+    lim: tuple[float, float],
+) -> None:
+    # option bounded (4 links): no sample floor, no midpoints, a coarser theta2 bisection -- the candidates
+    # still hold a solution of every target that has one inside the limits (every in-limit arc of the
+    # self-motion ends at a limit crossing or a feasible-set end), far references or not
+    base = snakeik.preset("paper-4link")
+    limits = np.tile(lim, (4, 1))
+    robot = snakeik.Robot(a=base.a, alpha=base.alpha, limits=limits, name="limited")
+    rng = np.random.default_rng(int(100 * (lim[1] - lim[0])))
+    q0 = rng.uniform(lim[0], lim[1], (500, 4))
+    p = snakeik.fk(robot, q0)
+    res = snakeik.solve(robot, p, reference=rng.uniform(-3.0, 3.0, (500, 4)), bounded=True)
+    assert res.success.all()
+    assert ((res.q >= limits[:, 0] - 1e-12) & (res.q <= limits[:, 1] + 1e-12)).all()
+    assert (np.linalg.norm(snakeik.fk(robot, res.q) - p, axis=-1) <= 1e-6).all()

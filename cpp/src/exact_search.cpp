@@ -70,6 +70,7 @@ constexpr double kMinHalfRangeRad = 1e-12;   // _MIN_HALF_RANGE_RAD
 constexpr double kZoom[8] = {-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0};  // _ZOOM
 constexpr int kZoomLevels = 2;
 constexpr int kTheta2Bisections = 30;  // THETA2_BISECTIONS
+constexpr int kTheta2BisectionsBounded = 12;  // SearchOptions::bounded: the crossing to 2^-12 of its bracket
 constexpr int kTheta2Crossings = 4;    // THETA2_CROSSINGS
 constexpr double kCosSlack = 1e-12;    // _COS_SLACK
 constexpr double kTheta2NearRad = 0.5 * kPi;
@@ -532,7 +533,7 @@ void theta2_crossings(const Ctx& c, const std::vector<double>& t, std::vector<do
                     // the bracket [ts[s - 1], ts[s]]: THETA2_BISECTIONS steps, keep the end inside the limit
                     double lo = ts[s - 1], hi = ts[s];
                     const bool lo_inside = prev_inside;
-                    for (int it = 0; it < kTheta2Bisections; ++it) {
+                    for (int it = 0; it < (c.bounded ? kTheta2BisectionsBounded : kTheta2Bisections); ++it) {
                         const double mid = 0.5 * (lo + hi);
                         const double t2 = theta2_sorted(c, mid, b);
                         const bool same = (side * wrap_angle(t2 - limit) >= 0.0) == lo_inside;
@@ -568,6 +569,7 @@ void limited_theta1(const Ctx& c, std::vector<double>& t) {
     for (std::size_t i = base; i < t.size(); ++i)
         t[i] = std::isfinite(t[i]) ? phi0 + np_mod(t[i] - phi0, kTwoPi) : phi0;
     std::sort(t.begin(), t.end());
+    if (c.bounded) return;  // existence only: every in-limit arc ends at a crossing or a feasible-set end
     const std::size_t T = t.size();
     t.resize(2 * T);
     for (std::size_t i = 0; i < T; ++i) {

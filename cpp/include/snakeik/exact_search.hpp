@@ -48,9 +48,9 @@ struct SearchOptions {
     const MeshSet* meshes = nullptr;
     // bounded work for a tracking loop (the teleoperation tick): criterion Closest, no samples, 4 links with
     // binding limits: the first stage (the reference's theta1 and one Gauss-Newton step along the self-motion),
-    // then the theta1 candidates without the DEFAULT_SAMPLES floor (the feasible set's end points, every limit
-    // crossing of eq. 10 and the midpoints between: where the target has a solution inside the limits, one of
-    // them is; skipped for a target outside ShortLimits' box of in-limit tips or whose feasible theta1 set
+    // then the theta1 candidates without the DEFAULT_SAMPLES floor and the midpoints (the feasible set's end
+    // points and every limit crossing of eq. 10, theta2's bisected 12 times: every in-limit arc of the
+    // self-motion ends at one, so where the target has a solution inside the limits, one of them is; skipped for a target outside ShortLimits' box of in-limit tips or whose feasible theta1 set
     // misses joint 1's range), and where none is inside the limits at most LM_STEPS projected
     // Levenberg-Marquardt steps from the reference (stopped when they stall) instead of the nearest-point
     // grid and its starts; no recheck.  The answer may be a farther
