@@ -266,3 +266,11 @@ def test_one_two_pi_and_one_wrap() -> None:
                     if isinstance(t, ast.Name) and t.id.lstrip("_") == "TWO_PI"
                 ]
     assert found == []
+
+
+def test_exact_solver_keeps_at_most_half_of_its_python_lines() -> None:
+    # issue #22: src/snakeik/ik/exact/ held about 6,800 lines of Python on 18157be, a third of them a
+    # float twin of the numpy code; with the solvers in the compiled core it keeps at most half of them
+    lines = sum(len(p.read_text().splitlines()) for p in (SRC / "ik" / "exact").glob("*.py"))
+    print(f"src/snakeik/ik/exact: {lines} lines of Python")
+    assert lines <= 3400, lines

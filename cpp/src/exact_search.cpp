@@ -974,9 +974,9 @@ void nearest_inside_limits(const Ctx& c, double* q) noexcept {
     fit_into_limits(m, q_best, q);
 }
 
-// SearchOptions::bounded, no exact solution inside the limits found: projected LM steps from the reference (in the
-// box of the limits) instead of the nearest-point grid and its starts.
-void bounded_nearest(const Ctx& c, double* q) noexcept {
+// SearchOptions::bounded: projected LM steps from the reference (in the box of the limits) into q, their tip
+// error (mm) returned: the answer where they reach the target, else the nearest point unless a candidate is exact.
+double bounded_nearest(const Ctx& c, double* q) noexcept {
     const ShortModel& m = c.m;
     double lo[4] = {}, hi[4] = {}, x[4] = {};
     for (int i = 0; i < m.n; ++i) {
@@ -988,8 +988,9 @@ void bounded_nearest(const Ctx& c, double* q) noexcept {
         x[i] = clip(v, lo[i], hi[i]);
     }
     const double p[3] = {c.x, c.y, c.z};
-    projected_lm(c, x, p, lo, hi, /*stop=*/true);
+    const double err = projected_lm(c, x, p, lo, hi, /*stop=*/true);
     fit_into_limits(m, x, q);
+    return err;
 }
 
 // Whether some theta1 of the feasible set (eq. 7) lies inside joint 1's limits (conservatively: every feasible
@@ -1038,13 +1039,28 @@ void solve_rows(const Ctx& c0, double* q) {
     Ctx c = c0;
     c.fk_errors = false;
     c.w.t1_valid = false;  // (set by the extended search of this target)
-    const Search s = search(c);
-    for (int i = 0; i < m.n; ++i) q[i] = s.q[i];
-    if (c.bounded) {  // the tracking loop's bounded work: no nearest-point grid, no recheck
-        if (!s.found) bounded_nearest(c, q);
+    if (c.bounded) {  // the tracking loop's bounded work: no sampled search, no nearest-point grid, no recheck
+        const Stage1 s1 = stage1_closest(c);  // the reference's theta1 and one Gauss-Newton step
+        if (s1.ok && s1.chosen.err <= c.exact_mm) {
+            to_joint(m, s1.chosen.th, q);
+            clip_limits(m, q);
+            return;
+        }
+        double q_lm[4] = {};  // the LM steps from the reference: where they reach the target, the answer
+        if (!(bounded_nearest(c, q_lm) <= c.exact_mm)) {
+            First f{};  // else the existence candidates, stage 1's choice among them
+            f.cand = s1.chosen;
+            f.found = false;
+            f.todo = true;
+            const Search s = extended_search(c, &f);
+            for (int i = 0; i < m.n; ++i) q_lm[i] = s.found ? s.q[i] : q_lm[i];
+        }
+        for (int i = 0; i < m.n; ++i) q[i] = q_lm[i];
         clip_limits(m, q);
         return;
     }
+    const Search s = search(c);
+    for (int i = 0; i < m.n; ++i) q[i] = s.q[i];
     if (s.unreached) nearest_reachable(c, q);
     if (m.binding && !s.found) nearest_inside_limits(c, q);
     if (!m.full_turn) clip_limits(m, q);
