@@ -462,3 +462,34 @@ def test_single_call_equals_its_batch_row_through_snakeik_solve():
         snakeik.solve(four, [50.0, 0.0, 0.0], steps=2)
     with pytest.raises(ValueError, match="'bending' is for lead modules of 6 or more links"):
         snakeik.solve(four, [50.0, 0.0, 0.0], criterion="bending")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_robots_with_typed_twists_offsets_and_limits_reach_every_in_limit_target(seed: int) -> None:
+    # lengths, twist signs, typed twists (1.5708), offsets and asymmetric binding limits drawn at random:
+    # every FK target of an in-limit configuration is reached inside the limits (a joint the search puts at
+    # a limit stays there while typed twists are polished), every error is |fk(q) - target|, far and
+    # huge targets give finite answers inside the limits
+    rng = np.random.default_rng(1000 + seed)
+    n = int(rng.choice([6, 8, 10, 12]))
+    for _ in range(50):  # a supported robot
+        a = rng.uniform(5.0, 60.0, n)
+        alpha = rng.choice([-1.0, 1.0], n) * (1.5708 if seed % 2 == 0 else math.pi / 2)
+        half = rng.uniform(0.2, 3.5, n)
+        lim = np.stack([-half + rng.uniform(-0.3, 0.3, n), half + rng.uniform(-0.3, 0.3, n)], axis=1)
+        robot = snakeik.Robot(a=a, alpha=alpha, theta_offset=rng.uniform(-0.5, 0.5, n), limits=lim, name="r")
+        if long_unsupported_reason(robot) is None:
+            break
+    q0 = rng.uniform(np.maximum(lim[:, 0], -3.0), np.minimum(lim[:, 1], 3.0), (60, n))
+    p = snakeik.fk(robot, q0)
+    p = np.concatenate([p, 3.0 * p[:5], rng.uniform(-1e8, 1e8, (3, 3)), np.zeros((1, 3))])
+    for criterion in ("closest", "limits", "bending"):
+        for bounded in (False, True):
+            ref = rng.uniform(-5.0, 5.0, (p.shape[0], n))
+            res = solve_long(robot, p, criterion=criterion, reference=ref, bounded=bounded)
+            assert np.isfinite(res.q).all() and np.isfinite(res.error_mm).all()
+            assert ((res.q >= lim[:, 0] - 1e-12) & (res.q <= lim[:, 1] + 1e-12)).all()
+            err = np.linalg.norm(snakeik.fk(robot, res.q) - p, axis=-1)
+            np.testing.assert_allclose(res.error_mm, err, rtol=1e-9, atol=1e-9)
+            if not bounded:
+                assert res.success[:60].all(), (criterion, res.success[:60].mean())

@@ -132,3 +132,30 @@ def test_refusal_names_the_failed_condition_and_the_method_instead(robot, condit
 def test_twist_just_beyond_the_tolerance_is_refused():
     robot = snakeik.Robot(a=[11.0, 53.12], alpha=[math.pi / 2 + 2 * TYPED_TWIST_TOL_RAD, 0.0])
     assert "alpha_1" in (unsupported_reason(robot) or "")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_typed_twists_with_binding_limits_reach_every_in_limit_target(seed: int) -> None:
+    # random 4-link robots with twists 1.5708, offsets and asymmetric joint limits: the closed form's
+    # nominal answer often has a joint at a limit, and the polish on the actual robot holds such a joint
+    # there (or starts again 1e-3 rad inside it) instead of stepping out of the limits: every FK target of
+    # an in-limit configuration is reached inside the limits, with either criterion and far references
+    rng = np.random.default_rng(200 + seed)
+    for _ in range(5):
+        a = rng.uniform(5.0, 60.0, 4)
+        half = rng.uniform(0.4, 3.0, 4)
+        lim = np.stack([-half + rng.uniform(-0.3, 0.3, 4), half + rng.uniform(-0.3, 0.3, 4)], axis=1)
+        robot = snakeik.Robot(
+            a=a,
+            alpha=rng.choice([-1.0, 1.0], 4) * 1.5708,
+            theta_offset=rng.uniform(-0.5, 0.5, 4),
+            limits=lim,
+            name="typed-limited",
+        )
+        q0 = rng.uniform(np.maximum(lim[:, 0], -3.0), np.minimum(lim[:, 1], 3.0), (200, 4))
+        p = snakeik.fk(robot, q0)
+        for criterion in ("closest", "limits"):
+            res = snakeik.solve(robot, p, criterion=criterion, reference=rng.uniform(-3.0, 3.0, (200, 4)))
+            assert res.success.all(), (criterion, res.success.mean())
+            assert ((res.q >= lim[:, 0] - 1e-12) & (res.q <= lim[:, 1] + 1e-12)).all()
+            assert (np.linalg.norm(snakeik.fk(robot, res.q) - p, axis=-1) <= 1e-6).all()

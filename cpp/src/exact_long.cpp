@@ -825,8 +825,8 @@ void limited_search(const Ctx& c, const double* p, double* q, double& err, bool&
 
 // The nearest point inside binding limits from start q (in place): kLimitsLmSteps projected Levenberg-Marquardt
 // steps on |fk(q) - p| over the box, each the damped minimum-norm step dq = J_F^T (J_F J_F^T + lam tr/3 I)^-1 e
-// of the joints F not held at a limit that the step pushes against (the robot's own twists; an increase of
-// the error rejects the step and raises the damping).  Returns the tip error, mm.
+// of the joints F not held (a joint at a limit that the step would carry through it is held there), on the
+// robot's own twists; an increase of the error rejects the step and raises the damping.  Returns the tip error, mm.
 double limits_lm(const LongModel& m, const double* p, double* q) noexcept {
     const int n = m.n;
     double J[3 * kMaxN], tip[3];
@@ -854,8 +854,10 @@ double limits_lm(const LongModel& m, const double* p, double* q) noexcept {
             for (int col = 0; col < n; ++col) {
                 dq[col] = held[col] ? 0.0 : jt_y(J, n, col, y);
                 const double v = q[col] + dq[col];
-                if (!held[col] && ((v < m.lower[col] && q[col] <= m.lower[col] + 1e-12) ||
-                                   (v > m.upper[col] && q[col] >= m.upper[col] - 1e-12))) {
+                // a joint at (within 1e-6 rad of) a limit that the step carries through it; one farther inside
+                // is clipped to the limit below and held from the next step on
+                if (!held[col] && ((v < m.lower[col] && q[col] <= m.lower[col] + 1e-6) ||
+                                   (v > m.upper[col] && q[col] >= m.upper[col] - 1e-6))) {
                     held[col] = true;
                     more = true;
                 }
@@ -1194,8 +1196,14 @@ LongAnswer solve_long(const LongModel& m, const double* target, const double* re
         double qb[kMaxN], tb[3];
         for (int i = 0; i < n; ++i) qb[i] = q[i];
         polish(m, p, qb);
-        const double eb = tip_error(m, qb, p, tb);
+        double eb = tip_error(m, qb, p, tb);
         to_joint(m, qb);
+        if (!m.full_turn && !(eb < err && inside_limits(m, qb))) {
+            // binding limits: the Newton steps left them (a joint the search put at its limit); the projected
+            // steps instead, which hold such a joint there and move the others
+            for (int i = 0; i < n; ++i) qb[i] = q[i];
+            eb = limits_lm(m, p, qb);
+        }
         if (eb < err && inside_limits(m, qb)) {
             for (int i = 0; i < n; ++i) q[i] = qb[i];
             ans.polished = true;

@@ -41,7 +41,7 @@ from snakeik.ik.result import (
 from snakeik.model.angles import TWO_PI, wrap_angle
 from snakeik.model.bounds import MAX_THREADS
 from snakeik.model.robot import Robot
-from snakeik.model.tolerances import EXACT_TOL_MM, LINK_RADIUS_MM
+from snakeik.model.tolerances import EXACT_CANDIDATE_MM, EXACT_TOL_MM, LINK_RADIUS_MM
 from snakeik.model.validate import as_points, check_int
 from snakeik.safety.obstacles import Spheres
 
@@ -288,14 +288,46 @@ def _solve_long(robot: Robot, targets: ArrayLike, **options: object) -> IKResult
 
 
 def _polish(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tuple[Array, NDArray[np.int64]]:
-    """Newton steps on the actual robot from the nominal closed-form ``q (N, n)``.
+    """Newton steps on the actual robot from the nominal closed-form ``q (N, n)``: :func:`_newton_steps`.
+
+    With binding limits a row still off the target whose answer has a joint at (within 1e-6 rad of)
+    a limit is polished again from a start 1e-3 rad inside that limit (at most a quarter of the
+    range): the nominal answer sits on the limit (a limit crossing of eq. 10), and the actual robot's
+    solution next to it may lie just outside, while its solutions a little along the self-motion lie
+    inside.
+    The nearer of the two answers to the target is kept.  Returns ``q`` and the steps kept per target.
+    """
+    q, steps = _newton_steps(m, robot, targets, q)
+    if m.full_turn or q.shape[0] == 0:
+        return q, steps
+    from snakeik.model.kinematics import fk
+
+    lo, hi = m.limits[:, 0], m.limits[:, 1]
+    err = _distance(fk(robot, q), targets)
+    low, high = q <= lo + 1e-6, q >= hi - 1e-6  # at (or next to) a limit
+    rest = np.flatnonzero((err > EXACT_CANDIDATE_MM) & (low | high).any(axis=1))
+    if rest.size == 0:
+        return q, steps
+    step = np.minimum(1e-3, 0.25 * (hi - lo))
+    qs = np.clip(q[rest] + np.where(low[rest], step, 0.0) - np.where(high[rest], step, 0.0), lo, hi)
+    qs, st = _newton_steps(m, robot, targets[rest], qs)
+    win = _distance(fk(robot, qs), targets[rest]) < err[rest]
+    q[rest[win]], steps[rest[win]] = qs[win], steps[rest[win]] + st[win]
+    return q, steps
+
+
+def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tuple[Array, NDArray[np.int64]]:
+    """Newton steps on the actual robot from ``q (N, n)`` (the rule of :func:`_polish`).
 
     The closed form solves the nominal geometry (twists exactly +-pi/2); a robot with typed
     twists (within ``TYPED_TWIST_TOL_RAD``) misses by about the twist error times its reach.
     Each of ``POLISH_STEPS`` steps is the minimum-norm Gauss-Newton step
     ``dq = J^T (J J^T + lambda I)^-1 (p - fk(q))`` (``lambda`` = 1e-12 of the trace: a
     singular Jacobian stays finite), kept only where it lowers the tip error, so unreachable
-    targets move to the nearest point of the actual robot nearby.  Returns ``q`` and the
+    targets move to the nearest point of the actual robot nearby.  With joint ranges narrower than
+    a full turn a joint at (within 1e-6 rad of) a limit that the step would carry through it is held
+    (its column left out of ``J``) and the others move: the closed form's answer often has a joint at
+    a limit.  Returns ``q`` and the
     number of steps kept per target.
     """
     from snakeik.model.kinematics import fk, jacobian
@@ -309,16 +341,39 @@ def _polish(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tuple[Arra
             break
         e = targets - fk(robot, q)
         J = jacobian(robot, q)
-        JJt = J @ np.swapaxes(J, -1, -2)
-        lam = 1e-12 * np.trace(JJt, axis1=-2, axis2=-1)[:, None, None] + 1e-300
-        with np.errstate(all="ignore"):
-            dq = np.einsum("nij,ni->nj", J, np.linalg.solve(JJt + lam * eye, e[..., None])[..., 0])
-        qn = q + np.where(np.isfinite(dq), dq, 0.0)
+        held = np.zeros(q.shape, dtype=bool)  # joints at a limit the step would carry through it
+        for _ in range(1 if m.full_turn else 3):
+            Jf = np.where(held[:, None, :], 0.0, J)
+            JJt = Jf @ np.swapaxes(Jf, -1, -2)
+            lam = 1e-12 * np.trace(JJt, axis1=-2, axis2=-1)[:, None, None] + 1e-300
+            with np.errstate(all="ignore"):
+                dq = np.einsum("nij,ni->nj", Jf, np.linalg.solve(JJt + lam * eye, e[..., None])[..., 0])
+            if m.full_turn:
+                break
+            v = q + dq
+            lo, hi = m.limits[:, 0], m.limits[:, 1]
+            # the step would carry a joint at (within 1e-6 rad of) its limit through it; one farther inside
+            # is clipped to the limit and held from the next step on
+            push = ~held & (((v < lo) & (q <= lo + 1e-6)) | ((v > hi) & (q >= hi - 1e-6)))
+            if not push.any():
+                break
+            held |= push
+        dq = np.where(np.isfinite(dq), dq, 0.0)
+        qn = q + dq
         if m.full_turn:
             qn = wrap_angle(qn) if not m.wide else qn
         else:
             qn = np.clip(qn, m.limits[:, 0], m.limits[:, 1])
         errn = _distance(fk(robot, qn), targets)
+        if not m.full_turn:  # a held joint leaves the others exactly determined: halve a step that overshoots
+            for f in (0.5, 0.25, 0.125):
+                worse = np.flatnonzero(~(errn < err) & (err > floor))
+                if worse.size == 0:
+                    break
+                qh = np.clip(q[worse] + f * dq[worse], m.limits[:, 0], m.limits[:, 1])
+                eh = _distance(fk(robot, qh), targets[worse])
+                win = eh < errn[worse]
+                qn[worse[win]], errn[worse[win]] = qh[win], eh[win]
         better = (errn < err) & (err > floor)
         if not better.any():
             break
