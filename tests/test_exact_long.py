@@ -493,3 +493,24 @@ def test_random_robots_with_typed_twists_offsets_and_limits_reach_every_in_limit
             np.testing.assert_allclose(res.error_mm, err, rtol=1e-9, atol=1e-9)
             if not bounded:
                 assert res.success[:60].all(), (criterion, res.success[:60].mean())
+
+
+@pytest.mark.parametrize("kw", [{"criterion": "limits"}, {"criterion": "bending"}, {"samples": 8}])
+def test_bound_solver_takes_every_criterion_and_equals_snakeik_solve(kw: dict) -> None:
+    # snakeik.ik.Solver on a 2n-link module with another criterion or samples calls the core directly
+    # (no per-call option parsing) and returns what snakeik.solve returns, for a batch and for one target
+    lim = np.tile([-1.5, 1.5], (8, 1))
+    for robot in (snakeik.preset("snake-4module"), snakeik.Robot.from_modules(4, limits=lim, name="lim-8")):
+        rng = np.random.default_rng(3)
+        p = snakeik.fk(robot, rng.uniform(-1.4, 1.4, (40, 8)))
+        solver = snakeik.ik.Solver(robot, **kw)
+        assert solver._core is not None
+        want = snakeik.solve(robot, p, **kw)
+        got = solver(p)
+        np.testing.assert_array_equal(got.q, want.q)
+        np.testing.assert_array_equal(got.status, want.status)
+        for i in range(5):
+            one = solver(p[i])
+            np.testing.assert_array_equal(one.q, want.q[i])
+            assert float(one.error_mm) == float(want.error_mm[i])
+            assert float(one.extras["workspace_gap_mm"]) == float(want.extras["workspace_gap_mm"][i])

@@ -347,6 +347,8 @@ class Teleop:
         if core is None:
             return None
         robot = self.robot
+        if core.long and core.criterion is not None:  # (Teleop asks for "closest" without samples)
+            return None
         if core.long:
             kind, short, lim, long = 2, None, None, native.long_model(robot.at_origin())
         else:

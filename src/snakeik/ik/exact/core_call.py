@@ -106,8 +106,8 @@ class CoreCall:
         """The core's fixed inputs when it answers ``method`` with ``options`` on ``robot``, else None.
 
         The core answers method "exact" without obstacles: 2/4 links criteria "closest" and "limits" with any
-        samples and joint ranges (nominal twists, ranges no wider than a full turn); 2n links criterion
-        "closest" without samples (any joint ranges and twists).  The options are validated as the solver
+        samples and joint ranges (nominal twists, ranges no wider than a full turn); 2n links every criterion
+        and samples (any joint ranges and twists).  The options are validated as the solver
         validates them (its one-line errors).
         """
         if method != "exact":
@@ -152,11 +152,14 @@ class CoreCall:
         lm = long_model(robot)
         lopts = lg.parse_options(lm, 1, **{k: v for k, v in options.items() if k != "threads"})
         threads = check_int(options.get("threads", 1), "threads", minimum=0, maximum=MAX_THREADS)
-        if lopts.criterion != "closest" or lopts.samples or lopts.has_obstacles:
+        if lopts.has_obstacles:
             return None
         model = native.long_model(robot)
         ref = np.ascontiguousarray(lopts.reference[:1])
-        call = cls(lm, model, ref, lopts.tol_mm, True, threads, True, lopts.steps)
+        criterion = None if lopts.criterion == "closest" and not lopts.samples else lopts.criterion
+        call = cls(
+            lm, model, ref, lopts.tol_mm, True, threads, True, lopts.steps, None, criterion, lopts.samples
+        )
         call.bounded = lopts.bounded
         return call
 
@@ -186,9 +189,9 @@ class CoreCall:
                 self._model,
                 targets,
                 reference,
-                _core.LongCriterion.CLOSEST,
+                native.long_criterion(self.criterion or "closest"),
                 self.steps,
-                0,
+                self.samples,
                 self.tol_mm,
                 _NO_CENTERS,
                 _NO_RADII,
@@ -231,7 +234,17 @@ class CoreCall:
         row = ref[0]  # (n,): a row of a C-contiguous (1, n) array
         if not point.flags.c_contiguous:  # e.g. a strided view: the core reads 3 consecutive doubles
             point = np.ascontiguousarray(point)
-        if self.long:
+        if self.long and self.criterion is not None:  # another criterion or samples: a batch of one
+            q, tip2, err, status_arr, more = self.solve(point.reshape(1, 3), ref, tracking)
+            values = np.concatenate([q[0], tip2[0], err, more["workspace_gap_mm"]])
+            status, polished = int(status_arr[0]), bool(more["polished"][0])
+            tip = values[n : n + 3]
+            extras = {
+                "nearest_point": tip.copy(),
+                "workspace_gap_mm": values[n + 4, ...],
+                "polished": SCALAR_TRUE if polished else SCALAR_FALSE,
+            }
+        elif self.long:
             values, status, polished = _core.solve_long_one(
                 self._model, point, row, self.tol_mm, self.steps, self.bounded
             )

@@ -33,6 +33,7 @@ __all__ = [
     "NEAREST_RADIUS",
     "handles",
     "handles_search",
+    "long_criterion",
     "long_model",
     "search_criterion",
     "short_limits",
@@ -210,6 +211,11 @@ _LONG_CRITERIA = {
     "clearance": _core.LongCriterion.CLEARANCE,
     "bending": _core.LongCriterion.BENDING,
 }
+
+
+def long_criterion(criterion: str) -> _core.LongCriterion:
+    """The core's code of a criterion of the 2n-link solver (:data:`snakeik.ik.exact.long.LONG_CRITERIA`)."""
+    return _LONG_CRITERIA[criterion]
 
 
 def solve_long(

@@ -151,8 +151,10 @@ def follow_core(
     if ik is not None and core is not None:
         lead = ik.robot.at_origin()
         tol, steps = core.tol_mm, core.steps
-        if core.long:
+        if core.long and core.criterion is None:
             kind, long = _LONG_CLOSEST, native.long_model(lead)
+        elif core.long:  # another criterion or samples of a 2n-link lead: the step finds via-points only
+            pass
         elif core.criterion is None:
             kind, short, lim = _SHORT_CLOSEST, native.short_model(lead), native.short_limits(lead)
         else:
