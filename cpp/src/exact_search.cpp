@@ -564,6 +564,16 @@ void limited_theta1(const Ctx& c, std::vector<double>& t) {
         if (!std::isfinite(v)) v = phi0;
         v = phi0 + np_mod(v - phi0, kTwoPi);
     }
+    if (c.bounded && bounded(c.m, 0)) {
+        // existence only: a candidate outside joint 1's range is never valid, and joint 1's limits themselves are
+        // candidates (crossing_theta1), so the brackets of theta2's crossings inside the range stay whole
+        const double L = c.m.lower[0] + c.m.offset[0], H = c.m.upper[0] + c.m.offset[0];
+        const auto outside = [L, H](double v) noexcept {
+            const double u = L + np_mod(v - L, kTwoPi);  // the copy of v in [L, L + 2 pi)
+            return !(u <= H + 1e-9 || u >= L + kTwoPi - 1e-9);
+        };
+        t.erase(std::remove_if(t.begin(), t.end(), outside), t.end());
+    }
     const std::size_t base = t.size();
     theta2_crossings(c, t, t);
     for (std::size_t i = base; i < t.size(); ++i)

@@ -47,15 +47,16 @@ struct SearchOptions {
     // and meshes (mesh.hpp), in the base frame too; their clearance is the set's (conservative) path
     const MeshSet* meshes = nullptr;
     // bounded work for a tracking loop (the teleoperation tick): criterion Closest, no samples, 4 links with
-    // binding limits: the first stage (the reference's theta1 and one Gauss-Newton step along the self-motion),
-    // then the theta1 candidates without the DEFAULT_SAMPLES floor and the midpoints (the feasible set's end
-    // points and every limit crossing of eq. 10, theta2's bisected 12 times: every in-limit arc of the
-    // self-motion ends at one, so where the target has a solution inside the limits, one of them is; skipped for a target outside ShortLimits' box of in-limit tips or whose feasible theta1 set
-    // misses joint 1's range), and where none is inside the limits at most LM_STEPS projected
-    // Levenberg-Marquardt steps from the reference (stopped when they stall) instead of the nearest-point
-    // grid and its starts; no recheck.  The answer may be a farther
-    // member of the self-motion than the sampled search's, and an unreached target's point a farther one.
-    // No effect otherwise.
+    // binding limits.  The first stage (the reference's theta1 and one Gauss-Newton step along the self-motion);
+    // then at most LM_STEPS projected Levenberg-Marquardt steps from the reference (stopped when they stall),
+    // the answer where they reach the target; then the theta1 candidates of existence, without the
+    // DEFAULT_SAMPLES floor and the midpoints: the feasible set's end points and every limit crossing of eq. 10
+    // inside joint 1's range (theta2's bisected 12 times) -- every in-limit arc of the self-motion ends at one
+    // (or is a whole branch loop, which the feasible-set points meet), so where the target has a solution inside
+    // the limits one of them is -- skipped for a target outside ShortLimits' box of in-limit tips or whose
+    // feasible theta1 set misses joint 1's range; where none is valid, the LM steps' nearest point.  No grid,
+    // no recheck.  The answer may be a farther member of the self-motion than the sampled search's, and an
+    // unreached target's point a farther one.  No effect otherwise.
     bool bounded = false;
 };
 
