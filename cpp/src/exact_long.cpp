@@ -308,17 +308,19 @@ void to_joint(const LongModel& m, double* q) noexcept {
     }
 }
 
+// Joint i's angle v clipped to its limits (np.clip).
+inline double clip_joint(const LongModel& m, int i, double v) noexcept {
+    return exact::detail::fmin(exact::detail::fmax(v, m.lower[i]), m.upper[i]);
+}
+
+// An angle moved into joint i's limits by whole turns, then clipped to them (long._clip_outer's rule).
+inline double into_limits(const LongModel& m, int i, double v) noexcept {
+    return clip_joint(m, i, exact::detail::fit_into_range(wrap_angle(v), m.lower[i], m.upper[i]));
+}
+
 // long._clip_outer: outer joints (k) wrapped (full turn), or moved into the limits and clipped to them.
 void clip_outer(const LongModel& m, const double* in, double* out) noexcept {
-    for (int i = 0; i < m.k; ++i) {
-        const double v = wrap_angle(in[i]);
-        if (m.full_turn) {
-            out[i] = v;
-        } else {
-            const double lo = m.lower[i], hi = m.upper[i];
-            out[i] = exact::detail::fmin(exact::detail::fmax(exact::detail::fit_into_range(v, lo, hi), lo), hi);
-        }
-    }
+    for (int i = 0; i < m.k; ++i) out[i] = m.full_turn ? wrap_angle(in[i]) : into_limits(m, i, in[i]);
 }
 
 // long._inside: q (n) within the joint limits to 1e-12 rad.
@@ -866,7 +868,7 @@ double limits_lm(const LongModel& m, const double* p, double* q) noexcept {
         }
         double qn[kMaxN], Jn[3 * kMaxN], tn[3];
         for (int col = 0; col < n; ++col)
-            qn[col] = exact::detail::fmin(exact::detail::fmax(q[col] + dq[col], m.lower[col]), m.upper[col]);
+            qn[col] = clip_joint(m, col, q[col] + dq[col]);
         tip_jacobian(m, qn, true, tn, Jn);
         const double en[3] = {p[0] - tn[0], p[1] - tn[1], p[2] - tn[2]};
         const double fn = safe_norm3(en[0], en[1], en[2]);
@@ -907,10 +909,7 @@ void nearest_inside_limits(const Ctx& c, const double* p, double* q, double& err
         } else {
             range_point(m, n, s - 3, x);
         }
-        for (int i = 0; i < n; ++i) {
-            x[i] = exact::detail::fit_into_range(wrap_angle(x[i]), m.lower[i], m.upper[i]);
-            x[i] = exact::detail::fmin(exact::detail::fmax(x[i], m.lower[i]), m.upper[i]);
-        }
+        for (int i = 0; i < n; ++i) x[i] = into_limits(m, i, x[i]);
         const double e = limits_lm(m, p, x);
         if (!have || e < err) {
             for (int i = 0; i < n; ++i) q[i] = x[i];
@@ -919,6 +918,12 @@ void nearest_inside_limits(const Ctx& c, const double* p, double* q, double& err
         }
         ok = err <= kCand;
     }
+}
+
+// LongOptions::bounded: limits_lm from the reference clipped to the limits, into x (n); its tip error, mm.
+double lm_from_reference(const Ctx& c, const double* p, double* x) noexcept {
+    for (int i = 0; i < c.m.n; ++i) x[i] = clip_joint(c.m, i, c.ref[i]);
+    return limits_lm(c.m, p, x);
 }
 
 // A small deterministic generator of the clearance search's perturbations (SplitMix64; normal deviates by
@@ -974,10 +979,7 @@ void solve_inside(const Ctx& c, const double* p, double* q) noexcept {
     bool ok = pull(c, p, q, err);  // first start: the Newton steps from the centre
     if (!ok && !bounded) ok = try_outer(c, q_out0, p, tail_ref, q, err);  // second: the centre's outer joints
     if (!ok && bounded) {  // a tracking loop's bounded work: the steps from the reference
-        double x[kMaxN];
-        for (int i = 0; i < n; ++i) x[i] = exact::detail::fmin(exact::detail::fmax(c.ref[i], m.lower[i]), m.upper[i]);
-        err = limits_lm(m, p, x);
-        for (int i = 0; i < n; ++i) q[i] = x[i];
+        err = lm_from_reference(c, p, q);
         ok = err <= kCand;
     } else if (!ok) {
         // the segment towards the planar anchor, the anchor itself last (exact inside the workspace)
@@ -1160,9 +1162,7 @@ LongAnswer solve_long(const LongModel& m, const double* target, const double* re
         if (!m.full_turn && o.bounded) {
             // binding limits, bounded work: the steps from the reference towards the target itself
             double x[kMaxN];
-            for (int i = 0; i < n; ++i)
-                x[i] = exact::detail::fmin(exact::detail::fmax(c.ref[i], m.lower[i]), m.upper[i]);
-            const double ex = limits_lm(m, p, x);
+            const double ex = lm_from_reference(c, p, x);
             const double ea = inside_limits(m, q) ? tip_error(m, q, p, tip) : kInf;
             if (!(ea < ex))
                 for (int i = 0; i < n; ++i) q[i] = x[i];
@@ -1189,7 +1189,7 @@ LongAnswer solve_long(const LongModel& m, const double* target, const double* re
     // a configuration the search never moved inside binding limits (no candidate inside them was found)
     // clipped to them: the answer is always inside the limits
     if (!m.full_turn && !inside_limits(m, q))
-        for (int i = 0; i < n; ++i) q[i] = exact::detail::fmin(exact::detail::fmax(q[i], m.lower[i]), m.upper[i]);
+        for (int i = 0; i < n; ++i) q[i] = clip_joint(m, i, q[i]);
     // long._result: the forward chain on the robot's own twists, Newton polish where a reachable row misses
     double err = tip_error(m, q, p, tip);
     if (err > kCand && ans.workspace_gap_mm <= tol) {
