@@ -555,6 +555,17 @@ void theta2_crossings(const Ctx& c, const std::vector<double>& t, std::vector<do
     }
 }
 
+// Whether the theta1 interval [A, B] (B - A < 2 pi, DH angles) meets joint 1's range modulo 2 pi, both widened by
+// 1e-9 rad (true where joint 1 is not bounded): a candidate outside it is never valid.
+bool meets_joint1(const ShortModel& m, double A, double B) noexcept {
+    if (!bounded(m, 0)) return true;
+    const double L = m.lower[0] + m.offset[0], H = m.upper[0] + m.offset[0];
+    A -= 1e-9;
+    B += 1e-9;
+    const double start = L + np_mod(A - L, kTwoPi);  // the copy of A in [L, L + 2 pi)
+    return start <= H || start - kTwoPi + (B - A) >= L;
+}
+
 // limits.limited_theta1: `t` (the candidates without the limits) becomes the sorted candidates over one turn
 // from t[0] with the limit crossings, then the midpoint after each of them.
 void limited_theta1(const Ctx& c, std::vector<double>& t) {
@@ -564,14 +575,11 @@ void limited_theta1(const Ctx& c, std::vector<double>& t) {
         if (!std::isfinite(v)) v = phi0;
         v = phi0 + np_mod(v - phi0, kTwoPi);
     }
-    if (c.bounded && bounded(c.m, 0)) {
+    if (c.bounded) {
         // existence only: a candidate outside joint 1's range is never valid, and joint 1's limits themselves are
         // candidates (crossing_theta1), so the brackets of theta2's crossings inside the range stay whole
-        const double L = c.m.lower[0] + c.m.offset[0], H = c.m.upper[0] + c.m.offset[0];
-        const auto outside = [L, H](double v) noexcept {
-            const double u = L + np_mod(v - L, kTwoPi);  // the copy of v in [L, L + 2 pi)
-            return !(u <= H + 1e-9 || u >= L + kTwoPi - 1e-9);
-        };
+        const ShortModel& m = c.m;
+        const auto outside = [&m](double v) noexcept { return !meets_joint1(m, v, v); };
         t.erase(std::remove_if(t.begin(), t.end(), outside), t.end());
     }
     const std::size_t base = t.size();
@@ -1011,18 +1019,9 @@ bool theta1_meets_limits(const Ctx& c) noexcept {
     const ShortModel& m = c.m;
     FeasiblePoints fp;
     exact::feasible_points(m, c.x, c.y, c.z, fp);
-    const bool b1 = bounded(m, 0);
-    const double L = m.lower[0] + m.offset[0], H = m.upper[0] + m.offset[0];
-    auto meets = [&](double A, double B) noexcept {  // [A, B] (B - A < 2 pi) against [L, H] modulo 2 pi
-        if (!b1) return true;
-        A -= 1e-9;
-        B += 1e-9;
-        const double start = L + np_mod(A - L, kTwoPi);  // the copy of A in [L, L + 2 pi)
-        return start <= H || start - kTwoPi + (B - A) >= L;
-    };
     auto interval = [&](double ca, double cb) noexcept {  // c in [ca, cb]: theta1 = phi +- arccos(c)
         const double pa = std::acos(exact::detail::clip1(cb)), pb = std::acos(exact::detail::clip1(ca));
-        return meets(fp.phi + pa, fp.phi + pb) || meets(fp.phi - pb, fp.phi - pa);
+        return meets_joint1(m, fp.phi + pa, fp.phi + pb) || meets_joint1(m, fp.phi - pb, fp.phi - pa);
     };
     for (int k = 0; k < 8; ++k)
         if (fp.viol[k] <= c.tol && interval(fp.c[k], fp.c[k])) return true;
@@ -1031,42 +1030,43 @@ bool theta1_meets_limits(const Ctx& c) noexcept {
     return false;
 }
 
-// search._solve_rows for one target (within FAR_REACHES reaches)
-void solve_rows(const Ctx& c0, double* q) {
-    const ShortModel& m = c0.m;
-    if (c0.bounded) {
-        const double p[3] = {c0.x, c0.y, c0.z};
-        bool outside = false;
-        for (int k = 0; k < 3; ++k)
-            outside = outside || p[k] < c0.lim.reach_lo[k] - c0.tol || p[k] > c0.lim.reach_hi[k] + c0.tol;
-        if (!outside) outside = !theta1_meets_limits(c0);
-        if (outside) {  // no solution inside the limits: the nearest point from the reference
-            bounded_nearest(c0, q);
-            clip_limits(m, q);
-            return;
-        }
-    }
-    Ctx c = c0;
-    c.fk_errors = false;
-    c.w.t1_valid = false;  // (set by the extended search of this target)
-    if (c.bounded) {  // the tracking loop's bounded work: no sampled search, no nearest-point grid, no recheck
+// SearchOptions::bounded for one target (the tracking loop's bounded work: no sampled search, no nearest-point
+// grid, no recheck): a target outside the box of in-limit tips or whose feasible theta1 set misses joint 1's
+// range gets the LM steps' nearest point; else stage 1, the LM steps from the reference, the existence candidates.
+void bounded_rows(const Ctx& c, double* q) noexcept {
+    const ShortModel& m = c.m;
+    const double p[3] = {c.x, c.y, c.z};
+    bool outside = false;
+    for (int k = 0; k < 3; ++k)
+        outside = outside || p[k] < c.lim.reach_lo[k] - c.tol || p[k] > c.lim.reach_hi[k] + c.tol;
+    if (!outside) outside = !theta1_meets_limits(c);
+    if (outside) {  // no solution inside the limits: the nearest point from the reference
+        bounded_nearest(c, q);
+    } else {
         const Stage1 s1 = stage1_closest(c);  // the reference's theta1 and one Gauss-Newton step
         if (s1.ok && s1.chosen.err <= c.exact_mm) {
             to_joint(m, s1.chosen.th, q);
-            clip_limits(m, q);
-            return;
-        }
-        double q_lm[4] = {};  // the LM steps from the reference: where they reach the target, the answer
-        if (!(bounded_nearest(c, q_lm) <= c.exact_mm)) {
+        } else if (!(bounded_nearest(c, q) <= c.exact_mm)) {  // where the LM steps reach the target: the answer
             First f{};  // else the existence candidates, stage 1's choice among them
             f.cand = s1.chosen;
             f.found = false;
             f.todo = true;
             const Search s = extended_search(c, &f);
-            for (int i = 0; i < m.n; ++i) q_lm[i] = s.found ? s.q[i] : q_lm[i];
+            if (s.found)
+                for (int i = 0; i < m.n; ++i) q[i] = s.q[i];
         }
-        for (int i = 0; i < m.n; ++i) q[i] = q_lm[i];
-        clip_limits(m, q);
+    }
+    clip_limits(m, q);
+}
+
+// search._solve_rows for one target (within FAR_REACHES reaches)
+void solve_rows(const Ctx& c0, double* q) {
+    const ShortModel& m = c0.m;
+    Ctx c = c0;
+    c.fk_errors = false;
+    c.w.t1_valid = false;  // (set by the extended search of this target)
+    if (c.bounded) {
+        bounded_rows(c, q);
         return;
     }
     const Search s = search(c);
