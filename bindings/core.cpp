@@ -151,19 +151,26 @@ struct AimBatch {
     nb::tuple result() const { return nb::make_tuple(q, s, tip, axis, err, err_rad, clear, sols, status); }
 };
 
-// The options of an aim solve: criterion, tolerances, spheres centers (m, 3) and radii (m,) mm, link radius.
-snakeik::AimOptions aim_options(snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers,
-                                const In1& radii, double link_radius, bool nearest) {
+// The spheres of a solver's options (SearchOptions, LongOptions, AimOptions): centers (m, 3) and radii (m,) mm,
+// checked, and the links' capsule radius, mm.
+template <class Options>
+void set_spheres(Options& opt, const In2& centers, const In1& radii, double link_radius) {
     need_columns(centers, 3, "centers");
     need_size(radii, centers.shape(0), "radii");
-    snakeik::AimOptions opt;
-    opt.criterion = criterion;
-    opt.tol_mm = tol_mm;
-    opt.tol_rad = tol_rad;
     opt.centers = centers.data();
     opt.radii = radii.data();
     opt.spheres = centers.shape(0);
     opt.link_radius = link_radius;
+}
+
+// The options of an aim solve: criterion, tolerances, spheres centers (m, 3) and radii (m,) mm, link radius.
+snakeik::AimOptions aim_options(snakeik::Criterion criterion, double tol_mm, double tol_rad, const In2& centers,
+                                const In1& radii, double link_radius, bool nearest) {
+    snakeik::AimOptions opt;
+    set_spheres(opt, centers, radii, link_radius);
+    opt.criterion = criterion;
+    opt.tol_mm = tol_mm;
+    opt.tol_rad = tol_rad;
     opt.nearest = nearest;
     return opt;
 }
@@ -353,18 +360,13 @@ NB_MODULE(_core, m) {
             const auto n = static_cast<std::size_t>(model.n);
             if (samples < 0) throw std::invalid_argument("samples must be >= 0");
             if (limits.chain.n() != n) throw std::invalid_argument("limits are of another model");
-            need_columns(centers, 3, "centers");
-            need_size(radii, centers.shape(0), "radii");
-            Batch b(targets, reference, n);
             snakeik::SearchOptions opt;
+            set_spheres(opt, centers, radii, link_radius);
+            Batch b(targets, reference, n);
             opt.criterion = criterion;
             opt.samples = samples;
             opt.tol_mm = tol_mm;
             opt.tracking = tracking;
-            opt.centers = centers.data();
-            opt.radii = radii.data();
-            opt.spheres = centers.shape(0);
-            opt.link_radius = link_radius;
             opt.bounded = bounded;
             const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, mesh_tolerance_mm);
             opt.meshes = &set;
@@ -832,23 +834,18 @@ NB_MODULE(_core, m) {
             if (steps < 0 || steps > 1000) throw std::invalid_argument("steps must be in 0..1000");
             if (samples < 0 || samples > snakeik::kMaxLongSamples)
                 throw std::invalid_argument("samples must be in 0..MAX_LONG_SAMPLES");
-            need_columns(centers, 3, "centers");
-            need_size(radii, centers.shape(0), "radii");
+            snakeik::LongOptions opt;
+            set_spheres(opt, centers, radii, link_radius);
             if (!meshes.empty() && static_cast<std::size_t>(model.n) + 1 > snakeik::kMeshSetMaxPoints)
                 throw std::invalid_argument("meshes are measured for chains of at most 32 links");
             const auto n = static_cast<std::size_t>(model.n);
             Batch b(targets, reference, n);
             auto gap = new_array<double>({b.count});
             auto polished = new_array<std::uint8_t>({b.count});
-            snakeik::LongOptions opt;
             opt.criterion = criterion;
             opt.steps = steps;
             opt.samples = samples;
             opt.tol_mm = tol_mm;
-            opt.centers = centers.data();
-            opt.radii = radii.data();
-            opt.spheres = centers.shape(0);
-            opt.link_radius = link_radius;
             opt.bounded = bounded;
             const snakeik::MeshSet set = mesh_set(meshes, fields, mesh_pose, mesh_tolerance_mm);
             opt.meshes = &set;
