@@ -297,26 +297,26 @@ def _polish(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tuple[Arra
     inside.
     The nearer of the two answers to the target is kept.  Returns ``q`` and the steps kept per target.
     """
-    q, steps = _newton_steps(m, robot, targets, q)
+    q, steps, err = _newton_steps(m, robot, targets, q)
     if m.full_turn or q.shape[0] == 0:
         return q, steps
-    from snakeik.model.kinematics import fk
-
     lo, hi = m.limits[:, 0], m.limits[:, 1]
-    err = _distance(fk(robot, q), targets)
     low, high = q <= lo + 1e-6, q >= hi - 1e-6  # at (or next to) a limit
     rest = np.flatnonzero((err > EXACT_CANDIDATE_MM) & (low | high).any(axis=1))
     if rest.size == 0:
         return q, steps
     step = np.minimum(1e-3, 0.25 * (hi - lo))
     qs = np.clip(q[rest] + np.where(low[rest], step, 0.0) - np.where(high[rest], step, 0.0), lo, hi)
-    qs, st = _newton_steps(m, robot, targets[rest], qs)
-    win = _distance(fk(robot, qs), targets[rest]) < err[rest]
+    qs, st, es = _newton_steps(m, robot, targets[rest], qs)
+    win = es < err[rest]
+    q = q.copy()  # (it may be the caller's array where no step was kept)
     q[rest[win]], steps[rest[win]] = qs[win], steps[rest[win]] + st[win]
     return q, steps
 
 
-def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tuple[Array, NDArray[np.int64]]:
+def _newton_steps(
+    m: ExactModel, robot: Robot, targets: Array, q: Array
+) -> tuple[Array, NDArray[np.int64], Array]:
     """Newton steps on the actual robot from ``q (N, n)`` (the rule of :func:`_polish`).
 
     The closed form solves the nominal geometry (twists exactly +-pi/2); a robot with typed
@@ -327,8 +327,7 @@ def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tupl
     targets move to the nearest point of the actual robot nearby.  With joint ranges narrower than
     a full turn a joint at (within 1e-6 rad of) a limit that the step would carry through it is held
     (its column left out of ``J``) and the others move: the closed form's answer often has a joint at
-    a limit.  Returns ``q`` and the
-    number of steps kept per target.
+    a limit.  Returns ``q``, the number of steps kept per target and the tip errors of ``q`` (mm).
     """
     from snakeik.model.kinematics import fk, jacobian
 
@@ -336,6 +335,7 @@ def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tupl
     err = _distance(fk(robot, q), targets)
     eye = np.eye(3)
     floor = m.tol_floor_mm / 32.0
+    lo, hi = m.limits[:, 0], m.limits[:, 1]
     for _ in range(POLISH_STEPS):
         if not (err > floor).any():
             break
@@ -343,7 +343,7 @@ def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tupl
         J = jacobian(robot, q)
         held = np.zeros(q.shape, dtype=bool)  # joints at a limit the step would carry through it
         for _ in range(1 if m.full_turn else 3):
-            Jf = np.where(held[:, None, :], 0.0, J)
+            Jf = np.where(held[:, None, :], 0.0, J) if held.any() else J
             JJt = Jf @ np.swapaxes(Jf, -1, -2)
             lam = 1e-12 * np.trace(JJt, axis1=-2, axis2=-1)[:, None, None] + 1e-300
             with np.errstate(all="ignore"):
@@ -351,7 +351,6 @@ def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tupl
             if m.full_turn:
                 break
             v = q + dq
-            lo, hi = m.limits[:, 0], m.limits[:, 1]
             # the step would carry a joint at (within 1e-6 rad of) its limit through it; one farther inside
             # is clipped to the limit and held from the next step on
             push = ~held & (((v < lo) & (q <= lo + 1e-6)) | ((v > hi) & (q >= hi - 1e-6)))
@@ -360,17 +359,17 @@ def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tupl
             held |= push
         dq = np.where(np.isfinite(dq), dq, 0.0)
         qn = q + dq
-        if m.full_turn:
-            qn = wrap_angle(qn) if not m.wide else qn
-        else:
-            qn = np.clip(qn, m.limits[:, 0], m.limits[:, 1])
+        if not m.full_turn:
+            qn = np.clip(qn, lo, hi)
+        elif not m.wide:
+            qn = wrap_angle(qn)
         errn = _distance(fk(robot, qn), targets)
         if not m.full_turn:  # a held joint leaves the others exactly determined: halve a step that overshoots
             for f in (0.5, 0.25, 0.125):
                 worse = np.flatnonzero(~(errn < err) & (err > floor))
                 if worse.size == 0:
                     break
-                qh = np.clip(q[worse] + f * dq[worse], m.limits[:, 0], m.limits[:, 1])
+                qh = np.clip(q[worse] + f * dq[worse], lo, hi)
                 eh = _distance(fk(robot, qh), targets[worse])
                 win = eh < errn[worse]
                 qn[worse[win]], errn[worse[win]] = qh[win], eh[win]
@@ -380,7 +379,7 @@ def _newton_steps(m: ExactModel, robot: Robot, targets: Array, q: Array) -> tupl
         q = np.where(better[:, None], qn, q)
         err = np.where(better, errn, err)
         steps += better
-    return q, steps
+    return q, steps, err
 
 
 def _polished_result(m: ExactModel, robot: Robot, targets: Array, q: Array, opts: Options) -> IKResult:
